@@ -1,0 +1,42 @@
+cmake_minimum_required(VERSION 3.25)
+project(cinesched VERSION 0.1.0 LANGUAGES CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(CINESCHED_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(CINESCHED_BUILD_BENCH "Build the Google Benchmark programs" ON)
+
+# -fopenmp-simd honours `#pragma omp simd` without pulling in the OpenMP
+# runtime: GCC 12 at -O2 leaves the pixel loops scalar otherwise.
+add_compile_options(-Wall -Wextra -fopenmp-simd)
+# GCC 12 warns about members left out of designated initializers, which is
+# how plans are written here ({.kind = ..., .rank = ...}); GCC 13 stopped.
+add_compile_options(-Wno-missing-field-initializers)
+# GCC 12 false positive on std::string concatenation (GCC bug 105329).
+add_compile_options(-Wno-restrict)
+# We use MPI's C API only; the deprecated C++ bindings warn under -Wextra.
+add_compile_definitions(OMPI_SKIP_MPICXX=1 MPICH_SKIP_MPICXX=1)
+
+include(cmake/dependencies.cmake)
+include(cmake/cinesched_library.cmake)
+
+add_subdirectory(runtime)
+add_subdirectory(render)
+add_subdirectory(composite)
+add_subdirectory(tasks)
+add_subdirectory(policies)
+add_subdirectory(tools)
+
+if(CINESCHED_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(CINESCHED_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,3 @@
+cinesched_library(composite
+  SOURCES compositor.cpp
+  DEPS cinesched::runtime cinesched::render)

@@ -1,0 +1,48 @@
+#pragma once
+/// @brief Sort-last depth compositing across the ranks of a communicator.
+///
+/// Every rank passes its sub-image(s) of the same view(s); the nearest
+/// fragment wins each pixel, and on equal depth the fragment of the lower rank
+/// wins, so the result never depends on message order or on which rank owned
+/// a triangle.
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string_view>
+#include <vector>
+
+#include "render/image.hpp"
+#include "runtime/comm.hpp"
+
+namespace cinesched {
+
+enum class CompositorKind { direct_send, binary_swap, radix_k };
+
+/// Parses "direct-send", "binary-swap" or "radix-k"; throws
+/// std::invalid_argument naming the allowed values otherwise.
+CompositorKind parse_compositor(std::string_view text);
+std::string_view to_string(CompositorKind kind);
+
+/// What a composite cost this rank (for run.json and the trace).
+struct CompositeStats {
+  std::uint64_t bytes_sent = 0;
+  std::uint64_t bytes_received = 0;
+};
+
+struct CompositeOptions {
+  CompositorKind algorithm = CompositorKind::direct_send;
+};
+
+/// Composites one image; the whole result ends on `root` (returned there,
+/// std::nullopt on other ranks). This is C(i) of the paper: composite + gather.
+std::optional<Image> composite_image(const Comm& comm, const Image& local, int root,
+                                     const CompositeOptions& options, CompositeStats& stats);
+
+/// Composites a batch of images in one operation (the paper's MC). locals[i]
+/// is this rank's sub-image of batch image i; owners[i] is the rank that ends
+/// with image i whole. Returns, in batch order, the images this rank owns.
+std::vector<Image> multi_composite(const Comm& comm, std::span<const Image* const> locals,
+                                   std::span<const int> owners, const CompositeOptions& options,
+                                   CompositeStats& stats);
+
+}  // namespace cinesched

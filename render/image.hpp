@@ -1,0 +1,61 @@
+#pragma once
+/// @brief Image: a sub-image or final image as planes of 32-bit values.
+///
+/// Plane 0 is always depth (float, distance along the primary ray; +inf marks
+/// background so compositing and run-length encoding can skip it). The payload
+/// planes follow, each one 32-bit word per pixel, stored plane after plane
+/// (structure of arrays) so that one vectorised kernel composites any type:
+///   static:     color  (RGBA8 packed, R in the low byte)         -> 32 bits saved
+///   explorable: scalar (float), normal_u, normal_v (float, octahedral
+///               encoding of the unit normal, see render/normal_encoding.hpp)
+///               -> with depth, 128 bits per pixel
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <span>
+#include <string_view>
+#include <vector>
+
+namespace cinesched {
+
+enum class ImageType { static_color, explorable };
+
+/// "static" or "explorable": the spelling used by the CLI, run.json and data.csv.
+std::string_view to_string(ImageType type);
+/// Number of 32-bit payload planes after depth: 1 for static, 3 for explorable.
+int payload_planes(ImageType type);
+/// Bytes an image of this type and size occupies in memory (depth + payload).
+std::size_t image_bytes(ImageType type, int width, int height);
+
+inline constexpr float kBackgroundDepth = std::numeric_limits<float>::infinity();
+
+class Image {
+ public:
+  Image() = default;
+  /// An image of background pixels: depth +inf, payload 0.
+  Image(ImageType type, int width, int height);
+
+  ImageType type() const { return type_; }
+  int width() const { return width_; }
+  int height() const { return height_; }
+  std::size_t pixels() const { return depth_.size(); }
+  int planes() const { return payload_planes(type_); }
+  std::size_t bytes() const { return image_bytes(type_, width_, height_); }
+
+  std::span<float> depth() { return depth_; }
+  std::span<const float> depth() const { return depth_; }
+  /// Payload plane k (0-based, after depth).
+  std::span<std::uint32_t> plane(int k);
+  std::span<const std::uint32_t> plane(int k) const;
+
+  friend bool operator==(const Image&, const Image&) = default;
+
+ private:
+  ImageType type_ = ImageType::static_color;
+  int width_ = 0;
+  int height_ = 0;
+  std::vector<float> depth_;
+  std::vector<std::uint32_t> payload_;  // planes() * pixels() words
+};
+
+}  // namespace cinesched

@@ -1,0 +1,26 @@
+#pragma once
+/// @brief Workloads: each rank builds only the triangles of its own block.
+#include <string>
+#include <string_view>
+
+#include "render/decomposition.hpp"
+#include "render/geometry.hpp"
+
+namespace cinesched {
+
+enum class WorkloadKind { balanced, imbalanced, slice, isosurface, mesh };
+
+struct WorkloadSpec {
+  WorkloadKind kind = WorkloadKind::imbalanced;
+  std::string mesh_path;  // for WorkloadKind::mesh only
+};
+
+/// Parses "balanced", "imbalanced", "slice", "isosurface" or "mesh:PATH";
+/// throws std::invalid_argument naming the allowed values otherwise.
+WorkloadSpec parse_workload(std::string_view text);
+std::string to_string(const WorkloadSpec& spec);
+
+/// The triangles `rank` owns under `spec`.
+TriangleMesh build_workload(const WorkloadSpec& spec, const Decomposition& decomposition, int rank);
+
+}  // namespace cinesched

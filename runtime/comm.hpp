@@ -1,0 +1,43 @@
+#pragma once
+/// @brief Comm: a thin, non-owning view of the caller's MPI communicator.
+///
+/// The runtime never names MPI_COMM_WORLD: whoever embeds cinesched hands in
+/// the communicator its ranks share, and subsystems that need private message
+/// space take a duplicate (`Comm::duplicate`), so their tags never collide
+/// with the caller's traffic.
+#include <mpi.h>
+
+#include <memory>
+
+namespace cinesched {
+
+class Comm {
+ public:
+  /// Views `comm` without taking ownership.
+  explicit Comm(MPI_Comm comm);
+
+  /// A duplicate of this communicator, freed when the last copy goes away.
+  Comm duplicate() const;
+
+  int rank() const { return rank_; }
+  int size() const { return size_; }
+  MPI_Comm handle() const { return comm_; }
+
+  /// Number of ranks of this communicator that share this rank's node.
+  int ranks_on_node() const;
+
+  void barrier() const;
+  /// Ends every rank of the job: used when one rank fails so that nobody hangs.
+  [[noreturn]] void abort(int code) const;
+
+ private:
+  MPI_Comm comm_;
+  int rank_ = 0;
+  int size_ = 1;
+  std::shared_ptr<MPI_Comm> owned_;  // set for duplicates only
+};
+
+/// Throws std::runtime_error naming `what` when an MPI call did not succeed.
+void check_mpi(int rc, const char* what);
+
+}  // namespace cinesched
