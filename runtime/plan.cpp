@@ -1,0 +1,209 @@
+#include "runtime/plan.hpp"
+
+#include <algorithm>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+namespace cinesched {
+namespace {
+
+constexpr TaskId kNoTask = std::numeric_limits<TaskId>::max();
+
+std::string where(const Task& t) {
+  return t.collective() ? std::string("collective") : "rank " + std::to_string(t.rank);
+}
+
+}  // namespace
+
+Plan::Plan(int ranks) : ranks_(ranks) {
+  if (ranks < 1) throw PlanError("a plan needs at least one rank, got " + std::to_string(ranks));
+}
+
+DataId Plan::add_data(std::string name, int rank, std::uint64_t bytes) {
+  data_.push_back({std::move(name), rank, bytes});
+  producer_.push_back(kNoTask);
+  return DataId(data_.size() - 1);
+}
+
+TaskId Plan::add_task(Task task) {
+  auto id = TaskId(tasks_.size());
+  for (DataId out : task.outputs) {
+    if (out < producer_.size() && producer_[out] == kNoTask) producer_[out] = id;
+  }
+  tasks_.push_back(std::move(task));
+  return id;
+}
+
+TaskId Plan::producer(DataId id) const { return producer_.at(id); }
+
+void Plan::validate() const {
+  std::vector<int> produced(data_.size(), 0);
+  for (TaskId id = 0; id < tasks_.size(); ++id) {
+    const Task& t = tasks_[id];
+    const std::string me = "task '" + t.name + "' (" + where(t) + ")";
+    if (!t.collective() && (t.rank < 0 || t.rank >= ranks_)) {
+      throw PlanError(me + ": rank must be in [0, " + std::to_string(ranks_) + ") or collective");
+    }
+    for (DataId out : t.outputs) {
+      if (out >= data_.size()) throw PlanError(me + ": output id " + std::to_string(out) + " unknown");
+      if (++produced[out] > 1) {
+        throw PlanError(me + ": item '" + data_[out].name + "' already has a producer");
+      }
+      if (!t.runs_on(data_[out].rank)) {
+        throw PlanError(me + ": produces item '" + data_[out].name + "' on rank " +
+                        std::to_string(data_[out].rank) + " where it does not run");
+      }
+    }
+    for (DataId in : t.inputs) {
+      if (in >= data_.size()) throw PlanError(me + ": input id " + std::to_string(in) + " unknown");
+      if (producer_[in] == kNoTask) {
+        throw PlanError(me + ": input '" + data_[in].name + "' is never produced");
+      }
+      if (!t.runs_on(data_[in].rank)) {
+        throw PlanError(me + ": reads item '" + data_[in].name + "' on rank " +
+                        std::to_string(data_[in].rank) + " where it does not run");
+      }
+    }
+    for (TaskId dep : t.after) {
+      if (dep >= tasks_.size()) throw PlanError(me + ": depends on unknown task " + std::to_string(dep));
+      const Task& d = tasks_[dep];
+      if (!t.collective() && !d.collective() && d.rank != t.rank) {
+        throw PlanError(me + ": depends on '" + d.name + "' on rank " + std::to_string(d.rank) +
+                        "; data crosses ranks only through collectives");
+      }
+    }
+  }
+
+  // Cycles first (Kahn), so a cycle is reported as one rather than as an
+  // ordering mistake.
+  std::vector<int> indegree(tasks_.size(), 0);
+  std::vector<std::vector<TaskId>> succ(tasks_.size());
+  auto each_dep = [&](TaskId id, auto&& fn) {
+    for (DataId in : tasks_[id].inputs) fn(producer_[in]);
+    for (TaskId dep : tasks_[id].after) fn(dep);
+  };
+  for (TaskId id = 0; id < tasks_.size(); ++id) {
+    each_dep(id, [&](TaskId dep) {
+      succ[dep].push_back(id);
+      ++indegree[id];
+    });
+  }
+  std::vector<TaskId> ready;
+  for (TaskId id = 0; id < tasks_.size(); ++id) {
+    if (indegree[id] == 0) ready.push_back(id);
+  }
+  std::size_t seen = 0;
+  while (!ready.empty()) {
+    TaskId id = ready.back();
+    ready.pop_back();
+    ++seen;
+    for (TaskId s : succ[id]) {
+      if (--indegree[s] == 0) ready.push_back(s);
+    }
+  }
+  if (seen != tasks_.size()) {
+    std::string names;
+    for (TaskId id = 0; id < tasks_.size(); ++id) {
+      if (indegree[id] > 0) names += (names.empty() ? "'" : ", '") + tasks_[id].name + "'";
+    }
+    throw PlanError("the plan has a cycle through tasks " + names);
+  }
+  for (TaskId id = 0; id < tasks_.size(); ++id) {
+    each_dep(id, [&](TaskId dep) {
+      if (dep >= id) {
+        throw PlanError("task '" + tasks_[id].name + "' depends on '" + tasks_[dep].name +
+                        "', which comes later; add tasks in an order that respects dependencies");
+      }
+    });
+  }
+}
+
+std::vector<TaskId> Plan::dependencies(TaskId id, int rank) const {
+  std::vector<TaskId> deps;
+  auto add = [&](TaskId dep) {
+    if (tasks_[dep].runs_on(rank) && std::find(deps.begin(), deps.end(), dep) == deps.end()) {
+      deps.push_back(dep);
+    }
+  };
+  for (DataId in : tasks_[id].inputs) {
+    if (data_[in].rank == rank) add(producer_[in]);
+  }
+  for (TaskId dep : tasks_[id].after) add(dep);
+  return deps;
+}
+
+std::uint64_t Plan::sequential_peak(int rank) const {
+  std::vector<int> consumers(data_.size(), 0);
+  for (const Task& t : tasks_) {
+    for (DataId in : t.inputs) ++consumers[in];
+  }
+  std::uint64_t held = 0, peak = 0;
+  for (const Task& t : tasks_) {
+    if (!t.runs_on(rank)) continue;
+    std::uint64_t need = t.scratch_bytes;
+    for (DataId out : t.outputs) {
+      if (data_[out].rank == rank) need += data_[out].bytes;
+    }
+    held += need;
+    peak = std::max(peak, held);
+    held -= t.scratch_bytes;
+    for (DataId in : t.inputs) {
+      if (data_[in].rank == rank && --consumers[in] == 0) held -= data_[in].bytes;
+    }
+    for (DataId out : t.outputs) {
+      if (data_[out].rank == rank && consumers[out] == 0) held -= data_[out].bytes;
+    }
+  }
+  return peak;
+}
+
+std::string Plan::to_json() const {
+  nlohmann::ordered_json j;
+  j["ranks"] = ranks_;
+  auto& items = j["data"] = nlohmann::ordered_json::array();
+  for (DataId id = 0; id < data_.size(); ++id) {
+    items.push_back({{"id", id}, {"name", data_[id].name}, {"rank", data_[id].rank},
+                     {"bytes", data_[id].bytes}});
+  }
+  auto& tasks = j["tasks"] = nlohmann::ordered_json::array();
+  for (TaskId id = 0; id < tasks_.size(); ++id) {
+    const Task& t = tasks_[id];
+    nlohmann::ordered_json jt{{"id", id}, {"kind", t.kind}, {"name", t.name}};
+    if (t.collective()) {
+      jt["placement"] = "collective";
+    } else {
+      jt["placement"] = "rank";
+      jt["rank"] = t.rank;
+    }
+    jt["inputs"] = t.inputs;
+    jt["outputs"] = t.outputs;
+    jt["after"] = t.after;
+    jt["scratch_bytes"] = t.scratch_bytes;
+    jt["priority"] = t.priority;
+    jt["args"] = t.args;
+    tasks.push_back(std::move(jt));
+  }
+  return j.dump(2);
+}
+
+std::string Plan::to_dot() const {
+  std::ostringstream os;
+  os << "digraph plan {\n  rankdir=LR;\n  node [shape=box, fontname=\"monospace\"];\n";
+  for (TaskId id = 0; id < tasks_.size(); ++id) {
+    const Task& t = tasks_[id];
+    os << "  t" << id << " [label=\"" << t.name << "\\n" << where(t) << "\""
+       << (t.collective() ? ", style=filled, fillcolor=lightblue" : "") << "];\n";
+  }
+  for (TaskId id = 0; id < tasks_.size(); ++id) {
+    for (DataId in : tasks_[id].inputs) {
+      if (producer_[in] == kNoTask) continue;
+      os << "  t" << producer_[in] << " -> t" << id << " [label=\"" << data_[in].name << "\"];\n";
+    }
+    for (TaskId dep : tasks_[id].after) os << "  t" << dep << " -> t" << id << " [style=dashed];\n";
+  }
+  os << "}\n";
+  return os.str();
+}
+
+}  // namespace cinesched

@@ -1,0 +1,55 @@
+#pragma once
+/// @brief TraceRecorder: an Observer that keeps every task run of this rank.
+///
+/// The records feed run.json (time per kind, per-task costs) and a Chrome
+/// trace event file (`{"traceEvents": [...]}`, one pid per rank, a counter
+/// track for reserved bytes) that Perfetto and chrome://tracing open.
+#include <cstdint>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "runtime/comm.hpp"
+#include "runtime/observer.hpp"
+
+namespace cinesched {
+
+struct TaskRecord {
+  TaskId id;
+  std::string kind;
+  std::string name;
+  int rank;
+  int worker;
+  double start_seconds;
+  double end_seconds;
+  std::vector<std::int64_t> args;
+  double seconds() const { return end_seconds - start_seconds; }
+};
+
+struct ReservationSample {
+  double seconds;
+  std::uint64_t bytes;
+};
+
+class TraceRecorder : public Observer {
+ public:
+  void on_task_end(const TaskView& view) override;
+  void on_reserved(int rank, double seconds, std::uint64_t bytes) override;
+
+  /// Copies, so a caller may read while tasks still run.
+  std::vector<TaskRecord> records() const;
+  std::vector<ReservationSample> reservations() const;
+  /// Sum of the durations of this rank's tasks of `kind`.
+  double seconds_of(const std::string& kind) const;
+
+  /// Gathers every rank's records to rank 0 of `comm` and writes the Chrome
+  /// trace there (collective: every rank calls it).
+  void write_chrome_trace(const Comm& comm, const std::string& path) const;
+
+ private:
+  mutable std::mutex mutex_;
+  std::vector<TaskRecord> records_;
+  std::vector<ReservationSample> reservations_;
+};
+
+}  // namespace cinesched

@@ -1,0 +1,159 @@
+// The real executor under mpiexec: collectives in plan order on every rank
+// while workers run local tasks, data flowing through the store, the budget.
+#include <gtest/gtest.h>
+#include <mpi.h>
+
+#include <atomic>
+#include <chrono>
+#include <mutex>
+#include <random>
+#include <thread>
+
+#include "runtime/executor.hpp"
+#include "runtime/trace.hpp"
+
+namespace cinesched {
+namespace {
+
+// Each rank produces a value per step locally; a collective sums the values
+// of that step over all ranks (MPI_Allreduce) and the next local tasks use
+// the sum. Local tasks sleep randomly per rank so ranks reach collectives at
+// different times and in different interleavings with their workers.
+TEST(Executor, CollectivesMatchAcrossRanksAndDataFlows) {
+  Comm comm(MPI_COMM_WORLD);
+  const int P = comm.size(), steps = 12;
+  Plan plan(P);
+  std::vector<std::vector<DataId>> local_value(steps, std::vector<DataId>(P));
+  std::vector<std::vector<DataId>> summed(steps, std::vector<DataId>(P));
+  for (int s = 0; s < steps; ++s) {
+    Task collective{.kind = "sum", .name = "S" + std::to_string(s), .args = {s}};
+    for (int r = 0; r < P; ++r) {
+      local_value[s][r] = plan.add_data("v" + std::to_string(s) + "@" + std::to_string(r), r, 8);
+      Task t{.kind = "produce", .name = "L" + std::to_string(s) + "@" + std::to_string(r), .rank = r,
+             .outputs = {local_value[s][r]}, .args = {s}};
+      if (s > 0) t.inputs.push_back(summed[s - 1][r]);
+      plan.add_task(std::move(t));
+      summed[s][r] = plan.add_data("s" + std::to_string(s) + "@" + std::to_string(r), r, 8);
+      collective.inputs.push_back(local_value[s][r]);
+      collective.outputs.push_back(summed[s][r]);
+    }
+    plan.add_task(std::move(collective));
+  }
+  std::mt19937 rng(comm.rank() * 77 + 1);
+  std::mutex rng_mutex;
+  std::vector<long> seen_sums(steps, -1);
+  TaskBodies bodies;
+  bodies["produce"] = [&](TaskContext& ctx) {
+    int s = int(ctx.task().args[0]);
+    long prev = s > 0 ? ctx.get<long>(ctx.local_inputs()[0]) : 0;
+    int ms;
+    {
+      std::lock_guard lock(rng_mutex);
+      ms = int(rng() % 4);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(ms));
+    ctx.put(ctx.local_outputs()[0], std::make_shared<long>(prev + ctx.rank() + s), sizeof(long));
+  };
+  bodies["sum"] = [&](TaskContext& ctx) {
+    long mine = ctx.get<long>(ctx.local_inputs()[0]);
+    long step = ctx.task().args[0];
+    long pair[2] = {mine, step}, total[2] = {0, 0}, steps_max[2] = {0, 0};
+    MPI_Allreduce(pair, total, 2, MPI_LONG, MPI_SUM, ctx.comm().handle());
+    MPI_Allreduce(pair, steps_max, 2, MPI_LONG, MPI_MAX, ctx.comm().handle());
+    // Every rank is in the same collective: the step index agrees everywhere.
+    if (steps_max[1] != step || total[1] != step * ctx.comm().size()) {
+      throw std::runtime_error("collectives out of order");
+    }
+    seen_sums[step] = total[0];
+    ctx.put(ctx.local_outputs()[0], std::make_shared<long>(total[0]), sizeof(long));
+  };
+  TraceRecorder trace;
+  Executor exec(comm, {.threads = 2, .observers = {&trace}});
+  RunReport report = exec.run(plan, bodies);
+  // Closed form of the recurrence: v_s(r) = sum_{s-1} + r + s, sum_s = sum_r v_s(r).
+  long expected = 0;
+  for (int s = 0; s < steps; ++s) {
+    long next = 0;
+    for (int r = 0; r < P; ++r) next += expected + r + s;
+    expected = next;
+    EXPECT_EQ(seen_sums[s], expected) << "step " << s;
+  }
+  EXPECT_EQ(trace.records().size(), std::size_t(2 * steps));
+  EXPECT_EQ(report.peak_reserved_bytes > 0, true);
+}
+
+// Many independent local tasks of random size under a tight budget, four
+// workers: the reservation never exceeds the budget (observer samples), and
+// every item's value was destroyed when the budget gave its bytes back.
+TEST(Executor, NeverExceedsTheBudgetWithConcurrentWorkers) {
+  Comm comm(MPI_COMM_WORLD);
+  Plan plan(comm.size());
+  std::mt19937 rng(99);
+  for (int r = 0; r < comm.size(); ++r) {
+    for (int k = 0; k < 60; ++k) {
+      DataId d = plan.add_data("d", r, 1000 + rng() % 9000);
+      plan.add_task({.kind = "make", .name = "M" + std::to_string(k), .rank = r, .outputs = {d}});
+      plan.add_task({.kind = "use", .name = "U" + std::to_string(k), .rank = r, .inputs = {d}});
+    }
+  }
+  const std::uint64_t budget = 25000;
+  struct Watch : Observer {
+    std::atomic<std::uint64_t> worst{0};
+    void on_reserved(int, double, std::uint64_t bytes) override {
+      std::uint64_t w = worst;
+      while (bytes > w && !worst.compare_exchange_weak(w, bytes)) {
+      }
+    }
+  } watch;
+  std::atomic<int> alive{0}, max_alive{0};
+  struct Counted {
+    std::atomic<int>* alive;
+    explicit Counted(std::atomic<int>* a) : alive(a) { ++*alive; }
+    ~Counted() { --*alive; }
+  };
+  TaskBodies bodies;
+  bodies["make"] = [&](TaskContext& ctx) {
+    DataId out = ctx.local_outputs()[0];
+    ctx.put(out, std::make_shared<Counted>(&alive), ctx.plan().data()[out].bytes);
+    int a = alive, m = max_alive;
+    while (a > m && !max_alive.compare_exchange_weak(m, a)) {
+    }
+  };
+  bodies["use"] = [](TaskContext& ctx) { (void)ctx.get<Counted>(ctx.local_inputs()[0]); };
+  Executor exec(comm, {.threads = 4, .memory_budget = budget, .observers = {&watch}});
+  RunReport report = exec.run(plan, bodies);
+  EXPECT_LE(report.peak_reserved_bytes, budget);
+  EXPECT_LE(watch.worst.load(), budget);
+  EXPECT_EQ(alive.load(), 0);  // every value destroyed on release
+  EXPECT_LE(max_alive.load(), int(budget / 1000));
+}
+
+TEST(Executor, RejectsAPlanThatCannotFitBeforeRunningAnything) {
+  Comm comm(MPI_COMM_WORLD);
+  Plan plan(comm.size());
+  DataId d = plan.add_data("big", 0, 1 << 20);
+  plan.add_task({.kind = "make", .name = "Big", .rank = 0, .outputs = {d}});
+  std::atomic<int> ran{0};
+  TaskBodies bodies{{"make", [&](TaskContext&) { ++ran; }}};
+  Executor exec(comm, {.threads = 1, .memory_budget = 1000});
+  if (comm.rank() == 0) {
+    EXPECT_THROW(exec.run(plan, bodies), BudgetError);
+  } else {
+    EXPECT_NO_THROW(exec.run(plan, bodies));  // nothing of it runs elsewhere
+  }
+  EXPECT_EQ(ran.load(), 0);
+}
+
+TEST(Executor, RefusesAnOutputLargerThanItsReservation) {
+  Plan plan(1);
+  DataId d = plan.add_data("small", 0, 8);
+  plan.add_task({.kind = "make", .name = "Liar", .rank = 0, .outputs = {d}});
+  DataStore store(1);
+  Comm self(MPI_COMM_SELF);
+  TaskContext ctx(plan, 0, self, store, 0);
+  EXPECT_THROW(ctx.put(d, std::make_shared<int>(1), 9), std::logic_error);
+  EXPECT_NO_THROW(ctx.put(d, std::make_shared<int>(1), 8));
+}
+
+}  // namespace
+}  // namespace cinesched

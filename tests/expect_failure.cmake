@@ -1,0 +1,13 @@
+# Runs EXE on NP ranks and passes only if the job fails (non-zero exit) and
+# its output names the failing rank, the task and the error message.
+separate_arguments(mpiexec UNIX_COMMAND "${MPIEXEC}")
+execute_process(COMMAND ${mpiexec} ${NUMPROC_FLAG} ${NP} ${EXE}
+  RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err TIMEOUT 45)
+set(all "${out}${err}")
+if(rc EQUAL 0)
+  message(FATAL_ERROR "the job succeeded although a task threw:\n${all}")
+endif()
+if(NOT all MATCHES "rank 2: task 'boom' \\(work\\) failed: deliberate failure for the test")
+  message(FATAL_ERROR "the failure message does not name rank, task and cause:\n${all}")
+endif()
+message(STATUS "job failed as expected (exit ${rc})")
