@@ -18,9 +18,9 @@ struct Box {
 /// Triangles of one rank: xyz positions, three vertex indices per triangle and
 /// one scalar per vertex (what the explorable image records).
 struct TriangleMesh {
-  std::vector<float> positions;  // 3 per vertex
+  std::vector<float> positions;        // 3 per vertex
   std::vector<std::uint32_t> indices;  // 3 per triangle
-  std::vector<float> scalars;  // 1 per vertex
+  std::vector<float> scalars;          // 1 per vertex
   std::size_t triangle_count() const { return indices.size() / 3; }
   std::size_t vertex_count() const { return positions.size() / 3; }
 };

@@ -20,6 +20,10 @@ struct WorkloadSpec {
 WorkloadSpec parse_workload(std::string_view text);
 std::string to_string(const WorkloadSpec& spec);
 
+/// The box to decompose for `spec`: `default_domain`, or for a mesh workload
+/// the file's bounds (a flat axis widened so every axis has lo < hi).
+Box workload_domain(const WorkloadSpec& spec, const Box& default_domain);
+
 /// The triangles `rank` owns under `spec`.
 TriangleMesh build_workload(const WorkloadSpec& spec, const Decomposition& decomposition, int rank);
 

@@ -1,0 +1,278 @@
+#include "render/renderer.hpp"
+
+#include <embree3/rtcore.h>
+#include <pmmintrin.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <xmmintrin.h>
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "render/normal_encoding.hpp"
+
+namespace cinesched {
+
+namespace {
+
+constexpr int kTile = 16;   // tile edge in pixels: one parallel_for item
+constexpr int kPacket = 4;  // 4x4 pixels per rtcIntersect16 packet
+constexpr float kAmbient = 0.15f;
+constexpr float kDiffuse = 0.85f;
+constexpr float kBase[3] = {0.90f, 0.72f, 0.45f};
+
+/// One device for the process: creating a device spins up Embree's state and
+/// costs milliseconds, while scenes are cheap. It lives until exit on purpose;
+/// a static destructor could run after TBB has shut down.
+RTCDevice device() {
+  static RTCDevice dev = [] {
+    RTCDevice d = rtcNewDevice(nullptr);
+    if (d == nullptr) {
+      throw std::runtime_error("rtcNewDevice failed, Embree error " +
+                               std::to_string(int(rtcGetDeviceError(nullptr))));
+    }
+    return d;
+  }();
+  return dev;
+}
+
+void check(const char* what) {
+  const RTCError err = rtcGetDeviceError(device());
+  if (err != RTC_ERROR_NONE) {
+    throw std::runtime_error(std::string(what) + " failed, Embree error " +
+                             std::to_string(int(err)));
+  }
+}
+
+/// Flush-to-zero and denormals-are-zero for the tile, restoring the caller's
+/// MXCSR afterwards: Embree traversal slows down by orders of magnitude on
+/// denormals, but the thread that calls render() may be the user's.
+class FlushDenormals {
+ public:
+  FlushDenormals() : saved_(_mm_getcsr()) {
+    _MM_SET_FLUSH_ZERO_MODE(_MM_FLUSH_ZERO_ON);
+    _MM_SET_DENORMALS_ZERO_MODE(_MM_DENORMALS_ZERO_ON);
+  }
+  ~FlushDenormals() { _mm_setcsr(saved_); }
+  FlushDenormals(const FlushDenormals&) = delete;
+  FlushDenormals& operator=(const FlushDenormals&) = delete;
+
+ private:
+  unsigned saved_;
+};
+
+struct F3 {
+  float x, y, z;
+};
+F3 normalize(F3 a) {
+  const float s = 1.0f / std::sqrt(a.x * a.x + a.y * a.y + a.z * a.z);
+  return {a.x * s, a.y * s, a.z * s};
+}
+F3 cross(F3 a, F3 b) {
+  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+}
+
+/// Colour channels in [0, 1] to RGBA8, R in the low byte, opaque.
+inline std::uint32_t pack_rgba(float r, float g, float b) {
+  // Through int32: the conversion SSE2 vectorises (unsigned has none).
+  auto byte = [](float c) {
+    return std::uint32_t(std::int32_t(std::min(std::max(c, 0.0f), 1.0f) * 255.0f + 0.5f));
+  };
+  return byte(r) | (byte(g) << 8) | (byte(b) << 16) | (0xFFu << 24);
+}
+
+}  // namespace
+
+struct Renderer::Impl {
+  RTCScene scene = nullptr;
+  const std::uint32_t* indices = nullptr;  // Embree's index buffer, owned by the scene
+  std::vector<float> scalars;
+  std::size_t triangles = 0;
+};
+
+Renderer::Renderer(const TriangleMesh& mesh) : impl_(std::make_unique<Impl>()) {
+  const std::size_t nv = mesh.vertex_count(), nt = mesh.triangle_count();
+  if (mesh.positions.size() % 3 != 0 || mesh.indices.size() % 3 != 0) {
+    throw std::invalid_argument("mesh positions and indices must come in threes");
+  }
+  if (!mesh.scalars.empty() && mesh.scalars.size() != nv) {
+    throw std::invalid_argument("mesh has " + std::to_string(mesh.scalars.size()) +
+                                " scalars for " + std::to_string(nv) + " vertices");
+  }
+  for (std::uint32_t i : mesh.indices) {
+    if (i >= nv) {
+      throw std::invalid_argument("mesh index " + std::to_string(i) + " >= vertex count " +
+                                  std::to_string(nv));
+    }
+  }
+  impl_->triangles = nt;
+  impl_->scalars = mesh.scalars.empty() ? std::vector<float>(nv, 0.0f) : mesh.scalars;
+  impl_->scene = rtcNewScene(device());
+  if (nt > 0) {
+    RTCGeometry geom = rtcNewGeometry(device(), RTC_GEOMETRY_TYPE_TRIANGLE);
+    // Embree-allocated buffers carry the tail padding its SIMD loads need.
+    auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(
+        geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), nv));
+    auto* ib = static_cast<std::uint32_t*>(rtcSetNewGeometryBuffer(
+        geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(std::uint32_t), nt));
+    check("rtcSetNewGeometryBuffer");
+    std::memcpy(vb, mesh.positions.data(), mesh.positions.size() * sizeof(float));
+    std::memcpy(ib, mesh.indices.data(), mesh.indices.size() * sizeof(std::uint32_t));
+    impl_->indices = ib;
+    rtcCommitGeometry(geom);
+    rtcAttachGeometry(impl_->scene, geom);
+    rtcReleaseGeometry(geom);
+  }
+  // Medium quality: the builders that are deterministic across thread counts.
+  rtcSetSceneBuildQuality(impl_->scene, RTC_BUILD_QUALITY_MEDIUM);
+  rtcCommitScene(impl_->scene);
+  check("rtcCommitScene");
+}
+
+Renderer::~Renderer() {
+  if (impl_ && impl_->scene) rtcReleaseScene(impl_->scene);
+}
+
+void Renderer::render(const View& view, Image& out) const {
+  const int width = out.width(), height = out.height();
+  if (width <= 0 || height <= 0) return;
+  const bool explorable = out.type() == ImageType::explorable;
+  float* depth = out.depth().data();
+  std::uint32_t* plane0 = out.plane(0).data();
+  std::uint32_t* plane1 = explorable ? out.plane(1).data() : nullptr;
+  std::uint32_t* plane2 = explorable ? out.plane(2).data() : nullptr;
+
+  if (impl_->triangles == 0) {
+    std::fill(out.depth().begin(), out.depth().end(), kBackgroundDepth);
+    for (int k = 0; k < out.planes(); ++k) std::ranges::fill(out.plane(k), 0u);
+    return;
+  }
+
+  const Camera& cam = view.camera;
+  const F3 eye{cam.position.x, cam.position.y, cam.position.z};
+  const F3 fwd = normalize({cam.direction.x, cam.direction.y, cam.direction.z});
+  const F3 right = normalize(cross(fwd, {cam.up.x, cam.up.y, cam.up.z}));
+  const F3 up = cross(right, fwd);
+  const float tan_half = std::tan(cam.fov_y_degrees * 0.5f * 3.14159265358979f / 180.0f);
+  const float aspect = float(width) / float(height);
+  // Image-plane offsets per column and row, computed once: a pixel's ray is
+  // then the same few float operations in every run and on every rank.
+  std::vector<float> sx(width), sy(height);
+  for (int x = 0; x < width; ++x) sx[x] = (2.0f * (x + 0.5f) / width - 1.0f) * tan_half * aspect;
+  for (int y = 0; y < height; ++y) sy[y] = (1.0f - 2.0f * (y + 0.5f) / height) * tan_half;
+
+  const int tiles_x = (width + kTile - 1) / kTile, tiles_y = (height + kTile - 1) / kTile;
+  const RTCScene scene = impl_->scene;
+  const std::uint32_t* indices = impl_->indices;
+  const float* scalars = impl_->scalars.data();
+
+  tbb::parallel_for(tbb::blocked_range<int>(0, tiles_x * tiles_y), [&](const auto& range) {
+    FlushDenormals ftz;
+    RTCIntersectContext context;
+    rtcInitIntersectContext(&context);
+    context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    alignas(64) RTCRayHit16 rh;
+    alignas(64) int valid[16];
+    // Shaded lanes, copied out a packet row (4 contiguous pixels) at a time.
+    alignas(64) float lane_depth[16];
+    alignas(64) std::uint32_t lane0[16], lane1[16], lane2[16];
+    for (int tile = range.begin(); tile != range.end(); ++tile) {
+      const int tx0 = (tile % tiles_x) * kTile, ty0 = (tile / tiles_x) * kTile;
+      const int tx1 = std::min(tx0 + kTile, width), ty1 = std::min(ty0 + kTile, height);
+      for (int py = ty0; py < ty1; py += kPacket) {
+        for (int px = tx0; px < tx1; px += kPacket) {
+#pragma omp simd
+          for (int l = 0; l < 16; ++l) {
+            const int x = px + (l & 3), y = py + (l >> 2);
+            const bool inside = (x < tx1) & (y < ty1);
+            valid[l] = inside ? -1 : 0;
+            const float a = sx[inside ? x : px], b = sy[inside ? y : py];
+            const float dx = fwd.x + a * right.x + b * up.x;
+            const float dy = fwd.y + a * right.y + b * up.y;
+            const float dz = fwd.z + a * right.z + b * up.z;
+            const float inv = 1.0f / std::sqrt(dx * dx + dy * dy + dz * dz);
+            rh.ray.org_x[l] = eye.x;
+            rh.ray.org_y[l] = eye.y;
+            rh.ray.org_z[l] = eye.z;
+            rh.ray.dir_x[l] = dx * inv;
+            rh.ray.dir_y[l] = dy * inv;
+            rh.ray.dir_z[l] = dz * inv;
+            rh.ray.tnear[l] = 0.0f;
+            rh.ray.tfar[l] = kBackgroundDepth;
+            rh.ray.time[l] = 0.0f;
+            rh.ray.mask[l] = ~0u;
+            rh.ray.id[l] = unsigned(l);
+            rh.ray.flags[l] = 0;
+            // Embree fills hit fields only where a ray hits; defined values
+            // elsewhere let the shading loop run branch-free over all lanes.
+            rh.hit.geomID[l] = RTC_INVALID_GEOMETRY_ID;
+            rh.hit.instID[0][l] = RTC_INVALID_GEOMETRY_ID;
+            rh.hit.primID[l] = 0;
+            rh.hit.Ng_x[l] = 0.0f;
+            rh.hit.Ng_y[l] = 0.0f;
+            rh.hit.Ng_z[l] = 1.0f;
+            rh.hit.u[l] = 0.0f;
+            rh.hit.v[l] = 0.0f;
+          }
+          rtcIntersect16(valid, scene, &context, &rh);
+          // Colour, normal and scalar come from the triangle's own vertices
+          // and the ray only, so the same triangle looks the same whichever
+          // rank holds it. Normals are turned to face the viewer (two-sided
+          // surfaces), which also makes the colour independent of winding.
+          if (!explorable) {
+#pragma omp simd
+            for (int l = 0; l < 16; ++l) {
+              const bool hit = rh.hit.geomID[l] != RTC_INVALID_GEOMETRY_ID;
+              const float nx = rh.hit.Ng_x[l], ny = rh.hit.Ng_y[l], nz = rh.hit.Ng_z[l];
+              const float inv = 1.0f / std::sqrt(nx * nx + ny * ny + nz * nz);
+              const float facing =
+                  (nx * rh.ray.dir_x[l] + ny * rh.ray.dir_y[l] + nz * rh.ray.dir_z[l]) * inv;
+              const float shade = kAmbient + kDiffuse * std::abs(facing);
+              const std::uint32_t rgba =
+                  pack_rgba(kBase[0] * shade, kBase[1] * shade, kBase[2] * shade);
+              lane_depth[l] = hit ? rh.ray.tfar[l] : kBackgroundDepth;
+              lane0[l] = hit ? rgba : 0u;
+            }
+          } else {
+#pragma omp simd
+            for (int l = 0; l < 16; ++l) {
+              const bool hit = rh.hit.geomID[l] != RTC_INVALID_GEOMETRY_ID;
+              const float nx = rh.hit.Ng_x[l], ny = rh.hit.Ng_y[l], nz = rh.hit.Ng_z[l];
+              const float inv = 1.0f / std::sqrt(nx * nx + ny * ny + nz * nz);
+              const float facing =
+                  nx * rh.ray.dir_x[l] + ny * rh.ray.dir_y[l] + nz * rh.ray.dir_z[l];
+              const float flip = facing > 0.0f ? -inv : inv;
+              const Octahedral e = encode_octahedral({nx * flip, ny * flip, nz * flip});
+              const std::uint32_t* tri = indices + 3 * std::size_t(rh.hit.primID[l]);
+              const float u = rh.hit.u[l], v = rh.hit.v[l];
+              const float s =
+                  (1.0f - u - v) * scalars[tri[0]] + u * scalars[tri[1]] + v * scalars[tri[2]];
+              lane_depth[l] = hit ? rh.ray.tfar[l] : kBackgroundDepth;
+              lane0[l] = hit ? std::bit_cast<std::uint32_t>(s) : 0u;
+              lane1[l] = hit ? std::bit_cast<std::uint32_t>(e.u) : 0u;
+              lane2[l] = hit ? std::bit_cast<std::uint32_t>(e.v) : 0u;
+            }
+          }
+          const int row_pixels = std::min(kPacket, tx1 - px);
+          for (int row = 0; row < kPacket && py + row < ty1; ++row) {
+            const std::size_t p = std::size_t(py + row) * width + px;
+            const std::size_t bytes = std::size_t(row_pixels) * 4;
+            std::memcpy(depth + p, lane_depth + 4 * row, bytes);
+            std::memcpy(plane0 + p, lane0 + 4 * row, bytes);
+            if (explorable) {
+              std::memcpy(plane1 + p, lane1 + 4 * row, bytes);
+              std::memcpy(plane2 + p, lane2 + 4 * row, bytes);
+            }
+          }
+        }
+      }
+    }
+  });
+}
+
+}  // namespace cinesched

@@ -1,0 +1,142 @@
+#include "render/workload.hpp"
+
+#include <algorithm>
+#include <stdexcept>
+#include <string>
+
+#include "render/field.hpp"
+#include "render/isosurface.hpp"
+#include "render/mesh_file.hpp"
+
+namespace cinesched {
+
+namespace {
+
+constexpr const char* kAllowed = "balanced, imbalanced, slice, isosurface, mesh:PATH";
+
+/// Appends the cell faces of one axis-aligned patch of the global grid: the
+/// plane `plane` along `axis`, cells [u0,u1) x [v0,v1) on the two other axes.
+/// Every cell face is cut along the same diagonal with the same vertex order
+/// whichever rank emits it, so a face two ranks share is the same two
+/// triangles bit for bit (same depth, same normal, same scalar).
+void add_patch(TriangleMesh& mesh, const Decomposition& d, int axis, int plane, int u0, int u1,
+               int v0, int v1) {
+  if (u0 >= u1 || v0 >= v1) return;
+  // Cyclic (axis, u, v) makes e_u x e_v = +e_axis for every axis.
+  const int ua = (axis + 1) % 3, va = (axis + 2) % 3;
+  const auto base = std::uint32_t(mesh.vertex_count());
+  const int nu = u1 - u0 + 1;
+  for (int v = v0; v <= v1; ++v) {
+    for (int u = u0; u <= u1; ++u) {
+      int idx[3];
+      idx[axis] = plane;
+      idx[ua] = u;
+      idx[va] = v;
+      const Vec3 p = d.vertex(idx[0], idx[1], idx[2]);
+      mesh.positions.insert(mesh.positions.end(), {p.x, p.y, p.z});
+      mesh.scalars.push_back(synthetic_scalar(p, d.domain()));
+    }
+  }
+  for (int v = 0; v < v1 - v0; ++v) {
+    for (int u = 0; u < u1 - u0; ++u) {
+      const std::uint32_t c00 = base + std::uint32_t(v * nu + u), c10 = c00 + 1,
+                          c01 = c00 + std::uint32_t(nu), c11 = c01 + 1;
+      mesh.indices.insert(mesh.indices.end(), {c00, c10, c11, c00, c11, c01});
+    }
+  }
+}
+
+/// The six faces of `rank`'s block; with `outer_only`, only those lying on the
+/// boundary of the whole domain.
+TriangleMesh block_faces(const Decomposition& d, int rank, bool outer_only) {
+  TriangleMesh mesh;
+  const auto lo = d.cell_lo(rank), hi = d.cell_hi(rank);
+  for (int a = 0; a < 3; ++a) {
+    const int ua = (a + 1) % 3, va = (a + 2) % 3;
+    if (!outer_only || lo[a] == 0) add_patch(mesh, d, a, lo[a], lo[ua], hi[ua], lo[va], hi[va]);
+    if (!outer_only || hi[a] == d.cells())
+      add_patch(mesh, d, a, hi[a], lo[ua], hi[ua], lo[va], hi[va]);
+  }
+  return mesh;
+}
+
+/// The rank's pieces of the three axis planes through grid index cells/2 (the
+/// centre for even cell counts). A plane on a block boundary belongs to the
+/// block above it only (half-open ranges), so each cell face has one owner.
+TriangleMesh slices(const Decomposition& d, int rank) {
+  TriangleMesh mesh;
+  const auto lo = d.cell_lo(rank), hi = d.cell_hi(rank);
+  const int mid = d.cells() / 2;
+  for (int a = 0; a < 3; ++a) {
+    if (lo[a] > mid || mid >= hi[a]) continue;
+    const int ua = (a + 1) % 3, va = (a + 2) % 3;
+    add_patch(mesh, d, a, mid, lo[ua], hi[ua], lo[va], hi[va]);
+  }
+  return mesh;
+}
+
+}  // namespace
+
+WorkloadSpec parse_workload(std::string_view text) {
+  if (text == "balanced") return {WorkloadKind::balanced, {}};
+  if (text == "imbalanced") return {WorkloadKind::imbalanced, {}};
+  if (text == "slice") return {WorkloadKind::slice, {}};
+  if (text == "isosurface") return {WorkloadKind::isosurface, {}};
+  if (text.starts_with("mesh:") && text.size() > 5) {
+    return {WorkloadKind::mesh, std::string(text.substr(5))};
+  }
+  throw std::invalid_argument("unknown workload '" + std::string(text) + "'; allowed: " + kAllowed);
+}
+
+std::string to_string(const WorkloadSpec& spec) {
+  switch (spec.kind) {
+    case WorkloadKind::balanced:
+      return "balanced";
+    case WorkloadKind::imbalanced:
+      return "imbalanced";
+    case WorkloadKind::slice:
+      return "slice";
+    case WorkloadKind::isosurface:
+      return "isosurface";
+    case WorkloadKind::mesh:
+      return "mesh:" + spec.mesh_path;
+  }
+  return "unknown";
+}
+
+Box workload_domain(const WorkloadSpec& spec, const Box& default_domain) {
+  if (spec.kind != WorkloadKind::mesh) return default_domain;
+  Box box = mesh_bounds(read_mesh(spec.mesh_path));
+  const float extent = std::max({box.hi.x - box.lo.x, box.hi.y - box.lo.y, box.hi.z - box.lo.z});
+  const float pad = extent > 0 ? 1e-3f * extent : 1.0f;
+  for (float Vec3::*axis : {&Vec3::x, &Vec3::y, &Vec3::z}) {
+    if (!(box.lo.*axis < box.hi.*axis)) {
+      box.lo.*axis -= pad;
+      box.hi.*axis += pad;
+    }
+  }
+  return box;
+}
+
+TriangleMesh build_workload(const WorkloadSpec& spec, const Decomposition& decomposition,
+                            int rank) {
+  if (rank < 0 || rank >= decomposition.ranks()) {
+    throw std::out_of_range("rank " + std::to_string(rank) + " outside [0, " +
+                            std::to_string(decomposition.ranks()) + ")");
+  }
+  switch (spec.kind) {
+    case WorkloadKind::balanced:
+      return block_faces(decomposition, rank, false);
+    case WorkloadKind::imbalanced:
+      return block_faces(decomposition, rank, true);
+    case WorkloadKind::slice:
+      return slices(decomposition, rank);
+    case WorkloadKind::isosurface:
+      return isosurface(decomposition, rank);
+    case WorkloadKind::mesh:
+      return partition_mesh(read_mesh(spec.mesh_path), decomposition, rank);
+  }
+  throw std::invalid_argument("unknown workload kind");
+}
+
+}  // namespace cinesched
