@@ -1,3 +1,5 @@
 cinesched_library(composite
-  SOURCES compositor.cpp
+  SOURCES compositor.cpp pixel_kernels.cpp active_pixels.cpp swap_schedule.cpp
+          swap_composite.cpp direct_send.cpp binary_swap.cpp radix_k.cpp registry.cpp
+          agree.cpp gather.cpp
   DEPS cinesched::runtime cinesched::render)

@@ -5,6 +5,12 @@
 /// fragment wins each pixel, and on equal depth the fragment of the lower rank
 /// wins, so the result never depends on message order or on which rank owned
 /// a triangle.
+///
+/// Every function taking a Comm is collective over it (every rank calls it, in
+/// the same order) and works on a private duplicate, so it never collides with
+/// the caller's messages. Bad or mismatched arguments on any rank throw
+/// std::invalid_argument on every rank, before any pixel is sent. Background
+/// pixels (depth +inf) must carry zero payload; they are never transferred.
 #include <cstdint>
 #include <optional>
 #include <span>
@@ -31,6 +37,10 @@ struct CompositeStats {
 
 struct CompositeOptions {
   CompositorKind algorithm = CompositorKind::direct_send;
+  /// radix-k group sizes: empty = factor P with target 8 (IceT's default),
+  /// one value = factor P with that target, several = exactly these rounds
+  /// (their product must be P).
+  std::vector<int> radix_k;
 };
 
 /// Composites one image; the whole result ends on `root` (returned there,
@@ -44,5 +54,16 @@ std::optional<Image> composite_image(const Comm& comm, const Image& local, int r
 std::vector<Image> multi_composite(const Comm& comm, std::span<const Image* const> locals,
                                    std::span<const int> owners, const CompositeOptions& options,
                                    CompositeStats& stats);
+
+/// The default owners of a batch of n images: image i on rank i mod `ranks`.
+std::vector<int> default_owners(int n, int ranks);
+
+/// Collects composited images on `root`: `owned` are this rank's images of
+/// the batch in batch order (what multi_composite returned). Returns all
+/// images in batch order on root, nothing elsewhere. For MC then gather in one
+/// step, call multi_composite with every owner = root instead: it sends each
+/// composited part to root directly.
+std::vector<Image> gather_images(const Comm& comm, std::vector<Image> owned,
+                                 std::span<const int> owners, int root, CompositeStats& stats);
 
 }  // namespace cinesched

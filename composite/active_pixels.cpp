@@ -1,0 +1,213 @@
+#include "composite/active_pixels.hpp"
+
+#include <algorithm>
+#include <cstring>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+namespace cinesched {
+namespace {
+
+constexpr std::uint32_t kRawMarker = 0xFFFFFFFFu;
+constexpr std::size_t kHeaderWords = 2;
+constexpr std::size_t kBlock = 64;
+// Only +inf is background: -inf is a (degenerate) nearest fragment and is sent.
+constexpr float kInf = std::numeric_limits<float>::infinity();
+
+// First index in [i, n) whose background-ness differs from `background`.
+// Sub-images are mostly long runs, so whole blocks are tested with a
+// vectorised count and only the block holding the change is scanned.
+std::size_t run_end(const float* depth, std::size_t i, std::size_t n, bool background) {
+  while (i + kBlock <= n) {
+    int differ = 0;
+#pragma omp simd reduction(+ : differ)
+    for (std::size_t j = i; j < i + kBlock; ++j) {
+      differ += int((depth[j] == kInf) != background);
+    }
+    if (differ != 0) break;
+    i += kBlock;
+  }
+  while (i < n && (depth[i] == kInf) == background) ++i;
+  return i;
+}
+
+struct ActiveSpan {
+  std::size_t segment;
+  std::size_t begin;
+  std::size_t count;
+};
+
+// Walks the concatenation of destination segments in increasing position.
+class DstCursor {
+ public:
+  explicit DstCursor(std::span<const PixelSegmentRef> dst) : dst_(dst) {}
+
+  void skip(std::size_t n) {
+    while (n > 0) {
+      settle();
+      const std::size_t step = std::min(n, dst_[seg_].count - off_);
+      off_ += step;
+      n -= step;
+    }
+  }
+
+  // Composites `n` pixels of src (plane stride `stride`) at the cursor.
+  void composite(PixelsCRef src, std::size_t n, int planes, bool ties) {
+    while (n > 0) {
+      settle();
+      const PixelSegmentRef& s = dst_[seg_];
+      const std::size_t step = std::min(n, s.count - off_);
+      PixelsRef d{s.pixels.depth + off_, s.pixels.payload + off_, s.pixels.plane_stride};
+      composite_into(d, src, step, planes, ties);
+      src.depth += step;
+      src.payload += step;
+      off_ += step;
+      n -= step;
+    }
+  }
+
+ private:
+  void settle() {
+    while (seg_ < dst_.size() && off_ == dst_[seg_].count) {
+      ++seg_;
+      off_ = 0;
+    }
+    if (seg_ == dst_.size()) throw std::runtime_error("active-pixel message longer than target");
+  }
+
+  std::span<const PixelSegmentRef> dst_;
+  std::size_t seg_ = 0;
+  std::size_t off_ = 0;
+};
+
+std::size_t total_count(std::span<const PixelSegmentRef> dst) {
+  std::size_t n = 0;
+  for (const auto& s : dst) n += s.count;
+  return n;
+}
+
+[[noreturn]] void malformed(const std::string& why) {
+  throw std::runtime_error("malformed active-pixel message: " + why);
+}
+
+}  // namespace
+
+std::size_t max_encoded_words(std::size_t pixels, int planes) {
+  return kHeaderWords + std::size_t(1 + planes) * pixels;
+}
+
+void encode_active_pixels(std::span<const PixelSegment> src, int planes, WordBuffer& out) {
+  std::vector<std::uint32_t> runs;
+  std::vector<ActiveSpan> spans;
+  std::size_t total = 0;
+  std::size_t active = 0;
+  std::size_t bg = 0;
+  std::size_t act = 0;
+  bool in_active = false;
+  for (std::size_t s = 0; s < src.size(); ++s) {
+    const float* depth = src[s].pixels.depth;
+    const std::size_t n = src[s].count;
+    total += n;
+    std::size_t i = 0;
+    while (i < n) {
+      const std::size_t j = run_end(depth, i, n, !in_active);
+      if (in_active) {
+        spans.push_back({s, i, j - i});
+        act += j - i;
+        active += j - i;
+      } else {
+        bg += j - i;
+      }
+      i = j;
+      if (i < n) {
+        // A background run after an active one closes the pair.
+        if (in_active) {
+          runs.push_back(std::uint32_t(bg));
+          runs.push_back(std::uint32_t(act));
+          bg = act = 0;
+        }
+        in_active = !in_active;
+      }
+    }
+  }
+  if (bg != 0 || act != 0) {
+    runs.push_back(std::uint32_t(bg));
+    runs.push_back(std::uint32_t(act));
+  }
+  if (total >= kRawMarker) throw std::length_error("active-pixel message over 2^32 pixels");
+
+  const std::size_t rle_words = kHeaderWords + runs.size() + std::size_t(1 + planes) * active;
+  const std::size_t raw_words = max_encoded_words(total, planes);
+  if (rle_words < raw_words) {
+    out.resize(rle_words);
+    out[0] = std::uint32_t(runs.size() / 2);
+    out[1] = std::uint32_t(active);
+    std::memcpy(out.data() + kHeaderWords, runs.data(), runs.size() * sizeof(std::uint32_t));
+    std::uint32_t* depth_out = out.data() + kHeaderWords + runs.size();
+    std::size_t at = 0;
+    for (const ActiveSpan& sp : spans) {
+      const PixelsCRef& p = src[sp.segment].pixels;
+      std::memcpy(depth_out + at, p.depth + sp.begin, sp.count * sizeof(float));
+      for (int k = 0; k < planes; ++k) {
+        std::memcpy(depth_out + (k + 1) * active + at, p.payload + k * p.plane_stride + sp.begin,
+                    sp.count * sizeof(std::uint32_t));
+      }
+      at += sp.count;
+    }
+    return;
+  }
+  out.resize(raw_words);
+  out[0] = kRawMarker;
+  out[1] = std::uint32_t(total);
+  std::uint32_t* depth_out = out.data() + kHeaderWords;
+  std::size_t at = 0;
+  for (const PixelSegment& seg : src) {
+    std::memcpy(depth_out + at, seg.pixels.depth, seg.count * sizeof(float));
+    for (int k = 0; k < planes; ++k) {
+      std::memcpy(depth_out + (k + 1) * total + at,
+                  seg.pixels.payload + k * seg.pixels.plane_stride,
+                  seg.count * sizeof(std::uint32_t));
+    }
+    at += seg.count;
+  }
+}
+
+void composite_active_pixels(std::span<const std::uint32_t> message,
+                             std::span<const PixelSegmentRef> dst, int planes, bool src_wins_ties) {
+  if (message.size() < kHeaderWords) malformed("shorter than its header");
+  const std::size_t expected = total_count(dst);
+  DstCursor cursor(dst);
+  if (message[0] == kRawMarker) {
+    const std::size_t count = message[1];
+    if (count != expected) malformed("raw pixel count differs from the target's");
+    if (message.size() != max_encoded_words(count, planes)) malformed("raw size");
+    const std::uint32_t* base = message.data() + kHeaderWords;
+    cursor.composite({reinterpret_cast<const float*>(base), base + count, count}, count, planes,
+                     src_wins_ties);
+    return;
+  }
+  const std::size_t pairs = message[0];
+  const std::size_t active = message[1];
+  if (message.size() != kHeaderWords + 2 * pairs + std::size_t(1 + planes) * active) {
+    malformed("size does not match its header");
+  }
+  const std::uint32_t* runs = message.data() + kHeaderWords;
+  const std::uint32_t* base = runs + 2 * pairs;
+  std::size_t covered = 0;
+  std::size_t taken = 0;
+  for (std::size_t r = 0; r < pairs; ++r) {
+    const std::size_t bg = runs[2 * r];
+    const std::size_t act = runs[2 * r + 1];
+    covered += bg + act;
+    if (covered > expected || taken + act > active) malformed("runs exceed the target");
+    cursor.skip(bg);
+    // Payload planes of the active pixels are `active` words apart.
+    PixelsCRef src{reinterpret_cast<const float*>(base) + taken, base + active + taken, active};
+    cursor.composite(src, act, planes, src_wins_ties);
+    taken += act;
+  }
+  if (covered != expected || taken != active) malformed("runs do not cover the target");
+}
+
+}  // namespace cinesched

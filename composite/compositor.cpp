@@ -1,0 +1,95 @@
+#include "composite/compositor.hpp"
+
+#include <mpi.h>
+
+#include <climits>
+#include <stdexcept>
+#include <string>
+
+#include "composite/active_pixels.hpp"
+#include "composite/agree.hpp"
+#include "composite/registry.hpp"
+#include "composite/swap_composite.hpp"
+
+namespace cinesched {
+
+CompositorKind parse_compositor(std::string_view text) {
+  for (const CompositorEntry& entry : compositors()) {
+    if (entry.name == text) return entry.kind;
+  }
+  std::string allowed;
+  for (const CompositorEntry& entry : compositors()) {
+    allowed += (allowed.empty() ? "" : ", ") + std::string(entry.name);
+  }
+  throw std::invalid_argument("unknown compositor '" + std::string(text) +
+                              "' (allowed: " + allowed + ")");
+}
+
+std::string_view to_string(CompositorKind kind) { return compositor(kind).name; }
+
+std::vector<int> default_owners(int n, int ranks) {
+  std::vector<int> owners(std::size_t(n < 0 ? 0 : n));
+  for (int i = 0; i < n; ++i) owners[i] = i % ranks;
+  return owners;
+}
+
+std::optional<Image> composite_image(const Comm& comm, const Image& local, int root,
+                                     const CompositeOptions& options, CompositeStats& stats) {
+  const Image* locals[1] = {&local};
+  const int owners[1] = {root};
+  std::vector<Image> owned = multi_composite(comm, locals, owners, options, stats);
+  if (owned.empty()) return std::nullopt;
+  return std::move(owned.front());
+}
+
+std::vector<Image> multi_composite(const Comm& comm, std::span<const Image* const> locals,
+                                   std::span<const int> owners, const CompositeOptions& options,
+                                   CompositeStats& stats) {
+  const Comm own = comm.duplicate();
+  const int ranks = own.size();
+  // Every check is local, then agreed on by all ranks, so bad arguments throw
+  // everywhere instead of leaving the ranks that accepted them waiting.
+  std::string error;
+  std::optional<SwapSchedule> schedule;
+  Signature signature;
+  signature.add(locals.size());
+  signature.add(int(options.algorithm));
+  for (int k : options.radix_k) signature.add(k);
+  if (owners.size() != locals.size()) {
+    error = "multi_composite: " + std::to_string(owners.size()) + " owners for " +
+            std::to_string(locals.size()) + " images";
+  }
+  std::size_t total = 0;
+  for (std::size_t i = 0; error.empty() && i < locals.size(); ++i) {
+    if (locals[i] == nullptr) {
+      error = "multi_composite: image " + std::to_string(i) + " is null";
+    } else if (owners[i] < 0 || owners[i] >= ranks) {
+      error = "multi_composite: owner " + std::to_string(owners[i]) + " of image " +
+              std::to_string(i) + " is not a rank of the " + std::to_string(ranks);
+    } else if (locals[i]->type() != locals.front()->type()) {
+      error = "multi_composite: image " + std::to_string(i) + " differs in type from image 0";
+    } else {
+      signature.add(int(locals[i]->type()));
+      signature.add(locals[i]->width());
+      signature.add(locals[i]->height());
+      signature.add(owners[i]);
+      total += locals[i]->pixels();
+    }
+  }
+  if (error.empty() && !locals.empty() &&
+      max_encoded_words(total, locals.front()->planes()) > std::size_t(INT_MAX)) {
+    error = "multi_composite: batch of " + std::to_string(total) +
+            " pixels is too large for one composite; split it";
+  }
+  if (error.empty()) {
+    try {
+      schedule.emplace(compositor(options.algorithm).schedule(ranks, options));
+    } catch (const std::invalid_argument& e) {
+      error = e.what();
+    }
+  }
+  agree(own, error, signature, "multi_composite");
+  return swap_composite(own, *schedule, locals, owners, stats);
+}
+
+}  // namespace cinesched

@@ -1,0 +1,101 @@
+#include "composite/pixel_kernels.hpp"
+
+#include <cstring>
+
+namespace cinesched {
+namespace {
+
+// The plane count is a template argument for the two image types so that the
+// whole pixel loop becomes one masked-blend vector loop; GCC 12 leaves it
+// scalar without `omp simd` and __restrict.
+template <int Planes, bool SrcWinsTies>
+void composite_fixed(float* __restrict dd, std::uint32_t* __restrict dp, std::size_t ds,
+                     const float* __restrict sd, const std::uint32_t* __restrict sp, std::size_t ss,
+                     std::size_t count) {
+  static_assert(Planes == 1 || Planes == 3);
+  // Planes are spelled out: GCC does not unroll an inner plane loop before
+  // vectorising, and a loop left inside counts as control flow.
+  std::uint32_t* __restrict d0 = dp;
+  std::uint32_t* __restrict d1 = dp + ds;
+  std::uint32_t* __restrict d2 = dp + 2 * ds;
+  const std::uint32_t* __restrict s0 = sp;
+  const std::uint32_t* __restrict s1 = sp + ss;
+  const std::uint32_t* __restrict s2 = sp + 2 * ss;
+#pragma omp simd
+  for (std::size_t i = 0; i < count; ++i) {
+    const float s = sd[i];
+    const float d = dd[i];
+    // An all-ones/all-zeros word mask instead of `take ? a : b`: GCC 12
+    // if-converts the ternary on loaded words poorly ("control flow in loop").
+    const std::uint32_t m = -std::uint32_t(SrcWinsTies ? s <= d : s < d);
+    d0[i] = (s0[i] & m) | (d0[i] & ~m);
+    if constexpr (Planes == 3) {
+      d1[i] = (s1[i] & m) | (d1[i] & ~m);
+      d2[i] = (s2[i] & m) | (d2[i] & ~m);
+    }
+    dd[i] = (m != 0u) ? s : d;
+  }
+}
+
+// Any other plane count: one pass per payload plane, depth last because every
+// pass decides from the depths as they were before this composite.
+template <bool SrcWinsTies>
+void composite_generic(float* __restrict dd, std::uint32_t* __restrict dp, std::size_t ds,
+                       const float* __restrict sd, const std::uint32_t* __restrict sp,
+                       std::size_t ss, std::size_t count, int planes) {
+  for (int k = 0; k < planes; ++k) {
+    std::uint32_t* __restrict dk = dp + k * ds;
+    const std::uint32_t* __restrict sk = sp + k * ss;
+#pragma omp simd
+    for (std::size_t i = 0; i < count; ++i) {
+      const std::uint32_t m = -std::uint32_t(SrcWinsTies ? sd[i] <= dd[i] : sd[i] < dd[i]);
+      dk[i] = (sk[i] & m) | (dk[i] & ~m);
+    }
+  }
+#pragma omp simd
+  for (std::size_t i = 0; i < count; ++i) {
+    const float s = sd[i];
+    const float d = dd[i];
+    dd[i] = (SrcWinsTies ? s <= d : s < d) ? s : d;
+  }
+}
+
+template <bool SrcWinsTies>
+void composite_dispatch(PixelsRef dst, PixelsCRef src, std::size_t count, int planes) {
+  switch (planes) {
+    case 1:
+      composite_fixed<1, SrcWinsTies>(dst.depth, dst.payload, dst.plane_stride, src.depth,
+                                      src.payload, src.plane_stride, count);
+      break;
+    case 3:
+      composite_fixed<3, SrcWinsTies>(dst.depth, dst.payload, dst.plane_stride, src.depth,
+                                      src.payload, src.plane_stride, count);
+      break;
+    default:
+      composite_generic<SrcWinsTies>(dst.depth, dst.payload, dst.plane_stride, src.depth,
+                                     src.payload, src.plane_stride, count, planes);
+  }
+}
+
+}  // namespace
+
+void composite_into(PixelsRef dst, PixelsCRef src, std::size_t count, int planes,
+                    bool src_wins_ties) {
+  if (count == 0) return;
+  if (src_wins_ties) {
+    composite_dispatch<true>(dst, src, count, planes);
+  } else {
+    composite_dispatch<false>(dst, src, count, planes);
+  }
+}
+
+void copy_pixels(PixelsRef dst, PixelsCRef src, std::size_t count, int planes) {
+  if (count == 0) return;
+  std::memcpy(dst.depth, src.depth, count * sizeof(float));
+  for (int k = 0; k < planes; ++k) {
+    std::memcpy(dst.payload + k * dst.plane_stride, src.payload + k * src.plane_stride,
+                count * sizeof(std::uint32_t));
+  }
+}
+
+}  // namespace cinesched

@@ -1,0 +1,35 @@
+#pragma once
+/// @brief Nearest-fragment pixel kernels over planar (structure-of-arrays) pixels, no MPI.
+///
+/// A pixel is one depth float followed by `planes` 32-bit payload words, each
+/// stored in its own plane `plane_stride` words apart, exactly as in Image, so
+/// one kernel serves static (1 payload plane) and explorable (3) pixels.
+#include <cstddef>
+#include <cstdint>
+
+namespace cinesched {
+
+/// Mutable view of `count` consecutive pixels: depth[i], payload[k * plane_stride + i].
+struct PixelsRef {
+  float* depth = nullptr;
+  std::uint32_t* payload = nullptr;
+  std::size_t plane_stride = 0;
+};
+
+/// Read-only view, same layout as PixelsRef.
+struct PixelsCRef {
+  const float* depth = nullptr;
+  const std::uint32_t* payload = nullptr;
+  std::size_t plane_stride = 0;
+};
+
+/// For each of `count` pixels keeps the nearer of dst and src in dst. On equal
+/// depth src wins iff `src_wins_ties`: callers pass true exactly when src holds
+/// fragments of lower ranks than dst, which makes the result order-independent.
+void composite_into(PixelsRef dst, PixelsCRef src, std::size_t count, int planes,
+                    bool src_wins_ties);
+
+/// Copies `count` pixels (depth and `planes` payload planes) from src to dst.
+void copy_pixels(PixelsRef dst, PixelsCRef src, std::size_t count, int planes);
+
+}  // namespace cinesched

@@ -1,0 +1,22 @@
+#include "composite/registry.hpp"
+
+#include <array>
+
+namespace cinesched {
+namespace {
+
+constexpr std::array<CompositorEntry, 3> kCompositors{{
+    {CompositorKind::direct_send, "direct-send", &direct_send_schedule},
+    {CompositorKind::binary_swap, "binary-swap", &binary_swap_schedule},
+    {CompositorKind::radix_k, "radix-k", &radix_k_schedule},
+}};
+
+}  // namespace
+
+std::span<const CompositorEntry> compositors() { return kCompositors; }
+
+const CompositorEntry& compositor(CompositorKind kind) {
+  return kCompositors[static_cast<std::size_t>(kind)];
+}
+
+}  // namespace cinesched
