@@ -1,1 +1,4 @@
-# filled in as the folder grows
+cinesched_library(policies
+  SOURCES batching.cpp registry.cpp traditional.cpp render_then_composite.cpp
+          multi_composite.cpp no_gather.cpp pipelined.cpp
+  DEPS cinesched::tasks cinesched::runtime)

@@ -1,1 +1,5 @@
-# filled in as the folder grows
+cinesched_library(tasks
+  SOURCES plan_builder.cpp image_files.cpp cinema_database.cpp scene.cpp image_tasks.cpp
+          run_job.cpp
+  DEPS cinesched::runtime cinesched::render cinesched::composite OpenImageIO::OpenImageIO
+       nlohmann_json::nlohmann_json)

@@ -1,0 +1,23 @@
+// A3, equation 3: all renders, one multi-image composite of the batch (image
+// i ends on rank i mod P), then a gather of the batch to rank 0.
+#include "policies/batching.hpp"
+#include "policies/paper_policies.hpp"
+#include "tasks/plan_builder.hpp"
+
+namespace cinesched {
+
+PolicyPlan plan_multi_composite(const Job& job, int ranks) {
+  return plan_largest_batch(job, ranks, job.images, [](const Job& j, int r, int k) {
+    PlanBuilder b(j, r);
+    std::optional<TaskId> previous;
+    for (const auto& batch : batches(j.images, k)) {
+      render_batch(b, batch, previous);
+      previous = b.multi_composite(batch, round_robin_owners(batch, r));
+      b.gather(batch);
+      b.write(0, batch);
+    }
+    return b.take();
+  });
+}
+
+}  // namespace cinesched

@@ -1,0 +1,13 @@
+#pragma once
+/// @brief The plan functions behind the registry (policy.hpp).
+#include "policies/policy.hpp"
+
+namespace cinesched {
+
+PolicyPlan plan_traditional(const Job& job, int ranks);            // A1
+PolicyPlan plan_render_then_composite(const Job& job, int ranks);  // A2
+PolicyPlan plan_multi_composite(const Job& job, int ranks);        // A3
+PolicyPlan plan_no_gather(const Job& job, int ranks);              // A4
+PolicyPlan plan_pipelined(const Job& job, int ranks);
+
+}  // namespace cinesched

@@ -1,0 +1,91 @@
+#include "tasks/image_tasks.hpp"
+
+#include <fmt/format.h>
+
+#include "composite/compositor.hpp"
+#include "tasks/cinema_database.hpp"
+#include "tasks/image_files.hpp"
+#include "tasks/task_kinds.hpp"
+
+namespace cinesched {
+namespace {
+
+void count(ImageTaskCounters& counters, const CompositeStats& stats) {
+  counters.bytes_sent += stats.bytes_sent;
+  counters.bytes_received += stats.bytes_received;
+}
+
+void put_image(TaskContext& ctx, DataId id, Image image) {
+  std::uint64_t bytes = image.bytes();
+  ctx.put(id, std::make_shared<Image>(std::move(image)), bytes);
+}
+
+}  // namespace
+
+TaskBodies image_task_bodies(const Job& job, const Scene& scene, const ImageOutput& output,
+                             ImageTaskCounters& counters) {
+  TaskBodies bodies;
+  bodies[kinds::render] = [&job, &scene](TaskContext& ctx) {
+    int image = int(ctx.task().args.at(0));
+    Image out(job.type, job.width, job.height);
+    scene.renderer->render(scene.views.at(image), out);
+    put_image(ctx, ctx.local_outputs().at(0), std::move(out));
+  };
+
+  bodies[kinds::composite] = [&job, &counters](TaskContext& ctx) {
+    const Image& local = ctx.get<Image>(ctx.local_inputs().at(0));
+    int root = int(ctx.task().args.at(1));
+    CompositeStats stats;
+    auto result = composite_image(ctx.comm(), local, root, job.compositor, stats);
+    count(counters, stats);
+    if (result) put_image(ctx, ctx.local_outputs().at(0), std::move(*result));
+  };
+
+  bodies[kinds::multi_composite] = [&job, &counters](TaskContext& ctx) {
+    const Plan& plan = ctx.plan();
+    std::vector<const Image*> locals;
+    for (DataId in : ctx.local_inputs()) locals.push_back(&ctx.get<Image>(in));
+    std::vector<int> owners;
+    for (DataId out : ctx.task().outputs) owners.push_back(plan.data()[out].rank);
+    CompositeStats stats;
+    std::vector<Image> owned = multi_composite(ctx.comm(), locals, owners, job.compositor, stats);
+    count(counters, stats);
+    auto outs = ctx.local_outputs();
+    if (owned.size() != outs.size()) {
+      throw std::logic_error(fmt::format("multi-composite returned {} images, this rank owns {}",
+                                         owned.size(), outs.size()));
+    }
+    for (std::size_t k = 0; k < outs.size(); ++k) put_image(ctx, outs[k], std::move(owned[k]));
+  };
+
+  bodies[kinds::gather] = [&counters](TaskContext& ctx) {
+    const Plan& plan = ctx.plan();
+    const Task& task = ctx.task();
+    if (task.outputs.empty()) return;  // every image already on root
+    int root = plan.data()[task.outputs.front()].rank;
+    std::vector<int> owners;
+    for (DataId in : task.inputs) owners.push_back(plan.data()[in].rank);
+    std::vector<Image> mine;
+    for (DataId in : ctx.local_inputs()) mine.push_back(ctx.get<Image>(in));
+    CompositeStats stats;
+    std::vector<Image> all = gather_images(ctx.comm(), std::move(mine), owners, root, stats);
+    count(counters, stats);
+    if (ctx.rank() == root) {
+      for (std::size_t k = 0; k < all.size(); ++k) put_image(ctx, task.outputs[k], std::move(all[k]));
+    }
+  };
+
+  bodies[kinds::write] = [&job, &output, &counters](TaskContext& ctx) {
+    auto ins = ctx.local_inputs();
+    for (std::size_t k = 0; k < ins.size(); ++k) {
+      int image = int(ctx.task().args.at(k));
+      const Image& img = ctx.get<Image>(ins[k]);
+      if (!output.dir.empty()) write_image_file(img, output.dir / image_file_name(image, job.type));
+      if (output.on_image) output.on_image(image, img);
+      ++counters.images_written;
+    }
+  };
+  return bodies;
+}
+
+}  // namespace cinesched

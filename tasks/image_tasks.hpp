@@ -1,0 +1,32 @@
+#pragma once
+/// @brief The bodies of the image task kinds (see task_kinds.hpp).
+#include <atomic>
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+
+#include "runtime/executor.hpp"
+#include "tasks/job.hpp"
+#include "tasks/scene.hpp"
+
+namespace cinesched {
+
+/// Receives each final image once, on the rank that writes it.
+using ImageCallback = std::function<void(int image, const Image&)>;
+
+struct ImageOutput {
+  std::filesystem::path dir;  // where W writes files; empty = no files
+  ImageCallback on_image;     // optional
+};
+
+/// What the bodies measured on this rank.
+struct ImageTaskCounters {
+  std::atomic<std::uint64_t> bytes_sent{0};
+  std::atomic<std::uint64_t> bytes_received{0};
+  std::atomic<std::uint64_t> images_written{0};
+};
+
+TaskBodies image_task_bodies(const Job& job, const Scene& scene, const ImageOutput& output,
+                             ImageTaskCounters& counters);
+
+}  // namespace cinesched

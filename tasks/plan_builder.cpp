@@ -1,0 +1,119 @@
+#include "tasks/plan_builder.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <stdexcept>
+
+#include "tasks/task_kinds.hpp"
+
+namespace cinesched {
+
+PlanBuilder::PlanBuilder(const Job& job, int ranks)
+    : job_(job),
+      ranks_(ranks),
+      plan_(ranks),
+      sub_images_(job.images, std::vector<std::optional<DataId>>(ranks)),
+      final_(job.images) {}
+
+std::uint64_t PlanBuilder::composite_scratch(const Job& job, int images) {
+  // The compositors hold, per image, this rank's encoded outgoing pieces and
+  // the incoming pieces of its own span (together at most two images' worth
+  // when no pixel is background, run-length headers included), plus the
+  // span being composited. Three images' worth bounds it for every algorithm.
+  return 3 * job.image_bytes() * std::uint64_t(images);
+}
+
+TaskId PlanBuilder::render(int rank, int image, std::vector<TaskId> after) {
+  DataId out = plan_.add_data(fmt::format("sub{}@{}", image, rank), rank, job_.image_bytes());
+  sub_images_.at(image).at(rank) = out;
+  return plan_.add_task({.kind = kinds::render,
+                         .name = fmt::format("R({},{})", rank, image),
+                         .rank = rank,
+                         .outputs = {out},
+                         .after = std::move(after),
+                         .args = {image}});
+}
+
+TaskId PlanBuilder::composite(int image, int root, std::vector<TaskId> after) {
+  Task t{.kind = kinds::composite, .name = fmt::format("C({})", image), .rank = kCollective};
+  for (int r = 0; r < ranks_; ++r) {
+    auto sub = sub_images_.at(image).at(r);
+    if (!sub) throw std::logic_error(fmt::format("C({}) before R({},{})", image, r, image));
+    t.inputs.push_back(*sub);
+  }
+  DataId out = plan_.add_data(fmt::format("img{}@{}", image, root), root, job_.image_bytes());
+  final_.at(image) = out;
+  t.outputs = {out};
+  t.after = std::move(after);
+  t.scratch_bytes = composite_scratch(job_, 1);
+  t.args = {image, root};
+  return plan_.add_task(std::move(t));
+}
+
+TaskId PlanBuilder::multi_composite(std::span<const int> images, std::span<const int> owners,
+                                    std::vector<TaskId> after) {
+  Task t{.kind = kinds::multi_composite, .rank = kCollective};
+  t.name = fmt::format("MC({}..{})", images.front(), images.back());
+  for (std::size_t k = 0; k < images.size(); ++k) {
+    int image = images[k];
+    for (int r = 0; r < ranks_; ++r) {
+      auto sub = sub_images_.at(image).at(r);
+      if (!sub) throw std::logic_error(fmt::format("MC of {} before R({},{})", image, r, image));
+      t.inputs.push_back(*sub);
+    }
+    DataId out = plan_.add_data(fmt::format("img{}@{}", image, owners[k]), owners[k],
+                                job_.image_bytes());
+    final_.at(image) = out;
+    t.outputs.push_back(out);
+    t.args.push_back(image);
+  }
+  t.after = std::move(after);
+  t.scratch_bytes = composite_scratch(job_, int(images.size()));
+  return plan_.add_task(std::move(t));
+}
+
+TaskId PlanBuilder::gather(std::span<const int> images, int root, std::vector<TaskId> after) {
+  Task t{.kind = kinds::gather, .rank = kCollective};
+  t.name = fmt::format("G({}..{})", images.front(), images.back());
+  std::vector<std::uint64_t> sent(ranks_, 0);
+  for (int image : images) {
+    auto at = final_.at(image);
+    if (!at) throw std::logic_error(fmt::format("gather of image {} before its composite", image));
+    t.args.push_back(image);
+    if (plan_.data()[*at].rank == root) continue;  // already there: nothing moves
+    t.inputs.push_back(*at);
+    sent[plan_.data()[*at].rank] += job_.image_bytes();
+    DataId out = plan_.add_data(fmt::format("img{}@{}", image, root), root, job_.image_bytes());
+    t.outputs.push_back(out);
+    final_.at(image) = out;
+  }
+  // A sender hands copies of its images to the gather.
+  t.scratch_bytes = *std::max_element(sent.begin(), sent.end());
+  t.after = std::move(after);
+  return plan_.add_task(std::move(t));
+}
+
+TaskId PlanBuilder::write(int rank, std::span<const int> images, std::vector<TaskId> after) {
+  Task t{.kind = kinds::write, .rank = rank};
+  t.name = images.size() == 1 ? fmt::format("W({})", images.front())
+                              : fmt::format("W({}..{})@{}", images.front(), images.back(), rank);
+  for (int image : images) {
+    auto at = final_.at(image);
+    if (!at || plan_.data()[*at].rank != rank) {
+      throw std::logic_error(fmt::format("write of image {} on rank {} where it is not", image, rank));
+    }
+    t.inputs.push_back(*at);
+    t.args.push_back(image);
+  }
+  t.after = std::move(after);
+  return plan_.add_task(std::move(t));
+}
+
+std::optional<int> PlanBuilder::image_rank(int image) const {
+  auto at = final_.at(image);
+  if (!at) return std::nullopt;
+  return plan_.data()[*at].rank;
+}
+
+}  // namespace cinesched

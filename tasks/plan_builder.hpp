@@ -1,0 +1,51 @@
+#pragma once
+/// @brief PlanBuilder: the image-level vocabulary policies write plans in.
+///
+/// A policy decides the order; the builder knows the data each task makes
+/// and needs, its bytes, and where images are, so every policy's plan is
+/// consistent by construction.
+#include <optional>
+#include <span>
+#include <vector>
+
+#include "runtime/plan.hpp"
+#include "tasks/job.hpp"
+
+namespace cinesched {
+
+class PlanBuilder {
+ public:
+  PlanBuilder(const Job& job, int ranks);
+
+  const Job& job() const { return job_; }
+  int ranks() const { return ranks_; }
+
+  /// R(p,i). `after`: extra ordering edges (a policy's barriers).
+  TaskId render(int rank, int image, std::vector<TaskId> after = {});
+  /// C(i): composites image i; the whole image ends on `root`.
+  TaskId composite(int image, int root = 0, std::vector<TaskId> after = {});
+  /// MC(B): one multi-image composite; image B[k] ends on owners[k].
+  TaskId multi_composite(std::span<const int> images, std::span<const int> owners,
+                         std::vector<TaskId> after = {});
+  /// G(B): brings the images of B to `root`.
+  TaskId gather(std::span<const int> images, int root = 0, std::vector<TaskId> after = {});
+  /// W: rank writes the images of B it holds to the database.
+  TaskId write(int rank, std::span<const int> images, std::vector<TaskId> after = {});
+
+  /// The rank holding final image i now, if it was composited.
+  std::optional<int> image_rank(int image) const;
+
+  Plan take() { return std::move(plan_); }
+
+  /// Transient bytes a composite of `images` images needs on one rank.
+  static std::uint64_t composite_scratch(const Job& job, int images);
+
+ private:
+  const Job& job_;
+  int ranks_;
+  Plan plan_;
+  std::vector<std::vector<std::optional<DataId>>> sub_images_;  // [image][rank]
+  std::vector<std::optional<DataId>> final_;  // [image]
+};
+
+}  // namespace cinesched

@@ -1,0 +1,162 @@
+#include "tasks/run_job.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <fstream>
+
+#include "runtime/executor.hpp"
+#include "runtime/trace.hpp"
+#include "tasks/cinema_database.hpp"
+#include "tasks/task_kinds.hpp"
+
+namespace cinesched {
+namespace {
+
+// Fixed-size per-rank figures, gathered to rank 0 in one MPI_Gather.
+struct RankFigures {
+  double setup_seconds, run_seconds, render_seconds, composite_seconds, gather_seconds,
+      write_seconds;
+  double triangles, peak_reserved_bytes, bytes_sent, bytes_received, threads;
+};
+
+std::filesystem::path staging_dir(const std::filesystem::path& out) {
+  auto dir = out;
+  dir += ".partial";
+  return dir;
+}
+
+template <class T>
+std::vector<T> gather_to_root(const Comm& comm, const T* mine, int count) {
+  std::vector<T> all(comm.rank() == 0 ? std::size_t(count) * comm.size() : 0);
+  check_mpi(MPI_Gather(mine, int(count * sizeof(T)), MPI_BYTE, all.data(), int(count * sizeof(T)),
+                       MPI_BYTE, 0, comm.handle()),
+            "MPI_Gather");
+  return all;
+}
+
+}  // namespace
+
+nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& comm,
+                               const RunOptions& options) {
+  const int rank = comm.rank();
+  const double t0 = MPI_Wtime();
+  ImageOutput output;
+  output.on_image = options.on_image;
+  if (!job.out.empty()) {
+    output.dir = staging_dir(job.out);
+    if (rank == 0) {
+      std::filesystem::remove_all(output.dir);
+      std::filesystem::create_directories(output.dir);
+    }
+  }
+
+  TraceRecorder trace;
+  Executor executor(comm, {.threads = options.threads,
+                           .memory_budget = job.budget_bytes,
+                           .observers = {&trace}});
+  Scene scene = build_scene(job, rank, comm.size(), executor.arena());
+  const double setup = MPI_Wtime() - t0;
+  comm.barrier();  // the staging directory exists before anyone writes
+
+  ImageTaskCounters counters;
+  TaskBodies bodies = image_task_bodies(job, scene, output, counters);
+  if (rank == 0) {
+    spdlog::info("running {} tasks ({} images, {} ranks, {} threads per rank)",
+                 plan.tasks().size(), job.images, comm.size(), executor.threads());
+  }
+  RunReport report = executor.run(plan, bodies);
+
+  RankFigures mine{setup,
+                   report.seconds,
+                   trace.seconds_of(kinds::render),
+                   trace.seconds_of(kinds::composite) + trace.seconds_of(kinds::multi_composite),
+                   trace.seconds_of(kinds::gather),
+                   trace.seconds_of(kinds::write),
+                   double(scene.mesh.triangle_count()),
+                   double(report.peak_reserved_bytes),
+                   double(counters.bytes_sent),
+                   double(counters.bytes_received),
+                   double(report.threads)};
+  std::vector<double> render_costs(job.images, 0.0);
+  for (const TaskRecord& r : trace.records()) {
+    if (r.kind == kinds::render) render_costs.at(r.args.at(0)) = r.seconds();
+  }
+  auto figures = gather_to_root(comm, &mine, 1);
+  auto costs = gather_to_root(comm, render_costs.data(), job.images);
+  if (!options.trace_path.empty()) trace.write_chrome_trace(comm, options.trace_path);
+  comm.barrier();  // every writer finished before the database is sealed
+
+  if (rank != 0) return {};
+  auto max_of = [&](double RankFigures::*field) {
+    double m = 0;
+    for (const RankFigures& f : figures) m = std::max(m, f.*field);
+    return m;
+  };
+  nlohmann::ordered_json run;
+  run["policy"] = options.policy;
+  run["ranks"] = comm.size();
+  run["images"] = job.images;
+  run["image_type"] = std::string(to_string(job.type));
+  run["resolution"] = fmt::format("{}x{}", job.width, job.height);
+  run["width"] = job.width;
+  run["height"] = job.height;
+  run["workload"] = to_string(job.workload);
+  run["camera"] = std::string(to_string(job.camera));
+  run["cells"] = job.cells;
+  run["compositor"] = std::string(to_string(job.compositor.algorithm));
+  run["threads_per_rank"] = int(figures[0].threads);
+  run["budget_bytes"] = job.budget_bytes == kUnlimitedBytes ? nlohmann::ordered_json("unlimited")
+                                                            : nlohmann::ordered_json(job.budget_bytes);
+  // total = the executor's wall time on the slowest rank; the BVH build
+  // before it is setup_seconds. Phase times are busy time summed over a
+  // rank's tasks, max over ranks, as in the paper's equations.
+  run["total_seconds"] = max_of(&RankFigures::run_seconds);
+  run["setup_seconds"] = max_of(&RankFigures::setup_seconds);
+  run["render_seconds"] = max_of(&RankFigures::render_seconds);
+  run["composite_seconds"] = max_of(&RankFigures::composite_seconds);
+  run["gather_seconds"] = max_of(&RankFigures::gather_seconds);
+  run["write_seconds"] = max_of(&RankFigures::write_seconds);
+  run["peak_reserved_bytes"] = std::uint64_t(max_of(&RankFigures::peak_reserved_bytes));
+  // Sum over images of the slowest rank per image: the render term of the
+  // paper's equation 1, against max over ranks of the sum (equations 2-4).
+  double sum_of_max = 0;
+  for (int i = 0; i < job.images; ++i) {
+    double m = 0;
+    for (int p = 0; p < comm.size(); ++p) m = std::max(m, costs[std::size_t(p) * job.images + i]);
+    sum_of_max += m;
+  }
+  run["render_sum_of_max_seconds"] = sum_of_max;
+  auto& per_rank = run["per_rank"] = nlohmann::ordered_json::array();
+  for (int p = 0; p < comm.size(); ++p) {
+    const RankFigures& f = figures[p];
+    per_rank.push_back({{"rank", p},
+                        {"render_seconds", f.render_seconds},
+                        {"composite_seconds", f.composite_seconds},
+                        {"gather_seconds", f.gather_seconds},
+                        {"write_seconds", f.write_seconds},
+                        {"run_seconds", f.run_seconds},
+                        {"triangles", std::uint64_t(f.triangles)},
+                        {"peak_reserved_bytes", std::uint64_t(f.peak_reserved_bytes)},
+                        {"bytes_sent", std::uint64_t(f.bytes_sent)},
+                        {"bytes_received", std::uint64_t(f.bytes_received)},
+                        {"render_costs", std::vector<double>(costs.begin() + std::ptrdiff_t(p) * job.images,
+                                                             costs.begin() + std::ptrdiff_t(p + 1) * job.images)}});
+  }
+  for (auto& [key, value] : options.extra.items()) run[key] = value;
+
+  if (!job.out.empty()) {
+    write_cinema_csv(output.dir, scene.views, job.type);
+    {
+      std::ofstream out(output.dir / "run.json");
+      out << run.dump(2) << '\n';
+      if (!out.flush()) throw std::runtime_error("cannot write run.json in " + output.dir.string());
+    }
+    std::filesystem::remove_all(job.out);
+    std::filesystem::rename(output.dir, job.out);
+    spdlog::info("Cinema database written to {}", job.out.string());
+  }
+  return run;
+}
+
+}  // namespace cinesched

@@ -1,0 +1,32 @@
+#pragma once
+/// @brief run_job: executes a Plan of image tasks and writes the database.
+///
+/// The caller's communicator is used throughout. With `job.out` set, rank 0
+/// creates a staging directory next to it, every writer writes there, and
+/// only after every rank succeeded does rank 0 add data.csv and run.json and
+/// rename the staging directory into place: a failed run leaves no partial
+/// database behind under `job.out`.
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "runtime/comm.hpp"
+#include "runtime/plan.hpp"
+#include "tasks/image_tasks.hpp"
+#include "tasks/job.hpp"
+
+namespace cinesched {
+
+struct RunOptions {
+  std::string policy;       // recorded in run.json
+  int threads = 0;          // 0 = cores / ranks on the node
+  std::string trace_path;   // Chrome trace JSON, written by rank 0 when set
+  ImageCallback on_image;   // optional: final images as they are written
+  nlohmann::ordered_json extra;  // merged into run.json (policy details)
+};
+
+/// Runs `plan` for `job` on every rank of `comm` (collective). Returns the
+/// run summary (run.json's content) on rank 0, an empty object elsewhere.
+nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& comm,
+                               const RunOptions& options);
+
+}  // namespace cinesched

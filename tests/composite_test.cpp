@@ -1,0 +1,428 @@
+// Compositing tests: every algorithm of the registry, both image types, odd
+// rank counts and batches, against a reference computed locally from every
+// rank's sub-image (each rank regenerates all of them from the seed).
+#include <gtest/gtest.h>
+#include <mpi.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <limits>
+#include <numeric>
+#include <random>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "composite/active_pixels.hpp"
+#include "composite/compositor.hpp"
+#include "composite/pixel_kernels.hpp"
+#include "composite/registry.hpp"
+#include "composite/swap_schedule.hpp"
+#include "runtime/comm.hpp"
+
+namespace cinesched {
+namespace {
+
+constexpr float kInf = std::numeric_limits<float>::infinity();
+
+Comm world() { return Comm(MPI_COMM_WORLD); }
+
+struct Size {
+  int width;
+  int height;
+};
+
+// Batch image i alternates sizes so that no split divides evenly.
+Size size_of(int image) { return image % 2 == 0 ? Size{64, 48} : Size{37, 23}; }
+
+// Depths come from a handful of values so that equal depths across ranks are
+// common; background comes as whole rows (long runs) and as scattered pixels.
+// Payload words carry the rank, so a wrong tie-break shows.
+Image make_subimage(ImageType type, Size size, int rank, int image, std::uint64_t seed) {
+  Image out(type, size.width, size.height);
+  std::mt19937_64 rng(seed * 1000003u + std::uint64_t(rank) * 7919u +
+                      std::uint64_t(image) * 104729u);
+  std::uniform_int_distribution<int> level(0, 5);
+  std::uniform_int_distribution<int> percent(0, 99);
+  // Rank 1's sub-image of image 2 is empty: a rank with nothing in view.
+  const bool empty = rank == 1 && image == 2;
+  const int bg_percent = 15 + 10 * (rank % 3);
+  for (int y = 0; y < size.height; ++y) {
+    const bool bg_row = (y + rank + image) % 7 == 0;
+    for (int x = 0; x < size.width; ++x) {
+      const std::size_t p = std::size_t(y) * size.width + x;
+      if (empty || bg_row || percent(rng) < bg_percent) continue;
+      out.depth()[p] = 0.25f * float(level(rng));
+      for (int k = 0; k < out.planes(); ++k) {
+        out.plane(k)[p] = (std::uint32_t(rng()) & 0xFFFFFF00u) | std::uint32_t(rank);
+      }
+    }
+  }
+  return out;
+}
+
+// Single-rank reference: min over ranks in rank order, the lower rank keeping
+// equal depths.
+Image reference(ImageType type, Size size, int ranks, int image, std::uint64_t seed) {
+  Image best = make_subimage(type, size, 0, image, seed);
+  for (int r = 1; r < ranks; ++r) {
+    const Image sub = make_subimage(type, size, r, image, seed);
+    for (std::size_t p = 0; p < best.pixels(); ++p) {
+      if (sub.depth()[p] < best.depth()[p]) {
+        best.depth()[p] = sub.depth()[p];
+        for (int k = 0; k < best.planes(); ++k) best.plane(k)[p] = sub.plane(k)[p];
+      }
+    }
+  }
+  return best;
+}
+
+std::size_t mismatches(const Image& a, const Image& b) {
+  if (a.type() != b.type() || a.width() != b.width() || a.height() != b.height()) {
+    return std::size_t(-1);
+  }
+  std::size_t bad = 0;
+  for (std::size_t p = 0; p < a.pixels(); ++p) {
+    bool same =
+        std::bit_cast<std::uint32_t>(a.depth()[p]) == std::bit_cast<std::uint32_t>(b.depth()[p]);
+    for (int k = 0; k < a.planes(); ++k) same = same && a.plane(k)[p] == b.plane(k)[p];
+    bad += same ? 0 : 1;
+  }
+  return bad;
+}
+
+const ImageType kTypes[] = {ImageType::static_color, ImageType::explorable};
+
+// ---------------------------------------------------------------- kernels
+
+TEST(PixelKernels, MatchScalarRuleForEveryPlaneCountAndTieMode) {
+  std::mt19937 rng(7);
+  for (int planes : {1, 2, 3}) {
+    for (bool ties : {false, true}) {
+      const std::size_t n = 131;  // not a multiple of any vector width
+      std::vector<float> dd(n), sd(n);
+      std::vector<std::uint32_t> dp(n * planes), sp(n * planes);
+      for (std::size_t i = 0; i < n; ++i) {
+        dd[i] = i % 5 == 0 ? kInf : float(rng() % 4);
+        sd[i] = i % 7 == 0 ? kInf : float(rng() % 4);
+      }
+      for (auto& w : dp) w = rng();
+      for (auto& w : sp) w = rng();
+      auto expect_d = dd;
+      auto expect_p = dp;
+      for (std::size_t i = 0; i < n; ++i) {
+        if (ties ? sd[i] <= dd[i] : sd[i] < dd[i]) {
+          expect_d[i] = sd[i];
+          for (int k = 0; k < planes; ++k) expect_p[k * n + i] = sp[k * n + i];
+        }
+      }
+      composite_into({dd.data(), dp.data(), n}, {sd.data(), sp.data(), n}, n, planes, ties);
+      EXPECT_EQ(dd, expect_d) << "planes " << planes << " ties " << ties;
+      EXPECT_EQ(dp, expect_p) << "planes " << planes << " ties " << ties;
+    }
+  }
+}
+
+// ---------------------------------------------------------------- encoding
+
+TEST(ActivePixels, RoundTripAcrossDifferentSegmentations) {
+  for (ImageType type : kTypes) {
+    const Image a = make_subimage(type, {64, 48}, 2, 0, 11);
+    const Image b = make_subimage(type, {37, 23}, 0, 1, 11);
+    const int planes = a.planes();
+    // Sender sees [a | first 100 pixels of b]; receiver splits it elsewhere.
+    const std::vector<PixelSegment> src = {
+        {{a.depth().data(), a.plane(0).data(), a.pixels()}, a.pixels()},
+        {{b.depth().data(), b.plane(0).data(), b.pixels()}, 100}};
+    WordBuffer message;
+    encode_active_pixels(src, planes, message);
+    const std::size_t n = a.pixels() + 100;
+    EXPECT_LT(message.size(), max_encoded_words(n, planes)) << "background not skipped";
+    Image out(type, int(n), 1);
+    const std::vector<PixelSegmentRef> dst = {
+        {{out.depth().data(), out.plane(0).data(), out.pixels()}, 1000},
+        {{out.depth().data() + 1000, out.plane(0).data() + 1000, out.pixels()}, n - 1000}};
+    composite_active_pixels(message, dst, planes, true);
+    for (std::size_t p = 0; p < n; ++p) {
+      const Image& s = p < a.pixels() ? a : b;
+      const std::size_t q = p < a.pixels() ? p : p - a.pixels();
+      ASSERT_EQ(out.depth()[p], s.depth()[q]) << p;
+      for (int k = 0; k < planes; ++k) ASSERT_EQ(out.plane(k)[p], s.plane(k)[q]) << p;
+    }
+  }
+}
+
+TEST(ActivePixels, DenseFallsBackToRawAndEmptyIsTiny) {
+  Image dense(ImageType::static_color, 50, 1);
+  for (std::size_t p = 0; p < dense.pixels(); ++p) dense.depth()[p] = p % 2 ? 1.0f : kInf;
+  const PixelSegment seg{{dense.depth().data(), dense.plane(0).data(), 50}, 50};
+  WordBuffer message;
+  encode_active_pixels({&seg, 1}, 1, message);
+  EXPECT_EQ(message.size(), max_encoded_words(50, 1));  // alternating: raw is smaller
+  Image out(ImageType::static_color, 50, 1);
+  const PixelSegmentRef dst{{out.depth().data(), out.plane(0).data(), 50}, 50};
+  composite_active_pixels(message, {&dst, 1}, 1, true);
+  EXPECT_EQ(out, dense);
+
+  const Image empty(ImageType::explorable, 64, 48);
+  const PixelSegment eseg{{empty.depth().data(), empty.plane(0).data(), empty.pixels()},
+                          empty.pixels()};
+  encode_active_pixels({&eseg, 1}, 3, message);
+  EXPECT_EQ(message.size(), 4u);  // header + one (background, 0) run
+}
+
+TEST(ActivePixels, MalformedMessagesThrow) {
+  Image out(ImageType::static_color, 10, 1);
+  const PixelSegmentRef dst{{out.depth().data(), out.plane(0).data(), 10}, 10};
+  const std::vector<std::uint32_t> too_long = {1, 0, 11, 0};
+  EXPECT_THROW(composite_active_pixels(too_long, {&dst, 1}, 1, true), std::runtime_error);
+  const std::vector<std::uint32_t> short_runs = {1, 0, 9, 0};
+  EXPECT_THROW(composite_active_pixels(short_runs, {&dst, 1}, 1, true), std::runtime_error);
+  const std::vector<std::uint32_t> truncated = {1, 2, 8, 2, 0};
+  EXPECT_THROW(composite_active_pixels(truncated, {&dst, 1}, 1, true), std::runtime_error);
+}
+
+// ---------------------------------------------------------------- schedules
+
+TEST(Compositor, ParseAndNameEveryRegisteredAlgorithm) {
+  ASSERT_EQ(compositors().size(), 3u);
+  for (const CompositorEntry& e : compositors()) {
+    EXPECT_EQ(parse_compositor(e.name), e.kind);
+    EXPECT_EQ(to_string(e.kind), e.name);
+  }
+  EXPECT_EQ(parse_compositor("radix-k"), CompositorKind::radix_k);
+  try {
+    parse_compositor("binary_swap");
+    FAIL() << "accepted a misspelt name";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("direct-send, binary-swap, radix-k"), std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(SwapSchedule, EveryScheduleTilesTheRangeOncePerMember) {
+  CompositeOptions options;
+  for (const CompositorEntry& e : compositors()) {
+    for (int ranks = 1; ranks <= 13; ++ranks) {
+      const SwapSchedule s = e.schedule(ranks, options);
+      std::vector<int> slots;
+      std::vector<std::pair<std::size_t, std::size_t>> ranges;
+      for (int m = 0; m < s.members(); ++m) {
+        slots.push_back(s.slot(m));
+        ranges.push_back(s.final_range(m, 1000));
+        EXPECT_EQ(s.member(s.rank_of(m)), m);
+      }
+      std::sort(slots.begin(), slots.end());
+      std::sort(ranges.begin(), ranges.end());
+      for (int m = 0; m < s.members(); ++m) EXPECT_EQ(slots[m], m) << e.name << " P=" << ranks;
+      std::size_t at = 0;
+      for (const auto& r : ranges) {
+        EXPECT_EQ(r.first, at) << e.name << " P=" << ranks;
+        at = r.second;
+      }
+      EXPECT_EQ(at, 1000u) << e.name << " P=" << ranks;
+    }
+  }
+}
+
+TEST(SwapSchedule, BinarySwapFoldsNeighboursIntoAPowerOfTwo) {
+  const SwapSchedule s = binary_swap_schedule(7, {});
+  EXPECT_EQ(s.members(), 4);
+  EXPECT_EQ(s.rounds(), 2);
+  for (int r : {1, 3, 5}) {
+    EXPECT_EQ(s.folds_into(r), r - 1);
+    EXPECT_EQ(s.member(r), -1);
+    EXPECT_EQ(s.folded_into_me(r - 1), r);
+  }
+  EXPECT_EQ(s.member(6), 3);
+  EXPECT_EQ(s.folds_into(6), -1);
+}
+
+TEST(SwapSchedule, RadixKFactorsLikeIceT) {
+  using V = std::vector<int>;
+  EXPECT_EQ(radix_k_factors(8, {}), V{8});
+  EXPECT_EQ(radix_k_factors(16, {}), (V{8, 2}));
+  EXPECT_EQ(radix_k_factors(5, {}), V{5});
+  EXPECT_EQ(radix_k_factors(12, {}), (V{6, 2}));
+  EXPECT_EQ(radix_k_factors(10, {}), V{10});  // the divisor nearest 8
+  EXPECT_EQ(radix_k_factors(20, {}), (V{10, 2}));
+  EXPECT_EQ(radix_k_factors(17, {}), V{17});
+  EXPECT_EQ(radix_k_factors(34, {}), (V{2, 17}));  // 2 lies within [2, 16), 17 does not
+  EXPECT_EQ(radix_k_factors(1, {}), V{});
+  const int two[] = {2};
+  EXPECT_EQ(radix_k_factors(8, two), (V{2, 2, 2}));
+  const int exact[] = {2, 4};
+  EXPECT_EQ(radix_k_factors(8, exact), (V{2, 4}));
+  const int wrong[] = {3, 3};
+  EXPECT_THROW(radix_k_factors(8, wrong), std::invalid_argument);
+  const int one[] = {1};
+  EXPECT_THROW(radix_k_factors(8, one), std::invalid_argument);
+}
+
+// ---------------------------------------------------------------- MPI
+
+TEST(CompositeImage, EveryAlgorithmAndTypeMatchesReferenceOnRoot) {
+  const Comm comm = world();
+  for (const CompositorEntry& e : compositors()) {
+    for (ImageType type : kTypes) {
+      for (int root : {0, comm.size() - 1}) {
+        for (int image : {0, 1}) {
+          const Size size = size_of(image);
+          const Image local = make_subimage(type, size, comm.rank(), image, 1);
+          CompositeOptions options;
+          options.algorithm = e.kind;
+          CompositeStats stats;
+          const auto result = composite_image(comm, local, root, options, stats);
+          // EXPECT, not ASSERT, in MPI tests: returning early on one rank
+          // would leave the others in the next collective.
+          EXPECT_EQ(result.has_value(), comm.rank() == root) << e.name;
+          if (result) {
+            EXPECT_EQ(mismatches(*result, reference(type, size, comm.size(), image, 1)), 0u)
+                << e.name << " " << to_string(type) << " root " << root << " image " << image;
+          }
+          if (comm.size() > 1) {
+            EXPECT_GT(stats.bytes_sent + stats.bytes_received, 0u);
+          }
+        }
+      }
+    }
+  }
+}
+
+// Runs one batch, checks every owner's images, then gathers them to rank 0.
+void check_batch(const Comm& comm, const CompositeOptions& options, ImageType type, int n,
+                 const std::vector<int>& owners, std::uint64_t seed, const std::string& what) {
+  std::vector<Image> locals;
+  for (int i = 0; i < n; ++i)
+    locals.push_back(make_subimage(type, size_of(i), comm.rank(), i, seed));
+  std::vector<const Image*> ptrs;
+  for (const Image& im : locals) ptrs.push_back(&im);
+  CompositeStats stats;
+  std::vector<Image> owned = multi_composite(comm, ptrs, owners, options, stats);
+  const auto mine = std::count(owners.begin(), owners.end(), comm.rank());
+  EXPECT_EQ(std::ptrdiff_t(owned.size()), mine) << what;
+  std::size_t j = 0;
+  for (int i = 0; i < n && j < owned.size(); ++i) {
+    if (owners[i] != comm.rank()) continue;
+    EXPECT_EQ(mismatches(owned[j++], reference(type, size_of(i), comm.size(), i, seed)), 0u)
+        << what << " image " << i;
+  }
+  // Every byte sent is received somewhere.
+  std::uint64_t local[2] = {stats.bytes_sent, stats.bytes_received};
+  std::uint64_t total[2] = {0, 0};
+  MPI_Allreduce(local, total, 2, MPI_UINT64_T, MPI_SUM, comm.handle());
+  EXPECT_EQ(total[0], total[1]) << what;
+
+  // Gather to root 0 after the fact gives every image, in batch order.
+  CompositeStats gstats;
+  const std::vector<Image> all = gather_images(comm, std::move(owned), owners, 0, gstats);
+  if (comm.rank() == 0) {
+    EXPECT_EQ(int(all.size()), n) << what;
+    for (int i = 0; i < n && i < int(all.size()); ++i) {
+      EXPECT_EQ(mismatches(all[i], reference(type, size_of(i), comm.size(), i, seed)), 0u)
+          << what << " gathered image " << i;
+    }
+  } else {
+    EXPECT_TRUE(all.empty());
+  }
+}
+
+TEST(MultiComposite, EveryAlgorithmTypeAndBatchSizeWithDefaultOwners) {
+  const Comm comm = world();
+  for (const CompositorEntry& e : compositors()) {
+    for (ImageType type : kTypes) {
+      for (int n : {1, 3, 7}) {
+        CompositeOptions options;
+        options.algorithm = e.kind;
+        check_batch(
+            comm, options, type, n, default_owners(n, comm.size()), 2 + n,
+            std::string(e.name) + " " + std::string(to_string(type)) + " n=" + std::to_string(n));
+      }
+    }
+  }
+}
+
+TEST(MultiComposite, AllOwnedByOneRankIsCompositeAndGather) {
+  const Comm comm = world();
+  for (const CompositorEntry& e : compositors()) {
+    CompositeOptions options;
+    options.algorithm = e.kind;
+    const int last = comm.size() - 1;
+    check_batch(comm, options, ImageType::explorable, 5, std::vector<int>(5, last), 17,
+                std::string(e.name) + " all on rank " + std::to_string(last));
+  }
+}
+
+TEST(MultiComposite, RadixKWithExplicitKVectors) {
+  const Comm comm = world();
+  std::vector<std::vector<int>> ks = {{2}, {3}, {comm.size()}};
+  if (comm.size() == 8) ks.insert(ks.end(), {{2, 4}, {4, 2}, {2, 2, 2}});
+  if (comm.size() == 4) ks.push_back({2, 2});
+  for (const auto& k : ks) {
+    CompositeOptions options;
+    options.algorithm = CompositorKind::radix_k;
+    options.radix_k = k;
+    std::string name = "radix-k k=";
+    for (int v : k) name += std::to_string(v) + ",";
+    if (k.front() < 2) continue;
+    check_batch(comm, options, ImageType::static_color, 3, default_owners(3, comm.size()), 23,
+                name);
+  }
+}
+
+TEST(MultiComposite, EqualDepthEverywhereKeepsRankZerosFragments) {
+  const Comm comm = world();
+  for (const CompositorEntry& e : compositors()) {
+    Image local(ImageType::static_color, 33, 17);
+    std::fill(local.depth().begin(), local.depth().end(), 1.0f);
+    std::fill(local.plane(0).begin(), local.plane(0).end(), std::uint32_t(100 + comm.rank()));
+    CompositeOptions options;
+    options.algorithm = e.kind;
+    CompositeStats stats;
+    const auto result = composite_image(comm, local, 0, options, stats);
+    if (result) {
+      EXPECT_EQ(std::count(result->plane(0).begin(), result->plane(0).end(), 100u),
+                std::ptrdiff_t(result->pixels()))
+          << e.name;
+    }
+  }
+}
+
+TEST(MultiComposite, BackgroundIsNotSent) {
+  const Comm comm = world();
+  if (comm.size() == 1) GTEST_SKIP() << "nothing is sent on one rank";
+  const Image empty(ImageType::explorable, 64, 48);
+  CompositeStats stats;
+  CompositeOptions options;
+  options.algorithm = CompositorKind::binary_swap;
+  composite_image(comm, empty, 0, options, stats);
+  // A few run headers per message instead of 16 bytes per pixel.
+  EXPECT_LT(stats.bytes_sent, 256u);
+}
+
+TEST(MultiComposite, ArgumentErrorsThrowOnEveryRank) {
+  const Comm comm = world();
+  const Image local(ImageType::static_color, 8, 8);
+  const Image* ptrs[1] = {&local};
+  CompositeStats stats;
+  // Only the last rank names a bad owner; all ranks must still throw.
+  const int bad[1] = {comm.rank() == comm.size() - 1 ? comm.size() : 0};
+  EXPECT_THROW(multi_composite(comm, ptrs, bad, {}, stats), std::invalid_argument);
+  // Sizes that differ between ranks.
+  const Image odd(ImageType::static_color, 8, comm.rank() == 0 ? 9 : 8);
+  const Image* odd_ptrs[1] = {&odd};
+  const int owners[1] = {0};
+  if (comm.size() > 1) {
+    EXPECT_THROW(multi_composite(comm, odd_ptrs, owners, {}, stats), std::invalid_argument);
+  }
+  CompositeOptions wrong_k;
+  wrong_k.algorithm = CompositorKind::radix_k;
+  wrong_k.radix_k = {comm.size() + 1, 2};
+  EXPECT_THROW(composite_image(comm, local, 0, wrong_k, stats), std::invalid_argument);
+  // Still usable afterwards: nothing was left in flight.
+  const auto ok = composite_image(comm, local, 0, {}, stats);
+  EXPECT_EQ(ok.has_value(), comm.rank() == 0);
+}
+
+}  // namespace
+}  // namespace cinesched

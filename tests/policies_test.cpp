@@ -1,0 +1,176 @@
+// Every policy, image type, compositor and budget at this rank count: the
+// final images equal a single-rank render of the whole scene pixel for
+// pixel (imbalanced geometry does not depend on P), the budget is never
+// exceeded, and the database on disk is a valid Cinema Spec D.
+#include <gtest/gtest.h>
+#include <mpi.h>
+
+#include <filesystem>
+#include <map>
+#include <mutex>
+
+#include "policies/policy.hpp"
+#include "tasks/cinema_database.hpp"
+#include "tasks/image_files.hpp"
+#include "tasks/run_job.hpp"
+#include "tasks/scene.hpp"
+
+namespace cinesched {
+namespace {
+
+Job small_job(ImageType type) {
+  Job job;
+  job.workload = parse_workload("imbalanced");
+  job.cells = 12;
+  job.camera = CameraSetKind::cinema;
+  job.images = 7;
+  job.width = 48;
+  job.height = 40;
+  job.type = type;
+  return job;
+}
+
+// Every rank renders the whole scene alone (P = 1) as the reference.
+std::vector<Image> reference_images(const Job& job) {
+  tbb::task_arena arena(1);
+  Scene whole = build_scene(job, 0, 1, arena);
+  std::vector<Image> refs;
+  for (int i = 0; i < job.images; ++i) {
+    Image img(job.type, job.width, job.height);
+    arena.execute([&] { whole.renderer->render(whole.views[i], img); });
+    refs.push_back(std::move(img));
+  }
+  return refs;
+}
+
+struct Outcome {
+  std::map<int, Image> images;  // what this rank wrote
+  nlohmann::ordered_json run;
+};
+
+Outcome run_policy(const Job& job, const Policy& policy, const Comm& comm) {
+  PolicyPlan p = policy.make_plan(job, comm.size());
+  Outcome out;
+  std::mutex m;
+  RunOptions options{.policy = std::string(policy.name), .threads = 2};
+  options.on_image = [&](int i, const Image& img) {
+    std::lock_guard lock(m);
+    out.images.emplace(i, img);
+  };
+  out.run = run_job(job, p.plan, comm, options);
+  return out;
+}
+
+// Images written anywhere: each exactly once over all ranks.
+int count_over_ranks(const Comm& comm, int mine) {
+  int total = 0;
+  MPI_Allreduce(&mine, &total, 1, MPI_INT, MPI_SUM, comm.handle());
+  return total;
+}
+
+class EveryPolicy : public testing::TestWithParam<std::tuple<std::string, ImageType>> {};
+
+TEST_P(EveryPolicy, MatchesTheSingleRankRenderPixelForPixel) {
+  Comm comm(MPI_COMM_WORLD);
+  auto [name, type] = GetParam();
+  Job job = small_job(type);
+  auto refs = reference_images(job);
+  for (CompositorKind algorithm :
+       {CompositorKind::direct_send, CompositorKind::binary_swap, CompositorKind::radix_k}) {
+    job.compositor.algorithm = algorithm;
+    Outcome o = run_policy(job, find_policy(name), comm);
+    EXPECT_EQ(count_over_ranks(comm, int(o.images.size())), job.images);
+    for (auto& [i, img] : o.images) {
+      EXPECT_TRUE(img == refs[i]) << name << " " << to_string(algorithm) << " image " << i
+                                  << " differs from the single-rank render on rank " << comm.rank();
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    AllPolicies, EveryPolicy,
+    testing::Combine(testing::Values("traditional", "render-then-composite", "multi-composite",
+                                     "no-gather", "pipelined"),
+                     testing::Values(ImageType::static_color, ImageType::explorable)),
+    [](const auto& info) {
+      std::string n = std::get<0>(info.param) + "_" + std::string(to_string(std::get<1>(info.param)));
+      for (char& c : n) {
+        if (c == '-') c = '_';
+      }
+      return n;
+    });
+
+// Budgets from "one image in flight" up: the policy batches, the run's peak
+// reservation on every rank stays within the budget, images stay right.
+TEST(Budget, IsNeverExceededAndBatchesShrinkWithIt) {
+  Comm comm(MPI_COMM_WORLD);
+  Job job = small_job(ImageType::static_color);
+  auto refs = reference_images(job);
+  const std::uint64_t image = job.image_bytes();
+  for (const Policy& policy : policies()) {
+    for (std::uint64_t images_worth : {6u, 10u, 24u}) {
+      job.budget_bytes = images_worth * image;
+      try {
+        policy.make_plan(job, comm.size());
+      } catch (const BudgetError&) {
+        continue;  // too small for this policy's shape: refused up front, fine
+      }
+      Outcome o = run_policy(job, policy, comm);
+      for (auto& [i, img] : o.images) EXPECT_TRUE(img == refs[i]) << policy.name << " image " << i;
+      if (comm.rank() == 0) {
+        for (const auto& r : o.run["per_rank"]) {
+          EXPECT_LE(r["peak_reserved_bytes"].get<std::uint64_t>(), job.budget_bytes)
+              << policy.name << " rank " << r["rank"];
+        }
+      }
+    }
+  }
+}
+
+TEST(Budget, BelowOneImageIsRefusedWithBothNumbers) {
+  Job job = small_job(ImageType::static_color);
+  job.budget_bytes = job.image_bytes() / 2;
+  for (const Policy& policy : policies()) {
+    try {
+      policy.make_plan(job, 2);
+      ADD_FAILURE() << policy.name << " accepted a budget below one image";
+    } catch (const BudgetError& e) {
+      std::string why = e.what();
+      EXPECT_NE(why.find(std::to_string(job.budget_bytes)), std::string::npos) << why;
+      EXPECT_NE(why.find(std::to_string(job.image_bytes())), std::string::npos) << why;
+    }
+  }
+}
+
+TEST(CinemaDatabase, IsSpecDWithEveryImageOnDisk) {
+  Comm comm(MPI_COMM_WORLD);
+  for (const char* name : {"traditional", "no-gather"}) {
+    Job job = small_job(ImageType::static_color);
+    auto dir = std::filesystem::temp_directory_path() /
+               ("cinesched_db_test_" + std::string(name) + "_" + std::to_string(comm.size()));
+    job.out = dir / "db.cdb";
+    Outcome o = run_policy(job, find_policy(name), comm);
+    if (comm.rank() != 0) continue;
+    ASSERT_TRUE(std::filesystem::exists(job.out / "run.json"));
+    ASSERT_FALSE(std::filesystem::exists(dir / "db.cdb.partial"));
+    CinemaTable t = read_cinema_csv(job.out / "data.csv");
+    ASSERT_EQ(t.columns, (std::vector<std::string>{"image", "phi", "theta", "FILE"}));
+    ASSERT_EQ(t.rows.size(), std::size_t(job.images));
+    for (const auto& row : t.rows) {
+      EXPECT_NE(row[1].find('.'), std::string::npos) << "phi without a decimal point";
+      EXPECT_NE(row[2].find('.'), std::string::npos) << "theta without a decimal point";
+      Image back = read_image_file(job.out / row[3], job.type);
+      EXPECT_EQ(back.width(), job.width);
+      EXPECT_EQ(back.height(), job.height);
+    }
+    if (o.images.count(0)) {  // rank 0 wrote image 0 in both policies
+      Image back = read_image_file(job.out / t.rows[0][3], job.type);
+      EXPECT_TRUE(std::equal(back.plane(0).begin(), back.plane(0).end(),
+                             o.images.at(0).plane(0).begin()));
+    }
+    std::filesystem::remove_all(dir);
+  }
+}
+
+}  // namespace
+}  // namespace cinesched

@@ -1,0 +1,637 @@
+#include <gtest/gtest.h>
+#include <tbb/task_arena.h>
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <bit>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <memory>
+#include <numeric>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "render/camera.hpp"
+#include "render/decomposition.hpp"
+#include "render/image.hpp"
+#include "render/isosurface.hpp"
+#include "render/mesh_file.hpp"
+#include "render/normal_encoding.hpp"
+#include "render/renderer.hpp"
+#include "render/workload.hpp"
+
+namespace cinesched {
+namespace {
+
+const Box kUnit{{0, 0, 0}, {1, 1, 1}};
+const std::vector<int> kRankCounts{1, 2, 3, 4, 6, 7, 8, 12, 27};
+
+float length(const Vec3& v) { return std::sqrt(v.x * v.x + v.y * v.y + v.z * v.z); }
+float dot(const Vec3& a, const Vec3& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+
+/// The triangles of a mesh as sorted 9-float tuples: what the scene is,
+/// independent of vertex numbering and triangle order.
+std::vector<std::array<float, 9>> triangle_set(const std::vector<TriangleMesh>& meshes) {
+  std::vector<std::array<float, 9>> out;
+  for (const auto& m : meshes) {
+    for (std::size_t t = 0; t < m.triangle_count(); ++t) {
+      std::array<float, 9> tri{};
+      for (int n = 0; n < 3; ++n)
+        for (int a = 0; a < 3; ++a) tri[3 * n + a] = m.positions[3 * m.indices[3 * t + n] + a];
+      out.push_back(tri);
+    }
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+std::vector<TriangleMesh> all_ranks(const WorkloadSpec& spec, const Decomposition& d) {
+  std::vector<TriangleMesh> meshes;
+  for (int r = 0; r < d.ranks(); ++r) meshes.push_back(build_workload(spec, d, r));
+  return meshes;
+}
+
+std::size_t hit_pixels(const Image& image) {
+  return std::size_t(std::count_if(image.depth().begin(), image.depth().end(),
+                                   [](float z) { return z != kBackgroundDepth; }));
+}
+
+TEST(FactorRanks, KnownCases) {
+  EXPECT_EQ(factor_ranks(1), (std::array<int, 3>{1, 1, 1}));
+  EXPECT_EQ(factor_ranks(7), (std::array<int, 3>{7, 1, 1}));
+  EXPECT_EQ(factor_ranks(8), (std::array<int, 3>{2, 2, 2}));
+  EXPECT_EQ(factor_ranks(12), (std::array<int, 3>{3, 2, 2}));
+  EXPECT_EQ(factor_ranks(18), (std::array<int, 3>{3, 3, 2}));
+  EXPECT_EQ(factor_ranks(512), (std::array<int, 3>{8, 8, 8}));
+  EXPECT_EQ(factor_ranks(4096), (std::array<int, 3>{16, 16, 16}));
+  EXPECT_THROW(factor_ranks(0), std::invalid_argument);
+}
+
+TEST(FactorRanks, ProductSortedAndNoBetterSplit) {
+  for (int p = 1; p <= 300; ++p) {
+    const auto f = factor_ranks(p);
+    EXPECT_EQ(f[0] * f[1] * f[2], p);
+    EXPECT_GE(f[0], f[1]);
+    EXPECT_GE(f[1], f[2]);
+    for (int a = 1; a <= p; ++a)
+      for (int b = 1; a * b <= p; ++b)
+        if (p % (a * b) == 0) {
+          EXPECT_LE(f[0] + f[1] + f[2], a + b + p / (a * b)) << p;
+        }
+  }
+}
+
+TEST(Decomposition, BlocksTileTheGridEvenly) {
+  for (int p : kRankCounts) {
+    const Decomposition d(p, 30, kUnit);
+    std::size_t cells = 0;
+    for (int r = 0; r < p; ++r) {
+      const auto lo = d.cell_lo(r), hi = d.cell_hi(r);
+      std::size_t n = 1;
+      for (int a = 0; a < 3; ++a) {
+        const int width = hi[a] - lo[a];
+        EXPECT_GE(width, 30 / d.grid()[a]);
+        EXPECT_LE(width, (30 + d.grid()[a] - 1) / d.grid()[a]);
+        n *= std::size_t(width);
+      }
+      cells += n;
+    }
+    EXPECT_EQ(cells, std::size_t(30) * 30 * 30) << p;
+    const auto last = d.cell_hi(p - 1);
+    EXPECT_EQ(last, (std::array<int, 3>{30, 30, 30}));
+  }
+  EXPECT_THROW(Decomposition(8, 1, kUnit), std::invalid_argument);
+}
+
+TEST(Decomposition, VertexDependsOnGlobalIndexOnly) {
+  const Box box{{-1.3f, 0.1f, 2.0f}, {2.7f, 0.9f, 5.5f}};
+  const Decomposition one(1, 24, box), many(27, 24, box);
+  EXPECT_EQ(one.vertex(24, 24, 24), box.hi);
+  EXPECT_EQ(one.vertex(0, 0, 0), box.lo);
+  for (int r = 0; r < 27; ++r) {
+    const Box b = many.bounds(r);
+    const auto lo = many.cell_lo(r);
+    EXPECT_EQ(b.lo, one.vertex(lo[0], lo[1], lo[2]));
+  }
+}
+
+TEST(Workload, ParseAndName) {
+  for (const char* name : {"balanced", "imbalanced", "slice", "isosurface"}) {
+    EXPECT_EQ(to_string(parse_workload(name)), name);
+  }
+  const auto mesh = parse_workload("mesh:/data/bunny.ply");
+  EXPECT_EQ(mesh.kind, WorkloadKind::mesh);
+  EXPECT_EQ(mesh.mesh_path, "/data/bunny.ply");
+  EXPECT_EQ(to_string(mesh), "mesh:/data/bunny.ply");
+  for (const char* bad : {"", "mesh:", "Balanced", "cube"}) {
+    try {
+      parse_workload(bad);
+      ADD_FAILURE() << "accepted '" << bad << "'";
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("balanced, imbalanced, slice, isosurface, mesh:PATH"),
+                std::string::npos);
+    }
+  }
+}
+
+TEST(Workload, BalancedIsEveryBlocksSurface) {
+  for (int p : kRankCounts) {
+    const Decomposition d(p, 28, kUnit);
+    for (int r = 0; r < p; ++r) {
+      const auto lo = d.cell_lo(r), hi = d.cell_hi(r);
+      const std::size_t nx = hi[0] - lo[0], ny = hi[1] - lo[1], nz = hi[2] - lo[2];
+      const TriangleMesh m = build_workload(parse_workload("balanced"), d, r);
+      EXPECT_EQ(m.triangle_count(), 4 * (nx * ny + ny * nz + nx * nz)) << p << " rank " << r;
+      EXPECT_EQ(m.scalars.size(), m.vertex_count());
+    }
+  }
+}
+
+TEST(Workload, ImbalancedIsTheDomainSurfaceForAnyP) {
+  const int cells = 20;
+  const auto spec = parse_workload("imbalanced");
+  const auto reference = triangle_set(all_ranks(spec, Decomposition(1, cells, kUnit)));
+  EXPECT_EQ(reference.size(), std::size_t(12 * cells * cells));
+  for (int p : {1, 2, 3, 4, 8, 12, 27}) {
+    const Decomposition d(p, cells, kUnit);
+    std::size_t total = 0;
+    for (int r = 0; r < p; ++r) {
+      const auto b = d.block_coords(r);
+      const auto lo = d.cell_lo(r), hi = d.cell_hi(r);
+      std::size_t expected = 0;
+      for (int a = 0; a < 3; ++a) {
+        const std::size_t face =
+            std::size_t(hi[(a + 1) % 3] - lo[(a + 1) % 3]) * (hi[(a + 2) % 3] - lo[(a + 2) % 3]);
+        const int sides = (b[a] == 0) + (b[a] == d.grid()[a] - 1);
+        expected += 2 * face * std::size_t(sides);
+      }
+      const std::size_t got = build_workload(spec, d, r).triangle_count();
+      EXPECT_EQ(got, expected) << "P=" << p << " rank " << r;
+      total += got;
+    }
+    EXPECT_EQ(total, std::size_t(12 * cells * cells)) << p;
+    // Bitwise the same triangles, not only as many.
+    EXPECT_EQ(triangle_set(all_ranks(spec, d)), reference) << p;
+  }
+}
+
+TEST(Workload, SliceIsThreeCentrePlanesForAnyP) {
+  const int cells = 18, mid = cells / 2;
+  const auto spec = parse_workload("slice");
+  const auto reference = triangle_set(all_ranks(spec, Decomposition(1, cells, kUnit)));
+  EXPECT_EQ(reference.size(), std::size_t(6 * cells * cells));
+  for (int p : kRankCounts) {
+    const Decomposition d(p, cells, kUnit);
+    std::size_t total = 0;
+    for (int r = 0; r < p; ++r) {
+      const auto lo = d.cell_lo(r), hi = d.cell_hi(r);
+      std::size_t expected = 0;
+      for (int a = 0; a < 3; ++a) {
+        if (lo[a] <= mid && mid < hi[a]) {
+          expected += 2 * std::size_t(hi[(a + 1) % 3] - lo[(a + 1) % 3]) *
+                      std::size_t(hi[(a + 2) % 3] - lo[(a + 2) % 3]);
+        }
+      }
+      const TriangleMesh m = build_workload(spec, d, r);
+      EXPECT_EQ(m.triangle_count(), expected) << "P=" << p << " rank " << r;
+      total += m.triangle_count();
+      // Every vertex lies on a centre plane and inside the rank's block.
+      const Box b = d.bounds(r);
+      for (std::size_t v = 0; v < m.vertex_count(); ++v) {
+        const float* q = &m.positions[3 * v];
+        EXPECT_TRUE(q[0] == 0.5f || q[1] == 0.5f || q[2] == 0.5f);
+        EXPECT_TRUE(q[0] >= b.lo.x && q[0] <= b.hi.x && q[1] >= b.lo.y && q[1] <= b.hi.y &&
+                    q[2] >= b.lo.z && q[2] <= b.hi.z);
+      }
+    }
+    EXPECT_EQ(total, std::size_t(6 * cells * cells)) << p;
+    EXPECT_EQ(triangle_set(all_ranks(spec, d)), reference) << p;
+  }
+}
+
+TEST(Workload, IsosurfaceIsOneCracklessSurfaceForAnyP) {
+  const int cells = 24;
+  const auto spec = parse_workload("isosurface");
+  const TriangleMesh whole = build_workload(spec, Decomposition(1, cells, kUnit), 0);
+  ASSERT_GT(whole.triangle_count(), 1000u);
+  // Marching cubes leaves open edges only on the domain boundary: elsewhere
+  // each edge is used once in each direction (closed and consistently wound).
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> directed;
+  for (std::size_t t = 0; t < whole.triangle_count(); ++t)
+    for (int n = 0; n < 3; ++n)
+      directed.emplace_back(whole.indices[3 * t + n], whole.indices[3 * t + (n + 1) % 3]);
+  std::sort(directed.begin(), directed.end());
+  auto on_boundary = [&](std::uint32_t v) {
+    for (int a = 0; a < 3; ++a) {
+      const float c = whole.positions[3 * v + a];
+      if (c == 0.0f || c == 1.0f) return true;
+    }
+    return false;
+  };
+  std::size_t open = 0;
+  for (const auto& [a, b] : directed) {
+    const bool twin = std::binary_search(directed.begin(), directed.end(), std::pair{b, a});
+    const bool duplicate = std::upper_bound(directed.begin(), directed.end(), std::pair{a, b}) -
+                               std::lower_bound(directed.begin(), directed.end(), std::pair{a, b}) >
+                           1;
+    EXPECT_FALSE(duplicate);
+    if (!twin) {
+      ++open;
+      EXPECT_TRUE(on_boundary(a) && on_boundary(b)) << a << "-" << b;
+    }
+  }
+  EXPECT_GT(open, 0u);  // the sheet is clipped by the domain
+  const auto reference = triangle_set({whole});
+  for (int p : {2, 8, 12, 27}) {
+    EXPECT_EQ(triangle_set(all_ranks(spec, Decomposition(p, cells, kUnit))), reference) << p;
+  }
+}
+
+TEST(Workload, IsosurfaceLoadLooksLikeKripke) {
+  // Paper §4.2.5: about 65 % of ranks hold geometry; a few hold many times the
+  // median. Tolerance: share within 0.55..0.75 at 3^3 and 4^3 blocks.
+  const int cells = 64;
+  for (int p : {27, 64}) {
+    const Decomposition d(p, cells, kUnit);
+    std::vector<std::size_t> counts;
+    for (int r = 0; r < p; ++r)
+      counts.push_back(build_workload(parse_workload("isosurface"), d, r).triangle_count());
+    std::vector<std::size_t> busy;
+    std::copy_if(counts.begin(), counts.end(), std::back_inserter(busy),
+                 [](std::size_t n) { return n > 0; });
+    const double share = double(busy.size()) / p;
+    EXPECT_GE(share, 0.55) << p;
+    EXPECT_LE(share, 0.75) << p;
+    std::sort(busy.begin(), busy.end());
+    const double median = double(busy[busy.size() / 2]);
+    const double heaviest = double(busy.back());
+    const auto heavy = std::count_if(busy.begin(), busy.end(),
+                                     [&](std::size_t n) { return double(n) > 3 * median; });
+    if (p == 64) {
+      EXPECT_GT(heaviest, 4 * median);
+      EXPECT_GE(heavy, 1);
+      EXPECT_LE(heavy, p / 10);
+    } else {
+      EXPECT_GT(heaviest, 2 * median);
+    }
+  }
+}
+
+/// A wavy height-field sheet over [0,2]x[0,1] of 2*n*n triangles, every
+/// coordinate a multiple of 1/16 so a text file holds it exactly.
+TriangleMesh wavy_sheet(int n) {
+  TriangleMesh m;
+  for (int j = 0; j <= n; ++j)
+    for (int i = 0; i <= n; ++i) {
+      const float z = float((i * 7 + j * 3) % 5) / 16.0f;
+      m.positions.insert(m.positions.end(), {2.0f * i / n, float(j) / n, z});
+    }
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      const auto a = std::uint32_t(j * (n + 1) + i), b = a + 1, c = a + std::uint32_t(n + 1),
+                 e = c + 1;
+      m.indices.insert(m.indices.end(), {a, b, e, a, e, c});
+    }
+  return m;
+}
+
+class MeshFile : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("cinesched_render_test_" + std::to_string(::getpid()));
+    std::filesystem::create_directories(dir_);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  std::filesystem::path dir_;
+};
+
+void write_obj(const std::filesystem::path& path, const TriangleMesh& m) {
+  std::ofstream out(path);
+  for (std::size_t v = 0; v < m.vertex_count(); ++v)
+    out << "v " << m.positions[3 * v] << ' ' << m.positions[3 * v + 1] << ' '
+        << m.positions[3 * v + 2] << '\n';
+  for (std::size_t t = 0; t < m.triangle_count(); ++t)
+    out << "f " << m.indices[3 * t] + 1 << ' ' << m.indices[3 * t + 1] + 1 << ' '
+        << m.indices[3 * t + 2] + 1 << '\n';
+}
+
+void write_stl(const std::filesystem::path& path, const TriangleMesh& m) {
+  std::ofstream out(path);
+  out << "solid sheet\n";
+  for (std::size_t t = 0; t < m.triangle_count(); ++t) {
+    out << " facet normal 0 0 1\n  outer loop\n";
+    for (int n = 0; n < 3; ++n) {
+      const float* p = &m.positions[3 * m.indices[3 * t + n]];
+      out << "   vertex " << p[0] << ' ' << p[1] << ' ' << p[2] << '\n';
+    }
+    out << "  endloop\n endfacet\n";
+  }
+  out << "endsolid sheet\n";
+}
+
+TEST_F(MeshFile, ReadsObjAndStlAndPartitionsByCentroid) {
+  const TriangleMesh sheet = wavy_sheet(20);
+  write_obj(dir_ / "sheet.obj", sheet);
+  write_stl(dir_ / "sheet.stl", sheet);
+  for (const char* name : {"sheet.obj", "sheet.stl"}) {
+    const auto spec = parse_workload("mesh:" + (dir_ / name).string());
+    const TriangleMesh read = read_mesh(spec.mesh_path);
+    ASSERT_EQ(read.scalars.size(), read.vertex_count());
+    EXPECT_EQ(triangle_set({read}).size(), sheet.triangle_count());
+    // Same triangles up to rotation of each one's vertex list.
+    auto canonical = [](std::vector<std::array<float, 9>> tris) {
+      for (auto& t : tris) {
+        std::array<float, 9> best = t;
+        for (int r = 1; r < 3; ++r) {
+          std::array<float, 9> rot{};
+          for (int k = 0; k < 9; ++k) rot[k] = t[(k + 3 * r) % 9];
+          best = std::min(best, rot);
+        }
+        t = best;
+      }
+      std::sort(tris.begin(), tris.end());
+      return tris;
+    };
+    EXPECT_EQ(canonical(triangle_set({read})), canonical(triangle_set({sheet}))) << name;
+
+    const Box domain = workload_domain(spec, kUnit);
+    EXPECT_EQ(domain.lo, (Vec3{0, 0, 0}));
+    EXPECT_EQ(domain.hi, (Vec3{2, 1, 0.25f}));
+    for (int p : {1, 2, 3, 4, 8, 12}) {
+      const Decomposition d(p, 12, domain);
+      std::size_t total = 0;
+      for (int r = 0; r < p; ++r) {
+        const TriangleMesh part = build_workload(spec, d, r);
+        total += part.triangle_count();
+        const Box b = d.bounds(r);
+        for (std::size_t t = 0; t < part.triangle_count(); ++t) {
+          float c[3] = {0, 0, 0};
+          for (int n = 0; n < 3; ++n)
+            for (int a = 0; a < 3; ++a) c[a] += part.positions[3 * part.indices[3 * t + n] + a] / 3;
+          EXPECT_TRUE(c[0] >= b.lo.x - 1e-6f && c[0] <= b.hi.x + 1e-6f && c[1] >= b.lo.y - 1e-6f &&
+                      c[1] <= b.hi.y + 1e-6f && c[2] >= b.lo.z - 1e-6f && c[2] <= b.hi.z + 1e-6f);
+        }
+      }
+      EXPECT_EQ(total, sheet.triangle_count()) << name << " P=" << p;
+      EXPECT_EQ(canonical(triangle_set(all_ranks(spec, d))), canonical(triangle_set({sheet})));
+    }
+  }
+}
+
+TEST_F(MeshFile, UnreadableFileNamesThePath) {
+  const std::string path = (dir_ / "missing.ply").string();
+  try {
+    read_mesh(path);
+    ADD_FAILURE();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos);
+  }
+}
+
+TEST(CameraSets, ParseAndName) {
+  for (const char* name : {"cinema", "inverse-cinema", "surface"}) {
+    EXPECT_EQ(to_string(parse_camera_set(name)), name);
+  }
+  try {
+    parse_camera_set("orbit");
+    ADD_FAILURE();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("cinema, inverse-cinema, surface"), std::string::npos);
+  }
+}
+
+TEST(CameraSets, SpiralFramesAndAngles) {
+  const Box box{{-2, -1, 0}, {2, 1, 1}};
+  const Vec3 centre{0, 0, 0.5f};
+  for (int count : {1, 7, 20, 100}) {
+    const auto cinema = make_views(CameraSetKind::cinema, count, box, 1024, 1024);
+    const auto inverse = make_views(CameraSetKind::inverse_cinema, count, box, 1024, 1024);
+    const auto surface = make_views(CameraSetKind::surface, count, box, 1024, 1024);
+    ASSERT_EQ(cinema.size(), std::size_t(count));
+    ASSERT_EQ(inverse.size(), std::size_t(count));
+    ASSERT_EQ(surface.size(), std::size_t(count));
+    double mean_z = 0;
+    for (int i = 0; i < count; ++i) {
+      for (const auto* set : {&cinema, &inverse, &surface}) {
+        const View& v = (*set)[i];
+        EXPECT_NEAR(length(v.camera.direction), 1.0f, 1e-5f);
+        EXPECT_NEAR(length(v.camera.up), 1.0f, 1e-5f);
+        EXPECT_NEAR(dot(v.camera.direction, v.camera.up), 0.0f, 1e-5f);
+        EXPECT_GE(v.phi, 0.0f);
+        EXPECT_LT(v.phi, 360.0f);
+        EXPECT_GE(v.theta, 0.0f);
+        EXPECT_LE(v.theta, 180.0f);
+        EXPECT_GT(v.camera.fov_y_degrees, 0.0f);
+        EXPECT_LT(v.camera.fov_y_degrees, 180.0f);
+        EXPECT_EQ(v.phi, cinema[i].phi);
+        EXPECT_EQ(v.theta, cinema[i].theta);
+      }
+      const Camera& c = cinema[i].camera;
+      // Cinema cameras sit outside the box on the spiral direction theta and
+      // phi name, looking at the centre (re-aimed a little to centre the
+      // perspective projection).
+      const Vec3 from_centre{c.position.x - centre.x, c.position.y - centre.y,
+                             c.position.z - centre.z};
+      const float distance = length(from_centre);
+      EXPECT_GT(distance, length({2, 1, 0.5f}));
+      const float th = cinema[i].theta * 3.14159265f / 180, ph = cinema[i].phi * 3.14159265f / 180;
+      const Vec3 spiral{std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th)};
+      EXPECT_NEAR(dot(from_centre, spiral) / distance, 1.0f, 1e-5f);
+      EXPECT_LT(dot(c.direction, spiral), -0.98f);
+      mean_z += spiral.z;
+      // Inverse cinema: from the centre, looking out along the same direction.
+      EXPECT_EQ(inverse[i].camera.position, centre);
+      EXPECT_NEAR(dot(inverse[i].camera.direction, spiral), 1.0f, 1e-5f);
+      // Surface: cinema positions, field of view shrunk in proportion to count.
+      EXPECT_EQ(surface[i].camera.position, c.position);
+      const float ratio = count > 10 ? 10.0f / count : 1.0f;
+      EXPECT_NEAR(surface[i].camera.fov_y_degrees, c.fov_y_degrees * ratio, 1e-3f);
+    }
+    // The spiral covers the sphere evenly: no hemisphere is favoured.
+    EXPECT_NEAR(mean_z / count, 0.0, 1e-6);
+  }
+}
+
+TEST(CameraSets, CinemaFitsTheDomainTightly) {
+  const Decomposition d(1, 4, kUnit);
+  const Renderer renderer(build_workload(parse_workload("balanced"), d, 0));
+  for (const View& view : make_views(CameraSetKind::cinema, 12, kUnit, 128, 96)) {
+    Image image(ImageType::static_color, 128, 96);
+    renderer.render(view, image);
+    int x0 = 128, x1 = -1, y0 = 96, y1 = -1;
+    for (int y = 0; y < 96; ++y)
+      for (int x = 0; x < 128; ++x)
+        if (image.depth()[y * 128 + x] != kBackgroundDepth) {
+          x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
+        }
+    // The box touches both image borders on at least one axis: no wasted margin.
+    EXPECT_TRUE((x0 <= 1 && x1 >= 126) || (y0 <= 1 && y1 >= 94))
+        << "x " << x0 << ".." << x1 << " y " << y0 << ".." << y1;
+    EXPECT_GT(hit_pixels(image), std::size_t(128 * 96 / 3));
+  }
+}
+
+TEST(Renderer, StaticImageHitsGeometry) {
+  const Decomposition d(1, 8, kUnit);
+  const Renderer renderer(build_workload(parse_workload("imbalanced"), d, 0));
+  const auto views = make_views(CameraSetKind::cinema, 3, kUnit, 64, 64);
+  Image image(ImageType::static_color, 64, 64);
+  renderer.render(views[1], image);
+  const std::size_t hits = hit_pixels(image);
+  EXPECT_GT(hits, std::size_t(64 * 64 / 3));
+  EXPECT_LT(hits, std::size_t(64 * 64));
+  const Vec3 eye = views[1].camera.position;
+  auto clamp01 = [](float a) { return std::clamp(a, 0.0f, 1.0f); };
+  const float nearest =
+      length({eye.x - clamp01(eye.x), eye.y - clamp01(eye.y), eye.z - clamp01(eye.z)});
+  for (std::size_t p = 0; p < image.pixels(); ++p) {
+    const float z = image.depth()[p];
+    const std::uint32_t rgba = image.plane(0)[p];
+    if (z == kBackgroundDepth) {
+      EXPECT_EQ(rgba, 0u);
+    } else {
+      EXPECT_EQ(rgba >> 24, 0xFFu);  // opaque
+      EXPECT_NE(rgba & 0xFFFFFFu, 0u);
+      EXPECT_GT(z, 0.0f);
+      EXPECT_LT(z, 2.0f * length(eye));
+      EXPECT_GE(z, nearest * (1 - 1e-5f));
+    }
+  }
+}
+
+TEST(Renderer, ExplorableCarriesScalarAndUnitNormal) {
+  const Decomposition d(1, 8, kUnit);
+  const TriangleMesh mesh = build_workload(parse_workload("imbalanced"), d, 0);
+  const auto [lo, hi] = std::minmax_element(mesh.scalars.begin(), mesh.scalars.end());
+  const Renderer renderer(mesh);
+  const View view = make_views(CameraSetKind::cinema, 5, kUnit, 48, 32)[2];
+  Image image(ImageType::explorable, 48, 32);
+  renderer.render(view, image);
+  ASSERT_GT(hit_pixels(image), 0u);
+  for (std::size_t p = 0; p < image.pixels(); ++p) {
+    if (image.depth()[p] == kBackgroundDepth) continue;
+    const float s = std::bit_cast<float>(image.plane(0)[p]);
+    EXPECT_GE(s, *lo - 1e-6f);
+    EXPECT_LE(s, *hi + 1e-6f);
+    const Vec3 n = decode_octahedral(
+        {std::bit_cast<float>(image.plane(1)[p]), std::bit_cast<float>(image.plane(2)[p])});
+    EXPECT_NEAR(length(n), 1.0f, 1e-5f);
+    // A cube face normal, turned towards the camera.
+    EXPECT_NEAR(std::max({std::abs(n.x), std::abs(n.y), std::abs(n.z)}), 1.0f, 1e-5f);
+    EXPECT_LT(dot(n, view.camera.direction), 0.0f);
+  }
+}
+
+TEST(NormalEncoding, RoundTrips) {
+  for (int i = 0; i < 200; ++i) {
+    const float z = 1.0f - (2.0f * i + 1.0f) / 200, r = std::sqrt(1 - z * z), a = 2.39996f * i;
+    const Vec3 n{r * std::cos(a), r * std::sin(a), z};
+    const Octahedral e = encode_octahedral(n);
+    EXPECT_LE(std::abs(e.u), 1.0f);
+    EXPECT_LE(std::abs(e.v), 1.0f);
+    // The upper hemisphere maps inside the diamond, the lower one outside it.
+    EXPECT_EQ(std::abs(e.u) + std::abs(e.v) <= 1.0f + 1e-6f, z >= 0) << z;
+    const Vec3 back = decode_octahedral(e);
+    EXPECT_NEAR(dot(back, n), 1.0f, 1e-5f);
+  }
+}
+
+/// Renders every view in an arena of `threads` threads, building the BVH
+/// there too, as the contract asks.
+std::vector<Image> render_in_arena(int threads, const TriangleMesh& mesh, ImageType type,
+                                   const std::vector<View>& views, int w, int h) {
+  std::vector<Image> images;
+  tbb::task_arena arena(threads);
+  arena.execute([&] {
+    const Renderer renderer(mesh);
+    for (const View& v : views) {
+      Image image(type, w, h);
+      renderer.render(v, image);
+      images.push_back(std::move(image));
+    }
+  });
+  return images;
+}
+
+TEST(Renderer, BitIdenticalForAnyThreadCount) {
+  const Decomposition d(1, 32, kUnit);
+  const TriangleMesh mesh = build_workload(parse_workload("isosurface"), d, 0);
+  ASSERT_GT(mesh.triangle_count(), 1000u);
+  const auto views = make_views(CameraSetKind::cinema, 4, kUnit, 173, 131);  // odd: edge packets
+  for (ImageType type : {ImageType::static_color, ImageType::explorable}) {
+    const auto one = render_in_arena(1, mesh, type, views, 173, 131);
+    const auto two = render_in_arena(2, mesh, type, views, 173, 131);
+    for (std::size_t i = 0; i < views.size(); ++i) {
+      EXPECT_GT(hit_pixels(one[i]), 0u);
+      EXPECT_TRUE(one[i] == two[i]) << "view " << i;
+    }
+  }
+}
+
+TEST(Renderer, NoCracksAlongTriangleEdges) {
+  // Face-on view of the cube's top (8x8 cells) through 31x31 pixels 1/32
+  // apart: every 4th row and column of rays passes within rounding of a grid
+  // line, and the anti-diagonal through the cells' split diagonals. Every ray
+  // must hit.
+  const int n = 31;
+  const float tan_half = 31.0f / 64.0f;
+  const Renderer renderer(
+      build_workload(parse_workload("balanced"), Decomposition(1, 8, kUnit), 0));
+  View view;
+  view.camera = {
+      {0.5f, 0.5f, 2.0f}, {0, 0, -1}, {0, 1, 0}, 2 * std::atan(tan_half) * 180 / 3.14159265f};
+  Image image(ImageType::explorable, n, n);
+  renderer.render(view, image);
+  EXPECT_EQ(hit_pixels(image), image.pixels());
+  for (std::size_t p = 0; p < image.pixels(); ++p) {
+    // Distance along the unit ray to the plane z = 1, one unit below the eye.
+    const float sx = (2 * ((p % n) + 0.5f) / n - 1) * tan_half;
+    const float sy = (2 * ((p / n) + 0.5f) / n - 1) * tan_half;
+    EXPECT_NEAR(image.depth()[p], std::sqrt(1 + sx * sx + sy * sy), 1e-5f);
+    EXPECT_EQ(std::bit_cast<float>(image.plane(1)[p]), 0.0f);  // normal (0,0,1): u = v = 0
+  }
+}
+
+TEST(Renderer, SameTriangleLooksTheSameOnEveryRank) {
+  // Rendering each rank's piece and keeping the nearest fragment must give the
+  // one-rank image: colour may not depend on who owns a triangle.
+  const int w = 96, h = 80;
+  const auto spec = parse_workload("imbalanced");
+  const auto views = make_views(CameraSetKind::cinema, 3, kUnit, w, h);
+  const Renderer whole(build_workload(spec, Decomposition(1, 12, kUnit), 0));
+  const Decomposition d(8, 12, kUnit);
+  std::vector<std::unique_ptr<Renderer>> parts;
+  for (int r = 0; r < 8; ++r)
+    parts.push_back(std::make_unique<Renderer>(build_workload(spec, d, r)));
+  for (const View& view : views) {
+    Image expected(ImageType::static_color, w, h), composite(ImageType::static_color, w, h);
+    whole.render(view, expected);
+    for (const auto& part : parts) {
+      Image piece(ImageType::static_color, w, h);
+      part->render(view, piece);
+      for (std::size_t p = 0; p < piece.pixels(); ++p) {
+        if (piece.depth()[p] < composite.depth()[p]) {
+          composite.depth()[p] = piece.depth()[p];
+          composite.plane(0)[p] = piece.plane(0)[p];
+        }
+      }
+    }
+    std::size_t differ = 0;
+    for (std::size_t p = 0; p < expected.pixels(); ++p) {
+      // Pixels on a cube edge may see either face: same depth, other colour.
+      if (expected.plane(0)[p] != composite.plane(0)[p]) ++differ;
+      EXPECT_FLOAT_EQ(expected.depth()[p], composite.depth()[p]);
+    }
+    EXPECT_LE(differ, expected.pixels() / 200);
+    EXPECT_GT(hit_pixels(expected), expected.pixels() / 3);
+  }
+}
+
+}  // namespace
+}  // namespace cinesched

@@ -1,0 +1,19 @@
+#pragma once
+/// @brief The `cinesched` subcommands; each returns the process exit code.
+#include <CLI/CLI.hpp>
+#include <functional>
+
+#include "runtime/comm.hpp"
+
+namespace cinesched {
+
+/// Registers a subcommand; the returned function runs it after parsing.
+using CommandRunner = std::function<int(const Comm& comm)>;
+
+CommandRunner add_render_command(CLI::App& app);
+CommandRunner add_plan_command(CLI::App& app);
+
+/// Exit code for bad input (usage, values, budgets that cannot fit).
+inline constexpr int kUsageError = 2;
+
+}  // namespace cinesched

@@ -1,0 +1,97 @@
+#include "tools/job_options.hpp"
+
+#include <charconv>
+#include <stdexcept>
+
+#include "policies/policy.hpp"
+
+namespace cinesched {
+namespace {
+
+constexpr int kMaxSide = 16384;
+
+// "WxH" with both sides in [1, kMaxSide].
+bool parse_resolution(const std::string& text, int& w, int& h) {
+  auto x = text.find('x');
+  if (x == std::string::npos) return false;
+  auto a = std::from_chars(text.data(), text.data() + x, w);
+  auto b = std::from_chars(text.data() + x + 1, text.data() + text.size(), h);
+  return a.ec == std::errc() && a.ptr == text.data() + x && b.ec == std::errc() &&
+         b.ptr == text.data() + text.size() && w >= 1 && h >= 1 && w <= kMaxSide && h <= kMaxSide;
+}
+
+// Wraps a parser that throws std::invalid_argument as a CLI11 validator, so
+// that its message reaches the user next to the flag's name.
+template <class Parse>
+CLI::Validator from_parser(std::string description, Parse parse) {
+  return CLI::Validator(
+      [parse](std::string& value) -> std::string {
+        try {
+          parse(value);
+          return {};
+        } catch (const std::invalid_argument& e) {
+          return e.what();
+        }
+      },
+      std::move(description));
+}
+
+}  // namespace
+
+void add_job_options(CLI::App& app, JobOptions& o, bool allow_all) {
+  app.add_option("--workload", o.workload,
+                 "balanced | imbalanced | slice | isosurface | mesh:PATH")
+      ->capture_default_str()
+      ->check(from_parser("WORKLOAD", [](const std::string& v) { parse_workload(v); }));
+  app.add_option("--camera", o.camera, "cinema | inverse-cinema | surface")
+      ->capture_default_str()
+      ->check(from_parser("CAMERA", [](const std::string& v) { parse_camera_set(v); }));
+  app.add_option("--images", o.images, "number of images (views), 1..100000")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100000));
+  app.add_option("--type", o.type, "static (RGBA8) | explorable (depth, scalar, normal)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"static", "explorable"}));
+  app.add_option("--resolution", o.resolution, "WxH, each side 1..16384")
+      ->capture_default_str()
+      ->check(CLI::Validator(
+          [](std::string& v) -> std::string {
+            int w, h;
+            return parse_resolution(v, w, h)
+                       ? std::string()
+                       : "expected WxH with W and H in 1..16384 (for example 512x512), got '" + v +
+                             "'";
+          },
+          "WxH"));
+  app.add_option("--cells", o.cells, "cells per axis of the whole domain, 1..4096")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 4096));
+  app.add_option("--compositor", o.compositor, "direct-send | binary-swap | radix-k")
+      ->capture_default_str()
+      ->check(from_parser("COMPOSITOR", [](const std::string& v) { parse_compositor(v); }));
+  app.add_option("--budget", o.budget, "memory budget per rank: 256MiB, 1GiB, ... or unlimited")
+      ->capture_default_str()
+      ->check(from_parser("BYTES", [](const std::string& v) { parse_bytes(v); }));
+  app.add_option("--policy", o.policy, policy_names() + (allow_all ? ", or all" : ""))
+      ->capture_default_str()
+      ->check(from_parser("POLICY", [allow_all](const std::string& v) {
+        if (!(allow_all && v == "all")) find_policy(v);
+      }));
+}
+
+Job to_job(const JobOptions& o) {
+  Job job;
+  job.workload = parse_workload(o.workload);
+  job.camera = parse_camera_set(o.camera);
+  job.images = o.images;
+  job.type = o.type == "explorable" ? ImageType::explorable : ImageType::static_color;
+  if (!parse_resolution(o.resolution, job.width, job.height)) {
+    throw std::invalid_argument("--resolution: expected WxH, got '" + o.resolution + "'");
+  }
+  job.cells = o.cells;
+  job.compositor.algorithm = parse_compositor(o.compositor);
+  job.budget_bytes = parse_bytes(o.budget);
+  return job;
+}
+
+}  // namespace cinesched

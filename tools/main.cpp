@@ -1,0 +1,50 @@
+// cinesched: multi-image sort-last rendering from the command line.
+#include <mpi.h>
+#include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
+#include <cstdlib>
+
+#include "tools/commands.hpp"
+
+int main(int argc, char** argv) {
+  // MPI_THREAD_MULTIPLE: see runtime/executor.hpp for why.
+  int provided = 0;
+  MPI_Init_thread(&argc, &argv, MPI_THREAD_MULTIPLE, &provided);
+  cinesched::Comm world(MPI_COMM_WORLD);
+  spdlog::set_pattern(fmt::format("[%H:%M:%S.%e] [rank {}] [%l] %v", world.rank()));
+  if (provided < MPI_THREAD_MULTIPLE && world.rank() == 0) {
+    spdlog::warn("the MPI library provides thread level {} < MPI_THREAD_MULTIPLE", provided);
+  }
+
+  CLI::App app{"cinesched: schedules multi-image sort-last parallel rendering", "cinesched"};
+  app.require_subcommand(1);
+  std::string log_level = "info";
+  app.add_option("--log-level", log_level, "trace | debug | info | warn | error | off")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
+  auto render = cinesched::add_render_command(app);
+  auto plan = cinesched::add_plan_command(app);
+
+  int code = 0;
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    // Every rank parsed the same arguments, so every rank stops here alike;
+    // only rank 0 speaks.
+    if (world.rank() == 0) {
+      if (e.get_exit_code() == 0) {
+        app.exit(e);
+      } else {
+        std::fprintf(stderr, "cinesched: %s\nRun with --help for the allowed values.\n", e.what());
+      }
+    }
+    MPI_Finalize();
+    return e.get_exit_code() == 0 ? 0 : cinesched::kUsageError;
+  }
+  spdlog::set_level(spdlog::level::from_str(log_level));
+  if (app.got_subcommand("render")) code = render(world);
+  if (app.got_subcommand("plan")) code = plan(world);
+  MPI_Finalize();
+  return code;
+}

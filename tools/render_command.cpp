@@ -1,0 +1,95 @@
+#include <spdlog/spdlog.h>
+
+#include <fstream>
+#include <iostream>
+
+#include "policies/policy.hpp"
+#include "tasks/run_job.hpp"
+#include "tools/commands.hpp"
+#include "tools/job_options.hpp"
+#include "tools/speedup_table.hpp"
+
+namespace cinesched {
+
+CommandRunner add_render_command(CLI::App& app) {
+  auto* cmd = app.add_subcommand("render", "render a Cinema database under one policy or all");
+  struct State {
+    JobOptions job;
+    std::string out = "cinema.cdb";
+    int threads = 0;
+    std::string trace;
+  };
+  auto state = std::make_shared<State>();
+  add_job_options(*cmd, state->job, true);
+  cmd->add_option("--out", state->out,
+                  "database directory (with --policy all: a directory of one database per policy)")
+      ->capture_default_str();
+  cmd->add_option("--threads", state->threads,
+                  "worker threads per rank, 1..1024 (default: the node's cores divided among its ranks)")
+      ->check(CLI::Range(1, 1024));
+  cmd->add_option("--trace", state->trace, "write a Chrome trace (Perfetto) JSON file here");
+
+  return [state](const Comm& comm) {
+    const bool all = state->job.policy == "all";
+    std::vector<const Policy*> chosen;
+    std::vector<PolicyPlan> plans;
+    Job job;
+    // Everything that can be wrong with the input is found here, the same
+    // way on every rank, before any file is touched.
+    try {
+      job = to_job(state->job);
+      if (all) {
+        for (const Policy& p : policies()) chosen.push_back(&p);
+      } else {
+        chosen.push_back(&find_policy(state->job.policy));
+      }
+      for (const Policy* p : chosen) {
+        plans.push_back(p->make_plan(job, comm.size()));
+        plans.back().plan.validate();
+      }
+    } catch (const std::exception& e) {
+      if (comm.rank() == 0) std::cerr << "cinesched render: " << e.what() << '\n';
+      return kUsageError;
+    }
+
+    // From here on a failure on one rank must end every rank, not hang them.
+    try {
+      std::vector<nlohmann::ordered_json> runs;
+      for (std::size_t k = 0; k < chosen.size(); ++k) {
+        Job j = job;
+        j.out = all ? std::filesystem::path(state->out) / (std::string(chosen[k]->name) + ".cdb")
+                    : std::filesystem::path(state->out);
+        if (comm.rank() == 0) {
+          spdlog::info("policy {} ({} images, batch size {})", chosen[k]->name, j.images,
+                       plans[k].batch_size);
+        }
+        RunOptions options{.policy = std::string(chosen[k]->name),
+                           .threads = state->threads,
+                           .trace_path = all || state->trace.empty()
+                                             ? std::string()
+                                             : state->trace,
+                           .extra = {}};
+        options.extra["paper_algorithm"] = std::string(chosen[k]->paper_name);
+        options.extra["batch_size"] = plans[k].batch_size;
+        options.extra["policy_details"] = plans[k].details;
+        runs.push_back(run_job(j, plans[k].plan, comm, options));
+        if (comm.rank() == 0) {
+          std::cout << "Cinema database: " << j.out.string() << "  (" << std::fixed
+                    << runs.back()["total_seconds"].get<double>() << " s)\n";
+        }
+      }
+      if (all && comm.rank() == 0) {
+        std::cout << '\n' << speedup_table(runs);
+        std::ofstream csv(std::filesystem::path(state->out) / "speedup.csv");
+        csv << speedup_csv(runs);
+      }
+      return 0;
+    } catch (const std::exception& e) {
+      spdlog::error("rank {}: {}", comm.rank(), e.what());
+      spdlog::default_logger()->flush();
+      comm.abort(1);
+    }
+  };
+}
+
+}  // namespace cinesched
