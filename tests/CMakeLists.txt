@@ -45,5 +45,50 @@ set_tests_properties(executor_failure_np4 PROPERTIES
   ENVIRONMENT "${CINESCHED_MPI_ENV}" RESOURCE_LOCK mpi TIMEOUT 60 LABELS mpi)
 
 # --- tasks, policies, tools ---
+# cli_test(name RC rc REGEX re... [NP n] ARGS args...): one command line of
+# the cinesched executable, optionally under mpiexec, with its expected exit
+# code and output; bad input must leave no output directory behind.
+function(cli_test name)
+  cmake_parse_arguments(ARG "" "RC;NP" "REGEX;ARGS" ${ARGN})
+  set(out ${CMAKE_CURRENT_BINARY_DIR}/cli_${name}.out)
+  set(cmd $<TARGET_FILE:cinesched>)
+  if(ARG_NP)
+    set(cmd ${CINESCHED_MPIEXEC} ${MPIEXEC_NUMPROC_FLAG} ${ARG_NP} ${cmd})
+  endif()
+  # Lists travel to the script joined by "|", which no argument here contains.
+  string(REPLACE ";" "|" cmd_list "${cmd};${ARG_ARGS}")
+  string(REPLACE "@OUT@" "${out}" cmd_list "${cmd_list}")
+  string(REPLACE ";" "|" regex_list "${ARG_REGEX}")
+  add_test(NAME cli_${name}
+    COMMAND ${CMAKE_COMMAND} "-DCMD=${cmd_list}" -DEXPECT_RC=${ARG_RC}
+            "-DEXPECT_REGEX=${regex_list}" -DNO_PATH=${out}
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.cmake)
+  set_tests_properties(cli_${name} PROPERTIES ENVIRONMENT "${CINESCHED_MPI_ENV}"
+                       RESOURCE_LOCK mpi TIMEOUT 120)
+endfunction()
+
+cli_test(images_zero RC 2 REGEX "--images" "1 to 100000" ARGS render --images 0 --out @OUT@)
+cli_test(images_zero_np2 RC 2 NP 2 REGEX "--images" ARGS render --images 0 --out @OUT@)
+cli_test(policy_unknown RC 2 REGEX "--policy" "traditional, render-then-composite" "or all"
+         ARGS render --policy nope --out @OUT@)
+cli_test(resolution_zero RC 2 REGEX "--resolution" "WxH" ARGS render --resolution 0x5 --out @OUT@)
+cli_test(workload_unknown RC 2 REGEX "--workload" "balanced, imbalanced, slice"
+         ARGS render --workload cube --out @OUT@)
+cli_test(camera_unknown RC 2 REGEX "--camera" "inverse-cinema" ARGS render --camera fisheye --out @OUT@)
+cli_test(compositor_unknown RC 2 REGEX "--compositor" "binary-swap"
+         ARGS render --compositor tree --out @OUT@)
+cli_test(type_unknown RC 2 REGEX "--type" "static" ARGS render --type hdr --out @OUT@)
+cli_test(budget_too_small RC 2 NP 2 REGEX "budget of 1.0 KiB \\(1024 bytes\\)" "524288 bytes"
+         ARGS render --budget 1KiB --out @OUT@)
+cli_test(plan_json RC 0 REGEX "\"kind\": \"composite\"" "\"placement\": \"collective\""
+         ARGS plan --policy traditional --images 3 --ranks 4 --format json)
+cli_test(plan_dot RC 0 REGEX "digraph plan" "R\\(3,2\\)" "C\\(2\\)"
+         ARGS plan --policy traditional --images 3 --ranks 4 --format dot)
+cli_test(plan_bad_format RC 2 REGEX "--format" ARGS plan --format yaml)
+cli_test(render_help RC 0 REGEX "--workload" "--budget" ARGS render --help)
+# The main path end to end on 3 ranks: database and run.json appear.
+cli_test(render_np3 RC 0 NP 3 REGEX "Cinema database: "
+         ARGS render --workload balanced --images 4 --resolution 64x48 --cells 12
+              --policy no-gather --out ${CMAKE_CURRENT_BINARY_DIR}/cli_render_np3.cdb)
 cinesched_mpi_test(policies_test SOURCES policies_test.cpp DEPS cinesched::policies
                    NP 1 2 3 4 8)

@@ -75,7 +75,12 @@ void add_job_options(CLI::App& app, JobOptions& o, bool allow_all) {
   app.add_option("--policy", o.policy, policy_names() + (allow_all ? ", or all" : ""))
       ->capture_default_str()
       ->check(from_parser("POLICY", [allow_all](const std::string& v) {
-        if (!(allow_all && v == "all")) find_policy(v);
+        if (allow_all && v == "all") return;
+        try {
+          find_policy(v);
+        } catch (const std::invalid_argument& e) {
+          throw std::invalid_argument(std::string(e.what()) + (allow_all ? ", or all" : ""));
+        }
       }));
 }
 

@@ -1,0 +1,7 @@
+# Sourced by the scripts: what Open MPI needs on this kind of machine.
+# As root, Open MPI refuses to start without these two.
+if [ "$(id -u)" -eq 0 ]; then
+  export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+fi
+# More ranks than cores is allowed (tests run up to 8 ranks on 2 cores).
+export OMPI_MCA_rmaps_base_oversubscribe=1
