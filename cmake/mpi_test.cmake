@@ -5,7 +5,10 @@ set(CINESCHED_MPI_ENV
   OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
   OMPI_MCA_rmaps_base_oversubscribe=1
   # Waiting ranks spin; yielding keeps oversubscribed test runs from starving.
-  OMPI_MCA_mpi_yield_when_idle=1)
+  OMPI_MCA_mpi_yield_when_idle=1
+  # Ranks run a worker and a communication thread; binding a rank to one
+  # core would make them share it.
+  OMPI_MCA_hwloc_base_binding_policy=none)
 set(CINESCHED_MPIEXEC ${MPIEXEC_EXECUTABLE} --oversubscribe ${MPIEXEC_PREFLAGS})
 
 # add_mpi_test(name NP n TARGET exe [ARGS ...]): runs `exe ARGS` on n ranks.

@@ -9,5 +9,6 @@ PolicyPlan plan_render_then_composite(const Job& job, int ranks);  // A2
 PolicyPlan plan_multi_composite(const Job& job, int ranks);        // A3
 PolicyPlan plan_no_gather(const Job& job, int ranks);              // A4
 PolicyPlan plan_pipelined(const Job& job, int ranks);
+PolicyPlan plan_adaptive(const Job& job, int ranks);
 
 }  // namespace cinesched

@@ -5,6 +5,9 @@
 #include <string>
 
 #include "composite/compositor.hpp"
+#include <optional>
+
+#include "tasks/cost_table.hpp"
 #include "render/camera.hpp"
 #include "render/image.hpp"
 #include "render/workload.hpp"
@@ -22,6 +25,7 @@ struct Job {
   ImageType type = ImageType::static_color;
   CompositeOptions compositor;
   std::uint64_t budget_bytes = kUnlimitedBytes;  // per rank
+  std::optional<CostTable> measured_costs;  // from an earlier run.json, for `adaptive`
   std::filesystem::path out;  // Cinema database directory; empty = keep images in memory
 
   std::uint64_t image_bytes() const { return cinesched::image_bytes(type, width, height); }

@@ -90,5 +90,6 @@ cli_test(render_help RC 0 REGEX "--workload" "--budget" ARGS render --help)
 cli_test(render_np3 RC 0 NP 3 REGEX "Cinema database: "
          ARGS render --workload balanced --images 4 --resolution 64x48 --cells 12
               --policy no-gather --out ${CMAKE_CURRENT_BINARY_DIR}/cli_render_np3.cdb)
+cinesched_unit_test(policies_unit_test SOURCES policies_unit_test.cpp DEPS cinesched::policies)
 cinesched_mpi_test(policies_test SOURCES policies_test.cpp DEPS cinesched::policies
                    NP 1 2 3 4 8)

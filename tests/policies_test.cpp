@@ -90,7 +90,7 @@ TEST_P(EveryPolicy, MatchesTheSingleRankRenderPixelForPixel) {
 INSTANTIATE_TEST_SUITE_P(
     AllPolicies, EveryPolicy,
     testing::Combine(testing::Values("traditional", "render-then-composite", "multi-composite",
-                                     "no-gather", "pipelined"),
+                                     "no-gather", "pipelined", "adaptive"),
                      testing::Values(ImageType::static_color, ImageType::explorable)),
     [](const auto& info) {
       std::string n = std::get<0>(info.param) + "_" + std::string(to_string(std::get<1>(info.param)));

@@ -1,6 +1,8 @@
 #include "tools/job_options.hpp"
 
 #include <charconv>
+#include <fstream>
+#include <nlohmann/json.hpp>
 #include <stdexcept>
 
 #include "policies/policy.hpp"
@@ -39,6 +41,10 @@ CLI::Validator from_parser(std::string description, Parse parse) {
 }  // namespace
 
 void add_job_options(CLI::App& app, JobOptions& o, bool allow_all) {
+  app.add_option("--costs", o.costs,
+                 "run.json of an earlier run with the same images and ranks: measured R and C "
+                 "costs for the adaptive policy")
+      ->check(CLI::ExistingFile);
   app.add_option("--workload", o.workload,
                  "balanced | imbalanced | slice | isosurface | mesh:PATH")
       ->capture_default_str()
@@ -96,6 +102,15 @@ Job to_job(const JobOptions& o) {
   job.cells = o.cells;
   job.compositor.algorithm = parse_compositor(o.compositor);
   job.budget_bytes = parse_bytes(o.budget);
+  if (!o.costs.empty()) {
+    std::ifstream in(o.costs);
+    if (!in) throw std::invalid_argument("--costs: cannot read '" + o.costs + "'");
+    try {
+      job.measured_costs = CostTable::from_run(nlohmann::json::parse(in));
+    } catch (const std::exception& e) {
+      throw std::invalid_argument("--costs: '" + o.costs + "': " + e.what());
+    }
+  }
   return job;
 }
 

@@ -18,6 +18,7 @@ struct JobOptions {
   std::string compositor = "direct-send";
   std::string budget = "unlimited";
   std::string policy = "traditional";
+  std::string costs;  // run.json of an earlier run, for the adaptive policy
 };
 
 /// Registers --workload --camera --images --type --resolution --cells

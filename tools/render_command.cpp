@@ -62,6 +62,9 @@ CommandRunner add_render_command(CLI::App& app) {
         if (comm.rank() == 0) {
           spdlog::info("policy {} ({} images, batch size {})", chosen[k]->name, j.images,
                        plans[k].batch_size);
+          if (plans[k].details.contains("why")) {
+            spdlog::info("{}: {}", chosen[k]->name, plans[k].details["why"].get<std::string>());
+          }
         }
         RunOptions options{.policy = std::string(chosen[k]->name),
                            .threads = state->threads,
