@@ -33,6 +33,19 @@ add_subdirectory(tasks)
 add_subdirectory(policies)
 add_subdirectory(tools)
 
+# find_package(cinesched) after cmake --install: targets cinesched::runtime,
+# ::render, ::composite, ::tasks, ::policies and the umbrella <cinesched.hpp>.
+include(CMakePackageConfigHelpers)
+install(FILES cinesched.hpp DESTINATION include/cinesched)
+install(EXPORT cineschedTargets NAMESPACE cinesched:: DESTINATION lib/cmake/cinesched)
+configure_package_config_file(cmake/cineschedConfig.cmake.in
+  ${PROJECT_BINARY_DIR}/cineschedConfig.cmake INSTALL_DESTINATION lib/cmake/cinesched)
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/cineschedConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/cineschedConfig.cmake
+              ${PROJECT_BINARY_DIR}/cineschedConfigVersion.cmake
+        DESTINATION lib/cmake/cinesched)
+
 if(CINESCHED_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

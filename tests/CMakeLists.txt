@@ -93,3 +93,10 @@ cli_test(render_np3 RC 0 NP 3 REGEX "Cinema database: "
 cinesched_unit_test(policies_unit_test SOURCES policies_unit_test.cpp DEPS cinesched::policies)
 cinesched_mpi_test(policies_test SOURCES policies_test.cpp DEPS cinesched::policies
                    NP 1 2 3 4 8)
+
+# find_package(cinesched) works for a downstream project after cmake --install.
+add_test(NAME install_and_consume
+  COMMAND ${CMAKE_COMMAND} -DBUILD=${PROJECT_BINARY_DIR}
+          -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR}/consumer -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/install_test.cmake)
+set_tests_properties(install_and_consume PROPERTIES TIMEOUT 300)
