@@ -37,9 +37,10 @@ add_executable(executor_failure executor_failure.cpp)
 target_link_libraries(executor_failure PRIVATE cinesched::runtime)
 # A task that throws on rank 2 of 4 must end the whole job promptly (not
 # hang: the TIMEOUT would catch that), exit non-zero and name rank and task.
+string(REPLACE ";" "|" mpiexec_list "${CINESCHED_MPIEXEC}")
 add_test(NAME executor_failure_np4
   COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:executor_failure> -DNP=4
-          "-DMPIEXEC=${CINESCHED_MPIEXEC}" -DNUMPROC_FLAG=${MPIEXEC_NUMPROC_FLAG}
+          "-DMPIEXEC=${mpiexec_list}" -DNUMPROC_FLAG=${MPIEXEC_NUMPROC_FLAG}
           -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_failure.cmake)
 set_tests_properties(executor_failure_np4 PROPERTIES
   ENVIRONMENT "${CINESCHED_MPI_ENV}" RESOURCE_LOCK mpi TIMEOUT 60 LABELS mpi)

@@ -1,6 +1,6 @@
 # Runs EXE on NP ranks and passes only if the job fails (non-zero exit) and
 # its output names the failing rank, the task and the error message.
-separate_arguments(mpiexec UNIX_COMMAND "${MPIEXEC}")
+string(REPLACE "|" ";" mpiexec "${MPIEXEC}")
 execute_process(COMMAND ${mpiexec} ${NUMPROC_FLAG} ${NP} ${EXE}
   RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err TIMEOUT 45)
 set(all "${out}${err}")
