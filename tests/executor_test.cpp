@@ -4,6 +4,10 @@
 #include <mpi.h>
 
 #include <atomic>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
 #include <chrono>
 #include <mutex>
 #include <random>
@@ -126,6 +130,46 @@ TEST(Executor, NeverExceedsTheBudgetWithConcurrentWorkers) {
   EXPECT_LE(watch.worst.load(), budget);
   EXPECT_EQ(alive.load(), 0);  // every value destroyed on release
   EXPECT_LE(max_alive.load(), int(budget / 1000));
+}
+
+// The Chrome trace gathers every rank's tasks into one file that Perfetto
+// reads: complete events with one pid per rank and a reserved-bytes counter.
+TEST(Trace, WritesOneChromeTraceWithEveryRank) {
+  Comm comm(MPI_COMM_WORLD);
+  Plan plan(comm.size());
+  for (int r = 0; r < comm.size(); ++r) {
+    DataId d = plan.add_data("d", r, 64);
+    plan.add_task({.kind = "make", .name = "M" + std::to_string(r), .rank = r, .outputs = {d}});
+    plan.add_task({.kind = "all", .name = "A" + std::to_string(r), .inputs = {d}});
+  }
+  TaskBodies bodies{{"make", [](TaskContext& ctx) {
+                       ctx.put(ctx.local_outputs()[0], std::make_shared<int>(1), 64);
+                     }},
+                    {"all", [](TaskContext& ctx) { ctx.comm().barrier(); }}};
+  TraceRecorder trace;
+  Executor exec(comm, {.threads = 1, .observers = {&trace}});
+  exec.run(plan, bodies);
+  const std::string path = std::filesystem::temp_directory_path() /
+                           ("cinesched_trace_" + std::to_string(comm.size()) + ".json");
+  trace.write_chrome_trace(comm, path);
+  if (comm.rank() != 0) return;
+  std::ifstream in(path);
+  auto j = nlohmann::json::parse(in);
+  std::set<int> pids;
+  int complete = 0, counters = 0;
+  for (const auto& e : j.at("traceEvents")) {
+    if (e.at("ph") == "X") {
+      ++complete;
+      pids.insert(e.at("pid").get<int>());
+      EXPECT_GE(e.at("dur").get<double>(), 0.0);
+    }
+    if (e.at("ph") == "C") ++counters;
+  }
+  // Each rank ran its own local task and every collective.
+  EXPECT_EQ(complete, comm.size() * (1 + comm.size()));
+  EXPECT_EQ(int(pids.size()), comm.size());
+  EXPECT_GT(counters, 0);
+  std::filesystem::remove(path);
 }
 
 TEST(Executor, RejectsAPlanThatCannotFitBeforeRunningAnything) {
