@@ -171,8 +171,24 @@ Executor::~Executor() = default;
 tbb::task_arena& Executor::arena() { return *arena_; }
 
 RunReport Executor::run(const Plan& plan, const TaskBodies& bodies) {
-  Run run(plan, bodies, comm_, options_, *arena_);
-  RunReport report = run.execute();
+  // Ranks must agree that the plan is runnable before any of them starts:
+  // a rank that refused it would otherwise leave the others waiting in its
+  // first collective forever.
+  std::unique_ptr<Run> run;
+  int refused = 0;
+  std::exception_ptr why;
+  try {
+    run = std::make_unique<Run>(plan, bodies, comm_, options_, *arena_);
+  } catch (const std::exception&) {
+    refused = 1;
+    why = std::current_exception();
+  }
+  int any_refused = 0;
+  check_mpi(MPI_Allreduce(&refused, &any_refused, 1, MPI_INT, MPI_MAX, comm_.handle()),
+            "MPI_Allreduce");
+  if (why) std::rethrow_exception(why);
+  if (any_refused) throw PlanError("the plan was refused on another rank (see its message)");
+  RunReport report = run->execute();
   report.threads = threads_;
   return report;
 }

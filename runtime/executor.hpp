@@ -58,8 +58,8 @@ class Executor {
 
   /// Runs this rank's tasks. A task that throws ends the whole job: the
   /// rank, the task and the message are logged and every rank is aborted.
-  /// Throws PlanError / BudgetError before any task starts if the plan is
-  /// invalid or cannot fit the budget (on every rank alike).
+  /// Throws PlanError / BudgetError before any task starts, on every rank,
+  /// if the plan is invalid or cannot fit the budget on any rank.
   RunReport run(const Plan& plan, const TaskBodies& bodies);
 
   /// The arena the workers run in: build what tasks use (BVHs) inside it.

@@ -183,7 +183,7 @@ TEST(Executor, RejectsAPlanThatCannotFitBeforeRunningAnything) {
   if (comm.rank() == 0) {
     EXPECT_THROW(exec.run(plan, bodies), BudgetError);
   } else {
-    EXPECT_NO_THROW(exec.run(plan, bodies));  // nothing of it runs elsewhere
+    EXPECT_THROW(exec.run(plan, bodies), PlanError);  // refused everywhere, nobody waits
   }
   EXPECT_EQ(ran.load(), 0);
 }
