@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "runtime/executor.hpp"
+#include "runtime/progress.hpp"
 #include "runtime/trace.hpp"
 #include "tasks/cinema_database.hpp"
 #include "tasks/task_kinds.hpp"
@@ -52,9 +53,14 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   }
 
   TraceRecorder trace;
+  std::size_t my_tasks = 0;
+  for (const Task& t : plan.tasks()) my_tasks += t.runs_on(rank);
+  ProgressLogger progress(my_tasks, options.policy.empty() ? "run" : options.policy);
+  std::vector<Observer*> observers{&trace};
+  if (rank == 0) observers.push_back(&progress);  // progress of long runs, from rank 0 only
   Executor executor(comm, {.threads = options.threads,
                            .memory_budget = job.budget_bytes,
-                           .observers = {&trace}});
+                           .observers = observers});
   Scene scene = build_scene(job, rank, comm.size(), executor.arena());
   const double setup = MPI_Wtime() - t0;
   comm.barrier();  // the staging directory exists before anyone writes
