@@ -40,6 +40,9 @@ void write_image_file(const Image& image, const std::filesystem::path& path) {
     // words are already the RGBA byte sequence PNG wants.
     static_assert(std::endian::native == std::endian::little);
     OIIO::ImageSpec spec(w, h, 4, OIIO::TypeDesc::UINT8);
+    // zlib level 1: several times faster than the default for little larger
+    // files, and in situ writing sits on the critical path of a run.
+    spec.attribute("png:compressionLevel", 1);
     write_pixels(path, spec, image.plane(0).data());
     return;
   }

@@ -8,6 +8,15 @@
 #include "tasks/task_kinds.hpp"
 
 namespace cinesched {
+namespace {
+
+// A worker that can either render or write renders first: a render feeds
+// the next collective, which other ranks may already wait in, while a
+// write only ends in a file.
+constexpr int kRenderPriority = 1;
+constexpr int kWritePriority = 0;
+
+}  // namespace
 
 PlanBuilder::PlanBuilder(const Job& job, int ranks)
     : job_(job),
@@ -32,6 +41,7 @@ TaskId PlanBuilder::render(int rank, int image, std::vector<TaskId> after) {
                          .rank = rank,
                          .outputs = {out},
                          .after = std::move(after),
+                         .priority = kRenderPriority,
                          .args = {image}});
 }
 
@@ -95,7 +105,7 @@ TaskId PlanBuilder::gather(std::span<const int> images, int root, std::vector<Ta
 }
 
 TaskId PlanBuilder::write(int rank, std::span<const int> images, std::vector<TaskId> after) {
-  Task t{.kind = kinds::write, .rank = rank};
+  Task t{.kind = kinds::write, .rank = rank, .priority = kWritePriority};
   t.name = images.size() == 1 ? fmt::format("W({})", images.front())
                               : fmt::format("W({}..{})@{}", images.front(), images.back(), rank);
   for (int image : images) {
