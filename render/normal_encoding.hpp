@@ -19,15 +19,13 @@ inline float sign_not_zero(float a) { return a < 0.0f ? -1.0f : 1.0f; }
 
 /// `n` need not be unit length, only non-zero.
 inline Octahedral encode_octahedral(const Vec3& n) {
+  // Selects rather than a branch, so renderer pixel loops vectorise.
   const float l1 = std::abs(n.x) + std::abs(n.y) + std::abs(n.z);
-  float u = n.x / l1, v = n.y / l1;
-  if (n.z < 0.0f) {
-    const float fu = (1.0f - std::abs(v)) * sign_not_zero(u);
-    const float fv = (1.0f - std::abs(u)) * sign_not_zero(v);
-    u = fu;
-    v = fv;
-  }
-  return {u, v};
+  const float u = n.x / l1, v = n.y / l1;
+  const float fu = (1.0f - std::abs(v)) * sign_not_zero(u);
+  const float fv = (1.0f - std::abs(u)) * sign_not_zero(v);
+  const bool lower = n.z < 0.0f;
+  return {lower ? fu : u, lower ? fv : v};
 }
 
 /// The unit normal (u, v) encodes.

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "render/normal_encoding.hpp"
+#include "render/primary_rays.hpp"
 
 namespace cinesched {
 
@@ -66,17 +67,6 @@ class FlushDenormals {
   unsigned saved_;
 };
 
-struct F3 {
-  float x, y, z;
-};
-F3 normalize(F3 a) {
-  const float s = 1.0f / std::sqrt(a.x * a.x + a.y * a.y + a.z * a.z);
-  return {a.x * s, a.y * s, a.z * s};
-}
-F3 cross(F3 a, F3 b) {
-  return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
-}
-
 /// Colour channels in [0, 1] to RGBA8, R in the low byte, opaque.
 inline std::uint32_t pack_rgba(float r, float g, float b) {
   // Through int32: the conversion SSE2 vectorises (unsigned has none).
@@ -90,8 +80,9 @@ inline std::uint32_t pack_rgba(float r, float g, float b) {
 
 struct Renderer::Impl {
   RTCScene scene = nullptr;
-  const std::uint32_t* indices = nullptr;  // Embree's index buffer, owned by the scene
-  std::vector<float> scalars;
+  // The three vertex scalars of each triangle side by side: a hit then reads
+  // one cache line instead of an index triple plus three scattered scalars.
+  std::vector<float> corner_scalars;
   std::size_t triangles = 0;
 };
 
@@ -111,7 +102,11 @@ Renderer::Renderer(const TriangleMesh& mesh) : impl_(std::make_unique<Impl>()) {
     }
   }
   impl_->triangles = nt;
-  impl_->scalars = mesh.scalars.empty() ? std::vector<float>(nv, 0.0f) : mesh.scalars;
+  impl_->corner_scalars.assign(3 * nt, 0.0f);
+  if (!mesh.scalars.empty()) {
+    for (std::size_t k = 0; k < 3 * nt; ++k)
+      impl_->corner_scalars[k] = mesh.scalars[mesh.indices[k]];
+  }
   impl_->scene = rtcNewScene(device());
   if (nt > 0) {
     RTCGeometry geom = rtcNewGeometry(device(), RTC_GEOMETRY_TYPE_TRIANGLE);
@@ -123,7 +118,6 @@ Renderer::Renderer(const TriangleMesh& mesh) : impl_(std::make_unique<Impl>()) {
     check("rtcSetNewGeometryBuffer");
     std::memcpy(vb, mesh.positions.data(), mesh.positions.size() * sizeof(float));
     std::memcpy(ib, mesh.indices.data(), mesh.indices.size() * sizeof(std::uint32_t));
-    impl_->indices = ib;
     rtcCommitGeometry(geom);
     rtcAttachGeometry(impl_->scene, geom);
     rtcReleaseGeometry(geom);
@@ -153,23 +147,10 @@ void Renderer::render(const View& view, Image& out) const {
     return;
   }
 
-  const Camera& cam = view.camera;
-  const F3 eye{cam.position.x, cam.position.y, cam.position.z};
-  const F3 fwd = normalize({cam.direction.x, cam.direction.y, cam.direction.z});
-  const F3 right = normalize(cross(fwd, {cam.up.x, cam.up.y, cam.up.z}));
-  const F3 up = cross(right, fwd);
-  const float tan_half = std::tan(cam.fov_y_degrees * 0.5f * 3.14159265358979f / 180.0f);
-  const float aspect = float(width) / float(height);
-  // Image-plane offsets per column and row, computed once: a pixel's ray is
-  // then the same few float operations in every run and on every rank.
-  std::vector<float> sx(width), sy(height);
-  for (int x = 0; x < width; ++x) sx[x] = (2.0f * (x + 0.5f) / width - 1.0f) * tan_half * aspect;
-  for (int y = 0; y < height; ++y) sy[y] = (1.0f - 2.0f * (y + 0.5f) / height) * tan_half;
-
+  const PrimaryRays rays(view.camera, width, height);
   const int tiles_x = (width + kTile - 1) / kTile, tiles_y = (height + kTile - 1) / kTile;
   const RTCScene scene = impl_->scene;
-  const std::uint32_t* indices = impl_->indices;
-  const float* scalars = impl_->scalars.data();
+  const float* corner_scalars = impl_->corner_scalars.data();
 
   tbb::parallel_for(tbb::blocked_range<int>(0, tiles_x * tiles_y), [&](const auto& range) {
     FlushDenormals ftz;
@@ -184,41 +165,21 @@ void Renderer::render(const View& view, Image& out) const {
     for (int tile = range.begin(); tile != range.end(); ++tile) {
       const int tx0 = (tile % tiles_x) * kTile, ty0 = (tile / tiles_x) * kTile;
       const int tx1 = std::min(tx0 + kTile, width), ty1 = std::min(ty0 + kTile, height);
+      // Ask for the tile's image lines now: their read-for-ownership misses
+      // then overlap the tracing instead of stalling the stores (explorable
+      // images are 16 bytes a pixel; this alone was ~15 % of render time).
+      for (int y = ty0; y < ty1; ++y) {
+        const std::size_t first = std::size_t(y) * width + tx0, last = first + (tx1 - tx0 - 1);
+        for (void* plane : {static_cast<void*>(depth), static_cast<void*>(plane0),
+                            static_cast<void*>(plane1), static_cast<void*>(plane2)}) {
+          if (plane == nullptr) continue;
+          __builtin_prefetch(static_cast<float*>(plane) + first, 1, 3);
+          __builtin_prefetch(static_cast<float*>(plane) + last, 1, 3);
+        }
+      }
       for (int py = ty0; py < ty1; py += kPacket) {
         for (int px = tx0; px < tx1; px += kPacket) {
-#pragma omp simd
-          for (int l = 0; l < 16; ++l) {
-            const int x = px + (l & 3), y = py + (l >> 2);
-            const bool inside = (x < tx1) & (y < ty1);
-            valid[l] = inside ? -1 : 0;
-            const float a = sx[inside ? x : px], b = sy[inside ? y : py];
-            const float dx = fwd.x + a * right.x + b * up.x;
-            const float dy = fwd.y + a * right.y + b * up.y;
-            const float dz = fwd.z + a * right.z + b * up.z;
-            const float inv = 1.0f / std::sqrt(dx * dx + dy * dy + dz * dz);
-            rh.ray.org_x[l] = eye.x;
-            rh.ray.org_y[l] = eye.y;
-            rh.ray.org_z[l] = eye.z;
-            rh.ray.dir_x[l] = dx * inv;
-            rh.ray.dir_y[l] = dy * inv;
-            rh.ray.dir_z[l] = dz * inv;
-            rh.ray.tnear[l] = 0.0f;
-            rh.ray.tfar[l] = kBackgroundDepth;
-            rh.ray.time[l] = 0.0f;
-            rh.ray.mask[l] = ~0u;
-            rh.ray.id[l] = unsigned(l);
-            rh.ray.flags[l] = 0;
-            // Embree fills hit fields only where a ray hits; defined values
-            // elsewhere let the shading loop run branch-free over all lanes.
-            rh.hit.geomID[l] = RTC_INVALID_GEOMETRY_ID;
-            rh.hit.instID[0][l] = RTC_INVALID_GEOMETRY_ID;
-            rh.hit.primID[l] = 0;
-            rh.hit.Ng_x[l] = 0.0f;
-            rh.hit.Ng_y[l] = 0.0f;
-            rh.hit.Ng_z[l] = 1.0f;
-            rh.hit.u[l] = 0.0f;
-            rh.hit.v[l] = 0.0f;
-          }
+          rays.packet(px, py, tx1, ty1, rh, valid);
           rtcIntersect16(valid, scene, &context, &rh);
           // Colour, normal and scalar come from the triangle's own vertices
           // and the ray only, so the same triangle looks the same whichever
@@ -239,34 +200,59 @@ void Renderer::render(const View& view, Image& out) const {
               lane0[l] = hit ? rgba : 0u;
             }
           } else {
+            // The octahedral encoding is scale-invariant: Ng needs no
+            // normalising, only turning towards the viewer.
 #pragma omp simd
             for (int l = 0; l < 16; ++l) {
               const bool hit = rh.hit.geomID[l] != RTC_INVALID_GEOMETRY_ID;
               const float nx = rh.hit.Ng_x[l], ny = rh.hit.Ng_y[l], nz = rh.hit.Ng_z[l];
-              const float inv = 1.0f / std::sqrt(nx * nx + ny * ny + nz * nz);
               const float facing =
                   nx * rh.ray.dir_x[l] + ny * rh.ray.dir_y[l] + nz * rh.ray.dir_z[l];
-              const float flip = facing > 0.0f ? -inv : inv;
-              const Octahedral e = encode_octahedral({nx * flip, ny * flip, nz * flip});
-              const std::uint32_t* tri = indices + 3 * std::size_t(rh.hit.primID[l]);
-              const float u = rh.hit.u[l], v = rh.hit.v[l];
-              const float s =
-                  (1.0f - u - v) * scalars[tri[0]] + u * scalars[tri[1]] + v * scalars[tri[2]];
+              const float flip = facing > 0.0f ? -1.0f : 1.0f;
+              // encode_octahedral spelled out: GCC 12 does not vectorise
+              // through its struct return.
+              const float x = nx * flip, y = ny * flip, z = nz * flip;
+              const float l1 = std::abs(x) + std::abs(y) + std::abs(z);
+              const float ou = x / l1, ov = y / l1;
+              const float fu = (1.0f - std::abs(ov)) * (ou < 0.0f ? -1.0f : 1.0f);
+              const float fv = (1.0f - std::abs(ou)) * (ov < 0.0f ? -1.0f : 1.0f);
+              const float eu = z < 0.0f ? fu : ou, ev = z < 0.0f ? fv : ov;
               lane_depth[l] = hit ? rh.ray.tfar[l] : kBackgroundDepth;
-              lane0[l] = hit ? std::bit_cast<std::uint32_t>(s) : 0u;
-              lane1[l] = hit ? std::bit_cast<std::uint32_t>(e.u) : 0u;
-              lane2[l] = hit ? std::bit_cast<std::uint32_t>(e.v) : 0u;
+              lane1[l] = hit ? std::bit_cast<std::uint32_t>(eu) : 0u;
+              lane2[l] = hit ? std::bit_cast<std::uint32_t>(ev) : 0u;
+            }
+            // Apart, so the loop above vectorises without gathers; misses
+            // read triangle 0's scalars (primID was preset) and drop them.
+            for (int l = 0; l < 16; ++l) {
+              const float* cs = corner_scalars + 3 * std::size_t(rh.hit.primID[l]);
+              const float u = rh.hit.u[l], v = rh.hit.v[l];
+              const float s = (1.0f - u - v) * cs[0] + u * cs[1] + v * cs[2];
+              lane0[l] = rh.hit.geomID[l] != RTC_INVALID_GEOMETRY_ID
+                             ? std::bit_cast<std::uint32_t>(s)
+                             : 0u;
             }
           }
-          const int row_pixels = std::min(kPacket, tx1 - px);
-          for (int row = 0; row < kPacket && py + row < ty1; ++row) {
-            const std::size_t p = std::size_t(py + row) * width + px;
-            const std::size_t bytes = std::size_t(row_pixels) * 4;
-            std::memcpy(depth + p, lane_depth + 4 * row, bytes);
-            std::memcpy(plane0 + p, lane0 + 4 * row, bytes);
-            if (explorable) {
-              std::memcpy(plane1 + p, lane1 + 4 * row, bytes);
-              std::memcpy(plane2 + p, lane2 + 4 * row, bytes);
+          if (px + kPacket <= tx1 && py + kPacket <= ty1) {
+            // Whole packet: constant-size copies the compiler turns into moves.
+            for (int row = 0; row < kPacket; ++row) {
+              const std::size_t p = std::size_t(py + row) * width + px;
+              std::memcpy(depth + p, lane_depth + 4 * row, 16);
+              std::memcpy(plane0 + p, lane0 + 4 * row, 16);
+              if (explorable) {
+                std::memcpy(plane1 + p, lane1 + 4 * row, 16);
+                std::memcpy(plane2 + p, lane2 + 4 * row, 16);
+              }
+            }
+          } else {
+            const std::size_t bytes = std::size_t(std::min(kPacket, tx1 - px)) * 4;
+            for (int row = 0; row < kPacket && py + row < ty1; ++row) {
+              const std::size_t p = std::size_t(py + row) * width + px;
+              std::memcpy(depth + p, lane_depth + 4 * row, bytes);
+              std::memcpy(plane0 + p, lane0 + 4 * row, bytes);
+              if (explorable) {
+                std::memcpy(plane1 + p, lane1 + 4 * row, bytes);
+                std::memcpy(plane2 + p, lane2 + 4 * row, bytes);
+              }
             }
           }
         }
