@@ -29,21 +29,29 @@ cinesched_unit_test(render_test SOURCES render_test.cpp DEPS cinesched::render)
 # --- composite ---
 cinesched_mpi_test(composite_test SOURCES composite_test.cpp DEPS cinesched::composite
   NP 1 2 3 4 5 8)
+cinesched_unit_test(composite_dump_test SOURCES composite_dump_test.cpp
+  DEPS cinesched::composite)
 
 # --- runtime ---
 cinesched_unit_test(runtime_test SOURCES runtime_test.cpp DEPS cinesched::runtime)
 cinesched_mpi_test(executor_test SOURCES executor_test.cpp DEPS cinesched::runtime NP 1 2 3 4)
 add_executable(executor_failure executor_failure.cpp)
 target_link_libraries(executor_failure PRIVATE cinesched::runtime)
-# A task that throws on rank 2 of 4 must end the whole job promptly (not
+# A task that throws on one rank (rank 2 of 3 or 4, rank 1 of 2) must end the whole job promptly (not
 # hang: the TIMEOUT would catch that), exit non-zero and name rank and task.
 string(REPLACE ";" "|" mpiexec_list "${CINESCHED_MPIEXEC}")
-add_test(NAME executor_failure_np4
-  COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:executor_failure> -DNP=4
-          "-DMPIEXEC=${mpiexec_list}" -DNUMPROC_FLAG=${MPIEXEC_NUMPROC_FLAG}
-          -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_failure.cmake)
-set_tests_properties(executor_failure_np4 PROPERTIES
-  ENVIRONMENT "${CINESCHED_MPI_ENV}" RESOURCE_LOCK mpi TIMEOUT 60 LABELS mpi)
+foreach(np 2 3 4)
+  set(victim 2)
+  if(np EQUAL 2)
+    set(victim 1)
+  endif()
+  add_test(NAME executor_failure_np${np}
+    COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:executor_failure> -DNP=${np} -DVICTIM=${victim}
+            "-DMPIEXEC=${mpiexec_list}" -DNUMPROC_FLAG=${MPIEXEC_NUMPROC_FLAG}
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_failure.cmake)
+  set_tests_properties(executor_failure_np${np} PROPERTIES
+    ENVIRONMENT "${CINESCHED_MPI_ENV}" RESOURCE_LOCK mpi TIMEOUT 60 LABELS mpi)
+endforeach()
 
 # --- tasks, policies, tools ---
 # cli_test(name RC rc REGEX re... [NP n] ARGS args...): one command line of
