@@ -8,6 +8,7 @@
 
 #include "composite/active_pixels.hpp"
 #include "composite/agree.hpp"
+#include "composite/buffer_pool.hpp"
 #include "composite/registry.hpp"
 #include "composite/swap_composite.hpp"
 
@@ -26,6 +27,8 @@ CompositorKind parse_compositor(std::string_view text) {
 }
 
 std::string_view to_string(CompositorKind kind) { return compositor(kind).name; }
+
+void set_composite_buffer_cache(std::size_t bytes) { BufferPool::instance().set_limit(bytes); }
 
 std::vector<int> default_owners(int n, int ranks) {
   std::vector<int> owners(std::size_t(n < 0 ? 0 : n));

@@ -11,6 +11,7 @@
 /// the caller's messages. Bad or mismatched arguments on any rank throw
 /// std::invalid_argument on every rank, before any pixel is sent. Background
 /// pixels (depth +inf) must carry zero payload; they are never transferred.
+#include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <span>
@@ -54,6 +55,11 @@ std::optional<Image> composite_image(const Comm& comm, const Image& local, int r
 std::vector<Image> multi_composite(const Comm& comm, std::span<const Image* const> locals,
                                    std::span<const int> owners, const CompositeOptions& options,
                                    CompositeStats& stats);
+
+/// Bytes of message and strip buffers this process keeps between composites
+/// (default 256 MiB, 0 keeps none). Reusing mapped pages avoids a page fault
+/// per 4 KiB per call; a batch needs about 3x its share of the range.
+void set_composite_buffer_cache(std::size_t bytes);
 
 /// The default owners of a batch of n images: image i on rank i mod `ranks`.
 std::vector<int> default_owners(int n, int ranks);

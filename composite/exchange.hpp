@@ -4,10 +4,12 @@
 
 #include <climits>
 #include <cstdint>
+#include <span>
 #include <stdexcept>
 #include <vector>
 
 #include "composite/active_pixels.hpp"
+#include "composite/buffer_pool.hpp"
 #include "composite/compositor.hpp"
 #include "runtime/comm.hpp"
 
@@ -20,6 +22,16 @@ inline int as_count(std::size_t words) {
   return int(words);
 }
 
+/// Encodes `src` into a pool buffer sized for the worst case, so encoding
+/// never reallocates.
+inline PooledBuffer encode_pooled(std::span<const PixelSegment> src, int planes) {
+  std::size_t pixels = 0;
+  for (const PixelSegment& s : src) pixels += s.count;
+  PooledBuffer message(max_encoded_words(pixels, planes));
+  encode_active_pixels(src, planes, message.words());
+  return message;
+}
+
 /// Owns the buffers of its pending sends until wait_sends().
 class Exchange {
  public:
@@ -27,10 +39,10 @@ class Exchange {
   // where waiting for a peer that failed would hang instead.
   Exchange(const Comm& comm, CompositeStats& stats) : comm_(comm), stats_(stats) {}
 
-  void send(WordBuffer message, int to, int tag) {
+  void send(PooledBuffer message, int to, int tag) {
     outbox_.push_back(std::move(message));
     MPI_Request request;
-    const auto& m = outbox_.back();
+    const WordBuffer& m = outbox_.back().words();
     check_mpi(
         MPI_Isend(m.data(), as_count(m.size()), MPI_UINT32_T, to, tag, comm_.handle(), &request),
         "MPI_Isend");
@@ -39,20 +51,20 @@ class Exchange {
   }
 
   // Posts a receive of at most `capacity` words into `buffer`.
-  MPI_Request receive(WordBuffer& buffer, std::size_t capacity, int from, int tag) {
-    buffer.resize(capacity);
+  MPI_Request receive(PooledBuffer& buffer, std::size_t capacity, int from, int tag) {
+    buffer = PooledBuffer(capacity);
     MPI_Request request;
-    check_mpi(MPI_Irecv(buffer.data(), as_count(capacity), MPI_UINT32_T, from, tag, comm_.handle(),
-                        &request),
+    check_mpi(MPI_Irecv(buffer.words().data(), as_count(capacity), MPI_UINT32_T, from, tag,
+                        comm_.handle(), &request),
               "MPI_Irecv");
     return request;
   }
 
   // Trims `buffer` to the message that arrived and counts it.
-  void arrived(WordBuffer& buffer, const MPI_Status& status) {
+  void arrived(PooledBuffer& buffer, const MPI_Status& status) {
     int count = 0;
     check_mpi(MPI_Get_count(&status, MPI_UINT32_T, &count), "MPI_Get_count");
-    buffer.resize(std::size_t(count));
+    buffer.words().resize(std::size_t(count));
     stats_.bytes_received += std::size_t(count) * sizeof(std::uint32_t);
   }
 
@@ -68,7 +80,7 @@ class Exchange {
  private:
   const Comm& comm_;
   CompositeStats& stats_;
-  std::vector<WordBuffer> outbox_;
+  std::vector<PooledBuffer> outbox_;
   std::vector<MPI_Request> sends_;
 };
 

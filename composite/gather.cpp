@@ -47,7 +47,7 @@ std::vector<Image> gather_root(Exchange& ex, std::vector<Image>& owned,
   }
   if (requests.empty()) return result;
   check_mpi(MPI_Waitall(int(requests.size()), requests.data(), MPI_STATUSES_IGNORE), "MPI_Waitall");
-  std::vector<WordBuffer> inbox(remote.size());
+  std::vector<PooledBuffer> inbox(remote.size());
   for (std::size_t r = 0; r < remote.size(); ++r) {
     const int i = remote[r];
     const auto& h = headers[i];
@@ -67,8 +67,8 @@ std::vector<Image> gather_root(Exchange& ex, std::vector<Image>& owned,
         {image.depth().data(), image.planes() > 0 ? image.plane(0).data() : nullptr,
          image.pixels()},
         w.count};
-    composite_active_pixels(inbox[r], {&dst, 1}, image.planes(), true);
-    WordBuffer().swap(inbox[r]);
+    composite_active_pixels(inbox[r].words(), {&dst, 1}, image.planes(), true);
+    inbox[r] = PooledBuffer();
   }
   return result;
 }
@@ -83,10 +83,8 @@ void gather_send(Exchange& ex, const std::vector<Image>& owned, int root) {
     check_mpi(MPI_Isend(headers[j].data(), 3, MPI_UINT32_T, root, kHeaderTag, ex.comm().handle(),
                         &requests[j]),
               "MPI_Isend");
-    WordBuffer message;
     const PixelSegment w = whole(image);
-    encode_active_pixels({&w, 1}, image.planes(), message);
-    ex.send(std::move(message), root, kImageTag);
+    ex.send(encode_pooled({&w, 1}, image.planes()), root, kImageTag);
   }
   check_mpi(MPI_Waitall(int(requests.size()), requests.data(), MPI_STATUSES_IGNORE), "MPI_Waitall");
   ex.wait_sends();

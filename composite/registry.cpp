@@ -1,6 +1,8 @@
 #include "composite/registry.hpp"
 
 #include <array>
+#include <stdexcept>
+#include <string>
 
 namespace cinesched {
 namespace {
@@ -16,7 +18,11 @@ constexpr std::array<CompositorEntry, 3> kCompositors{{
 std::span<const CompositorEntry> compositors() { return kCompositors; }
 
 const CompositorEntry& compositor(CompositorKind kind) {
-  return kCompositors[static_cast<std::size_t>(kind)];
+  const auto index = static_cast<std::size_t>(kind);
+  if (index >= kCompositors.size()) {
+    throw std::invalid_argument("unknown CompositorKind " + std::to_string(index));
+  }
+  return kCompositors[index];
 }
 
 }  // namespace cinesched

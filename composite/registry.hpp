@@ -22,6 +22,7 @@ struct CompositorEntry {
 
 /// Every algorithm, in CompositorKind order.
 std::span<const CompositorEntry> compositors();
+/// Throws std::invalid_argument for a value outside the enum.
 const CompositorEntry& compositor(CompositorKind kind);
 
 /// One round in which every rank takes 1/P of the range from all others.

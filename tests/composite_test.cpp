@@ -353,6 +353,61 @@ TEST(MultiComposite, AllOwnedByOneRankIsCompositeAndGather) {
   }
 }
 
+TEST(MultiComposite, ScatteredOwnersAreRedistributed) {
+  const Comm comm = world();
+  // Owners that do not follow the final parts: most pixels move once more.
+  std::vector<int> owners(7);
+  for (int i = 0; i < 7; ++i) owners[i] = (3 * i + 1) % comm.size();
+  for (const CompositorEntry& e : compositors()) {
+    CompositeOptions options;
+    options.algorithm = e.kind;
+    check_batch(comm, options, ImageType::static_color, 7, owners, 29,
+                std::string(e.name) + " scattered owners");
+  }
+}
+
+TEST(MultiComposite, TinyAndEmptyImagesLeaveSomeRanksNothing) {
+  const Comm comm = world();
+  for (const CompositorEntry& e : compositors()) {
+    const Image tiny = make_subimage(ImageType::explorable, {3, 1}, comm.rank(), 0, 31);
+    const Image none(ImageType::explorable, 0, 0);
+    const Image* locals[] = {&tiny, &none, &tiny};
+    const std::vector<int> owners = default_owners(3, comm.size());
+    CompositeOptions options;
+    options.algorithm = e.kind;
+    CompositeStats stats;
+    const std::vector<Image> owned = multi_composite(comm, locals, owners, options, stats);
+    std::size_t j = 0;
+    for (int i = 0; i < 3 && j < owned.size(); ++i) {
+      if (owners[i] != comm.rank()) continue;
+      const Image expect =
+          i == 1 ? none : reference(ImageType::explorable, {3, 1}, comm.size(), 0, 31);
+      EXPECT_EQ(mismatches(owned[j++], expect), 0u) << e.name << " image " << i;
+    }
+  }
+}
+
+TEST(MultiComposite, EmptyBatchIsANoOp) {
+  const Comm comm = world();
+  CompositeStats stats;
+  EXPECT_TRUE(multi_composite(comm, {}, {}, {}, stats).empty());
+  EXPECT_EQ(stats.bytes_sent, 0u);
+}
+
+TEST(GatherImages, WrongOwnedCountThrowsOnEveryRank) {
+  const Comm comm = world();
+  CompositeStats stats;
+  const std::vector<int> owners = default_owners(2, comm.size());
+  // Every rank claims one image, but with P > 2 ranks 2.. own none and with
+  // P = 1 rank 0 owns two.
+  std::vector<Image> owned;
+  owned.emplace_back(ImageType::static_color, 4, 4);
+  if (comm.size() != 2) {
+    EXPECT_THROW(gather_images(comm, std::move(owned), owners, 0, stats), std::invalid_argument);
+  }
+  EXPECT_THROW(gather_images(comm, {}, owners, comm.size(), stats), std::invalid_argument);
+}
+
 TEST(MultiComposite, RadixKWithExplicitKVectors) {
   const Comm comm = world();
   std::vector<std::vector<int>> ks = {{2}, {3}, {comm.size()}};

@@ -1,0 +1,215 @@
+// Composite throughput against the machine's bounds, as a plain MPI program
+// (Google Benchmark's main does not fit mpiexec: every rank would time and
+// print on its own). Rank 0 prints one table.
+//
+//   mpiexec -n 2 bench/composite_bench [--size 1024] [--quick] [--cache-mib 2048]
+//                                       [--warm-heap]
+//
+// --cache-mib sets set_composite_buffer_cache (the library keeps 256 MiB by
+// default; a 40-image explorable batch on 2 ranks works on ~1 GiB). The
+// output images are new allocations on every call, and glibc hands freed
+// memory back to the kernel, so each call pays a page fault per 4 KiB of
+// output; under this VM a fault costs ~10 us. --warm-heap stops that
+// (mallopt M_TRIM_THRESHOLD / M_MMAP_THRESHOLD), as a long-running
+// process would arrange.
+//
+// Per row: ms per image (max over ranks, best of the repetitions: the
+// machine is shared, and the best run is the one least disturbed); image GB/s
+// = n * image bytes / time (image data composited per second); wire GB/s =
+// the busiest rank's max(sent, received) bytes / time; "% MPI" compares wire
+// GB/s with the MPI_Sendrecv bandwidth measured here between ranks 0 and 1.
+#include <malloc.h>
+#include <mpi.h>
+
+#include <algorithm>
+#include <chrono>
+#include <climits>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "composite/compositor.hpp"
+#include "composite/registry.hpp"
+#include "render/image.hpp"
+#include "runtime/comm.hpp"
+
+namespace {
+
+using cinesched::Comm;
+using cinesched::CompositeOptions;
+using cinesched::CompositeStats;
+using cinesched::Image;
+using cinesched::ImageType;
+
+double now() { return MPI_Wtime(); }
+
+double best(const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); }
+
+// Every pixel active (the bandwidth worst case: run-length encoding saves
+// nothing), depths random so each rank wins about 1/P of the pixels.
+Image dense_subimage(ImageType type, int size, int rank) {
+  Image image(type, size, size);
+  std::mt19937 rng(1234u + unsigned(rank));
+  std::uniform_real_distribution<float> depth(1.0f, 2.0f);
+  for (float& d : image.depth()) d = depth(rng);
+  for (int k = 0; k < image.planes(); ++k) {
+    for (std::uint32_t& w : image.plane(k)) w = rng();
+  }
+  return image;
+}
+
+double memcpy_gbs(std::size_t bytes, int reps) {
+  std::vector<char> a(bytes, 1), b(bytes, 2);
+  std::vector<double> t;
+  for (int r = 0; r < reps; ++r) {
+    const double t0 = now();
+    std::memcpy(b.data(), a.data(), bytes);
+    t.push_back(now() - t0);
+    a[r % bytes] = b[(r * 7) % bytes];  // keep the copies observable
+  }
+  return double(bytes) / *std::min_element(t.begin(), t.end()) / 1e9;
+}
+
+// Bytes per second one way while ranks 0 and 1 exchange `bytes` each way.
+double sendrecv_gbs(const Comm& comm, std::size_t bytes, int reps) {
+  std::vector<char> out(bytes, 1), in(bytes, 0);
+  std::vector<double> t;
+  for (int r = 0; r < reps + 1; ++r) {
+    comm.barrier();
+    const double t0 = now();
+    if (comm.rank() < 2) {
+      const int peer = 1 - comm.rank();
+      MPI_Sendrecv(out.data(), int(bytes), MPI_BYTE, peer, 7, in.data(), int(bytes), MPI_BYTE, peer,
+                   7, comm.handle(), MPI_STATUS_IGNORE);
+    }
+    double dt = now() - t0;
+    MPI_Allreduce(MPI_IN_PLACE, &dt, 1, MPI_DOUBLE, MPI_MAX, comm.handle());
+    if (r > 0) t.push_back(dt);  // the first exchange maps the buffers
+  }
+  return double(bytes) / best(t) / 1e9;
+}
+
+struct Row {
+  double seconds = 0;      // per batch, max over ranks, best repetition
+  std::uint64_t wire = 0;  // busiest rank's bytes per batch
+};
+
+// Times `op(stats)` `reps` times after one warm-up; collective.
+template <class Op>
+Row measure(const Comm& comm, int reps, Op op) {
+  std::vector<double> t;
+  std::uint64_t wire = 0;
+  for (int r = 0; r < reps + 1; ++r) {
+    CompositeStats stats;
+    comm.barrier();
+    const double t0 = now();
+    op(stats);
+    double dt = now() - t0;
+    MPI_Allreduce(MPI_IN_PLACE, &dt, 1, MPI_DOUBLE, MPI_MAX, comm.handle());
+    std::uint64_t busiest = std::max(stats.bytes_sent, stats.bytes_received);
+    MPI_Allreduce(MPI_IN_PLACE, &busiest, 1, MPI_UINT64_T, MPI_MAX, comm.handle());
+    if (r > 0) t.push_back(dt);
+    wire = busiest;
+  }
+  return {best(t), wire};
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  MPI_Init(&argc, &argv);
+  {
+    const Comm comm(MPI_COMM_WORLD);
+    int size = 1024;
+    bool quick = false;
+    bool warm_heap = false;
+    std::size_t cache_mib = 2048;
+    for (int i = 1; i < argc; ++i) {
+      const std::string arg = argv[i];
+      if (arg == "--size" && i + 1 < argc) {
+        size = std::stoi(argv[++i]);
+      } else if (arg == "--quick") {
+        quick = true;
+      } else if (arg == "--warm-heap") {
+        warm_heap = true;
+      } else if (arg == "--cache-mib" && i + 1 < argc) {
+        cache_mib = std::stoul(argv[++i]);
+      } else {
+        if (comm.rank() == 0) {
+          std::fprintf(stderr,
+                       "usage: composite_bench [--size N] [--quick] [--cache-mib M] "
+                       "[--warm-heap]\n");
+        }
+        MPI_Finalize();
+        return 2;
+      }
+    }
+    if (warm_heap) {
+      mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's maximum
+      mallopt(M_TRIM_THRESHOLD, INT_MAX);
+    }
+    cinesched::set_composite_buffer_cache(cache_mib << 20);
+    const bool root = comm.rank() == 0;
+    const int ranks = comm.size();
+    double copy_gbs = 0;
+    if (root) copy_gbs = memcpy_gbs(std::size_t(64) << 20, 10);
+    comm.barrier();
+    const double mpi_gbs = ranks > 1 ? sendrecv_gbs(comm, std::size_t(16) << 20, 10) : 0.0;
+    const int on_node = comm.ranks_on_node();  // collective: every rank asks
+    if (root) {
+      std::printf(
+          "composite_bench: %d ranks (%d on this node), %dx%d images, dense sub-images, "
+          "buffer cache %zu MiB, %s heap\n",
+          ranks, on_node, size, size, cache_mib, warm_heap ? "warm" : "default");
+      // Both conventions: the 49 and 21 GB/s count read + write
+      // bytes and both directions.
+      std::printf(
+          "memcpy 64 MiB: %.1f GB/s copied (%.1f read+write); MPI_Sendrecv 16 MiB ranks 0<->1: "
+          "%.1f GB/s one way (%.1f both ways)\n",
+          copy_gbs, 2 * copy_gbs, mpi_gbs, 2 * mpi_gbs);
+      std::fflush(stdout);
+      std::printf("%-10s %-12s %-22s %4s %9s %9s %9s %6s\n", "type", "algorithm", "mode", "n",
+                  "ms/image", "image GB/s", "wire GB/s", "% MPI");
+    }
+    const std::vector<int> batch_sizes = {10, 40};
+    for (ImageType type : {ImageType::static_color, ImageType::explorable}) {
+      const Image local = dense_subimage(type, size, comm.rank());
+      for (const auto& entry : cinesched::compositors()) {
+        CompositeOptions options;
+        options.algorithm = entry.kind;
+        auto report = [&](const char* mode, int n, const Row& row) {
+          if (!root) return;
+          const double image_gbs = double(n) * double(local.bytes()) / row.seconds / 1e9;
+          const double wire_gbs = double(row.wire) / row.seconds / 1e9;
+          std::printf("%-10s %-12s %-22s %4d %9.3f %9.2f %9.2f %6.0f\n",
+                      std::string(to_string(type)).c_str(), std::string(entry.name).c_str(), mode,
+                      n, 1e3 * row.seconds / n, image_gbs, wire_gbs,
+                      mpi_gbs > 0 ? 100.0 * wire_gbs / mpi_gbs : 0.0);
+          std::fflush(stdout);
+        };
+        report("C(i): to root", 1, measure(comm, quick ? 3 : 10, [&](CompositeStats& stats) {
+                 cinesched::composite_image(comm, local, 0, options, stats);
+               }));
+        for (int n : batch_sizes) {
+          // One sub-image stands for all n: the cost does not depend on the
+          // pixels, and n copies of 16 MiB would not fit next to the outputs.
+          const std::vector<const Image*> locals(std::size_t(n), &local);
+          const int reps = quick ? 1 : (n > 10 ? 3 : 5);
+          const std::vector<int> owners = cinesched::default_owners(n, ranks);
+          report("MC no gather (A4)", n, measure(comm, reps, [&](CompositeStats& stats) {
+                   cinesched::multi_composite(comm, locals, owners, options, stats);
+                 }));
+          const std::vector<int> to_root(std::size_t(n), 0);
+          report("MC to rank 0 (A3)", n, measure(comm, reps, [&](CompositeStats& stats) {
+                   cinesched::multi_composite(comm, locals, to_root, options, stats);
+                 }));
+        }
+      }
+    }
+  }
+  MPI_Finalize();
+  return 0;
+}
