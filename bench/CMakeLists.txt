@@ -1,1 +1,20 @@
 # filled in as the folder grows
+
+# --- composite ---
+# A plain MPI timing program (rank 0 prints a table), not Google Benchmark:
+# run it under mpiexec -n 2 / -n 4.
+add_executable(composite_bench composite_bench.cpp)
+target_link_libraries(composite_bench PRIVATE cinesched::composite)
+
+# --- runtime ---
+# Google Benchmark with its own main (MPI_Init first); run with one rank:
+#   mpiexec -n 1 bench/runtime_bench [--tasks=N]
+add_executable(runtime_bench runtime_bench.cpp)
+target_link_libraries(runtime_bench PRIVATE cinesched::runtime benchmark::benchmark TBB::tbb
+                      MPI::MPI_CXX)
+
+# --- render ---
+# Renderer against a bare Embree loop over the same rays, 1 and 2 threads:
+#   bench/render_bench --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
+add_executable(render_bench render_bench.cpp)
+target_link_libraries(render_bench PRIVATE cinesched::render benchmark::benchmark)

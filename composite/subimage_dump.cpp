@@ -60,6 +60,29 @@ void write_exr(const fs::path& file, const Image& image) {
 
 }  // namespace
 
+nlohmann::json write_subimage(const fs::path& dir, int rank, const Image& image, int id) {
+  fs::create_directories(dir);
+  const std::string name = file_name(rank, id);
+  write_exr(dir / name, image);
+  std::size_t active = 0;
+  for (float d : image.depth()) active += d == kBackgroundDepth ? 0 : 1;
+  return {{"image", id},
+          {"file", name},
+          {"type", std::string(to_string(image.type()))},
+          {"width", image.width()},
+          {"height", image.height()},
+          {"active_pixels", active}};
+}
+
+void write_subimage_index(const fs::path& dir, int rank, const nlohmann::json& entries) {
+  char name[32];
+  std::snprintf(name, sizeof name, "rank%04d.json", rank);
+  fs::create_directories(dir);
+  std::ofstream json(dir / name);
+  json << nlohmann::json{{"rank", rank}, {"images", entries}}.dump(1) << '\n';
+  if (!json.flush()) fail(dir / name, "cannot write the index");
+}
+
 std::vector<fs::path> dump_subimages(const fs::path& dir, int rank,
                                      std::span<const Image* const> images,
                                      std::span<const int> ids) {
@@ -67,28 +90,13 @@ std::vector<fs::path> dump_subimages(const fs::path& dir, int rank,
     throw std::invalid_argument("dump_subimages: " + std::to_string(images.size()) +
                                 " images but " + std::to_string(ids.size()) + " ids");
   }
-  fs::create_directories(dir);
   std::vector<fs::path> files;
-  std::string index = "{\"rank\": " + std::to_string(rank) + ", \"images\": [";
+  nlohmann::json entries = nlohmann::json::array();
   for (std::size_t j = 0; j < images.size(); ++j) {
-    const Image& image = *images[j];
-    const std::string name = file_name(rank, ids[j]);
-    write_exr(dir / name, image);
-    files.push_back(dir / name);
-    std::size_t active = 0;
-    for (float d : image.depth()) active += d == kBackgroundDepth ? 0 : 1;
-    index += std::string(j ? ", " : "") + "{\"image\": " + std::to_string(ids[j]) +
-             ", \"file\": \"" + name + "\", \"type\": \"" + std::string(to_string(image.type())) +
-             "\", \"width\": " + std::to_string(image.width()) +
-             ", \"height\": " + std::to_string(image.height()) +
-             ", \"active_pixels\": " + std::to_string(active) + "}";
+    entries.push_back(write_subimage(dir, rank, *images[j], ids[j]));
+    files.push_back(dir / entries.back()["file"].get<std::string>());
   }
-  index += "]}\n";
-  char name[32];
-  std::snprintf(name, sizeof name, "rank%04d.json", rank);
-  std::ofstream json(dir / name);
-  json << index;
-  if (!json.flush()) fail(dir / name, "cannot write the index");
+  write_subimage_index(dir, rank, entries);
   return files;
 }
 

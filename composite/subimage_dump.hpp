@@ -10,12 +10,20 @@
 ///   {"rank": 3, "images": [{"image": 12, "file": "rank0003_image0012.exr",
 ///    "type": "static", "width": 64, "height": 48, "active_pixels": 1234}]}
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <span>
 #include <vector>
 
 #include "render/image.hpp"
 
 namespace cinesched {
+
+/// Writes one sub-image file; returns its index entry. The rank's index is
+/// written separately (write_subimage_index), once all its entries are known.
+nlohmann::json write_subimage(const std::filesystem::path& dir, int rank, const Image& image,
+                              int id);
+void write_subimage_index(const std::filesystem::path& dir, int rank,
+                          const nlohmann::json& entries);
 
 /// Writes images[j] as image number ids[j] of `rank` into `dir` (created if
 /// missing) plus the rank's index; returns the image files written. Throws

@@ -4,10 +4,12 @@
 #include <tbb/task_arena.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <exception>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include "runtime/scheduler.hpp"
@@ -17,50 +19,89 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// How many task bodies this thread is inside: a worker that picks up a loop
+// job while it waits inside a body (a nested parallel_for) runs one task and
+// returns, so the task it waits for is not held up by a long drain.
+thread_local int tl_body_depth = 0;
+
 // One run of one plan on one rank: the scheduler behind a mutex, the data
 // store, and the hand-off between workers and the communication thread.
+//
+// Workers: up to `threads` arena jobs ("loops") are in flight; each loop pops
+// the highest-priority ready task under the lock, runs it, finishes it and
+// pops again in the same critical section, and exits when nothing is ready.
+// A loop is enqueued only for ready tasks that no starting loop will take, so
+// a chain runs on one loop without any arena traffic, and priorities hold
+// because every pop takes the best ready task at that moment.
+//
+// Communication thread: runs collectives in plan order. It sleeps only when
+// the next collective is not ready; whoever finishes a task then pops that
+// collective for it (`handoff_`) and wakes it, so other completions never
+// signal it. Every notify happens under the lock and the run returns only
+// when every loop has left, so no thread touches a finished Run.
 class Run {
  public:
   Run(const Plan& plan, const TaskBodies& bodies, const Comm& comm, const ExecutorOptions& options,
-      tbb::task_arena& arena)
+      tbb::task_arena& arena, int threads)
       : plan_(plan),
-        bodies_(bodies),
         comm_(comm),
         options_(options),
+        observed_(!options.observers.empty()),
         arena_(arena),
+        threads_(std::size_t(std::max(1, threads))),
         scheduler_(plan, comm.rank(), options.memory_budget),
         store_(plan.data().size()),
+        body_(plan.tasks().size(), nullptr),
         start_(Clock::now()) {
-    for (const Task& t : plan.tasks()) {
-      if (t.runs_on(comm.rank()) && bodies.find(t.kind) == bodies.end()) {
-        throw PlanError("task '" + t.name + "' has kind '" + t.kind + "' but no body is bound to it");
+    const auto& tasks = plan.tasks();
+    const std::string* last_kind = nullptr;  // plans list many tasks of a kind in a row
+    const TaskBody* last_body = nullptr;
+    for (TaskId id = 0; id < tasks.size(); ++id) {
+      const Task& t = tasks[id];
+      if (!t.runs_on(comm.rank())) continue;
+      if (!last_kind || t.kind != *last_kind) {
+        auto it = bodies.find(t.kind);
+        if (it == bodies.end()) {
+          throw PlanError("task '" + t.name + "' has kind '" + t.kind + "' but no body is bound to it");
+        }
+        last_kind = &t.kind;
+        last_body = &it->second;
       }
+      body_[id] = last_body;
     }
   }
 
   RunReport execute() {
-    {
-      std::unique_lock lock(mutex_);
-      notify_reserved();
-      spawn_ready_locked();
-    }
+    std::unique_lock lock(mutex_);
+    notify_reserved();
+    spawn_locked();
     // This thread is the communication thread: collectives in plan order.
     while (true) {
-      TaskId id;
-      {
-        std::unique_lock lock(mutex_);
-        std::optional<TaskId> next;
-        cv_.wait(lock, [&] {
-          next = scheduler_.pop_collective();
-          return next.has_value() || scheduler_.collectives_finished();
-        });
-        if (!next) break;
-        id = *next;
+      std::optional<TaskId> id;
+      if (handoff_) {
+        id = handoff_;
+        handoff_.reset();
+      } else {
+        id = scheduler_.pop_collective();
       }
-      run_task(id, kCommThread);
+      if (id) {
+        std::uint64_t reserved = observed_ ? scheduler_.budget().reserved() : 0;
+        lock.unlock();
+        run_body(*id, kCommThread, reserved);
+        lock.lock();
+        complete_locked(*id);
+        spawn_locked();
+        continue;
+      }
+      if (scheduler_.collectives_finished()) break;
+      comm_waiting_ = true;
+      spin_for_handoff(lock);
+      if (!handoff_) cv_.wait(lock);  // woken with a hand-off; spurious wake-ups just loop
+      comm_waiting_ = false;
     }
-    std::unique_lock lock(mutex_);
-    cv_.wait(lock, [&] { return scheduler_.all_finished(); });
+    comm_waiting_ = true;
+    cv_.wait(lock, [&] { return scheduler_.all_finished() && loops_ == 0; });
+    comm_waiting_ = false;
     RunReport report;
     report.seconds = seconds();
     report.peak_reserved_bytes = scheduler_.budget().peak();
@@ -70,55 +111,96 @@ class Run {
  private:
   double seconds() const { return std::chrono::duration<double>(Clock::now() - start_).count(); }
 
-  // One arena job per ready task; each job takes whichever ready task has the
-  // highest priority when it starts, so priorities hold even though jobs
-  // start in any order.
-  void spawn_ready_locked() {
-    for (; jobs_ < scheduler_.ready_locals(); ++jobs_) {
-      arena_.enqueue([this] { run_next_local(); });
+  // Enqueues loops for the ready tasks that no enqueued, not yet started loop
+  // will take, within the thread count. Loops that are running a task are
+  // not counted as takers: with threads to spare, a ready task need not wait
+  // for a long one to end.
+  void spawn_locked() {
+    std::size_t ready = scheduler_.ready_locals();
+    while (ready > starting_ && loops_ < threads_) {
+      ++loops_;
+      ++starting_;
+      arena_.enqueue([this] { loop(); });
     }
   }
 
-  void run_next_local() {
-    TaskId id;
-    {
-      std::unique_lock lock(mutex_);
-      id = *scheduler_.pop_local();
-      --jobs_;
+  void loop() {
+    const bool nested = tl_body_depth > 0;
+    const int worker = tbb::this_task_arena::current_thread_index();
+    std::unique_lock lock(mutex_);
+    --starting_;
+    while (std::optional<TaskId> id = scheduler_.pop_local()) {
+      spawn_locked();  // for what this loop leaves ready
+      std::uint64_t reserved = observed_ ? scheduler_.budget().reserved() : 0;
+      lock.unlock();
+      run_body(*id, worker, reserved);
+      lock.lock();
+      complete_locked(*id);
+      if (nested) break;
     }
-    run_task(id, tbb::this_task_arena::current_thread_index());
+    --loops_;
+    spawn_locked();  // after a nested break tasks may be left ready
+    wake_comm_locked();
   }
 
-  void run_task(TaskId id, int worker) {
+  void run_body(TaskId id, int worker, std::uint64_t reserved) {
     const Task& task = plan_.task(id);
-    double start = seconds();
-    std::uint64_t reserved;
-    {
-      std::unique_lock lock(mutex_);
-      reserved = scheduler_.budget().reserved();
-    }
+    double start = observed_ ? seconds() : 0;
     TaskView view{id, task, comm_.rank(), worker, start, start, reserved};
     for (Observer* o : options_.observers) o->on_task_start(view);
+    ++tl_body_depth;
     try {
       TaskContext ctx(plan_, id, comm_, store_, worker);
-      bodies_.find(task.kind)->second(ctx);
+      (*body_[id])(ctx);
     } catch (const std::exception& e) {
       fail(task, e.what());
     } catch (...) {
       fail(task, "unknown exception");
     }
-    view.end_seconds = seconds();
-    for (Observer* o : options_.observers) o->on_task_end(view);
-    {
-      std::unique_lock lock(mutex_);
-      for (DataId released : scheduler_.finish(id)) store_.erase(released);
-      notify_reserved();
-      spawn_ready_locked();
+    --tl_body_depth;
+    if (observed_) {
+      view.end_seconds = seconds();
+      for (Observer* o : options_.observers) o->on_task_end(view);
     }
-    cv_.notify_all();
+  }
+
+  void complete_locked(TaskId id) {
+    for (DataId released : scheduler_.finish(id)) store_.erase(released);
+    notify_reserved();
+    wake_comm_locked();
+  }
+
+  // Wakes the communication thread if it waits and now has something to do.
+  void wake_comm_locked() {
+    if (!comm_waiting_ || handoff_) return;
+    if (!scheduler_.collectives_finished()) {
+      handoff_ = scheduler_.pop_collective();
+      if (handoff_) {
+        handed_off_.store(true, std::memory_order_release);
+        cv_.notify_one();
+      }
+    } else if (scheduler_.all_finished() && loops_ == 0) {
+      cv_.notify_one();
+    }
+  }
+
+  // Before sleeping, the communication thread polls for a hand-off for a few
+  // microseconds with the lock released: the next collective is often only a
+  // few short tasks away, and a futex sleep and wake-up cost more than that.
+  // It yields while it polls, so on a full node it gives its core away.
+  void spin_for_handoff(std::unique_lock<std::mutex>& lock) {
+    constexpr auto kSpin = std::chrono::microseconds(20);
+    handed_off_.store(false, std::memory_order_relaxed);
+    lock.unlock();
+    const auto until = Clock::now() + kSpin;
+    while (!handed_off_.load(std::memory_order_acquire) && Clock::now() < until) {
+      std::this_thread::yield();
+    }
+    lock.lock();
   }
 
   void notify_reserved() {
+    if (!observed_) return;
     double now = seconds();
     for (Observer* o : options_.observers) o->on_reserved(comm_.rank(), now, scheduler_.budget().reserved());
   }
@@ -133,16 +215,22 @@ class Run {
   }
 
   const Plan& plan_;
-  const TaskBodies& bodies_;
   const Comm& comm_;
   const ExecutorOptions& options_;
+  const bool observed_;  // any observers: only then clocks are read
   tbb::task_arena& arena_;
+  const std::size_t threads_;
   Scheduler scheduler_;
   DataStore store_;
+  std::vector<const TaskBody*> body_;  // per task that runs here
   Clock::time_point start_;
   std::mutex mutex_;
   std::condition_variable cv_;
-  std::size_t jobs_ = 0;  // arena jobs enqueued that have not popped a task yet
+  std::size_t loops_ = 0;             // loop jobs enqueued or running
+  std::size_t starting_ = 0;          // of which enqueued but not yet started
+  bool comm_waiting_ = false;         // the communication thread polls or sleeps on cv_
+  std::optional<TaskId> handoff_;     // a collective popped for it while it waited
+  std::atomic<bool> handed_off_{false};  // handoff_ was set: polled without the lock
 };
 
 }  // namespace
@@ -178,7 +266,7 @@ RunReport Executor::run(const Plan& plan, const TaskBodies& bodies) {
   int refused = 0;
   std::exception_ptr why;
   try {
-    run = std::make_unique<Run>(plan, bodies, comm_, options_, *arena_);
+    run = std::make_unique<Run>(plan, bodies, comm_, options_, *arena_, threads_);
   } catch (const std::exception&) {
     refused = 1;
     why = std::current_exception();

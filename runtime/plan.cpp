@@ -38,51 +38,71 @@ TaskId Plan::add_task(Task task) {
 TaskId Plan::producer(DataId id) const { return producer_.at(id); }
 
 void Plan::validate() const {
-  std::vector<int> produced(data_.size(), 0);
+  // Messages are built only on the error path: this runs on every
+  // Scheduler construction, so for 10^5 tasks it must cost little per task.
+  auto me = [&](const Task& t) { return "task '" + t.name + "' (" + where(t) + ")"; };
+  std::vector<char> produced(data_.size(), 0);
+  // The first dependency that does not precede its dependent, if any; its
+  // error comes only after every per-task check and after the cycle check.
+  TaskId forward_at = kNoTask, forward_dep = kNoTask;
+  auto note_forward = [&](TaskId id, TaskId dep) {
+    if (dep >= id && forward_at == kNoTask) {
+      forward_at = id;
+      forward_dep = dep;
+    }
+  };
   for (TaskId id = 0; id < tasks_.size(); ++id) {
     const Task& t = tasks_[id];
-    const std::string me = "task '" + t.name + "' (" + where(t) + ")";
     if (!t.collective() && (t.rank < 0 || t.rank >= ranks_)) {
-      throw PlanError(me + ": rank must be in [0, " + std::to_string(ranks_) + ") or collective");
+      throw PlanError(me(t) + ": rank must be in [0, " + std::to_string(ranks_) + ") or collective");
     }
     for (DataId out : t.outputs) {
-      if (out >= data_.size()) throw PlanError(me + ": output id " + std::to_string(out) + " unknown");
-      if (++produced[out] > 1) {
-        throw PlanError(me + ": item '" + data_[out].name + "' already has a producer");
+      if (out >= data_.size()) throw PlanError(me(t) + ": output id " + std::to_string(out) + " unknown");
+      if (produced[out]) {
+        throw PlanError(me(t) + ": item '" + data_[out].name + "' already has a producer");
       }
+      produced[out] = 1;
       if (!t.runs_on(data_[out].rank)) {
-        throw PlanError(me + ": produces item '" + data_[out].name + "' on rank " +
+        throw PlanError(me(t) + ": produces item '" + data_[out].name + "' on rank " +
                         std::to_string(data_[out].rank) + " where it does not run");
       }
     }
     for (DataId in : t.inputs) {
-      if (in >= data_.size()) throw PlanError(me + ": input id " + std::to_string(in) + " unknown");
+      if (in >= data_.size()) throw PlanError(me(t) + ": input id " + std::to_string(in) + " unknown");
       if (producer_[in] == kNoTask) {
-        throw PlanError(me + ": input '" + data_[in].name + "' is never produced");
+        throw PlanError(me(t) + ": input '" + data_[in].name + "' is never produced");
       }
       if (!t.runs_on(data_[in].rank)) {
-        throw PlanError(me + ": reads item '" + data_[in].name + "' on rank " +
+        throw PlanError(me(t) + ": reads item '" + data_[in].name + "' on rank " +
                         std::to_string(data_[in].rank) + " where it does not run");
       }
+      note_forward(id, producer_[in]);
     }
     for (TaskId dep : t.after) {
-      if (dep >= tasks_.size()) throw PlanError(me + ": depends on unknown task " + std::to_string(dep));
+      if (dep >= tasks_.size()) {
+        throw PlanError(me(t) + ": depends on unknown task " + std::to_string(dep));
+      }
       const Task& d = tasks_[dep];
       if (!t.collective() && !d.collective() && d.rank != t.rank) {
-        throw PlanError(me + ": depends on '" + d.name + "' on rank " + std::to_string(d.rank) +
+        throw PlanError(me(t) + ": depends on '" + d.name + "' on rank " + std::to_string(d.rank) +
                         "; data crosses ranks only through collectives");
       }
+      note_forward(id, dep);
     }
   }
 
+  // If every dependency precedes its dependent the plan order is a
+  // topological order and there is no cycle: the common case needs no graph.
+  if (forward_at == kNoTask) return;
+
   // Cycles first (Kahn), so a cycle is reported as one rather than as an
   // ordering mistake.
-  std::vector<int> indegree(tasks_.size(), 0);
-  std::vector<std::vector<TaskId>> succ(tasks_.size());
   auto each_dep = [&](TaskId id, auto&& fn) {
     for (DataId in : tasks_[id].inputs) fn(producer_[in]);
     for (TaskId dep : tasks_[id].after) fn(dep);
   };
+  std::vector<int> indegree(tasks_.size(), 0);
+  std::vector<std::vector<TaskId>> succ(tasks_.size());
   for (TaskId id = 0; id < tasks_.size(); ++id) {
     each_dep(id, [&](TaskId dep) {
       succ[dep].push_back(id);
@@ -109,27 +129,44 @@ void Plan::validate() const {
     }
     throw PlanError("the plan has a cycle through tasks " + names);
   }
-  for (TaskId id = 0; id < tasks_.size(); ++id) {
-    each_dep(id, [&](TaskId dep) {
-      if (dep >= id) {
-        throw PlanError("task '" + tasks_[id].name + "' depends on '" + tasks_[dep].name +
-                        "', which comes later; add tasks in an order that respects dependencies");
-      }
-    });
-  }
+  throw PlanError("task '" + tasks_[forward_at].name + "' depends on '" + tasks_[forward_dep].name +
+                  "', which comes later; add tasks in an order that respects dependencies");
 }
 
 std::vector<TaskId> Plan::dependencies(TaskId id, int rank) const {
   std::vector<TaskId> deps;
-  auto add = [&](TaskId dep) {
-    if (tasks_[dep].runs_on(rank) && std::find(deps.begin(), deps.end(), dep) == deps.end()) {
-      deps.push_back(dep);
-    }
-  };
+  deps.reserve(tasks_[id].inputs.size() + tasks_[id].after.size());
   for (DataId in : tasks_[id].inputs) {
-    if (data_[in].rank == rank) add(producer_[in]);
+    if (data_[in].rank == rank && tasks_[producer_[in]].runs_on(rank)) deps.push_back(producer_[in]);
   }
-  for (TaskId dep : tasks_[id].after) add(dep);
+  for (TaskId dep : tasks_[id].after) {
+    if (tasks_[dep].runs_on(rank)) deps.push_back(dep);
+  }
+  // Drop repeats, keeping first occurrences in order: linear for the usual
+  // handful, by sorting for a wide fan-in (no quadratic scan).
+  if (deps.size() <= 16) {
+    std::size_t kept = 0;
+    for (TaskId dep : deps) {
+      if (std::find(deps.begin(), deps.begin() + std::ptrdiff_t(kept), dep) ==
+          deps.begin() + std::ptrdiff_t(kept)) {
+        deps[kept++] = dep;
+      }
+    }
+    deps.resize(kept);
+    return deps;
+  }
+  std::vector<std::pair<TaskId, std::size_t>> sorted(deps.size());
+  for (std::size_t i = 0; i < deps.size(); ++i) sorted[i] = {deps[i], i};
+  std::sort(sorted.begin(), sorted.end());
+  std::vector<char> repeat(deps.size(), 0);
+  for (std::size_t i = 1; i < sorted.size(); ++i) {
+    if (sorted[i].first == sorted[i - 1].first) repeat[sorted[i].second] = 1;
+  }
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < deps.size(); ++i) {
+    if (!repeat[i]) deps[kept++] = deps[i];
+  }
+  deps.resize(kept);
   return deps;
 }
 

@@ -56,17 +56,16 @@ class Scheduler {
   std::size_t finished_ = 0;
   std::vector<std::uint64_t> need_;    // per task
   std::vector<int> pending_deps_;      // per task
-  std::vector<std::vector<TaskId>> dependents_;
+  std::vector<std::uint32_t> dependents_begin_;  // CSR: dependents of t are
+  std::vector<TaskId> dependents_;                // dependents_[begin[t], begin[t+1])
   std::vector<char> admitted_, ready_;
   std::vector<int> consumers_left_;    // per item on this rank
-  struct ByPriority {
-    const Plan* plan;
-    bool operator()(TaskId a, TaskId b) const {
-      int pa = plan->task(a).priority, pb = plan->task(b).priority;
-      return pa != pb ? pa < pb : a > b;
-    }
-  };
-  std::priority_queue<TaskId, std::vector<TaskId>, ByPriority> ready_local_;
+  // Ready local tasks as (priority, plan order) packed into one key, so the
+  // heap compares integers instead of reaching into the plan's tasks.
+  static std::uint64_t key(int priority, TaskId id) {
+    return (std::uint64_t(std::uint32_t(priority) ^ 0x80000000u) << 32) | std::uint32_t(~id);
+  }
+  std::priority_queue<std::uint64_t> ready_local_;
 };
 
 }  // namespace cinesched

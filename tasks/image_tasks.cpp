@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include "composite/compositor.hpp"
+#include "composite/subimage_dump.hpp"
 #include "tasks/cinema_database.hpp"
 #include "tasks/image_files.hpp"
 #include "tasks/task_kinds.hpp"
@@ -25,10 +26,15 @@ void put_image(TaskContext& ctx, DataId id, Image image) {
 TaskBodies image_task_bodies(const Job& job, const Scene& scene, const ImageOutput& output,
                              ImageTaskCounters& counters) {
   TaskBodies bodies;
-  bodies[kinds::render] = [&job, &scene](TaskContext& ctx) {
+  bodies[kinds::render] = [&job, &scene, &output, &counters](TaskContext& ctx) {
     int image = int(ctx.task().args.at(0));
     Image out(job.type, job.width, job.height);
     scene.renderer->render(scene.views.at(image), out);
+    if (!output.subimage_dir.empty()) {
+      auto entry = write_subimage(output.subimage_dir, ctx.rank(), out, image);
+      std::lock_guard lock(counters.mutex);
+      counters.subimages.push_back(std::move(entry));
+    }
     put_image(ctx, ctx.local_outputs().at(0), std::move(out));
   };
 

@@ -4,6 +4,8 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <mutex>
+#include <nlohmann/json.hpp>
 
 #include "runtime/executor.hpp"
 #include "tasks/job.hpp"
@@ -17,6 +19,7 @@ using ImageCallback = std::function<void(int image, const Image&)>;
 struct ImageOutput {
   std::filesystem::path dir;  // where W writes files; empty = no files
   ImageCallback on_image;     // optional
+  std::filesystem::path subimage_dir;  // set: every R also dumps its sub-image here
 };
 
 /// What the bodies measured on this rank.
@@ -24,6 +27,8 @@ struct ImageTaskCounters {
   std::atomic<std::uint64_t> bytes_sent{0};
   std::atomic<std::uint64_t> bytes_received{0};
   std::atomic<std::uint64_t> images_written{0};
+  std::mutex mutex;
+  nlohmann::json subimages = nlohmann::json::array();  // index entries of dumped sub-images
 };
 
 TaskBodies image_task_bodies(const Job& job, const Scene& scene, const ImageOutput& output,

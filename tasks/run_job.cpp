@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <fstream>
 
+#include "composite/subimage_dump.hpp"
 #include "runtime/executor.hpp"
 #include "runtime/progress.hpp"
 #include "runtime/trace.hpp"
@@ -44,6 +45,7 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   const double t0 = MPI_Wtime();
   ImageOutput output;
   output.on_image = options.on_image;
+  output.subimage_dir = options.subimage_dir;
   if (!job.out.empty()) {
     output.dir = staging_dir(job.out);
     if (rank == 0) {
@@ -72,6 +74,9 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
                  plan.tasks().size(), job.images, comm.size(), executor.threads());
   }
   RunReport report = executor.run(plan, bodies);
+  if (!output.subimage_dir.empty()) {
+    write_subimage_index(output.subimage_dir, rank, counters.subimages);
+  }
 
   RankFigures mine{setup,
                    report.seconds,

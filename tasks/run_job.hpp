@@ -21,6 +21,7 @@ struct RunOptions {
   int threads = 0;          // 0 = cores / ranks on the node
   std::string trace_path;   // Chrome trace JSON, written by rank 0 when set
   ImageCallback on_image;   // optional: final images as they are written
+  std::string subimage_dir; // set: every rank dumps its sub-images before compositing
   nlohmann::ordered_json extra;  // merged into run.json (policy details)
 };
 

@@ -1,6 +1,8 @@
 // Sub-image dumps: what is written reads back bit for bit, and the index
 // names every file.
 #include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
 #include <unistd.h>
 
 #include <filesystem>
@@ -41,16 +43,14 @@ TEST(SubimageDump, RoundTripsBothTypesAndIndexesThem) {
   EXPECT_EQ(read_subimage(files[1]), b);
 
   std::ifstream json(dir / "sub" / "rank0003.json");
-  std::stringstream text;
-  text << json.rdbuf();
-  const std::string index = text.str();
-  EXPECT_NE(index.find("\"rank\": 3"), std::string::npos) << index;
-  EXPECT_NE(index.find("\"file\": \"rank0003_image0011.exr\", \"type\": \"explorable\""),
-            std::string::npos)
-      << index;
+  const auto index = nlohmann::json::parse(json);
+  EXPECT_EQ(index["rank"], 3);
+  ASSERT_EQ(index["images"].size(), 2u);
+  EXPECT_EQ(index["images"][1]["file"], "rank0003_image0011.exr");
+  EXPECT_EQ(index["images"][1]["type"], "explorable");
   std::size_t active = 0;
   for (float d : a.depth()) active += d == kBackgroundDepth ? 0 : 1;
-  EXPECT_NE(index.find("\"active_pixels\": " + std::to_string(active)), std::string::npos) << index;
+  EXPECT_EQ(index["images"][0]["active_pixels"].get<std::size_t>(), active);
   fs::remove_all(dir);
 }
 

@@ -9,6 +9,12 @@
 #include <map>
 #include <mutex>
 
+#include <fmt/format.h>
+
+#include <fstream>
+
+#include "composite/pixel_kernels.hpp"
+#include "composite/subimage_dump.hpp"
 #include "policies/policy.hpp"
 #include "tasks/cinema_database.hpp"
 #include "tasks/image_files.hpp"
@@ -139,6 +145,39 @@ TEST(Budget, BelowOneImageIsRefusedWithBothNumbers) {
       EXPECT_NE(why.find(std::to_string(job.budget_bytes)), std::string::npos) << why;
       EXPECT_NE(why.find(std::to_string(job.image_bytes())), std::string::npos) << why;
     }
+  }
+}
+
+// --dump-subimages: every rank's sub-images land on disk with an index, and
+// compositing the files (nearest wins, lower rank on ties) gives the image
+// the run produced, so other compositors can be compared on the same input.
+TEST(SubimageDump, FilesCompositeToTheFinalImages) {
+  Comm comm(MPI_COMM_WORLD);
+  Job job = small_job(ImageType::explorable);
+  auto refs = reference_images(job);
+  auto dir = std::filesystem::temp_directory_path() /
+             ("cinesched_dump_test_" + std::to_string(comm.size()));
+  if (comm.rank() == 0) std::filesystem::remove_all(dir);
+  comm.barrier();
+  PolicyPlan p = find_policy("traditional").make_plan(job, comm.size());
+  RunOptions options{.policy = "traditional", .threads = 1, .subimage_dir = dir.string()};
+  run_job(job, p.plan, comm, options);
+  comm.barrier();
+  if (comm.rank() == 0) {
+    for (int i = 0; i < job.images; ++i) {
+      Image sum(job.type, job.width, job.height);
+      for (int r = comm.size() - 1; r >= 0; --r) {  // lower ranks win ties: apply them last
+        std::ifstream in(dir / fmt::format("rank{:04d}.json", r));
+        auto index = nlohmann::json::parse(in);
+        ASSERT_EQ(index["images"].size(), std::size_t(job.images));
+        Image sub = read_subimage(dir / fmt::format("rank{:04d}_image{:04d}.exr", r, i));
+        composite_into({sum.depth().data(), sum.plane(0).data(), sum.pixels()},
+                       {sub.depth().data(), sub.plane(0).data(), sub.pixels()}, sum.pixels(),
+                       sum.planes(), true);
+      }
+      EXPECT_TRUE(sum == refs[i]) << "image " << i;
+    }
+    std::filesystem::remove_all(dir);
   }
 }
 

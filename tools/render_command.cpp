@@ -18,6 +18,7 @@ CommandRunner add_render_command(CLI::App& app) {
     std::string out = "cinema.cdb";
     int threads = 0;
     std::string trace;
+    std::string dump_subimages;
   };
   auto state = std::make_shared<State>();
   add_job_options(*cmd, state->job, true);
@@ -28,6 +29,9 @@ CommandRunner add_render_command(CLI::App& app) {
                   "worker threads per rank, 1..1024 (default: the node's cores divided among its ranks)")
       ->check(CLI::Range(1, 1024));
   cmd->add_option("--trace", state->trace, "write a Chrome trace (Perfetto) JSON file here");
+  cmd->add_option("--dump-subimages", state->dump_subimages,
+                  "write every rank's sub-images before compositing here (OpenEXR colour/depth "
+                  "or depth/scalar/normal, with a rankNNNN.json index per rank)");
 
   return [state](const Comm& comm) {
     const bool all = state->job.policy == "all";
@@ -68,9 +72,13 @@ CommandRunner add_render_command(CLI::App& app) {
         }
         RunOptions options{.policy = std::string(chosen[k]->name),
                            .threads = state->threads,
-                           .trace_path = all || state->trace.empty()
-                                             ? std::string()
-                                             : state->trace,
+                           // With --policy all each policy gets its own trace file.
+                           .trace_path = state->trace.empty() || !all
+                                             ? state->trace
+                                             : state->trace + "." + std::string(chosen[k]->name) +
+                                                   ".json",
+                           // Every policy renders the same sub-images: dump them once.
+                           .subimage_dir = k == 0 ? state->dump_subimages : std::string(),
                            .extra = {}};
         options.extra["paper_algorithm"] = std::string(chosen[k]->paper_name);
         options.extra["batch_size"] = plans[k].batch_size;
