@@ -2,7 +2,9 @@
 # The policy study of docs/PERFORMANCE.md: every policy against A1 over
 # ranks x workload x camera x resolution x image type, 100 images each.
 #   bench/policy_study.sh [OUT_DIR]      (default out/study; takes ~15 min on 2 cores)
-# Each configuration is one `cinesched render --policy all` run, whose
+# Each configuration is one `cinesched render --policy all --repeat 2
+# --no-images` run (steady state, no file output: the paper's timings cover
+# rendering and compositing only), whose
 # speedup.csv and run.json files land in OUT_DIR/<config>/; the summary
 # table is OUT_DIR/study.csv, and bench/study_table.py prints it as markdown
 # beside the paper's figures.
@@ -23,10 +25,8 @@ for ranks in ${RANKS:-2 4}; do
           echo "== $name" >&2
           mpiexec -n "$ranks" "$exe" --log-level warn render --workload "$workload" \
             --camera "$camera" --images "$images" --type "$type" --resolution "$resolution" \
-            --cells 64 --policy all --out "$out/$name" > "$out/$name.log"
+            --cells 64 --policy all --repeat 2 --no-images --out "$out/$name" > "$out/$name.log"
           tail -n +2 "$out/$name/speedup.csv" | sed "s/^/$ranks,$workload,$camera,$resolution,$type,/" >> "$out/study.csv"
-          # Keep run.json files only: the images of a study are not its point.
-          find "$out/$name" -name '*.png' -delete -o -name '*.exr' -delete
         done
       done
     done

@@ -86,7 +86,7 @@ TaskBodies image_task_bodies(const Job& job, const Scene& scene, const ImageOutp
     for (std::size_t k = 0; k < ins.size(); ++k) {
       int image = int(ctx.task().args.at(k));
       const Image& img = ctx.get<Image>(ins[k]);
-      if (!output.dir.empty()) write_image_file(img, output.dir / image_file_name(image, job.type));
+      if (output.write_images && !output.dir.empty()) write_image_file(img, output.dir / image_file_name(image, job.type));
       if (output.on_image) output.on_image(image, img);
       ++counters.images_written;
     }

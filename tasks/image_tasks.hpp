@@ -18,6 +18,7 @@ using ImageCallback = std::function<void(int image, const Image&)>;
 
 struct ImageOutput {
   std::filesystem::path dir;  // where W writes files; empty = no files
+  bool write_images = true;   // false: W consumes images but writes no file
   ImageCallback on_image;     // optional
   std::filesystem::path subimage_dir;  // set: every R also dumps its sub-image here
 };

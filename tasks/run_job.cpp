@@ -46,6 +46,7 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   ImageOutput output;
   output.on_image = options.on_image;
   output.subimage_dir = options.subimage_dir;
+  output.write_images = options.write_images;
   if (!job.out.empty()) {
     output.dir = staging_dir(job.out);
     if (rank == 0) {
@@ -117,6 +118,7 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   run["cells"] = job.cells;
   run["compositor"] = std::string(to_string(job.compositor.algorithm));
   run["threads_per_rank"] = int(figures[0].threads);
+  run["images_written"] = options.write_images;
   run["budget_bytes"] = job.budget_bytes == kUnlimitedBytes ? nlohmann::ordered_json("unlimited")
                                                             : nlohmann::ordered_json(job.budget_bytes);
   // total = the executor's wall time on the slowest rank; the BVH build
@@ -157,7 +159,7 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   for (auto& [key, value] : options.extra.items()) run[key] = value;
 
   if (!job.out.empty()) {
-    write_cinema_csv(output.dir, scene.views, job.type);
+    if (options.write_images) write_cinema_csv(output.dir, scene.views, job.type);
     {
       std::ofstream out(output.dir / "run.json");
       out << run.dump(2) << '\n';

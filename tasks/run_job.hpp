@@ -22,6 +22,7 @@ struct RunOptions {
   std::string trace_path;   // Chrome trace JSON, written by rank 0 when set
   ImageCallback on_image;   // optional: final images as they are written
   std::string subimage_dir; // set: every rank dumps its sub-images before compositing
+  bool write_images = true; // false: measure only; `job.out` gets run.json but no images or data.csv
   nlohmann::ordered_json extra;  // merged into run.json (policy details)
 };
 

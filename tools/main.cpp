@@ -3,7 +3,9 @@
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
+#include <climits>
 #include <cstdlib>
+#include <malloc.h>
 
 #include "tools/commands.hpp"
 
@@ -11,6 +13,13 @@ int main(int argc, char** argv) {
   // MPI_THREAD_MULTIPLE: see runtime/executor.hpp for why.
   int provided = 0;
   MPI_Init_thread(&argc, &argv, MPI_THREAD_MULTIPLE, &provided);
+  // Keep freed image memory in the heap for the next image instead of
+  // returning it to the kernel: touching fresh pages costs ~10 us per 4 KiB
+  // on virtual machines like this one, more than compositing them. What the
+  // heap keeps never exceeds the run's peak of live images, which the budget
+  // bounds. An in situ application embedding the library would do the same.
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's maximum: every image from the heap
+  mallopt(M_TRIM_THRESHOLD, INT_MAX);
   cinesched::Comm world(MPI_COMM_WORLD);
   spdlog::set_pattern(fmt::format("[%H:%M:%S.%e] [rank {}] [%l] %v", world.rank()));
   if (provided < MPI_THREAD_MULTIPLE && world.rank() == 0) {

@@ -19,6 +19,8 @@ CommandRunner add_render_command(CLI::App& app) {
     int threads = 0;
     std::string trace;
     std::string dump_subimages;
+    int repeat = 1;
+    bool no_images = false;
   };
   auto state = std::make_shared<State>();
   add_job_options(*cmd, state->job, true);
@@ -28,6 +30,14 @@ CommandRunner add_render_command(CLI::App& app) {
   cmd->add_option("--threads", state->threads,
                   "worker threads per rank, 1..1024 (default: the node's cores divided among its ranks)")
       ->check(CLI::Range(1, 1024));
+  cmd->add_flag("--no-images", state->no_images,
+               "measure only: render and composite everything but write no image files and no "
+               "data.csv (run.json still goes to --out); the paper's timings exclude file output");
+  cmd->add_option("--repeat", state->repeat,
+                  "run each policy this many times and report the last run, 1..100: an in situ "
+                  "code renders every time step, and later runs see a warm heap like it does")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100));
   cmd->add_option("--trace", state->trace, "write a Chrome trace (Perfetto) JSON file here");
   cmd->add_option("--dump-subimages", state->dump_subimages,
                   "write every rank's sub-images before compositing here (OpenEXR colour/depth "
@@ -79,10 +89,18 @@ CommandRunner add_render_command(CLI::App& app) {
                                                    ".json",
                            // Every policy renders the same sub-images: dump them once.
                            .subimage_dir = k == 0 ? state->dump_subimages : std::string(),
+                           .write_images = !state->no_images,
                            .extra = {}};
         options.extra["paper_algorithm"] = std::string(chosen[k]->paper_name);
         options.extra["batch_size"] = plans[k].batch_size;
         options.extra["policy_details"] = plans[k].details;
+        options.extra["repeat"] = state->repeat;
+        for (int rep = 1; rep < state->repeat; ++rep) {
+          RunOptions warm = options;
+          warm.trace_path.clear();
+          warm.subimage_dir.clear();
+          run_job(j, plans[k].plan, comm, warm);
+        }
         runs.push_back(run_job(j, plans[k].plan, comm, options));
         if (comm.rank() == 0) {
           std::cout << "Cinema database: " << j.out.string() << "  (" << std::fixed
