@@ -57,13 +57,18 @@ PolicyPlan plan_largest_batch(const Job& job, int ranks, int max_k, const Batche
 
 namespace cinesched {
 
-void render_batch(PlanBuilder& builder, const std::vector<int>& batch,
-                  std::optional<TaskId> previous) {
-  for (int i : batch) {
-    for (int p = 0; p < builder.ranks(); ++p) {
-      builder.render(p, i, previous ? std::vector<TaskId>{*previous} : std::vector<TaskId>{});
+Plan batched_plan(const Job& job, int ranks, int k, bool barriers, const BatchTail& tail) {
+  PlanBuilder builder(job, ranks);
+  std::optional<TaskId> previous;
+  for (const auto& batch : batches(job.images, k)) {
+    std::vector<TaskId> after;
+    if (barriers && previous) after.push_back(*previous);
+    for (int i : batch) {
+      for (int p = 0; p < ranks; ++p) builder.render(p, i, after);
     }
+    previous = tail(builder, batch);
   }
+  return builder.take();
 }
 
 std::vector<int> round_robin_owners(const std::vector<int>& batch, int ranks) {

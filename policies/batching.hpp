@@ -1,5 +1,5 @@
 #pragma once
-/// @brief Batch-size choice under a memory budget, shared by the policies.
+/// @brief What the policies share: the batched plan shape and the batch size a budget allows.
 #include <functional>
 #include <optional>
 #include <vector>
@@ -7,6 +7,18 @@
 #include "policies/policy.hpp"
 
 namespace cinesched {
+
+class PlanBuilder;
+
+/// Adds what follows the renders of one batch (composites, gathers,
+/// writes) and returns the task the next batch's renders wait for.
+using BatchTail = std::function<TaskId(PlanBuilder& builder, const std::vector<int>& batch)>;
+
+/// The shape every policy shares: for each batch of k images, R(p,i) for
+/// every image and rank, then `tail`. With `barriers`, a batch's renders
+/// wait for the previous batch's tail, the one barrier per batch that
+/// equations 1-4 assume; without, only the budget bounds the overlap.
+Plan batched_plan(const Job& job, int ranks, int k, bool barriers, const BatchTail& tail);
 
 /// Builds a plan for batches of k images.
 using BatchedPlanFn = std::function<Plan(const Job& job, int ranks, int k)>;
@@ -19,19 +31,8 @@ PolicyPlan plan_largest_batch(const Job& job, int ranks, int max_k, const Batche
 /// The most bytes any rank holds when `plan` runs in its own order.
 std::uint64_t plan_peak(const Plan& plan);
 
-/// The batches [first, last) of n images in batches of k.
+/// The batches of n images in batches of k (the last may be shorter).
 std::vector<std::vector<int>> batches(int n, int k);
-
-}  // namespace cinesched
-
-namespace cinesched {
-
-class PlanBuilder;
-
-/// R(p,i) for every image of `batch` and every rank; each waits for
-/// `previous` when set: the barrier between batches that equations 1-4 assume.
-void render_batch(PlanBuilder& builder, const std::vector<int>& batch,
-                  std::optional<TaskId> previous);
 
 /// Owner of each image of `batch`: image i on rank i mod P.
 std::vector<int> round_robin_owners(const std::vector<int>& batch, int ranks);

@@ -8,15 +8,12 @@ namespace cinesched {
 
 PolicyPlan plan_multi_composite(const Job& job, int ranks) {
   return plan_largest_batch(job, ranks, job.images, [](const Job& j, int r, int k) {
-    PlanBuilder b(j, r);
-    std::optional<TaskId> previous;
-    for (const auto& batch : batches(j.images, k)) {
-      render_batch(b, batch, previous);
-      previous = b.multi_composite(batch, round_robin_owners(batch, r));
+    return batched_plan(j, r, k, true, [r](PlanBuilder& b, const std::vector<int>& batch) {
+      TaskId mc = b.multi_composite(batch, round_robin_owners(batch, r));
       b.gather(batch);
       b.write(0, batch);
-    }
-    return b.take();
+      return mc;
+    });
   });
 }
 

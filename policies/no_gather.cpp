@@ -6,16 +6,16 @@
 
 namespace cinesched {
 
+// A4's batch, shared with pipelined: composite onto the owners, write there.
+TaskId composite_and_write_on_owners(PlanBuilder& b, const std::vector<int>& batch) {
+  TaskId mc = b.multi_composite(batch, round_robin_owners(batch, b.ranks()));
+  write_on_owners(b, batch);
+  return mc;
+}
+
 PolicyPlan plan_no_gather(const Job& job, int ranks) {
   return plan_largest_batch(job, ranks, job.images, [](const Job& j, int r, int k) {
-    PlanBuilder b(j, r);
-    std::optional<TaskId> previous;
-    for (const auto& batch : batches(j.images, k)) {
-      render_batch(b, batch, previous);
-      previous = b.multi_composite(batch, round_robin_owners(batch, r));
-      write_on_owners(b, batch);
-    }
-    return b.take();
+    return batched_plan(j, r, k, true, composite_and_write_on_owners);
   });
 }
 

@@ -14,13 +14,7 @@ namespace cinesched {
 namespace {
 
 Plan pipelined_plan(const Job& j, int r, int k) {
-  PlanBuilder b(j, r);
-  for (const auto& batch : batches(j.images, k)) {
-    render_batch(b, batch, std::nullopt);
-    b.multi_composite(batch, round_robin_owners(batch, r));
-    write_on_owners(b, batch);
-  }
-  return b.take();
+  return batched_plan(j, r, k, false, composite_and_write_on_owners);
 }
 
 }  // namespace

@@ -8,16 +8,14 @@ namespace cinesched {
 
 PolicyPlan plan_render_then_composite(const Job& job, int ranks) {
   return plan_largest_batch(job, ranks, job.images, [](const Job& j, int r, int k) {
-    PlanBuilder b(j, r);
-    std::optional<TaskId> previous;
-    for (const auto& batch : batches(j.images, k)) {
-      render_batch(b, batch, previous);
+    return batched_plan(j, r, k, true, [](PlanBuilder& b, const std::vector<int>& batch) {
+      TaskId last = 0;
       for (int i : batch) {
-        previous = b.composite(i);
+        last = b.composite(i);
         b.write(0, std::vector<int>{i});
       }
-    }
-    return b.take();
+      return last;
+    });
   });
 }
 

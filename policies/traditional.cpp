@@ -8,14 +8,11 @@ namespace cinesched {
 
 PolicyPlan plan_traditional(const Job& job, int ranks) {
   return plan_largest_batch(job, ranks, 1, [](const Job& j, int r, int) {
-    PlanBuilder b(j, r);
-    std::optional<TaskId> previous;
-    for (int i = 0; i < j.images; ++i) {
-      render_batch(b, {i}, previous);
-      previous = b.composite(i);
-      b.write(0, std::vector<int>{i});
-    }
-    return b.take();
+    return batched_plan(j, r, 1, true, [](PlanBuilder& b, const std::vector<int>& batch) {
+      TaskId c = b.composite(batch[0]);
+      b.write(0, batch);
+      return c;
+    });
   });
 }
 

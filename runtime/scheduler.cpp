@@ -18,9 +18,8 @@ Scheduler::Scheduler(const Plan& plan, int rank, std::uint64_t budget_bytes)
   plan.validate();
   const auto& tasks = plan.tasks();
   const auto& data = plan.data();
-  // One pass does what Plan::dependencies(id, rank) and
-  // Plan::sequential_peak(rank) would, without a vector per task and without
-  // walking other ranks' tasks again. Repeated dependencies are dropped by a
+  // One pass does what Plan::dependencies(id, rank) would, without a vector
+  // per task. Repeated dependencies are dropped by a
   // scan of the task's own few, or through `seen` (seen[dep] == id) for a
   // wide fan-in, which would otherwise be quadratic.
   constexpr TaskId kNone = ~TaskId(0);
@@ -78,21 +77,7 @@ Scheduler::Scheduler(const Plan& plan, int rank, std::uint64_t budget_bytes)
     std::vector<std::uint32_t> fill(dependents_begin_.begin(), dependents_begin_.end() - 1);
     for (auto [dep, id] : edges) dependents_[fill[dep]++] = id;
   }
-  // The plan's own order, one task at a time (Plan::sequential_peak).
-  std::vector<int> consumers = consumers_left_;
-  std::uint64_t held = 0, peak = 0;
-  for (TaskId id : participating_) {
-    const Task& t = tasks[id];
-    held += need_[id];
-    peak = std::max(peak, held);
-    held -= t.scratch_bytes;
-    for (DataId in : t.inputs) {
-      if (data[in].rank == rank && --consumers[in] == 0) held -= data[in].bytes;
-    }
-    for (DataId out : t.outputs) {
-      if (data[out].rank == rank && consumers[out] == 0) held -= data[out].bytes;
-    }
-  }
+  const std::uint64_t peak = plan.sequential_peak(rank);
   if (peak > budget_bytes) {
     throw BudgetError(fmt::format(
         "the plan needs {} at once on rank {} in its own order but the memory budget is {}",
