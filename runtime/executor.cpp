@@ -105,6 +105,7 @@ class Run {
     RunReport report;
     report.seconds = seconds();
     report.peak_reserved_bytes = scheduler_.budget().peak();
+    report.peak_live_bytes = store_.peak_live_bytes();
     return report;
   }
 

@@ -48,6 +48,7 @@ struct ExecutorOptions {
 struct RunReport {
   double seconds = 0;
   std::uint64_t peak_reserved_bytes = 0;
+  std::uint64_t peak_live_bytes = 0;  // bytes actually held by data values at most
   int threads = 0;
 };
 

@@ -5,6 +5,22 @@
 
 namespace cinesched {
 
+void DataStore::set(DataId id, std::shared_ptr<void> value, std::uint64_t bytes) {
+  erase(id);
+  values_.at(id) = std::move(value);
+  bytes_[id] = bytes;
+  std::uint64_t live = live_ += bytes;
+  std::uint64_t peak = peak_;
+  while (live > peak && !peak_.compare_exchange_weak(peak, live)) {
+  }
+}
+
+void DataStore::erase(DataId id) {
+  values_.at(id).reset();
+  live_ -= bytes_[id];
+  bytes_[id] = 0;
+}
+
 TaskContext::TaskContext(const Plan& plan, TaskId id, const Comm& comm, DataStore& store,
                          int worker)
     : plan_(plan), id_(id), comm_(comm), store_(store), worker_(worker) {}

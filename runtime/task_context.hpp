@@ -1,5 +1,6 @@
 #pragma once
 /// @brief TaskContext: what a task body sees of the plan and its data.
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <span>
@@ -17,12 +18,21 @@ namespace cinesched {
 /// freed exactly when the budget gives it back.
 class DataStore {
  public:
-  explicit DataStore(std::size_t items) : values_(items) {}
-  std::shared_ptr<void>& slot(DataId id) { return values_.at(id); }
-  void erase(DataId id) { values_.at(id).reset(); }
+  explicit DataStore(std::size_t items) : values_(items), bytes_(items, 0) {}
+  const std::shared_ptr<void>& value(DataId id) const { return values_.at(id); }
+  /// Stores the value of `id`, which really occupies `bytes`.
+  void set(DataId id, std::shared_ptr<void> value, std::uint64_t bytes);
+  void erase(DataId id);
+  /// Bytes held by values now, and at most so far: what the reservations
+  /// are for, so live <= reserved at every moment.
+  std::uint64_t live_bytes() const { return live_; }
+  std::uint64_t peak_live_bytes() const { return peak_; }
 
  private:
   std::vector<std::shared_ptr<void>> values_;
+  std::vector<std::uint64_t> bytes_;
+  std::atomic<std::uint64_t> live_{0};
+  std::atomic<std::uint64_t> peak_{0};
 };
 
 class TaskContext {
@@ -43,7 +53,7 @@ class TaskContext {
 
   template <class T>
   T& get(DataId id) const {
-    auto& value = store_.slot(id);
+    const auto& value = store_.value(id);
     if (!value) throw std::logic_error("item '" + plan_.data().at(id).name + "' holds no value");
     return *static_cast<T*>(value.get());
   }
@@ -53,7 +63,7 @@ class TaskContext {
   template <class T>
   void put(DataId id, std::shared_ptr<T> value, std::uint64_t bytes) {
     check_output(id, bytes);
-    store_.slot(id) = std::move(value);
+    store_.set(id, std::move(value), bytes);
   }
 
  private:

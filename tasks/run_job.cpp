@@ -1,6 +1,7 @@
 #include "tasks/run_job.hpp"
 
 #include <spdlog/spdlog.h>
+#include <sys/resource.h>
 
 #include <algorithm>
 #include <fstream>
@@ -19,8 +20,16 @@ namespace {
 struct RankFigures {
   double setup_seconds, run_seconds, render_seconds, composite_seconds, gather_seconds,
       write_seconds;
-  double triangles, peak_reserved_bytes, bytes_sent, bytes_received, threads;
+  double triangles, peak_reserved_bytes, peak_live_bytes, bytes_sent, bytes_received, threads, page_faults;
 };
+
+// First touches of fresh memory: on virtual machines each costs microseconds,
+// so run.json reports them beside the times they inflate.
+long minor_page_faults() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return usage.ru_minflt;
+}
 
 std::filesystem::path staging_dir(const std::filesystem::path& out) {
   auto dir = out;
@@ -74,7 +83,9 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
     spdlog::info("running {} tasks ({} images, {} ranks, {} threads per rank)",
                  plan.tasks().size(), job.images, comm.size(), executor.threads());
   }
+  const long faults_before = minor_page_faults();
   RunReport report = executor.run(plan, bodies);
+  const long faults = minor_page_faults() - faults_before;
   if (!output.subimage_dir.empty()) {
     write_subimage_index(output.subimage_dir, rank, counters.subimages);
   }
@@ -87,9 +98,11 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
                    trace.seconds_of(kinds::write),
                    double(scene.mesh.triangle_count()),
                    double(report.peak_reserved_bytes),
+                   double(report.peak_live_bytes),
                    double(counters.bytes_sent),
                    double(counters.bytes_received),
-                   double(report.threads)};
+                   double(report.threads),
+                   double(faults)};
   std::vector<double> render_costs(job.images, 0.0);
   for (const TaskRecord& r : trace.records()) {
     if (r.kind == kinds::render) render_costs.at(r.args.at(0)) = r.seconds();
@@ -130,7 +143,10 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   run["composite_seconds"] = max_of(&RankFigures::composite_seconds);
   run["gather_seconds"] = max_of(&RankFigures::gather_seconds);
   run["write_seconds"] = max_of(&RankFigures::write_seconds);
+  // Reserved: what admission set aside (with an unlimited budget, admission
+  // runs ahead of execution). Live: what the images really held at most.
   run["peak_reserved_bytes"] = std::uint64_t(max_of(&RankFigures::peak_reserved_bytes));
+  run["peak_live_bytes"] = std::uint64_t(max_of(&RankFigures::peak_live_bytes));
   // Sum over images of the slowest rank per image: the render term of the
   // paper's equation 1, against max over ranks of the sum (equations 2-4).
   double sum_of_max = 0;
@@ -151,8 +167,10 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
                         {"run_seconds", f.run_seconds},
                         {"triangles", std::uint64_t(f.triangles)},
                         {"peak_reserved_bytes", std::uint64_t(f.peak_reserved_bytes)},
+                        {"peak_live_bytes", std::uint64_t(f.peak_live_bytes)},
                         {"bytes_sent", std::uint64_t(f.bytes_sent)},
                         {"bytes_received", std::uint64_t(f.bytes_received)},
+                        {"minor_page_faults", std::uint64_t(f.page_faults)},
                         {"render_costs", std::vector<double>(costs.begin() + std::ptrdiff_t(p) * job.images,
                                                              costs.begin() + std::ptrdiff_t(p + 1) * job.images)}});
   }

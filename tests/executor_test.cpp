@@ -127,6 +127,8 @@ TEST(Executor, NeverExceedsTheBudgetWithConcurrentWorkers) {
   Executor exec(comm, {.threads = 4, .memory_budget = budget, .observers = {&watch}});
   RunReport report = exec.run(plan, bodies);
   EXPECT_LE(report.peak_reserved_bytes, budget);
+  EXPECT_LE(report.peak_live_bytes, report.peak_reserved_bytes);
+  EXPECT_GT(report.peak_live_bytes, 0u);
   EXPECT_LE(watch.worst.load(), budget);
   EXPECT_EQ(alive.load(), 0);  // every value destroyed on release
   EXPECT_LE(max_alive.load(), int(budget / 1000));

@@ -127,6 +127,9 @@ TEST(Budget, IsNeverExceededAndBatchesShrinkWithIt) {
         for (const auto& r : o.run["per_rank"]) {
           EXPECT_LE(r["peak_reserved_bytes"].get<std::uint64_t>(), job.budget_bytes)
               << policy.name << " rank " << r["rank"];
+          // The images really held never exceed what was reserved for them.
+          EXPECT_LE(r["peak_live_bytes"].get<std::uint64_t>(),
+                    r["peak_reserved_bytes"].get<std::uint64_t>());
         }
       }
     }

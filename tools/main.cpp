@@ -20,6 +20,10 @@ int main(int argc, char** argv) {
   // bounds. An in situ application embedding the library would do the same.
   mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's maximum: every image from the heap
   mallopt(M_TRIM_THRESHOLD, INT_MAX);
+  // One arena: glibc unmaps a worker thread arena's 64 MiB heaps once they
+  // empty, whatever the trim threshold, so images made on workers would
+  // fault in afresh every time.
+  mallopt(M_ARENA_MAX, 1);
   cinesched::Comm world(MPI_COMM_WORLD);
   spdlog::set_pattern(fmt::format("[%H:%M:%S.%e] [rank {}] [%l] %v", world.rank()));
   if (provided < MPI_THREAD_MULTIPLE && world.rank() == 0) {
