@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 #include <sys/resource.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <fstream>
@@ -48,10 +49,43 @@ std::vector<T> gather_to_root(const Comm& comm, const T* mine, int count) {
 
 }  // namespace
 
+// A database replaces what is at its path only if that is empty or an
+// earlier database: never a directory of something else.
+std::string database_dir_problem(const Comm& comm, const std::vector<std::filesystem::path>& dbs) {
+  namespace fs = std::filesystem;
+  std::string why;
+  for (const fs::path& db : dbs) {
+    if (comm.rank() != 0 || !why.empty()) break;
+    auto parent = fs::absolute(db).parent_path();
+    std::error_code ec;
+    fs::create_directories(parent, ec);
+    if (ec) {
+      why = "cannot create '" + parent.string() + "': " + ec.message();
+    } else if (access(parent.c_str(), W_OK) != 0) {
+      why = "cannot write in '" + parent.string() + "'";
+    } else if (fs::exists(db) && !fs::is_directory(db)) {
+      why = "'" + db.string() + "' exists and is not a directory";
+    } else if (fs::is_directory(db) && !fs::is_empty(db) && !fs::exists(db / "run.json")) {
+      why = "'" + db.string() + "' is a directory with other content (no run.json); " +
+            "refusing to replace it";
+    }
+  }
+  int length = int(why.size());
+  MPI_Bcast(&length, 1, MPI_INT, 0, comm.handle());
+  why.resize(std::size_t(length));
+  MPI_Bcast(why.data(), length, MPI_CHAR, 0, comm.handle());
+  return why;
+}
+
 nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& comm,
                                const RunOptions& options) {
   const int rank = comm.rank();
   const double t0 = MPI_Wtime();
+  if (!job.out.empty()) {
+    if (std::string why = database_dir_problem(comm, {job.out}); !why.empty()) {
+      throw std::invalid_argument("output directory: " + why);
+    }
+  }
   ImageOutput output;
   output.on_image = options.on_image;
   output.subimage_dir = options.subimage_dir;

@@ -5,9 +5,12 @@
 /// creates a staging directory next to it, every writer writes there, and
 /// only after every rank succeeded does rank 0 add data.csv and run.json and
 /// rename the staging directory into place: a failed run leaves no partial
-/// database behind under `job.out`.
+/// database behind under `job.out`. Throws std::invalid_argument on every
+/// rank, before any work, if `job.out` fails database_dir_problem.
 #include <nlohmann/json.hpp>
+#include <filesystem>
 #include <string>
+#include <vector>
 
 #include "runtime/comm.hpp"
 #include "runtime/plan.hpp"
@@ -25,6 +28,12 @@ struct RunOptions {
   bool write_images = true; // false: measure only; `job.out` gets run.json but no images or data.csv
   nlohmann::ordered_json extra;  // merged into run.json (policy details)
 };
+
+/// Why rank 0 could not write each database directory of `dbs` (its parent
+/// cannot be made or written, or it is a file, or a non-empty directory
+/// without a run.json: something other than an earlier database), or "";
+/// the same answer on every rank (collective).
+std::string database_dir_problem(const Comm& comm, const std::vector<std::filesystem::path>& dbs);
 
 /// Runs `plan` for `job` on every rank of `comm` (collective). Returns the
 /// run summary (run.json's content) on rank 0, an empty object elsewhere.

@@ -89,6 +89,11 @@ cli_test(compositor_unknown RC 2 REGEX "--compositor" "binary-swap"
 cli_test(type_unknown RC 2 REGEX "--type" "static" ARGS render --type hdr --out @OUT@)
 cli_test(budget_too_small RC 2 NP 2 REGEX "budget of 1.0 KiB \\(1024 bytes\\)" "524288 bytes"
          ARGS render --budget 1KiB --out @OUT@)
+cli_test(out_not_a_directory RC 2 NP 2 REGEX "--out: '/etc/hostname' exists and is not a directory"
+         ARGS render --images 1 --out /etc/hostname)
+# A directory of something else is never replaced by a database.
+cli_test(out_foreign_directory RC 2 REGEX "refusing to replace it"
+         ARGS render --images 1 --out ${CMAKE_CURRENT_SOURCE_DIR})
 cli_test(plan_json RC 0 REGEX "\"kind\": \"composite\"" "\"placement\": \"collective\""
          ARGS plan --policy traditional --images 3 --ranks 4 --format json)
 cli_test(plan_dot RC 0 REGEX "digraph plan" "R\\(3,2\\)" "C\\(2\\)"

@@ -10,7 +10,6 @@
 #include "tools/speedup_table.hpp"
 
 namespace cinesched {
-
 CommandRunner add_render_command(CLI::App& app) {
   auto* cmd = app.add_subcommand("render", "render a Cinema database under one policy or all");
   struct State {
@@ -65,14 +64,23 @@ CommandRunner add_render_command(CLI::App& app) {
       if (comm.rank() == 0) std::cerr << "cinesched render: " << e.what() << '\n';
       return kUsageError;
     }
+    auto db_path = [&](const Policy& p) {
+      return all ? std::filesystem::path(state->out) / (std::string(p.name) + ".cdb")
+                 : std::filesystem::path(state->out);
+    };
+    std::vector<std::filesystem::path> dbs;
+    for (const Policy* p : chosen) dbs.push_back(db_path(*p));
+    if (std::string why = database_dir_problem(comm, dbs); !why.empty()) {
+      if (comm.rank() == 0) std::cerr << "cinesched render: --out: " << why << '\n';
+      return kUsageError;
+    }
 
     // From here on a failure on one rank must end every rank, not hang them.
     try {
       std::vector<nlohmann::ordered_json> runs;
       for (std::size_t k = 0; k < chosen.size(); ++k) {
         Job j = job;
-        j.out = all ? std::filesystem::path(state->out) / (std::string(chosen[k]->name) + ".cdb")
-                    : std::filesystem::path(state->out);
+        j.out = dbs[k];
         if (comm.rank() == 0) {
           spdlog::info("policy {} ({} images, batch size {})", chosen[k]->name, j.images,
                        plans[k].batch_size);
