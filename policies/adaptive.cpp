@@ -30,7 +30,7 @@ PolicyPlan plan_adaptive(const Job& job, int ranks) {
     PolicyPlan p = c.make(job, ranks);
     double seconds = predict_seconds(c.name, costs, p.batch_size);
     predictions[c.name] = {{"batch_size", p.batch_size}, {"predicted_seconds", seconds}};
-    if (seconds < best) {
+    if (!chosen || seconds < best) {
       best = seconds;
       chosen = std::move(p);
       chosen_name = c.name;

@@ -9,10 +9,10 @@ namespace cinesched {
 PolicyPlan plan_multi_composite(const Job& job, int ranks) {
   return plan_largest_batch(job, ranks, job.images, [](const Job& j, int r, int k) {
     return batched_plan(j, r, k, true, [r](PlanBuilder& b, const std::vector<int>& batch) {
-      TaskId mc = b.multi_composite(batch, round_robin_owners(batch, r));
-      b.gather(batch);
+      b.multi_composite(batch, round_robin_owners(batch, r));
+      TaskId gather = b.gather(batch);  // equation 3 counts G_b before the next batch
       b.write(0, batch);
-      return mc;
+      return gather;
     });
   });
 }

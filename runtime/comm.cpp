@@ -13,6 +13,21 @@ void check_mpi(int rc, const char* what) {
   throw std::runtime_error(std::string(what) + " failed: " + std::string(text, len));
 }
 
+void all_or_none(const Comm& comm, std::string_view what, const std::function<void()>& step) {
+  std::string error;
+  try {
+    step();
+  } catch (const std::exception& e) {
+    error = e.what();
+  }
+  int mine = error.empty() ? comm.size() : comm.rank();
+  int first = comm.size();
+  check_mpi(MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, comm.handle()), "MPI_Allreduce");
+  if (first == comm.size()) return;
+  if (!error.empty()) throw std::runtime_error(error);
+  throw std::runtime_error(std::string(what) + " failed on rank " + std::to_string(first));
+}
+
 Comm::Comm(MPI_Comm comm) : comm_(comm) {
   check_mpi(MPI_Comm_rank(comm_, &rank_), "MPI_Comm_rank");
   check_mpi(MPI_Comm_size(comm_, &size_), "MPI_Comm_size");

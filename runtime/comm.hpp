@@ -7,7 +7,9 @@
 /// with the caller's traffic.
 #include <mpi.h>
 
+#include <functional>
 #include <memory>
+#include <string_view>
 
 namespace cinesched {
 
@@ -36,6 +38,12 @@ class Comm {
   int size_ = 1;
   std::shared_ptr<MPI_Comm> owned_;  // set for duplicates only
 };
+
+/// Runs `step` on this rank, then agrees with every rank of `comm`
+/// (collective): if it threw anywhere, it throws everywhere, with the local
+/// message where it failed and a note naming the first failing rank
+/// elsewhere, so no rank is left waiting in a later collective.
+void all_or_none(const Comm& comm, std::string_view what, const std::function<void()>& step);
 
 /// Throws std::runtime_error naming `what` when an MPI call did not succeed.
 void check_mpi(int rc, const char* what);

@@ -53,6 +53,10 @@ class Run {
         store_(plan.data().size()),
         body_(plan.tasks().size(), nullptr),
         start_(Clock::now()) {
+    if (plan.ranks() != comm.size()) {
+      throw PlanError("the plan is for " + std::to_string(plan.ranks()) +
+                      " ranks but the communicator has " + std::to_string(comm.size()));
+    }
     const auto& tasks = plan.tasks();
     const std::string* last_kind = nullptr;  // plans list many tasks of a kind in a row
     const TaskBody* last_body = nullptr;
@@ -244,7 +248,11 @@ int default_threads(const Comm& comm) {
 Executor::Executor(const Comm& comm, ExecutorOptions options)
     : comm_(comm.duplicate()),
       options_(std::move(options)),
-      threads_(options_.threads > 0 ? options_.threads : default_threads(comm)),
+      // default_threads is collective: every rank asks, whatever its option.
+      threads_([&] {
+        int fallback = default_threads(comm);
+        return options_.threads > 0 ? options_.threads : fallback;
+      }()),
       // mpiexec binds each rank to a core, and oneTBB then caps its workers
       // at zero; the user's --threads is the authority here.
       parallelism_(std::make_unique<tbb::global_control>(

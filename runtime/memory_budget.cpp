@@ -48,8 +48,11 @@ std::uint64_t parse_bytes(const std::string& text) {
   for (const Unit& u : units) {
     if (unit == u.name) {
       double bytes = value * u.scale;
-      if (!(bytes >= 0) || bytes > 1.8e19) throw std::invalid_argument("'" + text + "' is out of range");
-      return std::uint64_t(std::llround(bytes));
+      // 2^64 is the first value a uint64 cannot hold.
+      if (!(bytes >= 0) || bytes >= 18446744073709551616.0) {
+        throw std::invalid_argument("'" + text + "' is out of range: at most 16 EiB");
+      }
+      return std::uint64_t(std::nearbyint(bytes));
     }
   }
   throw std::invalid_argument("'" + text + "' has an unknown unit; expected " + accepted);

@@ -42,6 +42,12 @@ void Plan::validate() const {
   // Scheduler construction, so for 10^5 tasks it must cost little per task.
   auto me = [&](const Task& t) { return "task '" + t.name + "' (" + where(t) + ")"; };
   std::vector<char> produced(data_.size(), 0);
+  for (const DataItem& d : data_) {
+    if (d.rank < 0 || d.rank >= ranks_) {
+      throw PlanError("item '" + d.name + "' lives on rank " + std::to_string(d.rank) +
+                      ", outside [0, " + std::to_string(ranks_) + ")");
+    }
+  }
   // The first dependency that does not precede its dependent, if any; its
   // error comes only after every per-task check and after the cycle check.
   TaskId forward_at = kNoTask, forward_dep = kNoTask;
@@ -131,43 +137,6 @@ void Plan::validate() const {
   }
   throw PlanError("task '" + tasks_[forward_at].name + "' depends on '" + tasks_[forward_dep].name +
                   "', which comes later; add tasks in an order that respects dependencies");
-}
-
-std::vector<TaskId> Plan::dependencies(TaskId id, int rank) const {
-  std::vector<TaskId> deps;
-  deps.reserve(tasks_[id].inputs.size() + tasks_[id].after.size());
-  for (DataId in : tasks_[id].inputs) {
-    if (data_[in].rank == rank && tasks_[producer_[in]].runs_on(rank)) deps.push_back(producer_[in]);
-  }
-  for (TaskId dep : tasks_[id].after) {
-    if (tasks_[dep].runs_on(rank)) deps.push_back(dep);
-  }
-  // Drop repeats, keeping first occurrences in order: linear for the usual
-  // handful, by sorting for a wide fan-in (no quadratic scan).
-  if (deps.size() <= 16) {
-    std::size_t kept = 0;
-    for (TaskId dep : deps) {
-      if (std::find(deps.begin(), deps.begin() + std::ptrdiff_t(kept), dep) ==
-          deps.begin() + std::ptrdiff_t(kept)) {
-        deps[kept++] = dep;
-      }
-    }
-    deps.resize(kept);
-    return deps;
-  }
-  std::vector<std::pair<TaskId, std::size_t>> sorted(deps.size());
-  for (std::size_t i = 0; i < deps.size(); ++i) sorted[i] = {deps[i], i};
-  std::sort(sorted.begin(), sorted.end());
-  std::vector<char> repeat(deps.size(), 0);
-  for (std::size_t i = 1; i < sorted.size(); ++i) {
-    if (sorted[i].first == sorted[i - 1].first) repeat[sorted[i].second] = 1;
-  }
-  std::size_t kept = 0;
-  for (std::size_t i = 0; i < deps.size(); ++i) {
-    if (!repeat[i]) deps[kept++] = deps[i];
-  }
-  deps.resize(kept);
-  return deps;
 }
 
 std::uint64_t Plan::sequential_peak(int rank) const {

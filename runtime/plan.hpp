@@ -73,8 +73,6 @@ class Plan {
 
   /// Producer of each item (valid after validate()).
   TaskId producer(DataId id) const;
-  /// Tasks that must finish before `id` may start, on rank `rank`.
-  std::vector<TaskId> dependencies(TaskId id, int rank) const;
 
   /// Peak bytes rank `rank` holds when the plan runs one task at a time in
   /// order, reserving outputs and scratch at start and releasing each item

@@ -18,8 +18,9 @@ Scheduler::Scheduler(const Plan& plan, int rank, std::uint64_t budget_bytes)
   plan.validate();
   const auto& tasks = plan.tasks();
   const auto& data = plan.data();
-  // One pass does what Plan::dependencies(id, rank) would, without a vector
-  // per task. Repeated dependencies are dropped by a
+  // Each task's dependencies on this rank (producers of its inputs here and
+  // its `after` edges), counted in one pass without a vector per task.
+  // Repeated dependencies are dropped by a
   // scan of the task's own few, or through `seen` (seen[dep] == id) for a
   // wide fan-in, which would otherwise be quadratic.
   constexpr TaskId kNone = ~TaskId(0);

@@ -1,5 +1,6 @@
 #include "runtime/trace.hpp"
 
+#include <climits>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
@@ -56,6 +57,14 @@ void TraceRecorder::write_chrome_trace(const Comm& comm, const std::string& path
                       {"args", {{"bytes", s.bytes}}}});
   }
   std::string mine = events.dump();
+  // MPI counts are int: refuse a trace too large to gather, on every rank.
+  long long total_length = 0, my_length = (long long)mine.size();
+  check_mpi(MPI_Allreduce(&my_length, &total_length, 1, MPI_LONG_LONG, MPI_SUM, comm.handle()),
+            "MPI_Allreduce");
+  if (total_length > INT_MAX) {
+    throw std::runtime_error("the trace of this run (" + std::to_string(total_length) +
+                             " bytes) is too large to gather into one file");
+  }
   int length = int(mine.size());
   std::vector<int> lengths(comm.size());
   check_mpi(MPI_Gather(&length, 1, MPI_INT, lengths.data(), 1, MPI_INT, 0, comm.handle()),

@@ -29,6 +29,9 @@ CostTable CostTable::from_run(const nlohmann::json& run) {
   const double composite = need(run, "composite_seconds").get<double>() / n;
   const double gather = need(run, "gather_seconds").get<double>() / n;
   std::string policy = need(run, "policy").get<std::string>();
+  if (policy == "adaptive" && run.contains("policy_details")) {
+    policy = run["policy_details"].value("chosen_policy", policy);  // what really ran
+  }
   if (policy == "traditional" || policy == "render-then-composite") {
     t.composite_per_image = composite;
   } else {

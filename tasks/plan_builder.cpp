@@ -106,6 +106,10 @@ TaskId PlanBuilder::gather(std::span<const int> images, int root, std::vector<Ta
 
 TaskId PlanBuilder::write(int rank, std::span<const int> images, std::vector<TaskId> after) {
   Task t{.kind = kinds::write, .rank = rank, .priority = kWritePriority};
+  // An explorable image goes to OpenEXR through a 5-float-per-pixel buffer.
+  if (job_.type == ImageType::explorable) {
+    t.scratch_bytes = std::uint64_t(job_.width) * job_.height * 5 * sizeof(float);
+  }
   t.name = images.size() == 1 ? fmt::format("W({})", images.front())
                               : fmt::format("W({}..{})@{}", images.front(), images.back(), rank);
   for (int image : images) {

@@ -21,7 +21,8 @@ namespace {
 struct RankFigures {
   double setup_seconds, run_seconds, render_seconds, composite_seconds, gather_seconds,
       write_seconds;
-  double triangles, peak_reserved_bytes, peak_live_bytes, bytes_sent, bytes_received, threads, page_faults;
+  double triangles, peak_reserved_bytes, peak_live_bytes, bytes_sent, bytes_received, threads,
+      page_faults;
 };
 
 // First touches of fresh memory: on virtual machines each costs microseconds,
@@ -49,6 +50,38 @@ std::vector<T> gather_to_root(const Comm& comm, const T* mine, int count) {
 
 }  // namespace
 
+namespace {
+
+// Rank 0's answer, the same on every rank.
+std::string broadcast_from_root(const Comm& comm, std::string text) {
+  int length = int(text.size());
+  check_mpi(MPI_Bcast(&length, 1, MPI_INT, 0, comm.handle()), "MPI_Bcast");
+  text.resize(std::size_t(length));
+  check_mpi(MPI_Bcast(text.data(), length, MPI_CHAR, 0, comm.handle()), "MPI_Bcast");
+  return text;
+}
+
+std::string local_dir_problem(const std::filesystem::path& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return "cannot create '" + dir.string() + "': " + ec.message();
+  if (access(dir.c_str(), W_OK) != 0) return "cannot write in '" + dir.string() + "'";
+  return {};
+}
+
+}  // namespace
+
+std::filesystem::path database_path(const std::filesystem::path& dir) {
+  if (dir.empty()) return dir;
+  auto path = std::filesystem::absolute(dir).lexically_normal();
+  // "db.cdb/" names the directory db.cdb, not an empty name inside it.
+  return path.has_filename() ? path : path.parent_path();
+}
+
+std::string writable_dir_problem(const Comm& comm, const std::filesystem::path& dir) {
+  return broadcast_from_root(comm, comm.rank() == 0 ? local_dir_problem(dir) : std::string());
+}
+
 // A database replaces what is at its path only if that is empty or an
 // earlier database: never a directory of something else.
 std::string database_dir_problem(const Comm& comm, const std::vector<std::filesystem::path>& dbs) {
@@ -56,33 +89,25 @@ std::string database_dir_problem(const Comm& comm, const std::vector<std::filesy
   std::string why;
   for (const fs::path& db : dbs) {
     if (comm.rank() != 0 || !why.empty()) break;
-    auto parent = fs::absolute(db).parent_path();
-    std::error_code ec;
-    fs::create_directories(parent, ec);
-    if (ec) {
-      why = "cannot create '" + parent.string() + "': " + ec.message();
-    } else if (access(parent.c_str(), W_OK) != 0) {
-      why = "cannot write in '" + parent.string() + "'";
-    } else if (fs::exists(db) && !fs::is_directory(db)) {
+    why = local_dir_problem(fs::absolute(db).parent_path());
+    if (!why.empty()) break;
+    if (fs::exists(db) && !fs::is_directory(db)) {
       why = "'" + db.string() + "' exists and is not a directory";
     } else if (fs::is_directory(db) && !fs::is_empty(db) && !fs::exists(db / "run.json")) {
       why = "'" + db.string() + "' is a directory with other content (no run.json); " +
             "refusing to replace it";
     }
   }
-  int length = int(why.size());
-  MPI_Bcast(&length, 1, MPI_INT, 0, comm.handle());
-  why.resize(std::size_t(length));
-  MPI_Bcast(why.data(), length, MPI_CHAR, 0, comm.handle());
-  return why;
+  return broadcast_from_root(comm, why);
 }
 
 nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& comm,
                                const RunOptions& options) {
   const int rank = comm.rank();
   const double t0 = MPI_Wtime();
+  const std::filesystem::path out = database_path(job.out);
   if (!job.out.empty()) {
-    if (std::string why = database_dir_problem(comm, {job.out}); !why.empty()) {
+    if (std::string why = database_dir_problem(comm, {out}); !why.empty()) {
       throw std::invalid_argument("output directory: " + why);
     }
   }
@@ -91,11 +116,12 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   output.subimage_dir = options.subimage_dir;
   output.write_images = options.write_images;
   if (!job.out.empty()) {
-    output.dir = staging_dir(job.out);
-    if (rank == 0) {
+    output.dir = staging_dir(out);
+    all_or_none(comm, "creating the staging directory", [&] {
+      if (rank != 0) return;
       std::filesystem::remove_all(output.dir);
       std::filesystem::create_directories(output.dir);
-    }
+    });
   }
 
   TraceRecorder trace;
@@ -104,9 +130,9 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   ProgressLogger progress(my_tasks, options.policy.empty() ? "run" : options.policy);
   std::vector<Observer*> observers{&trace};
   if (rank == 0) observers.push_back(&progress);  // progress of long runs, from rank 0 only
-  Executor executor(comm, {.threads = options.threads,
-                           .memory_budget = job.budget_bytes,
-                           .observers = observers});
+  Executor executor(
+      comm,
+      {.threads = options.threads, .memory_budget = job.budget_bytes, .observers = observers});
   Scene scene = build_scene(job, rank, comm.size(), executor.arena());
   const double setup = MPI_Wtime() - t0;
   comm.barrier();  // the staging directory exists before anyone writes
@@ -114,14 +140,15 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   ImageTaskCounters counters;
   TaskBodies bodies = image_task_bodies(job, scene, output, counters);
   if (rank == 0) {
-    spdlog::info("running {} tasks ({} images, {} ranks, {} threads per rank)",
-                 plan.tasks().size(), job.images, comm.size(), executor.threads());
+    spdlog::info("running {} tasks ({} images, {} ranks, {} threads per rank)", plan.tasks().size(),
+                 job.images, comm.size(), executor.threads());
   }
   const long faults_before = minor_page_faults();
   RunReport report = executor.run(plan, bodies);
   const long faults = minor_page_faults() - faults_before;
   if (!output.subimage_dir.empty()) {
-    write_subimage_index(output.subimage_dir, rank, counters.subimages);
+    all_or_none(comm, "writing the sub-image index",
+                [&] { write_subimage_index(output.subimage_dir, rank, counters.subimages); });
   }
 
   RankFigures mine{setup,
@@ -130,7 +157,7 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
                    trace.seconds_of(kinds::composite) + trace.seconds_of(kinds::multi_composite),
                    trace.seconds_of(kinds::gather),
                    trace.seconds_of(kinds::write),
-                   double(scene.mesh.triangle_count()),
+                   double(scene.triangles),
                    double(report.peak_reserved_bytes),
                    double(report.peak_live_bytes),
                    double(counters.bytes_sent),
@@ -143,84 +170,94 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   }
   auto figures = gather_to_root(comm, &mine, 1);
   auto costs = gather_to_root(comm, render_costs.data(), job.images);
-  if (!options.trace_path.empty()) trace.write_chrome_trace(comm, options.trace_path);
+  if (!options.trace_path.empty()) {
+    all_or_none(comm, "writing the trace",
+                [&] { trace.write_chrome_trace(comm, options.trace_path); });
+  }
   comm.barrier();  // every writer finished before the database is sealed
 
-  if (rank != 0) return {};
-  auto max_of = [&](double RankFigures::*field) {
-    double m = 0;
-    for (const RankFigures& f : figures) m = std::max(m, f.*field);
-    return m;
-  };
   nlohmann::ordered_json run;
-  run["policy"] = options.policy;
-  run["ranks"] = comm.size();
-  run["images"] = job.images;
-  run["image_type"] = std::string(to_string(job.type));
-  run["resolution"] = fmt::format("{}x{}", job.width, job.height);
-  run["width"] = job.width;
-  run["height"] = job.height;
-  run["workload"] = to_string(job.workload);
-  run["camera"] = std::string(to_string(job.camera));
-  run["cells"] = job.cells;
-  run["compositor"] = std::string(to_string(job.compositor.algorithm));
-  run["threads_per_rank"] = int(figures[0].threads);
-  run["images_written"] = options.write_images;
-  run["budget_bytes"] = job.budget_bytes == kUnlimitedBytes ? nlohmann::ordered_json("unlimited")
-                                                            : nlohmann::ordered_json(job.budget_bytes);
-  // total = the executor's wall time on the slowest rank; the BVH build
-  // before it is setup_seconds. Phase times are busy time summed over a
-  // rank's tasks, max over ranks, as in the paper's equations.
-  run["total_seconds"] = max_of(&RankFigures::run_seconds);
-  run["setup_seconds"] = max_of(&RankFigures::setup_seconds);
-  run["render_seconds"] = max_of(&RankFigures::render_seconds);
-  run["composite_seconds"] = max_of(&RankFigures::composite_seconds);
-  run["gather_seconds"] = max_of(&RankFigures::gather_seconds);
-  run["write_seconds"] = max_of(&RankFigures::write_seconds);
-  // Reserved: what admission set aside (with an unlimited budget, admission
-  // runs ahead of execution). Live: what the images really held at most.
-  run["peak_reserved_bytes"] = std::uint64_t(max_of(&RankFigures::peak_reserved_bytes));
-  run["peak_live_bytes"] = std::uint64_t(max_of(&RankFigures::peak_live_bytes));
-  // Sum over images of the slowest rank per image: the render term of the
-  // paper's equation 1, against max over ranks of the sum (equations 2-4).
-  double sum_of_max = 0;
-  for (int i = 0; i < job.images; ++i) {
-    double m = 0;
-    for (int p = 0; p < comm.size(); ++p) m = std::max(m, costs[std::size_t(p) * job.images + i]);
-    sum_of_max += m;
-  }
-  run["render_sum_of_max_seconds"] = sum_of_max;
-  auto& per_rank = run["per_rank"] = nlohmann::ordered_json::array();
-  for (int p = 0; p < comm.size(); ++p) {
-    const RankFigures& f = figures[p];
-    per_rank.push_back({{"rank", p},
-                        {"render_seconds", f.render_seconds},
-                        {"composite_seconds", f.composite_seconds},
-                        {"gather_seconds", f.gather_seconds},
-                        {"write_seconds", f.write_seconds},
-                        {"run_seconds", f.run_seconds},
-                        {"triangles", std::uint64_t(f.triangles)},
-                        {"peak_reserved_bytes", std::uint64_t(f.peak_reserved_bytes)},
-                        {"peak_live_bytes", std::uint64_t(f.peak_live_bytes)},
-                        {"bytes_sent", std::uint64_t(f.bytes_sent)},
-                        {"bytes_received", std::uint64_t(f.bytes_received)},
-                        {"minor_page_faults", std::uint64_t(f.page_faults)},
-                        {"render_costs", std::vector<double>(costs.begin() + std::ptrdiff_t(p) * job.images,
-                                                             costs.begin() + std::ptrdiff_t(p + 1) * job.images)}});
-  }
-  for (auto& [key, value] : options.extra.items()) run[key] = value;
-
-  if (!job.out.empty()) {
-    if (options.write_images) write_cinema_csv(output.dir, scene.views, job.type);
-    {
-      std::ofstream out(output.dir / "run.json");
-      out << run.dump(2) << '\n';
-      if (!out.flush()) throw std::runtime_error("cannot write run.json in " + output.dir.string());
+  // Rank 0 seals the database; if that fails, every rank hears of it.
+  all_or_none(comm, "writing the database", [&] {
+    if (rank != 0) return;
+    auto max_of = [&](double RankFigures::*field) {
+      double m = 0;
+      for (const RankFigures& f : figures) m = std::max(m, f.*field);
+      return m;
+    };
+    run["policy"] = options.policy;
+    run["ranks"] = comm.size();
+    run["images"] = job.images;
+    run["image_type"] = std::string(to_string(job.type));
+    run["resolution"] = fmt::format("{}x{}", job.width, job.height);
+    run["width"] = job.width;
+    run["height"] = job.height;
+    run["workload"] = to_string(job.workload);
+    run["camera"] = std::string(to_string(job.camera));
+    run["cells"] = job.cells;
+    run["compositor"] = std::string(to_string(job.compositor.algorithm));
+    run["threads_per_rank"] = int(figures[0].threads);
+    run["images_written"] = options.write_images;
+    run["budget_bytes"] = job.budget_bytes == kUnlimitedBytes
+                              ? nlohmann::ordered_json("unlimited")
+                              : nlohmann::ordered_json(job.budget_bytes);
+    // total = the executor's wall time on the slowest rank; the BVH build
+    // before it is setup_seconds. Phase times are busy time summed over a
+    // rank's tasks, max over ranks, as in the paper's equations.
+    run["total_seconds"] = max_of(&RankFigures::run_seconds);
+    run["setup_seconds"] = max_of(&RankFigures::setup_seconds);
+    run["render_seconds"] = max_of(&RankFigures::render_seconds);
+    run["composite_seconds"] = max_of(&RankFigures::composite_seconds);
+    run["gather_seconds"] = max_of(&RankFigures::gather_seconds);
+    run["write_seconds"] = max_of(&RankFigures::write_seconds);
+    // Reserved: what admission set aside (with an unlimited budget, admission
+    // runs ahead of execution). Live: what the images really held at most.
+    run["peak_reserved_bytes"] = std::uint64_t(max_of(&RankFigures::peak_reserved_bytes));
+    run["peak_live_bytes"] = std::uint64_t(max_of(&RankFigures::peak_live_bytes));
+    // Sum over images of the slowest rank per image: the render term of the
+    // paper's equation 1, against max over ranks of the sum (equations 2-4).
+    double sum_of_max = 0;
+    for (int i = 0; i < job.images; ++i) {
+      double m = 0;
+      for (int p = 0; p < comm.size(); ++p) m = std::max(m, costs[std::size_t(p) * job.images + i]);
+      sum_of_max += m;
     }
-    std::filesystem::remove_all(job.out);
-    std::filesystem::rename(output.dir, job.out);
-    spdlog::info("Cinema database written to {}", job.out.string());
-  }
+    run["render_sum_of_max_seconds"] = sum_of_max;
+    auto& per_rank = run["per_rank"] = nlohmann::ordered_json::array();
+    for (int p = 0; p < comm.size(); ++p) {
+      const RankFigures& f = figures[p];
+      per_rank.push_back(
+          {{"rank", p},
+           {"render_seconds", f.render_seconds},
+           {"composite_seconds", f.composite_seconds},
+           {"gather_seconds", f.gather_seconds},
+           {"write_seconds", f.write_seconds},
+           {"run_seconds", f.run_seconds},
+           {"triangles", std::uint64_t(f.triangles)},
+           {"peak_reserved_bytes", std::uint64_t(f.peak_reserved_bytes)},
+           {"peak_live_bytes", std::uint64_t(f.peak_live_bytes)},
+           {"bytes_sent", std::uint64_t(f.bytes_sent)},
+           {"bytes_received", std::uint64_t(f.bytes_received)},
+           {"minor_page_faults", std::uint64_t(f.page_faults)},
+           {"render_costs",
+            std::vector<double>(costs.begin() + std::ptrdiff_t(p) * job.images,
+                                costs.begin() + std::ptrdiff_t(p + 1) * job.images)}});
+    }
+    for (auto& [key, value] : options.extra.items()) run[key] = value;
+
+    if (!job.out.empty()) {
+      if (options.write_images) write_cinema_csv(output.dir, scene.views, job.type);
+      {
+        std::ofstream out(output.dir / "run.json");
+        out << run.dump(2) << '\n';
+        if (!out.flush())
+          throw std::runtime_error("cannot write run.json in " + output.dir.string());
+      }
+      std::filesystem::remove_all(out);
+      std::filesystem::rename(output.dir, out);
+      spdlog::info("Cinema database written to {}", out.string());
+    }
+  });
   return run;
 }
 

@@ -35,6 +35,13 @@ struct RunOptions {
 /// the same answer on every rank (collective).
 std::string database_dir_problem(const Comm& comm, const std::vector<std::filesystem::path>& dbs);
 
+/// `dir` made absolute and normal, without a trailing separator: the path
+/// the database really takes (its staging directory is a sibling).
+std::filesystem::path database_path(const std::filesystem::path& dir);
+
+/// Why rank 0 could not create or write in `dir`, or "" (collective).
+std::string writable_dir_problem(const Comm& comm, const std::filesystem::path& dir);
+
 /// Runs `plan` for `job` on every rank of `comm` (collective). Returns the
 /// run summary (run.json's content) on rank 0, an empty object elsewhere.
 nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& comm,

@@ -12,7 +12,10 @@ Scene build_scene(const Job& job, int rank, int ranks, tbb::task_arena& arena) {
   std::vector<View> views = make_views(job.camera, job.images, domain, job.width, job.height);
   std::unique_ptr<Renderer> renderer;
   arena.execute([&] { renderer = std::make_unique<Renderer>(mesh); });
-  return Scene{std::move(decomposition), std::move(mesh), std::move(views), std::move(renderer)};
+  // Embree copied the triangles into its BVH: drop ours rather than hold
+  // the geometry twice outside any budget.
+  return Scene{std::move(decomposition), mesh.triangle_count(), std::move(views),
+               std::move(renderer)};
 }
 
 }  // namespace cinesched

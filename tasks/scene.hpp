@@ -13,7 +13,7 @@ namespace cinesched {
 
 struct Scene {
   Decomposition decomposition;
-  TriangleMesh mesh;
+  std::size_t triangles = 0;  // this rank's; the mesh itself lives on in the BVH only
   std::vector<View> views;
   std::unique_ptr<Renderer> renderer;
 };

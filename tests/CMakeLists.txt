@@ -94,6 +94,13 @@ cli_test(out_not_a_directory RC 2 NP 2 REGEX "--out: '/etc/hostname' exists and 
 # A directory of something else is never replaced by a database.
 cli_test(out_foreign_directory RC 2 REGEX "refusing to replace it"
          ARGS render --images 1 --out ${CMAKE_CURRENT_SOURCE_DIR})
+cli_test(cells_below_block_grid RC 2 NP 3 REGEX "--cells: " ARGS render --cells 2 --out @OUT@)
+cli_test(trace_unwritable RC 2 REGEX "--trace: cannot create"
+         ARGS render --images 1 --trace /etc/hostname/trace.json --out @OUT@)
+# A trailing slash names the database directory itself.
+cli_test(out_trailing_slash RC 0 NP 2 REGEX "Cinema database: .*cli_slash.cdb  "
+         ARGS render --images 2 --resolution 32x32 --cells 8
+              --out ${CMAKE_CURRENT_BINARY_DIR}/cli_slash.cdb/)
 cli_test(plan_json RC 0 REGEX "\"kind\": \"composite\"" "\"placement\": \"collective\""
          ARGS plan --policy traditional --images 3 --ranks 4 --format json)
 cli_test(plan_dot RC 0 REGEX "digraph plan" "R\\(3,2\\)" "C\\(2\\)"

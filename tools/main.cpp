@@ -18,7 +18,9 @@ int main(int argc, char** argv) {
   // on virtual machines like this one, more than compositing them. What the
   // heap keeps never exceeds the run's peak of live images, which the budget
   // bounds. An in situ application embedding the library would do the same.
-  mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's maximum: every image from the heap
+  // glibc's maximum: image planes up to 32 MiB (explorable payload up to
+  // about 1670^2 pixels) come from the heap; larger ones are still mapped.
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
   mallopt(M_TRIM_THRESHOLD, INT_MAX);
   // One arena: glibc unmaps a worker thread arena's 64 MiB heaps once they
   // empty, whatever the trim threshold, so images made on workers would

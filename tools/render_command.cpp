@@ -1,5 +1,7 @@
 #include <spdlog/spdlog.h>
 
+#include <fmt/format.h>
+
 #include <fstream>
 #include <iostream>
 
@@ -26,12 +28,13 @@ CommandRunner add_render_command(CLI::App& app) {
   cmd->add_option("--out", state->out,
                   "database directory (with --policy all: a directory of one database per policy)")
       ->capture_default_str();
-  cmd->add_option("--threads", state->threads,
-                  "worker threads per rank, 1..1024 (default: the node's cores divided among its ranks)")
+  cmd->add_option(
+         "--threads", state->threads,
+         "worker threads per rank, 1..1024 (default: the node's cores divided among its ranks)")
       ->check(CLI::Range(1, 1024));
   cmd->add_flag("--no-images", state->no_images,
-               "measure only: render and composite everything but write no image files and no "
-               "data.csv (run.json still goes to --out); the paper's timings exclude file output");
+                "measure only: render and composite everything but write no image files and no "
+                "data.csv (run.json still goes to --out); the paper's timings exclude file output");
   cmd->add_option("--repeat", state->repeat,
                   "run each policy this many times and report the last run, 1..100: an in situ "
                   "code renders every time step, and later runs see a warm heap like it does")
@@ -51,6 +54,18 @@ CommandRunner add_render_command(CLI::App& app) {
     // way on every rank, before any file is touched.
     try {
       job = to_job(state->job);
+      try {
+        // The block grid needs at least one cell per block along each axis.
+        Decomposition(comm.size(), job.cells, job_domain());
+      } catch (const std::exception& e) {
+        throw std::invalid_argument(std::string("--cells: ") + e.what());
+      }
+      if (job.measured_costs &&
+          (job.measured_costs->ranks != comm.size() || job.measured_costs->images != job.images)) {
+        throw std::invalid_argument(fmt::format(
+            "--costs: the run measured {} images on {} ranks; this job is {} images on {} ranks",
+            job.measured_costs->images, job.measured_costs->ranks, job.images, comm.size()));
+      }
       if (all) {
         for (const Policy& p : policies()) chosen.push_back(&p);
       } else {
@@ -65,13 +80,23 @@ CommandRunner add_render_command(CLI::App& app) {
       return kUsageError;
     }
     auto db_path = [&](const Policy& p) {
-      return all ? std::filesystem::path(state->out) / (std::string(p.name) + ".cdb")
-                 : std::filesystem::path(state->out);
+      return database_path(all ? std::filesystem::path(state->out) / (std::string(p.name) + ".cdb")
+                               : std::filesystem::path(state->out));
     };
     std::vector<std::filesystem::path> dbs;
     for (const Policy* p : chosen) dbs.push_back(db_path(*p));
-    if (std::string why = database_dir_problem(comm, dbs); !why.empty()) {
-      if (comm.rank() == 0) std::cerr << "cinesched render: --out: " << why << '\n';
+    std::string why = database_dir_problem(comm, dbs);
+    if (!why.empty()) why = "--out: " + why;
+    if (why.empty() && !state->trace.empty()) {
+      why = writable_dir_problem(comm, std::filesystem::absolute(state->trace).parent_path());
+      if (!why.empty()) why = "--trace: " + why;
+    }
+    if (why.empty() && !state->dump_subimages.empty()) {
+      why = writable_dir_problem(comm, state->dump_subimages);
+      if (!why.empty()) why = "--dump-subimages: " + why;
+    }
+    if (!why.empty()) {
+      if (comm.rank() == 0) std::cerr << "cinesched render: " << why << '\n';
       return kUsageError;
     }
 
@@ -88,17 +113,17 @@ CommandRunner add_render_command(CLI::App& app) {
             spdlog::info("{}: {}", chosen[k]->name, plans[k].details["why"].get<std::string>());
           }
         }
-        RunOptions options{.policy = std::string(chosen[k]->name),
-                           .threads = state->threads,
-                           // With --policy all each policy gets its own trace file.
-                           .trace_path = state->trace.empty() || !all
-                                             ? state->trace
-                                             : state->trace + "." + std::string(chosen[k]->name) +
-                                                   ".json",
-                           // Every policy renders the same sub-images: dump them once.
-                           .subimage_dir = k == 0 ? state->dump_subimages : std::string(),
-                           .write_images = !state->no_images,
-                           .extra = {}};
+        RunOptions options{
+            .policy = std::string(chosen[k]->name),
+            .threads = state->threads,
+            // With --policy all each policy gets its own trace file.
+            .trace_path = state->trace.empty() || !all
+                              ? state->trace
+                              : state->trace + "." + std::string(chosen[k]->name) + ".json",
+            // Every policy renders the same sub-images: dump them once.
+            .subimage_dir = k == 0 ? state->dump_subimages : std::string(),
+            .write_images = !state->no_images,
+            .extra = {}};
         options.extra["paper_algorithm"] = std::string(chosen[k]->paper_name);
         options.extra["batch_size"] = plans[k].batch_size;
         options.extra["policy_details"] = plans[k].details;
@@ -117,8 +142,10 @@ CommandRunner add_render_command(CLI::App& app) {
       }
       if (all && comm.rank() == 0) {
         std::cout << '\n' << speedup_table(runs);
-        std::ofstream csv(std::filesystem::path(state->out) / "speedup.csv");
+        auto path = std::filesystem::path(state->out) / "speedup.csv";
+        std::ofstream csv(path);
         csv << speedup_csv(runs);
+        if (!csv.flush()) throw std::runtime_error("cannot write " + path.string());
       }
       return 0;
     } catch (const std::exception& e) {
