@@ -98,8 +98,12 @@ std::size_t max_encoded_words(std::size_t pixels, int planes) {
 }
 
 void encode_active_pixels(std::span<const PixelSegment> src, int planes, WordBuffer& out) {
-  std::vector<std::uint32_t> runs;
-  std::vector<ActiveSpan> spans;
+  // Kept per thread instead of regrown for every message; composite callers
+  // encode at most one chunk message at a time, which bounds them.
+  thread_local std::vector<std::uint32_t> runs;
+  thread_local std::vector<ActiveSpan> spans;
+  runs.clear();
+  spans.clear();
   std::size_t total = 0;
   std::size_t active = 0;
   std::size_t bg = 0;

@@ -6,6 +6,12 @@
 /// a 1024^2 batch composite several times slower than its copies. Buffers go
 /// back here as soon as a phase is done with them, so later phases and later
 /// calls reuse pages that are already mapped.
+///
+/// Receive buffers are kept apart from the others: the first time MPI writes
+/// a page (Open MPI's shared-memory single copy, like registering memory with
+/// a network) costs about as much as a fault, so receives reuse the pages
+/// that received before.
+#include <array>
 #include <cstddef>
 #include <mutex>
 #include <vector>
@@ -14,14 +20,17 @@
 
 namespace cinesched {
 
+/// What a pooled buffer is for; each use has its own free list.
+enum class BufferUse { scratch, receive };
+
 class BufferPool {
  public:
   static BufferPool& instance();
 
   /// A buffer of `words` words, contents unspecified.
-  WordBuffer take(std::size_t words);
+  WordBuffer take(std::size_t words, BufferUse use = BufferUse::scratch);
   /// Returns a buffer; kept if the pool stays within its limit.
-  void give(WordBuffer buffer);
+  void give(WordBuffer buffer, BufferUse use = BufferUse::scratch);
   /// Sets the bytes kept between uses (0 keeps nothing) and trims to it.
   void set_limit(std::size_t bytes);
 
@@ -29,7 +38,7 @@ class BufferPool {
   void trim_locked();
 
   std::mutex mutex_;
-  std::vector<WordBuffer> free_;
+  std::array<std::vector<WordBuffer>, 2> free_;  // by BufferUse, ordered by size then address
   std::size_t kept_bytes_ = 0;
   std::size_t limit_bytes_ = std::size_t(256) << 20;
 };
@@ -38,11 +47,13 @@ class BufferPool {
 class PooledBuffer {
  public:
   PooledBuffer() = default;
-  explicit PooledBuffer(std::size_t words) : words_(BufferPool::instance().take(words)) {}
+  explicit PooledBuffer(std::size_t words, BufferUse use = BufferUse::scratch)
+      : words_(BufferPool::instance().take(words, use)), use_(use) {}
   PooledBuffer(PooledBuffer&&) noexcept = default;
   PooledBuffer& operator=(PooledBuffer&& other) noexcept {
     release();
     words_ = std::move(other.words_);
+    use_ = other.use_;
     other.words_ = WordBuffer();
     return *this;
   }
@@ -55,6 +66,7 @@ class PooledBuffer {
   void release() noexcept;
 
   WordBuffer words_;
+  BufferUse use_ = BufferUse::scratch;
 };
 
 }  // namespace cinesched

@@ -2,11 +2,9 @@
 
 #include <mpi.h>
 
-#include <climits>
 #include <stdexcept>
 #include <string>
 
-#include "composite/active_pixels.hpp"
 #include "composite/agree.hpp"
 #include "composite/buffer_pool.hpp"
 #include "composite/registry.hpp"
@@ -62,7 +60,6 @@ std::vector<Image> multi_composite(const Comm& comm, std::span<const Image* cons
     error = "multi_composite: " + std::to_string(owners.size()) + " owners for " +
             std::to_string(locals.size()) + " images";
   }
-  std::size_t total = 0;
   for (std::size_t i = 0; error.empty() && i < locals.size(); ++i) {
     if (locals[i] == nullptr) {
       error = "multi_composite: image " + std::to_string(i) + " is null";
@@ -76,13 +73,7 @@ std::vector<Image> multi_composite(const Comm& comm, std::span<const Image* cons
       signature.add(locals[i]->width());
       signature.add(locals[i]->height());
       signature.add(owners[i]);
-      total += locals[i]->pixels();
     }
-  }
-  if (error.empty() && !locals.empty() &&
-      max_encoded_words(total, locals.front()->planes()) > std::size_t(INT_MAX)) {
-    error = "multi_composite: batch of " + std::to_string(total) +
-            " pixels is too large for one composite; split it";
   }
   if (error.empty()) {
     try {

@@ -58,18 +58,22 @@ std::vector<Image> multi_composite(const Comm& comm, std::span<const Image* cons
 
 /// Bytes of message and strip buffers this process keeps between composites
 /// (default 256 MiB, 0 keeps none). Reusing mapped pages avoids a page fault
-/// per 4 KiB per call; a batch needs about 3x its share of the range.
+/// per 4 KiB per call; a batch needs about 3x its share of the range. No
+/// buffer is larger than one 4 MiB message chunk, so with malloc's mmap
+/// threshold raised (glibc allows up to 32 MiB) every buffer comes from the
+/// heap, and one kept buffer serves any phase or call.
 void set_composite_buffer_cache(std::size_t bytes);
 
 /// The default owners of a batch of n images: image i on rank i mod `ranks`.
 std::vector<int> default_owners(int n, int ranks);
 
 /// Collects composited images on `root`: `owned` are this rank's images of
-/// the batch in batch order (what multi_composite returned). Returns all
-/// images in batch order on root, nothing elsewhere. For MC then gather in one
-/// step, call multi_composite with every owner = root instead: it sends each
+/// the batch in batch order (what multi_composite returned), read in place and
+/// left to the caller. Returns all images in batch order on root (root's own
+/// are copied into it), nothing elsewhere. For MC then gather in one step,
+/// call multi_composite with every owner = root instead: it sends each
 /// composited part to root directly.
-std::vector<Image> gather_images(const Comm& comm, std::vector<Image> owned,
+std::vector<Image> gather_images(const Comm& comm, std::span<const Image* const> owned,
                                  std::span<const int> owners, int root, CompositeStats& stats);
 
 }  // namespace cinesched

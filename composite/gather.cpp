@@ -1,11 +1,15 @@
 // Gather of composited images to one root: each owner sends a small header
-// (type, width, height) and the active-pixel encoding of every image it owns;
-// root allocates from the headers, so only owners need to know image sizes.
+// (type, width, height) for every image it owns, then their active-pixel
+// encodings in chunk messages; root allocates from the headers, so only
+// owners need to know image sizes. At most kWindow chunks are in flight on
+// each side, so a gather reuses a few pool buffers whatever the batch size.
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <exception>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "composite/active_pixels.hpp"
 #include "composite/agree.hpp"
@@ -17,14 +21,19 @@ namespace {
 
 constexpr int kHeaderTag = 2000;
 constexpr int kImageTag = 2001;
+constexpr std::size_t kWindow = 16;
 
-PixelSegment whole(const Image& image) {
-  return {
-      {image.depth().data(), image.planes() > 0 ? image.plane(0).data() : nullptr, image.pixels()},
-      image.pixels()};
+PixelsCRef view(const Image& image, std::size_t offset) {
+  return {image.depth().data() + offset,
+          image.planes() > 0 ? image.plane(0).data() + offset : nullptr, image.pixels()};
 }
 
-std::vector<Image> gather_root(Exchange& ex, std::vector<Image>& owned,
+PixelsRef view(Image& image, std::size_t offset) {
+  return {image.depth().data() + offset,
+          image.planes() > 0 ? image.plane(0).data() + offset : nullptr, image.pixels()};
+}
+
+std::vector<Image> gather_root(Exchange& ex, std::span<const Image* const> owned,
                                std::span<const int> owners) {
   const int me = ex.comm().rank();
   const int n = int(owners.size());
@@ -32,10 +41,11 @@ std::vector<Image> gather_root(Exchange& ex, std::vector<Image>& owned,
   std::vector<std::array<std::uint32_t, 3>> headers(n);
   std::vector<MPI_Request> requests;
   std::vector<int> remote;
-  std::size_t next = 0;
+  std::size_t next_owned = 0;
   for (int i = 0; i < n; ++i) {
     if (owners[i] == me) {
-      result[i] = std::move(owned[next++]);
+      // The caller keeps its images; root's own are the only copies made.
+      result[i] = *owned[next_owned++];
       continue;
     }
     MPI_Request request;
@@ -47,44 +57,71 @@ std::vector<Image> gather_root(Exchange& ex, std::vector<Image>& owned,
   }
   if (requests.empty()) return result;
   check_mpi(MPI_Waitall(int(requests.size()), requests.data(), MPI_STATUSES_IGNORE), "MPI_Waitall");
-  std::vector<PooledBuffer> inbox(remote.size());
-  for (std::size_t r = 0; r < remote.size(); ++r) {
-    const int i = remote[r];
+  // Every chunk to receive, in batch order: receives are posted in this
+  // order, which is each owner's sending order, as MPI matching needs.
+  struct Chunk {
+    int image;
+    std::size_t first;
+    std::size_t last;
+  };
+  std::vector<Chunk> chunks;
+  for (const int i : remote) {
     const auto& h = headers[i];
     if (h[0] > 1) throw std::runtime_error("gather: bad image type in header");
     result[i] = Image(static_cast<ImageType>(h[0]), int(h[1]), int(h[2]));
-    requests[r] = ex.receive(inbox[r], max_encoded_words(result[i].pixels(), result[i].planes()),
-                             owners[i], kImageTag);
+    for_each_chunk(0, result[i].pixels(), result[i].planes(), [&](std::size_t a, std::size_t b) {
+      chunks.push_back({i, a, b});
+    });
   }
-  for (std::size_t done = 0; done < remote.size(); ++done) {
-    int r = MPI_UNDEFINED;
+  const std::size_t slots = std::min(kWindow, chunks.size());
+  std::vector<PooledBuffer> inbox(slots);
+  std::vector<std::size_t> chunk_in(slots);  // which chunk each slot receives
+  requests.assign(slots, MPI_REQUEST_NULL);
+  std::size_t next = 0;
+  auto post = [&](std::size_t slot) {
+    const Chunk& c = chunks[next];
+    chunk_in[slot] = next++;
+    requests[slot] =
+        ex.receive(inbox[slot], max_encoded_words(c.last - c.first, result[c.image].planes()),
+                   owners[c.image], kImageTag);
+  };
+  for (std::size_t slot = 0; slot < slots; ++slot) post(slot);
+  for (std::size_t done = 0; done < chunks.size(); ++done) {
+    int slot = MPI_UNDEFINED;
     MPI_Status status;
-    check_mpi(MPI_Waitany(int(requests.size()), requests.data(), &r, &status), "MPI_Waitany");
-    Image& image = result[remote[r]];
-    ex.arrived(inbox[r], status);
-    const PixelSegment w = whole(image);
-    const PixelSegmentRef dst{
-        {image.depth().data(), image.planes() > 0 ? image.plane(0).data() : nullptr,
-         image.pixels()},
-        w.count};
-    composite_active_pixels(inbox[r].words(), {&dst, 1}, image.planes(), true);
-    inbox[r] = PooledBuffer();
+    check_mpi(MPI_Waitany(int(slots), requests.data(), &slot, &status), "MPI_Waitany");
+    const Chunk& c = chunks[chunk_in[slot]];
+    Image& image = result[c.image];
+    ex.arrived(inbox[slot], status);
+    const PixelSegmentRef dst{view(image, c.first), c.last - c.first};
+    composite_active_pixels(inbox[slot].words(), {&dst, 1}, image.planes(), true);
+    inbox[slot] = PooledBuffer();  // back to the pool, for the next chunk
+    if (next < chunks.size()) post(std::size_t(slot));
   }
   return result;
 }
 
-void gather_send(Exchange& ex, const std::vector<Image>& owned, int root) {
+void gather_send(Exchange& ex, std::span<const Image* const> owned, int root) {
   std::vector<std::array<std::uint32_t, 3>> headers(owned.size());
   std::vector<MPI_Request> requests(owned.size(), MPI_REQUEST_NULL);
+  // Every header first: root waits for all of them before it posts a chunk
+  // receive, while the chunk sends below wait for root's receives.
   for (std::size_t j = 0; j < owned.size(); ++j) {
-    const Image& image = owned[j];
+    const Image& image = *owned[j];
     headers[j] = {std::uint32_t(image.type()), std::uint32_t(image.width()),
                   std::uint32_t(image.height())};
     check_mpi(MPI_Isend(headers[j].data(), 3, MPI_UINT32_T, root, kHeaderTag, ex.comm().handle(),
                         &requests[j]),
               "MPI_Isend");
-    const PixelSegment w = whole(image);
-    ex.send(encode_pooled({&w, 1}, image.planes()), root, kImageTag);
+  }
+  for (const Image* owned_image : owned) {
+    const Image& image = *owned_image;
+    ex.send_chunks(
+        0, image.pixels(), image.planes(),
+        [&image](std::size_t a, std::size_t b) {
+          return std::vector<PixelSegment>{{view(image, a), b - a}};
+        },
+        root, kImageTag);
   }
   check_mpi(MPI_Waitall(int(requests.size()), requests.data(), MPI_STATUSES_IGNORE), "MPI_Waitall");
   ex.wait_sends();
@@ -92,7 +129,7 @@ void gather_send(Exchange& ex, const std::vector<Image>& owned, int root) {
 
 }  // namespace
 
-std::vector<Image> gather_images(const Comm& comm, std::vector<Image> owned,
+std::vector<Image> gather_images(const Comm& comm, std::span<const Image* const> owned,
                                  std::span<const int> owners, int root, CompositeStats& stats) {
   const Comm own = comm.duplicate();
   std::string error;
@@ -114,14 +151,12 @@ std::vector<Image> gather_images(const Comm& comm, std::vector<Image> owned,
     error = "gather_images: rank " + std::to_string(own.rank()) + " owns " + std::to_string(mine) +
             " images but passed " + std::to_string(owned.size());
   }
-  for (const Image& image : owned) {
-    if (error.empty() && max_encoded_words(image.pixels(), image.planes()) > std::size_t(INT_MAX)) {
-      error = "gather_images: image too large for one message";
-    }
+  for (std::size_t j = 0; error.empty() && j < owned.size(); ++j) {
+    if (owned[j] == nullptr) error = "gather_images: image " + std::to_string(j) + " is null";
   }
   agree(own, error, signature, "gather_images");
   try {
-    Exchange ex(own, stats);
+    Exchange ex(own, stats, kWindow);
     if (own.rank() == root) return gather_root(ex, owned, owners);
     gather_send(ex, owned, root);
     return {};

@@ -4,11 +4,14 @@
 #include <cstdio>
 #include <exception>
 #include <numeric>
+#include <utility>
+#include <vector>
 
 #include "composite/active_pixels.hpp"
 #include "composite/buffer_pool.hpp"
 #include "composite/exchange.hpp"
 #include "composite/pixel_kernels.hpp"
+#include <memory>
 
 namespace cinesched {
 namespace {
@@ -71,32 +74,66 @@ PixelsRef view(Image& image, std::size_t offset) {
           image.planes() > 0 ? image.plane(0).data() + offset : nullptr, image.pixels()};
 }
 
-// The composited pixels of one contiguous part of the range: depth then the
-// payload planes in one pool buffer (depth words are only ever read and
-// written as float).
+// The composited pixels of one contiguous part of the range, in pieces of
+// one chunk message's pixels: each piece is depth then the payload planes in
+// one pool buffer (depth words are only ever read and written as float).
+// Pieces, like messages, stay below the mmap threshold, and chunks received
+// into a strip of the same range line up with its pieces.
 class Strip {
  public:
   Strip() = default;
-  Strip(Range range, int planes)
-      : range_(range), storage_(length(range) * std::size_t(1 + planes)) {}
+  Strip(Range range, int planes) : range_(range), step_(chunk_pixels(planes)) {
+    for_each_chunk(range.first, range.second, planes, [&](std::size_t a, std::size_t b) {
+      // Sized as a message of its pixels so that pieces and messages share
+      // the pool's buffers.
+      pieces_.emplace_back(max_encoded_words(b - a, planes));
+    });
+  }
 
   Range range() const { return range_; }
-  PixelsRef at(std::size_t pos) {
-    std::uint32_t* base = storage_.words().data();
-    const std::size_t off = pos - range_.first;
-    return {reinterpret_cast<float*>(base) + off, base + length(range_) + off, length(range_)};
+
+  std::vector<PixelSegment> read(Range r) const {
+    std::vector<PixelSegment> out;
+    for_each_piece(r, [&](std::size_t p, std::size_t off, std::size_t n) {
+      const std::uint32_t* base = pieces_[p].words().data();
+      const std::size_t len = piece_length(p);
+      out.push_back({{reinterpret_cast<const float*>(base) + off, base + len + off, len}, n});
+    });
+    return out;
   }
-  PixelsCRef at(std::size_t pos) const {
-    const std::uint32_t* base = storage_.words().data();
-    const std::size_t off = pos - range_.first;
-    return {reinterpret_cast<const float*>(base) + off, base + length(range_) + off,
-            length(range_)};
+
+  std::vector<PixelSegmentRef> write(Range r) {
+    std::vector<PixelSegmentRef> out;
+    for_each_piece(r, [&](std::size_t p, std::size_t off, std::size_t n) {
+      std::uint32_t* base = pieces_[p].words().data();
+      const std::size_t len = piece_length(p);
+      out.push_back({{reinterpret_cast<float*>(base) + off, base + len + off, len}, n});
+    });
+    return out;
   }
-  PixelSegmentRef segment() { return {at(range_.first), length(range_)}; }
 
  private:
+  std::size_t piece_length(std::size_t p) const {
+    return std::min(step_, range_.second - range_.first - p * step_);
+  }
+
+  // Calls fn(piece, offset in it, count) for each piece overlapping r (which
+  // lies within range()), in order.
+  template <class Fn>
+  void for_each_piece(Range r, Fn fn) const {
+    std::size_t pos = r.first;
+    while (pos < r.second) {
+      const std::size_t p = (pos - range_.first) / step_;
+      const std::size_t off = pos - range_.first - p * step_;
+      const std::size_t n = std::min(piece_length(p) - off, r.second - pos);
+      fn(p, off, n);
+      pos += n;
+    }
+  }
+
   Range range_{0, 0};
-  PooledBuffer storage_;
+  std::size_t step_ = 1;
+  std::vector<PooledBuffer> pieces_;
 };
 
 // The batch as this rank sees it: inputs, owners and the images it returns,
@@ -170,10 +207,7 @@ class Holding {
   std::vector<PixelSegment> segments(Range r) const {
     std::vector<PixelSegment> out;
     if (length(r) == 0) return out;
-    if (state_ == State::strip) {
-      out.push_back({strip_.at(r.first), length(r)});
-      return out;
-    }
+    if (state_ == State::strip) return strip_.read(r);
     batch_.for_each_image(r, [&](int i, Range piece) {
       const Image& image = state_ == State::locals ? *batch_.locals[i] : batch_.outputs[i];
       out.push_back({view(image, piece.first - batch_.layout.start[i]), length(piece)});
@@ -188,6 +222,11 @@ class Holding {
   Strip strip_;
   State state_ = State::locals;
 };
+
+// What Exchange::send_chunks asks for: the held pixels of a chunk.
+auto segments_of(const Holding& holding) {
+  return [&holding](std::size_t a, std::size_t b) { return holding.segments({a, b}); };
+}
 
 // Copies the concatenation of src into the concatenation of dst (same total).
 void copy_into(std::span<const PixelSegment> src, std::span<const PixelSegmentRef> dst,
@@ -217,24 +256,30 @@ void copy_into(std::span<const PixelSegment> src, std::span<const PixelSegmentRe
 // whose fragments therefore win ties.
 void fold(Exchange& ex, const SwapSchedule& schedule, const Layout& layout, Holding& holding) {
   const int me = ex.comm().rank();
+  const Range all = holding.range();
   if (const int into = schedule.folds_into(me); into >= 0) {
-    ex.send(encode_pooled(holding.segments(holding.range()), layout.planes), into, kFoldTag);
+    ex.send_chunks(all.first, all.second, layout.planes, segments_of(holding), into, kFoldTag);
     ex.wait_sends();
     holding.drop();
     return;
   }
   const int from = schedule.folded_into_me(me);
   if (from < 0 || layout.total == 0) return;
-  PooledBuffer inbox;
-  MPI_Request request =
-      ex.receive(inbox, max_encoded_words(layout.total, layout.planes), from, kFoldTag);
-  Strip strip(holding.range(), layout.planes);
-  const PixelSegmentRef dst = strip.segment();
-  copy_into(holding.segments(holding.range()), {&dst, 1}, layout.planes);
-  MPI_Status status;
-  check_mpi(MPI_Wait(&request, &status), "MPI_Wait");
-  ex.arrived(inbox, status);
-  composite_active_pixels(inbox.words(), {&dst, 1}, layout.planes, false);
+  std::vector<ChunkArrival> inbox;
+  std::vector<MPI_Request> requests;
+  ex.receive_chunks(all.first, all.second, layout.planes, from, kFoldTag, inbox, requests);
+  Strip strip(all, layout.planes);
+  copy_into(holding.segments(all), strip.write(all), layout.planes);
+  for (std::size_t done = 0; done < requests.size(); ++done) {
+    int index = MPI_UNDEFINED;
+    MPI_Status status;
+    check_mpi(MPI_Waitany(int(requests.size()), requests.data(), &index, &status), "MPI_Waitany");
+    ChunkArrival& in = inbox[index];
+    ex.arrived(in.buffer, status);
+    composite_active_pixels(in.buffer.words(), strip.write({in.first, in.last}), layout.planes,
+                            false);
+    in.buffer = PooledBuffer();
+  }
   holding.take(std::move(strip));
 }
 
@@ -251,13 +296,20 @@ void swap_round(Exchange& ex, const SwapSchedule& schedule, int member, int roun
   const Range mine = SwapSchedule::part(current.first, current.second, d, k);
   const int tag = kRoundTag + round;
 
-  std::vector<PooledBuffer> inbox(k);
-  std::vector<MPI_Request> pending(k, MPI_REQUEST_NULL);
+  // Member j's part of `mine`, as chunks; `left` counts those not yet merged.
+  struct Incoming {
+    std::vector<ChunkArrival> chunks;
+    std::vector<MPI_Request> requests;
+    std::size_t left = 0;
+  };
+  std::vector<Incoming> inbox(k);
   if (length(mine) > 0) {
     for (int j = 0; j < k; ++j) {
       if (j == d) continue;
-      pending[j] = ex.receive(inbox[j], max_encoded_words(length(mine), planes),
-                              schedule.rank_of(schedule.partner(member, round, j)), tag);
+      ex.receive_chunks(mine.first, mine.second, planes,
+                        schedule.rank_of(schedule.partner(member, round, j)), tag, inbox[j].chunks,
+                        inbox[j].requests);
+      inbox[j].left = inbox[j].chunks.size();
     }
   }
   // Start with the member after this one so that not everyone sends to
@@ -266,39 +318,51 @@ void swap_round(Exchange& ex, const SwapSchedule& schedule, int member, int roun
     const int j = (d + t) % k;
     const Range part = SwapSchedule::part(current.first, current.second, j, k);
     if (length(part) == 0) continue;
-    ex.send(encode_pooled(holding.segments(part), planes),
-            schedule.rank_of(schedule.partner(member, round, j)), tag);
+    ex.send_chunks(part.first, part.second, planes, segments_of(holding),
+                   schedule.rank_of(schedule.partner(member, round, j)), tag);
   }
 
   // A last part that lies wholly in this rank's own images is composited in
   // place there, saving a strip and a copy per pixel.
   const bool in_place = round == schedule.rounds() - 1 && length(mine) > 0 && batch.owns_all(mine);
   Strip strip;
-  std::vector<PixelSegmentRef> dst;
-  if (in_place) {
-    dst = batch.output_segments(mine);
-  } else {
-    strip = Strip(mine, planes);
-    dst.push_back(strip.segment());
-  }
-  copy_into(holding.segments(mine), dst, planes);
+  if (!in_place) strip = Strip(mine, planes);
+  auto dst = [&](Range r) { return in_place ? batch.output_segments(r) : strip.write(r); };
+  copy_into(holding.segments(mine), dst(mine), planes);
+  // Chunks of the two members at the ends of the run merge in any order
+  // (they cover different pixels, or lie on opposite sides of the run); a
+  // member joins the run once all its chunks are in.
   int lo = d;
   int hi = d;
+  std::vector<MPI_Request> ends;
+  std::vector<std::pair<int, std::size_t>> which;  // (member digit, chunk) of ends[i]
   while (length(mine) > 0 && (lo > 0 || hi < k - 1)) {
-    MPI_Request ends[2] = {lo > 0 ? pending[lo - 1] : MPI_REQUEST_NULL,
-                           hi < k - 1 ? pending[hi + 1] : MPI_REQUEST_NULL};
+    ends.clear();
+    which.clear();
+    for (const int j : {lo - 1, hi + 1}) {
+      if (j < 0 || j >= k) continue;
+      for (std::size_t c = 0; c < inbox[j].requests.size(); ++c) {
+        if (inbox[j].requests[c] == MPI_REQUEST_NULL) continue;
+        ends.push_back(inbox[j].requests[c]);
+        which.emplace_back(j, c);
+      }
+    }
     int index = MPI_UNDEFINED;
     MPI_Status status;
-    check_mpi(MPI_Waitany(2, ends, &index, &status), "MPI_Waitany");
-    const int j = index == 0 ? lo - 1 : hi + 1;
-    pending[j] = MPI_REQUEST_NULL;
-    ex.arrived(inbox[j], status);
-    composite_active_pixels(inbox[j].words(), dst, planes, j < d);
-    inbox[j] = PooledBuffer();  // back to the pool for the next round
-    if (index == 0) {
-      --lo;
-    } else {
-      ++hi;
+    check_mpi(MPI_Waitany(int(ends.size()), ends.data(), &index, &status), "MPI_Waitany");
+    const auto [j, c] = which[index];
+    Incoming& in = inbox[j];
+    in.requests[c] = MPI_REQUEST_NULL;
+    ChunkArrival& chunk = in.chunks[c];
+    ex.arrived(chunk.buffer, status);
+    composite_active_pixels(chunk.buffer.words(), dst({chunk.first, chunk.last}), planes, j < d);
+    chunk.buffer = PooledBuffer();  // back to the pool for the next chunk or round
+    if (--in.left == 0) {
+      if (j < d) {
+        --lo;
+      } else {
+        ++hi;
+      }
     }
   }
   ex.wait_sends();
@@ -314,14 +378,9 @@ std::vector<Image> redistribute(Exchange& ex, const SwapSchedule& schedule, Batc
   const int me = batch.me;
   const int n = int(batch.locals.size());
   const int planes = batch.layout.planes;
-  struct Incoming {
-    int image;
-    Range range;
-    PooledBuffer buffer;
-  };
-  std::vector<Incoming> incoming;
+  std::vector<ChunkArrival> incoming;
+  std::vector<int> image_of;  // by chunk
   std::vector<MPI_Request> requests;
-  incoming.reserve(std::size_t(n) * schedule.members());
   for (int i = 0; i < n; ++i) {
     if (batch.owners[i] != me) continue;
     Image& out = batch.output(i);
@@ -335,27 +394,27 @@ std::vector<Image> redistribute(Exchange& ex, const SwapSchedule& schedule, Batc
         copy_into(holding.segments(piece), {&dst, 1}, planes);
         continue;
       }
-      incoming.push_back({i, piece, {}});
-      requests.push_back(ex.receive(incoming.back().buffer,
-                                    max_encoded_words(length(piece), planes), schedule.rank_of(m),
-                                    kRedistributeTag));
+      ex.receive_chunks(piece.first, piece.second, planes, schedule.rank_of(m), kRedistributeTag,
+                        incoming, requests);
+      image_of.resize(incoming.size(), i);
     }
   }
   for (int i = 0; i < n; ++i) {
     if (batch.owners[i] == me) continue;
     const Range piece = intersect(batch.image_range(i), holding.range());
     if (length(piece) == 0) continue;
-    ex.send(encode_pooled(holding.segments(piece), planes), batch.owners[i], kRedistributeTag);
+    ex.send_chunks(piece.first, piece.second, planes, segments_of(holding), batch.owners[i],
+                   kRedistributeTag);
   }
   for (std::size_t done = 0; done < requests.size(); ++done) {
     int index = MPI_UNDEFINED;
     MPI_Status status;
     check_mpi(MPI_Waitany(int(requests.size()), requests.data(), &index, &status), "MPI_Waitany");
-    Incoming& in = incoming[index];
+    ChunkArrival& in = incoming[index];
     ex.arrived(in.buffer, status);
-    const Range image = batch.image_range(in.image);
-    const PixelSegmentRef dst{view(batch.outputs[in.image], in.range.first - image.first),
-                              length(in.range)};
+    const int i = image_of[index];
+    const PixelSegmentRef dst{view(batch.outputs[i], in.first - batch.image_range(i).first),
+                              in.last - in.first};
     // The owner's image is background there, so every active pixel lands.
     composite_active_pixels(in.buffer.words(), {&dst, 1}, planes, true);
     in.buffer = PooledBuffer();

@@ -71,13 +71,15 @@ TaskBodies image_task_bodies(const Job& job, const Scene& scene, const ImageOutp
     int root = plan.data()[task.outputs.front()].rank;
     std::vector<int> owners;
     for (DataId in : task.inputs) owners.push_back(plan.data()[in].rank);
-    std::vector<Image> mine;
-    for (DataId in : ctx.local_inputs()) mine.push_back(ctx.get<Image>(in));
+    // The images stay in the data store: the gather encodes them from there.
+    std::vector<const Image*> mine;
+    for (DataId in : ctx.local_inputs()) mine.push_back(&ctx.get<Image>(in));
     CompositeStats stats;
-    std::vector<Image> all = gather_images(ctx.comm(), std::move(mine), owners, root, stats);
+    std::vector<Image> all = gather_images(ctx.comm(), mine, owners, root, stats);
     count(counters, stats);
     if (ctx.rank() == root) {
-      for (std::size_t k = 0; k < all.size(); ++k) put_image(ctx, task.outputs[k], std::move(all[k]));
+      for (std::size_t k = 0; k < all.size(); ++k)
+        put_image(ctx, task.outputs[k], std::move(all[k]));
     }
   };
 

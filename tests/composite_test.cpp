@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <numeric>
 #include <random>
@@ -14,7 +15,9 @@
 #include <vector>
 
 #include "composite/active_pixels.hpp"
+#include "composite/buffer_pool.hpp"
 #include "composite/compositor.hpp"
+#include "composite/exchange.hpp"
 #include "composite/pixel_kernels.hpp"
 #include "composite/registry.hpp"
 #include "composite/swap_schedule.hpp"
@@ -184,6 +187,34 @@ TEST(ActivePixels, MalformedMessagesThrow) {
 
 // ---------------------------------------------------------------- schedules
 
+TEST(BufferPool, ReceiveBuffersComeBackInAddressOrderAndApart) {
+  BufferPool& pool = BufferPool::instance();
+  pool.set_limit(0);  // start empty
+  pool.set_limit(std::size_t(256) << 20);
+  const std::size_t words = std::size_t(1) << 18;  // 1 MiB
+  std::vector<WordBuffer> taken;
+  std::vector<const std::uint32_t*> where;
+  for (int i = 0; i < 3; ++i) {
+    taken.push_back(pool.take(words, BufferUse::receive));
+    where.push_back(taken.back().data());
+  }
+  std::sort(where.begin(), where.end(), std::less<const std::uint32_t*>());
+  // Given back out of order, taken again lowest address first: the n-th
+  // receive of a phase lands where the n-th landed before.
+  pool.give(std::move(taken[1]), BufferUse::receive);
+  pool.give(std::move(taken[2]), BufferUse::receive);
+  pool.give(std::move(taken[0]), BufferUse::receive);
+  const WordBuffer scratch = pool.take(words);
+  EXPECT_TRUE(std::find(where.begin(), where.end(), scratch.data()) == where.end())
+      << "a scratch take got a receive buffer";
+  for (int i = 0; i < 3; ++i) {
+    const WordBuffer again = pool.take(words - 7, BufferUse::receive);
+    EXPECT_EQ(again.data(), where[i]) << i;
+    EXPECT_EQ(again.size(), words - 7);
+  }
+  pool.set_limit(std::size_t(256) << 20);
+}
+
 TEST(Compositor, ParseAndNameEveryRegisteredAlgorithm) {
   ASSERT_EQ(compositors().size(), 3u);
   for (const CompositorEntry& e : compositors()) {
@@ -315,7 +346,9 @@ void check_batch(const Comm& comm, const CompositeOptions& options, ImageType ty
 
   // Gather to root 0 after the fact gives every image, in batch order.
   CompositeStats gstats;
-  const std::vector<Image> all = gather_images(comm, std::move(owned), owners, 0, gstats);
+  std::vector<const Image*> owned_ptrs;
+  for (const Image& im : owned) owned_ptrs.push_back(&im);
+  const std::vector<Image> all = gather_images(comm, owned_ptrs, owners, 0, gstats);
   if (comm.rank() == 0) {
     EXPECT_EQ(int(all.size()), n) << what;
     for (int i = 0; i < n && i < int(all.size()); ++i) {
@@ -366,6 +399,43 @@ TEST(MultiComposite, ScatteredOwnersAreRedistributed) {
   }
 }
 
+// Shrinks every message to `words` for one scope (on every rank alike).
+class ChunkWords {
+ public:
+  explicit ChunkWords(std::size_t words) : saved_(message_chunk_words()) {
+    set_message_chunk_words(words);
+  }
+  ChunkWords(const ChunkWords&) = delete;
+  ChunkWords& operator=(const ChunkWords&) = delete;
+  ~ChunkWords() { set_message_chunk_words(saved_); }
+
+ private:
+  std::size_t saved_;
+};
+
+TEST(MultiComposite, TinyChunksSplitEveryMessageAndStrip) {
+  const Comm comm = world();
+  std::vector<int> scattered(7);
+  for (int i = 0; i < 7; ++i) scattered[i] = (3 * i + 1) % comm.size();
+  // A few pixels per message and strip piece: chunk edges fall inside images
+  // and parts, and never line up with either.
+  for (const std::size_t words : {std::size_t(37), std::size_t(1001)}) {
+    const ChunkWords chunk(words);
+    for (const CompositorEntry& e : compositors()) {
+      CompositeOptions options;
+      options.algorithm = e.kind;
+      for (ImageType type : kTypes) {
+        const std::string what = std::string(e.name) + " " + std::string(to_string(type)) +
+                                 " chunk " + std::to_string(words) + " words";
+        check_batch(comm, options, type, 7, default_owners(7, comm.size()), 41, what);
+        check_batch(comm, options, type, 7, scattered, 43, what + " scattered owners");
+        check_batch(comm, options, type, 5, std::vector<int>(5, comm.size() - 1), 47,
+                    what + " all on the last rank");
+      }
+    }
+  }
+}
+
 TEST(MultiComposite, TinyAndEmptyImagesLeaveSomeRanksNothing) {
   const Comm comm = world();
   for (const CompositorEntry& e : compositors()) {
@@ -400,10 +470,10 @@ TEST(GatherImages, WrongOwnedCountThrowsOnEveryRank) {
   const std::vector<int> owners = default_owners(2, comm.size());
   // Every rank claims one image, but with P > 2 ranks 2.. own none and with
   // P = 1 rank 0 owns two.
-  std::vector<Image> owned;
-  owned.emplace_back(ImageType::static_color, 4, 4);
+  const Image image(ImageType::static_color, 4, 4);
+  const Image* owned[] = {&image};
   if (comm.size() != 2) {
-    EXPECT_THROW(gather_images(comm, std::move(owned), owners, 0, stats), std::invalid_argument);
+    EXPECT_THROW(gather_images(comm, owned, owners, 0, stats), std::invalid_argument);
   }
   EXPECT_THROW(gather_images(comm, {}, owners, comm.size(), stats), std::invalid_argument);
 }
