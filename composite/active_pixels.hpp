@@ -12,8 +12,6 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
-#include <sys/mman.h>
-#include <cstdlib>
 #include <span>
 #include <utility>
 #include <vector>
@@ -37,17 +35,6 @@ struct UninitAllocator : std::allocator<T> {
   template <class U>
   void construct(U* p) noexcept {
     ::new (static_cast<void*>(p)) U;
-  }
-  T* allocate(std::size_t n) {
-    if (n * sizeof(T) >= (std::size_t(1) << 20) && std::getenv("MMAPBUF")) {
-      void* p = mmap(nullptr, n * sizeof(T), PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
-      return static_cast<T*>(p);
-    }
-    return std::allocator<T>::allocate(n);
-  }
-  void deallocate(T* p, std::size_t n) {
-    if (n * sizeof(T) >= (std::size_t(1) << 20) && std::getenv("MMAPBUF")) { munmap(p, n * sizeof(T)); return; }
-    std::allocator<T>::deallocate(p, n);
   }
   template <class U, class... Args>
   void construct(U* p, Args&&... args) {

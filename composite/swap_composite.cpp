@@ -11,7 +11,6 @@
 #include "composite/buffer_pool.hpp"
 #include "composite/exchange.hpp"
 #include "composite/pixel_kernels.hpp"
-#include <memory>
 
 namespace cinesched {
 namespace {
