@@ -124,6 +124,9 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
     });
   }
 
+  // Buffers the compositor keeps between composites would be memory outside
+  // every reservation: under a budget, keep none (the heap still recycles).
+  if (job.budget_bytes != kUnlimitedBytes) set_composite_buffer_cache(0);
   TraceRecorder trace;
   std::size_t my_tasks = 0;
   for (const Task& t : plan.tasks()) my_tasks += t.runs_on(rank);

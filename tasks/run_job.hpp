@@ -5,7 +5,9 @@
 /// creates a staging directory next to it, every writer writes there, and
 /// only after every rank succeeded does rank 0 add data.csv and run.json and
 /// rename the staging directory into place: a failed run leaves no partial
-/// database behind under `job.out`. Throws std::invalid_argument on every
+/// database behind under `job.out`. With a memory budget the compositor's
+/// process-wide buffer cache is switched off (set_composite_buffer_cache(0)),
+/// so that nothing outlives its reservation. Throws std::invalid_argument on every
 /// rank, before any work, if `job.out` fails database_dir_problem.
 #include <nlohmann/json.hpp>
 #include <filesystem>
