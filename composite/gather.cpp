@@ -23,16 +23,6 @@ constexpr int kHeaderTag = 2000;
 constexpr int kImageTag = 2001;
 constexpr std::size_t kWindow = 16;
 
-PixelsCRef view(const Image& image, std::size_t offset) {
-  return {image.depth().data() + offset,
-          image.planes() > 0 ? image.plane(0).data() + offset : nullptr, image.pixels()};
-}
-
-PixelsRef view(Image& image, std::size_t offset) {
-  return {image.depth().data() + offset,
-          image.planes() > 0 ? image.plane(0).data() + offset : nullptr, image.pixels()};
-}
-
 std::vector<Image> gather_root(Exchange& ex, std::span<const Image* const> owned,
                                std::span<const int> owners) {
   const int me = ex.comm().rank();
@@ -93,7 +83,7 @@ std::vector<Image> gather_root(Exchange& ex, std::span<const Image* const> owned
     const Chunk& c = chunks[chunk_in[slot]];
     Image& image = result[c.image];
     ex.arrived(inbox[slot], status);
-    const PixelSegmentRef dst{view(image, c.first), c.last - c.first};
+    const PixelSegmentRef dst{pixels_of(image, c.first), c.last - c.first};
     composite_active_pixels(inbox[slot].words(), {&dst, 1}, image.planes(), true);
     inbox[slot] = PooledBuffer();  // back to the pool, for the next chunk
     if (next < chunks.size()) post(std::size_t(slot));
@@ -119,7 +109,7 @@ void gather_send(Exchange& ex, std::span<const Image* const> owned, int root) {
     ex.send_chunks(
         0, image.pixels(), image.planes(),
         [&image](std::size_t a, std::size_t b) {
-          return std::vector<PixelSegment>{{view(image, a), b - a}};
+          return std::vector<PixelSegment>{{pixels_of(image, a), b - a}};
         },
         root, kImageTag);
   }

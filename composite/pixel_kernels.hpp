@@ -7,6 +7,8 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "render/image.hpp"
+
 namespace cinesched {
 
 /// Mutable view of `count` consecutive pixels: depth[i], payload[k * plane_stride + i].
@@ -22,6 +24,17 @@ struct PixelsCRef {
   const std::uint32_t* payload = nullptr;
   std::size_t plane_stride = 0;
 };
+
+/// An image's pixels from `offset` on, as kernel views (planes are
+/// `image.pixels()` words apart).
+inline PixelsCRef pixels_of(const Image& image, std::size_t offset = 0) {
+  return {image.depth().data() + offset,
+          image.planes() > 0 ? image.plane(0).data() + offset : nullptr, image.pixels()};
+}
+inline PixelsRef pixels_of(Image& image, std::size_t offset = 0) {
+  return {image.depth().data() + offset,
+          image.planes() > 0 ? image.plane(0).data() + offset : nullptr, image.pixels()};
+}
 
 /// For each of `count` pixels keeps the nearer of dst and src in dst. On equal
 /// depth src wins iff `src_wins_ties`: callers pass true exactly when src holds

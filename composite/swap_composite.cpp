@@ -63,16 +63,6 @@ Layout make_layout(const SwapSchedule& schedule, std::span<const Image* const> l
   return layout;
 }
 
-PixelsCRef view(const Image& image, std::size_t offset) {
-  return {image.depth().data() + offset,
-          image.planes() > 0 ? image.plane(0).data() + offset : nullptr, image.pixels()};
-}
-
-PixelsRef view(Image& image, std::size_t offset) {
-  return {image.depth().data() + offset,
-          image.planes() > 0 ? image.plane(0).data() + offset : nullptr, image.pixels()};
-}
-
 // The composited pixels of one contiguous part of the range, in pieces of
 // one chunk message's pixels: each piece is depth then the payload planes in
 // one pool buffer (depth words are only ever read and written as float).
@@ -173,7 +163,7 @@ struct Batch {
   std::vector<PixelSegmentRef> output_segments(Range r) {
     std::vector<PixelSegmentRef> out;
     for_each_image(r, [&](int i, Range piece) {
-      out.push_back({view(output(i), piece.first - layout.start[i]), length(piece)});
+      out.push_back({pixels_of(output(i), piece.first - layout.start[i]), length(piece)});
     });
     return out;
   }
@@ -209,7 +199,7 @@ class Holding {
     if (state_ == State::strip) return strip_.read(r);
     batch_.for_each_image(r, [&](int i, Range piece) {
       const Image& image = state_ == State::locals ? *batch_.locals[i] : batch_.outputs[i];
-      out.push_back({view(image, piece.first - batch_.layout.start[i]), length(piece)});
+      out.push_back({pixels_of(image, piece.first - batch_.layout.start[i]), length(piece)});
     });
     return out;
   }
@@ -389,7 +379,7 @@ std::vector<Image> redistribute(Exchange& ex, const SwapSchedule& schedule, Batc
       if (length(piece) == 0) continue;
       if (schedule.rank_of(m) == me) {
         if (holding.in_outputs()) continue;  // composited in place already
-        const PixelSegmentRef dst{view(out, piece.first - image.first), length(piece)};
+        const PixelSegmentRef dst{pixels_of(out, piece.first - image.first), length(piece)};
         copy_into(holding.segments(piece), {&dst, 1}, planes);
         continue;
       }
@@ -412,7 +402,7 @@ std::vector<Image> redistribute(Exchange& ex, const SwapSchedule& schedule, Batc
     ChunkArrival& in = incoming[index];
     ex.arrived(in.buffer, status);
     const int i = image_of[index];
-    const PixelSegmentRef dst{view(batch.outputs[i], in.first - batch.image_range(i).first),
+    const PixelSegmentRef dst{pixels_of(batch.outputs[i], in.first - batch.image_range(i).first),
                               in.last - in.first};
     // The owner's image is background there, so every active pixel lands.
     composite_active_pixels(in.buffer.words(), {&dst, 1}, planes, true);

@@ -12,6 +12,7 @@
 #include <fmt/format.h>
 
 #include <fstream>
+#include <utility>
 
 #include "composite/pixel_kernels.hpp"
 #include "composite/subimage_dump.hpp"
@@ -99,7 +100,8 @@ INSTANTIATE_TEST_SUITE_P(
                                      "no-gather", "pipelined", "adaptive"),
                      testing::Values(ImageType::static_color, ImageType::explorable)),
     [](const auto& info) {
-      std::string n = std::get<0>(info.param) + "_" + std::string(to_string(std::get<1>(info.param)));
+      std::string n =
+          std::get<0>(info.param) + "_" + std::string(to_string(std::get<1>(info.param)));
       for (char& c : n) {
         if (c == '-') c = '_';
       }
@@ -174,9 +176,8 @@ TEST(SubimageDump, FilesCompositeToTheFinalImages) {
         auto index = nlohmann::json::parse(in);
         ASSERT_EQ(index["images"].size(), std::size_t(job.images));
         Image sub = read_subimage(dir / fmt::format("rank{:04d}_image{:04d}.exr", r, i));
-        composite_into({sum.depth().data(), sum.plane(0).data(), sum.pixels()},
-                       {sub.depth().data(), sub.plane(0).data(), sub.pixels()}, sum.pixels(),
-                       sum.planes(), true);
+        composite_into(pixels_of(sum), pixels_of(std::as_const(sub)), sum.pixels(), sum.planes(),
+                       true);
       }
       EXPECT_TRUE(sum == refs[i]) << "image " << i;
     }
@@ -207,8 +208,8 @@ TEST(CinemaDatabase, IsSpecDWithEveryImageOnDisk) {
     }
     if (o.images.count(0)) {  // rank 0 wrote image 0 in both policies
       Image back = read_image_file(job.out / t.rows[0][3], job.type);
-      EXPECT_TRUE(std::equal(back.plane(0).begin(), back.plane(0).end(),
-                             o.images.at(0).plane(0).begin()));
+      EXPECT_TRUE(
+          std::equal(back.plane(0).begin(), back.plane(0).end(), o.images.at(0).plane(0).begin()));
     }
     std::filesystem::remove_all(dir);
   }
