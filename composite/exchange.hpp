@@ -142,6 +142,16 @@ class Exchange {
     stats_.bytes_received += std::size_t(count) * sizeof(std::uint32_t);
   }
 
+  // Waits for whichever chunk of `inbox` arrives next, trims and counts it,
+  // and returns its index: chunks are composited in arrival order.
+  std::size_t next_arrival(std::vector<MPI_Request>& requests, std::vector<ChunkArrival>& inbox) {
+    int index = MPI_UNDEFINED;
+    MPI_Status status;
+    check_mpi(MPI_Waitany(int(requests.size()), requests.data(), &index, &status), "MPI_Waitany");
+    arrived(inbox[std::size_t(index)].buffer, status);
+    return std::size_t(index);
+  }
+
   void wait_sends() {
     if (sends_.empty()) return;
     MPI_Waitall(int(sends_.size()), sends_.data(), MPI_STATUSES_IGNORE);

@@ -260,11 +260,7 @@ void fold(Exchange& ex, const SwapSchedule& schedule, const Layout& layout, Hold
   Strip strip(all, layout.planes);
   copy_into(holding.segments(all), strip.write(all), layout.planes);
   for (std::size_t done = 0; done < requests.size(); ++done) {
-    int index = MPI_UNDEFINED;
-    MPI_Status status;
-    check_mpi(MPI_Waitany(int(requests.size()), requests.data(), &index, &status), "MPI_Waitany");
-    ChunkArrival& in = inbox[index];
-    ex.arrived(in.buffer, status);
+    ChunkArrival& in = inbox[ex.next_arrival(requests, inbox)];
     composite_active_pixels(in.buffer.words(), strip.write({in.first, in.last}), layout.planes,
                             false);
     in.buffer = PooledBuffer();
@@ -396,11 +392,8 @@ std::vector<Image> redistribute(Exchange& ex, const SwapSchedule& schedule, Batc
                    kRedistributeTag);
   }
   for (std::size_t done = 0; done < requests.size(); ++done) {
-    int index = MPI_UNDEFINED;
-    MPI_Status status;
-    check_mpi(MPI_Waitany(int(requests.size()), requests.data(), &index, &status), "MPI_Waitany");
+    const std::size_t index = ex.next_arrival(requests, incoming);
     ChunkArrival& in = incoming[index];
-    ex.arrived(in.buffer, status);
     const int i = image_of[index];
     const PixelSegmentRef dst{pixels_of(batch.outputs[i], in.first - batch.image_range(i).first),
                               in.last - in.first};

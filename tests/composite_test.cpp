@@ -515,14 +515,23 @@ TEST(MultiComposite, EqualDepthEverywhereKeepsRankZerosFragments) {
 
 TEST(MultiComposite, BackgroundIsNotSent) {
   const Comm comm = world();
-  if (comm.size() == 1) GTEST_SKIP() << "nothing is sent on one rank";
   const Image empty(ImageType::explorable, 64, 48);
-  CompositeStats stats;
-  CompositeOptions options;
-  options.algorithm = CompositorKind::binary_swap;
-  composite_image(comm, empty, 0, options, stats);
-  // A few run headers per message instead of 16 bytes per pixel.
-  EXPECT_LT(stats.bytes_sent, 256u);
+  for (const auto& e : compositors()) {
+    CompositeStats stats;
+    CompositeOptions options;
+    options.algorithm = e.kind;
+    const auto result = composite_image(comm, empty, 0, options, stats);
+    // A few run headers per message instead of 16 bytes per pixel; on one
+    // rank nothing at all crosses the communicator.
+    if (comm.size() == 1) {
+      EXPECT_EQ(stats.bytes_sent, 0u) << e.name;
+    } else {
+      EXPECT_LT(stats.bytes_sent, 256u * std::uint64_t(comm.size())) << e.name;
+    }
+    if (result) {
+      EXPECT_TRUE(*result == empty) << e.name;
+    }
+  }
 }
 
 TEST(MultiComposite, ArgumentErrorsThrowOnEveryRank) {
