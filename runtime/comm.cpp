@@ -63,4 +63,12 @@ void Comm::abort(int code) const {
   std::abort();  // MPI_Abort does not return; this keeps [[noreturn]] honest
 }
 
+std::string broadcast_string(const Comm& comm, std::string text, int root) {
+  int length = int(text.size());
+  check_mpi(MPI_Bcast(&length, 1, MPI_INT, root, comm.handle()), "MPI_Bcast");
+  text.resize(std::size_t(length));
+  check_mpi(MPI_Bcast(text.data(), length, MPI_CHAR, root, comm.handle()), "MPI_Bcast");
+  return text;
+}
+
 }  // namespace cinesched

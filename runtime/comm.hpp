@@ -9,6 +9,7 @@
 
 #include <functional>
 #include <memory>
+#include <string>
 #include <string_view>
 
 namespace cinesched {
@@ -44,6 +45,9 @@ class Comm {
 /// message where it failed and a note naming the first failing rank
 /// elsewhere, so no rank is left waiting in a later collective.
 void all_or_none(const Comm& comm, std::string_view what, const std::function<void()>& step);
+
+/// Rank `root`'s `text`, returned on every rank of `comm` (collective).
+std::string broadcast_string(const Comm& comm, std::string text, int root = 0);
 
 /// Throws std::runtime_error naming `what` when an MPI call did not succeed.
 void check_mpi(int rc, const char* what);

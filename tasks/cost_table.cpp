@@ -15,7 +15,8 @@ CostTable CostTable::from_run(const nlohmann::json& run) {
   t.images = need(run, "images").get<int>();
   t.render.assign(std::size_t(t.ranks) * t.images, 0.0);
   const auto& per_rank = need(run, "per_rank");
-  if (int(per_rank.size()) != t.ranks) throw std::invalid_argument("run.json: per_rank is not one entry per rank");
+  if (int(per_rank.size()) != t.ranks)
+    throw std::invalid_argument("run.json: per_rank is not one entry per rank");
   for (const auto& r : per_rank) {
     int p = need(r, "rank").get<int>();
     auto costs = need(r, "render_costs").get<std::vector<double>>();
@@ -39,6 +40,20 @@ CostTable CostTable::from_run(const nlohmann::json& run) {
     t.gather_per_image = gather;
   }
   t.measured = true;
+  return t;
+}
+
+CostTable CostTable::from_runs(const std::vector<nlohmann::ordered_json>& runs) {
+  if (runs.empty()) throw std::invalid_argument("no run to take costs from");
+  CostTable t = from_run(runs.front());
+  for (const auto& run : runs) {
+    const CostTable other = from_run(run);
+    if (t.composite_per_image == 0) t.composite_per_image = other.composite_per_image;
+    if (t.multi_composite_per_image == 0) {
+      t.multi_composite_per_image = other.multi_composite_per_image;
+      t.gather_per_image = other.gather_per_image;
+    }
+  }
   return t;
 }
 

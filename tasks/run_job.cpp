@@ -9,6 +9,7 @@
 
 #include "composite/subimage_dump.hpp"
 #include "runtime/executor.hpp"
+#include "runtime/first_touch.hpp"
 #include "runtime/progress.hpp"
 #include "runtime/trace.hpp"
 #include "tasks/cinema_database.hpp"
@@ -19,8 +20,8 @@ namespace {
 
 // Fixed-size per-rank figures, gathered to rank 0 in one MPI_Gather.
 struct RankFigures {
-  double setup_seconds, run_seconds, render_seconds, composite_seconds, gather_seconds,
-      write_seconds;
+  double setup_seconds, bvh_build_seconds, first_touch_seconds, first_touch_bytes, run_seconds,
+      render_seconds, composite_seconds, gather_seconds, write_seconds;
   double triangles, peak_reserved_bytes, peak_live_bytes, bytes_sent, bytes_received, threads,
       page_faults;
 };
@@ -52,15 +53,6 @@ std::vector<T> gather_to_root(const Comm& comm, const T* mine, int count) {
 
 namespace {
 
-// Rank 0's answer, the same on every rank.
-std::string broadcast_from_root(const Comm& comm, std::string text) {
-  int length = int(text.size());
-  check_mpi(MPI_Bcast(&length, 1, MPI_INT, 0, comm.handle()), "MPI_Bcast");
-  text.resize(std::size_t(length));
-  check_mpi(MPI_Bcast(text.data(), length, MPI_CHAR, 0, comm.handle()), "MPI_Bcast");
-  return text;
-}
-
 std::string local_dir_problem(const std::filesystem::path& dir) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
@@ -79,7 +71,7 @@ std::filesystem::path database_path(const std::filesystem::path& dir) {
 }
 
 std::string writable_dir_problem(const Comm& comm, const std::filesystem::path& dir) {
-  return broadcast_from_root(comm, comm.rank() == 0 ? local_dir_problem(dir) : std::string());
+  return broadcast_string(comm, comm.rank() == 0 ? local_dir_problem(dir) : std::string());
 }
 
 // A database replaces what is at its path only if that is empty or an
@@ -98,7 +90,7 @@ std::string database_dir_problem(const Comm& comm, const std::vector<std::filesy
             "refusing to replace it";
     }
   }
-  return broadcast_from_root(comm, why);
+  return broadcast_string(comm, why);
 }
 
 nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& comm,
@@ -136,7 +128,14 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   Executor executor(
       comm,
       {.threads = options.threads, .memory_budget = job.budget_bytes, .observers = observers});
+  const double bvh_start = MPI_Wtime();
   Scene scene = build_scene(job, rank, comm.size(), executor.arena());
+  const double bvh_build = MPI_Wtime() - bvh_start;
+  // The least this rank's images and scratch take at once in the plan's own
+  // order: what every run of this plan holds, and what admission may exceed
+  // only when a budget or unlimited memory lets renders run ahead.
+  const FirstTouch touched =
+      options.touch_memory_first ? touch_heap_pages(plan.sequential_peak(rank)) : FirstTouch{};
   const double setup = MPI_Wtime() - t0;
   comm.barrier();  // the staging directory exists before anyone writes
 
@@ -155,6 +154,9 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   }
 
   RankFigures mine{setup,
+                   bvh_build,
+                   touched.seconds,
+                   double(touched.bytes),
                    report.seconds,
                    trace.seconds_of(kinds::render),
                    trace.seconds_of(kinds::composite) + trace.seconds_of(kinds::multi_composite),
@@ -208,7 +210,15 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
     // before it is setup_seconds. Phase times are busy time summed over a
     // rank's tasks, max over ranks, as in the paper's equations.
     run["total_seconds"] = max_of(&RankFigures::run_seconds);
+    // One-time costs, outside total_seconds: what only a run's first time
+    // step pays (the BVH, and mapping the image memory for the first time).
     run["setup_seconds"] = max_of(&RankFigures::setup_seconds);
+    run["bvh_build_seconds"] = max_of(&RankFigures::bvh_build_seconds);
+    run["first_touch_seconds"] = max_of(&RankFigures::first_touch_seconds);
+    run["first_touch_bytes"] = std::uint64_t(max_of(&RankFigures::first_touch_bytes));
+    // Page faults inside the run: near zero when setup mapped what the run
+    // uses, so the task times above are steady state from the first image.
+    run["run_minor_page_faults"] = std::uint64_t(max_of(&RankFigures::page_faults));
     run["render_seconds"] = max_of(&RankFigures::render_seconds);
     run["composite_seconds"] = max_of(&RankFigures::composite_seconds);
     run["gather_seconds"] = max_of(&RankFigures::gather_seconds);

@@ -9,8 +9,8 @@
 /// process-wide buffer cache is switched off (set_composite_buffer_cache(0)),
 /// so that nothing outlives its reservation. Throws std::invalid_argument on every
 /// rank, before any work, if `job.out` fails database_dir_problem.
-#include <nlohmann/json.hpp>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -22,12 +22,17 @@
 namespace cinesched {
 
 struct RunOptions {
-  std::string policy;       // recorded in run.json
-  int threads = 0;          // 0 = cores / ranks on the node
-  std::string trace_path;   // Chrome trace JSON, written by rank 0 when set
-  ImageCallback on_image;   // optional: final images as they are written
-  std::string subimage_dir; // set: every rank dumps its sub-images before compositing
-  bool write_images = true; // false: measure only; `job.out` gets run.json but no images or data.csv
+  std::string policy;        // recorded in run.json
+  int threads = 0;           // 0 = cores / ranks on the node
+  std::string trace_path;    // Chrome trace JSON, written by rank 0 when set
+  ImageCallback on_image;    // optional: final images as they are written
+  std::string subimage_dir;  // set: every rank dumps its sub-images before compositing
+  bool write_images =
+      true;  // false: measure only; `job.out` gets run.json but no images or data.csv
+  // Touch the plan's peak image bytes during setup (runtime/first_touch.hpp),
+  // so that a single run's task times are those of every later time step.
+  // Useful only where the heap keeps freed memory (tools/main.cpp).
+  bool touch_memory_first = false;
   nlohmann::ordered_json extra;  // merged into run.json (policy details)
 };
 

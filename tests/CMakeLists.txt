@@ -34,6 +34,7 @@ cinesched_unit_test(composite_dump_test SOURCES composite_dump_test.cpp
 
 # --- runtime ---
 cinesched_unit_test(runtime_test SOURCES runtime_test.cpp DEPS cinesched::runtime)
+cinesched_unit_test(first_touch_test SOURCES first_touch_test.cpp DEPS cinesched::runtime)
 cinesched_mpi_test(executor_test SOURCES executor_test.cpp DEPS cinesched::runtime NP 1 2 3 4)
 add_executable(executor_failure executor_failure.cpp)
 target_link_libraries(executor_failure PRIVATE cinesched::runtime)
@@ -111,6 +112,10 @@ cli_test(render_help RC 0 REGEX "--workload" "--budget" ARGS render --help)
 cli_test(render_np3 RC 0 NP 3 REGEX "Cinema database: "
          ARGS render --workload balanced --images 4 --resolution 64x48 --cells 12
               --policy no-gather --out ${CMAKE_CURRENT_BINARY_DIR}/cli_render_np3.cdb)
+# A single run's table: one-time costs apart, adaptive choosing from this run.
+cli_test(render_all_table RC 0 NP 2 REGEX "setup s: one-time" "steady state from the first image"
+         "adaptive: [a-z-]+ +" ARGS render --images 4 --resolution 32x32 --cells 8 --policy all
+         --out ${CMAKE_CURRENT_BINARY_DIR}/cli_all)
 cinesched_unit_test(policies_unit_test SOURCES policies_unit_test.cpp DEPS cinesched::policies)
 cinesched_mpi_test(policies_test SOURCES policies_test.cpp DEPS cinesched::policies
                    NP 1 2 3 4 8)

@@ -59,7 +59,8 @@ TEST(Policies, UnbudgetedPaperPoliciesUseOneBatch) {
       }
     }
   }
-  EXPECT_EQ(count_kind(find_policy("multi-composite").make_plan(job_of(10), 4).plan, kinds::gather), 1);
+  EXPECT_EQ(count_kind(find_policy("multi-composite").make_plan(job_of(10), 4).plan, kinds::gather),
+            1);
   EXPECT_EQ(count_kind(find_policy("no-gather").make_plan(job_of(10), 4).plan, kinds::gather), 0);
 }
 
@@ -104,7 +105,7 @@ TEST(CostModel, FollowsTheEquations) {
   c.composite_per_image = 0.1;
   c.multi_composite_per_image = 0.05;
   c.gather_per_image = 0.02;
-  EXPECT_DOUBLE_EQ(predict_seconds("traditional", c, 1), 2.2);          // (1+0.1) * 2
+  EXPECT_DOUBLE_EQ(predict_seconds("traditional", c, 1), 2.2);            // (1+0.1) * 2
   EXPECT_DOUBLE_EQ(predict_seconds("render-then-composite", c, 2), 1.2);  // 1 + 0.2
   EXPECT_DOUBLE_EQ(predict_seconds("multi-composite", c, 2), 1.14);
   EXPECT_DOUBLE_EQ(predict_seconds("no-gather", c, 2), 1.1);
@@ -140,6 +141,30 @@ TEST(Adaptive, UsesMeasuredCostsWhenTheyFit) {
   EXPECT_EQ(p.details["costs"], "measured");
   EXPECT_TRUE(p.details["chosen_policy"] == "render-then-composite" ||
               p.details["chosen_policy"] == "traditional");
+}
+
+// A run.json of `policy` on 2 ranks and 2 images, as run_job writes it.
+nlohmann::ordered_json run_of(const char* policy, double composite, double gather, double render) {
+  nlohmann::ordered_json run = {{"policy", policy},
+                                {"ranks", 2},
+                                {"images", 2},
+                                {"composite_seconds", composite},
+                                {"gather_seconds", gather}};
+  run["per_rank"] = {{{"rank", 0}, {"render_costs", {render, render}}},
+                     {{"rank", 1}, {"render_costs", {render, 2 * render}}}};
+  return run;
+}
+
+TEST(CostTable, FromRunsTakesEachCompositeFigureFromTheRunThatMeasuredIt) {
+  CostTable t = CostTable::from_runs({run_of("traditional", 0.4, 0, 1.0),
+                                      run_of("multi-composite", 0.2, 0.1, 3.0),
+                                      run_of("no-gather", 0.6, 0, 5.0)});
+  EXPECT_TRUE(t.measured);
+  EXPECT_DOUBLE_EQ(t.r(1, 1), 2.0);  // render costs of the first run
+  EXPECT_DOUBLE_EQ(t.composite_per_image, 0.2);
+  EXPECT_DOUBLE_EQ(t.multi_composite_per_image, 0.1);
+  EXPECT_DOUBLE_EQ(t.gather_per_image, 0.05);
+  EXPECT_THROW(CostTable::from_runs({}), std::invalid_argument);
 }
 
 }  // namespace

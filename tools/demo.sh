@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # The main job on the built-in default scene: installs what is missing,
 # builds, renders a small Cinema database on 2 MPI ranks under every policy
-# (each twice, reporting the second, steady-state run, as an in situ code
-# rendering every time step sees it) and prints the speed-up table over the
-# traditional algorithm (A1).
+# and prints the speed-up table over the traditional algorithm (A1). One run
+# each: one-time costs (BVH build, first touch of the image memory) are
+# reported apart, so the per-step columns are steady state from the first image.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 "$root/tools/install_deps.sh"
@@ -12,7 +12,7 @@ root="$(cd "$(dirname "$0")/.." && pwd)"
 out="${OUT:-$root/out/demo}"
 mpiexec -n 2 "${BUILD_DIR:-$root/build}/tools/cinesched" render \
   --workload imbalanced --camera inverse-cinema --images 40 --type static \
-  --resolution 512x512 --cells 64 --policy all --repeat 2 --out "$out"
+  --resolution 512x512 --cells 64 --policy all --out "$out"
 echo
 echo "Cinema databases (one per policy) are in $out; the table is also in $out/speedup.csv"
 echo "Note: 2 ranks on 2 cores; waiting MPI ranks spin, so timings on a loaded machine mislead."

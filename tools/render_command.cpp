@@ -106,6 +106,18 @@ CommandRunner add_render_command(CLI::App& app) {
       for (std::size_t k = 0; k < chosen.size(); ++k) {
         Job j = job;
         j.out = dbs[k];
+        // With --policy all and no --costs, adaptive (listed last) chooses from
+        // what this run measured under the other policies, not from estimates
+        // that know nothing of this machine.
+        if (all && chosen[k]->name == "adaptive" && !job.measured_costs && !runs.empty()) {
+          // run_job's summaries live on rank 0; every rank must plan alike.
+          auto measured = nlohmann::ordered_json::parse(broadcast_string(
+              comm, comm.rank() == 0 ? nlohmann::ordered_json(runs).dump() : std::string()));
+          j.measured_costs =
+              CostTable::from_runs(measured.get<std::vector<nlohmann::ordered_json>>());
+          plans[k] = chosen[k]->make_plan(j, comm.size());
+          plans[k].plan.validate();
+        }
         if (comm.rank() == 0) {
           spdlog::info("policy {} ({} images, batch size {})", chosen[k]->name, j.images,
                        plans[k].batch_size);
@@ -123,6 +135,9 @@ CommandRunner add_render_command(CLI::App& app) {
             // Every policy renders the same sub-images: dump them once.
             .subimage_dir = k == 0 ? state->dump_subimages : std::string(),
             .write_images = !state->no_images,
+            // tools/main.cpp keeps freed memory in the heap, so pages
+            // touched in setup serve the run's images.
+            .touch_memory_first = true,
             .extra = {}};
         options.extra["paper_algorithm"] = std::string(chosen[k]->paper_name);
         options.extra["batch_size"] = plans[k].batch_size;
