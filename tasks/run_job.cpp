@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <fstream>
+#include <optional>
 
 #include "composite/subimage_dump.hpp"
 #include "runtime/executor.hpp"
@@ -13,6 +14,7 @@
 #include "runtime/progress.hpp"
 #include "runtime/trace.hpp"
 #include "tasks/cinema_database.hpp"
+#include "tasks/database_directory.hpp"
 #include "tasks/task_kinds.hpp"
 
 namespace cinesched {
@@ -34,12 +36,6 @@ long minor_page_faults() {
   return usage.ru_minflt;
 }
 
-std::filesystem::path staging_dir(const std::filesystem::path& out) {
-  auto dir = out;
-  dir += ".partial";
-  return dir;
-}
-
 template <class T>
 std::vector<T> gather_to_root(const Comm& comm, const T* mine, int count) {
   std::vector<T> all(comm.rank() == 0 ? std::size_t(count) * comm.size() : 0);
@@ -53,11 +49,18 @@ std::vector<T> gather_to_root(const Comm& comm, const T* mine, int count) {
 
 namespace {
 
+// Why `dir` could not be created and written, or "": its nearest existing
+// ancestor must be a directory this process may write in. Nothing is made
+// here, so a later check that fails leaves no directory behind.
 std::string local_dir_problem(const std::filesystem::path& dir) {
+  namespace fs = std::filesystem;
+  if (dir.empty()) return "the path is empty";
   std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec) return "cannot create '" + dir.string() + "': " + ec.message();
-  if (access(dir.c_str(), W_OK) != 0) return "cannot write in '" + dir.string() + "'";
+  fs::path existing = fs::absolute(dir, ec).lexically_normal();
+  while (!fs::exists(existing, ec) && existing.has_relative_path())
+    existing = existing.parent_path();
+  if (!fs::is_directory(existing, ec)) return "'" + existing.string() + "' is not a directory";
+  if (access(existing.c_str(), W_OK) != 0) return "cannot write in '" + existing.string() + "'";
   return {};
 }
 
@@ -74,21 +77,17 @@ std::string writable_dir_problem(const Comm& comm, const std::filesystem::path& 
   return broadcast_string(comm, comm.rank() == 0 ? local_dir_problem(dir) : std::string());
 }
 
-// A database replaces what is at its path only if that is empty or an
-// earlier database: never a directory of something else.
 std::string database_dir_problem(const Comm& comm, const std::vector<std::filesystem::path>& dbs) {
   namespace fs = std::filesystem;
   std::string why;
   for (const fs::path& db : dbs) {
     if (comm.rank() != 0 || !why.empty()) break;
-    why = local_dir_problem(fs::absolute(db).parent_path());
-    if (!why.empty()) break;
-    if (fs::exists(db) && !fs::is_directory(db)) {
-      why = "'" + db.string() + "' exists and is not a directory";
-    } else if (fs::is_directory(db) && !fs::is_empty(db) && !fs::exists(db / "run.json")) {
-      why = "'" + db.string() + "' is a directory with other content (no run.json); " +
-            "refusing to replace it";
+    if (db.empty()) {
+      why = "the path is empty";
+      break;
     }
+    why = local_dir_problem(fs::absolute(db).parent_path());
+    if (why.empty()) why = database_replace_problem(fs::absolute(db));
   }
   return broadcast_string(comm, why);
 }
@@ -98,22 +97,37 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   const int rank = comm.rank();
   const double t0 = MPI_Wtime();
   const std::filesystem::path out = database_path(job.out);
+  // Rank 0 owns the output: the lock, the staging directory and the seal
+  // (see tasks/database_directory.hpp); a failure before the seal removes
+  // the staging directory when `staged` goes.
+  std::optional<OutputLock> lock;
+  std::optional<StagedDatabase> staged;
   if (!job.out.empty()) {
-    if (std::string why = database_dir_problem(comm, {out}); !why.empty()) {
-      throw std::invalid_argument("output directory: " + why);
+    // Checked before the lock makes any directory, and again under it.
+    std::string why = database_dir_problem(comm, {out});
+    if (why.empty() && rank == 0) {
+      try {
+        lock.emplace(out);
+      } catch (const std::exception& e) {
+        why = e.what();
+      }
     }
+    if (why = broadcast_string(comm, why); why.empty()) why = database_dir_problem(comm, {out});
+    if (!why.empty()) throw std::invalid_argument("output directory: " + why);
   }
   ImageOutput output;
   output.on_image = options.on_image;
   output.subimage_dir = options.subimage_dir;
   output.write_images = options.write_images;
   if (!job.out.empty()) {
-    output.dir = staging_dir(out);
+    std::string dir;
     all_or_none(comm, "creating the staging directory", [&] {
       if (rank != 0) return;
-      std::filesystem::remove_all(output.dir);
-      std::filesystem::create_directories(output.dir);
+      for (const std::string& action : recover_interrupted(out)) spdlog::info("{}", action);
+      staged.emplace(out);
+      dir = staged->dir().string();
     });
+    output.dir = broadcast_string(comm, dir);
   }
 
   // Buffers the compositor keeps between composites would be memory outside
@@ -266,8 +280,7 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
         if (!out.flush())
           throw std::runtime_error("cannot write run.json in " + output.dir.string());
       }
-      std::filesystem::remove_all(out);
-      std::filesystem::rename(output.dir, out);
+      staged->seal();
       spdlog::info("Cinema database written to {}", out.string());
     }
   });

@@ -2,10 +2,11 @@
 /// @brief run_job: executes a Plan of image tasks and writes the database.
 ///
 /// The caller's communicator is used throughout. With `job.out` set, rank 0
-/// creates a staging directory next to it, every writer writes there, and
-/// only after every rank succeeded does rank 0 add data.csv and run.json and
-/// rename the staging directory into place: a failed run leaves no partial
-/// database behind under `job.out`. With a memory budget the compositor's
+/// locks it, creates a staging directory beside it, every writer writes
+/// there, and only after every rank succeeded does rank 0 add data.csv and
+/// run.json and swap the staging directory into place atomically (see
+/// tasks/database_directory.hpp): a failed run leaves no partial database
+/// behind, and the database at `job.out` is never lost. With a memory budget the compositor's
 /// process-wide buffer cache is switched off (set_composite_buffer_cache(0)),
 /// so that nothing outlives its reservation. Throws std::invalid_argument on every
 /// rank, before any work, if `job.out` fails database_dir_problem.
@@ -37,8 +38,8 @@ struct RunOptions {
 };
 
 /// Why rank 0 could not write each database directory of `dbs` (its parent
-/// cannot be made or written, or it is a file, or a non-empty directory
-/// without a run.json: something other than an earlier database), or "";
+/// cannot be made or written, or it holds something other than an empty
+/// directory or a database this program wrote), or "";
 /// the same answer on every rank (collective).
 std::string database_dir_problem(const Comm& comm, const std::vector<std::filesystem::path>& dbs);
 

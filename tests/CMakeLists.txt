@@ -55,6 +55,8 @@ foreach(np 2 3 4)
 endforeach()
 
 # --- tasks, policies, tools ---
+cinesched_unit_test(database_directory_test SOURCES database_directory_test.cpp
+  DEPS cinesched::tasks)
 # cli_test(name RC rc REGEX re... [NP n] ARGS args...): one command line of
 # the cinesched executable, optionally under mpiexec, with its expected exit
 # code and output; bad input must leave no output directory behind.
@@ -92,11 +94,8 @@ cli_test(budget_too_small RC 2 NP 2 REGEX "budget of 1.0 KiB \\(1024 bytes\\)" "
          ARGS render --budget 1KiB --out @OUT@)
 cli_test(out_not_a_directory RC 2 NP 2 REGEX "--out: '/etc/hostname' exists and is not a directory"
          ARGS render --images 1 --out /etc/hostname)
-# A directory of something else is never replaced by a database.
-cli_test(out_foreign_directory RC 2 REGEX "refusing to replace it"
-         ARGS render --images 1 --out ${CMAKE_CURRENT_SOURCE_DIR})
 cli_test(cells_below_block_grid RC 2 NP 3 REGEX "--cells: " ARGS render --cells 2 --out @OUT@)
-cli_test(trace_unwritable RC 2 REGEX "--trace: cannot create"
+cli_test(trace_unwritable RC 2 REGEX "--trace: ./etc/hostname. is not a directory"
          ARGS render --images 1 --trace /etc/hostname/trace.json --out @OUT@)
 # A trailing slash names the database directory itself.
 cli_test(out_trailing_slash RC 0 NP 2 REGEX "Cinema database: .*cli_slash.cdb  "
@@ -116,6 +115,13 @@ cli_test(render_np3 RC 0 NP 3 REGEX "Cinema database: "
 cli_test(render_all_table RC 0 NP 2 REGEX "setup s: one-time" "steady state from the first image"
          "adaptive: [a-z-]+ +" ARGS render --images 4 --resolution 32x32 --cells 8 --policy all
          --out ${CMAKE_CURRENT_BINARY_DIR}/cli_all)
+# No data loss on the output path: users' folders, kills at any moment, two
+# runs on one --out, files inside --out (works in its own scratch directory).
+add_test(NAME output_safety
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/output_safety.sh $<TARGET_FILE:cinesched>
+          ${CMAKE_CURRENT_BINARY_DIR}/output_safety)
+set_tests_properties(output_safety PROPERTIES ENVIRONMENT "${CINESCHED_MPI_ENV}"
+                     RESOURCE_LOCK mpi TIMEOUT 300)
 cinesched_unit_test(policies_unit_test SOURCES policies_unit_test.cpp DEPS cinesched::policies)
 cinesched_mpi_test(policies_test SOURCES policies_test.cpp DEPS cinesched::policies
                    NP 1 2 3 4 8)

@@ -4,8 +4,10 @@
 
 #include <fstream>
 #include <iostream>
+#include <optional>
 
 #include "policies/policy.hpp"
+#include "tasks/database_directory.hpp"
 #include "tasks/run_job.hpp"
 #include "tools/commands.hpp"
 #include "tools/job_options.hpp"
@@ -85,16 +87,47 @@ CommandRunner add_render_command(CLI::App& app) {
     };
     std::vector<std::filesystem::path> dbs;
     for (const Policy* p : chosen) dbs.push_back(db_path(*p));
+    const std::filesystem::path out = database_path(state->out);
     std::string why = database_dir_problem(comm, dbs);
+    // --policy all writes speedup.csv beside the databases.
+    if (why.empty() && all && comm.rank() == 0) why = owned_file_problem(out / "speedup.csv");
     if (!why.empty()) why = "--out: " + why;
+    // A file inside a database would go when the database is sealed.
+    auto inside_a_database = [&](const std::string& path) -> std::string {
+      for (const auto& db : dbs) {
+        if (path_within(path, db)) {
+          return "'" + path + "' is inside the database '" + db.string() +
+                 "', which is replaced as a whole when the run ends; choose a path outside --out";
+        }
+      }
+      return {};
+    };
     if (why.empty() && !state->trace.empty()) {
-      why = writable_dir_problem(comm, std::filesystem::absolute(state->trace).parent_path());
+      why = inside_a_database(state->trace);
+      if (why.empty() && std::filesystem::is_directory(state->trace)) {
+        why = "'" + state->trace + "' is a directory; name a file";
+      }
+      if (why.empty()) {
+        why = writable_dir_problem(comm, std::filesystem::absolute(state->trace).parent_path());
+      }
       if (!why.empty()) why = "--trace: " + why;
     }
     if (why.empty() && !state->dump_subimages.empty()) {
-      why = writable_dir_problem(comm, state->dump_subimages);
+      why = inside_a_database(state->dump_subimages);
+      if (why.empty()) why = writable_dir_problem(comm, state->dump_subimages);
       if (!why.empty()) why = "--dump-subimages: " + why;
     }
+    // One run per --out at a time, held until this command ends (rank 0);
+    // taken last, as it makes --out's parent.
+    std::optional<OutputLock> lock;
+    if (why.empty() && comm.rank() == 0) {
+      try {
+        lock.emplace(out);
+      } catch (const std::exception& e) {
+        why = std::string("--out: ") + e.what();
+      }
+    }
+    why = broadcast_string(comm, why);
     if (!why.empty()) {
       if (comm.rank() == 0) std::cerr << "cinesched render: " << why << '\n';
       return kUsageError;
@@ -157,12 +190,14 @@ CommandRunner add_render_command(CLI::App& app) {
       }
       if (all && comm.rank() == 0) {
         std::cout << '\n' << speedup_table(runs);
-        auto path = std::filesystem::path(state->out) / "speedup.csv";
-        std::ofstream csv(path);
-        csv << speedup_csv(runs);
-        if (!csv.flush()) throw std::runtime_error("cannot write " + path.string());
+        write_owned_file(out / "speedup.csv", speedup_csv(runs));
       }
       return 0;
+    } catch (const std::invalid_argument& e) {
+      // Input found wrong by a collective check inside run_job: every rank
+      // throws it together, so every rank returns.
+      if (comm.rank() == 0) std::cerr << "cinesched render: " << e.what() << '\n';
+      return kUsageError;
     } catch (const std::exception& e) {
       spdlog::error("rank {}: {}", comm.rank(), e.what());
       spdlog::default_logger()->flush();

@@ -1,0 +1,346 @@
+#include "tasks/database_directory.hpp"
+
+#include <fcntl.h>
+#include <stdio.h>
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <set>
+
+namespace cinesched {
+namespace fs = std::filesystem;
+namespace {
+
+constexpr int kFormatVersion = 1;
+constexpr const char* kProgram = "cinesched";
+
+std::string quoted(const fs::path& p) { return "'" + p.string() + "'"; }
+
+std::string errno_text() { return std::strerror(errno); }
+
+// The sorted names in `dir`; throws if it holds anything but regular files.
+std::set<std::string> file_names(const fs::path& dir) {
+  std::set<std::string> names;
+  for (const fs::directory_entry& e : fs::directory_iterator(dir)) {
+    if (!e.is_regular_file() || e.is_symlink()) {
+      throw std::runtime_error(quoted(e.path()) + " is not a regular file");
+    }
+    names.insert(e.path().filename().string());
+  }
+  return names;
+}
+
+// Why `dir` is not a sealed database of ours, or "".
+std::string not_a_sealed_database(const fs::path& dir) {
+  std::ifstream in(dir / kDatabaseManifest);
+  if (!in) {
+    return "no " + std::string(kDatabaseManifest) +
+           " manifest; a database of a cinesched before version 0.2 has none: remove it yourself "
+           "if it is one";
+  }
+  nlohmann::json manifest = nlohmann::json::parse(in, nullptr, false);
+  if (manifest.is_discarded() || !manifest.is_object() ||
+      manifest.value("program", "") != kProgram || manifest.value("format", 0) != kFormatVersion ||
+      !manifest.contains("files") || !manifest["files"].is_array()) {
+    return "its " + std::string(kDatabaseManifest) + " is not a cinesched format " +
+           std::to_string(kFormatVersion) + " manifest";
+  }
+  std::set<std::string> listed{kDatabaseManifest};
+  for (const auto& f : manifest["files"]) {
+    if (!f.is_string()) return "its manifest lists a file name that is not a string";
+    listed.insert(f.get<std::string>());
+  }
+  std::set<std::string> present;
+  try {
+    present = file_names(dir);
+  } catch (const std::exception& e) {
+    return std::string("it holds more than files: ") + e.what();
+  }
+  for (const std::string& name : present) {
+    if (!listed.contains(name)) return "it holds '" + name + "', which its manifest does not list";
+  }
+  for (const std::string& name : listed) {
+    if (!present.contains(name)) return "its manifest lists '" + name + "', which is missing";
+  }
+  return {};
+}
+
+bool is_ours(const fs::path& dir) {
+  std::error_code ec;
+  if (!fs::is_directory(fs::symlink_status(dir, ec))) return false;
+  return fs::is_empty(dir, ec) || fs::exists(dir / kStagingMarker, ec) ||
+         not_a_sealed_database(dir).empty();
+}
+
+void write_file(const fs::path& path, const std::string& text) {
+  std::ofstream out(path, std::ios::trunc);
+  out << text;
+  if (!out.flush()) throw std::runtime_error("cannot write " + quoted(path));
+}
+
+// Makes a file's contents and its name durable before the rename that
+// publishes them: a crash must not leave a manifest that says more than the
+// disk holds.
+void sync_path(const fs::path& path) {
+  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw std::runtime_error("cannot open " + quoted(path) + ": " + errno_text());
+  const int rc = ::fsync(fd);
+  ::close(fd);
+  if (rc != 0) throw std::runtime_error("cannot sync " + quoted(path) + ": " + errno_text());
+}
+
+// One flock per path and process: flock belongs to an open file, so a second
+// lock of the same path in this process would refuse its own holder.
+struct HeldLock {
+  int fd;
+  int users;
+  pid_t pid;  // a forked child inherits the map, not the lock
+};
+std::mutex held_mutex;
+std::map<std::string, HeldLock>& held_locks() {
+  static std::map<std::string, HeldLock> locks;
+  return locks;
+}
+
+std::string lock_owner_line() {
+  return std::string(kProgram) + " " + std::to_string(::getpid()) + "\n";
+}
+
+}  // namespace
+
+std::string database_replace_problem(const fs::path& target) {
+  std::error_code ec;
+  const fs::file_status status = fs::symlink_status(target, ec);
+  if (!fs::exists(status)) return {};
+  if (fs::is_symlink(status)) return quoted(target) + " is a symbolic link; refusing to replace it";
+  if (!fs::is_directory(status)) return quoted(target) + " exists and is not a directory";
+  if (fs::is_empty(target, ec)) return {};
+  if (std::string why = not_a_sealed_database(target); !why.empty()) {
+    return quoted(target) + " is not a database this program wrote (" + why +
+           "); refusing to replace it";
+  }
+  return {};
+}
+
+OutputLock::OutputLock(const fs::path& target) : path_(target.string() + ".lock") {
+  fs::create_directories(path_.parent_path());
+  std::lock_guard guard(held_mutex);
+  auto& locks = held_locks();
+  if (auto it = locks.find(path_.string()); it != locks.end() && it->second.pid == ::getpid()) {
+    ++it->second.users;
+    fd_ = it->second.fd;
+    return;
+  }
+  while (true) {
+    const bool existed = fs::exists(fs::symlink_status(path_));
+    int fd = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0644);
+    if (fd < 0)
+      throw std::runtime_error("cannot create the lock file " + quoted(path_) + ": " +
+                               errno_text());
+    if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+      char text[64] = {};
+      ssize_t n = ::pread(fd, text, sizeof text - 1, 0);
+      ::close(fd);
+      std::string holder = n > 0 ? std::string(text, std::size_t(n)) : std::string();
+      while (!holder.empty() && holder.back() == '\n') holder.pop_back();
+      throw OutputBusy(quoted(target) + " is being written by another run (lock " + quoted(path_) +
+                       (holder.empty() ? "" : " held by " + holder) + ")");
+    }
+    // The holder before us may have removed the file between our open and
+    // our flock: then we hold a lock on a name nobody sees, and try again.
+    struct stat by_fd {
+    }, by_name{};
+    if (::fstat(fd, &by_fd) != 0 || ::stat(path_.c_str(), &by_name) != 0 ||
+        by_fd.st_ino != by_name.st_ino || by_fd.st_dev != by_name.st_dev) {
+      ::close(fd);
+      continue;
+    }
+    if (existed && by_fd.st_size > 0) {
+      // A lock file left by a killed run of ours says so; any other file of
+      // that name is the user's, and stays.
+      char text[64] = {};
+      ssize_t n = ::pread(fd, text, sizeof text - 1, 0);
+      if (n <= 0 || std::string(text, std::size_t(n)).rfind(std::string(kProgram) + " ", 0) != 0) {
+        ::close(fd);
+        throw std::runtime_error(quoted(path_) + " exists and was not written by " + kProgram +
+                                 "; refusing to use it as the lock of " + quoted(target));
+      }
+    }
+    const std::string line = lock_owner_line();
+    if (::ftruncate(fd, 0) != 0 ||
+        ::pwrite(fd, line.data(), line.size(), 0) != ssize_t(line.size())) {
+      ::close(fd);
+      throw std::runtime_error("cannot write the lock file " + quoted(path_) + ": " + errno_text());
+    }
+    fd_ = fd;
+    locks[path_.string()] = {fd, 1, ::getpid()};
+    return;
+  }
+}
+
+OutputLock::~OutputLock() {
+  std::lock_guard guard(held_mutex);
+  auto& locks = held_locks();
+  auto it = locks.find(path_.string());
+  if (it == locks.end() || it->second.pid != ::getpid() || --it->second.users > 0) return;
+  // Removed while still locked: whoever opened it meanwhile sees the name
+  // gone after its flock and makes a new one.
+  ::unlink(path_.c_str());
+  ::close(it->second.fd);
+  locks.erase(it);
+}
+
+std::vector<std::string> recover_interrupted(const fs::path& target) {
+  std::vector<std::string> actions;
+  const std::string prefix = target.filename().string() + ".partial-";
+  std::vector<fs::path> sealed_new, sealed_old, leftovers;
+  std::error_code ec;
+  for (const fs::directory_entry& e : fs::directory_iterator(target.parent_path(), ec)) {
+    const std::string name = e.path().filename().string();
+    if (!name.starts_with(prefix) || !is_ours(e.path())) continue;
+    const bool complete = not_a_sealed_database(e.path()).empty();
+    if (complete && name.ends_with(".old")) {
+      sealed_old.push_back(e.path());
+    } else if (complete) {
+      sealed_new.push_back(e.path());
+    } else {
+      leftovers.push_back(e.path());
+    }
+  }
+  if (!fs::exists(fs::symlink_status(target))) {
+    // A kill between moving the old database aside and moving the new one
+    // in: the new one is complete, so it is the one to keep.
+    auto& keep = !sealed_new.empty() ? sealed_new : sealed_old;
+    if (!keep.empty()) {
+      fs::rename(keep.back(), target);
+      actions.push_back("restored the complete database " + quoted(keep.back()) + " to " +
+                        quoted(target) + " (an earlier run was killed while replacing it)");
+      keep.pop_back();
+    }
+  }
+  for (auto* group : {&sealed_new, &sealed_old, &leftovers}) {
+    for (const fs::path& p : *group) {
+      fs::remove_all(p);
+      actions.push_back("removed " + quoted(p) + ", left by an interrupted run");
+    }
+  }
+  return actions;
+}
+
+StagedDatabase::StagedDatabase(const fs::path& target) : target_(target) {
+  fs::create_directories(target.parent_path());
+  std::string pattern = (target.parent_path() / (target.filename().string() + ".partial-" +
+                                                 std::to_string(::getpid()) + "-XXXXXX"))
+                            .string();
+  if (::mkdtemp(pattern.data()) == nullptr) {
+    throw std::runtime_error("cannot create a staging directory beside " + quoted(target) + ": " +
+                             errno_text());
+  }
+  dir_ = pattern;
+  write_file(dir_ / kStagingMarker, lock_owner_line());
+}
+
+StagedDatabase::~StagedDatabase() {
+  if (sealed_) return;
+  std::error_code ec;
+  fs::remove_all(dir_, ec);  // a failed run leaves nothing behind
+}
+
+void StagedDatabase::seal() {
+  nlohmann::ordered_json manifest = {{"program", kProgram}, {"format", kFormatVersion}};
+  std::set<std::string> names = file_names(dir_);
+  names.erase(kStagingMarker);
+  manifest["files"] = std::vector<std::string>(names.begin(), names.end());
+  for (const std::string& name : names) sync_path(dir_ / name);
+  const fs::path tmp = dir_ / (std::string(kDatabaseManifest) + ".tmp");
+  write_file(tmp, manifest.dump(1) + "\n");
+  sync_path(tmp);
+  fs::rename(tmp, dir_ / kDatabaseManifest);
+  // The marker goes only now: at every instant the directory carries the
+  // marker or a manifest, so recover_interrupted knows it for ours.
+  fs::remove(dir_ / kStagingMarker);
+  sync_path(dir_);
+
+  if (std::string why = database_replace_problem(target_); !why.empty()) {
+    throw std::runtime_error(why);
+  }
+  if (!fs::exists(fs::symlink_status(target_))) {
+    if (::renameat2(AT_FDCWD, dir_.c_str(), AT_FDCWD, target_.c_str(), RENAME_NOREPLACE) != 0 &&
+        (errno != EINVAL || ::rename(dir_.c_str(), target_.c_str()) != 0)) {
+      throw std::runtime_error("cannot move " + quoted(dir_) + " to " + quoted(target_) + ": " +
+                               errno_text());
+    }
+    sealed_ = true;
+  } else if (::renameat2(AT_FDCWD, dir_.c_str(), AT_FDCWD, target_.c_str(), RENAME_EXCHANGE) == 0) {
+    sealed_ = true;
+    fs::remove_all(dir_);  // the old database, now under the staging name
+  } else if (errno == EINVAL || errno == ENOSYS) {
+    // No atomic exchange here: old aside, new in; recover_interrupted
+    // repairs a kill between the two renames.
+    const fs::path aside = dir_.string() + ".old";
+    fs::rename(target_, aside);
+    fs::rename(dir_, target_);
+    sealed_ = true;
+    fs::remove_all(aside);
+  } else {
+    throw std::runtime_error("cannot replace " + quoted(target_) + ": " + errno_text());
+  }
+  sync_path(target_.parent_path());
+}
+
+namespace {
+
+std::set<std::string> owned_files(const fs::path& dir) {
+  std::set<std::string> names;
+  std::ifstream in(dir / kOwnedFilesList);
+  for (std::string line; std::getline(in, line);) {
+    if (!line.empty()) names.insert(line);
+  }
+  return names;
+}
+
+}  // namespace
+
+std::string owned_file_problem(const fs::path& file) {
+  std::error_code ec;
+  if (!fs::exists(fs::symlink_status(file, ec))) return {};
+  if (owned_files(file.parent_path()).contains(file.filename().string()) &&
+      fs::is_regular_file(fs::symlink_status(file, ec))) {
+    return {};
+  }
+  return quoted(file) + " exists and was not written by " + kProgram + "; refusing to overwrite it";
+}
+
+void write_owned_file(const fs::path& file, const std::string& text) {
+  const fs::path dir = file.parent_path();
+  std::set<std::string> names = owned_files(dir);
+  if (names.insert(file.filename().string()).second) {
+    // Listed before it exists: a kill between the two leaves a name whose
+    // file is absent, which owned_file_problem accepts.
+    std::string list;
+    for (const std::string& n : names) list += n + "\n";
+    write_file(dir / (std::string(kOwnedFilesList) + ".tmp"), list);
+    fs::rename(dir / (std::string(kOwnedFilesList) + ".tmp"), dir / kOwnedFilesList);
+  }
+  const fs::path tmp = dir / ("." + file.filename().string() + ".tmp");
+  write_file(tmp, text);
+  fs::rename(tmp, file);
+}
+
+bool path_within(const fs::path& path, const fs::path& dir) {
+  std::error_code ec;
+  const fs::path p = fs::weakly_canonical(fs::absolute(path), ec);
+  const fs::path d = fs::weakly_canonical(fs::absolute(dir), ec);
+  const fs::path rel = p.lexically_relative(d);
+  return !rel.empty() && *rel.begin() != "..";
+}
+
+}  // namespace cinesched

@@ -1,0 +1,90 @@
+#pragma once
+/// @brief How a database reaches its path without ever losing the one there.
+///
+/// Rules, for a database directory `target`:
+/// - Only what this program wrote is ever replaced: `target` must be absent,
+///   an empty directory, or a sealed database (a `.cinesched-database`
+///   manifest naming this program, its format version and exactly the files
+///   present). Anything else is refused.
+/// - One run per `target` at a time: an exclusive flock on `<target>.lock`.
+/// - A run writes into its own staging directory `<target>.partial-<pid>-XXXXXX`
+///   (mkdtemp), marked as ours, and only such directories are ever removed.
+/// - Sealing writes the manifest last, then swaps the staging directory and
+///   `target` in one rename (RENAME_EXCHANGE), then removes the old one: at
+///   every instant `target` holds a complete database. Where the file system
+///   cannot exchange, the old database is renamed aside first, and the next
+///   run puts back whichever complete database a kill left outside `target`.
+///
+/// These are local file operations: callers run them on one rank.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace cinesched {
+
+/// File names inside a database that mark it as this program's.
+inline constexpr const char* kDatabaseManifest = ".cinesched-database";
+inline constexpr const char* kStagingMarker = ".cinesched-staging";
+
+/// Why `target` may not receive a database, or "" (see the rules above).
+std::string database_replace_problem(const std::filesystem::path& target);
+
+/// Thrown when another process holds the lock of the same output.
+class OutputBusy : public std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+/// An exclusive lock on `<target>.lock` (its parent made if missing), held
+/// for the object's lifetime; the lock file is removed again on release. Throws OutputBusy naming
+/// the holder's pid if another process holds it, std::runtime_error if the file cannot be made.
+class OutputLock {
+ public:
+  explicit OutputLock(const std::filesystem::path& target);
+  ~OutputLock();
+  OutputLock(const OutputLock&) = delete;
+  OutputLock& operator=(const OutputLock&) = delete;
+
+ private:
+  std::filesystem::path path_;
+  int fd_ = -1;
+};
+
+/// What a killed run for `target` left beside it, put right: a complete
+/// database missing from `target` is moved back, every other staging
+/// directory of ours removed. Call with the OutputLock held. Returns what it
+/// did, one line per action, for the log.
+std::vector<std::string> recover_interrupted(const std::filesystem::path& target);
+
+/// A new database for `target`, staged beside it until sealed; removed on
+/// destruction unless sealed. Construct with the OutputLock held.
+class StagedDatabase {
+ public:
+  explicit StagedDatabase(const std::filesystem::path& target);
+  ~StagedDatabase();
+  StagedDatabase(const StagedDatabase&) = delete;
+  StagedDatabase& operator=(const StagedDatabase&) = delete;
+
+  const std::filesystem::path& dir() const { return dir_; }
+  /// Writes the manifest of the files present and moves the database to
+  /// `target`, replacing the one there (checked again) atomically.
+  void seal();
+
+ private:
+  std::filesystem::path target_;
+  std::filesystem::path dir_;
+  bool sealed_ = false;
+};
+
+/// Files this program writes beside its databases (speedup.csv) are listed
+/// in `<dir>/.cinesched-files`; only listed files are ever overwritten.
+inline constexpr const char* kOwnedFilesList = ".cinesched-files";
+
+/// Why `file` may not be written, or "": it must be absent or listed as ours.
+std::string owned_file_problem(const std::filesystem::path& file);
+/// Writes `file` atomically (temporary file, rename) and lists it as ours.
+void write_owned_file(const std::filesystem::path& file, const std::string& text);
+
+/// True if `path` is `dir` or lies inside it (both made absolute and normal).
+bool path_within(const std::filesystem::path& path, const std::filesystem::path& dir);
+
+}  // namespace cinesched

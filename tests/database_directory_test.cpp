@@ -1,0 +1,206 @@
+// The output path's promises without MPI: only our databases are replaced,
+// replacement is atomic, every state a kill can leave is recovered, one run
+// per output at a time.
+#include "tasks/database_directory.hpp"
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <fstream>
+#include <set>
+
+namespace cinesched {
+namespace {
+namespace fs = std::filesystem;
+
+void write(const fs::path& p, const std::string& text) { std::ofstream(p) << text; }
+
+std::string read(const fs::path& p) {
+  std::ifstream in(p);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+
+std::set<std::string> names_in(const fs::path& dir) {
+  std::set<std::string> names;
+  for (const auto& e : fs::directory_iterator(dir)) names.insert(e.path().filename().string());
+  return names;
+}
+
+class DatabaseDirectory : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::string pattern = (fs::temp_directory_path() / "cinesched-dbdir-XXXXXX").string();
+    ASSERT_NE(mkdtemp(pattern.data()), nullptr);
+    root_ = pattern;
+    target_ = root_ / "db.cdb";
+  }
+  void TearDown() override { fs::remove_all(root_); }
+
+  // A sealed database at target_ holding one image file with `content`.
+  void make_database(const std::string& content) {
+    OutputLock lock(target_);
+    StagedDatabase staged(target_);
+    write(staged.dir() / "image_0000.png", content);
+    write(staged.dir() / "data.csv", "image,FILE\n0,image_0000.png\n");
+    staged.seal();
+  }
+
+  fs::path root_, target_;
+};
+
+TEST_F(DatabaseDirectory, ReplacesOnlyWhatThisProgramWrote) {
+  EXPECT_EQ(database_replace_problem(target_), "");  // absent
+  fs::create_directory(target_);
+  EXPECT_EQ(database_replace_problem(target_), "");  // empty
+  write(target_ / "run.json", "{}");                 // a user's folder with a run.json
+  EXPECT_NE(database_replace_problem(target_).find("not a database this program wrote"),
+            std::string::npos);
+  fs::remove_all(target_);
+  make_database("a");
+  EXPECT_EQ(database_replace_problem(target_), "");
+  write(target_ / "notes.txt", "mine");
+  EXPECT_NE(database_replace_problem(target_).find("'notes.txt', which its manifest does not list"),
+            std::string::npos);
+  fs::remove(target_ / "notes.txt");
+  fs::remove(target_ / "image_0000.png");
+  EXPECT_NE(database_replace_problem(target_).find("'image_0000.png', which is missing"),
+            std::string::npos);
+  fs::remove_all(target_);
+  fs::create_directory_symlink(root_, target_);
+  EXPECT_NE(database_replace_problem(target_).find("symbolic link"), std::string::npos);
+}
+
+TEST_F(DatabaseDirectory, SealReplacesTheOldDatabaseAndLeavesNothingBeside) {
+  make_database("old");
+  make_database("new");
+  EXPECT_EQ(read(target_ / "image_0000.png"), "new");
+  EXPECT_EQ(names_in(root_), std::set<std::string>{"db.cdb"});  // no staging, no lock file
+  EXPECT_EQ(names_in(target_),
+            (std::set<std::string>{kDatabaseManifest, "data.csv", "image_0000.png"}));
+}
+
+TEST_F(DatabaseDirectory, AnUnsealedStagingDirectoryIsRemovedAndTheOldDatabaseKept) {
+  make_database("old");
+  {
+    OutputLock lock(target_);
+    StagedDatabase staged(target_);
+    EXPECT_TRUE(staged.dir().filename().string().starts_with("db.cdb.partial-" +
+                                                             std::to_string(getpid()) + "-"));
+    write(staged.dir() / "image_0000.png", "half");
+  }  // a failed run: never sealed
+  EXPECT_EQ(read(target_ / "image_0000.png"), "old");
+  EXPECT_EQ(names_in(root_), std::set<std::string>{"db.cdb"});
+}
+
+TEST_F(DatabaseDirectory, RecoveryRemovesAKilledRunsStagingAndKeepsTheDatabase) {
+  make_database("old");
+  const fs::path staging = root_ / "db.cdb.partial-99999-abcdef";  // killed mid-run
+  fs::create_directory(staging);
+  write(staging / kStagingMarker, "cinesched 99999\n");
+  write(staging / "image_0000.png", "half");
+  const fs::path empty = root_ / "db.cdb.partial-99999-ghijkl";  // killed right after mkdtemp
+  fs::create_directory(empty);
+  const fs::path users = root_ / "db.cdb.partial-mine";  // not ours: no marker
+  fs::create_directory(users);
+  write(users / "thesis.tex", "keep me");
+  const fs::path exchanged = root_ / "db.cdb.partial-99999-mnopqr";  // old one after the swap
+  fs::copy(target_, exchanged);
+  OutputLock lock(target_);
+  EXPECT_EQ(recover_interrupted(target_).size(), 3u);
+  EXPECT_EQ(read(target_ / "image_0000.png"), "old");
+  EXPECT_EQ(read(users / "thesis.tex"), "keep me");
+  EXPECT_EQ(names_in(root_),
+            (std::set<std::string>{"db.cdb", "db.cdb.lock", "db.cdb.partial-mine"}));
+}
+
+TEST_F(DatabaseDirectory, RecoveryPutsBackTheNewestCompleteDatabaseAKillLeftOutside) {
+  // Without RENAME_EXCHANGE: old aside, then new in. Killed between the two.
+  make_database("old");
+  const fs::path staging = root_ / "db.cdb.partial-99999-abcdef";
+  fs::rename(target_, fs::path(staging.string() + ".old"));
+  make_database("new");
+  fs::rename(target_, staging);  // sealed, not yet moved in
+  {
+    OutputLock lock(target_);
+    recover_interrupted(target_);
+  }
+  EXPECT_EQ(read(target_ / "image_0000.png"), "new");
+  EXPECT_EQ(names_in(root_), std::set<std::string>{"db.cdb"});
+
+  // Killed after moving the old one aside, before sealing the new: the old returns.
+  fs::rename(target_, fs::path(staging.string() + ".old"));
+  {
+    OutputLock lock(target_);
+    recover_interrupted(target_);
+  }
+  EXPECT_EQ(read(target_ / "image_0000.png"), "new");
+  EXPECT_EQ(names_in(root_), std::set<std::string>{"db.cdb"});
+}
+
+TEST_F(DatabaseDirectory, OneRunPerOutputAcrossProcesses) {
+  OutputLock held(target_);
+  OutputLock again(target_);  // the same process: shared, not refused
+  pid_t child = fork();
+  if (child == 0) {
+    int code = 0;
+    try {
+      OutputLock theirs(target_);
+    } catch (const OutputBusy&) {
+      code = 7;
+    } catch (...) {
+      code = 8;
+    }
+    _exit(code);
+  }
+  int status = 0;
+  ASSERT_EQ(waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 7);
+  const pid_t me = getpid();
+  child = fork();
+  if (child == 0) {
+    try {
+      OutputLock theirs(target_);
+    } catch (const OutputBusy& e) {
+      const bool names_holder =
+          std::string(e.what()).find("cinesched " + std::to_string(me)) != std::string::npos;
+      _exit(names_holder ? 0 : 9);
+    }
+    _exit(10);
+  }
+  ASSERT_EQ(waitpid(child, &status, 0), child);
+  EXPECT_EQ(WEXITSTATUS(status), 0) << "the message names the holder's pid";
+}
+
+TEST_F(DatabaseDirectory, ALockFileOfAnotherProgramIsNeitherUsedNorRemoved) {
+  write(root_ / "db.cdb.lock", "someone else's\n");
+  EXPECT_THROW(OutputLock lock(target_), std::runtime_error);
+  EXPECT_EQ(read(root_ / "db.cdb.lock"), "someone else's\n");
+  write(root_ / "db.cdb.lock", "cinesched 99999\n");  // left by a killed run of ours
+  { OutputLock lock(target_); }
+  EXPECT_FALSE(fs::exists(root_ / "db.cdb.lock"));
+}
+
+TEST_F(DatabaseDirectory, OwnedFilesAreOverwrittenOnlyIfOurs) {
+  const fs::path csv = root_ / "speedup.csv";
+  EXPECT_EQ(owned_file_problem(csv), "");
+  write(csv, "the user's");
+  EXPECT_NE(owned_file_problem(csv).find("not written by cinesched"), std::string::npos);
+  fs::remove(csv);
+  write_owned_file(csv, "ours 1");
+  EXPECT_EQ(owned_file_problem(csv), "");
+  write_owned_file(csv, "ours 2");
+  EXPECT_EQ(read(csv), "ours 2");
+}
+
+TEST(PathWithin, ComparesNormalisedPaths) {
+  EXPECT_TRUE(path_within("/a/b/c.json", "/a/b"));
+  EXPECT_TRUE(path_within("/a/b", "/a/b/"));
+  EXPECT_TRUE(path_within("/a/x/../b/c", "/a/b"));
+  EXPECT_FALSE(path_within("/a/bc/d", "/a/b"));
+  EXPECT_FALSE(path_within("/a", "/a/b"));
+}
+
+}  // namespace
+}  // namespace cinesched
