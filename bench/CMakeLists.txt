@@ -13,6 +13,12 @@ add_executable(runtime_bench runtime_bench.cpp)
 target_link_libraries(runtime_bench PRIVATE cinesched::runtime benchmark::benchmark TBB::tbb
                       MPI::MPI_CXX)
 
+# Simulated image plans at 512 and 4096 ranks x 100 images: build, validate,
+# simulate (no MPI, one core):
+#   bench/simulator_bench --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
+add_executable(simulator_bench simulator_bench.cpp)
+target_link_libraries(simulator_bench PRIVATE cinesched::runtime benchmark::benchmark)
+
 # --- render ---
 # Renderer against a bare Embree loop over the same rays, 1 and 2 threads:
 #   bench/render_bench --benchmark_repetitions=3 --benchmark_report_aggregates_only=true

@@ -9,6 +9,7 @@ namespace cinesched {
 namespace {
 
 constexpr TaskId kNoTask = std::numeric_limits<TaskId>::max();
+constexpr std::uint32_t kNoPosition = std::numeric_limits<std::uint32_t>::max();
 
 std::string where(const Task& t) {
   return t.collective() ? std::string("collective") : "rank " + std::to_string(t.rank);
@@ -18,11 +19,15 @@ std::string where(const Task& t) {
 
 Plan::Plan(int ranks) : ranks_(ranks) {
   if (ranks < 1) throw PlanError("a plan needs at least one rank, got " + std::to_string(ranks));
+  shares_.resize(std::size_t(ranks));
 }
 
 DataId Plan::add_data(std::string name, int rank, std::uint64_t bytes) {
+  const bool placed = rank >= 0 && rank < ranks_;
+  item_position_.push_back(placed ? shares_[rank].items++ : kNoPosition);
   data_.push_back({std::move(name), rank, bytes});
   producer_.push_back(kNoTask);
+  consumers_.push_back(0);
   return DataId(data_.size() - 1);
 }
 
@@ -31,8 +36,43 @@ TaskId Plan::add_task(Task task) {
   for (DataId out : task.outputs) {
     if (out < producer_.size() && producer_[out] == kNoTask) producer_[out] = id;
   }
+  for (DataId in : task.inputs) {
+    if (in < consumers_.size()) ++consumers_[in];
+  }
+  index(id, task);
   tasks_.push_back(std::move(task));
   return id;
+}
+
+void Plan::index(TaskId id, const Task& task) {
+  if (!task.collective()) {
+    const bool placed = task.rank >= 0 && task.rank < ranks_;
+    position_.push_back(placed ? std::uint32_t(shares_[task.rank].local_tasks.size())
+                               : kNoPosition);
+    if (placed) shares_[task.rank].local_tasks.push_back(id);
+    return;
+  }
+  // A collective is indexed on each rank by what it touches there only: at
+  // thousands of ranks, a rank that scanned every input of every collective
+  // would cost ranks x inputs, the whole plan over again per rank.
+  const auto c = std::uint32_t(collectives_.size());
+  position_.push_back(c);
+  collectives_.push_back(id);
+  auto item_ref = [&](DataId item, CollectiveRef::Kind kind) {
+    if (item >= data_.size() || item_position_[item] == kNoPosition) return;
+    shares_[data_[item].rank].collective_refs.push_back({c, kind, item});
+  };
+  for (DataId in : task.inputs) item_ref(in, CollectiveRef::Kind::input);
+  for (DataId out : task.outputs) item_ref(out, CollectiveRef::Kind::output);
+  for (TaskId dep : task.after) {
+    if (dep >= id) continue;  // a forward edge; validate() refuses it
+    const Task& d = tasks_[dep];
+    if (d.collective()) {
+      collective_links_.push_back({c, CollectiveRef::Kind::after, dep});
+    } else if (position_[dep] != kNoPosition) {
+      shares_[d.rank].collective_refs.push_back({c, CollectiveRef::Kind::after, dep});
+    }
+  }
 }
 
 TaskId Plan::producer(DataId id) const { return producer_.at(id); }
@@ -68,6 +108,10 @@ void Plan::validate() const {
         throw PlanError(me(t) + ": item '" + data_[out].name + "' already has a producer");
       }
       produced[out] = 1;
+      if (producer_[out] != id) {
+        throw PlanError(me(t) + ": item '" + data_[out].name +
+                        "' was added after its producer; add items before the tasks that use them");
+      }
       if (!t.runs_on(data_[out].rank)) {
         throw PlanError(me(t) + ": produces item '" + data_[out].name + "' on rank " +
                         std::to_string(data_[out].rank) + " where it does not run");
@@ -140,28 +184,65 @@ void Plan::validate() const {
 }
 
 std::uint64_t Plan::sequential_peak(int rank) const {
-  std::vector<int> consumers(data_.size(), 0);
-  for (const Task& t : tasks_) {
-    for (DataId in : t.inputs) ++consumers[in];
-  }
+  const RankShare& share = shares_.at(rank);
+  const auto& refs = share.collective_refs;
+  std::vector<std::uint32_t> read(share.items, 0);  // by item position: readers done so far
   std::uint64_t held = 0, peak = 0;
-  for (const Task& t : tasks_) {
-    if (!t.runs_on(rank)) continue;
-    std::uint64_t need = t.scratch_bytes;
-    for (DataId out : t.outputs) {
-      if (data_[out].rank == rank) need += data_[out].bytes;
-    }
+  // Reserve `need` and drop the scratch after; `each_item(fn)` walks the
+  // task's items on this rank as (item, input?).
+  auto run = [&](std::uint64_t scratch, auto&& each_item) {
+    std::uint64_t need = scratch;
+    each_item([&](DataId item, bool input) {
+      if (!input) need += data_[item].bytes;
+    });
     held += need;
     peak = std::max(peak, held);
-    held -= t.scratch_bytes;
-    for (DataId in : t.inputs) {
-      if (data_[in].rank == rank && --consumers[in] == 0) held -= data_[in].bytes;
-    }
-    for (DataId out : t.outputs) {
-      if (data_[out].rank == rank && consumers[out] == 0) held -= data_[out].bytes;
+    held -= scratch;
+    each_item([&](DataId item, bool input) {
+      const bool last =
+          input ? ++read[item_position_[item]] == consumers_[item] : consumers_[item] == 0;
+      if (last) held -= data_[item].bytes;
+    });
+  };
+  // Local tasks and collectives merged back into plan order.
+  std::size_t local = 0, c = 0, ref = 0;
+  while (local < share.local_tasks.size() || c < collectives_.size()) {
+    const bool take_local =
+        c == collectives_.size() ||
+        (local < share.local_tasks.size() && share.local_tasks[local] < collectives_[c]);
+    if (take_local) {
+      const Task& t = tasks_[share.local_tasks[local++]];
+      // The checks keep a plan not yet validated inside this rank's items.
+      auto here = [&](DataId item) { return item < data_.size() && data_[item].rank == rank; };
+      run(t.scratch_bytes, [&](auto&& fn) {
+        for (DataId in : t.inputs) {
+          if (here(in)) fn(in, true);
+        }
+        for (DataId out : t.outputs) {
+          if (here(out)) fn(out, false);
+        }
+      });
+    } else {
+      const std::size_t begin = ref;
+      while (ref < refs.size() && refs[ref].collective == c) ++ref;
+      run(tasks_[collectives_[c++]].scratch_bytes, [&](auto&& fn) {
+        for (std::size_t k = begin; k < ref; ++k) {
+          if (refs[k].kind != CollectiveRef::Kind::after) {
+            fn(refs[k].id, refs[k].kind == CollectiveRef::Kind::input);
+          }
+        }
+      });
     }
   }
   return peak;
+}
+
+std::vector<std::uint64_t> Plan::sequential_peaks() const {
+  // Each rank costs its share, so all of them together cost the plan once
+  // plus ranks x collectives.
+  std::vector<std::uint64_t> peaks(ranks_);
+  for (int r = 0; r < ranks_; ++r) peaks[r] = sequential_peak(r);
+  return peaks;
 }
 
 std::string Plan::to_json() const {

@@ -8,6 +8,10 @@
 /// more to finish, so a waiting task is admitted once they do. Plans whose
 /// sequential peak exceeds the budget are refused up front (BudgetError).
 ///
+/// Its state is as large as the rank's share of the plan (RankShare), not
+/// the whole plan, so that one process can hold a Scheduler per rank of a
+/// large run (the Simulator does).
+///
 /// Not thread-safe: the Executor serialises calls; tests drive it directly.
 #include <cstdint>
 #include <optional>
@@ -24,6 +28,14 @@ class Scheduler {
   /// Throws PlanError if the plan is invalid, BudgetError if it cannot fit.
   Scheduler(const Plan& plan, int rank, std::uint64_t budget_bytes);
 
+  /// What a caller that runs many ranks of one plan checked once for all:
+  /// plan.validate() passed, and this is the rank's plan.sequential_peaks().
+  struct Validated {
+    std::uint64_t sequential_peak;
+  };
+  /// Throws BudgetError if the plan cannot fit; does not validate again.
+  Scheduler(const Plan& plan, int rank, std::uint64_t budget_bytes, Validated validated);
+
   /// The highest-priority local task that is admitted and whose dependencies
   /// finished (ties: plan order), marked started; nullopt if none.
   std::optional<TaskId> pop_local();
@@ -35,35 +47,58 @@ class Scheduler {
 
   /// Local tasks that pop_local() would hand out.
   std::size_t ready_locals() const { return ready_local_.size(); }
-  bool all_finished() const { return finished_ == participating_.size(); }
-  bool collectives_finished() const { return next_collective_ == collectives_.size(); }
+  bool all_finished() const { return finished_ == need_.size(); }
+  bool collectives_finished() const { return next_collective_ == collectives_; }
   const MemoryBudget& budget() const { return budget_; }
-  /// Bytes task `id` reserves on this rank at admission.
-  std::uint64_t reservation(TaskId id) const { return need_[id]; }
+  /// Bytes task `id` (one that runs on this rank) reserves here at admission.
+  std::uint64_t reservation(TaskId id) const { return need_[slot(id)]; }
   int rank() const { return rank_; }
 
  private:
+  // State is kept per slot, not per task of the plan, so that a rank's
+  // scheduler is as large as its share: slots [0, locals_) are the rank's
+  // local tasks, [locals_, locals_ + collectives_) the collectives, each in
+  // plan order.
+  std::uint32_t slot(TaskId id) const {
+    return plan_.task(id).collective() ? locals_ + plan_.position(id) : plan_.position(id);
+  }
+  TaskId task_at(std::uint32_t slot) const {
+    return slot < locals_ ? share_.local_tasks[slot] : plan_.collectives()[slot - locals_];
+  }
+  /// The next slot in plan order after `local` local tasks and `collective`
+  /// collectives, if any is left.
+  std::optional<std::uint32_t> next_in_plan_order(std::uint32_t local,
+                                                  std::uint32_t collective) const;
+  bool admitted(std::uint32_t slot) const {
+    return slot < locals_ ? slot < admitted_locals_ : slot - locals_ < admitted_collectives_;
+  }
+  void build(std::uint64_t sequential_peak);
   void admit();
-  void mark_ready(TaskId id);
+  void mark_ready(std::uint32_t slot);
 
   const Plan& plan_;
+  const RankShare& share_;
   int rank_;
   MemoryBudget budget_;
-  std::vector<TaskId> participating_;  // tasks that run on this rank, plan order
-  std::vector<TaskId> collectives_;    // collectives, plan order
-  std::size_t next_admission_ = 0;     // index into participating_
-  std::size_t next_collective_ = 0;    // index into collectives_
+  std::uint32_t locals_;       // local tasks on this rank
+  std::uint32_t collectives_;  // collectives of the plan
+  // Admission cursors: local tasks and collectives admitted so far, each a
+  // prefix of its list; together a prefix of this rank's plan order.
+  std::uint32_t admitted_locals_ = 0;
+  std::uint32_t admitted_collectives_ = 0;
+  std::uint32_t next_collective_ = 0;  // collectives started
   std::size_t finished_ = 0;
-  std::vector<std::uint64_t> need_;    // per task
-  std::vector<int> pending_deps_;      // per task
-  std::vector<std::uint32_t> dependents_begin_;  // CSR: dependents of t are
-  std::vector<TaskId> dependents_;                // dependents_[begin[t], begin[t+1])
-  std::vector<char> admitted_, ready_;
-  std::vector<int> consumers_left_;    // per item on this rank
-  // Ready local tasks as (priority, plan order) packed into one key, so the
-  // heap compares integers instead of reaching into the plan's tasks.
-  static std::uint64_t key(int priority, TaskId id) {
-    return (std::uint64_t(std::uint32_t(priority) ^ 0x80000000u) << 32) | std::uint32_t(~id);
+  std::vector<std::uint64_t> need_;              // per slot
+  std::vector<int> pending_deps_;                // per slot
+  std::vector<std::uint32_t> dependents_begin_;  // CSR: dependents of slot s are
+  std::vector<std::uint32_t> dependents_;        // dependents_[begin[s], begin[s+1])
+  std::vector<std::uint32_t> refs_begin_;        // per collective: its share_.collective_refs
+  std::vector<std::uint32_t> read_;              // per item position here: readers finished
+  // Ready local tasks as (priority, slot) packed into one key, so the heap
+  // compares integers instead of reaching into the plan's tasks. Local slots
+  // are in plan order, so ties go to the earlier task.
+  static std::uint64_t key(int priority, std::uint32_t slot) {
+    return (std::uint64_t(std::uint32_t(priority) ^ 0x80000000u) << 32) | std::uint32_t(~slot);
   }
   std::priority_queue<std::uint64_t> ready_local_;
 };

@@ -3,9 +3,52 @@
 #include <climits>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <stdexcept>
 
 namespace cinesched {
+namespace {
+
+// Chrome trace events of tasks and reservation samples, each with its own
+// rank as pid: what both the gathered and the single-process file hold.
+nlohmann::json chrome_events(const std::vector<TaskRecord>& records,
+                             const std::vector<ReservationSample>& samples) {
+  nlohmann::json events = nlohmann::json::array();
+  for (const TaskRecord& r : records) {
+    events.push_back({{"name", r.name},
+                      {"cat", r.kind},
+                      {"ph", "X"},
+                      {"ts", r.start_seconds * 1e6},
+                      {"dur", r.seconds() * 1e6},
+                      {"pid", r.rank},
+                      {"tid", r.worker == kCommThread ? std::string("comm")
+                                                      : "worker " + std::to_string(r.worker)},
+                      {"args", {{"args", r.args}}}});
+  }
+  for (const ReservationSample& s : samples) {
+    events.push_back({{"name", "reserved bytes"},
+                      {"ph", "C"},
+                      {"ts", s.seconds * 1e6},
+                      {"pid", s.rank},
+                      {"args", {{"bytes", s.bytes}}}});
+  }
+  return events;
+}
+
+nlohmann::json process_name(int rank) {
+  return {{"name", "process_name"},
+          {"ph", "M"},
+          {"pid", rank},
+          {"args", {{"name", "rank " + std::to_string(rank)}}}};
+}
+
+void write_trace_file(const std::string& path, const nlohmann::json& events) {
+  std::ofstream out(path);
+  if (!out) throw std::runtime_error("cannot write trace file '" + path + "'");
+  out << nlohmann::json{{"traceEvents", events}, {"displayTimeUnit", "ms"}}.dump() << '\n';
+}
+
+}  // namespace
 
 void TraceRecorder::on_task_end(const TaskView& view) {
   std::lock_guard lock(mutex_);
@@ -13,9 +56,9 @@ void TraceRecorder::on_task_end(const TaskView& view) {
                       view.start_seconds, view.end_seconds, view.task.args});
 }
 
-void TraceRecorder::on_reserved(int, double seconds, std::uint64_t bytes) {
+void TraceRecorder::on_reserved(int rank, double seconds, std::uint64_t bytes) {
   std::lock_guard lock(mutex_);
-  reservations_.push_back({seconds, bytes});
+  reservations_.push_back({rank, seconds, bytes});
 }
 
 std::vector<TaskRecord> TraceRecorder::records() const {
@@ -38,25 +81,7 @@ double TraceRecorder::seconds_of(const std::string& kind) const {
 }
 
 void TraceRecorder::write_chrome_trace(const Comm& comm, const std::string& path) const {
-  nlohmann::json events = nlohmann::json::array();
-  for (const TaskRecord& r : records()) {
-    events.push_back({{"name", r.name},
-                      {"cat", r.kind},
-                      {"ph", "X"},
-                      {"ts", r.start_seconds * 1e6},
-                      {"dur", r.seconds() * 1e6},
-                      {"pid", comm.rank()},
-                      {"tid", r.worker == kCommThread ? std::string("comm") : "worker " + std::to_string(r.worker)},
-                      {"args", {{"args", r.args}}}});
-  }
-  for (const ReservationSample& s : reservations()) {
-    events.push_back({{"name", "reserved bytes"},
-                      {"ph", "C"},
-                      {"ts", s.seconds * 1e6},
-                      {"pid", comm.rank()},
-                      {"args", {{"bytes", s.bytes}}}});
-  }
-  std::string mine = events.dump();
+  std::string mine = chrome_events(records(), reservations()).dump();
   // MPI counts are int: refuse a trace too large to gather, on every rank.
   long long total_length = 0, my_length = (long long)mine.size();
   check_mpi(MPI_Allreduce(&my_length, &total_length, 1, MPI_LONG_LONG, MPI_SUM, comm.handle()),
@@ -86,11 +111,20 @@ void TraceRecorder::write_chrome_trace(const Comm& comm, const std::string& path
   nlohmann::json merged = nlohmann::json::array();
   for (int r = 0; r < comm.size(); ++r) {
     for (auto& e : nlohmann::json::parse(all.substr(offsets[r], lengths[r]))) merged.push_back(std::move(e));
-    merged.push_back({{"name", "process_name"}, {"ph", "M"}, {"pid", r}, {"args", {{"name", "rank " + std::to_string(r)}}}});
+    merged.push_back(process_name(r));
   }
-  std::ofstream out(path);
-  if (!out) throw std::runtime_error("cannot write trace file '" + path + "'");
-  out << nlohmann::json{{"traceEvents", merged}, {"displayTimeUnit", "ms"}}.dump() << '\n';
+  write_trace_file(path, merged);
+}
+
+void TraceRecorder::write_chrome_trace(const std::string& path) const {
+  const std::vector<TaskRecord> tasks = records();
+  const std::vector<ReservationSample> samples = reservations();
+  nlohmann::json events = chrome_events(tasks, samples);
+  std::set<int> ranks;
+  for (const TaskRecord& r : tasks) ranks.insert(r.rank);
+  for (const ReservationSample& s : samples) ranks.insert(s.rank);
+  for (int r : ranks) events.push_back(process_name(r));
+  write_trace_file(path, events);
 }
 
 }  // namespace cinesched

@@ -1,9 +1,11 @@
 #pragma once
-/// @brief TraceRecorder: an Observer that keeps every task run of this rank.
+/// @brief TraceRecorder: an Observer that keeps every task run it sees.
 ///
-/// The records feed run.json (time per kind, per-task costs) and a Chrome
-/// trace event file (`{"traceEvents": [...]}`, one pid per rank, a counter
-/// track for reserved bytes) that Perfetto and chrome://tracing open.
+/// Under the Executor a recorder sees its own rank; under the Simulator one
+/// recorder sees every rank. The records feed run.json (time per kind,
+/// per-task costs) and a Chrome trace event file (`{"traceEvents": [...]}`,
+/// one pid per rank, a counter track for reserved bytes) that Perfetto and
+/// chrome://tracing open.
 #include <cstdint>
 #include <mutex>
 #include <string>
@@ -27,6 +29,7 @@ struct TaskRecord {
 };
 
 struct ReservationSample {
+  int rank;
   double seconds;
   std::uint64_t bytes;
 };
@@ -39,12 +42,15 @@ class TraceRecorder : public Observer {
   /// Copies, so a caller may read while tasks still run.
   std::vector<TaskRecord> records() const;
   std::vector<ReservationSample> reservations() const;
-  /// Sum of the durations of this rank's tasks of `kind`.
+  /// Sum of the durations of the recorded tasks of `kind`.
   double seconds_of(const std::string& kind) const;
 
   /// Gathers every rank's records to rank 0 of `comm` and writes the Chrome
   /// trace there (collective: every rank calls it).
   void write_chrome_trace(const Comm& comm, const std::string& path) const;
+  /// Writes the records of every rank this recorder saw, no MPI: for a
+  /// simulated run, whose one recorder observes all ranks.
+  void write_chrome_trace(const std::string& path) const;
 
  private:
   mutable std::mutex mutex_;
