@@ -24,6 +24,7 @@ CommandRunner add_render_command(CLI::App& app) {
     std::string dump_subimages;
     int repeat = 1;
     bool no_images = false;
+    bool no_first_touch = false;
   };
   auto state = std::make_shared<State>();
   add_job_options(*cmd, state->job, true);
@@ -37,6 +38,9 @@ CommandRunner add_render_command(CLI::App& app) {
   cmd->add_flag("--no-images", state->no_images,
                 "measure only: render and composite everything but write no image files and no "
                 "data.csv (run.json still goes to --out); the paper's timings exclude file output");
+  cmd->add_flag("--no-first-touch", state->no_first_touch,
+                "do not map the run's image memory during setup: the tasks of a first run then "
+                "pay its page faults (for measuring what setup saves)");
   cmd->add_option("--repeat", state->repeat,
                   "run each policy this many times and report the last run, 1..100: an in situ "
                   "code renders every time step, and later runs see a warm heap like it does")
@@ -170,7 +174,7 @@ CommandRunner add_render_command(CLI::App& app) {
             .write_images = !state->no_images,
             // tools/main.cpp keeps freed memory in the heap, so pages
             // touched in setup serve the run's images.
-            .touch_memory_first = true,
+            .touch_memory_first = !state->no_first_touch,
             .extra = {}};
         options.extra["paper_algorithm"] = std::string(chosen[k]->paper_name);
         options.extra["batch_size"] = plans[k].batch_size;
