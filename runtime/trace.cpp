@@ -42,10 +42,14 @@ nlohmann::json process_name(int rank) {
           {"args", {{"name", "rank " + std::to_string(rank)}}}};
 }
 
-void write_trace_file(const std::string& path, const nlohmann::json& events) {
+void write_trace_file(const std::string& path, const nlohmann::json& events,
+                      const nlohmann::json& metadata) {
   std::ofstream out(path);
   if (!out) throw std::runtime_error("cannot write trace file '" + path + "'");
-  out << nlohmann::json{{"traceEvents", events}, {"displayTimeUnit", "ms"}}.dump() << '\n';
+  nlohmann::json file{{"traceEvents", events}, {"displayTimeUnit", "ms"}};
+  if (!metadata.is_null()) file["cinesched"] = metadata;
+  out << file.dump() << '\n';
+  if (!out.flush()) throw std::runtime_error("cannot write trace file '" + path + "'");
 }
 
 }  // namespace
@@ -80,7 +84,8 @@ double TraceRecorder::seconds_of(const std::string& kind) const {
   return total;
 }
 
-void TraceRecorder::write_chrome_trace(const Comm& comm, const std::string& path) const {
+void TraceRecorder::write_chrome_trace(const Comm& comm, const std::string& path,
+                                       const nlohmann::json& metadata) const {
   std::string mine = chrome_events(records(), reservations()).dump();
   // MPI counts are int: refuse a trace too large to gather, on every rank.
   long long total_length = 0, my_length = (long long)mine.size();
@@ -110,13 +115,15 @@ void TraceRecorder::write_chrome_trace(const Comm& comm, const std::string& path
   if (comm.rank() != 0) return;
   nlohmann::json merged = nlohmann::json::array();
   for (int r = 0; r < comm.size(); ++r) {
-    for (auto& e : nlohmann::json::parse(all.substr(offsets[r], lengths[r]))) merged.push_back(std::move(e));
+    for (auto& e : nlohmann::json::parse(all.substr(offsets[r], lengths[r])))
+      merged.push_back(std::move(e));
     merged.push_back(process_name(r));
   }
-  write_trace_file(path, merged);
+  write_trace_file(path, merged, metadata);
 }
 
-void TraceRecorder::write_chrome_trace(const std::string& path) const {
+void TraceRecorder::write_chrome_trace(const std::string& path,
+                                       const nlohmann::json& metadata) const {
   const std::vector<TaskRecord> tasks = records();
   const std::vector<ReservationSample> samples = reservations();
   nlohmann::json events = chrome_events(tasks, samples);
@@ -124,7 +131,7 @@ void TraceRecorder::write_chrome_trace(const std::string& path) const {
   for (const TaskRecord& r : tasks) ranks.insert(r.rank);
   for (const ReservationSample& s : samples) ranks.insert(s.rank);
   for (int r : ranks) events.push_back(process_name(r));
-  write_trace_file(path, events);
+  write_trace_file(path, events, metadata);
 }
 
 }  // namespace cinesched

@@ -16,6 +16,14 @@ void count(ImageTaskCounters& counters, const CompositeStats& stats) {
   counters.bytes_received += stats.bytes_received;
 }
 
+std::uint64_t active_pixels(const Image& image) {
+  std::uint64_t n = 0;
+  const std::span<const float> depth = image.depth();
+#pragma omp simd reduction(+ : n)
+  for (std::size_t k = 0; k < depth.size(); ++k) n += depth[k] != kBackgroundDepth;
+  return n;
+}
+
 void put_image(TaskContext& ctx, DataId id, Image image) {
   std::uint64_t bytes = image.bytes();
   ctx.put(id, std::make_shared<Image>(std::move(image)), bytes);
@@ -26,10 +34,12 @@ void put_image(TaskContext& ctx, DataId id, Image image) {
 TaskBodies image_task_bodies(const Job& job, const Scene& scene, const ImageOutput& output,
                              ImageTaskCounters& counters) {
   TaskBodies bodies;
+  counters.active_pixels.assign(std::size_t(job.images), 0);
   bodies[kinds::render] = [&job, &scene, &output, &counters](TaskContext& ctx) {
     int image = int(ctx.task().args.at(0));
     Image out(job.type, job.width, job.height);
     scene.renderer->render(scene.views.at(image), out);
+    counters.active_pixels.at(image) = active_pixels(out);  // one R per image and rank
     if (!output.subimage_dir.empty()) {
       auto entry = write_subimage(output.subimage_dir, ctx.rank(), out, image);
       std::lock_guard lock(counters.mutex);
@@ -88,7 +98,8 @@ TaskBodies image_task_bodies(const Job& job, const Scene& scene, const ImageOutp
     for (std::size_t k = 0; k < ins.size(); ++k) {
       int image = int(ctx.task().args.at(k));
       const Image& img = ctx.get<Image>(ins[k]);
-      if (output.write_images && !output.dir.empty()) write_image_file(img, output.dir / image_file_name(image, job.type));
+      if (output.write_images && !output.dir.empty())
+        write_image_file(img, output.dir / image_file_name(image, job.type));
       if (output.on_image) output.on_image(image, img);
       ++counters.images_written;
     }

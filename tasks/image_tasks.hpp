@@ -6,6 +6,7 @@
 #include <functional>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <vector>
 
 #include "runtime/executor.hpp"
 #include "tasks/job.hpp"
@@ -28,10 +29,14 @@ struct ImageTaskCounters {
   std::atomic<std::uint64_t> bytes_sent{0};
   std::atomic<std::uint64_t> bytes_received{0};
   std::atomic<std::uint64_t> images_written{0};
+  /// Non-background pixels of this rank's sub-image i, set by R(p,i): what
+  /// active-pixel compositing moves, for replay's cost model.
+  std::vector<std::uint64_t> active_pixels;
   std::mutex mutex;
   nlohmann::json subimages = nlohmann::json::array();  // index entries of dumped sub-images
 };
 
+/// `counters.active_pixels` is sized to `job.images` here.
 TaskBodies image_task_bodies(const Job& job, const Scene& scene, const ImageOutput& output,
                              ImageTaskCounters& counters);
 

@@ -90,8 +90,8 @@ TaskId PlanBuilder::gather(std::span<const int> images, int root, std::vector<Ta
   for (int image : images) {
     auto at = final_.at(image);
     if (!at) throw std::logic_error(fmt::format("gather of image {} before its composite", image));
-    t.args.push_back(image);
     if (plan_.data()[*at].rank == root) continue;  // already there: nothing moves
+    t.args.push_back(image);  // one per input: which image it is
     t.inputs.push_back(*at);
     sent[plan_.data()[*at].rank] += job_.image_bytes();
     DataId out = plan_.add_data(fmt::format("img{}@{}", image, root), root, job_.image_bytes());

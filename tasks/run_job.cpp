@@ -189,15 +189,10 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   }
   auto figures = gather_to_root(comm, &mine, 1);
   auto costs = gather_to_root(comm, render_costs.data(), job.images);
-  if (!options.trace_path.empty()) {
-    all_or_none(comm, "writing the trace",
-                [&] { trace.write_chrome_trace(comm, options.trace_path); });
-  }
-  comm.barrier();  // every writer finished before the database is sealed
+  auto active = gather_to_root(comm, counters.active_pixels.data(), job.images);
 
   nlohmann::ordered_json run;
-  // Rank 0 seals the database; if that fails, every rank hears of it.
-  all_or_none(comm, "writing the database", [&] {
+  all_or_none(comm, "summarising the run", [&] {
     if (rank != 0) return;
     auto max_of = [&](double RankFigures::*field) {
       double m = 0;
@@ -268,9 +263,23 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
            {"minor_page_faults", std::uint64_t(f.page_faults)},
            {"render_costs",
             std::vector<double>(costs.begin() + std::ptrdiff_t(p) * job.images,
-                                costs.begin() + std::ptrdiff_t(p + 1) * job.images)}});
+                                costs.begin() + std::ptrdiff_t(p + 1) * job.images)},
+           {"active_pixels",
+            std::vector<std::uint64_t>(active.begin() + std::ptrdiff_t(p) * job.images,
+                                       active.begin() + std::ptrdiff_t(p + 1) * job.images)}});
     }
     for (auto& [key, value] : options.extra.items()) run[key] = value;
+  });
+  // The trace carries the run's summary, so that it can be replayed alone.
+  if (!options.trace_path.empty()) {
+    all_or_none(comm, "writing the trace",
+                [&] { trace.write_chrome_trace(comm, options.trace_path, nlohmann::json(run)); });
+  }
+  comm.barrier();  // every writer finished before the database is sealed
+
+  // Rank 0 seals the database; if that fails, every rank hears of it.
+  all_or_none(comm, "writing the database", [&] {
+    if (rank != 0) return;
 
     if (!job.out.empty()) {
       if (options.write_images) write_cinema_csv(output.dir, scene.views, job.type);

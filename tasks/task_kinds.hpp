@@ -6,8 +6,8 @@
 ///                                                      out: image i on root
 ///   multi_composite MC(B)   collective  args {i...}    in: sub-images of B on every rank;
 ///                                                      out: image i on owner(i)
-///   gather          G(B)    collective  args {i...}    in: images of B not on root;
-///                                                      out: the same images on root
+///   gather          G(B)    collective  args {i...}    in: images of B not on root, one
+///                                                      per arg; out: the same on root
 ///   write           W(i..)  rank p      args {i...}    in: images on p; writes files
 namespace cinesched::kinds {
 

@@ -31,6 +31,7 @@ cinesched_mpi_test(composite_test SOURCES composite_test.cpp DEPS cinesched::com
   NP 1 2 3 4 5 8)
 cinesched_unit_test(composite_dump_test SOURCES composite_dump_test.cpp
   DEPS cinesched::composite)
+cinesched_unit_test(composite_cost_test SOURCES composite_cost_test.cpp DEPS cinesched::composite)
 
 # --- runtime ---
 cinesched_unit_test(runtime_test SOURCES runtime_test.cpp DEPS cinesched::runtime)
@@ -58,6 +59,7 @@ endforeach()
 # --- tasks, policies, tools ---
 cinesched_unit_test(database_directory_test SOURCES database_directory_test.cpp
   DEPS cinesched::tasks)
+cinesched_unit_test(measured_run_test SOURCES measured_run_test.cpp DEPS cinesched::tasks)
 # cli_test(name RC rc REGEX re... [NP n] ARGS args...): one command line of
 # the cinesched executable, optionally under mpiexec, with its expected exit
 # code and output; bad input must leave no output directory behind.
@@ -123,6 +125,40 @@ add_test(NAME output_safety
           ${CMAKE_CURRENT_BINARY_DIR}/output_safety)
 set_tests_properties(output_safety PROPERTIES ENVIRONMENT "${CINESCHED_MPI_ENV}"
                      RESOURCE_LOCK mpi TIMEOUT 300)
+# replay: one small trace recorded, then replayed every way; bad input exits 2.
+set(replay_trace ${CMAKE_CURRENT_BINARY_DIR}/replay_trace.json)
+cli_test(replay_record RC 0 NP 2 REGEX "Cinema database: "
+         ARGS render --images 4 --resolution 32x32 --cells 8 --policy traditional
+              --trace ${replay_trace} --out ${CMAKE_CURRENT_BINARY_DIR}/replay_recorded.cdb)
+set_tests_properties(cli_replay_record PROPERTIES FIXTURES_SETUP replay_trace)
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/replay_truncated.json "{\"traceEvents\": [{\"ph\": ")
+foreach(t IN ITEMS
+    "table|0|replaying trace.*latency per round fitted to 4 measured collectives|no-gather +A4 +4|speed-up|replay|${replay_trace}|--policy|all"
+    "json|0|\"total_seconds\"|\"speedup_over_traditional\"|\"batch_size\": 4|replay|${replay_trace}|--policy|no-gather|--json"
+    "runjson|0|replaying run.json|replay|${CMAKE_CURRENT_BINARY_DIR}/replay_recorded.cdb/run.json"
+    "budget|0|no-gather +A4 +[12] |replay|${replay_trace}|--budget|48KiB"
+    "wrong_ranks|2|recorded on 2 ranks, not 8|replay|${replay_trace}|--ranks|8"
+    "bad_network|2|--network: unknown network 'infiniband'; allowed: shared-memory, gemini|replay|${replay_trace}|--network|infiniband"
+    "truncated|2|replay_truncated.json: byte [0-9]+: not valid JSON|replay|${CMAKE_CURRENT_BINARY_DIR}/replay_truncated.json"
+    "small_budget|2|memory budget|replay|${replay_trace}|--budget|1KiB")
+  string(REPLACE "|" ";" parts "${t}")
+  list(POP_FRONT parts name rc)
+  set(regex "")
+  set(args "")
+  set(in_args FALSE)
+  foreach(part IN LISTS parts)
+    if(part STREQUAL "replay")
+      set(in_args TRUE)
+    endif()
+    if(in_args)
+      list(APPEND args "${part}")
+    else()
+      list(APPEND regex "${part}")
+    endif()
+  endforeach()
+  cli_test(replay_${name} RC ${rc} REGEX ${regex} ARGS ${args})
+  set_tests_properties(cli_replay_${name} PROPERTIES FIXTURES_REQUIRED replay_trace)
+endforeach()
 cinesched_unit_test(policies_unit_test SOURCES policies_unit_test.cpp DEPS cinesched::policies)
 cinesched_mpi_test(policies_test SOURCES policies_test.cpp DEPS cinesched::policies
                    NP 1 2 3 4 8)

@@ -1,5 +1,5 @@
 add_executable(cinesched main.cpp job_options.cpp render_command.cpp plan_command.cpp
-                         speedup_table.cpp)
+                         speedup_table.cpp replay_command.cpp)
 target_include_directories(cinesched PRIVATE ${PROJECT_SOURCE_DIR})
 target_link_libraries(cinesched PRIVATE cinesched::policies cinesched::tasks CLI11::CLI11)
 install(TARGETS cinesched RUNTIME DESTINATION bin)

@@ -40,6 +40,7 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}));
   auto render = cinesched::add_render_command(app);
   auto plan = cinesched::add_plan_command(app);
+  auto replay = cinesched::add_replay_command(app);
 
   int code = 0;
   try {
@@ -60,6 +61,7 @@ int main(int argc, char** argv) {
   spdlog::set_level(spdlog::level::from_str(log_level));
   if (app.got_subcommand("render")) code = render(world);
   if (app.got_subcommand("plan")) code = plan(world);
+  if (app.got_subcommand("replay")) code = replay(world);
   MPI_Finalize();
   return code;
 }

@@ -23,25 +23,38 @@ std::string policy_label(const nlohmann::ordered_json& run) {
 std::string speedup_table(const std::vector<nlohmann::ordered_json>& runs) {
   if (runs.empty()) return {};
   const auto& first = runs.front();
-  std::string out =
-      fmt::format("{} images {} {} on {} ranks, {} workload, {} camera\n",
-                  first.at("images").get<int>(), first.at("resolution").get<std::string>(),
-                  first.at("image_type").get<std::string>(), first.at("ranks").get<int>(),
-                  first.at("workload").get<std::string>(), first.at("camera").get<std::string>());
+  const bool predicted = first.value("predicted", false);
+  std::string out = fmt::format(
+      "{} images {} {} on {} ranks, {} workload, {} camera{}\n", first.at("images").get<int>(),
+      first.at("resolution").get<std::string>(), first.at("image_type").get<std::string>(),
+      first.at("ranks").get<int>(), first.at("workload").get<std::string>(),
+      first.at("camera").get<std::string>(), predicted ? " (predicted)" : "");
   out += fmt::format("{:<24}{:>5}{:>7}{:>10} |{:>9}{:>10}{:>10}{:>10}{:>9}{:>7}{:>10}\n", "policy",
                      "alg", "batch", "setup s", "total s", "render s", "compos. s", "gather s",
                      "write s", "C/R", "speed-up");
   const double base = seconds(first, "total_seconds");
   for (const auto& run : runs) {
     double render = seconds(run, "render_seconds");
+    // Replay states the speed-up over traditional whatever rows it shows.
+    const double speedup = run.contains("speedup_over_traditional")
+                               ? run["speedup_over_traditional"].get<double>()
+                               : base / seconds(run, "total_seconds");
     out += fmt::format(
-        "{:<24}{:>5}{:>7}{:>10.3f} |{:>9.3f}{:>10.3f}{:>10.3f}{:>10.3f}{:>9.3f}{:>7.2f}{:>9.2f}x\n",
+        "{:<24}{:>5}{:>7}{:>10} |{:>9.3f}{:>10.3f}{:>10.3f}{:>10.3f}{:>9.3f}{:>7.2f}{:>9.2f}x\n",
         policy_label(run), run.at("paper_algorithm").get<std::string>(),
-        run.at("batch_size").get<int>(), seconds(run, "setup_seconds"),
+        run.at("batch_size").get<int>(),
+        run.contains("setup_seconds") ? fmt::format("{:.3f}", seconds(run, "setup_seconds"))
+                                      : std::string("-"),
         seconds(run, "total_seconds"), render, seconds(run, "composite_seconds"),
         seconds(run, "gather_seconds"), seconds(run, "write_seconds"),
-        render > 0 ? seconds(run, "composite_seconds") / render : 0.0,
-        base / seconds(run, "total_seconds"));
+        render > 0 ? seconds(run, "composite_seconds") / render : 0.0, speedup);
+  }
+  if (predicted) {
+    out +=
+        "Predicted: the plans run in virtual time on the recorded costs (cinesched replay);\n"
+        "render, composite, gather and write are busy seconds of the slowest rank; speed-up\n"
+        "is over traditional. No setup: BVH builds and first touches are not modelled.\n";
+    return out;
   }
   const int repeat = first.value("repeat", 1);
   out += fmt::format(

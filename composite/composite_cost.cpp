@@ -1,0 +1,197 @@
+#include "composite/composite_cost.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "composite/registry.hpp"
+
+namespace cinesched {
+namespace {
+
+struct Preset {
+  std::string_view name;
+  NetworkModel model;
+};
+
+// shared-memory: Open MPI's vader between the ranks of this 2-core node:
+// MPI_Sendrecv 9.4 GB/s one way and dense compositing at 3.4 GB/s of image
+// bytes per rank (bench/composite_bench, 2026-12-12); replay fits the
+// latency to the run. gemini: Titan's Cray XK7 as the paper ran it, one rank
+// per core: a Gemini NIC of ~5.8 GB/s shared by the node's 16 cores, ~1.5 us
+// MPI latency, and half this machine's compositing rate for its 2.2 GHz
+// Opteron 6274 cores. Assumptions, stated in docs/PERFORMANCE.md.
+constexpr Preset kPresets[] = {
+    {"shared-memory", {"shared-memory", 2e-6, 0.5e-6, 9.4e9, 3.4e9}},
+    {"gemini", {"gemini", 1.5e-6, 1e-6, 5.8e9 / 16, 1.7e9}},
+};
+
+double positive_field(const nlohmann::json& j, const char* key) {
+  if (!j.contains(key)) throw std::invalid_argument(std::string("network: missing '") + key + "'");
+  const auto& v = j.at(key);
+  if (!v.is_number() || !std::isfinite(v.get<double>()) || v.get<double>() <= 0) {
+    throw std::invalid_argument(std::string("network: '") + key + "' must be a number > 0");
+  }
+  return v.get<double>();
+}
+
+}  // namespace
+
+NetworkModel network_preset(std::string_view name) {
+  for (const Preset& p : kPresets) {
+    if (p.name == name) return p.model;
+  }
+  throw std::invalid_argument("unknown network '" + std::string(name) +
+                              "'; allowed: " + network_preset_names() + " or a JSON file");
+}
+
+std::string network_preset_names() {
+  std::string names;
+  for (const Preset& p : kPresets) names += (names.empty() ? "" : ", ") + std::string(p.name);
+  return names;
+}
+
+NetworkModel network_from_json(const nlohmann::json& j) {
+  if (!j.is_object()) throw std::invalid_argument("network: expected a JSON object");
+  NetworkModel n;
+  n.name = j.value("name", std::string("custom"));
+  n.latency_seconds = positive_field(j, "latency_seconds");
+  n.message_seconds = positive_field(j, "message_seconds");
+  n.bandwidth_bytes_per_second = positive_field(j, "bandwidth_bytes_per_second");
+  n.composite_bytes_per_second = positive_field(j, "composite_bytes_per_second");
+  return n;
+}
+
+std::vector<CompositeWork> composite_work(const CompositeBatch& b,
+                                          const CompositeOptions& options) {
+  const int P = b.ranks;
+  if (P < 1 || b.images < 1 || b.active.size() != std::size_t(P) * b.images ||
+      b.owners.size() != std::size_t(b.images)) {
+    throw std::invalid_argument("composite_work: active or owners do not match ranks and images");
+  }
+  std::vector<CompositeWork> work(static_cast<std::size_t>(P));
+  if (P == 1) return work;
+  const double range = double(b.pixels) * b.images;
+  const double bpp = b.bytes_per_pixel;
+  // Density of the data each rank holds in its current range.
+  std::vector<double> density(static_cast<std::size_t>(P), 0.0);
+  for (int p = 0; p < P; ++p) {
+    double a = 0;
+    for (int k = 0; k < b.images; ++k) a += b.active[std::size_t(p) * b.images + k];
+    density[p] = std::min(1.0, a / range);
+  }
+  const SwapSchedule s = compositor(options.algorithm).schedule(P, options);
+  bool folding = false;
+  for (int p = 0; p < P; ++p) {
+    const int into = s.folds_into(p);
+    if (into < 0) continue;
+    const double bytes = density[p] * range * bpp;
+    work[p].messages += 1;
+    work[p].bytes_out += bytes;
+    work[into].messages += 1;
+    work[into].bytes_in += bytes;
+    folding = true;
+    density[into] = std::min(1.0, density[into] + density[p]);
+  }
+  double rounds = s.rounds() + (folding ? 1 : 0);
+  double size = range;
+  for (int r = 0; r < s.rounds(); ++r) {
+    const int k = s.k(r);
+    std::vector<double> next(density);
+    for (int m = 0; m < s.members(); ++m) {
+      if (s.digit(m, r) != 0) continue;  // once per group
+      double group_density = 0;
+      for (int j = 0; j < k; ++j) group_density += density[s.rank_of(s.partner(m, r, j))];
+      for (int j = 0; j < k; ++j) {
+        const int p = s.rank_of(s.partner(m, r, j));
+        CompositeWork& w = work[p];
+        w.messages += 2 * (k - 1);
+        w.bytes_out += density[p] * size * (k - 1) / k * bpp;
+        w.bytes_in += (group_density - density[p]) * size / k * bpp;
+        next[p] = std::min(1.0, group_density);
+      }
+    }
+    density = std::move(next);
+    size /= k;
+  }
+  // Final parts: what a member holds of images it does not own goes to
+  // their owners (the engine orders the range so owned images come first).
+  bool final_sends = false;
+  std::vector<double> owned(static_cast<std::size_t>(P), 0.0);
+  for (int owner : b.owners) owned[owner] += double(b.pixels);
+  for (int m = 0; m < s.members(); ++m) {
+    const int p = s.rank_of(m);
+    const double kept = std::min(size, owned[p]);
+    const double away = (size - kept) * density[p] * bpp;
+    if (away <= 0) continue;
+    final_sends = true;
+    work[p].bytes_out += away;
+    work[p].messages += std::clamp(std::ceil((size - kept) / double(b.pixels)), 1.0, double(P - 1));
+  }
+  for (int p = 0; p < P; ++p) {
+    const double arriving = owned[p] - std::min(size, owned[p]);
+    if (arriving <= 0) continue;
+    double d = 0;  // density of what arrives: the owner's images, composited
+    for (int k = 0; k < b.images; ++k) {
+      if (b.owners[k] != p) continue;
+      double a = 0;
+      for (int q = 0; q < P; ++q) a += b.active[std::size_t(q) * b.images + k];
+      d += std::min(1.0, a / double(b.pixels)) * double(b.pixels);
+    }
+    d /= owned[p];
+    work[p].bytes_in += arriving * d * bpp;
+    work[p].messages += std::min(double(s.members() - 1), std::ceil(arriving / size));
+  }
+  if (final_sends) rounds += 1;
+  for (CompositeWork& w : work) w.rounds = rounds;
+  return work;
+}
+
+std::vector<CompositeWork> gather_work(const CompositeBatch& b, int root) {
+  if (b.active.size() != std::size_t(b.ranks) * b.images ||
+      b.owners.size() != std::size_t(b.images) || root < 0 || root >= b.ranks) {
+    throw std::invalid_argument("gather_work: active, owners or root do not match the ranks");
+  }
+  std::vector<CompositeWork> work(static_cast<std::size_t>(b.ranks));
+  for (int k = 0; k < b.images; ++k) {
+    const int owner = b.owners[k];
+    if (owner == root) continue;
+    double a = 0;
+    for (int q = 0; q < b.ranks; ++q) a += b.active[std::size_t(q) * b.images + k];
+    const double bytes = std::min(a, double(b.pixels)) * b.bytes_per_pixel;
+    work[owner].messages += 1;
+    work[owner].bytes_out += bytes;
+    work[root].messages += 1;
+    work[root].bytes_in += bytes;
+  }
+  const bool moves = std::any_of(work.begin(), work.end(), [](auto& w) { return w.messages > 0; });
+  for (CompositeWork& w : work) w.rounds = moves ? 1 : 0;
+  return work;
+}
+
+double work_seconds(const CompositeWork& w, const NetworkModel& n) {
+  return w.rounds * n.latency_seconds + w.messages * n.message_seconds +
+         std::max(w.bytes_out, w.bytes_in) / n.bandwidth_bytes_per_second +
+         (w.bytes_out + w.bytes_in) / n.composite_bytes_per_second;
+}
+
+double collective_seconds(std::span<const CompositeWork> work, const NetworkModel& network) {
+  double worst = 0;
+  for (const CompositeWork& w : work) worst = std::max(worst, work_seconds(w, network));
+  return worst;
+}
+
+NetworkModel fit_latency(std::span<const CompositeWork> work, std::span<const double> seconds,
+                         NetworkModel network) {
+  double rounds = 0, left = 0;
+  for (std::size_t s = 0; s < work.size() && s < seconds.size(); ++s) {
+    CompositeWork w = work[s];
+    rounds += w.rounds;
+    w.rounds = 0;
+    left += std::max(0.0, seconds[s] - work_seconds(w, network));
+  }
+  if (rounds > 0) network.latency_seconds = std::max(left / rounds, 1e-9);
+  return network;
+}
+
+}  // namespace cinesched

@@ -1,0 +1,89 @@
+#pragma once
+/// @brief What a composite costs: the schedule's rounds and the active pixels they move.
+///
+/// A model, not a measurement, for replaying plans on machines we do not
+/// have. Per rank, over the rounds of the same SwapSchedule the compositor
+/// runs (direct send, binary swap with folding, radix-k), then the sends of
+/// final parts to the images' owners:
+///   seconds = rounds * latency + messages * per-message overhead
+///           + max(bytes out, bytes in) / bandwidth + (bytes out + bytes in) / compositing rate
+/// A round's messages travel together, so latency is paid per round.
+/// and a collective lasts as long as its busiest rank. Only active pixels
+/// travel: round 0 moves each rank's own, and a range that k ranks composited
+/// is assumed k times as dense (up to full), which is exact for footprints
+/// that do not overlap and an upper bound otherwise.
+///
+/// Example:
+///   CompositeBatch batch{.ranks = 4, .images = 1, .pixels = 512 * 512, .bytes_per_pixel = 8,
+///                        .active = active, .owners = owners};
+///   double s = composite_seconds(batch, {}, network_preset("gemini"));
+#include <cstddef>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "composite/compositor.hpp"
+
+namespace cinesched {
+
+struct NetworkModel {
+  std::string name;
+  double latency_seconds = 2e-6;            // per round: a rendezvous of its ranks
+  double message_seconds = 1e-6;            // per message sent or received
+  double bandwidth_bytes_per_second = 9e9;  // per rank, one way
+  double composite_bytes_per_second = 2e9;  // encode, blend and decode, per rank
+};
+
+/// "shared-memory" (one node like this one) or "gemini" (a Titan-class Cray
+/// XK7, one rank per core); docs/PERFORMANCE.md gives the figures' sources.
+/// Throws std::invalid_argument naming the allowed names.
+NetworkModel network_preset(std::string_view name);
+std::string network_preset_names();
+/// {"latency_seconds": ..., "message_seconds": ..., "bandwidth_bytes_per_second": ...,
+///  "composite_bytes_per_second": ..., "name": optional}; every number > 0
+/// and finite. Throws std::invalid_argument naming the field.
+NetworkModel network_from_json(const nlohmann::json& j);
+
+/// One composite collective as the model sees it.
+struct CompositeBatch {
+  int ranks = 1;
+  int images = 1;
+  std::size_t pixels = 0;          // per image
+  int bytes_per_pixel = 8;         // on the wire, per active pixel
+  std::span<const double> active;  // [p * images + k]: active pixels of image k on rank p
+  std::span<const int> owners;     // the rank each image ends on
+};
+
+/// What one rank does in a collective.
+struct CompositeWork {
+  double rounds = 0;
+  double messages = 0;
+  double bytes_out = 0;
+  double bytes_in = 0;
+};
+
+/// Per rank: the rounds of `options`' schedule, then the final parts to owners.
+std::vector<CompositeWork> composite_work(const CompositeBatch& batch,
+                                          const CompositeOptions& options);
+/// Per rank: the batch's composited images not on `root` sent to it.
+std::vector<CompositeWork> gather_work(const CompositeBatch& batch, int root);
+
+/// Seconds of one rank's work on `network`.
+double work_seconds(const CompositeWork& work, const NetworkModel& network);
+/// Seconds of a collective: its busiest rank.
+double collective_seconds(std::span<const CompositeWork> work, const NetworkModel& network);
+
+/// The per-round latency that makes the model meet measured collectives
+/// (the measured time left after messages, transfer and compositing, over
+/// the rounds), keeping the network's rates: where threads share cores, a
+/// round waits for the partner's thread to be scheduled, which no rate
+/// describes. `work[s]` is the busiest rank's work of sample s, `seconds[s]`
+/// its measured time without waiting for the last rank to arrive. Returns
+/// the network with the fitted latency; unchanged without samples.
+NetworkModel fit_latency(std::span<const CompositeWork> work, std::span<const double> seconds,
+                         NetworkModel network);
+
+}  // namespace cinesched

@@ -1,0 +1,331 @@
+#include "tasks/measured_run.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "composite/compositor.hpp"
+#include "runtime/memory_budget.hpp"
+#include "tasks/task_kinds.hpp"
+
+namespace cinesched {
+namespace {
+
+using nlohmann::json;
+
+// Field access that names where in the file a value is wrong.
+class Reader {
+ public:
+  explicit Reader(std::string name) : name_(std::move(name)) {}
+
+  [[noreturn]] void fail(const std::string& path, const std::string& what) const {
+    throw MeasuredRunError(name_ + ": " + (path.empty() ? "" : path + ": ") + what);
+  }
+
+  const json& field(const json& j, const std::string& path, const char* key) const {
+    if (!j.is_object()) fail(path, "expected an object");
+    auto it = j.find(key);
+    if (it == j.end()) fail(path, std::string("missing '") + key + "'");
+    return *it;
+  }
+
+  std::int64_t integer(const json& v, const std::string& path, std::int64_t lo,
+                       std::int64_t hi) const {
+    if (!v.is_number_integer()) fail(path, "expected an integer");
+    const std::int64_t x = v.get<std::int64_t>();
+    if (x < lo || x > hi) fail(path, fmt::format("{} is outside {}..{}", x, lo, hi));
+    return x;
+  }
+
+  double non_negative(const json& v, const std::string& path) const {
+    if (!v.is_number()) fail(path, "expected a number");
+    const double x = v.get<double>();
+    if (!std::isfinite(x) || x < 0) fail(path, fmt::format("{} is negative or not finite", x));
+    return x;
+  }
+
+  std::string string(const json& v, const std::string& path) const {
+    if (!v.is_string()) fail(path, "expected a string");
+    return v.get<std::string>();
+  }
+
+  const json& array(const json& v, const std::string& path, std::size_t size) const {
+    if (!v.is_array()) fail(path, "expected an array");
+    if (v.size() != size) fail(path, fmt::format("{} entries, expected {}", v.size(), size));
+    return v;
+  }
+
+  // A parser of ours that throws std::invalid_argument, its message kept.
+  template <class Parse>
+  auto parsed(const json& v, const std::string& path, Parse parse) const {
+    const std::string text = string(v, path);
+    try {
+      return parse(text);
+    } catch (const std::invalid_argument& e) {
+      fail(path, e.what());
+    }
+  }
+
+ private:
+  std::string name_;
+};
+
+std::string at(const std::string& prefix, const std::string& key) {
+  return prefix.empty() ? key : prefix + "." + key;
+}
+std::string at(const std::string& prefix, std::size_t index) {
+  return prefix + "[" + std::to_string(index) + "]";
+}
+
+// The job fields every summary carries (run.json, a trace's "cinesched",
+// a synth-trace file).
+void read_job(const Reader& in, const json& s, const std::string& p, MeasuredRun& run) {
+  Job& job = run.job;
+  job.workload = in.parsed(in.field(s, p, "workload"), at(p, "workload"),
+                           [](const std::string& t) { return parse_workload(t); });
+  job.camera = in.parsed(in.field(s, p, "camera"), at(p, "camera"),
+                         [](const std::string& t) { return parse_camera_set(t); });
+  job.images = int(in.integer(in.field(s, p, "images"), at(p, "images"), 1, 100000));
+  const std::string type = in.string(in.field(s, p, "image_type"), at(p, "image_type"));
+  if (type != "static" && type != "explorable") {
+    in.fail(at(p, "image_type"), "'" + type + "' (allowed: static, explorable)");
+  }
+  job.type = type == "static" ? ImageType::static_color : ImageType::explorable;
+  job.width = int(in.integer(in.field(s, p, "width"), at(p, "width"), 1, 16384));
+  job.height = int(in.integer(in.field(s, p, "height"), at(p, "height"), 1, 16384));
+  job.cells = int(in.integer(in.field(s, p, "cells"), at(p, "cells"), 1, 4096));
+  if (s.contains("compositor")) {
+    job.compositor.algorithm = in.parsed(s["compositor"], at(p, "compositor"),
+                                         [](const std::string& t) { return parse_compositor(t); });
+  }
+  if (s.contains("budget_bytes") && !s["budget_bytes"].is_string()) {
+    job.budget_bytes =
+        std::uint64_t(in.integer(s["budget_bytes"], at(p, "budget_bytes"), 1, INT64_MAX));
+  }
+}
+
+// per_rank[p].render_costs and .active_pixels of `ranks` ranks.
+void read_per_rank(const Reader& in, const json& per_rank, const std::string& p, int ranks,
+                   MeasuredRun& run, bool costs_from_here) {
+  const int n = run.job.images;
+  const double pixels = double(run.job.width) * run.job.height;
+  in.array(per_rank, p, std::size_t(ranks));
+  std::vector<char> seen(std::size_t(ranks), 0);
+  run.render.assign(std::size_t(ranks) * n, 0.0);
+  run.active_pixels.assign(std::size_t(ranks) * n, 0.0);
+  double least_composite = INFINITY;
+  for (std::size_t e = 0; e < per_rank.size(); ++e) {
+    const json& entry = per_rank[e];
+    const std::string q = at(p, e);
+    const int rank = int(in.integer(in.field(entry, q, "rank"), at(q, "rank"), 0, ranks - 1));
+    if (seen[rank]++) in.fail(at(q, "rank"), fmt::format("rank {} appears twice", rank));
+    if (costs_from_here) {
+      const json& costs = in.array(in.field(entry, q, "render_costs"), at(q, "render_costs"), n);
+      for (int i = 0; i < n; ++i) {
+        run.render[std::size_t(rank) * n + i] =
+            in.non_negative(costs[i], at(at(q, "render_costs"), std::size_t(i)));
+      }
+    }
+    if (!entry.contains("active_pixels")) {
+      in.fail(q, "missing 'active_pixels' (recorded before cinesched 0.2? record it again)");
+    }
+    const json& active = in.array(entry["active_pixels"], at(q, "active_pixels"), n);
+    for (int i = 0; i < n; ++i) {
+      const double a = in.non_negative(active[i], at(at(q, "active_pixels"), std::size_t(i)));
+      if (a > pixels)
+        in.fail(at(at(q, "active_pixels"), std::size_t(i)), "more than the image's pixels");
+      run.active_pixels[std::size_t(rank) * n + i] = a;
+    }
+    if (entry.contains("composite_seconds")) {
+      double c = in.non_negative(entry["composite_seconds"], at(q, "composite_seconds"));
+      if (entry.contains("gather_seconds")) {
+        c += in.non_negative(entry["gather_seconds"], at(q, "gather_seconds"));
+      }
+      least_composite = std::min(least_composite, c);
+    }
+    if (entry.contains("write_seconds")) {
+      run.write_seconds_per_image +=
+          in.non_negative(entry["write_seconds"], at(q, "write_seconds")) / n;
+    }
+  }
+  run.composite_busy_seconds = std::isfinite(least_composite) ? least_composite : 0;
+}
+
+void read_summary(const Reader& in, const json& s, const std::string& p, MeasuredRun& run,
+                  std::optional<int> ranks, bool costs_from_here) {
+  read_job(in, s, p, run);
+  run.ranks = int(in.integer(in.field(s, p, "ranks"), at(p, "ranks"), 1, 1 << 20));
+  run.rank_counts = {run.ranks};
+  if (ranks && *ranks != run.ranks) {
+    in.fail(at(p, "ranks"), fmt::format("the run was recorded on {} ranks, not {}; for other rank "
+                                        "counts replay a synth-trace file (cinesched synth-trace)",
+                                        run.ranks, *ranks));
+  }
+  run.policy = in.string(in.field(s, p, "policy"), at(p, "policy"));
+  if (s.contains("policy_details") && s["policy_details"].contains("chosen_policy")) {
+    run.policy =
+        in.string(s["policy_details"]["chosen_policy"], at(p, "policy_details.chosen_policy"));
+  }
+  if (s.contains("threads_per_rank")) {
+    run.threads = int(in.integer(s["threads_per_rank"], at(p, "threads_per_rank"), 1, 1024));
+  }
+  if (s.contains("images_written") && s["images_written"].is_boolean()) {
+    run.images_written = s["images_written"].get<bool>();
+  }
+  read_per_rank(in, in.field(s, p, "per_rank"), at(p, "per_rank"), run.ranks, run, costs_from_here);
+}
+
+void read_trace_events(const Reader& in, const json& events, MeasuredRun& run) {
+  if (!events.is_array()) in.fail("traceEvents", "expected an array");
+  const int n = run.job.images;
+  std::vector<char> rendered(std::size_t(run.ranks) * n, 0);
+  struct Span {
+    std::string kind;
+    double last_start = -INFINITY, last_end = -INFINITY;
+    int ranks = 0;
+  };
+  std::map<std::string, Span> spans;
+  double write_seconds = 0, images_written = 0;
+  for (std::size_t e = 0; e < events.size(); ++e) {
+    const json& ev = events[e];
+    const std::string q = at("traceEvents", e);
+    if (!ev.is_object()) in.fail(q, "expected an object");
+    if (ev.value("ph", std::string()) != "X") continue;  // counters and metadata
+    const std::string kind = in.string(in.field(ev, q, "cat"), at(q, "cat"));
+    const std::string name = in.string(in.field(ev, q, "name"), at(q, "name"));
+    const int rank = int(in.integer(in.field(ev, q, "pid"), at(q, "pid"), 0, run.ranks - 1));
+    if (!in.field(ev, q, "ts").is_number()) in.fail(at(q, "ts"), "expected a number");
+    const double start = ev["ts"].get<double>() * 1e-6;
+    if (!std::isfinite(start)) in.fail(at(q, "ts"), "not finite");
+    const double seconds = in.non_negative(in.field(ev, q, "dur"), at(q, "dur")) * 1e-6;
+    const json& args = in.field(in.field(ev, q, "args"), at(q, "args"), "args");
+    if (!args.is_array()) in.fail(at(q, "args.args"), "expected an array");
+    if (kind == kinds::render) {
+      if (args.empty()) in.fail(at(q, "args.args"), "a render names its image");
+      const int i = int(in.integer(args[0], at(q, "args.args[0]"), 0, n - 1));
+      if (rendered[std::size_t(rank) * n + i]++) {
+        in.fail(q, fmt::format("a second render of image {} on rank {}", i, rank));
+      }
+      run.render[std::size_t(rank) * n + i] = seconds;
+    } else if (kind == kinds::write) {
+      write_seconds += seconds;
+      images_written += double(args.size());
+    } else if (kind == kinds::composite || kind == kinds::multi_composite ||
+               kind == kinds::gather) {
+      Span& s = spans[name];
+      if (!s.kind.empty() && s.kind != kind) in.fail(at(q, "cat"), "'" + name + "' changes kind");
+      s.kind = kind;
+      s.last_start = std::max(s.last_start, start);
+      s.last_end = std::max(s.last_end, start + seconds);
+      ++s.ranks;
+    } else {
+      in.fail(at(q, "cat"), fmt::format("unknown task kind '{}' (allowed: {}, {}, {}, {}, {})",
+                                        kind, kinds::render, kinds::composite,
+                                        kinds::multi_composite, kinds::gather, kinds::write));
+    }
+  }
+  for (int p = 0; p < run.ranks; ++p) {
+    for (int i = 0; i < n; ++i) {
+      if (!rendered[std::size_t(p) * n + i]) {
+        in.fail("traceEvents", fmt::format("no render of image {} on rank {}", i, p));
+      }
+    }
+  }
+  for (const auto& [name, s] : spans) {
+    if (s.ranks != run.ranks) {
+      in.fail("traceEvents",
+              fmt::format("collective '{}' appears on {} of {} ranks", name, s.ranks, run.ranks));
+    }
+    run.collectives.push_back({name, s.kind, std::max(0.0, s.last_end - s.last_start)});
+  }
+  run.write_seconds_per_image = images_written > 0 ? write_seconds / images_written : 0;
+}
+
+void read_synth_trace(const Reader& in, const json& top, MeasuredRun& run,
+                      std::optional<int> ranks) {
+  read_job(in, top, "", run);
+  run.policy.clear();
+  run.threads = 1;  // single-thread costs: one rank per core, as the paper ran
+  const json& counts = in.field(top, "", "rank_counts");
+  if (!counts.is_array() || counts.empty()) in.fail("rank_counts", "expected a non-empty array");
+  std::optional<std::size_t> chosen;
+  for (std::size_t k = 0; k < counts.size(); ++k) {
+    const int r = int(in.integer(in.field(counts[k], at("rank_counts", k), "ranks"),
+                                 at(at("rank_counts", k), "ranks"), 1, 1 << 20));
+    run.rank_counts.push_back(r);
+    if (ranks ? r == *ranks : counts.size() == 1) chosen = k;
+  }
+  if (!chosen) {
+    std::string list;
+    for (int r : run.rank_counts) list += (list.empty() ? "" : ", ") + std::to_string(r);
+    in.fail("rank_counts", ranks ? fmt::format("no costs for {} ranks (it holds {})", *ranks, list)
+                                 : "holds rank counts " + list + ": choose one with --ranks");
+  }
+  run.ranks = run.rank_counts[*chosen];
+  const std::string q = at("rank_counts", *chosen);
+  read_per_rank(in, in.field(counts[*chosen], q, "per_rank"), at(q, "per_rank"), run.ranks, run,
+                true);
+  run.write_seconds_per_image = 0;  // nothing was written: the paper's times exclude output
+}
+
+MeasuredRun read_any(const Reader& in, const json& top, std::optional<int> ranks);
+
+}  // namespace
+
+MeasuredRun parse_measured_run(const std::string& text, const std::string& name,
+                               std::optional<int> ranks) {
+  json top;
+  try {
+    top = json::parse(text);
+  } catch (const json::parse_error& e) {
+    throw MeasuredRunError(fmt::format("{}: byte {}: not valid JSON ({})", name, e.byte, e.what()));
+  }
+  const Reader in(name);
+  if (!top.is_object()) in.fail("", "expected a JSON object");
+  try {
+    return read_any(in, top, ranks);
+  } catch (const json::exception& e) {  // a value of the wrong type where a default was read
+    throw MeasuredRunError(name + ": " + e.what());
+  }
+}
+
+namespace {
+
+MeasuredRun read_any(const Reader& in, const json& top, std::optional<int> ranks) {
+  MeasuredRun run;
+  if (top.contains("traceEvents")) {
+    run.source = "trace";
+    if (!top.contains("cinesched")) {
+      in.fail("",
+              "a Chrome trace without the 'cinesched' run summary (not written by "
+              "`cinesched render --trace` 0.2 or later)");
+    }
+    read_summary(in, top["cinesched"], "cinesched", run, ranks, false);
+    read_trace_events(in, top["traceEvents"], run);
+  } else if (top.value("source", std::string()) == "synth-trace") {
+    run.source = "synth-trace";
+    read_synth_trace(in, top, run, ranks);
+  } else if (top.contains("per_rank")) {
+    run.source = "run.json";
+    read_summary(in, top, "", run, ranks, true);
+  } else {
+    in.fail("", "neither a trace (traceEvents), a run.json (per_rank) nor a synth-trace file");
+  }
+  return run;
+}
+
+}  // namespace
+
+MeasuredRun read_measured_run(const std::filesystem::path& file, std::optional<int> ranks) {
+  std::ifstream in(file);
+  if (!in) throw MeasuredRunError("cannot read '" + file.string() + "'");
+  std::stringstream text;
+  text << in.rdbuf();
+  return parse_measured_run(text.str(), file.string(), ranks);
+}
+
+}  // namespace cinesched

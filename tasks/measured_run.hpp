@@ -1,0 +1,59 @@
+#pragma once
+/// @brief MeasuredRun: what replay knows of a recorded run.
+///
+/// Read from any of the three files a run leaves or a study makes:
+/// - a Chrome trace written by `render --trace` (each task's measured span
+///   per rank; the run's summary under its "cinesched" key),
+/// - a run.json (per-rank render costs and phase totals only),
+/// - a synth-trace file (per-block render costs at the paper's rank counts).
+/// Measured collectives are kept without the wait for the last rank to
+/// arrive, so that imbalance is not counted twice when replayed.
+#include <filesystem>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "tasks/job.hpp"
+
+namespace cinesched {
+
+/// Bad replay input: the message names the file and the position (byte
+/// offset of a syntax error, or the path of the field: "per_rank[1].render_costs[3]").
+class MeasuredRunError : public std::invalid_argument {
+  using std::invalid_argument::invalid_argument;
+};
+
+struct MeasuredCollective {
+  std::string name;         // the task's name in the plan ("C(3)", "MC(0..39)")
+  std::string kind;         // composite, multi_composite, gather
+  double work_seconds = 0;  // from the last rank's arrival to the last rank's end
+};
+
+struct MeasuredRun {
+  std::string source;  // "trace", "run.json" or "synth-trace"
+  Job job;             // as recorded; job.out empty
+  std::string policy;  // the policy whose plan ran ("" for synth-trace)
+  int threads = 1;     // worker threads per rank
+  bool images_written = false;
+  std::vector<int> rank_counts;       // what the file holds costs for
+  int ranks = 0;                      // the rank count selected
+  std::vector<double> render;         // R(p,i) seconds at [p * images + i]
+  std::vector<double> active_pixels;  // sub-image (p,i)'s non-background pixels
+  double write_seconds_per_image = 0;
+  std::vector<MeasuredCollective> collectives;  // trace only
+  double composite_busy_seconds = 0;  // run.json: least composite+gather busy time of any rank
+
+  double r(int p, int i) const { return render[std::size_t(p) * job.images + i]; }
+};
+
+/// Reads `file`; `ranks` selects a rank count of a synth-trace file (needed
+/// when it holds several) and must match the recorded one otherwise. Throws
+/// MeasuredRunError for anything malformed, inconsistent or missing.
+MeasuredRun read_measured_run(const std::filesystem::path& file, std::optional<int> ranks);
+
+/// The same from text already read (`name` for messages): for tests and fuzzing.
+MeasuredRun parse_measured_run(const std::string& text, const std::string& name,
+                               std::optional<int> ranks);
+
+}  // namespace cinesched

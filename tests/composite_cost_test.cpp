@@ -1,0 +1,113 @@
+// The compositing cost model: rounds, bytes and the fit, against hand-worked cases.
+#include "composite/composite_cost.hpp"
+
+#include <gtest/gtest.h>
+
+namespace cinesched {
+namespace {
+
+constexpr std::size_t kPixels = 1000;
+constexpr int kBpp = 8;
+
+CompositeBatch batch(int ranks, int images, const std::vector<double>& active,
+                     const std::vector<int>& owners) {
+  return {.ranks = ranks,
+          .images = images,
+          .pixels = kPixels,
+          .bytes_per_pixel = kBpp,
+          .active = active,
+          .owners = owners};
+}
+
+TEST(CompositeCost, DenseDirectSendOfOneImageOnTwoRanks) {
+  std::vector<double> active{kPixels, kPixels};
+  std::vector<int> owners{0};
+  auto work = composite_work(batch(2, 1, active, owners), {});
+  // Round 0: each rank sends the half it does not keep; then rank 1 sends
+  // its composited half to rank 0, the image's owner.
+  EXPECT_DOUBLE_EQ(work[0].rounds, 2);
+  EXPECT_DOUBLE_EQ(work[0].bytes_out, kPixels / 2 * kBpp);
+  EXPECT_DOUBLE_EQ(work[0].bytes_in, kPixels * kBpp);
+  EXPECT_DOUBLE_EQ(work[1].bytes_out, kPixels * kBpp);
+  EXPECT_DOUBLE_EQ(work[1].bytes_in, kPixels / 2 * kBpp);
+}
+
+TEST(CompositeCost, OnlyActivePixelsTravel) {
+  std::vector<double> active{0, 0, 0, 0};
+  std::vector<int> owners{0, 1};
+  for (auto& w : composite_work(batch(2, 2, active, owners), {})) {
+    EXPECT_EQ(w.bytes_out + w.bytes_in, 0);
+  }
+  std::vector<double> half{kPixels / 2, kPixels / 2, kPixels / 2, kPixels / 2};
+  auto dense = composite_work(batch(2, 2, std::vector<double>(4, kPixels), owners), {});
+  auto sparse = composite_work(batch(2, 2, half, owners), {});
+  EXPECT_DOUBLE_EQ(sparse[0].bytes_out * 2, dense[0].bytes_out);
+}
+
+TEST(CompositeCost, ABatchOfAMultipleOfTheRanksNeedsNoFinalRound) {
+  std::vector<double> active(2 * 4, kPixels);
+  std::vector<int> owners{0, 1, 0, 1};
+  auto work = composite_work(batch(2, 4, active, owners), {});
+  EXPECT_DOUBLE_EQ(work[0].rounds, 1);
+  EXPECT_DOUBLE_EQ(work[0].bytes_out, work[0].bytes_in);
+}
+
+TEST(CompositeCost, BinarySwapOnThreeRanksFoldsFirst) {
+  std::vector<double> active(3, kPixels);
+  std::vector<int> owners{0};
+  CompositeOptions options{.algorithm = CompositorKind::binary_swap};
+  auto work = composite_work(batch(3, 1, active, owners), options);
+  EXPECT_DOUBLE_EQ(work[0].rounds, 3);  // fold, one round of pairs, final parts to rank 0
+  double folded_out = 0;
+  for (const auto& w : work) folded_out = std::max(folded_out, w.bytes_out);
+  EXPECT_DOUBLE_EQ(folded_out, kPixels * kBpp);  // the folding rank sends its whole image
+}
+
+TEST(CompositeCost, GatherMovesTheComposedImagesNotOnRoot) {
+  std::vector<double> active{300, 500, 400, 900};  // [p * 2 + k]
+  std::vector<int> owners{0, 1};
+  auto work = gather_work(batch(2, 2, active, owners), 0);
+  EXPECT_DOUBLE_EQ(work[0].bytes_in, kPixels * kBpp);  // image 1: 500 + 900, capped at pixels
+  EXPECT_DOUBLE_EQ(work[1].bytes_out, kPixels * kBpp);
+  EXPECT_DOUBLE_EQ(work[0].rounds, 1);
+  std::vector<int> on_root{0, 0};
+  EXPECT_DOUBLE_EQ(gather_work(batch(2, 2, active, on_root), 0)[0].rounds, 0);
+}
+
+TEST(CompositeCost, FitLatencyRecoversTheLatencyOfSyntheticSamples) {
+  NetworkModel truth = network_preset("shared-memory");
+  truth.latency_seconds = 3e-3;
+  std::vector<CompositeWork> work{{2, 3, 4e6, 8e6}, {1, 2, 1e6, 1e6}, {3, 4, 0, 5e6}};
+  std::vector<double> seconds;
+  for (const auto& w : work) seconds.push_back(work_seconds(w, truth));
+  NetworkModel fitted = fit_latency(work, seconds, network_preset("shared-memory"));
+  EXPECT_NEAR(fitted.latency_seconds, 3e-3, 1e-12);
+}
+
+TEST(CompositeCost, NetworksByNameOrJsonAndTheirErrors) {
+  EXPECT_EQ(network_preset("gemini").name, "gemini");
+  try {
+    network_preset("infiniband");
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("shared-memory, gemini"), std::string::npos);
+  }
+  nlohmann::json j{{"latency_seconds", 1e-6},
+                   {"message_seconds", 1e-7},
+                   {"bandwidth_bytes_per_second", 1e10},
+                   {"composite_bytes_per_second", 2e9}};
+  EXPECT_DOUBLE_EQ(network_from_json(j).bandwidth_bytes_per_second, 1e10);
+  j.erase("message_seconds");
+  EXPECT_THROW(network_from_json(j), std::invalid_argument);
+  j["message_seconds"] = -1;
+  try {
+    network_from_json(j);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("'message_seconds' must be a number > 0"),
+              std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace cinesched

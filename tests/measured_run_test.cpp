@@ -1,0 +1,166 @@
+// Replay's input: the three file kinds read alike, and every malformed one is
+// refused with its position, never a crash.
+#include "tasks/measured_run.hpp"
+
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+#include <random>
+
+namespace cinesched {
+namespace {
+
+using nlohmann::json;
+
+json summary() {
+  json s = {{"policy", "traditional"},
+            {"ranks", 2},
+            {"images", 2},
+            {"image_type", "static"},
+            {"width", 16},
+            {"height", 8},
+            {"workload", "imbalanced"},
+            {"camera", "cinema"},
+            {"cells", 8},
+            {"compositor", "direct-send"},
+            {"threads_per_rank", 1},
+            {"images_written", true}};
+  s["per_rank"] = {{{"rank", 0},
+                    {"render_costs", {0.1, 0.2}},
+                    {"active_pixels", {10, 20}},
+                    {"composite_seconds", 0.05},
+                    {"write_seconds", 0.3}},
+                   {{"rank", 1},
+                    {"render_costs", {0.3, 0.4}},
+                    {"active_pixels", {0, 128}},
+                    {"composite_seconds", 0.02},
+                    {"write_seconds", 0.0}}};
+  return s;
+}
+
+json event(const char* kind, const char* name, int rank, double ts, double dur,
+           std::vector<int> args) {
+  return {{"name", name}, {"cat", kind}, {"ph", "X"},         {"ts", ts},
+          {"dur", dur},   {"pid", rank}, {"tid", "worker 0"}, {"args", {{"args", args}}}};
+}
+
+json trace() {
+  json t;
+  t["cinesched"] = summary();
+  t["traceEvents"] = {event("render", "R(0,0)", 0, 0, 1e5, {0}),
+                      event("render", "R(1,0)", 1, 0, 3e5, {0}),
+                      event("composite", "C(0)", 0, 1e5, 2.5e5, {0, 0}),
+                      event("composite", "C(0)", 1, 3e5, 0.6e5, {0, 0}),
+                      event("render", "R(0,1)", 0, 1e5, 2e5, {1}),
+                      event("render", "R(1,1)", 1, 4e5, 4e5, {1}),
+                      event("write", "W(0)", 0, 4e5, 1e5, {0}),
+                      {{"name", "reserved bytes"}, {"ph", "C"}, {"ts", 0}, {"pid", 0}}};
+  return t;
+}
+
+std::string error_of(const json& j, std::optional<int> ranks = std::nullopt) {
+  try {
+    parse_measured_run(j.dump(), "f.json", ranks);
+  } catch (const MeasuredRunError& e) {
+    return e.what();
+  }
+  return {};
+}
+
+TEST(MeasuredRun, ReadsARunJson) {
+  MeasuredRun run = parse_measured_run(summary().dump(), "run.json", std::nullopt);
+  EXPECT_EQ(run.source, "run.json");
+  EXPECT_EQ(run.ranks, 2);
+  EXPECT_DOUBLE_EQ(run.r(1, 1), 0.4);
+  EXPECT_DOUBLE_EQ(run.active_pixels[3], 128);
+  EXPECT_DOUBLE_EQ(run.write_seconds_per_image, 0.15);  // 0.3 s for 2 images
+  EXPECT_DOUBLE_EQ(run.composite_busy_seconds, 0.02);   // the rank that waited least
+}
+
+TEST(MeasuredRun, ReadsATraceWithoutTheWaitsOfItsCollectives) {
+  MeasuredRun run = parse_measured_run(trace().dump(), "t.json", std::nullopt);
+  EXPECT_EQ(run.source, "trace");
+  EXPECT_DOUBLE_EQ(run.r(1, 0), 0.3);
+  ASSERT_EQ(run.collectives.size(), 1u);
+  // rank 0 entered at 0.1 s and waited; the last arrival was 0.3 s, the last end 0.36 s
+  EXPECT_NEAR(run.collectives[0].work_seconds, 0.06, 1e-12);
+  EXPECT_DOUBLE_EQ(run.write_seconds_per_image, 0.1);
+}
+
+TEST(MeasuredRun, NamesThePositionOfWhatIsWrong) {
+  const std::string text = trace().dump();
+  try {
+    parse_measured_run(text.substr(0, 100), "t.json", std::nullopt);
+    FAIL();
+  } catch (const MeasuredRunError& e) {
+    EXPECT_NE(std::string(e.what()).find("t.json: byte "), std::string::npos) << e.what();
+  }
+  json t = trace();
+  t["traceEvents"][1]["dur"] = -5;
+  EXPECT_NE(error_of(t).find("traceEvents[1].dur: -5 is negative"), std::string::npos);
+  t = trace();
+  t["traceEvents"][2]["cat"] = "teleport";
+  EXPECT_NE(error_of(t).find("traceEvents[2].cat: unknown task kind 'teleport'"),
+            std::string::npos);
+  t = trace();
+  t["traceEvents"][3]["pid"] = 5;
+  EXPECT_NE(error_of(t).find("traceEvents[3].pid: 5 is outside 0..1"), std::string::npos);
+  t = trace();
+  t["traceEvents"].erase(5);
+  EXPECT_NE(error_of(t).find("no render of image 1 on rank 1"), std::string::npos);
+  json s = summary();
+  s["per_rank"][1]["rank"] = 0;
+  EXPECT_NE(error_of(s).find("per_rank[1].rank: rank 0 appears twice"), std::string::npos);
+  s = summary();
+  s["per_rank"][0]["render_costs"][1] = "fast";
+  EXPECT_NE(error_of(s).find("per_rank[0].render_costs[1]: expected a number"), std::string::npos);
+  s = summary();
+  s["image_type"] = "hdr";
+  EXPECT_NE(error_of(s).find("image_type: 'hdr' (allowed: static, explorable)"), std::string::npos);
+  EXPECT_NE(error_of(summary(), 512).find("recorded on 2 ranks, not 512"), std::string::npos);
+  EXPECT_NE(error_of(json{{"a", 1}}).find("neither a trace"), std::string::npos);
+}
+
+TEST(MeasuredRun, ASynthTraceIsChosenByRankCount) {
+  json s = summary();
+  json file = {{"source", "synth-trace"}, {"format", 1}};
+  for (const char* key : {"workload", "camera", "images", "image_type", "width", "height", "cells"})
+    file[key] = s[key];
+  file["rank_counts"] = {{{"ranks", 2}, {"per_rank", s["per_rank"]}},
+                         {{"ranks", 3}, {"per_rank", json::array()}}};
+  EXPECT_NE(error_of(file).find("holds rank counts 2, 3: choose one with --ranks"),
+            std::string::npos);
+  EXPECT_NE(error_of(file, 8).find("no costs for 8 ranks (it holds 2, 3)"), std::string::npos);
+  EXPECT_NE(error_of(file, 3).find("rank_counts[1].per_rank: 0 entries, expected 3"),
+            std::string::npos);
+  MeasuredRun run = parse_measured_run(file.dump(), "s.json", 2);
+  EXPECT_EQ(run.source, "synth-trace");
+  EXPECT_EQ(run.write_seconds_per_image, 0);
+}
+
+// A brief fuzz: random truncations and byte flips of valid files are either
+// read or refused with MeasuredRunError, nothing else.
+TEST(MeasuredRun, MangledFilesAreRefusedNeverCrash) {
+  std::mt19937 random(12345);
+  const std::string inputs[] = {trace().dump(), summary().dump()};
+  int refused = 0;
+  for (int round = 0; round < 4000; ++round) {
+    std::string text = inputs[round % 2];
+    if (round % 3 == 0) {
+      text.resize(random() % text.size());
+    } else {
+      for (int k = 0; k < 1 + int(random() % 4); ++k) {
+        text[random() % text.size()] = "0-9e.\"{}[],:x "[random() % 14];
+      }
+    }
+    try {
+      parse_measured_run(text, "fuzz", std::nullopt);
+    } catch (const MeasuredRunError&) {
+      ++refused;
+    }
+  }
+  EXPECT_GT(refused, 2000);
+}
+
+}  // namespace
+}  // namespace cinesched

@@ -1,0 +1,271 @@
+// `cinesched replay`: a recorded run's costs through other policies' plans,
+// in virtual time (runtime/simulator.hpp), with no rendering and no MPI
+// traffic: what those policies would have taken.
+#include <fmt/format.h>
+
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include "policies/policy.hpp"
+#include "runtime/simulator.hpp"
+#include "runtime/trace.hpp"
+#include "tasks/image_cost_model.hpp"
+#include "tasks/measured_run.hpp"
+#include "tasks/task_kinds.hpp"
+#include "tools/commands.hpp"
+#include "tools/speedup_table.hpp"
+
+namespace cinesched {
+namespace {
+
+struct ReplayState {
+  std::string input;
+  std::string policy = "all";
+  int ranks = 0;
+  std::string budget;
+  int threads = 0;
+  std::string network;
+  bool json = false;
+  std::string trace_out;
+};
+
+// --network NAME or FILE; "" = this machine's model fitted to the run.
+NetworkModel chosen_network(const std::string& spec) {
+  if (std::filesystem::exists(spec)) {
+    std::ifstream in(spec);
+    try {
+      return network_from_json(nlohmann::json::parse(in));
+    } catch (const std::exception& e) {
+      throw std::invalid_argument("--network: '" + spec + "': " + e.what());
+    }
+  }
+  try {
+    return network_preset(spec);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("--network: ") + e.what());
+  }
+}
+
+// A trace file of ours may be replaced; anything else at that path stays.
+std::string trace_out_problem(const std::filesystem::path& path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) return "'" + path.string() + "' is a directory; name a file";
+  if (fs::exists(path, ec)) {
+    std::ifstream in(path);
+    char head[14] = {};
+    in.read(head, 13);
+    if (std::string(head) != "{\"cinesched\":") {
+      return "'" + path.string() + "' exists and is not a trace written by cinesched";
+    }
+  }
+  return {};
+}
+
+double max_busy(const SimulationResult& r, std::initializer_list<const char*> kinds_of) {
+  double worst = 0;
+  for (const SimulatedRank& rank : r.ranks) {
+    double busy = 0;
+    for (const char* k : kinds_of) {
+      auto it = rank.busy_seconds.find(k);
+      if (it != rank.busy_seconds.end()) busy += it->second;
+    }
+    worst = std::max(worst, busy);
+  }
+  return worst;
+}
+
+nlohmann::ordered_json summary(const MeasuredRun& run, const Policy& policy, const PolicyPlan& p,
+                               const SimulationResult& r, const NetworkModel& network) {
+  std::uint64_t peak = 0;
+  for (const SimulatedRank& rank : r.ranks) peak = std::max(peak, rank.peak_reserved_bytes);
+  nlohmann::ordered_json s;
+  s["policy"] = std::string(policy.name);
+  s["paper_algorithm"] = std::string(policy.paper_name);
+  s["batch_size"] = p.batch_size;
+  s["predicted"] = true;
+  s["source"] = run.source;
+  s["network"] = network.name;
+  s["ranks"] = run.ranks;
+  s["images"] = run.job.images;
+  s["image_type"] = std::string(to_string(run.job.type));
+  s["resolution"] = fmt::format("{}x{}", run.job.width, run.job.height);
+  s["workload"] = to_string(run.job.workload);
+  s["camera"] = std::string(to_string(run.job.camera));
+  s["total_seconds"] = r.seconds;
+  s["render_seconds"] = max_busy(r, {kinds::render});
+  s["composite_seconds"] = max_busy(r, {kinds::composite, kinds::multi_composite});
+  s["gather_seconds"] = max_busy(r, {kinds::gather});
+  s["write_seconds"] = max_busy(r, {kinds::write});
+  s["peak_reserved_bytes"] = peak;
+  return s;
+}
+
+}  // namespace
+
+CommandRunner add_replay_command(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "replay",
+      "predict other policies from a recorded run: its plans run in virtual time on the costs "
+      "a trace, a run.json or a synth-trace file holds");
+  auto state = std::make_shared<ReplayState>();
+  cmd->add_option("input", state->input,
+                  "TRACE_OR_RUNJSON: a `render --trace` file, a run.json or a synth-trace file")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--policy", state->policy, policy_names() + ", or all")
+      ->capture_default_str()
+      ->check(CLI::Validator(
+          [](std::string& v) -> std::string {
+            if (v == "all") return {};
+            try {
+              find_policy(v);
+            } catch (const std::invalid_argument& e) {
+              return std::string(e.what()) + ", or all";
+            }
+            return {};
+          },
+          "POLICY"));
+  cmd->add_option("--ranks", state->ranks,
+                  "rank count to predict (default: the recorded one; a synth-trace file may hold "
+                  "several)")
+      ->check(CLI::Range(1, 1 << 20));
+  cmd->add_option("--budget", state->budget,
+                  "memory budget per rank (256MiB, 1GiB, unlimited; default: the recorded one)")
+      ->check(CLI::Validator(
+          [](std::string& v) -> std::string {
+            try {
+              parse_bytes(v);
+            } catch (const std::invalid_argument& e) {
+              return e.what();
+            }
+            return {};
+          },
+          "BYTES"));
+  cmd->add_option("--threads", state->threads,
+                  "worker threads per rank, 1..1024 (default: the recorded run's)")
+      ->check(CLI::Range(1, 1024));
+  cmd->add_option("--network", state->network,
+                  "compositing network: " + network_preset_names() +
+                      ", or a JSON file {latency_seconds, message_seconds, "
+                      "bandwidth_bytes_per_second, composite_bytes_per_second} (default: "
+                      "shared-memory with its latency fitted to the run's measured composites; "
+                      "gemini for a synth-trace file)");
+  cmd->add_flag("--json", state->json,
+                "print a JSON array, one object per policy, instead of the table");
+  cmd->add_option("--trace-out", state->trace_out,
+                  "write the simulated run as a Chrome trace (Perfetto); with --policy all, "
+                  "FILE.<policy>.json per policy");
+
+  return [state](const Comm& comm) {
+    // Replay is serial; every rank computes the same and rank 0 speaks.
+    const bool speak = comm.rank() == 0;
+    MeasuredRun run;
+    NetworkModel network;
+    std::vector<const Policy*> chosen;
+    std::string network_note;
+    try {
+      run = read_measured_run(state->input,
+                              state->ranks > 0 ? std::optional<int>(state->ranks) : std::nullopt);
+      if (!state->budget.empty()) run.job.budget_bytes = parse_bytes(state->budget);
+      if (state->threads > 0) run.threads = state->threads;
+      if (!state->network.empty()) {
+        network = chosen_network(state->network);
+        network_note = network.name;
+      } else if (run.source == "synth-trace") {
+        network = network_preset("gemini");
+        network_note = "gemini (the default for synth-trace files)";
+      } else {
+        // The plan that really ran, for matching its measured collectives.
+        Job recorded = run.job;
+        recorded.budget_bytes = kUnlimitedBytes;
+        const PolicyPlan plan = find_policy(run.policy).make_plan(recorded, run.ranks);
+        int samples = 0;
+        network = calibrate(run, plan.plan, network_preset("shared-memory"), &samples);
+        network_note = fmt::format(
+            "shared-memory, latency per round fitted to {} measured "
+            "collective{}: {:.1f} us",
+            samples, samples == 1 ? "" : "s", network.latency_seconds * 1e6);
+      }
+      if (state->policy == "all") {
+        for (const Policy& p : policies()) chosen.push_back(&p);
+      } else {
+        chosen.push_back(&find_policy("traditional"));  // the baseline of the speed-up
+        if (state->policy != "traditional") chosen.push_back(&find_policy(state->policy));
+      }
+      if (!state->trace_out.empty()) {
+        for (const Policy* p : chosen) {
+          if (state->policy != "all" && p->name != state->policy) continue;
+          const std::string path = state->policy == "all"
+                                       ? state->trace_out + "." + std::string(p->name) + ".json"
+                                       : state->trace_out;
+          if (std::string why = trace_out_problem(path); !why.empty()) {
+            throw std::invalid_argument("--trace-out: " + why);
+          }
+        }
+      }
+    } catch (const std::invalid_argument& e) {
+      if (speak) std::cerr << "cinesched replay: " << e.what() << '\n';
+      return kUsageError;
+    }
+
+    // adaptive chooses from the replayed render costs, as from --costs.
+    Job job = run.job;
+    CostTable table;
+    table.ranks = run.ranks;
+    table.images = job.images;
+    table.render = run.render;
+    table.measured = true;
+    job.measured_costs = table;
+    const ImageCostModel costs(run, network);
+    std::vector<nlohmann::ordered_json> results;
+    try {
+      for (const Policy* p : chosen) {
+        const PolicyPlan plan = p->make_plan(job, run.ranks);
+        TraceRecorder trace;
+        const bool traced =
+            !state->trace_out.empty() && (state->policy == "all" || p->name == state->policy);
+        std::vector<Observer*> observers;
+        if (traced) observers.push_back(&trace);
+        const SimulationResult r =
+            simulate(plan.plan, costs, {.threads = run.threads, .memory_budget = job.budget_bytes},
+                     observers);
+        results.push_back(summary(run, *p, plan, r, network));
+        if (plan.details.contains("chosen_policy")) {
+          results.back()["policy_details"] = {{"chosen_policy", plan.details["chosen_policy"]}};
+        }
+        if (traced && speak) {
+          trace.write_chrome_trace(state->policy == "all"
+                                       ? state->trace_out + "." + std::string(p->name) + ".json"
+                                       : state->trace_out,
+                                   nlohmann::json(results.back()));
+        }
+      }
+    } catch (const std::invalid_argument& e) {
+      if (speak) std::cerr << "cinesched replay: " << e.what() << '\n';
+      return kUsageError;
+    } catch (const std::exception& e) {  // BudgetError, PlanError, a file that cannot be written
+      if (speak) std::cerr << "cinesched replay: " << e.what() << '\n';
+      return kUsageError;
+    }
+    const double base = results.front()["total_seconds"].get<double>();
+    for (auto& r : results) {
+      const double total = r["total_seconds"].get<double>();
+      r["speedup_over_traditional"] = total > 0 ? base / total : 0.0;
+    }
+    if (state->policy != "all" && state->policy != "traditional") results.erase(results.begin());
+    if (!speak) return 0;
+    if (state->json) {
+      std::cout << nlohmann::ordered_json(results).dump(2) << '\n';
+    } else {
+      std::cout << "replaying " << run.source << " " << state->input << " on " << run.ranks
+                << " ranks, " << run.threads << " thread" << (run.threads == 1 ? "" : "s")
+                << " per rank; network: " << network_note << "\n\n"
+                << speedup_table(results);
+    }
+    return 0;
+  };
+}
+
+}  // namespace cinesched
