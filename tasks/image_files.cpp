@@ -18,6 +18,9 @@ void write_pixels(const std::filesystem::path& path, const OIIO::ImageSpec& spec
   auto tmp = path;
   tmp.replace_filename("." + path.stem().string() + ".partial" + path.extension().string());
   auto out = OIIO::ImageOutput::create(tmp.string());
+  // The write task's own thread does the work: what runs in parallel is the
+  // scheduler's choice, and a hidden pool would take cores from other ranks.
+  if (out) out->threads(1);
   if (!out || !out->open(tmp.string(), spec) || !out->write_image(spec.format, pixels) ||
       !out->close()) {
     std::string why = out ? out->geterror() : OIIO::geterror();
@@ -72,7 +75,8 @@ void write_image_file(const Image& image, const std::filesystem::path& path) {
 
 Image read_image_file(const std::filesystem::path& path, ImageType type) {
   auto in = OIIO::ImageInput::open(path.string());
-  if (!in) throw std::runtime_error("cannot read image '" + path.string() + "': " + OIIO::geterror());
+  if (!in)
+    throw std::runtime_error("cannot read image '" + path.string() + "': " + OIIO::geterror());
   const OIIO::ImageSpec& spec = in->spec();
   Image image(type, spec.width, spec.height);
   if (type == ImageType::static_color) {
