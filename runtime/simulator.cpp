@@ -7,6 +7,7 @@
 #include <functional>
 #include <queue>
 #include <stdexcept>
+#include <unordered_map>
 
 #include "runtime/scheduler.hpp"
 
@@ -21,7 +22,15 @@ struct Running {
   int worker;
   TaskId id;
   double start;
-  std::uint64_t reserved;  // the rank's reservation when the task started
+  std::uint64_t reserved;     // the rank's reservation when the task started
+  std::uint32_t version = 0;  // a local task's end moves when its rank's speed changes
+};
+
+// A local task's progress under processor sharing.
+struct Progress {
+  double remaining;  // seconds of work at full speed
+  double since;      // when `remaining` was last brought up to date
+  std::uint32_t version;
 };
 
 struct EndsLater {
@@ -39,6 +48,8 @@ struct RankState {
   Scheduler scheduler;
   std::vector<int> free_workers;  // min-heap of worker slots
   bool comm_busy = false;         // in a collective, or waiting in it for the other ranks
+  bool in_collective = false;     // running one (not waiting): takes a core
+  std::vector<TaskId> active;     // local tasks running
   bool touched = false;           // listed in Simulation::touched_
   SimulatedRank result;
 };
@@ -51,7 +62,14 @@ class Simulation {
  public:
   Simulation(const Plan& plan, const CostSource& costs, const SimulatedMachine& machine,
              std::vector<Observer*> observers)
-      : plan_(plan), costs_(costs), observers_(std::move(observers)) {
+      : plan_(plan),
+        costs_(costs),
+        observers_(std::move(observers)),
+        cores_(machine.cores_per_rank) {
+    if (!(machine.cores_per_rank >= 0) || !std::isfinite(machine.cores_per_rank)) {
+      throw std::invalid_argument(
+          fmt::format("cores per rank must be >= 0, got {}", machine.cores_per_rank));
+    }
     if (machine.threads < 1) {
       throw std::invalid_argument(
           fmt::format("a simulated rank needs at least one thread, got {}", machine.threads));
@@ -75,6 +93,12 @@ class Simulation {
       while (!running_.empty() && running_.top().end == now) {
         Running done = running_.top();
         running_.pop();
+        if (done.worker != kCommThread) {
+          auto it = progress_.find(done.id);
+          if (it == progress_.end() || it->second.version != done.version) {
+            continue;  // superseded: its rank's speed changed since
+          }
+        }
         complete(done);
       }
       for (int r : touched_) {
@@ -124,10 +148,52 @@ class Simulation {
 
   void start(int rank, TaskId id, int worker, double now) {
     const double cost = cost_of(id, rank);
-    const std::uint64_t reserved = ranks_[rank].scheduler.budget().reserved();
+    RankState& s = ranks_[rank];
+    const std::uint64_t reserved = s.scheduler.budget().reserved();
     const TaskView view{id, plan_.task(id), rank, worker, now, now, reserved};
     for (Observer* o : observers_) o->on_task_start(view);
-    running_.push({now + cost, started_++, rank, worker, id, now, reserved});
+    const double before = speed(s);
+    if (worker == kCommThread) {
+      s.in_collective = true;
+      running_.push({now + cost, started_++, rank, worker, id, now, reserved});
+    } else {
+      s.active.push_back(id);
+      progress_[id] = {cost, now, 0};
+      starts_[id] = {now, reserved, worker};
+      // Only the new task needs an end unless the others' speed changed.
+      if (speed(s) == before) {
+        schedule(rank, id, now);
+        return;
+      }
+    }
+    reflow(rank, now, before);
+  }
+
+  // Local tasks progress at cores / busy threads of full speed, at most 1.
+  double speed(const RankState& s) const {
+    const double busy = double(s.active.size()) + (s.in_collective ? 1 : 0);
+    return cores_ <= 0 || busy <= cores_ ? 1.0 : cores_ / busy;
+  }
+
+  // The rank's busy threads changed at `now`: every running local task
+  // keeps the work it did at the old speed and gets a new end.
+  void reflow(int rank, double now, double before) {
+    RankState& s = ranks_[rank];
+    if (speed(s) == before) return;
+    for (TaskId id : s.active) {
+      Progress& p = progress_[id];
+      p.remaining = std::max(0.0, p.remaining - (now - p.since) * before);
+      p.since = now;
+      ++p.version;
+      schedule(rank, id, now);
+    }
+  }
+
+  void schedule(int rank, TaskId id, double now) {
+    const Progress& p = progress_[id];
+    const Start& st = starts_[id];
+    running_.push({now + p.remaining / speed(ranks_[rank]), started_++, rank, st.worker, id,
+                   st.start, st.reserved, p.version});
   }
 
   void complete(const Running& done) {
@@ -142,12 +208,18 @@ class Simulation {
     s.result.seconds = std::max(s.result.seconds, done.end);
     s.scheduler.finish(done.id);
     notify_reserved(done.rank, done.end);
+    const double before = speed(s);
     if (done.worker == kCommThread) {
       s.comm_busy = false;
+      s.in_collective = false;
     } else {
       s.free_workers.push_back(done.worker);
       std::push_heap(s.free_workers.begin(), s.free_workers.end(), std::greater<>());
+      s.active.erase(std::find(s.active.begin(), s.active.end(), done.id));
+      progress_.erase(done.id);
+      starts_.erase(done.id);
     }
+    if (speed(s) != before) reflow(done.rank, done.end, before);
     if (!s.touched) {
       s.touched = true;
       touched_.push_back(done.rank);
@@ -176,6 +248,14 @@ class Simulation {
   std::vector<RankState> ranks_;
   std::priority_queue<Running, std::vector<Running>, EndsLater> running_;
   std::uint64_t started_ = 0;
+  double cores_;
+  struct Start {
+    double start;
+    std::uint64_t reserved;
+    int worker;
+  };
+  std::unordered_map<TaskId, Progress> progress_;  // running local tasks
+  std::unordered_map<TaskId, Start> starts_;
   int arrived_ = 0;           // communication threads waiting at the next collective
   std::vector<int> touched_;  // ranks with completions at the current instant
 };

@@ -33,10 +33,16 @@
 
 namespace cinesched {
 
-/// Every rank alike: worker threads and memory budget per rank.
+/// Every rank alike: worker threads, memory budget and cores per rank.
 struct SimulatedMachine {
   int threads = 1;
   std::uint64_t memory_budget = kUnlimitedBytes;
+  /// Cores a rank's threads share; 0 = every thread has a core of its own.
+  /// With more threads busy than cores, a rank's local tasks progress at
+  /// cores / busy threads of their speed (processor sharing), a running
+  /// collective counting as one busy thread; a collective's own duration is
+  /// its cost (its share of contention is in what it was measured at).
+  double cores_per_rank = 0;
 };
 
 /// What one rank did in a simulated run.

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -170,6 +171,9 @@ void read_summary(const Reader& in, const json& s, const std::string& p, Measure
     run.policy =
         in.string(s["policy_details"]["chosen_policy"], at(p, "policy_details.chosen_policy"));
   }
+  if (s.contains("cores_per_rank")) {
+    run.cores_per_rank = in.non_negative(s["cores_per_rank"], at(p, "cores_per_rank"));
+  }
   if (s.contains("threads_per_rank")) {
     run.threads = int(in.integer(s["threads_per_rank"], at(p, "threads_per_rank"), 1, 1024));
   }
@@ -189,7 +193,14 @@ void read_trace_events(const Reader& in, const json& events, MeasuredRun& run) {
     int ranks = 0;
   };
   std::map<std::string, Span> spans;
-  double write_seconds = 0, images_written = 0;
+  double images_written = 0;
+  // Local tasks per rank, to take out the time they shared a core.
+  struct Local {
+    double start, end;
+    int render_index;  // into run.render, or -1 for a write
+  };
+  std::vector<std::vector<Local>> locals(std::size_t(run.ranks));
+  std::vector<std::vector<std::pair<std::string, double>>> collective_ends(std::size_t(run.ranks));
   for (std::size_t e = 0; e < events.size(); ++e) {
     const json& ev = events[e];
     const std::string q = at("traceEvents", e);
@@ -211,9 +222,10 @@ void read_trace_events(const Reader& in, const json& events, MeasuredRun& run) {
         in.fail(q, fmt::format("a second render of image {} on rank {}", i, rank));
       }
       run.render[std::size_t(rank) * n + i] = seconds;
+      locals[rank].push_back({start, start + seconds, rank * n + i});
     } else if (kind == kinds::write) {
-      write_seconds += seconds;
       images_written += double(args.size());
+      locals[rank].push_back({start, start + seconds, -1});
     } else if (kind == kinds::composite || kind == kinds::multi_composite ||
                kind == kinds::gather) {
       Span& s = spans[name];
@@ -222,6 +234,7 @@ void read_trace_events(const Reader& in, const json& events, MeasuredRun& run) {
       s.last_start = std::max(s.last_start, start);
       s.last_end = std::max(s.last_end, start + seconds);
       ++s.ranks;
+      collective_ends[rank].push_back({name, start + seconds});
     } else {
       in.fail(at(q, "cat"), fmt::format("unknown task kind '{}' (allowed: {}, {}, {}, {}, {})",
                                         kind, kinds::render, kinds::composite,
@@ -242,7 +255,42 @@ void read_trace_events(const Reader& in, const json& events, MeasuredRun& run) {
     }
     run.collectives.push_back({name, s.kind, std::max(0.0, s.last_end - s.last_start)});
   }
-  run.write_seconds_per_image = images_written > 0 ? write_seconds / images_written : 0;
+  // A local task's work: its time at full speed, where `cores` cores were
+  // shared by the rank's busy threads (locals, and a collective from its
+  // last rank's arrival to its end; waiting for that arrival takes no core).
+  double write_work = 0;
+  for (int p = 0; p < run.ranks; ++p) {
+    std::vector<std::pair<double, double>> busy;
+    for (const Local& l : locals[p]) busy.push_back({l.start, l.end});
+    for (const auto& [name, end] : collective_ends[p])
+      busy.push_back({spans[name].last_start, end});
+    for (std::size_t k = 0; k < locals[p].size(); ++k) {
+      const Local& l = locals[p][k];
+      double work = l.end - l.start;
+      if (run.cores_per_rank > 0) {
+        std::vector<double> cuts{l.start, l.end};
+        for (const auto& [a, b] : busy) {
+          if (a > l.start && a < l.end) cuts.push_back(a);
+          if (b > l.start && b < l.end) cuts.push_back(b);
+        }
+        std::sort(cuts.begin(), cuts.end());
+        work = 0;
+        for (std::size_t c = 0; c + 1 < cuts.size(); ++c) {
+          const double mid = 0.5 * (cuts[c] + cuts[c + 1]);
+          double threads = 0;
+          for (const auto& [a, b] : busy) threads += a <= mid && mid < b;
+          work +=
+              (cuts[c + 1] - cuts[c]) * std::min(1.0, run.cores_per_rank / std::max(1.0, threads));
+        }
+      }
+      if (l.render_index >= 0) {
+        run.render[std::size_t(l.render_index)] = work;
+      } else {
+        write_work += work;
+      }
+    }
+  }
+  run.write_seconds_per_image = images_written > 0 ? write_work / images_written : 0;
 }
 
 void read_synth_trace(const Reader& in, const json& top, MeasuredRun& run,
@@ -250,6 +298,7 @@ void read_synth_trace(const Reader& in, const json& top, MeasuredRun& run,
   read_job(in, top, "", run);
   run.policy.clear();
   run.threads = 1;  // single-thread costs: one rank per core, as the paper ran
+  run.cores_per_rank = 1;
   const json& counts = in.field(top, "", "rank_counts");
   if (!counts.is_array() || counts.empty()) in.fail("rank_counts", "expected a non-empty array");
   std::optional<std::size_t> chosen;

@@ -35,10 +35,13 @@ struct MeasuredRun {
   Job job;             // as recorded; job.out empty
   std::string policy;  // the policy whose plan ran ("" for synth-trace)
   int threads = 1;     // worker threads per rank
+  double cores_per_rank = 0;  // what the rank's threads shared (0: unknown, a core each)
   bool images_written = false;
   std::vector<int> rank_counts;       // what the file holds costs for
   int ranks = 0;                      // the rank count selected
-  std::vector<double> render;         // R(p,i) seconds at [p * images + i]
+  /// R(p,i) seconds at [p * images + i]: from a trace the work at full speed,
+  /// its time on a core shared with the rank's other busy threads taken out.
+  std::vector<double> render;
   std::vector<double> active_pixels;  // sub-image (p,i)'s non-background pixels
   double write_seconds_per_image = 0;
   std::vector<MeasuredCollective> collectives;  // trace only

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <fstream>
 #include <optional>
+#include <thread>
 
 #include "composite/subimage_dump.hpp"
 #include "runtime/executor.hpp"
@@ -142,6 +143,9 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   Executor executor(
       comm,
       {.threads = options.threads, .memory_budget = job.budget_bytes, .observers = observers});
+  // What replay needs to tell a task's work from its time on a shared core.
+  const double cores_per_rank =
+      double(std::max(1u, std::thread::hardware_concurrency())) / comm.ranks_on_node();
   const double bvh_start = MPI_Wtime();
   Scene scene = build_scene(job, rank, comm.size(), executor.arena());
   const double bvh_build = MPI_Wtime() - bvh_start;
@@ -211,6 +215,7 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
     run["cells"] = job.cells;
     run["compositor"] = std::string(to_string(job.compositor.algorithm));
     run["threads_per_rank"] = int(figures[0].threads);
+    run["cores_per_rank"] = cores_per_rank;
     run["images_written"] = options.write_images;
     run["budget_bytes"] = job.budget_bytes == kUnlimitedBytes
                               ? nlohmann::ordered_json("unlimited")

@@ -120,6 +120,37 @@ TEST(Simulator, AFanInRunsItsBranchesInParallelOnTwoThreadsThenJoins) {
   EXPECT_DOUBLE_EQ(simulate(plan, costs, {.threads = 1}).seconds, 7);
 }
 
+// Two threads on one core: A and B share it while both run. A (2 s of work)
+// and B (3 s) progress at half speed until A ends at 4 s; B's last second
+// runs alone, so it ends at 5 s, as on one thread, not at 3.
+TEST(Simulator, ThreadsSharingACoreRunAtTheirShareOfIt) {
+  Plan plan(1);
+  TaskId s = plan.add_task({.kind = "k", .name = "S", .rank = 0});
+  TaskId a = plan.add_task({.kind = "k", .name = "A", .rank = 0, .after = {s}});
+  TaskId b = plan.add_task({.kind = "k", .name = "B", .rank = 0, .after = {s}});
+  plan.add_task({.kind = "k", .name = "J", .rank = 0, .after = {a, b}});
+  const TableCosts costs({{"S", 1}, {"A", 2}, {"B", 3}, {"J", 1}});
+  Log log;
+  EXPECT_DOUBLE_EQ(simulate(plan, costs, {.threads = 2, .cores_per_rank = 1}, {&log}).seconds, 7);
+  EXPECT_DOUBLE_EQ(log.end_of("A").end, 5);
+  EXPECT_DOUBLE_EQ(log.end_of("B").end, 6);
+  // Enough cores: no sharing.
+  EXPECT_DOUBLE_EQ(simulate(plan, costs, {.threads = 2, .cores_per_rank = 2}).seconds, 5);
+  EXPECT_THROW(simulate(plan, costs, {.threads = 2, .cores_per_rank = -1}), std::invalid_argument);
+}
+
+// A collective takes a core: a local task beside it on a one-core rank
+// progresses at half speed while the collective runs, its own cost unchanged.
+TEST(Simulator, ARunningCollectiveSlowsTheLocalTasksBesideIt) {
+  Plan plan(1);
+  plan.add_task({.kind = "k", .name = "L", .rank = 0});
+  plan.add_task({.kind = "c", .name = "C"});
+  Log log;
+  simulate(plan, TableCosts({{"L", 2}, {"C", 1}}), {.threads = 1, .cores_per_rank = 1}, {&log});
+  EXPECT_DOUBLE_EQ(log.end_of("C").end, 1);
+  EXPECT_DOUBLE_EQ(log.end_of("L").end, 2.5);  // 0.5 s of work in the first second
+}
+
 // R0 is quick and R1 slow; the collective starts on both ranks when rank 1
 // reaches it, and then takes each rank its own cost.
 TEST(Simulator, ACollectiveMakesTheFastRankWaitForTheSlowOne) {

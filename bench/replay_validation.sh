@@ -1,0 +1,68 @@
+#!/usr/bin/env bash
+# Replay against reality at 2 ranks: a trace recorded under A1 (traditional) predicts every
+# policy's total; each policy is also run for real. ROUNDS rounds per configuration (default
+# 3); the medians are compared. Prints a markdown table (predicted, measured, error) and
+# writes out/replay_validation/results.csv.
+#   bench/replay_validation.sh            (needs /usr/bin/python3; about 5 minutes)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+. tools/env.sh
+exe=build/tools/cinesched
+out=out/replay_validation
+rounds=${ROUNDS:-3}
+mkdir -p "$out"
+configs=(
+  "imbalanced inverse-cinema static 512x512 40"
+  "imbalanced cinema explorable 512x512 40"
+  "balanced cinema static 1024x1024 20"
+  "isosurface inverse-cinema static 512x512 40"
+  "slice cinema explorable 512x512 40"
+  "imbalanced inverse-cinema static 1024x1024 20"
+)
+: >"$out/rows.jsonl"
+for c in "${configs[@]}"; do
+  read -r workload camera type res images <<<"$c"
+  name="$workload-$camera-$type-$res-$images"
+  args=(--workload "$workload" --camera "$camera" --type "$type" --resolution "$res"
+    --images "$images" --cells 64)
+  echo "== $name" >&2
+  for r in $(seq "$rounds"); do
+    d="$out/$name/round$r"
+    rm -rf "$d" && mkdir -p "$d"
+    mpiexec -n 2 "$exe" --log-level warn render "${args[@]}" --policy traditional \
+      --trace "$d/a1-trace.json" --out "$d/a1.cdb" >/dev/null
+    mpiexec -n 2 "$exe" --log-level warn render "${args[@]}" --policy all --out "$d/all" >/dev/null
+    "$exe" replay "$d/a1-trace.json" --policy all --json >"$d/predicted.json"
+    /usr/bin/python3 - "$d" "$name" "$r" >>"$out/rows.jsonl" <<'EOF'
+import json, sys, os
+d, name, r = sys.argv[1:]
+pred = {p["policy"]: p["total_seconds"] for p in json.load(open(f"{d}/predicted.json"))}
+for p in pred:
+    run = json.load(open(f"{d}/all/{p}.cdb/run.json"))
+    print(json.dumps({"config": name, "round": int(r), "policy": p,
+                      "predicted": pred[p], "measured": run["total_seconds"]}))
+EOF
+  done
+done
+/usr/bin/python3 - "$out" <<'EOF'
+import json, statistics, sys
+out = sys.argv[1]
+rows = [json.loads(l) for l in open(f"{out}/rows.jsonl")]
+cells = {}
+for r in rows:
+    cells.setdefault((r["config"], r["policy"]), []).append(r)
+errors = []
+with open(f"{out}/results.csv", "w") as csv:
+    csv.write("config,policy,predicted_seconds,measured_seconds,error\n")
+    print("| configuration | policy | predicted s | measured s | error |")
+    print("|---|---|---|---|---|")
+    for (config, policy), rs in cells.items():
+        p = statistics.median(x["predicted"] for x in rs)
+        m = statistics.median(x["measured"] for x in rs)
+        e = (p - m) / m
+        errors.append(abs(e))
+        csv.write(f"{config},{policy},{p:.4f},{m:.4f},{e:.4f}\n")
+        print(f"| {config} | {policy} | {p:.3f} | {m:.3f} | {100*e:+.1f} % |")
+print(f"\nmedian |error| {100*statistics.median(errors):.1f} %, "
+      f"within 10 %: {sum(e <= 0.10 for e in errors)} of {len(errors)}")
+EOF
