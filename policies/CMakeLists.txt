@@ -1,5 +1,5 @@
 cinesched_library(policies
   SOURCES batching.cpp registry.cpp traditional.cpp render_then_composite.cpp
           multi_composite.cpp no_gather.cpp pipelined.cpp
-          cost_model.cpp adaptive.cpp
+          adaptive.cpp
   DEPS cinesched::tasks cinesched::runtime)

@@ -1,45 +1,75 @@
 // Beyond the paper: chooses the policy (and so the batch size the budget
-// allows it) whose predicted time under equations (1)-(4) is least, from
-// measured costs when the job carries them, estimated ones otherwise, and
-// says why in the log and in run.json.
+// allows it) whose plan the simulator finishes first, on the costs of an
+// earlier run of the job when it carries one (--costs), estimated ones
+// otherwise: the model replay uses, not a second one. Says why in the log
+// and in run.json.
 #include <fmt/format.h>
 
 #include <limits>
 
-#include "policies/cost_model.hpp"
 #include "policies/paper_policies.hpp"
+#include "runtime/simulator.hpp"
+#include "tasks/estimated_run.hpp"
+#include "tasks/image_cost_model.hpp"
 
 namespace cinesched {
+namespace {
+
+// The earlier run when it is of this shape, the estimate otherwise.
+MeasuredRun costs_of(const Job& job, int ranks) {
+  if (job.measured && job.measured->ranks == ranks && job.measured->job.images == job.images) {
+    MeasuredRun run = *job.measured;
+    run.job.budget_bytes = job.budget_bytes;
+    return run;
+  }
+  return estimated_run(job, ranks);
+}
+
+// This node's network, its latency fitted to what the run measured when
+// the plan that ran can be rebuilt; the paper's machine for a synth-trace.
+NetworkModel network_of(const MeasuredRun& run) {
+  if (run.source == "synth-trace") return network_preset("gemini");
+  NetworkModel network = network_preset("shared-memory");
+  if (run.source == "estimate" || run.policy.empty() || run.policy == "adaptive") return network;
+  for (const Policy& p : policies()) {
+    if (p.name != run.policy) continue;
+    Job recorded = run.job;
+    recorded.budget_bytes = kUnlimitedBytes;
+    return calibrate(run, p.make_plan(recorded, run.ranks).plan, network);
+  }
+  return network;
+}
+
+}  // namespace
 
 PolicyPlan plan_adaptive(const Job& job, int ranks) {
-  const CostTable costs = job_costs(job, ranks);
-  struct Candidate {
-    const char* name;
-    PolicyPlan (*make)(const Job&, int);
-  };
-  const Candidate candidates[] = {{"traditional", plan_traditional},
-                                  {"render-then-composite", plan_render_then_composite},
-                                  {"multi-composite", plan_multi_composite},
-                                  {"no-gather", plan_no_gather},
-                                  {"pipelined", plan_pipelined}};
+  const MeasuredRun run = costs_of(job, ranks);
+  const ImageCostModel costs(run, network_of(run));
+  const SimulatedMachine machine{.threads = run.threads,
+                                 .memory_budget = job.budget_bytes,
+                                 .cores_per_rank = run.cores_per_rank};
   nlohmann::ordered_json predictions;
   double best = std::numeric_limits<double>::infinity();
   std::optional<PolicyPlan> chosen;
   std::string chosen_name;
-  for (const Candidate& c : candidates) {
-    PolicyPlan p = c.make(job, ranks);
-    double seconds = predict_seconds(c.name, costs, p.batch_size);
-    predictions[c.name] = {{"batch_size", p.batch_size}, {"predicted_seconds", seconds}};
+  for (const Policy& candidate : policies()) {
+    if (candidate.make_plan == plan_adaptive) continue;
+    PolicyPlan p = candidate.make_plan(job, ranks);
+    const double seconds = simulate(p.plan, costs, machine).seconds;
+    predictions[std::string(candidate.name)] = {{"batch_size", p.batch_size},
+                                                {"predicted_seconds", seconds}};
     if (!chosen || seconds < best) {
       best = seconds;
       chosen = std::move(p);
-      chosen_name = c.name;
+      chosen_name = candidate.name;
     }
   }
+  const std::string from = run.source == "estimate" ? "estimated" : "measured";
   chosen->details["chosen_policy"] = chosen_name;
-  chosen->details["costs"] = costs.measured ? "measured" : "estimated";
-  chosen->details["why"] = fmt::format("{} has the least predicted time, {:.3f} s, from {} costs",
-                                       chosen_name, best, costs.measured ? "measured" : "estimated");
+  chosen->details["costs"] = from;
+  chosen->details["why"] =
+      fmt::format("{} has the least simulated time, {:.3f} s, on {} costs ({})", chosen_name, best,
+                  from, run.source);
   chosen->details["predictions"] = predictions;
   return std::move(*chosen);
 }

@@ -16,7 +16,8 @@ const std::vector<Policy>& policies() {
       {"no-gather", "A4", "A3 without the gather: owners write their images", plan_no_gather},
       {"pipelined", "", "A4 in batches whose renders overlap the previous batch's composite",
        plan_pipelined},
-      {"adaptive", "", "the policy and batch size equations 1-4 predict fastest", plan_adaptive},
+      {"adaptive", "", "the policy whose plan the simulator finishes first, on measured or "
+       "estimated costs", plan_adaptive},
   };
   return all;
 }

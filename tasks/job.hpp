@@ -4,16 +4,17 @@
 #include <filesystem>
 #include <string>
 
-#include "composite/compositor.hpp"
-#include <optional>
+#include <memory>
 
-#include "tasks/cost_table.hpp"
+#include "composite/compositor.hpp"
 #include "render/camera.hpp"
 #include "render/image.hpp"
 #include "render/workload.hpp"
 #include "runtime/memory_budget.hpp"
 
 namespace cinesched {
+
+struct MeasuredRun;
 
 struct Job {
   WorkloadSpec workload;
@@ -25,7 +26,9 @@ struct Job {
   ImageType type = ImageType::static_color;
   CompositeOptions compositor;
   std::uint64_t budget_bytes = kUnlimitedBytes;  // per rank
-  std::optional<CostTable> measured_costs;  // from an earlier run.json, for `adaptive`
+  /// An earlier run of this job (--costs: a trace, run.json or synth-trace),
+  /// whose costs `adaptive` replays; see tasks/measured_run.hpp.
+  std::shared_ptr<const MeasuredRun> measured;
   std::filesystem::path out;  // Cinema database directory; empty = keep images in memory
 
   std::uint64_t image_bytes() const { return cinesched::image_bytes(type, width, height); }

@@ -2,8 +2,8 @@
 // without MPI.
 #include <gtest/gtest.h>
 
-#include "policies/cost_model.hpp"
 #include "policies/policy.hpp"
+#include "tasks/measured_run.hpp"
 #include "tasks/task_kinds.hpp"
 
 namespace cinesched {
@@ -96,75 +96,42 @@ TEST(Policies, PipelinedHasNoBarrierBetweenBatches) {
   EXPECT_EQ(count_kind(p.plan, kinds::multi_composite), 4);
 }
 
-TEST(CostModel, FollowsTheEquations) {
-  CostTable c;
-  c.ranks = 2;
-  c.images = 2;
-  c.render = {1.0, 0.0,   // rank 0: image 0 costs 1, image 1 costs 0
-              0.0, 1.0};  // rank 1: the other way round
-  c.composite_per_image = 0.1;
-  c.multi_composite_per_image = 0.05;
-  c.gather_per_image = 0.02;
-  EXPECT_DOUBLE_EQ(predict_seconds("traditional", c, 1), 2.2);            // (1+0.1) * 2
-  EXPECT_DOUBLE_EQ(predict_seconds("render-then-composite", c, 2), 1.2);  // 1 + 0.2
-  EXPECT_DOUBLE_EQ(predict_seconds("multi-composite", c, 2), 1.14);
-  EXPECT_DOUBLE_EQ(predict_seconds("no-gather", c, 2), 1.1);
-  EXPECT_DOUBLE_EQ(predict_seconds("render-then-composite", c, 1), 2.2);  // batches of 1 = A1
-  EXPECT_THROW(predict_seconds("nope", c, 1), std::invalid_argument);
-}
-
-TEST(Adaptive, ChoosesTheLeastPredictedAndSaysWhy) {
+TEST(Adaptive, ChoosesTheLeastSimulatedAndSaysWhy) {
   Job job = job_of(8);
   PolicyPlan p = find_policy("adaptive").make_plan(job, 4);
   ASSERT_TRUE(p.details.contains("chosen_policy"));
+  EXPECT_EQ(p.details["costs"], "estimated");
   std::string chosen = p.details["chosen_policy"];
   double best = p.details["predictions"][chosen]["predicted_seconds"];
+  EXPECT_EQ(p.details["predictions"].size(), policies().size() - 1);
   for (auto& [name, pred] : p.details["predictions"].items()) {
     EXPECT_LE(best, pred["predicted_seconds"].get<double>()) << name;
   }
   EXPECT_NE(p.details["why"].get<std::string>().find(chosen), std::string::npos);
 }
 
-TEST(Adaptive, UsesMeasuredCostsWhenTheyFit) {
+// A measured run of 2 images on 2 ranks: rank 0 is slow on image 0, rank 1
+// on image 1, so A1 waits for the slow rank twice and the batched policies
+// once; writing costs nothing. Adaptive must then not pick A1, and its
+// prediction for A1 is the per-image barrier's sum.
+TEST(Adaptive, ReplaysItsCandidatesOnMeasuredCosts) {
   Job job = job_of(2);
-  CostTable m;
-  m.ranks = 2;
-  m.images = 2;
-  // A perfectly balanced render and a huge multi-composite: equation 2 wins.
-  m.render = {1.0, 1.0, 1.0, 1.0};
-  m.composite_per_image = 0.01;
-  m.multi_composite_per_image = 10.0;
-  m.gather_per_image = 10.0;
-  m.measured = true;
-  job.measured_costs = m;
+  auto run = std::make_shared<MeasuredRun>();
+  run->source = "run.json";
+  run->job = job;
+  run->ranks = 2;
+  run->render = {1.0, 0.0, 0.0, 1.0};
+  run->active_pixels.assign(4, 0.0);  // nothing to composite
+  job.measured = run;
   PolicyPlan p = find_policy("adaptive").make_plan(job, 2);
   EXPECT_EQ(p.details["costs"], "measured");
-  EXPECT_TRUE(p.details["chosen_policy"] == "render-then-composite" ||
-              p.details["chosen_policy"] == "traditional");
-}
-
-// A run.json of `policy` on 2 ranks and 2 images, as run_job writes it.
-nlohmann::ordered_json run_of(const char* policy, double composite, double gather, double render) {
-  nlohmann::ordered_json run = {{"policy", policy},
-                                {"ranks", 2},
-                                {"images", 2},
-                                {"composite_seconds", composite},
-                                {"gather_seconds", gather}};
-  run["per_rank"] = {{{"rank", 0}, {"render_costs", {render, render}}},
-                     {{"rank", 1}, {"render_costs", {render, 2 * render}}}};
-  return run;
-}
-
-TEST(CostTable, FromRunsTakesEachCompositeFigureFromTheRunThatMeasuredIt) {
-  CostTable t = CostTable::from_runs({run_of("traditional", 0.4, 0, 1.0),
-                                      run_of("multi-composite", 0.2, 0.1, 3.0),
-                                      run_of("no-gather", 0.6, 0, 5.0)});
-  EXPECT_TRUE(t.measured);
-  EXPECT_DOUBLE_EQ(t.r(1, 1), 2.0);  // render costs of the first run
-  EXPECT_DOUBLE_EQ(t.composite_per_image, 0.2);
-  EXPECT_DOUBLE_EQ(t.multi_composite_per_image, 0.1);
-  EXPECT_DOUBLE_EQ(t.gather_per_image, 0.05);
-  EXPECT_THROW(CostTable::from_runs({}), std::invalid_argument);
+  EXPECT_NE(p.details["chosen_policy"], "traditional");
+  const double a1 = p.details["predictions"]["traditional"]["predicted_seconds"];
+  const double a4 = p.details["predictions"]["no-gather"]["predicted_seconds"];
+  EXPECT_NEAR(a1, 2.0, 1e-3);  // collectives of empty images cost only latency
+  EXPECT_NEAR(a4, 1.0, 1e-3);
+  // Another rank count than measured: the estimate, not the measurement.
+  EXPECT_EQ(find_policy("adaptive").make_plan(job, 4).details["costs"], "estimated");
 }
 
 }  // namespace

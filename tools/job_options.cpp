@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "policies/policy.hpp"
+#include "tasks/measured_run.hpp"
 
 namespace cinesched {
 namespace {
@@ -42,11 +43,10 @@ CLI::Validator from_parser(std::string description, Parse parse) {
 
 void add_job_options(CLI::App& app, JobOptions& o, bool allow_all) {
   app.add_option("--costs", o.costs,
-                 "run.json of an earlier run with the same images and ranks: measured R and C "
-                 "costs for the adaptive policy")
+                 "a trace (--trace), run.json or synth-trace file of an earlier run with the same "
+                 "images and ranks: the costs the adaptive policy replays its candidates on")
       ->check(CLI::ExistingFile);
-  app.add_option("--workload", o.workload,
-                 "balanced | imbalanced | slice | isosurface | mesh:PATH")
+  app.add_option("--workload", o.workload, "balanced | imbalanced | slice | isosurface | mesh:PATH")
       ->capture_default_str()
       ->check(from_parser("WORKLOAD", [](const std::string& v) { parse_workload(v); }));
   app.add_option("--camera", o.camera, "cinema | inverse-cinema | surface")
@@ -103,12 +103,10 @@ Job to_job(const JobOptions& o) {
   job.compositor.algorithm = parse_compositor(o.compositor);
   job.budget_bytes = parse_bytes(o.budget);
   if (!o.costs.empty()) {
-    std::ifstream in(o.costs);
-    if (!in) throw std::invalid_argument("--costs: cannot read '" + o.costs + "'");
     try {
-      job.measured_costs = CostTable::from_run(nlohmann::json::parse(in));
-    } catch (const std::exception& e) {
-      throw std::invalid_argument("--costs: '" + o.costs + "': " + e.what());
+      job.measured = std::make_shared<MeasuredRun>(read_measured_run(o.costs, std::nullopt));
+    } catch (const MeasuredRunError& e) {
+      throw std::invalid_argument(std::string("--costs: ") + e.what());
     }
   }
   return job;

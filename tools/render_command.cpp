@@ -8,6 +8,7 @@
 
 #include "policies/policy.hpp"
 #include "tasks/database_directory.hpp"
+#include "tasks/measured_run.hpp"
 #include "tasks/run_job.hpp"
 #include "tools/commands.hpp"
 #include "tools/job_options.hpp"
@@ -66,11 +67,11 @@ CommandRunner add_render_command(CLI::App& app) {
       } catch (const std::exception& e) {
         throw std::invalid_argument(std::string("--cells: ") + e.what());
       }
-      if (job.measured_costs &&
-          (job.measured_costs->ranks != comm.size() || job.measured_costs->images != job.images)) {
+      if (job.measured &&
+          (job.measured->ranks != comm.size() || job.measured->job.images != job.images)) {
         throw std::invalid_argument(fmt::format(
             "--costs: the run measured {} images on {} ranks; this job is {} images on {} ranks",
-            job.measured_costs->images, job.measured_costs->ranks, job.images, comm.size()));
+            job.measured->job.images, job.measured->ranks, job.images, comm.size()));
       }
       if (all) {
         for (const Policy& p : policies()) chosen.push_back(&p);
@@ -143,15 +144,15 @@ CommandRunner add_render_command(CLI::App& app) {
       for (std::size_t k = 0; k < chosen.size(); ++k) {
         Job j = job;
         j.out = dbs[k];
-        // With --policy all and no --costs, adaptive (listed last) chooses from
-        // what this run measured under the other policies, not from estimates
-        // that know nothing of this machine.
-        if (all && chosen[k]->name == "adaptive" && !job.measured_costs && !runs.empty()) {
+        // With --policy all and no --costs, adaptive (listed last) replays its
+        // candidates on what this run measured under traditional, not on
+        // estimates that know nothing of this machine.
+        if (all && chosen[k]->name == "adaptive" && !job.measured && !runs.empty()) {
           // run_job's summaries live on rank 0; every rank must plan alike.
-          auto measured = nlohmann::ordered_json::parse(broadcast_string(
-              comm, comm.rank() == 0 ? nlohmann::ordered_json(runs).dump() : std::string()));
-          j.measured_costs =
-              CostTable::from_runs(measured.get<std::vector<nlohmann::ordered_json>>());
+          const std::string first =
+              broadcast_string(comm, comm.rank() == 0 ? runs.front().dump() : std::string());
+          j.measured = std::make_shared<MeasuredRun>(parse_measured_run(
+              first, "this run's " + std::string(chosen[0]->name), std::nullopt));
           plans[k] = chosen[k]->make_plan(j, comm.size());
           plans[k].plan.validate();
         }

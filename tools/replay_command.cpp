@@ -25,6 +25,7 @@ struct ReplayState {
   int ranks = 0;
   std::string budget;
   int threads = 0;
+  double cores = -1;
   std::string network;
   bool json = false;
   std::string trace_out;
@@ -146,6 +147,10 @@ CommandRunner add_replay_command(CLI::App& app) {
   cmd->add_option("--threads", state->threads,
                   "worker threads per rank, 1..1024 (default: the recorded run's)")
       ->check(CLI::Range(1, 1024));
+  cmd->add_option("--cores-per-rank", state->cores,
+                  "cores a rank's threads share, 0 = a core each (default: the recorded run's; "
+                  "1 for a synth-trace file)")
+      ->check(CLI::Range(0.0, 1024.0));
   cmd->add_option("--network", state->network,
                   "compositing network: " + network_preset_names() +
                       ", or a JSON file {latency_seconds, message_seconds, "
@@ -170,6 +175,7 @@ CommandRunner add_replay_command(CLI::App& app) {
                               state->ranks > 0 ? std::optional<int>(state->ranks) : std::nullopt);
       if (!state->budget.empty()) run.job.budget_bytes = parse_bytes(state->budget);
       if (state->threads > 0) run.threads = state->threads;
+      if (state->cores >= 0) run.cores_per_rank = state->cores;
       if (!state->network.empty()) {
         network = chosen_network(state->network);
         network_note = network.name;
@@ -210,14 +216,9 @@ CommandRunner add_replay_command(CLI::App& app) {
       return kUsageError;
     }
 
-    // adaptive chooses from the replayed render costs, as from --costs.
+    // adaptive chooses on the replayed costs, as with --costs.
     Job job = run.job;
-    CostTable table;
-    table.ranks = run.ranks;
-    table.images = job.images;
-    table.render = run.render;
-    table.measured = true;
-    job.measured_costs = table;
+    job.measured = std::make_shared<MeasuredRun>(run);
     const ImageCostModel costs(run, network);
     std::vector<nlohmann::ordered_json> results;
     try {
@@ -228,9 +229,11 @@ CommandRunner add_replay_command(CLI::App& app) {
             !state->trace_out.empty() && (state->policy == "all" || p->name == state->policy);
         std::vector<Observer*> observers;
         if (traced) observers.push_back(&trace);
-        const SimulationResult r =
-            simulate(plan.plan, costs, {.threads = run.threads, .memory_budget = job.budget_bytes},
-                     observers);
+        const SimulationResult r = simulate(plan.plan, costs,
+                                            {.threads = run.threads,
+                                             .memory_budget = job.budget_bytes,
+                                             .cores_per_rank = run.cores_per_rank},
+                                            observers);
         results.push_back(summary(run, *p, plan, r, network));
         if (plan.details.contains("chosen_policy")) {
           results.back()["policy_details"] = {{"chosen_policy", plan.details["chosen_policy"]}};
@@ -261,7 +264,11 @@ CommandRunner add_replay_command(CLI::App& app) {
     } else {
       std::cout << "replaying " << run.source << " " << state->input << " on " << run.ranks
                 << " ranks, " << run.threads << " thread" << (run.threads == 1 ? "" : "s")
-                << " per rank; network: " << network_note << "\n\n"
+                << " per rank"
+                << (run.cores_per_rank > 0 ? fmt::format(" sharing {:g} core{}", run.cores_per_rank,
+                                                         run.cores_per_rank == 1 ? "" : "s")
+                                           : std::string())
+                << "; network: " << network_note << "\n\n"
                 << speedup_table(results);
     }
     return 0;

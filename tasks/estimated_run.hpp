@@ -1,0 +1,15 @@
+#pragma once
+/// @brief estimated_run: the costs of a job nobody measured yet, in the shape replay reads.
+///
+/// Every R(p,i) the same (each rank traces every pixel's ray: a miss costs
+/// little less than a hit, ~30 Mrays/s per core with Embree), each rank's
+/// sub-image covering 1/P^(2/3) of the frame (a block of a cube of P blocks,
+/// seen whole), writes at ~100 MB/s of image bytes (PNG; EXR about as fast).
+/// Crude on purpose: `--costs` with a measured run replaces it.
+#include "tasks/measured_run.hpp"
+
+namespace cinesched {
+
+MeasuredRun estimated_run(const Job& job, int ranks);
+
+}  // namespace cinesched
