@@ -163,6 +163,46 @@ cinesched_unit_test(policies_unit_test SOURCES policies_unit_test.cpp DEPS cines
 cinesched_mpi_test(policies_test SOURCES policies_test.cpp DEPS cinesched::policies
                    NP 1 2 3 4 8)
 
+# --- synth-trace: render costs of P-rank runs measured in one process ---
+cinesched_unit_test(synth_trace_test SOURCES synth_trace_test.cpp
+  ${PROJECT_SOURCE_DIR}/tools/rank_counts.cpp ${PROJECT_SOURCE_DIR}/tools/synth_trace.cpp
+  ${PROJECT_SOURCE_DIR}/tools/synth_trace_file.cpp DEPS cinesched::tasks)
+cli_test(synth_ranks_no_cube RC 2 REGEX "--ranks: range '130..200' contains no perfect cube"
+         "A..B" ARGS synth-trace --ranks 130..200 --out @OUT@)
+cli_test(synth_ranks_malformed RC 2 REGEX "--ranks: 'x' in '8,x' is not a rank count"
+         ARGS synth-trace --ranks 8,x --out @OUT@)
+cli_test(synth_ranks_twice RC 2 REGEX "--ranks: rank count 8 is listed twice"
+         ARGS synth-trace --ranks 8,1..8 --out @OUT@)
+cli_test(synth_cells_below_block_grid RC 2 REGEX "--cells: cells per axis \\(12\\)" "of 4096 ranks"
+         ARGS synth-trace --ranks 8,4096 --cells 12 --out @OUT@)
+cli_test(synth_out_not_ours RC 2
+         REGEX "--out: '/etc/hostname' exists and is not a synth-trace file written by cinesched"
+         ARGS synth-trace --ranks 8 --out /etc/hostname)
+cli_test(synth_out_missing_dir RC 2 REGEX "--out: directory '.*/no-such-dir' does not exist"
+         ARGS synth-trace --ranks 8 --out ${CMAKE_CURRENT_BINARY_DIR}/no-such-dir/t.json)
+cli_test(synth_out_required RC 2 REGEX "--out is required" ARGS synth-trace --ranks 8)
+cli_test(synth_measure_larger RC 2 REGEX "--measure-resolution: 128x128 is larger"
+         ARGS synth-trace --resolution 64x64 --measure-resolution 128x128 --out @OUT@)
+cli_test(synth_measure_aspect RC 2 REGEX "--measure-resolution: 32x16 does not have the aspect"
+         ARGS synth-trace --resolution 64x64 --measure-resolution 32x16 --out @OUT@)
+cli_test(synth_measure_malformed RC 2 REGEX "--measure-resolution" "WxH"
+         ARGS synth-trace --measure-resolution 32 --out @OUT@)
+cli_test(synth_under_mpiexec RC 2 NP 2 REGEX "run it without mpiexec"
+         ARGS synth-trace --ranks 8 --out @OUT@)
+cli_test(synth_help RC 0 REGEX "--ranks" "perfect cube" "Scaling rule: .*\\(W\\*H\\)/\\(w\\*h\\)"
+         "cost 0" ARGS synth-trace --help)
+# A tiny real run (3^3 has an empty centre block), then its file against the schema.
+set(synth_tiny ${CMAKE_CURRENT_BINARY_DIR}/synth_tiny.json)
+cli_test(synth_tiny RC 0 REGEX "sum-of-max" "scaling check \\(" "wrote .*synth_tiny.json"
+         ARGS synth-trace --ranks 8,27 --images 3 --resolution 64x64 --measure-resolution 32x32
+              --cells 24 --out ${synth_tiny})
+set_tests_properties(cli_synth_tiny PROPERTIES FIXTURES_SETUP synth_tiny)
+add_executable(synth_trace_check synth_trace_check.cpp)
+target_link_libraries(synth_trace_check PRIVATE nlohmann_json::nlohmann_json)
+add_test(NAME synth_trace_schema
+         COMMAND synth_trace_check ${synth_tiny} 3 8 27 --expect-empty)
+set_tests_properties(synth_trace_schema PROPERTIES FIXTURES_REQUIRED synth_tiny TIMEOUT 60)
+
 # find_package(cinesched) works for a downstream project after cmake --install.
 add_test(NAME install_and_consume
   COMMAND ${CMAKE_COMMAND} -DBUILD=${PROJECT_BINARY_DIR}

@@ -13,6 +13,7 @@ using CommandRunner = std::function<int(const Comm& comm)>;
 CommandRunner add_render_command(CLI::App& app);
 CommandRunner add_plan_command(CLI::App& app);
 CommandRunner add_replay_command(CLI::App& app);
+CommandRunner add_synth_trace_command(CLI::App& app);
 
 /// Exit code for bad input (usage, values, budgets that cannot fit).
 inline constexpr int kUsageError = 2;

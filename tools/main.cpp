@@ -41,6 +41,7 @@ int main(int argc, char** argv) {
   auto render = cinesched::add_render_command(app);
   auto plan = cinesched::add_plan_command(app);
   auto replay = cinesched::add_replay_command(app);
+  auto synth_trace = cinesched::add_synth_trace_command(app);
 
   int code = 0;
   try {
@@ -62,6 +63,7 @@ int main(int argc, char** argv) {
   if (app.got_subcommand("render")) code = render(world);
   if (app.got_subcommand("plan")) code = plan(world);
   if (app.got_subcommand("replay")) code = replay(world);
+  if (app.got_subcommand("synth-trace")) code = synth_trace(world);
   MPI_Finalize();
   return code;
 }

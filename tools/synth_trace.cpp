@@ -1,0 +1,304 @@
+#include "tools/synth_trace.hpp"
+
+#include <tbb/task_arena.h>
+#include <time.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <exception>
+#include <limits>
+#include <mutex>
+#include <numeric>
+#include <optional>
+#include <thread>
+
+#include "render/decomposition.hpp"
+#include "render/mesh_file.hpp"
+#include "render/renderer.hpp"
+#include "tasks/job.hpp"
+
+namespace cinesched {
+namespace {
+
+/// Seconds rounded to whole nanoseconds: the clock's resolution, and it keeps
+/// the trace file short (0.001234567 rather than 17 digits of noise).
+double round_ns(double seconds) { return std::round(seconds * 1e9) / 1e9; }
+
+std::int64_t count_active(const Image& image) {
+  return std::count_if(image.depth().begin(), image.depth().end(),
+                       [](float d) { return d != kBackgroundDepth; });
+}
+
+/// What every block of every rank count is built from.
+struct Scene {
+  Box domain;
+  std::vector<View> views;
+  std::optional<TriangleMesh> mesh_file;  // a mesh workload's whole file, read once
+};
+
+/// The triangles `rank` owns: build_workload, except that a mesh file is read
+/// once instead of once per block (build_workload would re-read it; the
+/// partition of the same triangles is the same).
+TriangleMesh block_mesh(const SynthTraceConfig& c, const Scene& scene, const Decomposition& d,
+                        int rank) {
+  if (scene.mesh_file) return partition_mesh(*scene.mesh_file, d, rank);
+  return build_workload(c.workload, d, rank);
+}
+
+/// What one worker keeps between blocks: its images, allocated (and so first
+/// touched) once, outside every timed render, as a real run's setup does.
+struct Worker {
+  Image measured, full;
+};
+
+/// Runs work(item, worker) for items 0..count-1 on `threads` threads, each
+/// inside its own 1-thread oneTBB arena: Renderer's parallel_for then runs on
+/// the calling thread alone, as on one MPI rank per core. The first exception
+/// stops the others and is rethrown.
+template <class Work>
+void on_single_thread_workers(int threads, std::size_t count, const Work& work) {
+  std::atomic<std::size_t> next{0};
+  std::atomic<bool> failed{false};
+  std::exception_ptr error;
+  std::mutex error_mutex;
+  auto body = [&] {
+    // One slot, taken by this thread: no oneTBB worker joins the arena.
+    tbb::task_arena arena(1);
+    arena.execute([&] {
+      Worker worker;
+      for (std::size_t k; !failed && (k = next++) < count;) {
+        try {
+          work(k, worker);
+        } catch (...) {
+          std::lock_guard lock(error_mutex);
+          if (!error) error = std::current_exception();
+          failed = true;
+        }
+      }
+    });
+  };
+  {
+    std::vector<std::jthread> pool;
+    const std::size_t n =
+        std::min<std::size_t>(std::max(threads, 1), std::max<std::size_t>(count, 1));
+    for (std::size_t t = 0; t < n; ++t) pool.emplace_back(body);
+  }
+  if (error) std::rethrow_exception(error);
+}
+
+/// CPU seconds of the calling thread: the render runs on it alone (a 1-thread
+/// arena), so this is its single-thread cost, without the time other
+/// processes on the machine held the core. Wall time would charge a render
+/// preempted for one scheduler slice (milliseconds) that slice, multiplied by
+/// the scale afterwards.
+double thread_seconds() {
+  timespec ts{};
+  ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
+
+/// Renders `view` into `image` and returns the CPU seconds the render took.
+double timed_render(const Renderer& renderer, const View& view, Image& image) {
+  const double t0 = thread_seconds();
+  renderer.render(view, image);
+  return thread_seconds() - t0;
+}
+
+RankCosts measure_block(const SynthTraceConfig& c, const Scene& scene, const Decomposition& d,
+                        int rank, double scale, Worker& worker) {
+  RankCosts out;
+  out.render_costs.assign(c.images, 0.0);
+  out.active_pixels.assign(c.images, 0);
+  std::optional<Renderer> renderer;
+  {
+    TriangleMesh mesh = block_mesh(c, scene, d, rank);
+    out.triangles = mesh.triangle_count();
+    if (out.triangles == 0) return out;  // cost 0, no active pixels: see RankCosts
+    renderer.emplace(mesh);
+  }  // Embree copied the triangles: do not hold them twice while rendering.
+  if (worker.measured.pixels() == 0) {
+    worker.measured = Image(c.type, c.measured_width, c.measured_height);
+  }
+  // Whole passes over the views rather than repeats back to back: each
+  // render follows another view's, as in a real run.
+  std::vector<double> fastest(c.images, std::numeric_limits<double>::infinity());
+  for (int pass = 0; pass < std::max(1, c.repeat); ++pass) {
+    for (int i = 0; i < c.images; ++i) {
+      fastest[i] = std::min(fastest[i], timed_render(*renderer, scene.views[i], worker.measured));
+      // The image is the same in every pass (renders are deterministic).
+      if (pass == 0) {
+        out.active_pixels[i] = std::llround(double(count_active(worker.measured)) * scale);
+      }
+    }
+  }
+  for (int i = 0; i < c.images; ++i) out.render_costs[i] = round_ns(fastest[i] * scale);
+  return out;
+}
+
+/// Blocks of `trace` to render again at full size: the `each` costliest and
+/// the `each` around the median, among the blocks with geometry (the median
+/// of all blocks is an empty one for most workloads), without repeats.
+/// "Costliest" is ranked by what makes a block costly, the pixels it covers
+/// over all views (then its triangles), not by measured seconds: on a shared
+/// machine the largest measurements are the ones noise inflated most.
+std::vector<int> check_blocks(const RankCountTrace& trace, int each) {
+  std::vector<int> ranks;
+  std::vector<std::int64_t> pixels(trace.per_rank.size());
+  for (std::size_t p = 0; p < trace.per_rank.size(); ++p) {
+    const auto& active = trace.per_rank[p].active_pixels;
+    pixels[p] = std::accumulate(active.begin(), active.end(), std::int64_t(0));
+    if (trace.per_rank[p].triangles > 0) ranks.push_back(int(p));
+  }
+  std::stable_sort(ranks.begin(), ranks.end(), [&](int a, int b) {
+    if (pixels[a] != pixels[b]) return pixels[a] > pixels[b];
+    return trace.per_rank[a].triangles > trace.per_rank[b].triangles;
+  });
+  std::vector<int> chosen;
+  auto add = [&](int p) {
+    if (std::find(chosen.begin(), chosen.end(), p) == chosen.end()) chosen.push_back(p);
+  };
+  const int n = int(ranks.size());
+  for (int k = 0; k < std::min(each, n); ++k) add(ranks[k]);
+  const int first_median = std::max(0, n / 2 - each / 2);
+  for (int k = first_median; k < std::min(n, first_median + each); ++k) add(ranks[k]);
+  return chosen;
+}
+
+/// The views of one block to render at full size: the one where it covers
+/// the most pixels and the median one by that count (the first drive eq. 1's
+/// maxima, the second is typical). Chosen by pixels, which are exact, not by
+/// measured cost: the costliest measurement is the one most likely to have
+/// been slowed by noise, and the check would measure that noise instead of
+/// the scaling rule.
+std::vector<int> check_views(const RankCosts& costs) {
+  std::vector<int> order(costs.active_pixels.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](int a, int b) { return costs.active_pixels[a] > costs.active_pixels[b]; });
+  std::vector<int> views{order.front()};
+  if (order.size() > 1) views.push_back(order[order.size() / 2]);
+  return views;
+}
+
+}  // namespace
+
+double RankCountTrace::sum_of_max() const {
+  if (per_rank.empty()) return 0;
+  double total = 0;
+  for (std::size_t i = 0; i < per_rank.front().render_costs.size(); ++i) {
+    double worst = 0;
+    for (const RankCosts& r : per_rank) worst = std::max(worst, r.render_costs[i]);
+    total += worst;
+  }
+  return total;
+}
+
+double RankCountTrace::max_of_sum() const {
+  double worst = 0;
+  for (const RankCosts& r : per_rank) {
+    worst = std::max(worst, std::accumulate(r.render_costs.begin(), r.render_costs.end(), 0.0));
+  }
+  return worst;
+}
+
+int RankCountTrace::ranks_with_geometry() const {
+  return int(std::count_if(per_rank.begin(), per_rank.end(),
+                           [](const RankCosts& r) { return r.triangles > 0; }));
+}
+
+double RankCountTrace::max_over_mean_triangles() const {
+  double sum = 0, worst = 0;
+  for (const RankCosts& r : per_rank) {
+    sum += double(r.triangles);
+    worst = std::max(worst, double(r.triangles));
+  }
+  return sum > 0 ? worst / (sum / double(per_rank.size())) : 0;
+}
+
+void default_measured_size(int width, int height, int long_side, int& measured_width,
+                           int& measured_height) {
+  const int longest = std::max(width, height);
+  if (longest <= long_side) {
+    measured_width = width;
+    measured_height = height;
+    return;
+  }
+  const double s = double(long_side) / longest;
+  measured_width = std::max(1, int(std::lround(width * s)));
+  measured_height = std::max(1, int(std::lround(height * s)));
+}
+
+bool same_aspect(int width, int height, int w, int h) {
+  // |h / w - height / width| below one pixel of the short side, in integers.
+  const std::int64_t cross = std::int64_t(h) * width - std::int64_t(w) * height;
+  return std::abs(cross) < std::max(width, height);
+}
+
+SynthTrace measure_synth_trace(const SynthTraceConfig& c, const SynthTraceProgressFn& progress) {
+  SynthTrace trace;
+  trace.config = c;
+  trace.scale = double(c.width) * c.height / (double(c.measured_width) * c.measured_height);
+  Scene scene;
+  // As a real run: the unit box, or a mesh file's bounds; views for the full
+  // size (only its aspect matters to them), the same for every rank count.
+  scene.domain = workload_domain(c.workload, job_domain());
+  scene.views = make_views(c.camera, c.images, scene.domain, c.width, c.height);
+  if (c.workload.kind == WorkloadKind::mesh) scene.mesh_file = read_mesh(c.workload.mesh_path);
+
+  // One report at a time, in order: a display never sees 511 after 512.
+  std::mutex report_mutex;
+  auto report = [&](std::size_t phase, int ranks, std::size_t& done, std::size_t total) {
+    std::lock_guard lock(report_mutex);
+    ++done;
+    if (progress) progress({phase, ranks, done, total});
+  };
+
+  for (std::size_t phase = 0; phase < c.rank_counts.size(); ++phase) {
+    const int ranks = c.rank_counts[phase];
+    const Decomposition d(ranks, c.cells, scene.domain);
+    RankCountTrace rc;
+    rc.ranks = ranks;
+    rc.per_rank.resize(ranks);
+    std::size_t done = 0;
+    on_single_thread_workers(c.threads, std::size_t(ranks), [&](std::size_t p, Worker& w) {
+      rc.per_rank[p] = measure_block(c, scene, d, int(p), trace.scale, w);
+      report(phase, ranks, done, std::size_t(ranks));
+    });
+    trace.rank_counts.push_back(std::move(rc));
+
+    if (phase != 0) continue;
+    // The scaling check, on the first rank count: the same blocks and views
+    // at full size, under the same conditions (workers side by side).
+    const RankCountTrace& first = trace.rank_counts.front();
+    const std::vector<int> blocks = check_blocks(first, c.check_blocks_each);
+    std::vector<std::vector<ScalingCheck>> checks(blocks.size());
+    std::size_t checked = 0;
+    on_single_thread_workers(c.threads, blocks.size(), [&](std::size_t k, Worker& w) {
+      const int rank = blocks[k];
+      std::optional<Renderer> renderer;
+      renderer.emplace(block_mesh(c, scene, d, rank));
+      if (w.full.pixels() == 0) w.full = Image(c.type, c.width, c.height);
+      const std::vector<int> views = check_views(first.per_rank[rank]);
+      std::vector<double> fastest(views.size(), std::numeric_limits<double>::infinity());
+      for (int pass = 0; pass < std::max(1, c.repeat); ++pass) {
+        for (std::size_t v = 0; v < views.size(); ++v) {
+          fastest[v] = std::min(fastest[v], timed_render(*renderer, scene.views[views[v]], w.full));
+        }
+      }
+      for (std::size_t v = 0; v < views.size(); ++v) {
+        checks[k].push_back({.rank = rank,
+                             .image = views[v],
+                             .measured_full_seconds = round_ns(fastest[v]),
+                             .scaled_seconds = first.per_rank[rank].render_costs[views[v]]});
+      }
+      report(c.rank_counts.size(), ranks, checked, blocks.size());
+    });
+    for (auto& block : checks) {
+      trace.scaling_check.insert(trace.scaling_check.end(), block.begin(), block.end());
+    }
+  }
+  return trace;
+}
+
+}  // namespace cinesched

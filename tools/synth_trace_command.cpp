@@ -1,0 +1,301 @@
+// `cinesched synth-trace`: the render costs R(p,i) of P-rank runs, measured in one process.
+#include <spdlog/spdlog.h>
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <iostream>
+#include <thread>
+
+#include "render/decomposition.hpp"
+#include "tools/commands.hpp"
+#include "tools/job_options.hpp"
+#include "tools/progress_line.hpp"
+#include "tools/rank_counts.hpp"
+#include "tools/synth_trace.hpp"
+#include "tools/synth_trace_file.hpp"
+
+namespace cinesched {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// The default --measure-resolution's long side: the paper's 512-rank,
+// 100-image imbalanced case then takes about a minute on two cores (128 takes
+// a quarter of that, with the same scaling error; see the footer).
+constexpr int kDefaultMeasuredLongSide = 256;
+
+// Sum over rank counts of ranks x images kept in memory (16 bytes each):
+// beyond this a run would exhaust memory after hours of measuring.
+constexpr double kMaxEntries = 5e7;
+
+constexpr const char* kCellsHelp =
+    "cells per axis of the whole domain, the same for every rank count, 1..4096; every block "
+    "needs at least one per axis. Default 512 = 32 x 16: 32^3 cells per block at 16^3 = 4096 "
+    "ranks (the paper's phase-2 size per rank), 64^3 at 8^3 = 512. The paper's 2048^3 elements "
+    "(256^3 per rank on 512 ranks) would be 64x the triangles to build, per rank count; a "
+    "ray's cost grows with the log of the triangles, so cost ratios barely change";
+
+constexpr const char* kFooter =
+    "Each rank count P is decomposed as a P-rank run would be (same cell grid, workload per "
+    "block, views). Each block is built, then rendered for every view in a 1-thread oneTBB "
+    "arena and timed by the thread's CPU clock: single-thread seconds, as the paper ran one MPI "
+    "rank per core, not counting time other processes held the core. --threads workers measure "
+    "blocks side by side, one BVH each at a time.\n"
+    "Scaling rule: renders run at --measure-resolution w x h; every cost and active-pixel count "
+    "is multiplied by (W*H)/(w*h), the ratio of primary rays. Checked on the first rank count: "
+    "its 4 costliest and 4 median blocks (by pixels covered) render their fullest and median "
+    "view again at W x H, listed in scaling_check with ratio = measured / scaled. Hit rays cost "
+    "more at reduced size (packets spread over more triangles), so views where a block covers "
+    "many pixels come out too costly, by up to about 25%.\n"
+    "Blocks without triangles cost 0 and have 0 active pixels: they are not rendered.\n"
+    "Output: JSON (\"source\": \"synth-trace\", written atomically) that `cinesched replay` "
+    "reads; an existing --out is replaced only if it is such a file.";
+
+std::string problem_cells(const std::vector<int>& ranks, int cells, const Box& domain) {
+  for (int p : ranks) {
+    try {
+      Decomposition(p, cells, domain);
+    } catch (const std::exception& e) {
+      return std::string("--cells: ") + e.what() + "; lower --ranks or raise --cells";
+    }
+  }
+  return {};
+}
+
+// "1.23" or "-" when a ratio has no denominator.
+std::string ratio_text(double num, double den) {
+  return den > 0 ? fmt::format("{:.2f}", num / den) : std::string("-");
+}
+
+void print_summary(const SynthTrace& t, double wall_seconds, const std::string& out) {
+  const SynthTraceConfig& c = t.config;
+  std::cout << fmt::format(
+      "synth-trace: {} workload, {} cameras, {} {} images of {}x{}, {} cells per axis\n",
+      to_string(c.workload), to_string(c.camera), c.images, to_string(c.type), c.width, c.height,
+      c.cells);
+  std::cout << fmt::format(
+      "scaling rule: rendered at {}x{}, costs and active pixels x (W*H)/(w*h) = {:g}\n",
+      c.measured_width, c.measured_height, t.scale);
+  std::cout << fmt::format("{:>6} {:>10} {:>14} {:>14} {:>14} {:>12}\n", "ranks", "with geom",
+                           "max/mean tris", "sum-of-max s", "max-of-sum s", "A1/A2-4");
+  for (const RankCountTrace& rc : t.rank_counts) {
+    const double som = rc.sum_of_max(), mos = rc.max_of_sum();
+    std::cout << fmt::format("{:>6} {:>10} {:>14.2f} {:>14.4f} {:>14.4f} {:>12}\n", rc.ranks,
+                             rc.ranks_with_geometry(), rc.max_over_mean_triangles(), som, mos,
+                             ratio_text(som, mos));
+  }
+  std::cout << "A1/A2-4 = sum-of-max / max-of-sum: the render-only speed-up bound of "
+               "Algorithms 2-4 over Algorithm 1 (paper eqs. 1-4, Figure 4)\n";
+  std::vector<double> ratios;
+  for (const ScalingCheck& s : t.scaling_check) {
+    if (s.scaled_seconds > 0) ratios.push_back(s.ratio());
+  }
+  if (!ratios.empty()) {
+    std::sort(ratios.begin(), ratios.end());
+    const std::size_t n = ratios.size();
+    const double median = n % 2 == 1 ? ratios[n / 2] : 0.5 * (ratios[n / 2 - 1] + ratios[n / 2]);
+    // Worst = farthest from 1 either way (a factor 0.5 is as wrong as 2).
+    const double worst = *std::max_element(ratios.begin(), ratios.end(), [](double a, double b) {
+      return std::abs(std::log(a)) < std::abs(std::log(b));
+    });
+    std::cout << fmt::format(
+        "scaling check ({} views of blocks of the {}-rank run rendered at {}x{}): measured / "
+        "scaled median {:.3f}, worst {:.3f}\n",
+        n, t.rank_counts.front().ranks, c.width, c.height, median, worst);
+  } else {
+    std::cout << "scaling check: no block of the first rank count has triangles; nothing to "
+                 "check\n";
+  }
+  std::cout << fmt::format("wall time {:.1f} s; wrote {}\n", wall_seconds, out);
+}
+
+}  // namespace
+
+CommandRunner add_synth_trace_command(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "synth-trace",
+      "measure every rank's render cost R(p,i) of P-rank runs in one process (for replay)");
+  struct State {
+    JobOptions job;
+    std::string ranks = "512..4096";
+    std::string measure_resolution;
+    int threads = int(std::max(1u, std::thread::hardware_concurrency()));
+    int repeat = 3;
+    std::string out;
+  };
+  auto state = std::make_shared<State>();
+  // The paper's phase 2: imbalanced, cinema, 40 images of 1024^2.
+  state->job.images = 40;
+  state->job.resolution = "1024x1024";
+  state->job.cells = 512;
+  // The Job flags and their validators are those of `render`; what only
+  // matters to compositing, scheduling or a policy is dropped.
+  add_job_options(*cmd, state->job, false);
+  for (const char* unused : {"--costs", "--compositor", "--budget", "--policy"}) {
+    if (CLI::Option* opt = cmd->get_option_no_throw(unused)) cmd->remove_option(opt);
+  }
+  cmd->get_option("--cells")->description(kCellsHelp);
+  cmd->add_option("--ranks", state->ranks, "rank counts to measure: " + rank_counts_forms())
+      ->capture_default_str()
+      ->check(CLI::Validator(
+          [](std::string& v) -> std::string {
+            try {
+              parse_rank_counts(v);
+              return {};
+            } catch (const std::invalid_argument& e) {
+              return e.what();
+            }
+          },
+          "RANKS"));
+  cmd->add_option("--measure-resolution", state->measure_resolution,
+                  fmt::format("wxh rendered instead of --resolution, no larger and of the same "
+                              "aspect (to one pixel); costs and active pixels are scaled by "
+                              "(W*H)/(w*h). Default: --resolution scaled to {} pixels on the long "
+                              "side (itself if smaller)",
+                              kDefaultMeasuredLongSide))
+      ->check(*cmd->get_option("--resolution")->get_validator());
+  cmd->add_option("--threads", state->threads,
+                  "blocks measured side by side, each render on one thread, 1..1024 (default: "
+                  "the cores)")
+      ->check(CLI::Range(1, 1024));
+  cmd->add_option("--repeat", state->repeat,
+                  "time each render this many times (in as many passes over the views) and keep "
+                  "the fastest, 1..100: a render slowed by the machine (a stalled virtual CPU, "
+                  "another process on the core's caches) would otherwise count its lost time "
+                  "multiplied by the scale")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100));
+  cmd->add_option("--out", state->out, "the JSON trace file to write")->required();
+  cmd->footer(kFooter);
+
+  return [state](const Comm& comm) {
+    const auto started = Clock::now();
+    SynthTraceConfig config;
+    // Everything wrong with the input is found here, before any output.
+    try {
+      if (comm.size() != 1) {
+        throw std::invalid_argument(fmt::format(
+            "synth-trace measures all ranks of a P-rank run in one process; run it without "
+            "mpiexec (or with -n 1), not on {} ranks",
+            comm.size()));
+      }
+      const Job job = to_job(state->job);
+      config.workload = job.workload;
+      config.camera = job.camera;
+      config.images = job.images;
+      config.type = job.type;
+      config.width = job.width;
+      config.height = job.height;
+      config.cells = job.cells;
+      config.threads = state->threads;
+      config.repeat = state->repeat;
+      config.rank_counts = parse_rank_counts(state->ranks);
+      if (state->measure_resolution.empty()) {
+        default_measured_size(job.width, job.height, kDefaultMeasuredLongSide,
+                              config.measured_width, config.measured_height);
+      } else {
+        JobOptions measured = state->job;
+        measured.resolution = state->measure_resolution;
+        const Job m = to_job(measured);
+        config.measured_width = m.width;
+        config.measured_height = m.height;
+        if (m.width > job.width || m.height > job.height) {
+          throw std::invalid_argument(fmt::format(
+              "--measure-resolution: {}x{} is larger than --resolution {}x{}; it is the reduced "
+              "size to render",
+              m.width, m.height, job.width, job.height));
+        }
+        if (!same_aspect(job.width, job.height, m.width, m.height)) {
+          throw std::invalid_argument(fmt::format(
+              "--measure-resolution: {}x{} does not have the aspect of --resolution {}x{} (to "
+              "one pixel), which the views are made for",
+              m.width, m.height, job.width, job.height));
+        }
+      }
+      double entries = 0;
+      for (int p : config.rank_counts) entries += double(p) * config.images;
+      if (entries > kMaxEntries) {
+        throw std::invalid_argument(fmt::format(
+            "--ranks x --images: {:g} costs to hold, more than {:g}; measure fewer rank counts "
+            "or images per run",
+            entries, kMaxEntries));
+      }
+      Box domain;
+      try {
+        domain = workload_domain(job.workload, job_domain());
+      } catch (const std::exception& e) {
+        throw std::invalid_argument(std::string("--workload: ") + e.what());
+      }
+      if (std::string why = problem_cells(config.rank_counts, config.cells, domain); !why.empty()) {
+        throw std::invalid_argument(why);
+      }
+      if (std::string why = synth_trace_out_problem(state->out); !why.empty()) {
+        throw std::invalid_argument("--out: " + why);
+      }
+    } catch (const std::exception& e) {
+      if (comm.rank() == 0) std::cerr << "cinesched synth-trace: " << e.what() << '\n';
+      return kUsageError;
+    }
+
+    try {
+      const std::size_t counts = config.rank_counts.size();
+      std::size_t total_blocks = 0;
+      for (int p : config.rank_counts) total_blocks += std::size_t(p);
+      ProgressLine line(stderr, comm.rank() == 0 && spdlog::get_level() <= spdlog::level::info);
+      // Progress bookkeeping: phases run one after the other (rank count 0,
+      // the scaling check, rank counts 1, 2, ...) and report in order.
+      std::size_t blocks_before = 0;
+      Clock::time_point phase_start = started;
+      double block_seconds = 0;  // time spent in rank-count phases that ended
+      auto on_progress = [&](const SynthTraceProgress& p) {
+        const auto now = Clock::now();
+        const double in_phase = std::chrono::duration<double>(now - phase_start).count();
+        if (p.done == p.total) {
+          line.finish(p.phase == counts
+                          ? fmt::format("synth-trace: scaling check: {} blocks at {}x{} in {}",
+                                        p.total, config.width, config.height,
+                                        format_duration(in_phase))
+                          : fmt::format("synth-trace: {} ranks ({}/{}): {} blocks in {}", p.ranks,
+                                        p.phase + 1, counts, p.total, format_duration(in_phase)));
+          if (p.phase < counts) {
+            block_seconds += in_phase;
+            blocks_before += p.total;
+          }
+          phase_start = now;  // the next phase starts as this one ends
+          return;
+        }
+        const double left = in_phase / double(p.done) * double(p.total - p.done);
+        if (p.phase == counts) {
+          line.update([&] {
+            return fmt::format("synth-trace: scaling check at {}x{}: {}/{} blocks, {} left",
+                               config.width, config.height, p.done, p.total, format_duration(left));
+          });
+        } else {
+          // All rank counts: at the mean seconds per block so far (a block
+          // with geometry traces w*h rays per view whatever P is).
+          const std::size_t done_all = blocks_before + p.done;
+          const double all_left =
+              (block_seconds + in_phase) / double(done_all) * double(total_blocks - done_all);
+          line.update([&] {
+            return fmt::format("synth-trace: {} ranks ({}/{}): {}/{} blocks, {} left ({} for all)",
+                               p.ranks, p.phase + 1, counts, p.done, p.total, format_duration(left),
+                               format_duration(all_left));
+          });
+        }
+      };
+      const SynthTrace trace = measure_synth_trace(config, on_progress);
+      write_synth_trace(state->out, synth_trace_json(trace));
+      print_summary(trace, std::chrono::duration<double>(Clock::now() - started).count(),
+                    state->out);
+      return 0;
+    } catch (const std::exception& e) {
+      std::cerr << "cinesched synth-trace: " << e.what() << '\n';
+      return 1;
+    }
+  };
+}
+
+}  // namespace cinesched
