@@ -37,9 +37,10 @@ for c in "${configs[@]}"; do
 import json, sys, os
 d, name, r = sys.argv[1:]
 pred = {p["policy"]: p["total_seconds"] for p in json.load(open(f"{d}/predicted.json"))}
+traced = json.load(open(f"{d}/a1.cdb/run.json"))["total_seconds"]  # the run the trace is of
 for p in pred:
     run = json.load(open(f"{d}/all/{p}.cdb/run.json"))
-    print(json.dumps({"config": name, "round": int(r), "policy": p,
+    print(json.dumps({"config": name, "round": int(r), "policy": p, "traced_a1": traced,
                       "predicted": pred[p], "measured": run["total_seconds"]}))
 EOF
   done
@@ -51,18 +52,24 @@ rows = [json.loads(l) for l in open(f"{out}/rows.jsonl")]
 cells = {}
 for r in rows:
     cells.setdefault((r["config"], r["policy"]), []).append(r)
-errors = []
+# noise: how far the traced A1 run itself is from the A1 runs measured beside it
+errors, noise = [], {}
 with open(f"{out}/results.csv", "w") as csv:
-    csv.write("config,policy,predicted_seconds,measured_seconds,error\n")
-    print("| configuration | policy | predicted s | measured s | error |")
-    print("|---|---|---|---|---|")
+    csv.write("config,policy,predicted_seconds,measured_seconds,error,a1_run_to_run\n")
+    print("| configuration | policy | predicted s | measured s | error | A1 run to run |")
+    print("|---|---|---|---|---|---|")
     for (config, policy), rs in cells.items():
         p = statistics.median(x["predicted"] for x in rs)
         m = statistics.median(x["measured"] for x in rs)
+        if config not in noise:
+            a1 = [x for x in rows if x["config"] == config and x["policy"] == "traditional"]
+            t = statistics.median(x["traced_a1"] for x in a1)
+            noise[config] = (t - statistics.median(x["measured"] for x in a1)) / t
         e = (p - m) / m
         errors.append(abs(e))
-        csv.write(f"{config},{policy},{p:.4f},{m:.4f},{e:.4f}\n")
-        print(f"| {config} | {policy} | {p:.3f} | {m:.3f} | {100*e:+.1f} % |")
+        csv.write(f"{config},{policy},{p:.4f},{m:.4f},{e:.4f},{noise[config]:.4f}\n")
+        print(f"| {config} | {policy} | {p:.3f} | {m:.3f} | {100*e:+.1f} % | "
+              f"{100*noise[config]:+.1f} % |")
 print(f"\nmedian |error| {100*statistics.median(errors):.1f} %, "
       f"within 10 %: {sum(e <= 0.10 for e in errors)} of {len(errors)}")
 EOF

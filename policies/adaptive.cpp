@@ -47,7 +47,8 @@ PolicyPlan plan_adaptive(const Job& job, int ranks) {
   const ImageCostModel costs(run, network_of(run));
   const SimulatedMachine machine{.threads = run.threads,
                                  .memory_budget = job.budget_bytes,
-                                 .cores_per_rank = run.cores_per_rank};
+                                 .cores_per_rank = run.cores_per_rank,
+                                 .collective_threads = kCollectiveCoreShare};
   nlohmann::ordered_json predictions;
   double best = std::numeric_limits<double>::infinity();
   std::optional<PolicyPlan> chosen;

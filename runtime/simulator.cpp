@@ -65,7 +65,8 @@ class Simulation {
       : plan_(plan),
         costs_(costs),
         observers_(std::move(observers)),
-        cores_(machine.cores_per_rank) {
+        cores_(machine.cores_per_rank),
+        collective_threads_(machine.collective_threads) {
     if (!(machine.cores_per_rank >= 0) || !std::isfinite(machine.cores_per_rank)) {
       throw std::invalid_argument(
           fmt::format("cores per rank must be >= 0, got {}", machine.cores_per_rank));
@@ -171,7 +172,7 @@ class Simulation {
 
   // Local tasks progress at cores / busy threads of full speed, at most 1.
   double speed(const RankState& s) const {
-    const double busy = double(s.active.size()) + (s.in_collective ? 1 : 0);
+    const double busy = double(s.active.size()) + (s.in_collective ? collective_threads_ : 0);
     return cores_ <= 0 || busy <= cores_ ? 1.0 : cores_ / busy;
   }
 
@@ -249,6 +250,7 @@ class Simulation {
   std::priority_queue<Running, std::vector<Running>, EndsLater> running_;
   std::uint64_t started_ = 0;
   double cores_;
+  double collective_threads_;
   struct Start {
     double start;
     std::uint64_t reserved;

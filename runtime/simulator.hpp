@@ -40,9 +40,11 @@ struct SimulatedMachine {
   /// Cores a rank's threads share; 0 = every thread has a core of its own.
   /// With more threads busy than cores, a rank's local tasks progress at
   /// cores / busy threads of their speed (processor sharing), a running
-  /// collective counting as one busy thread; a collective's own duration is
-  /// its cost (its share of contention is in what it was measured at).
+  /// collective counting as `collective_threads` busy threads (it waits for
+  /// messages part of the time); a collective's own duration is its cost
+  /// (its share of contention is in what it was measured at).
   double cores_per_rank = 0;
+  double collective_threads = 1;
 };
 
 /// What one rank did in a simulated run.

@@ -257,7 +257,8 @@ void read_trace_events(const Reader& in, const json& events, MeasuredRun& run) {
   }
   // A local task's work: its time at full speed, where `cores` cores were
   // shared by the rank's busy threads (locals, and a collective from its
-  // last rank's arrival to its end; waiting for that arrival takes no core).
+  // last rank's arrival to its end, at kCollectiveCoreShare of a thread;
+  // waiting for that arrival takes no core).
   double write_work = 0;
   for (int p = 0; p < run.ranks; ++p) {
     std::vector<std::pair<double, double>> busy;
@@ -278,7 +279,10 @@ void read_trace_events(const Reader& in, const json& events, MeasuredRun& run) {
         for (std::size_t c = 0; c + 1 < cuts.size(); ++c) {
           const double mid = 0.5 * (cuts[c] + cuts[c + 1]);
           double threads = 0;
-          for (const auto& [a, b] : busy) threads += a <= mid && mid < b;
+          for (std::size_t q = 0; q < busy.size(); ++q) {
+            const auto& [a, b] = busy[q];
+            if (a <= mid && mid < b) threads += q < locals[p].size() ? 1.0 : kCollectiveCoreShare;
+          }
           work +=
               (cuts[c + 1] - cuts[c]) * std::min(1.0, run.cores_per_rank / std::max(1.0, threads));
         }

@@ -24,6 +24,12 @@ class MeasuredRunError : public std::invalid_argument {
   using std::invalid_argument::invalid_argument;
 };
 
+/// The share of a core a running collective takes from the local tasks
+/// beside it: measured on this node (2026-12-12), a 512^2 PNG write alone
+/// took 9.4-9.6 ms, beside A1's composites 11.7 ms, which full sharing
+/// (1.0) would make 8.4 ms of work and half a core makes 9.5.
+inline constexpr double kCollectiveCoreShare = 0.5;
+
 struct MeasuredCollective {
   std::string name;         // the task's name in the plan ("C(3)", "MC(0..39)")
   std::string kind;         // composite, multi_composite, gather
@@ -31,14 +37,14 @@ struct MeasuredCollective {
 };
 
 struct MeasuredRun {
-  std::string source;  // "trace", "run.json" or "synth-trace"
-  Job job;             // as recorded; job.out empty
-  std::string policy;  // the policy whose plan ran ("" for synth-trace)
-  int threads = 1;     // worker threads per rank
+  std::string source;         // "trace", "run.json" or "synth-trace"
+  Job job;                    // as recorded; job.out empty
+  std::string policy;         // the policy whose plan ran ("" for synth-trace)
+  int threads = 1;            // worker threads per rank
   double cores_per_rank = 0;  // what the rank's threads shared (0: unknown, a core each)
   bool images_written = false;
-  std::vector<int> rank_counts;       // what the file holds costs for
-  int ranks = 0;                      // the rank count selected
+  std::vector<int> rank_counts;  // what the file holds costs for
+  int ranks = 0;                 // the rank count selected
   /// R(p,i) seconds at [p * images + i]: from a trace the work at full speed,
   /// its time on a core shared with the rank's other busy threads taken out.
   std::vector<double> render;

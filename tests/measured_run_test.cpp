@@ -87,16 +87,17 @@ TEST(MeasuredRun, ReadsATraceWithoutTheWaitsOfItsCollectives) {
   EXPECT_DOUBLE_EQ(run.write_seconds_per_image, 0.1);
 }
 
-// With one core per rank, time shared with the rank's other busy threads
-// counts half: R(0,1) [0.1, 0.3] shares [0.25, 0.3] with W(0) [0.25, 0.35],
-// which shares [0.3, 0.35] with C(0), busy from its last arrival at 0.3.
+// With one core per rank, time shared with another local task counts half,
+// with a collective 1 / (1 + kCollectiveCoreShare): R(0,1) [0.1, 0.3] shares
+// [0.25, 0.3] with W(0) [0.25, 0.35], which shares [0.3, 0.35] with C(0),
+// busy from its last arrival at 0.3.
 TEST(MeasuredRun, ATracesLocalTasksKeepTheirWorkNotTheirTimeOnASharedCore) {
   json t = trace();
   t["cinesched"]["cores_per_rank"] = 1;
   t["traceEvents"][6] = event("write", "W(0)", 0, 2.5e5, 1e5, {0});
   MeasuredRun run = parse_measured_run(t.dump(), "t.json", std::nullopt);
   EXPECT_NEAR(run.r(0, 1), 0.175, 1e-12);
-  EXPECT_NEAR(run.write_seconds_per_image, 0.05, 1e-12);
+  EXPECT_NEAR(run.write_seconds_per_image, 0.025 + 0.05 / (1 + kCollectiveCoreShare), 1e-12);
   EXPECT_NEAR(run.r(1, 1), 0.4, 1e-12);  // alone on its core
 }
 

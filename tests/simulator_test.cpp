@@ -149,6 +149,11 @@ TEST(Simulator, ARunningCollectiveSlowsTheLocalTasksBesideIt) {
   simulate(plan, TableCosts({{"L", 2}, {"C", 1}}), {.threads = 1, .cores_per_rank = 1}, {&log});
   EXPECT_DOUBLE_EQ(log.end_of("C").end, 1);
   EXPECT_DOUBLE_EQ(log.end_of("L").end, 2.5);  // 0.5 s of work in the first second
+  // A collective that waits half the time takes a third of the core from L.
+  Log shared;
+  simulate(plan, TableCosts({{"L", 2}, {"C", 1}}),
+           {.threads = 1, .cores_per_rank = 1, .collective_threads = 0.5}, {&shared});
+  EXPECT_NEAR(shared.end_of("L").end, 1 + (2 - 1 / 1.5), 1e-12);
 }
 
 // R0 is quick and R1 slow; the collective starts on both ranks when rank 1

@@ -232,7 +232,8 @@ CommandRunner add_replay_command(CLI::App& app) {
         const SimulationResult r = simulate(plan.plan, costs,
                                             {.threads = run.threads,
                                              .memory_budget = job.budget_bytes,
-                                             .cores_per_rank = run.cores_per_rank},
+                                             .cores_per_rank = run.cores_per_rank,
+                                             .collective_threads = kCollectiveCoreShare},
                                             observers);
         results.push_back(summary(run, *p, plan, r, network));
         if (plan.details.contains("chosen_policy")) {
