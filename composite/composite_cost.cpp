@@ -183,12 +183,31 @@ double collective_seconds(std::span<const CompositeWork> work, const NetworkMode
 
 NetworkModel fit_latency(std::span<const CompositeWork> work, std::span<const double> seconds,
                          NetworkModel network) {
-  double rounds = 0, left = 0;
+  // Least squares for seconds = rounds * latency + bytes * k + the rest, k
+  // = 1 / compositing rate: the samples' different active-pixel counts tell
+  // the two apart. Where they cannot (one sample, equal bytes, or a fit
+  // below zero), the rate stays and only the latency is fitted.
+  double rr = 0, rb = 0, bb = 0, ry = 0, by = 0, rounds = 0, left = 0;
   for (std::size_t s = 0; s < work.size() && s < seconds.size(); ++s) {
-    CompositeWork w = work[s];
-    rounds += w.rounds;
-    w.rounds = 0;
-    left += std::max(0.0, seconds[s] - work_seconds(w, network));
+    CompositeWork rest = work[s];
+    const double r = rest.rounds, b = rest.bytes_out + rest.bytes_in;
+    rest.rounds = 0;
+    rest.bytes_in = rest.bytes_out = 0;
+    const double y = seconds[s] - work_seconds(rest, network) -
+                     std::max(work[s].bytes_out, work[s].bytes_in) / network.bandwidth_bytes_per_second;
+    rr += r * r, rb += r * b, bb += b * b, ry += r * y, by += b * y;
+    rounds += r;
+    left += std::max(0.0, y - b / network.composite_bytes_per_second);
+  }
+  const double det = rr * bb - rb * rb;
+  if (det > 1e-12 * rr * bb && work.size() > 2) {
+    const double latency = (ry * bb - rb * by) / det;
+    const double k = (rr * by - rb * ry) / det;
+    if (latency > 0 && k > 0) {
+      network.latency_seconds = latency;
+      network.composite_bytes_per_second = 1 / k;
+      return network;
+    }
   }
   if (rounds > 0) network.latency_seconds = std::max(left / rounds, 1e-9);
   return network;

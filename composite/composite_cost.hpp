@@ -76,13 +76,14 @@ double work_seconds(const CompositeWork& work, const NetworkModel& network);
 /// Seconds of a collective: its busiest rank.
 double collective_seconds(std::span<const CompositeWork> work, const NetworkModel& network);
 
-/// The per-round latency that makes the model meet measured collectives
-/// (the measured time left after messages, transfer and compositing, over
-/// the rounds), keeping the network's rates: where threads share cores, a
-/// round waits for the partner's thread to be scheduled, which no rate
-/// describes. `work[s]` is the busiest rank's work of sample s, `seconds[s]`
-/// its measured time without waiting for the last rank to arrive. Returns
-/// the network with the fitted latency; unchanged without samples.
+/// The per-round latency and the compositing rate that make the model meet
+/// measured collectives best (least squares; where threads share cores, a
+/// round waits for the partner's thread to be scheduled, which no network
+/// figure describes). Where the samples cannot tell the two apart (fewer
+/// than 3, or the same bytes in each), only the latency is fitted: the time
+/// left after messages, transfer and compositing, over the rounds. `work[s]`
+/// is the busiest rank's work of sample s, `seconds[s]` its measured time
+/// without waiting for the last rank to arrive. Unchanged without samples.
 NetworkModel fit_latency(std::span<const CompositeWork> work, std::span<const double> seconds,
                          NetworkModel network);
 

@@ -74,14 +74,22 @@ TEST(CompositeCost, GatherMovesTheComposedImagesNotOnRoot) {
   EXPECT_DOUBLE_EQ(gather_work(batch(2, 2, active, on_root), 0)[0].rounds, 0);
 }
 
-TEST(CompositeCost, FitLatencyRecoversTheLatencyOfSyntheticSamples) {
+TEST(CompositeCost, TheFitRecoversLatencyAndRateOfSyntheticSamples) {
   NetworkModel truth = network_preset("shared-memory");
   truth.latency_seconds = 3e-3;
+  truth.composite_bytes_per_second = 1.1e9;
   std::vector<CompositeWork> work{{2, 3, 4e6, 8e6}, {1, 2, 1e6, 1e6}, {3, 4, 0, 5e6}};
   std::vector<double> seconds;
   for (const auto& w : work) seconds.push_back(work_seconds(w, truth));
   NetworkModel fitted = fit_latency(work, seconds, network_preset("shared-memory"));
-  EXPECT_NEAR(fitted.latency_seconds, 3e-3, 1e-12);
+  EXPECT_NEAR(fitted.latency_seconds, 3e-3, 1e-9);
+  EXPECT_NEAR(fitted.composite_bytes_per_second, 1.1e9, 1e3);
+  // Two samples cannot tell the two apart: the latency alone absorbs the rest.
+  NetworkModel two = fit_latency(std::span(work).first(2), std::span(seconds).first(2),
+                                 network_preset("shared-memory"));
+  EXPECT_DOUBLE_EQ(two.composite_bytes_per_second,
+                   network_preset("shared-memory").composite_bytes_per_second);
+  EXPECT_GT(two.latency_seconds, 3e-3);
 }
 
 TEST(CompositeCost, NetworksByNameOrJsonAndTheirErrors) {
