@@ -6,6 +6,7 @@
 #include "runtime/memory_budget.hpp"
 #include "runtime/plan.hpp"
 #include "runtime/scheduler.hpp"
+#include "tests/random_plan.hpp"
 
 namespace cinesched {
 namespace {
@@ -157,48 +158,35 @@ TEST(Scheduler, CollectivesComeOutInPlanOrderOnly) {
   EXPECT_EQ(plan.task(*s.pop_collective()).name, "C1");
 }
 
-// Random plans of local chains, fans and collectives, run with a random
-// completion order under random budgets: reservations never exceed the
-// budget, and the run always completes (no admission deadlock).
-TEST(Scheduler, NeverExceedsTheBudgetAndNeverDeadlocks) {
+// Random plans of local chains, fans, collectives and `after` edges, run with
+// a random completion order under random budgets: a task is handed out only
+// once its dependencies finished, reservations never exceed the budget, and
+// the run always completes (no admission deadlock).
+TEST(Scheduler, HonoursDependenciesNeverExceedsTheBudgetAndNeverDeadlocks) {
   std::mt19937 rng(1234);
   for (int trial = 0; trial < 200; ++trial) {
-    const int ranks = 1 + int(rng() % 3);
-    Plan plan(ranks);
-    std::vector<std::vector<DataId>> live(ranks);
-    const int n = 10 + int(rng() % 40);
-    for (int t = 0; t < n; ++t) {
-      Task task{.kind = "k", .name = "T" + std::to_string(t)};
-      bool collective = rng() % 5 == 0;
-      task.rank = collective ? kCollective : int(rng() % ranks);
-      for (int r = 0; r < ranks; ++r) {
-        if (!task.runs_on(r)) continue;
-        while (!live[r].empty() && rng() % 2) {
-          task.inputs.push_back(live[r].back());
-          live[r].pop_back();
-        }
-        if (rng() % 4 != 0) {
-          DataId d = plan.add_data(task.name + "@" + std::to_string(r), r, 1 + rng() % 100);
-          task.outputs.push_back(d);
-          live[r].push_back(d);
-        }
-      }
-      task.scratch_bytes = rng() % 20;
-      task.priority = int(rng() % 3);
-      plan.add_task(std::move(task));
-    }
-    for (int r = 0; r < ranks; ++r) {
+    const Plan plan = random_plan(rng);
+    for (int r = 0; r < plan.ranks(); ++r) {
       const std::uint64_t least = plan.sequential_peak(r);
       const std::uint64_t budget = least + rng() % (least + 1);
       Scheduler s(plan, r, budget);
       std::vector<TaskId> running;
+      std::vector<char> finished(plan.tasks().size(), 0);
+      auto handed_out = [&](TaskId id) {
+        for (TaskId dep : dependencies_on(plan, id, r)) {
+          ASSERT_TRUE(finished[dep]) << plan.task(id).name << " before " << plan.task(dep).name
+                                     << " finished, trial " << trial << ", rank " << r;
+        }
+        running.push_back(id);
+      };
       while (!s.all_finished()) {
-        while (auto id = s.pop_local()) running.push_back(*id);
-        while (auto id = s.pop_collective()) running.push_back(*id);
+        while (auto id = s.pop_local()) handed_out(*id);
+        while (auto id = s.pop_collective()) handed_out(*id);
         ASSERT_LE(s.budget().reserved(), budget);
         ASSERT_FALSE(running.empty()) << "deadlock in trial " << trial << " on rank " << r;
         std::size_t pick = rng() % running.size();
         s.finish(running[pick]);
+        finished[running[pick]] = 1;
         running.erase(running.begin() + std::ptrdiff_t(pick));
       }
       EXPECT_LE(s.budget().peak(), budget);
