@@ -93,7 +93,7 @@ cli_test(camera_unknown RC 2 REGEX "--camera" "inverse-cinema" ARGS render --cam
 cli_test(compositor_unknown RC 2 REGEX "--compositor" "binary-swap"
          ARGS render --compositor tree --out @OUT@)
 cli_test(type_unknown RC 2 REGEX "--type" "static" ARGS render --type hdr --out @OUT@)
-cli_test(budget_too_small RC 2 NP 2 REGEX "budget of 1.0 KiB \\(1024 bytes\\)" "524288 bytes"
+cli_test(budget_too_small RC 2 NP 2 REGEX "--budget: .*budget of 1.0 KiB \\(1024 bytes\\)" "524288 bytes"
          ARGS render --budget 1KiB --out @OUT@)
 cli_test(out_not_a_directory RC 2 NP 2 REGEX "--out: '/etc/hostname' exists and is not a directory"
          ARGS render --images 1 --out /etc/hostname)
@@ -140,7 +140,7 @@ foreach(t IN ITEMS
     "wrong_ranks|2|recorded on 2 ranks, not 8|replay|${replay_trace}|--ranks|8"
     "bad_network|2|--network: unknown network 'infiniband'; allowed: shared-memory, gemini|replay|${replay_trace}|--network|infiniband"
     "truncated|2|replay_truncated.json: byte [0-9]+: not valid JSON|replay|${CMAKE_CURRENT_BINARY_DIR}/replay_truncated.json"
-    "small_budget|2|memory budget|replay|${replay_trace}|--budget|1KiB")
+    "small_budget|2|--budget: the memory budget|replay|${replay_trace}|--budget|1KiB")
   string(REPLACE "|" ";" parts "${t}")
   list(POP_FRONT parts name rc)
   set(regex "")

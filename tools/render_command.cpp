@@ -82,6 +82,9 @@ CommandRunner add_render_command(CLI::App& app) {
         plans.push_back(p->make_plan(job, comm.size()));
         plans.back().plan.validate();
       }
+    } catch (const BudgetError& e) {
+      if (comm.rank() == 0) std::cerr << "cinesched render: --budget: " << e.what() << '\n';
+      return kUsageError;
     } catch (const std::exception& e) {
       if (comm.rank() == 0) std::cerr << "cinesched render: " << e.what() << '\n';
       return kUsageError;

@@ -247,10 +247,13 @@ CommandRunner add_replay_command(CLI::App& app) {
                                    nlohmann::json(results.back()));
         }
       }
+    } catch (const BudgetError& e) {
+      if (speak) std::cerr << "cinesched replay: --budget: " << e.what() << '\n';
+      return kUsageError;
     } catch (const std::invalid_argument& e) {
       if (speak) std::cerr << "cinesched replay: " << e.what() << '\n';
       return kUsageError;
-    } catch (const std::exception& e) {  // BudgetError, PlanError, a file that cannot be written
+    } catch (const std::exception& e) {  // PlanError, a file that cannot be written
       if (speak) std::cerr << "cinesched replay: " << e.what() << '\n';
       return kUsageError;
     }
