@@ -63,15 +63,32 @@ done
 [ "$(cat db.cdb.partial/thesis.tex 2>/dev/null)" = keep ] || fail "db.cdb.partial was touched"
 
 echo "== two runs on the same --out"
-run --images 40 --resolution 512x512 --repeat 8 --out busy.cdb >first.txt 2>&1 &
-first=$!
-for _ in $(seq 100); do [ -e busy.cdb.lock ] && break; sleep 0.05; done
-run --images 2 --out busy.cdb >second.txt 2>&1
-rc=$?
-[ $rc -eq 2 ] || fail "second run: exit $rc, expected 2"
-grep -q "being written by another run" second.txt || fail "second run: message: $(cat second.txt)"
-wait $first || fail "the first run failed: $(cat first.txt)"
-[ "$(complete_database busy.cdb)" = 40 ] || fail "busy.cdb is not the first run's 40 images"
+# The second must start while the first holds the lock; on a loaded machine
+# the first may not have got there, or already be done: then try again.
+decided=0
+for attempt in 1 2 3; do
+  rm -rf busy.cdb
+  "$exe" --log-level warn render --cells 8 --images 40 --resolution 512x512 --repeat 20 \
+    --out busy.cdb >first.txt 2>&1 &
+  first=$!
+  for _ in $(seq 600); do
+    [ -e busy.cdb.lock ] || ! kill -0 $first 2>/dev/null && break
+    sleep 0.1
+  done
+  run --images 2 --out busy.cdb >second.txt 2>&1
+  rc=$?
+  kill -0 $first 2>/dev/null && overlapped=1 || overlapped=0
+  wait $first
+  first_rc=$?
+  [ $overlapped -eq 1 ] || { echo "attempt $attempt: the runs did not overlap, again"; continue; }
+  decided=1
+  [ $rc -eq 2 ] || fail "second run: exit $rc, expected 2"
+  grep -q "being written by another run" second.txt || fail "second run: message: $(cat second.txt)"
+  [ $first_rc -eq 0 ] || fail "the first run failed: $(cat first.txt)"
+  [ "$(complete_database busy.cdb)" = 40 ] || fail "busy.cdb is not the first run's 40 images"
+  break
+done
+[ $decided -eq 1 ] || fail "two runs on the same --out never overlapped in 3 attempts"
 
 echo "== a user's speedup.csv; --trace and --dump-subimages inside --out"
 mkdir suite && echo mine >suite/speedup.csv
