@@ -140,7 +140,8 @@ foreach(t IN ITEMS
     "wrong_ranks|2|recorded on 2 ranks, not 8|replay|${replay_trace}|--ranks|8"
     "bad_network|2|--network: unknown network 'infiniband'; allowed: shared-memory, gemini|replay|${replay_trace}|--network|infiniband"
     "truncated|2|replay_truncated.json: byte [0-9]+: not valid JSON|replay|${CMAKE_CURRENT_BINARY_DIR}/replay_truncated.json"
-    "small_budget|2|--budget: the memory budget|replay|${replay_trace}|--budget|1KiB")
+    "small_budget|2|--budget: the memory budget|replay|${replay_trace}|--budget|1KiB"
+    "profile|0|replaying trace|replay|${replay_trace}|--render-profile|${CMAKE_CURRENT_BINARY_DIR}/replay_profile.csv")
   string(REPLACE "|" ";" parts "${t}")
   list(POP_FRONT parts name rc)
   set(regex "")

@@ -29,6 +29,7 @@ struct ReplayState {
   std::string network;
   bool json = false;
   std::string trace_out;
+  std::string render_profile;
 };
 
 // --network NAME or FILE; "" = this machine's model fitted to the run.
@@ -103,6 +104,32 @@ nlohmann::ordered_json summary(const MeasuredRun& run, const Policy& policy, con
   return s;
 }
 
+// Figure 3 of the paper: per image i, max_p R(p,i) (Algorithm 1's render
+// time, whose slowest rank may change from image to image) against R(q,i)
+// of the one rank q with the largest sum over all images (Algorithms 2-4).
+void write_render_profile(const MeasuredRun& run, const std::string& path) {
+  const int n = run.job.images;
+  int limiting = 0;
+  double worst = -1;
+  for (int p = 0; p < run.ranks; ++p) {
+    double sum = 0;
+    for (int i = 0; i < n; ++i) sum += run.r(p, i);
+    if (sum > worst) worst = sum, limiting = p;
+  }
+  std::string csv = "image,slowest_rank,slowest_rank_seconds,limiting_rank,limiting_rank_seconds\n";
+  for (int i = 0; i < n; ++i) {
+    int slowest = 0;
+    for (int p = 1; p < run.ranks; ++p) {
+      if (run.r(p, i) > run.r(slowest, i)) slowest = p;
+    }
+    csv += fmt::format("{},{},{:.6g},{},{:.6g}\n", i, slowest, run.r(slowest, i), limiting,
+                       run.r(limiting, i));
+  }
+  std::ofstream out(path);
+  out << csv;
+  if (!out.flush()) throw std::runtime_error("cannot write '" + path + "'");
+}
+
 }  // namespace
 
 CommandRunner add_replay_command(CLI::App& app) {
@@ -162,6 +189,10 @@ CommandRunner add_replay_command(CLI::App& app) {
   cmd->add_option("--trace-out", state->trace_out,
                   "write the simulated run as a Chrome trace (Perfetto); with --policy all, "
                   "FILE.<policy>.json per policy");
+  cmd->add_option("--render-profile", state->render_profile,
+                  "write the paper's Figure 3 for these costs as CSV: per image, the slowest "
+                  "rank's render (what A1 waits for) and the render of the rank slowest over all "
+                  "images (what bounds A2-A4)");
 
   return [state](const Comm& comm) {
     // Replay is serial; every rank computes the same and rank 0 speaks.
@@ -264,6 +295,14 @@ CommandRunner add_replay_command(CLI::App& app) {
     }
     if (state->policy != "all" && state->policy != "traditional") results.erase(results.begin());
     if (!speak) return 0;
+    if (!state->render_profile.empty()) {
+      try {
+        write_render_profile(run, state->render_profile);
+      } catch (const std::exception& e) {
+        std::cerr << "cinesched replay: --render-profile: " << e.what() << '\n';
+        return kUsageError;
+      }
+    }
     if (state->json) {
       std::cout << nlohmann::ordered_json(results).dump(2) << '\n';
     } else {
