@@ -105,12 +105,18 @@ TEST(Simulator, AChainOnOneRankTakesTheSumOfItsCosts) {
   EXPECT_DOUBLE_EQ(r.ranks[0].busy_seconds.at("k"), 7);
 }
 
-TEST(Simulator, AFanInRunsItsBranchesInParallelOnTwoThreadsThenJoins) {
+// S, then A and B, then J (after both), all on rank 0.
+Plan fan_in_plan() {
   Plan plan(1);
   TaskId s = plan.add_task({.kind = "k", .name = "S", .rank = 0});
   TaskId a = plan.add_task({.kind = "k", .name = "A", .rank = 0, .after = {s}});
   TaskId b = plan.add_task({.kind = "k", .name = "B", .rank = 0, .after = {s}});
   plan.add_task({.kind = "k", .name = "J", .rank = 0, .after = {a, b}});
+  return plan;
+}
+
+TEST(Simulator, AFanInRunsItsBranchesInParallelOnTwoThreadsThenJoins) {
+  const Plan plan = fan_in_plan();
   const TableCosts costs({{"S", 1}, {"A", 2}, {"B", 3}, {"J", 1}});
   Log log;
   EXPECT_DOUBLE_EQ(simulate(plan, costs, {.threads = 2}, {&log}).seconds, 5);
@@ -121,15 +127,11 @@ TEST(Simulator, AFanInRunsItsBranchesInParallelOnTwoThreadsThenJoins) {
   EXPECT_DOUBLE_EQ(simulate(plan, costs, {.threads = 1}).seconds, 7);
 }
 
-// Two threads on one core: A and B share it while both run. A (2 s of work)
-// and B (3 s) progress at half speed until A ends at 4 s; B's last second
-// runs alone, so it ends at 5 s, as on one thread, not at 3.
+// Two threads on one core: A (2 s of work) and B (3 s) start at 1 s and
+// share it at half speed until A ends at 5 s; B's last second runs alone, so
+// it ends at 6 s and J at 7 s, as on one thread, where two cores give 5 s.
 TEST(Simulator, ThreadsSharingACoreRunAtTheirShareOfIt) {
-  Plan plan(1);
-  TaskId s = plan.add_task({.kind = "k", .name = "S", .rank = 0});
-  TaskId a = plan.add_task({.kind = "k", .name = "A", .rank = 0, .after = {s}});
-  TaskId b = plan.add_task({.kind = "k", .name = "B", .rank = 0, .after = {s}});
-  plan.add_task({.kind = "k", .name = "J", .rank = 0, .after = {a, b}});
+  const Plan plan = fan_in_plan();
   const TableCosts costs({{"S", 1}, {"A", 2}, {"B", 3}, {"J", 1}});
   Log log;
   EXPECT_DOUBLE_EQ(simulate(plan, costs, {.threads = 2, .cores_per_rank = 1}, {&log}).seconds, 7);
