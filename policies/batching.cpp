@@ -7,9 +7,8 @@
 namespace cinesched {
 
 std::uint64_t plan_peak(const Plan& plan) {
-  std::uint64_t peak = 0;
-  for (int r = 0; r < plan.ranks(); ++r) peak = std::max(peak, plan.sequential_peak(r));
-  return peak;
+  const std::vector<std::uint64_t> peaks = plan.sequential_peaks();  // one pass for every rank
+  return peaks.empty() ? 0 : *std::max_element(peaks.begin(), peaks.end());
 }
 
 std::vector<std::vector<int>> batches(int n, int k) {
@@ -24,31 +23,42 @@ std::vector<std::vector<int>> batches(int n, int k) {
 
 PolicyPlan plan_largest_batch(const Job& job, int ranks, int max_k, const BatchedPlanFn& make) {
   max_k = std::clamp(max_k, 1, std::max(1, job.images));
+  auto chosen = [&](Plan plan, int k, std::uint64_t peak) {
+    PolicyPlan out{std::move(plan), k, {}};
+    out.details["batch_size"] = k;
+    out.details["batches"] = (job.images + k - 1) / k;
+    out.details["plan_peak_bytes"] = peak;
+    return out;
+  };
+  // Without a binding budget the largest batch fits: one plan, not a search
+  // (at 4096 ranks a plan takes a good part of a second to build).
+  Plan largest = make(job, ranks, max_k);
+  if (const std::uint64_t peak = plan_peak(largest); peak <= job.budget_bytes) {
+    return chosen(std::move(largest), max_k, peak);
+  }
   Plan best = make(job, ranks, 1);
   std::uint64_t one = plan_peak(best);
   if (one > job.budget_bytes) {
-    throw BudgetError(fmt::format(
-        "the memory budget of {} per rank is below what one image needs in flight: {} "
-        "({}x{} {} image of {} plus compositing scratch)",
-        format_bytes(job.budget_bytes), format_bytes(one), job.width, job.height,
-        to_string(job.type), format_bytes(job.image_bytes())));
+    throw BudgetError(
+        fmt::format("the memory budget of {} per rank is below what one image needs in flight: {} "
+                    "({}x{} {} image of {} plus compositing scratch)",
+                    format_bytes(job.budget_bytes), format_bytes(one), job.width, job.height,
+                    to_string(job.type), format_bytes(job.image_bytes())));
   }
-  int lo = 1, hi = max_k;
+  int lo = 1, hi = max_k - 1;
+  std::uint64_t best_peak = one;
   while (lo < hi) {
     int mid = lo + (hi - lo + 1) / 2;
     Plan candidate = make(job, ranks, mid);
-    if (plan_peak(candidate) <= job.budget_bytes) {
+    if (const std::uint64_t peak = plan_peak(candidate); peak <= job.budget_bytes) {
       lo = mid;
       best = std::move(candidate);
+      best_peak = peak;
     } else {
       hi = mid - 1;
     }
   }
-  PolicyPlan out{std::move(best), lo, {}};
-  out.details["batch_size"] = lo;
-  out.details["batches"] = (job.images + lo - 1) / lo;
-  out.details["plan_peak_bytes"] = plan_peak(out.plan);
-  return out;
+  return chosen(std::move(best), lo, best_peak);
 }
 
 }  // namespace cinesched
