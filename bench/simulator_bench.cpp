@@ -50,6 +50,19 @@ int g_batch = 10;
 // per image composited at once.
 constexpr std::uint64_t composite_scratch(int images) { return 3 * kImageBytes * images; }
 
+// R(p,i) and the sub-image it makes on p.
+DataId add_render(Plan& plan, int p, int i, const std::vector<TaskId>& after) {
+  DataId sub = plan.add_data(fmt::format("sub{}@{}", i, p), p, kImageBytes);
+  plan.add_task({.kind = "render",
+                 .name = fmt::format("R({},{})", p, i),
+                 .rank = p,
+                 .outputs = {sub},
+                 .after = after,
+                 .priority = kRenderPriority,
+                 .args = {i}});
+  return sub;
+}
+
 Plan no_gather(int ranks) {
   Plan plan(ranks);
   for (int first = 0; first < kImages; first += g_batch) {
@@ -57,16 +70,7 @@ Plan no_gather(int ranks) {
     Task mc{.kind = "multi_composite", .name = fmt::format("MC({}..{})", first, last)};
     mc.scratch_bytes = composite_scratch(last - first + 1);
     for (int i = first; i <= last; ++i) {
-      for (int p = 0; p < ranks; ++p) {
-        DataId sub = plan.add_data(fmt::format("sub{}@{}", i, p), p, kImageBytes);
-        plan.add_task({.kind = "render",
-                       .name = fmt::format("R({},{})", p, i),
-                       .rank = p,
-                       .outputs = {sub},
-                       .priority = kRenderPriority,
-                       .args = {i}});
-        mc.inputs.push_back(sub);
-      }
+      for (int p = 0; p < ranks; ++p) mc.inputs.push_back(add_render(plan, p, i, {}));
     }
     std::map<int, std::vector<DataId>> owned;  // owner rank -> its images of the batch
     for (int i = first; i <= last; ++i) {
@@ -93,17 +97,7 @@ Plan traditional(int ranks) {
   for (int i = 0; i < kImages; ++i) {
     Task c{.kind = "composite", .name = fmt::format("C({})", i), .args = {i, 0}};
     c.scratch_bytes = composite_scratch(1);
-    for (int p = 0; p < ranks; ++p) {
-      DataId sub = plan.add_data(fmt::format("sub{}@{}", i, p), p, kImageBytes);
-      plan.add_task({.kind = "render",
-                     .name = fmt::format("R({},{})", p, i),
-                     .rank = p,
-                     .outputs = {sub},
-                     .after = after,
-                     .priority = kRenderPriority,
-                     .args = {i}});
-      c.inputs.push_back(sub);
-    }
+    for (int p = 0; p < ranks; ++p) c.inputs.push_back(add_render(plan, p, i, after));
     DataId image = plan.add_data(fmt::format("img{}@0", i), 0, kImageBytes);
     c.outputs = {image};
     after = {plan.add_task(std::move(c))};
