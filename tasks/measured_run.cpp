@@ -269,19 +269,23 @@ void read_trace_events(const Reader& in, const json& events, MeasuredRun& run) {
       const Local& l = locals[p][k];
       double work = l.end - l.start;
       if (run.cores_per_rank > 0) {
+        // Only what overlaps this task: a long trace stays linear per task.
+        std::vector<std::pair<std::pair<double, double>, double>> beside;  // interval, threads
         std::vector<double> cuts{l.start, l.end};
-        for (const auto& [a, b] : busy) {
-          if (a > l.start && a < l.end) cuts.push_back(a);
-          if (b > l.start && b < l.end) cuts.push_back(b);
+        for (std::size_t q = 0; q < busy.size(); ++q) {
+          const auto& [a, b] = busy[q];
+          if (b <= l.start || a >= l.end) continue;
+          beside.push_back({busy[q], q < locals[p].size() ? 1.0 : kCollectiveCoreShare});
+          if (a > l.start) cuts.push_back(a);
+          if (b < l.end) cuts.push_back(b);
         }
         std::sort(cuts.begin(), cuts.end());
         work = 0;
         for (std::size_t c = 0; c + 1 < cuts.size(); ++c) {
           const double mid = 0.5 * (cuts[c] + cuts[c + 1]);
           double threads = 0;
-          for (std::size_t q = 0; q < busy.size(); ++q) {
-            const auto& [a, b] = busy[q];
-            if (a <= mid && mid < b) threads += q < locals[p].size() ? 1.0 : kCollectiveCoreShare;
+          for (const auto& [interval, weight] : beside) {
+            if (interval.first <= mid && mid < interval.second) threads += weight;
           }
           work +=
               (cuts[c + 1] - cuts[c]) * std::min(1.0, run.cores_per_rank / std::max(1.0, threads));
