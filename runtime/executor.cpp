@@ -1,12 +1,13 @@
 #include "runtime/executor.hpp"
 
-#include <spdlog/spdlog.h>
+#include <tbb/global_control.h>
 #include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <cstdio>
 #include <exception>
 #include <mutex>
 #include <optional>
@@ -49,6 +50,7 @@ class Run {
         observed_(!options.observers.empty()),
         arena_(arena),
         threads_(std::size_t(std::max(1, threads))),
+        log_(or_silent(options.log)),
         scheduler_(plan, comm.rank(), options.memory_budget),
         store_(plan.data().size()),
         body_(plan.tasks().size(), nullptr),
@@ -66,7 +68,8 @@ class Run {
       if (!last_kind || t.kind != *last_kind) {
         auto it = bodies.find(t.kind);
         if (it == bodies.end()) {
-          throw PlanError("task '" + t.name + "' has kind '" + t.kind + "' but no body is bound to it");
+          throw PlanError("task '" + t.name + "' has kind '" + t.kind +
+                          "' but no body is bound to it");
         }
         last_kind = &t.kind;
         last_body = &it->second;
@@ -91,6 +94,7 @@ class Run {
       if (id) {
         std::uint64_t reserved = observed_ ? scheduler_.budget().reserved() : 0;
         lock.unlock();
+        if (!agreed_failure_) agree_before_collective();
         run_body(*id, kCommThread, reserved);
         lock.lock();
         complete_locked(*id);
@@ -106,6 +110,8 @@ class Run {
     comm_waiting_ = true;
     cv_.wait(lock, [&] { return scheduler_.all_finished() && loops_ == 0; });
     comm_waiting_ = false;
+    lock.unlock();
+    throw_if_failed_anywhere();
     RunReport report;
     report.seconds = seconds();
     report.peak_reserved_bytes = scheduler_.budget().peak();
@@ -149,6 +155,9 @@ class Run {
   }
 
   void run_body(TaskId id, int worker, std::uint64_t reserved) {
+    // After a failure nothing more is computed: the tasks still complete, so
+    // that the plan drains and every rank reaches the same collectives.
+    if (failed_.load(std::memory_order_acquire)) return;
     const Task& task = plan_.task(id);
     double start = observed_ ? seconds() : 0;
     TaskView view{id, task, comm_.rank(), worker, start, start, reserved};
@@ -207,16 +216,57 @@ class Run {
   void notify_reserved() {
     if (!observed_) return;
     double now = seconds();
-    for (Observer* o : options_.observers) o->on_reserved(comm_.rank(), now, scheduler_.budget().reserved());
+    for (Observer* o : options_.observers)
+      o->on_reserved(comm_.rank(), now, scheduler_.budget().reserved());
   }
 
-  // A failure anywhere ends the job everywhere: peers may be waiting for
-  // this rank inside a collective, and only an abort frees them promptly.
-  [[noreturn]] void fail(const Task& task, const char* what) {
-    spdlog::error("rank {}: task '{}' ({}) failed: {}", comm_.rank(), task.name, task.kind, what);
-    spdlog::default_logger()->flush();
-    std::fflush(stderr);
-    comm_.abort(3);
+  // A local task failed: remember the first failure and stop computing. The
+  // other ranks learn of it at the next collective or at the end. A
+  // collective that failed may have left its peers inside it, where nothing
+  // but an abort reaches them.
+  void fail(const Task& task, const char* what) {
+    if (task.collective()) {
+      log_->error("rank {}: collective task '{}' ({}) failed: {}; aborting the job", comm_.rank(),
+                  task.name, task.kind, what);
+      log_->flush();
+      std::fprintf(stderr, "cinesched: rank %d: collective task '%s' failed: %s; aborting\n",
+                   comm_.rank(), task.name.c_str(), what);
+      std::fflush(stderr);
+      comm_.abort(3);
+    }
+    log_->error("rank {}: task '{}' ({}) failed: {}", comm_.rank(), task.name, task.kind, what);
+    std::lock_guard guard(failure_mutex_);
+    if (failed_.load(std::memory_order_relaxed)) return;
+    failed_task_ = task.name;
+    failure_message_ = what;
+    failed_.store(true, std::memory_order_release);
+  }
+
+  // Before each collective every rank says whether it failed; once one has,
+  // every rank skips that collective and all later bodies, at the same point
+  // of the plan, so nobody waits inside a collective for a failed peer.
+  void agree_before_collective() {
+    int mine = failed_.load(std::memory_order_acquire) ? 1 : 0, any = 0;
+    check_mpi(MPI_Allreduce(&mine, &any, 1, MPI_INT, MPI_MAX, comm_.handle()), "MPI_Allreduce");
+    if (!any) return;
+    agreed_failure_ = true;
+    failed_.store(true, std::memory_order_release);
+  }
+
+  // The lowest failing rank's task and message, thrown on every rank.
+  void throw_if_failed_anywhere() {
+    const int size = comm_.size();
+    bool local = false;
+    {
+      std::lock_guard guard(failure_mutex_);
+      local = !failed_task_.empty();
+    }
+    int mine = local ? comm_.rank() : size, first = size;
+    check_mpi(MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, comm_.handle()), "MPI_Allreduce");
+    if (first == size) return;
+    std::string task = broadcast_string(comm_, failed_task_, first);
+    std::string message = broadcast_string(comm_, failure_message_, first);
+    throw Error(first, std::move(task), std::move(message));
   }
 
   const Plan& plan_;
@@ -225,17 +275,23 @@ class Run {
   const bool observed_;  // any observers: only then clocks are read
   tbb::task_arena& arena_;
   const std::size_t threads_;
+  const Logger log_;
   Scheduler scheduler_;
   DataStore store_;
   std::vector<const TaskBody*> body_;  // per task that runs here
   Clock::time_point start_;
   std::mutex mutex_;
   std::condition_variable cv_;
-  std::size_t loops_ = 0;             // loop jobs enqueued or running
-  std::size_t starting_ = 0;          // of which enqueued but not yet started
-  bool comm_waiting_ = false;         // the communication thread polls or sleeps on cv_
-  std::optional<TaskId> handoff_;     // a collective popped for it while it waited
+  std::size_t loops_ = 0;                // loop jobs enqueued or running
+  std::size_t starting_ = 0;             // of which enqueued but not yet started
+  bool comm_waiting_ = false;            // the communication thread polls or sleeps on cv_
+  std::optional<TaskId> handoff_;        // a collective popped for it while it waited
   std::atomic<bool> handed_off_{false};  // handoff_ was set: polled without the lock
+  std::atomic<bool> failed_{false};      // a task failed here, or the ranks agreed one did
+  bool agreed_failure_ = false;          // communication thread only
+  std::mutex failure_mutex_;
+  std::string failed_task_;  // this rank's first failure, if any
+  std::string failure_message_;
 };
 
 }  // namespace
@@ -245,23 +301,51 @@ int default_threads(const Comm& comm) {
   return std::max(1, cores / std::max(1, comm.ranks_on_node()));
 }
 
+int tbb_worker_limit() {
+  return int(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)) - 1;
+}
+
+namespace {
+
+// What stops this rank from running an executor with `wanted` workers
+// (0 = the default), or "", and the worker count otherwise.
+std::string thread_problem(int wanted, int fallback, int& threads) {
+  int provided = MPI_THREAD_SINGLE;
+  MPI_Query_thread(&provided);
+  if (provided < MPI_THREAD_MULTIPLE) {
+    return "MPI was initialised below MPI_THREAD_MULTIPLE (level " + std::to_string(provided) +
+           "); initialise it with MPI_Init_thread(..., MPI_THREAD_MULTIPLE, ...)";
+  }
+  const int limit = tbb_worker_limit();
+  if (limit < 1) {
+    return "oneTBB allows this process no worker thread (max_allowed_parallelism 1: the rank "
+           "is bound to one core, or the host limited oneTBB); launch without binding to one "
+           "core (Open MPI: --bind-to none) or raise tbb::global_control in the host";
+  }
+  if (wanted > limit) {
+    return "asked for " + std::to_string(wanted) + " worker threads but oneTBB allows " +
+           std::to_string(limit) + " in this process (its max_allowed_parallelism less one)";
+  }
+  threads = wanted > 0 ? wanted : std::min(fallback, limit);
+  return {};
+}
+
+}  // namespace
+
 Executor::Executor(const Comm& comm, ExecutorOptions options)
-    : comm_(comm.duplicate()),
-      options_(std::move(options)),
-      // default_threads is collective: every rank asks, whatever its option.
-      threads_([&] {
-        int fallback = default_threads(comm);
-        return options_.threads > 0 ? options_.threads : fallback;
-      }()),
-      // mpiexec binds each rank to a core, and oneTBB then caps its workers
-      // at zero; the user's --threads is the authority here.
-      parallelism_(std::make_unique<tbb::global_control>(
-          tbb::global_control::max_allowed_parallelism,
-          std::max<std::size_t>(threads_ + 1, tbb::global_control::active_value(
-                                                  tbb::global_control::max_allowed_parallelism)))),
-      // No slot is reserved for a master thread: the calling thread is busy
-      // with collectives, and the workers alone must drain local tasks.
-      arena_(std::make_unique<tbb::task_arena>(threads_, 0)) {}
+    : comm_(comm.duplicate()), options_(std::move(options)), threads_(0) {
+  // default_threads is collective: every rank asks, whatever its option.
+  const int fallback = default_threads(comm_);
+  std::string why = thread_problem(options_.threads, fallback, threads_);
+  int mine = why.empty() ? comm_.size() : comm_.rank(), first = comm_.size();
+  check_mpi(MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, comm_.handle()), "MPI_Allreduce");
+  if (first != comm_.size()) {
+    throw Error(first, "", broadcast_string(comm_, why, first));
+  }
+  // No slot is reserved for a master thread: the calling thread is busy
+  // with collectives, and the workers alone must drain local tasks.
+  arena_ = std::make_unique<tbb::task_arena>(threads_, 0);
+}
 
 Executor::~Executor() = default;
 

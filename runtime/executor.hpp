@@ -7,10 +7,21 @@
 /// collectives always match and cannot deadlock, while workers keep running
 /// later local tasks that the plan allows.
 ///
-/// MPI thread level: MPI_THREAD_MULTIPLE. Only the communication thread
-/// talks to MPI in normal operation (SERIALIZED would do), but a failing
-/// worker calls MPI_Abort while the communication thread may sit inside a
-/// collective, which only MULTIPLE permits. Open MPI 4.1 provides it.
+/// Failures are values: a local task that throws marks the run failed on
+/// its rank, which then skips every body still to come; the ranks agree on
+/// it before each collective (a one-integer allreduce) and at the end, and
+/// `run` throws the same cinesched::Error on every rank. The Executor stays
+/// usable. The one exception is a collective body that throws: its peers may
+/// be inside the same collective and cannot be reached, so the job is
+/// aborted (MPI_Abort) after logging rank, task and message.
+///
+/// Threads: workers come from oneTBB, whose process-wide limit belongs to
+/// the host; the Executor never raises it. A rank bound to one core gets no
+/// worker from oneTBB: the constructor then throws, saying so.
+///
+/// MPI thread level: MPI_THREAD_MULTIPLE (the abort above may happen while
+/// the communication thread is inside a collective); the constructor throws
+/// if the host initialised MPI with less.
 ///
 /// Example:
 ///   TaskBodies bodies{{"render", [&](TaskContext& ctx) { ... }}};
@@ -23,10 +34,11 @@
 #include <string>
 #include <vector>
 
-#include <tbb/global_control.h>
 #include <tbb/task_arena.h>
 
 #include "runtime/comm.hpp"
+#include "runtime/error.hpp"
+#include "runtime/log.hpp"
 #include "runtime/memory_budget.hpp"
 #include "runtime/observer.hpp"
 #include "runtime/plan.hpp"
@@ -39,10 +51,12 @@ using TaskBody = std::function<void(TaskContext&)>;
 using TaskBodies = std::map<std::string, TaskBody, std::less<>>;
 
 struct ExecutorOptions {
-  /// Worker threads per rank; 0 = the node's cores divided among its ranks.
+  /// Worker threads per rank; 0 = the node's cores divided among its ranks,
+  /// within what oneTBB allows this process.
   int threads = 0;
   std::uint64_t memory_budget = kUnlimitedBytes;
   std::vector<Observer*> observers;
+  Logger log;  // null: silent
 };
 
 struct RunReport {
@@ -57,10 +71,10 @@ class Executor {
   Executor(const Comm& comm, ExecutorOptions options);
   ~Executor();
 
-  /// Runs this rank's tasks. A task that throws ends the whole job: the
-  /// rank, the task and the message are logged and every rank is aborted.
-  /// Throws PlanError / BudgetError before any task starts, on every rank,
-  /// if the plan is invalid or cannot fit the budget on any rank.
+  /// Runs this rank's tasks (collective). Throws cinesched::Error on every
+  /// rank if a task failed on any (see above); PlanError / BudgetError before
+  /// any task starts, on every rank, if the plan is invalid or cannot fit the
+  /// budget on any rank.
   RunReport run(const Plan& plan, const TaskBodies& bodies);
 
   /// The arena the workers run in: build what tasks use (BVHs) inside it.
@@ -72,11 +86,16 @@ class Executor {
   Comm comm_;
   ExecutorOptions options_;
   int threads_;
-  std::unique_ptr<tbb::global_control> parallelism_;
   std::unique_ptr<tbb::task_arena> arena_;
 };
 
-/// Default worker count: the cores of this node divided among its ranks.
+/// Default worker count: the cores of this node divided among its ranks
+/// (collective).
 int default_threads(const Comm& comm);
+
+/// Worker threads oneTBB lets an arena of this process have: its
+/// max_allowed_parallelism (the affinity mask, or the host's
+/// tbb::global_control) less the thread that calls in.
+int tbb_worker_limit();
 
 }  // namespace cinesched

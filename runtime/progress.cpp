@@ -1,12 +1,14 @@
 #include "runtime/progress.hpp"
 
-#include <spdlog/spdlog.h>
-
 namespace cinesched {
 
-ProgressLogger::ProgressLogger(std::size_t total, std::string what,
+ProgressLogger::ProgressLogger(std::size_t total, std::string what, Logger log,
                                std::chrono::milliseconds every)
-    : total_(total), what_(std::move(what)), every_(every), last_(std::chrono::steady_clock::now()) {}
+    : total_(total),
+      what_(std::move(what)),
+      log_(or_silent(std::move(log))),
+      every_(every),
+      last_(std::chrono::steady_clock::now()) {}
 
 void ProgressLogger::on_task_end(const TaskView& view) {
   std::size_t done = ++done_;
@@ -14,9 +16,8 @@ void ProgressLogger::on_task_end(const TaskView& view) {
   std::unique_lock lock(mutex_, std::try_to_lock);
   if (!lock || now - last_ < every_) return;
   last_ = now;
-  spdlog::info("{}: {}/{} tasks done ({:.0f}%), last {} at {:.1f} s", what_, done, total_,
-               100.0 * double(done) / double(total_ ? total_ : 1), view.task.name,
-               view.end_seconds);
+  log_->info("{}: {}/{} tasks done ({:.0f}%), last {} at {:.1f} s", what_, done, total_,
+             100.0 * double(done) / double(total_ ? total_ : 1), view.task.name, view.end_seconds);
 }
 
 }  // namespace cinesched

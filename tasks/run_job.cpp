@@ -1,6 +1,5 @@
 #include "tasks/run_job.hpp"
 
-#include <spdlog/spdlog.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -97,6 +96,7 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
                                const RunOptions& options) {
   const int rank = comm.rank();
   const double t0 = MPI_Wtime();
+  const Logger log = or_silent(options.log);
   const std::filesystem::path out = database_path(job.out);
   // Rank 0 owns the output: the lock, the staging directory and the seal
   // (see tasks/database_directory.hpp); a failure before the seal removes
@@ -124,7 +124,7 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
     std::string dir;
     all_or_none(comm, "creating the staging directory", [&] {
       if (rank != 0) return;
-      for (const std::string& action : recover_interrupted(out)) spdlog::info("{}", action);
+      for (const std::string& action : recover_interrupted(out)) log->info("{}", action);
       staged.emplace(out);
       dir = staged->dir().string();
     });
@@ -137,12 +137,13 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   TraceRecorder trace;
   std::size_t my_tasks = 0;
   for (const Task& t : plan.tasks()) my_tasks += t.runs_on(rank);
-  ProgressLogger progress(my_tasks, options.policy.empty() ? "run" : options.policy);
+  ProgressLogger progress(my_tasks, options.policy.empty() ? "run" : options.policy, log);
   std::vector<Observer*> observers{&trace};
   if (rank == 0) observers.push_back(&progress);  // progress of long runs, from rank 0 only
-  Executor executor(
-      comm,
-      {.threads = options.threads, .memory_budget = job.budget_bytes, .observers = observers});
+  Executor executor(comm, {.threads = options.threads,
+                           .memory_budget = job.budget_bytes,
+                           .observers = observers,
+                           .log = log});
   // What replay needs to tell a task's work from its time on a shared core.
   const double cores_per_rank =
       double(std::max(1u, std::thread::hardware_concurrency())) / comm.ranks_on_node();
@@ -160,8 +161,8 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   ImageTaskCounters counters;
   TaskBodies bodies = image_task_bodies(job, scene, output, counters);
   if (rank == 0) {
-    spdlog::info("running {} tasks ({} images, {} ranks, {} threads per rank)", plan.tasks().size(),
-                 job.images, comm.size(), executor.threads());
+    log->info("running {} tasks ({} images, {} ranks, {} threads per rank)", plan.tasks().size(),
+              job.images, comm.size(), executor.threads());
   }
   const long faults_before = minor_page_faults();
   RunReport report = executor.run(plan, bodies);
@@ -295,7 +296,7 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
           throw std::runtime_error("cannot write run.json in " + output.dir.string());
       }
       staged->seal();
-      spdlog::info("Cinema database written to {}", out.string());
+      log->info("Cinema database written to {}", out.string());
     }
   });
   return run;

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "runtime/comm.hpp"
+#include "runtime/log.hpp"
 #include "runtime/plan.hpp"
 #include "tasks/image_tasks.hpp"
 #include "tasks/job.hpp"
@@ -35,6 +36,7 @@ struct RunOptions {
   // Useful only where the heap keeps freed memory (tools/main.cpp).
   bool touch_memory_first = false;
   nlohmann::ordered_json extra;  // merged into run.json (policy details)
+  Logger log;                    // null: silent
 };
 
 /// Why rank 0 could not write each database directory of `dbs` (its parent
@@ -52,6 +54,8 @@ std::string writable_dir_problem(const Comm& comm, const std::filesystem::path& 
 
 /// Runs `plan` for `job` on every rank of `comm` (collective). Returns the
 /// run summary (run.json's content) on rank 0, an empty object elsewhere.
+/// A task that fails throws cinesched::Error on every rank, and no database
+/// is written (runtime/executor.hpp).
 nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& comm,
                                const RunOptions& options);
 

@@ -1,7 +1,7 @@
-// A plan whose task "boom" throws on rank 2 while the other ranks are
-// already waiting in a collective: the job must end, not hang.
+// A collective task "boom" that throws on rank 2 while the other ranks are
+// inside the same collective: nothing but an abort reaches them, so the job
+// must end, not hang (local failures are values: tests/executor_test.cpp).
 #include <mpi.h>
-#include <spdlog/spdlog.h>
 
 #include <chrono>
 #include <stdexcept>
@@ -15,14 +15,16 @@ int main(int argc, char** argv) {
   cinesched::Comm comm(MPI_COMM_WORLD);
   cinesched::Plan plan(comm.size());
   const int victim = comm.size() > 2 ? 2 : comm.size() - 1;
-  plan.add_task({.kind = "work", .name = "boom", .rank = victim});
-  plan.add_task({.kind = "barrier", .name = "after-boom", .after = {0}});
+  plan.add_task({.kind = "work", .name = "boom"});
   cinesched::TaskBodies bodies;
-  bodies["work"] = [](cinesched::TaskContext&) {
+  bodies["work"] = [victim](cinesched::TaskContext& ctx) {
+    if (ctx.rank() != victim) {
+      ctx.comm().barrier();  // waits for the victim forever
+      return;
+    }
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
     throw std::runtime_error("deliberate failure for the test");
   };
-  bodies["barrier"] = [](cinesched::TaskContext& ctx) { ctx.comm().barrier(); };
   cinesched::Executor exec(comm, {.threads = 1});
   exec.run(plan, bodies);
   MPI_Finalize();

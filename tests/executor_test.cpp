@@ -4,15 +4,16 @@
 #include <mpi.h>
 
 #include <atomic>
+#include <chrono>
 #include <filesystem>
 #include <fstream>
-#include <nlohmann/json.hpp>
-#include <set>
-#include <chrono>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <random>
+#include <set>
 #include <thread>
 
+#include "runtime/error.hpp"
 #include "runtime/executor.hpp"
 #include "runtime/trace.hpp"
 
@@ -33,8 +34,11 @@ TEST(Executor, CollectivesMatchAcrossRanksAndDataFlows) {
     Task collective{.kind = "sum", .name = "S" + std::to_string(s), .args = {s}};
     for (int r = 0; r < P; ++r) {
       local_value[s][r] = plan.add_data("v" + std::to_string(s) + "@" + std::to_string(r), r, 8);
-      Task t{.kind = "produce", .name = "L" + std::to_string(s) + "@" + std::to_string(r), .rank = r,
-             .outputs = {local_value[s][r]}, .args = {s}};
+      Task t{.kind = "produce",
+             .name = "L" + std::to_string(s) + "@" + std::to_string(r),
+             .rank = r,
+             .outputs = {local_value[s][r]},
+             .args = {s}};
       if (s > 0) t.inputs.push_back(summed[s - 1][r]);
       plan.add_task(std::move(t));
       summed[s][r] = plan.add_data("s" + std::to_string(s) + "@" + std::to_string(r), r, 8);
@@ -144,10 +148,10 @@ TEST(Trace, WritesOneChromeTraceWithEveryRank) {
     plan.add_task({.kind = "make", .name = "M" + std::to_string(r), .rank = r, .outputs = {d}});
     plan.add_task({.kind = "all", .name = "A" + std::to_string(r), .inputs = {d}});
   }
-  TaskBodies bodies{{"make", [](TaskContext& ctx) {
-                       ctx.put(ctx.local_outputs()[0], std::make_shared<int>(1), 64);
-                     }},
-                    {"all", [](TaskContext& ctx) { ctx.comm().barrier(); }}};
+  TaskBodies bodies{
+      {"make",
+       [](TaskContext& ctx) { ctx.put(ctx.local_outputs()[0], std::make_shared<int>(1), 64); }},
+      {"all", [](TaskContext& ctx) { ctx.comm().barrier(); }}};
   TraceRecorder trace;
   Executor exec(comm, {.threads = 1, .observers = {&trace}});
   exec.run(plan, bodies);
@@ -172,6 +176,93 @@ TEST(Trace, WritesOneChromeTraceWithEveryRank) {
   EXPECT_EQ(int(pids.size()), comm.size());
   EXPECT_GT(counters, 0);
   std::filesystem::remove(path);
+}
+
+// A local task that throws on one rank while the others wait to enter a
+// collective: every rank gets the same Error (rank, task, message), no body
+// that depends on the failure runs, and the executor runs the next plan.
+TEST(Executor, ALocalFailureIsTheSameErrorOnEveryRankAndTheExecutorStaysUsable) {
+  Comm comm(MPI_COMM_WORLD);
+  const int P = comm.size(), victim = P - 1;
+  Plan plan(P);
+  std::vector<DataId> produced(P);
+  for (int r = 0; r < P; ++r) {
+    produced[r] = plan.add_data("v@" + std::to_string(r), r, 8);
+    plan.add_task({.kind = r == victim ? "boom" : "produce",
+                   .name = "L@" + std::to_string(r),
+                   .rank = r,
+                   .outputs = {produced[r]}});
+  }
+  plan.add_task({.kind = "sum", .name = "S", .inputs = produced});
+  for (int r = 0; r < P; ++r)
+    plan.add_task(
+        {.kind = "after", .name = "A@" + std::to_string(r), .rank = r, .after = {TaskId(P)}});
+  std::atomic<int> collectives{0}, afters{0};
+  TaskBodies bodies{
+      {"produce",
+       [](TaskContext& ctx) { ctx.put(ctx.local_outputs().at(0), std::make_shared<int>(1), 8); }},
+      {"boom",
+       [](TaskContext&) {
+         std::this_thread::sleep_for(std::chrono::milliseconds(50));
+         throw std::runtime_error("disk full (deliberate)");
+       }},
+      {"sum",
+       [&](TaskContext& ctx) {
+         ++collectives;
+         ctx.comm().barrier();
+       }},
+      {"after", [&](TaskContext&) { ++afters; }}};
+  Executor exec(comm, {.threads = 2});
+  try {
+    exec.run(plan, bodies);
+    ADD_FAILURE() << "run returned although a task threw";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.rank(), victim);
+    EXPECT_EQ(e.task(), "L@" + std::to_string(victim));
+    EXPECT_EQ(e.message(), "disk full (deliberate)");
+    EXPECT_NE(std::string(e.what()).find("rank " + std::to_string(victim)), std::string::npos);
+  }
+  EXPECT_EQ(collectives.load(), 0) << "the collective after the failure ran";
+  EXPECT_EQ(afters.load(), 0) << "a task after the failure ran";
+
+  // The same executor, a plan that succeeds.
+  Plan ok(P);
+  ok.add_task({.kind = "sum", .name = "S"});
+  EXPECT_NO_THROW(exec.run(ok, bodies));
+  EXPECT_EQ(collectives.load(), 1);
+}
+
+// A failure after the last collective is still agreed on at the end.
+TEST(Executor, AFailureAfterTheLastCollectiveReachesEveryRank) {
+  Comm comm(MPI_COMM_WORLD);
+  const int P = comm.size();
+  Plan plan(P);
+  plan.add_task({.kind = "sum", .name = "S"});
+  plan.add_task({.kind = "boom", .name = "W@0", .rank = 0, .after = {0}});
+  TaskBodies bodies{{"sum", [](TaskContext& ctx) { ctx.comm().barrier(); }},
+                    {"boom", [](TaskContext&) { throw std::runtime_error("callback threw"); }}};
+  Executor exec(comm, {.threads = 1});
+  try {
+    exec.run(plan, bodies);
+    ADD_FAILURE() << "run returned although a task threw";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.rank(), 0);
+    EXPECT_EQ(e.task(), "W@0");
+    EXPECT_EQ(e.message(), "callback threw");
+  }
+}
+
+// More workers than oneTBB allows is refused on every rank, naming the limit.
+TEST(Executor, RefusesMoreThreadsThanOneTbbAllows) {
+  Comm comm(MPI_COMM_WORLD);
+  const int limit = tbb_worker_limit();
+  try {
+    Executor exec(comm, {.threads = limit + 1});
+    ADD_FAILURE() << "accepted " << limit + 1 << " threads";
+  } catch (const Error& e) {
+    EXPECT_NE(e.message().find("oneTBB allows " + std::to_string(limit)), std::string::npos)
+        << e.message();
+  }
 }
 
 TEST(Executor, RejectsAPlanThatCannotFitBeforeRunningAnything) {

@@ -2,6 +2,7 @@
 // test, only rank 0 prints, and a test fails if it failed on any rank.
 #include <gtest/gtest.h>
 #include <mpi.h>
+#include <tbb/global_control.h>
 
 namespace {
 
@@ -26,6 +27,9 @@ int main(int argc, char** argv) {
   int provided = 0;
   MPI_Init_thread(&argc, &argv, MPI_THREAD_MULTIPLE, &provided);
   testing::InitGoogleTest(&argc, argv);
+  // This host lets oneTBB run as many workers as the tests ask for; the
+  // library never raises the limit itself (runtime/executor.hpp).
+  tbb::global_control workers(tbb::global_control::max_allowed_parallelism, 64);
   int rank = 0;
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);
   auto& listeners = testing::UnitTest::GetInstance()->listeners();

@@ -17,5 +17,7 @@ CommandRunner add_synth_trace_command(CLI::App& app);
 
 /// Exit code for bad input (usage, values, budgets that cannot fit).
 inline constexpr int kUsageError = 2;
+/// Exit code for a run that failed while running (a task threw on some rank).
+inline constexpr int kRunFailed = 3;
 
 }  // namespace cinesched

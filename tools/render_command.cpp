@@ -179,7 +179,8 @@ CommandRunner add_render_command(CLI::App& app) {
             // tools/main.cpp keeps freed memory in the heap, so pages
             // touched in setup serve the run's images.
             .touch_memory_first = !state->no_first_touch,
-            .extra = {}};
+            .extra = {},
+            .log = spdlog::default_logger()};
         options.extra["paper_algorithm"] = std::string(chosen[k]->paper_name);
         options.extra["batch_size"] = plans[k].batch_size;
         options.extra["policy_details"] = plans[k].details;
@@ -206,6 +207,10 @@ CommandRunner add_render_command(CLI::App& app) {
       // throws it together, so every rank returns.
       if (comm.rank() == 0) std::cerr << "cinesched render: " << e.what() << '\n';
       return kUsageError;
+    } catch (const Error& e) {
+      // A task failed: every rank holds the same Error, no database was written.
+      if (comm.rank() == 0) std::cerr << "cinesched render: the run failed: " << e.what() << '\n';
+      return kRunFailed;
     } catch (const std::exception& e) {
       spdlog::error("rank {}: {}", comm.rank(), e.what());
       spdlog::default_logger()->flush();

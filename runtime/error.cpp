@@ -1,0 +1,20 @@
+#include "runtime/error.hpp"
+
+namespace cinesched {
+namespace {
+
+std::string describe(int rank, const std::string& task, const std::string& message) {
+  std::string text = "rank " + std::to_string(rank);
+  if (!task.empty()) text += ", task '" + task + "'";
+  return text + ": " + message;
+}
+
+}  // namespace
+
+Error::Error(int rank, std::string task, std::string message)
+    : std::runtime_error(describe(rank, task, message)),
+      rank_(rank),
+      task_(std::move(task)),
+      message_(std::move(message)) {}
+
+}  // namespace cinesched

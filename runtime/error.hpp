@@ -1,0 +1,26 @@
+#pragma once
+/// @brief Error: a step that failed on some rank, as every rank sees it.
+///
+/// Thrown on every rank of the communicator together, with the same rank,
+/// task and message, so that each rank can catch it and carry on.
+#include <stdexcept>
+#include <string>
+
+namespace cinesched {
+
+class Error : public std::runtime_error {
+ public:
+  /// `rank` failed in `task` (empty when no task was running) with `message`.
+  Error(int rank, std::string task, std::string message);
+
+  int rank() const { return rank_; }
+  const std::string& task() const { return task_; }
+  const std::string& message() const { return message_; }
+
+ private:
+  int rank_;
+  std::string task_;
+  std::string message_;
+};
+
+}  // namespace cinesched
