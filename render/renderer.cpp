@@ -86,8 +86,8 @@ struct Renderer::Impl {
   std::size_t triangles = 0;
 };
 
-Renderer::Renderer(const TriangleMesh& mesh) : impl_(std::make_unique<Impl>()) {
-  const std::size_t nv = mesh.vertex_count(), nt = mesh.triangle_count();
+Renderer::Renderer(const MeshView& mesh) : impl_(std::make_unique<Impl>()) {
+  const std::size_t nv = mesh.positions.size() / 3, nt = mesh.indices.size() / 3;
   if (mesh.positions.size() % 3 != 0 || mesh.indices.size() % 3 != 0) {
     throw std::invalid_argument("mesh positions and indices must come in threes");
   }
@@ -99,6 +99,13 @@ Renderer::Renderer(const TriangleMesh& mesh) : impl_(std::make_unique<Impl>()) {
     if (i >= nv) {
       throw std::invalid_argument("mesh index " + std::to_string(i) + " >= vertex count " +
                                   std::to_string(nv));
+    }
+  }
+  // Embree's builders assume finite coordinates (a NaN aborts inside them).
+  for (std::size_t k = 0; k < mesh.positions.size(); ++k) {
+    if (!std::isfinite(mesh.positions[k])) {
+      throw std::invalid_argument("mesh vertex " + std::to_string(k / 3) +
+                                  " has a coordinate that is not finite");
     }
   }
   impl_->triangles = nt;
@@ -132,10 +139,12 @@ Renderer::~Renderer() {
   if (impl_ && impl_->scene) rtcReleaseScene(impl_->scene);
 }
 
-void Renderer::render(const View& view, Image& out) const {
+void Renderer::render(const View& view, Image& out, const ScalarColouring& colouring) const {
   const int width = out.width(), height = out.height();
   if (width <= 0 || height <= 0) return;
   const bool explorable = out.type() == ImageType::explorable;
+  const bool by_scalar = !explorable && colouring.enabled;
+  const float scale = colouring.hi > colouring.lo ? 1.0f / (colouring.hi - colouring.lo) : 0.0f;
   float* depth = out.depth().data();
   std::uint32_t* plane0 = out.plane(0).data();
   std::uint32_t* plane1 = explorable ? out.plane(1).data() : nullptr;
@@ -162,6 +171,7 @@ void Renderer::render(const View& view, Image& out) const {
     // Shaded lanes, copied out a packet row (4 contiguous pixels) at a time.
     alignas(64) float lane_depth[16];
     alignas(64) std::uint32_t lane0[16], lane1[16], lane2[16];
+    alignas(64) float lane_shade[16];
     for (int tile = range.begin(); tile != range.end(); ++tile) {
       const int tx0 = (tile % tiles_x) * kTile, ty0 = (tile / tiles_x) * kTile;
       const int tx1 = std::min(tx0 + kTile, width), ty1 = std::min(ty0 + kTile, height);
@@ -198,6 +208,19 @@ void Renderer::render(const View& view, Image& out) const {
                   pack_rgba(kBase[0] * shade, kBase[1] * shade, kBase[2] * shade);
               lane_depth[l] = hit ? rh.ray.tfar[l] : kBackgroundDepth;
               lane0[l] = hit ? rgba : 0u;
+              lane_shade[l] = shade;
+            }
+            if (by_scalar) {
+              // Apart, like the explorable scalar below; misses keep 0.
+              for (int l = 0; l < 16; ++l) {
+                if (rh.hit.geomID[l] == RTC_INVALID_GEOMETRY_ID) continue;
+                const float* cs = corner_scalars + 3 * std::size_t(rh.hit.primID[l]);
+                const float u = rh.hit.u[l], v = rh.hit.v[l];
+                const float s = (1.0f - u - v) * cs[0] + u * cs[1] + v * cs[2];
+                const auto c = colour_ramp((s - colouring.lo) * scale);
+                lane0[l] =
+                    pack_rgba(c[0] * lane_shade[l], c[1] * lane_shade[l], c[2] * lane_shade[l]);
+              }
             }
           } else {
             // The octahedral encoding is scale-invariant: Ng needs no

@@ -3,6 +3,7 @@
 #include <memory>
 
 #include "render/camera.hpp"
+#include "render/colour_map.hpp"
 #include "render/geometry.hpp"
 #include "render/image.hpp"
 
@@ -12,14 +13,19 @@ class Renderer {
  public:
   /// Builds the BVH. Must be called inside the oneTBB arena that will render,
   /// so the build uses that arena's threads.
-  explicit Renderer(const TriangleMesh& mesh);
+  /// `mesh` is read during construction only: Embree keeps its own copy,
+  /// with the padding its SIMD loads need. Throws std::invalid_argument if
+  /// counts disagree, an index is out of range or a coordinate is not finite.
+  explicit Renderer(const MeshView& mesh);
+  explicit Renderer(const TriangleMesh& mesh) : Renderer(mesh.view()) {}
   ~Renderer();
   Renderer(const Renderer&) = delete;
   Renderer& operator=(const Renderer&) = delete;
 
   /// Renders `view` into `out` (which sets type and size). Deterministic:
-  /// bit-identical for any number of threads.
-  void render(const View& view, Image& out) const;
+  /// bit-identical for any number of threads. Static images are shaded in
+  /// one base colour, or in `colouring`'s map of the vertex scalar.
+  void render(const View& view, Image& out, const ScalarColouring& colouring = {}) const;
 
  private:
   struct Impl;

@@ -1,4 +1,4 @@
 cinesched_library(runtime
   SOURCES comm.cpp plan.cpp memory_budget.cpp scheduler.cpp task_context.cpp executor.cpp
-          simulator.cpp trace.cpp progress.cpp first_touch.cpp error.cpp log.cpp
+          simulator.cpp trace.cpp progress.cpp first_touch.cpp error.cpp log.cpp kind_times.cpp
   DEPS MPI::MPI_CXX TBB::tbb spdlog::spdlog fmt::fmt nlohmann_json::nlohmann_json)

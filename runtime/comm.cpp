@@ -1,5 +1,7 @@
 #include "runtime/comm.hpp"
 
+#include "runtime/error.hpp"
+
 #include <stdexcept>
 #include <string>
 
@@ -14,18 +16,28 @@ void check_mpi(int rc, const char* what) {
 }
 
 void all_or_none(const Comm& comm, std::string_view what, const std::function<void()>& step) {
-  std::string error;
+  // An Error from a nested agreement passes through with its own rank and
+  // task; anything else is this rank failing at `what`.
+  int failed_rank = -1;
+  std::string task, message;
   try {
     step();
+  } catch (const Error& e) {
+    failed_rank = e.rank();
+    task = e.task();
+    message = e.message();
   } catch (const std::exception& e) {
-    error = e.what();
+    failed_rank = comm.rank();
+    task = std::string(what);
+    message = e.what();
   }
-  int mine = error.empty() ? comm.size() : comm.rank();
+  int mine = failed_rank < 0 ? comm.size() : comm.rank();
   int first = comm.size();
   check_mpi(MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, comm.handle()), "MPI_Allreduce");
   if (first == comm.size()) return;
-  if (!error.empty()) throw std::runtime_error(error);
-  throw std::runtime_error(std::string(what) + " failed on rank " + std::to_string(first));
+  check_mpi(MPI_Bcast(&failed_rank, 1, MPI_INT, first, comm.handle()), "MPI_Bcast");
+  task = broadcast_string(comm, task, first);
+  throw Error(failed_rank, std::move(task), broadcast_string(comm, message, first));
 }
 
 Comm::Comm(MPI_Comm comm) : comm_(comm) {

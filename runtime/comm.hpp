@@ -41,9 +41,11 @@ class Comm {
 };
 
 /// Runs `step` on this rank, then agrees with every rank of `comm`
-/// (collective): if it threw anywhere, it throws everywhere, with the local
-/// message where it failed and a note naming the first failing rank
-/// elsewhere, so no rank is left waiting in a later collective.
+/// (collective): if it threw anywhere, every rank throws the same
+/// cinesched::Error (runtime/error.hpp) with the first failing rank, `what`
+/// as the task and that rank's message, so no rank is left waiting in a
+/// later collective. An Error that `step` itself threw (from a nested
+/// agreement) keeps its rank and task.
 void all_or_none(const Comm& comm, std::string_view what, const std::function<void()>& step);
 
 /// Rank `root`'s `text`, returned on every rank of `comm` (collective).

@@ -254,6 +254,19 @@ StagedDatabase::~StagedDatabase() {
   fs::remove_all(dir_, ec);  // a failed run leaves nothing behind
 }
 
+void StagedDatabase::carry_over(const fs::path& sealed) {
+  for (const std::string& name : file_names(sealed)) {
+    if (name == kDatabaseManifest) continue;
+    const fs::path from = sealed / name, to = dir_ / name;
+    if (::link(from.c_str(), to.c_str()) == 0) continue;
+    if (errno != EXDEV && errno != EPERM && errno != EMLINK) {
+      throw std::runtime_error("cannot link " + quoted(from) + " into " + quoted(dir_) + ": " +
+                               errno_text());
+    }
+    fs::copy_file(from, to);
+  }
+}
+
 void StagedDatabase::seal() {
   nlohmann::ordered_json manifest = {{"program", kProgram}, {"format", kFormatVersion}};
   std::set<std::string> names = file_names(dir_);

@@ -65,6 +65,10 @@ class StagedDatabase {
   StagedDatabase& operator=(const StagedDatabase&) = delete;
 
   const std::filesystem::path& dir() const { return dir_; }
+  /// Brings every file of the sealed database `sealed` but its manifest
+  /// into this one, as hard links (copies where the file system has none):
+  /// how a database grows by one time step without copying its images.
+  void carry_over(const std::filesystem::path& sealed);
   /// Writes the manifest of the files present and moves the database to
   /// `target`, replacing the one there (checked again) atomically.
   void seal();

@@ -31,14 +31,16 @@ void put_image(TaskContext& ctx, DataId id, Image image) {
 
 }  // namespace
 
-TaskBodies image_task_bodies(const Job& job, const Scene& scene, const ImageOutput& output,
-                             ImageTaskCounters& counters) {
+TaskBodies image_task_bodies(const Job& job, const Renderer& renderer,
+                             const std::vector<View>& views, const ScalarColouring& colouring,
+                             const ImageOutput& output, ImageTaskCounters& counters) {
   TaskBodies bodies;
   counters.active_pixels.assign(std::size_t(job.images), 0);
-  bodies[kinds::render] = [&job, &scene, &output, &counters](TaskContext& ctx) {
+  bodies[kinds::render] = [&job, &renderer, &views, &colouring, &output,
+                           &counters](TaskContext& ctx) {
     int image = int(ctx.task().args.at(0));
     Image out(job.type, job.width, job.height);
-    scene.renderer->render(scene.views.at(image), out);
+    renderer.render(views.at(image), out, colouring);
     counters.active_pixels.at(image) = active_pixels(out);  // one R per image and rank
     if (!output.subimage_dir.empty()) {
       auto entry = write_subimage(output.subimage_dir, ctx.rank(), out, image);

@@ -8,9 +8,9 @@
 #include <nlohmann/json.hpp>
 #include <vector>
 
+#include "render/renderer.hpp"
 #include "runtime/executor.hpp"
 #include "tasks/job.hpp"
-#include "tasks/scene.hpp"
 
 namespace cinesched {
 
@@ -18,9 +18,9 @@ namespace cinesched {
 using ImageCallback = std::function<void(int image, const Image&)>;
 
 struct ImageOutput {
-  std::filesystem::path dir;  // where W writes files; empty = no files
-  bool write_images = true;   // false: W consumes images but writes no file
-  ImageCallback on_image;     // optional
+  std::filesystem::path dir;           // where W writes files; empty = no files
+  bool write_images = true;            // false: W consumes images but writes no file
+  ImageCallback on_image;              // optional
   std::filesystem::path subimage_dir;  // set: every R also dumps its sub-image here
 };
 
@@ -36,8 +36,11 @@ struct ImageTaskCounters {
   nlohmann::json subimages = nlohmann::json::array();  // index entries of dumped sub-images
 };
 
-/// `counters.active_pixels` is sized to `job.images` here.
-TaskBodies image_task_bodies(const Job& job, const Scene& scene, const ImageOutput& output,
-                             ImageTaskCounters& counters);
+/// The bodies for `job`'s plan, rendering `views` with `renderer`;
+/// `counters.active_pixels` is sized to `job.images` here. Everything passed
+/// is referenced, not copied, and must outlive the run.
+TaskBodies image_task_bodies(const Job& job, const Renderer& renderer,
+                             const std::vector<View>& views, const ScalarColouring& colouring,
+                             const ImageOutput& output, ImageTaskCounters& counters);
 
 }  // namespace cinesched

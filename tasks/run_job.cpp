@@ -15,6 +15,7 @@
 #include "runtime/trace.hpp"
 #include "tasks/cinema_database.hpp"
 #include "tasks/database_directory.hpp"
+#include "tasks/scene.hpp"
 #include "tasks/task_kinds.hpp"
 
 namespace cinesched {
@@ -159,7 +160,8 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   comm.barrier();  // the staging directory exists before anyone writes
 
   ImageTaskCounters counters;
-  TaskBodies bodies = image_task_bodies(job, scene, output, counters);
+  TaskBodies bodies =
+      image_task_bodies(job, *scene.renderer, scene.views, scene.colouring, output, counters);
   if (rank == 0) {
     log->info("running {} tasks ({} images, {} ranks, {} threads per rank)", plan.tasks().size(),
               job.images, comm.size(), executor.threads());

@@ -14,8 +14,7 @@ Scene build_scene(const Job& job, int rank, int ranks, tbb::task_arena& arena) {
   arena.execute([&] { renderer = std::make_unique<Renderer>(mesh); });
   // Embree copied the triangles into its BVH: drop ours rather than hold
   // the geometry twice outside any budget.
-  return Scene{std::move(decomposition), mesh.triangle_count(), std::move(views),
-               std::move(renderer)};
+  return Scene{mesh.triangle_count(), std::move(views), std::move(renderer), {}};
 }
 
 }  // namespace cinesched

@@ -12,10 +12,10 @@
 namespace cinesched {
 
 struct Scene {
-  Decomposition decomposition;
   std::size_t triangles = 0;  // this rank's; the mesh itself lives on in the BVH only
   std::vector<View> views;
   std::unique_ptr<Renderer> renderer;
+  ScalarColouring colouring;  // static images: by the vertex scalar, or one colour
 };
 
 /// Builds rank `rank`'s share of the job's scene; the BVH is built inside

@@ -1,0 +1,84 @@
+#include "tasks/cinema_sink.hpp"
+
+#include <fmt/format.h>
+
+#include <fstream>
+#include <stdexcept>
+
+#include "tasks/database_directory.hpp"
+#include "tasks/image_files.hpp"
+
+namespace cinesched {
+namespace fs = std::filesystem;
+
+std::string cinema_image_name(double time, int view, ImageType type) {
+  return fmt::format("time_{:.6f}_view_{:04d}.{}", time, view, image_file_extension(type));
+}
+
+CinemaSink::CinemaSink(fs::path dir) {
+  if (dir.empty()) throw std::invalid_argument("CinemaSink: the database path is empty");
+  dir_ = fs::absolute(dir).lexically_normal();
+  if (!dir_.has_filename()) dir_ = dir_.parent_path();  // "db.cdb/" is db.cdb
+}
+
+CinemaSink::~CinemaSink() = default;
+
+void CinemaSink::begin_step(const StepInfo&, const Comm& comm, const Logger& log) {
+  std::string staging;
+  all_or_none(comm, "opening the Cinema database", [&] {
+    if (comm.rank() != 0) return;
+    if (!sealed_once_) {
+      // Checked before the lock makes any directory, and again under it.
+      if (std::string why = database_replace_problem(dir_); !why.empty())
+        throw std::invalid_argument(why);
+      if (!lock_) lock_ = std::make_unique<OutputLock>(dir_);
+      if (std::string why = database_replace_problem(dir_); !why.empty())
+        throw std::invalid_argument(why);
+      for (const std::string& action : recover_interrupted(dir_)) log->info("{}", action);
+    }
+    staged_ = std::make_unique<StagedDatabase>(dir_);
+    if (sealed_once_) staged_->carry_over(dir_);
+    staging = staged_->dir().string();
+  });
+  staging_ = broadcast_string(comm, staging);
+}
+
+void CinemaSink::consume(const StepInfo& step, int view, const Image& image) {
+  write_image_file(image, staging_ / cinema_image_name(step.time, view, step.type));
+}
+
+void CinemaSink::end_step(const StepInfo& step, bool succeeded, const Comm& comm,
+                          const Logger& log) {
+  all_or_none(comm, "sealing the Cinema database", [&] {
+    if (comm.rank() != 0) return;
+    if (!succeeded) {
+      staged_.reset();  // removes the staging directory: `dir_` stays as it was
+      return;
+    }
+    auto rows = rows_;
+    for (std::size_t v = 0; v < step.views->size(); ++v) {
+      const View& view = (*step.views)[v];
+      rows[{step.time, int(v)}] = {step.cycle, view.phi, view.theta,
+                                   cinema_image_name(step.time, int(v), step.type)};
+    }
+    const fs::path csv = staged_->dir() / "data.csv", tmp = staged_->dir() / ".data.csv.tmp";
+    {
+      std::ofstream out(tmp);
+      out << "time,cycle,view,phi,theta,FILE\n";
+      // {:.6f} always prints a decimal point, which keeps the float columns float.
+      for (const auto& [key, row] : rows)
+        out << fmt::format("{:.6f},{},{},{:.6f},{:.6f},{}\n", key.first, row.cycle, key.second,
+                           row.phi, row.theta, row.file);
+      if (!out.flush()) throw std::runtime_error("cannot write " + csv.string());
+    }
+    fs::rename(tmp, csv);  // replaces the link to the last step's, never writes through it
+    staged_->seal();
+    staged_.reset();
+    rows_ = std::move(rows);
+    sealed_once_ = true;
+    log->info("Cinema database {}: {} images after step {} (time {})", dir_.string(), rows_.size(),
+              step.index, step.time);
+  });
+}
+
+}  // namespace cinesched

@@ -1,0 +1,60 @@
+#pragma once
+/// @brief CinemaSink: one Cinema Spec D database across a Session's time steps.
+///
+/// data.csv has the columns `time,view,phi,theta,FILE` and one row per image
+/// of every step so far; images are named by time and view
+/// (`time_0.500000_view_0003.png`). After each step the database at `dir`
+/// is replaced atomically by one that holds every step so far (earlier
+/// images are hard-linked, not copied): at every instant `dir` holds the
+/// database of the last completed step, and a failed or killed step leaves
+/// it as it was (tasks/database_directory.hpp). The first step refuses a
+/// `dir` that is neither absent, empty, nor a database this program wrote,
+/// and replaces such a database. Rank 0 holds `<dir>.lock` while the sink
+/// lives; every rank writes the images it owns, so `dir` must be on a file
+/// system every rank sees.
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <utility>
+
+#include "tasks/image_sink.hpp"
+
+namespace cinesched {
+
+class OutputLock;
+class StagedDatabase;
+
+class CinemaSink : public ImageSink {
+ public:
+  explicit CinemaSink(std::filesystem::path dir);
+  ~CinemaSink() override;
+
+  void begin_step(const StepInfo& step, const Comm& comm, const Logger& log) override;
+  void consume(const StepInfo& step, int view, const Image& image) override;
+  void end_step(const StepInfo& step, bool succeeded, const Comm& comm, const Logger& log) override;
+
+  /// The database's path, absolute.
+  const std::filesystem::path& dir() const { return dir_; }
+
+ private:
+  struct Row {
+    std::int64_t cycle;
+    float phi, theta;
+    std::string file;
+  };
+
+  std::filesystem::path dir_;
+  std::filesystem::path staging_;  // this step's, on every rank
+  // Rank 0 only:
+  std::unique_ptr<OutputLock> lock_;
+  std::unique_ptr<StagedDatabase> staged_;
+  bool sealed_once_ = false;
+  std::map<std::pair<double, int>, Row> rows_;  // by (time, view): every sealed image
+};
+
+/// File name of `view`'s image at `time` in a CinemaSink database.
+std::string cinema_image_name(double time, int view, ImageType type);
+
+}  // namespace cinesched

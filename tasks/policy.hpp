@@ -1,0 +1,31 @@
+#pragma once
+/// @brief Policy: a named value that turns a Job into a Plan.
+///
+/// Policies are pure: no MPI, no rendering; the executor never learns which
+/// policy made a plan. Every policy honours the job's memory budget by
+/// choosing a batch size whose plan fits (Plan::sequential_peak). The
+/// policies themselves and their registry are in policies/policy.hpp; what a
+/// policy is lives here, so that the Session (tasks/session.hpp) takes one
+/// as a value.
+#include <nlohmann/json.hpp>
+#include <string_view>
+
+#include "runtime/plan.hpp"
+#include "tasks/job.hpp"
+
+namespace cinesched {
+
+struct PolicyPlan {
+  Plan plan;
+  int batch_size = 0;              // images per batch (n when unbatched)
+  nlohmann::ordered_json details;  // why the policy chose what it chose (run.json)
+};
+
+struct Policy {
+  std::string_view name;        // the --policy spelling
+  std::string_view paper_name;  // "A1".."A4", or "" beyond the paper
+  std::string_view summary;
+  PolicyPlan (*make_plan)(const Job& job, int ranks) = nullptr;
+};
+
+}  // namespace cinesched

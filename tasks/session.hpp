@@ -1,0 +1,85 @@
+#pragma once
+/// @brief Session: cinesched embedded in a host's time loop.
+///
+/// One Session lives across the host's time steps on the host's
+/// communicator. It owns what a step reuses: a private duplicate of the
+/// communicator, a oneTBB arena of its own (the host's thread limits are
+/// untouched), the plan while the step's shape (views, image size and
+/// type) holds, and each rank's BVH while its geometry holds.
+///
+///   cinesched::Session session(comm, {.policy = cinesched::find_policy("no-gather")});
+///   session.add_sink(std::make_shared<cinesched::CinemaSink>("out/run.cdb"));
+///   for (each time step) {
+///     cinesched::StepInput step{.time = t, .mesh = {positions, indices, scalars}, ...};
+///     try { session.render(step); } catch (const cinesched::Error& e) { ... }
+///   }
+///
+/// Errors: render() throws the same cinesched::Error on every rank when a
+/// step fails anywhere (bad input on one rank, a sink or task that threw);
+/// the Session and its sinks stay usable for the next step. Only a failure
+/// inside a collective in flight aborts the job (runtime/executor.hpp).
+///
+/// Needs MPI_THREAD_MULTIPLE, and oneTBB workers: a rank bound to a single
+/// core gets none, and the constructor says so.
+#include <mpi.h>
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "composite/compositor.hpp"
+#include "runtime/error.hpp"
+#include "runtime/log.hpp"
+#include "runtime/memory_budget.hpp"
+#include "tasks/image_sink.hpp"
+#include "tasks/policy.hpp"
+#include "tasks/step_input.hpp"
+
+namespace cinesched {
+
+struct SessionOptions {
+  Policy policy;    // required: find_policy(name) (policies/policy.hpp)
+  int threads = 0;  // workers per rank; 0 = the node's cores divided among its ranks
+  std::uint64_t budget_bytes = kUnlimitedBytes;  // per rank, images and compositor buffers
+  CompositeOptions compositor;
+  Logger log;  // null: silent
+};
+
+/// What one step did, the same on every rank (max over ranks).
+struct StepReport {
+  std::int64_t index = 0;
+  int images = 0;
+  int batch_size = 0;
+  double seconds = 0;         // render(): the whole step
+  double run_seconds = 0;     // of which the plan's tasks
+  double render_seconds = 0;  // busy time summed over a rank's tasks
+  double composite_seconds = 0;
+  double write_seconds = 0;  // inside the sinks' consume()
+  double bvh_seconds = 0;    // 0 when the geometry was unchanged
+  bool plan_reused = false;
+  std::uint64_t peak_reserved_bytes = 0;
+};
+
+class Session {
+ public:
+  /// Collective over `comm`. Throws cinesched::Error on every rank if MPI
+  /// or oneTBB cannot give what the options ask for.
+  Session(MPI_Comm comm, SessionOptions options);
+  ~Session();
+  Session(const Session&) = delete;
+  Session& operator=(const Session&) = delete;
+
+  /// Adds a sink for every later step; call alike on every rank.
+  void add_sink(std::shared_ptr<ImageSink> sink);
+
+  /// Renders, composites and delivers one step (collective).
+  StepReport render(const StepInput& step);
+
+  int threads() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace cinesched

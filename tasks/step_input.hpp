@@ -1,0 +1,42 @@
+#pragma once
+/// @brief StepInput: what a host hands the Session for one time step.
+///
+/// Every rank passes its own triangles; everything else (bounds, views,
+/// image settings, time) must be the same on every rank.
+#include <cstdint>
+#include <vector>
+
+#include "render/camera.hpp"
+#include "render/colour_map.hpp"
+#include "render/geometry.hpp"
+#include "render/image.hpp"
+
+namespace cinesched {
+
+struct StepInput {
+  double time = 0;  // the simulation's time: data.csv's `time` column
+  std::int64_t cycle = 0;
+
+  /// This rank's triangles, read in place while render() runs and never
+  /// kept: Embree copies them once into its BVH (render/renderer.hpp).
+  MeshView mesh;
+  /// False: this rank's triangles are those of the previous step, whose
+  /// BVH is reused (`mesh` is then not read). The first step builds it.
+  bool geometry_changed = true;
+
+  /// The whole domain, fixed across steps: what the camera sets frame, so
+  /// views do not drift as the geometry moves.
+  Box bounds{{-1, -1, -1}, {1, 1, 1}};
+  /// The images to make, in priority order: a camera set of `bounds`
+  /// (make_views in render/camera.hpp) or the host's own cameras.
+  std::vector<View> views;
+
+  ImageType type = ImageType::static_color;
+  int width = 512;
+  int height = 512;
+  /// Static images: colour by the vertex scalar over this global range
+  /// (ignored when the mesh has no scalars).
+  ScalarColouring colouring;
+};
+
+}  // namespace cinesched

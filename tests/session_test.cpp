@@ -1,0 +1,271 @@
+// The Session as an in situ host uses it, under mpiexec: host triangles per
+// rank across time steps, a Cinema database with a time column, images
+// identical to a single-rank render, and every failure an Error on every
+// rank after which the next step still works.
+#include <gtest/gtest.h>
+#include <mpi.h>
+#include <tbb/global_control.h>
+#include <tbb/task_arena.h>
+
+#include <atomic>
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <mutex>
+#include <set>
+
+#include "policies/policy.hpp"
+#include "render/decomposition.hpp"
+#include "render/mesh_file.hpp"
+#include "render/renderer.hpp"
+#include "render/workload.hpp"
+#include "tasks/cinema_database.hpp"
+#include "tasks/cinema_sink.hpp"
+#include "tasks/image_files.hpp"
+#include "tasks/session.hpp"
+
+namespace cinesched {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr int kWidth = 40, kHeight = 32, kViews = 6;
+const Box kBounds{{-1, -1, -1}, {1, 1, 1}};
+
+// The whole scene as one mesh (scalar = x), and this rank's part of it:
+// ownership by triangle, so the composite equals a render of the whole.
+TriangleMesh whole_scene() {
+  Decomposition one(1, 12, kBounds);
+  TriangleMesh mesh = build_workload(parse_workload("imbalanced"), one, 0);
+  for (std::size_t v = 0; v < mesh.vertex_count(); ++v) mesh.scalars[v] = mesh.positions[3 * v];
+  return mesh;
+}
+
+TriangleMesh my_part(const TriangleMesh& whole, const Comm& comm) {
+  return partition_mesh(whole, Decomposition(comm.size(), 12, kBounds), comm.rank());
+}
+
+StepInput step_of(const TriangleMesh& mesh, double time, ImageType type) {
+  StepInput step;
+  step.time = time;
+  step.cycle = std::int64_t(time * 10);
+  step.mesh = mesh.view();
+  step.bounds = kBounds;
+  step.views = make_views(CameraSetKind::cinema, kViews, kBounds, kWidth, kHeight);
+  step.type = type;
+  step.width = kWidth;
+  step.height = kHeight;
+  step.colouring = {.enabled = true, .lo = -1, .hi = 1};
+  return step;
+}
+
+std::vector<Image> reference(const TriangleMesh& whole, const StepInput& step) {
+  tbb::task_arena arena(1);
+  std::unique_ptr<Renderer> r;
+  arena.execute([&] { r = std::make_unique<Renderer>(whole); });
+  std::vector<Image> out;
+  for (const View& v : step.views) {
+    Image img(step.type, step.width, step.height);
+    arena.execute([&] { r->render(v, img, step.colouring); });
+    out.push_back(std::move(img));
+  }
+  return out;
+}
+
+// A scratch directory every rank agrees on, made empty by rank 0.
+fs::path scratch(const Comm& comm, const std::string& name) {
+  fs::path dir = fs::temp_directory_path() /
+                 ("cinesched_session_test_" + std::to_string(comm.size()) + "_" + name);
+  if (comm.rank() == 0) {
+    fs::remove_all(dir);
+    fs::remove_all(dir.string() + ".lock");
+  }
+  MPI_Barrier(comm.handle());
+  return dir;
+}
+
+struct Collected {
+  std::mutex mutex;
+  std::map<std::pair<double, int>, Image> images;  // by (time, view)
+};
+
+std::shared_ptr<ImageSink> collect(Collected& into) {
+  return callback_sink([&into](const ImageEvent& e) {
+    std::lock_guard lock(into.mutex);
+    into.images.emplace(std::pair{e.step.time, e.view}, e.image);
+  });
+}
+
+int sum_over(const Comm& comm, int mine) {
+  int total = 0;
+  MPI_Allreduce(&mine, &total, 1, MPI_INT, MPI_SUM, comm.handle());
+  return total;
+}
+
+class EveryPolicy : public testing::TestWithParam<std::tuple<std::string, ImageType>> {};
+
+TEST_P(EveryPolicy, HostGeometryOverThreeStepsMatchesTheSingleRankRender) {
+  Comm comm(MPI_COMM_WORLD);
+  const auto [policy, type] = GetParam();
+  const TriangleMesh whole = whole_scene(), mine = my_part(whole, comm);
+  const auto limit_before =
+      tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism);
+  Session session(MPI_COMM_WORLD, {.policy = find_policy(policy), .threads = 2});
+  Collected got;
+  session.add_sink(collect(got));
+  const fs::path db = scratch(comm, policy + "_" + std::string(to_string(type)));
+  session.add_sink(std::make_shared<CinemaSink>(db));
+  for (int s = 0; s < 3; ++s) {
+    StepInput step = step_of(mine, 0.5 * s, type);
+    step.geometry_changed = s == 0;
+    StepReport report = session.render(step);
+    EXPECT_EQ(report.images, kViews);
+    EXPECT_EQ(report.plan_reused, s > 0);
+    if (s > 0) {
+      EXPECT_EQ(report.bvh_seconds, 0.0) << "the BVH was rebuilt for unchanged geometry";
+    }
+  }
+  EXPECT_EQ(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism),
+            limit_before);
+
+  // Each image exactly once over the ranks, equal to the whole-scene render.
+  EXPECT_EQ(sum_over(comm, int(got.images.size())), 3 * kViews);
+  const std::vector<Image> ref = reference(whole, step_of(whole, 0, type));
+  for (const auto& [key, image] : got.images)
+    EXPECT_TRUE(image == ref.at(key.second)) << key.second;
+
+  if (comm.rank() == 0) {
+    const CinemaTable table = read_cinema_csv(db / "data.csv");  // checks every FILE exists
+    EXPECT_EQ(table.columns,
+              (std::vector<std::string>{"time", "cycle", "view", "phi", "theta", "FILE"}));
+    ASSERT_EQ(table.rows.size(), std::size_t(3 * kViews));
+    EXPECT_EQ(table.rows.back()[0], "1.000000");
+    const Image last = read_image_file(db / table.rows.back()[5], type);
+    if (type == ImageType::static_color) {  // a PNG holds the colour plane only
+      EXPECT_TRUE(std::ranges::equal(last.plane(0), ref.back().plane(0)));
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Session, EveryPolicy,
+    testing::Combine(testing::Values("traditional", "render-then-composite", "multi-composite",
+                                     "no-gather", "pipelined"),
+                     testing::Values(ImageType::static_color, ImageType::explorable)),
+    [](const auto& info) {
+      std::string name =
+          std::get<0>(info.param) + "_" + std::string(to_string(std::get<1>(info.param)));
+      for (char& c : name) c = c == '-' ? '_' : c;
+      return name;
+    });
+
+// The scalar colours static images: with the scalar some pixels are bluer
+// than red (the ramp's low end), without it every pixel is the base colour
+// shaded (red >= green >= blue).
+TEST(Session, TheScalarColoursStaticImages) {
+  const TriangleMesh whole = whole_scene();
+  TriangleMesh plain = whole;
+  plain.scalars.clear();
+  auto bluish_pixels = [&](const TriangleMesh& m) {
+    tbb::task_arena arena(1);
+    std::unique_ptr<Renderer> r;
+    arena.execute([&] { r = std::make_unique<Renderer>(m); });
+    StepInput step = step_of(m, 0, ImageType::static_color);
+    step.colouring.enabled = !m.scalars.empty();
+    Image img(ImageType::static_color, kWidth, kHeight);
+    arena.execute([&] { r->render(step.views[0], img, step.colouring); });
+    int bluish = 0, hits = 0;
+    for (std::uint32_t c : img.plane(0)) {
+      if (c == 0) continue;
+      ++hits;
+      bluish += ((c >> 16) & 0xFF) > (c & 0xFF);
+    }
+    EXPECT_GT(hits, 100);
+    return bluish;
+  };
+  EXPECT_GT(bluish_pixels(whole), 20);
+  EXPECT_EQ(bluish_pixels(plain), 0);
+}
+
+// A sink that throws on one rank in step 1: every rank gets the same
+// Error, the database keeps step 0 only, and step 2 works.
+TEST(Session, AThrowingCallbackIsOneErrorEverywhereAndTheNextStepWorks) {
+  Comm comm(MPI_COMM_WORLD);
+  const TriangleMesh mine = my_part(whole_scene(), comm);
+  Session session(MPI_COMM_WORLD, {.policy = find_policy("no-gather"), .threads = 1});
+  const fs::path db = scratch(comm, "callback_throws");
+  session.add_sink(std::make_shared<CinemaSink>(db));
+  // The highest rank that owns an image (no-gather: image i on rank i mod P).
+  const int victim = std::min(comm.size(), kViews) - 1;
+  std::atomic<int> delivered{0};
+  session.add_sink(callback_sink([&](const ImageEvent& e) {
+    if (e.step.index == 1 && comm.rank() == victim) throw std::runtime_error("host callback threw");
+    ++delivered;
+  }));
+  session.render(step_of(mine, 0.0, ImageType::static_color));
+  try {
+    session.render(step_of(mine, 1.0, ImageType::static_color));
+    ADD_FAILURE() << "the step succeeded although the callback threw";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.rank(), victim);
+    EXPECT_EQ(e.message(), "host callback threw");
+    EXPECT_TRUE(e.task().starts_with("W")) << e.task();
+  }
+  if (comm.rank() == 0) {
+    EXPECT_EQ(read_cinema_csv(db / "data.csv").rows.size(), std::size_t(kViews));
+    for (const auto& entry : fs::directory_iterator(db.parent_path())) {
+      EXPECT_EQ(entry.path().filename().string().find(db.filename().string() + ".partial"),
+                std::string::npos)
+          << "the failed step left " << entry.path();
+    }
+  }
+  StepReport ok = session.render(step_of(mine, 2.0, ImageType::static_color));
+  EXPECT_EQ(ok.images, kViews);
+  if (comm.rank() == 0) {
+    const CinemaTable table = read_cinema_csv(db / "data.csv");
+    ASSERT_EQ(table.rows.size(), std::size_t(2 * kViews));
+    EXPECT_EQ(table.rows.front()[0], "0.000000");
+    EXPECT_EQ(table.rows.back()[0], "2.000000");
+  }
+}
+
+// A bad mesh on rank 0 only (a NaN vertex, which would crash Embree): the
+// same Error everywhere before anything renders; the next step works.
+TEST(Session, ABadMeshOnOneRankIsOneErrorEverywhere) {
+  Comm comm(MPI_COMM_WORLD);
+  TriangleMesh mine = my_part(whole_scene(), comm);
+  Session session(MPI_COMM_WORLD, {.policy = find_policy("traditional"), .threads = 1});
+  std::atomic<int> delivered{0};
+  session.add_sink(callback_sink([&](const ImageEvent&) { ++delivered; }));
+  TriangleMesh bad = mine;
+  if (comm.rank() == 0) {
+    if (bad.positions.empty())
+      bad.positions = {0, 0, 0}, bad.indices = {0, 0, 0}, bad.scalars = {0};
+    bad.positions[0] = std::nanf("");
+  }
+  try {
+    session.render(step_of(bad, 0.0, ImageType::static_color));
+    ADD_FAILURE() << "a NaN vertex was accepted";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.rank(), 0);
+    EXPECT_EQ(e.task(), "building the BVH");
+    EXPECT_NE(e.message().find("not finite"), std::string::npos) << e.message();
+  }
+  EXPECT_EQ(delivered.load(), 0);
+  session.render(step_of(mine, 1.0, ImageType::static_color));
+  EXPECT_EQ(sum_over(comm, delivered.load()), kViews);
+}
+
+// Ranks that disagree on the views get an Error, not a hang.
+TEST(Session, RanksThatDisagreeOnTheViewsAreRefused) {
+  Comm comm(MPI_COMM_WORLD);
+  if (comm.size() == 1) GTEST_SKIP() << "needs two ranks";
+  const TriangleMesh mine = my_part(whole_scene(), comm);
+  Session session(MPI_COMM_WORLD, {.policy = find_policy("no-gather"), .threads = 1});
+  StepInput step = step_of(mine, 0.0, ImageType::static_color);
+  if (comm.rank() == 1) step.views.pop_back();
+  EXPECT_THROW(session.render(step), Error);
+}
+
+}  // namespace
+}  // namespace cinesched
