@@ -33,8 +33,21 @@ add_subdirectory(tasks)
 add_subdirectory(policies)
 add_subdirectory(tools)
 
-# find_package(cinesched) after cmake --install: targets cinesched::runtime,
-# ::render, ::composite, ::tasks, ::policies and the umbrella <cinesched.hpp>.
+# The umbrella: <cinesched/cinesched.hpp> and everything behind it. Headers
+# install under include/cinesched/<folder>/; the build tree gets a copy of the
+# umbrella under the same name, so in-tree users spell it alike.
+configure_file(cinesched.hpp ${PROJECT_BINARY_DIR}/include/cinesched/cinesched.hpp COPYONLY)
+add_library(cinesched_cinesched INTERFACE)
+add_library(cinesched::cinesched ALIAS cinesched_cinesched)
+target_link_libraries(cinesched_cinesched INTERFACE cinesched::policies)
+target_include_directories(cinesched_cinesched INTERFACE
+  $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include> $<INSTALL_INTERFACE:include>)
+set_target_properties(cinesched_cinesched PROPERTIES EXPORT_NAME cinesched)
+install(TARGETS cinesched_cinesched EXPORT cineschedTargets)
+
+# find_package(cinesched) after cmake --install: cinesched::cinesched, and
+# the per-folder targets cinesched::runtime, ::render, ::composite, ::tasks,
+# ::policies.
 include(CMakePackageConfigHelpers)
 install(FILES cinesched.hpp DESTINATION include/cinesched)
 install(EXPORT cineschedTargets NAMESPACE cinesched:: DESTINATION lib/cmake/cinesched)

@@ -210,5 +210,18 @@ set_tests_properties(synth_trace_schema PROPERTIES FIXTURES_REQUIRED synth_tiny 
 add_test(NAME install_and_consume
   COMMAND ${CMAKE_COMMAND} -DBUILD=${PROJECT_BINARY_DIR}
           -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR}/consumer -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer
-          -P ${CMAKE_CURRENT_SOURCE_DIR}/install_test.cmake)
+          -DEXE=consumer -P ${CMAKE_CURRENT_SOURCE_DIR}/install_test.cmake)
 set_tests_properties(install_and_consume PROPERTIES TIMEOUT 300)
+
+# The in situ example, as its own project against the installed library, on
+# 2 ranks: 21 steps rendered every 10 (3 steps) of 4 views into one database.
+set(heat_work ${CMAKE_CURRENT_BINARY_DIR}/heat_insitu)
+add_test(NAME example_heat_insitu
+  COMMAND ${CMAKE_COMMAND} -DBUILD=${PROJECT_BINARY_DIR}
+          -DSOURCE=${PROJECT_SOURCE_DIR}/examples/heat_insitu -DWORK=${heat_work}
+          -DEXE=heat_insitu "-DRUN=${mpiexec_list}|${MPIEXEC_NUMPROC_FLAG}|2"
+          "-DARGS=${heat_work}/out.cdb|20|10|4|64"
+          -DEXPECT_CSV=${heat_work}/out.cdb/data.csv -DEXPECT_ROWS=12
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/install_test.cmake)
+set_tests_properties(example_heat_insitu PROPERTIES
+  ENVIRONMENT "${CINESCHED_MPI_ENV}" RESOURCE_LOCK mpi TIMEOUT 300 LABELS mpi)

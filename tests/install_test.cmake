@@ -1,5 +1,7 @@
-# Installs the build tree into a scratch prefix and builds and runs a
-# downstream project that uses find_package(cinesched).
+# Installs the build tree into a scratch prefix, then configures, builds and
+# runs a downstream project that uses find_package(cinesched).
+#   -DBUILD= -DSOURCE= -DWORK= -DEXE=name [-DRUN="mpiexec|-n|2"] [-DARGS="a|b"]
+#   [-DEXPECT_CSV=path -DEXPECT_ROWS=n]: data.csv at path must have n rows.
 file(REMOVE_RECURSE ${WORK})
 execute_process(COMMAND ${CMAKE_COMMAND} --install ${BUILD} --prefix ${WORK}/prefix
                 RESULT_VARIABLE rc OUTPUT_QUIET)
@@ -10,15 +12,26 @@ execute_process(COMMAND ${CMAKE_COMMAND} -S ${SOURCE} -B ${WORK}/build -G Ninja
                         -DCMAKE_PREFIX_PATH=${WORK}/prefix -DCMAKE_BUILD_TYPE=Release
                 RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
 if(rc)
-  message(FATAL_ERROR "configuring the consumer failed:\n${out}${err}")
+  message(FATAL_ERROR "configuring ${SOURCE} failed:\n${out}${err}")
 endif()
 execute_process(COMMAND ${CMAKE_COMMAND} --build ${WORK}/build RESULT_VARIABLE rc
                 OUTPUT_VARIABLE out ERROR_VARIABLE err)
 if(rc)
-  message(FATAL_ERROR "building the consumer failed:\n${out}${err}")
+  message(FATAL_ERROR "building ${SOURCE} failed:\n${out}${err}")
 endif()
-execute_process(COMMAND ${WORK}/build/consumer RESULT_VARIABLE rc OUTPUT_VARIABLE out)
+string(REPLACE "|" ";" run "${RUN}")
+string(REPLACE "|" ";" args "${ARGS}")
+execute_process(COMMAND ${run} ${WORK}/build/${EXE} ${args} RESULT_VARIABLE rc
+                OUTPUT_VARIABLE out ERROR_VARIABLE err)
 if(rc)
-  message(FATAL_ERROR "the consumer failed: ${out}")
+  message(FATAL_ERROR "${EXE} failed (${rc}): ${out}${err}")
 endif()
 message(STATUS "${out}")
+if(EXPECT_CSV)
+  file(STRINGS ${EXPECT_CSV} lines)
+  list(LENGTH lines n)
+  math(EXPR rows "${n} - 1")
+  if(NOT rows EQUAL EXPECT_ROWS)
+    message(FATAL_ERROR "${EXPECT_CSV} has ${rows} rows, expected ${EXPECT_ROWS}")
+  endif()
+endif()

@@ -1,4 +1,6 @@
-#include <cinesched.hpp>
+// A downstream project: finds an installed cinesched, includes the umbrella
+// header as documented and plans a job.
+#include <cinesched/cinesched.hpp>
 #include <cstdio>
 
 int main() {
