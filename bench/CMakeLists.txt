@@ -24,3 +24,9 @@ target_link_libraries(simulator_bench PRIVATE cinesched::runtime benchmark::benc
 #   bench/render_bench --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
 add_executable(render_bench render_bench.cpp)
 target_link_libraries(render_bench PRIVATE cinesched::render benchmark::benchmark)
+
+# --- tasks ---
+# A Session step's overhead beyond its tasks, against a bare Executor::run:
+#   mpiexec -n 2 bench/session_bench [--steps 12] [--views 20] [--size 512]
+add_executable(session_bench session_bench.cpp)
+target_link_libraries(session_bench PRIVATE cinesched::policies CLI11::CLI11)
