@@ -225,3 +225,23 @@ add_test(NAME example_heat_insitu
           -P ${CMAKE_CURRENT_SOURCE_DIR}/install_test.cmake)
 set_tests_properties(example_heat_insitu PROPERTIES
   ENVIRONMENT "${CINESCHED_MPI_ENV}" RESOURCE_LOCK mpi TIMEOUT 300 LABELS mpi)
+
+# docs/API.md's minimal program, extracted from the page, compiled against
+# the umbrella target and run on 2 ranks: the documentation cannot drift.
+set(api_doc ${PROJECT_SOURCE_DIR}/docs/API.md)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${api_doc})
+file(READ ${api_doc} api_text)
+string(FIND "${api_text}" "```cpp\n" api_begin)
+string(FIND "${api_text}" "\n```\n" api_end REVERSE)
+if(api_begin LESS 0)
+  message(FATAL_ERROR "docs/API.md has no ```cpp block")
+endif()
+math(EXPR api_begin "${api_begin} + 7")
+string(SUBSTRING "${api_text}" ${api_begin} -1 api_rest)
+string(FIND "${api_rest}" "\n```" api_len)
+string(SUBSTRING "${api_rest}" 0 ${api_len} api_code)
+file(GENERATE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/api_minimal.cpp CONTENT "${api_code}\n")
+add_executable(api_minimal ${CMAKE_CURRENT_BINARY_DIR}/api_minimal.cpp)
+target_link_libraries(api_minimal PRIVATE cinesched::cinesched)
+add_mpi_test(api_minimal NP 2 TARGET api_minimal
+             ARGS ${CMAKE_CURRENT_BINARY_DIR}/api_minimal.cdb)
