@@ -1,6 +1,7 @@
 #include "runtime/comm.hpp"
 
 #include "runtime/error.hpp"
+#include "runtime/memory_budget.hpp"
 
 #include <stdexcept>
 #include <string>
@@ -18,7 +19,9 @@ void check_mpi(int rc, const char* what) {
 void all_or_none(const Comm& comm, std::string_view what, const std::function<void()>& step) {
   // An Error from a nested agreement passes through with its own rank and
   // task; anything else is this rank failing at `what`.
-  int failed_rank = -1;
+  // Refused input (std::invalid_argument, a budget that cannot fit) stays
+  // bad input on every rank; anything else is a failure.
+  int failed_rank = -1, kind = int(ErrorKind::failed);
   std::string task, message;
   try {
     step();
@@ -26,18 +29,22 @@ void all_or_none(const Comm& comm, std::string_view what, const std::function<vo
     failed_rank = e.rank();
     task = e.task();
     message = e.message();
+    kind = int(e.kind());
   } catch (const std::exception& e) {
     failed_rank = comm.rank();
     task = std::string(what);
     message = e.what();
+    if (dynamic_cast<const std::invalid_argument*>(&e) || dynamic_cast<const BudgetError*>(&e))
+      kind = int(ErrorKind::bad_input);
   }
   int mine = failed_rank < 0 ? comm.size() : comm.rank();
   int first = comm.size();
   check_mpi(MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, comm.handle()), "MPI_Allreduce");
   if (first == comm.size()) return;
-  check_mpi(MPI_Bcast(&failed_rank, 1, MPI_INT, first, comm.handle()), "MPI_Bcast");
+  int sent[2] = {failed_rank, kind};
+  check_mpi(MPI_Bcast(sent, 2, MPI_INT, first, comm.handle()), "MPI_Bcast");
   task = broadcast_string(comm, task, first);
-  throw Error(failed_rank, std::move(task), broadcast_string(comm, message, first));
+  throw Error(sent[0], std::move(task), broadcast_string(comm, message, first), ErrorKind(sent[1]));
 }
 
 Comm::Comm(MPI_Comm comm) : comm_(comm) {

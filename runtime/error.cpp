@@ -11,9 +11,10 @@ std::string describe(int rank, const std::string& task, const std::string& messa
 
 }  // namespace
 
-Error::Error(int rank, std::string task, std::string message)
+Error::Error(int rank, std::string task, std::string message, ErrorKind kind)
     : std::runtime_error(describe(rank, task, message)),
       rank_(rank),
+      kind_(kind),
       task_(std::move(task)),
       message_(std::move(message)) {}
 

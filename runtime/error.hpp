@@ -8,17 +8,23 @@
 
 namespace cinesched {
 
+/// Why a step failed: its input (checks that refused it, a budget it cannot
+/// fit: the caller's to fix, exit code 2 in the CLI), or while it ran.
+enum class ErrorKind { bad_input, failed };
+
 class Error : public std::runtime_error {
  public:
   /// `rank` failed in `task` (empty when no task was running) with `message`.
-  Error(int rank, std::string task, std::string message);
+  Error(int rank, std::string task, std::string message, ErrorKind kind = ErrorKind::failed);
 
   int rank() const { return rank_; }
   const std::string& task() const { return task_; }
   const std::string& message() const { return message_; }
+  ErrorKind kind() const { return kind_; }
 
  private:
   int rank_;
+  ErrorKind kind_;
   std::string task_;
   std::string message_;
 };

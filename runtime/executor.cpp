@@ -340,7 +340,7 @@ Executor::Executor(const Comm& comm, ExecutorOptions options)
   int mine = why.empty() ? comm_.size() : comm_.rank(), first = comm_.size();
   check_mpi(MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, comm_.handle()), "MPI_Allreduce");
   if (first != comm_.size()) {
-    throw Error(first, "", broadcast_string(comm_, why, first));
+    throw Error(first, "", broadcast_string(comm_, why, first), ErrorKind::bad_input);
   }
   // No slot is reserved for a master thread: the calling thread is busy
   // with collectives, and the workers alone must drain local tasks.

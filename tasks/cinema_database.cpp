@@ -61,7 +61,8 @@ CinemaTable read_cinema_csv(const std::filesystem::path& csv) {
                                "' follows a FILE column; FILE columns must be last");
     }
   }
-  if (first_file == table.columns.size()) throw std::runtime_error(csv.string() + ": no FILE column");
+  if (first_file == table.columns.size())
+    throw std::runtime_error(csv.string() + ": no FILE column");
   for (int row = 2; std::getline(in, line); ++row) {
     if (line.empty()) continue;
     auto cells = split_csv_line(line);
@@ -71,8 +72,8 @@ CinemaTable read_cinema_csv(const std::filesystem::path& csv) {
     }
     for (std::size_t c = first_file; c < cells.size(); ++c) {
       if (!std::filesystem::exists(csv.parent_path() / cells[c])) {
-        throw std::runtime_error(fmt::format("{}:{}: file '{}' does not exist", csv.string(), row,
-                                             cells[c]));
+        throw std::runtime_error(
+            fmt::format("{}:{}: file '{}' does not exist", csv.string(), row, cells[c]));
       }
     }
     table.rows.push_back(std::move(cells));

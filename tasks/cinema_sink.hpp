@@ -26,14 +26,31 @@ namespace cinesched {
 class OutputLock;
 class StagedDatabase;
 
+struct CinemaSinkOptions {
+  /// time_steps: the layout above. one_image_set: one step's images named
+  /// `image_0007.png`, data.csv `image,phi,theta,FILE` (the CLI's
+  /// databases); each step replaces the database instead of growing it.
+  enum class Layout { time_steps, one_image_set };
+  Layout layout = Layout::time_steps;
+  bool write_images = true;  // false: no image files and no data.csv (measuring runs)
+  /// false: end_step stages but does not seal; the caller seals with
+  /// seal(), adding files of its own (the CLI's run.json).
+  bool seal_at_end_of_step = true;
+};
+
 class CinemaSink : public ImageSink {
  public:
-  explicit CinemaSink(std::filesystem::path dir);
+  explicit CinemaSink(std::filesystem::path dir, CinemaSinkOptions options = {});
   ~CinemaSink() override;
 
   void begin_step(const StepInfo& step, const Comm& comm, const Logger& log) override;
   void consume(const StepInfo& step, int view, const Image& image) override;
   void end_step(const StepInfo& step, bool succeeded, const Comm& comm, const Logger& log) override;
+
+  /// With seal_at_end_of_step false, after a step that succeeded: writes
+  /// `files` (name -> content) into the staged database and seals it
+  /// (collective; rank 0 writes).
+  void seal(const Comm& comm, const std::map<std::string, std::string>& files, const Logger& log);
 
   /// The database's path, absolute.
   const std::filesystem::path& dir() const { return dir_; }
@@ -45,13 +62,20 @@ class CinemaSink : public ImageSink {
     std::string file;
   };
 
+  void seal_locked(const StepInfo* step, const std::map<std::string, std::string>& files,
+                   const Logger& log);
+  std::string file_name(const StepInfo& step, int view) const;
+  void write_data_csv(const StepInfo& step);
+
   std::filesystem::path dir_;
+  CinemaSinkOptions options_;
   std::filesystem::path staging_;  // this step's, on every rank
   // Rank 0 only:
   std::unique_ptr<OutputLock> lock_;
   std::unique_ptr<StagedDatabase> staged_;
   bool sealed_once_ = false;
-  std::map<std::pair<double, int>, Row> rows_;  // by (time, view): every sealed image
+  std::map<std::pair<double, int>, Row> rows_;         // by (time, view): every sealed image
+  std::map<std::pair<double, int>, Row> staged_rows_;  // the same with the staged step
 };
 
 /// File name of `view`'s image at `time` in a CinemaSink database.

@@ -72,8 +72,8 @@ TaskId PlanBuilder::multi_composite(std::span<const int> images, std::span<const
       if (!sub) throw std::logic_error(fmt::format("MC of {} before R({},{})", image, r, image));
       t.inputs.push_back(*sub);
     }
-    DataId out = plan_.add_data(fmt::format("img{}@{}", image, owners[k]), owners[k],
-                                job_.image_bytes());
+    DataId out =
+        plan_.add_data(fmt::format("img{}@{}", image, owners[k]), owners[k], job_.image_bytes());
     final_.at(image) = out;
     t.outputs.push_back(out);
     t.args.push_back(image);
@@ -91,7 +91,7 @@ TaskId PlanBuilder::gather(std::span<const int> images, int root, std::vector<Ta
     auto at = final_.at(image);
     if (!at) throw std::logic_error(fmt::format("gather of image {} before its composite", image));
     if (plan_.data()[*at].rank == root) continue;  // already there: nothing moves
-    t.args.push_back(image);  // one per input: which image it is
+    t.args.push_back(image);                       // one per input: which image it is
     t.inputs.push_back(*at);
     sent[plan_.data()[*at].rank] += job_.image_bytes();
     DataId out = plan_.add_data(fmt::format("img{}@{}", image, root), root, job_.image_bytes());
@@ -115,7 +115,8 @@ TaskId PlanBuilder::write(int rank, std::span<const int> images, std::vector<Tas
   for (int image : images) {
     auto at = final_.at(image);
     if (!at || plan_.data()[*at].rank != rank) {
-      throw std::logic_error(fmt::format("write of image {} on rank {} where it is not", image, rank));
+      throw std::logic_error(
+          fmt::format("write of image {} on rank {} where it is not", image, rank));
     }
     t.inputs.push_back(*at);
     t.args.push_back(image);

@@ -45,7 +45,7 @@ class PlanBuilder {
   int ranks_;
   Plan plan_;
   std::vector<std::vector<std::optional<DataId>>> sub_images_;  // [image][rank]
-  std::vector<std::optional<DataId>> final_;  // [image]
+  std::vector<std::optional<DataId>> final_;                    // [image]
 };
 
 }  // namespace cinesched

@@ -14,9 +14,11 @@
 #include "runtime/progress.hpp"
 #include "runtime/trace.hpp"
 #include "tasks/cinema_database.hpp"
+#include "tasks/cinema_sink.hpp"
 #include "tasks/database_directory.hpp"
-#include "tasks/scene.hpp"
+#include "tasks/session.hpp"
 #include "tasks/task_kinds.hpp"
+#include "tasks/workload_step.hpp"
 
 namespace cinesched {
 namespace {
@@ -99,57 +101,48 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   const double t0 = MPI_Wtime();
   const Logger log = or_silent(options.log);
   const std::filesystem::path out = database_path(job.out);
-  // Rank 0 owns the output: the lock, the staging directory and the seal
-  // (see tasks/database_directory.hpp); a failure before the seal removes
-  // the staging directory when `staged` goes.
-  std::optional<OutputLock> lock;
-  std::optional<StagedDatabase> staged;
   if (!job.out.empty()) {
-    // Checked before the lock makes any directory, and again under it.
-    std::string why = database_dir_problem(comm, {out});
-    if (why.empty() && rank == 0) {
-      try {
-        lock.emplace(out);
-      } catch (const std::exception& e) {
-        why = e.what();
-      }
-    }
-    if (why = broadcast_string(comm, why); why.empty()) why = database_dir_problem(comm, {out});
-    if (!why.empty()) throw std::invalid_argument("output directory: " + why);
+    // Checked before the sink locks and stages (and checks again under the lock).
+    if (std::string why = database_dir_problem(comm, {out}); !why.empty())
+      throw std::invalid_argument("output directory: " + why);
   }
-  ImageOutput output;
-  output.on_image = options.on_image;
-  output.subimage_dir = options.subimage_dir;
-  output.write_images = options.write_images;
-  if (!job.out.empty()) {
-    std::string dir;
-    all_or_none(comm, "creating the staging directory", [&] {
-      if (rank != 0) return;
-      for (const std::string& action : recover_interrupted(out)) log->info("{}", action);
-      staged.emplace(out);
-      dir = staged->dir().string();
-    });
-    output.dir = broadcast_string(comm, dir);
-  }
-
   // Buffers the compositor keeps between composites would be memory outside
   // every reservation: under a budget, keep none (the heap still recycles).
   if (job.budget_bytes != kUnlimitedBytes) set_composite_buffer_cache(0);
+
+  // The CLI is a host of the Session like any other: the job's workload is
+  // a producer of the step input, the database a sink.
   TraceRecorder trace;
   std::size_t my_tasks = 0;
   for (const Task& t : plan.tasks()) my_tasks += t.runs_on(rank);
   ProgressLogger progress(my_tasks, options.policy.empty() ? "run" : options.policy, log);
   std::vector<Observer*> observers{&trace};
   if (rank == 0) observers.push_back(&progress);  // progress of long runs, from rank 0 only
-  Executor executor(comm, {.threads = options.threads,
-                           .memory_budget = job.budget_bytes,
-                           .observers = observers,
-                           .log = log});
+  Session session(comm.handle(), {.threads = options.threads,
+                                  .budget_bytes = job.budget_bytes,
+                                  .compositor = job.compositor,
+                                  .log = log,
+                                  .observers = observers,
+                                  .subimage_dir = options.subimage_dir});
+  std::shared_ptr<CinemaSink> database;
+  if (!job.out.empty()) {
+    database = std::make_shared<CinemaSink>(
+        out, CinemaSinkOptions{.layout = CinemaSinkOptions::Layout::one_image_set,
+                               .write_images = options.write_images,
+                               .seal_at_end_of_step = false});
+    session.add_sink(database);
+  }
+  if (options.on_image) {
+    session.add_sink(
+        callback_sink([&](const ImageEvent& e) { options.on_image(e.view, e.image); }));
+  }
   // What replay needs to tell a task's work from its time on a shared core.
   const double cores_per_rank =
       double(std::max(1u, std::thread::hardware_concurrency())) / comm.ranks_on_node();
   const double bvh_start = MPI_Wtime();
-  Scene scene = build_scene(job, rank, comm.size(), executor.arena());
+  std::optional<WorkloadStep> input;
+  all_or_none(comm, "building the workload", [&] { input.emplace(job, rank, comm.size()); });
+  session.prepare(input->step(), plan);
   const double bvh_build = MPI_Wtime() - bvh_start;
   // The least this rank's images and scratch take at once in the plan's own
   // order: what every run of this plan holds, and what admission may exceed
@@ -157,38 +150,37 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   const FirstTouch touched =
       options.touch_memory_first ? touch_heap_pages(plan.sequential_peak(rank)) : FirstTouch{};
   const double setup = MPI_Wtime() - t0;
-  comm.barrier();  // the staging directory exists before anyone writes
 
-  ImageTaskCounters counters;
-  TaskBodies bodies =
-      image_task_bodies(job, *scene.renderer, scene.views, scene.colouring, output, counters);
   if (rank == 0) {
     log->info("running {} tasks ({} images, {} ranks, {} threads per rank)", plan.tasks().size(),
-              job.images, comm.size(), executor.threads());
+              job.images, comm.size(), session.threads());
   }
+  StepInput step = input->step();
+  step.geometry_changed = false;  // prepare() built this step's BVH
   const long faults_before = minor_page_faults();
-  RunReport report = executor.run(plan, bodies);
+  const StepReport report = session.render(step, plan);
   const long faults = minor_page_faults() - faults_before;
-  if (!output.subimage_dir.empty()) {
+  const RankStepFigures& local = report.local;
+  if (!options.subimage_dir.empty()) {
     all_or_none(comm, "writing the sub-image index",
-                [&] { write_subimage_index(output.subimage_dir, rank, counters.subimages); });
+                [&] { write_subimage_index(options.subimage_dir, rank, local.subimages); });
   }
 
   RankFigures mine{setup,
                    bvh_build,
                    touched.seconds,
                    double(touched.bytes),
-                   report.seconds,
-                   trace.seconds_of(kinds::render),
-                   trace.seconds_of(kinds::composite) + trace.seconds_of(kinds::multi_composite),
-                   trace.seconds_of(kinds::gather),
-                   trace.seconds_of(kinds::write),
-                   double(scene.triangles),
-                   double(report.peak_reserved_bytes),
-                   double(report.peak_live_bytes),
-                   double(counters.bytes_sent),
-                   double(counters.bytes_received),
-                   double(report.threads),
+                   local.run_seconds,
+                   local.render_seconds,
+                   local.composite_seconds,
+                   local.gather_seconds,
+                   local.write_seconds,
+                   double(local.triangles),
+                   double(local.peak_reserved_bytes),
+                   double(local.peak_live_bytes),
+                   double(local.bytes_sent),
+                   double(local.bytes_received),
+                   double(session.threads()),
                    double(faults)};
   std::vector<double> render_costs(job.images, 0.0);
   for (const TaskRecord& r : trace.records()) {
@@ -196,7 +188,7 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   }
   auto figures = gather_to_root(comm, &mine, 1);
   auto costs = gather_to_root(comm, render_costs.data(), job.images);
-  auto active = gather_to_root(comm, counters.active_pixels.data(), job.images);
+  auto active = gather_to_root(comm, local.active_pixels.data(), job.images);
 
   nlohmann::ordered_json run;
   all_or_none(comm, "summarising the run", [&] {
@@ -283,24 +275,8 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
     all_or_none(comm, "writing the trace",
                 [&] { trace.write_chrome_trace(comm, options.trace_path, nlohmann::json(run)); });
   }
-  comm.barrier();  // every writer finished before the database is sealed
-
-  // Rank 0 seals the database; if that fails, every rank hears of it.
-  all_or_none(comm, "writing the database", [&] {
-    if (rank != 0) return;
-
-    if (!job.out.empty()) {
-      if (options.write_images) write_cinema_csv(output.dir, scene.views, job.type);
-      {
-        std::ofstream out(output.dir / "run.json");
-        out << run.dump(2) << '\n';
-        if (!out.flush())
-          throw std::runtime_error("cannot write run.json in " + output.dir.string());
-      }
-      staged->seal();
-      log->info("Cinema database written to {}", out.string());
-    }
-  });
+  // The database is sealed with run.json in it; if that fails, every rank hears of it.
+  if (database) database->seal(comm, {{"run.json", run.dump(2) + "\n"}}, log);
   return run;
 }
 

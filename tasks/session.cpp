@@ -66,9 +66,18 @@ struct Session::Impl {
   std::vector<std::shared_ptr<ImageSink>> sinks;
   std::unique_ptr<Renderer> renderer;
   std::size_t triangles = 0;
-  std::optional<Shape> planned_shape;
+  bool has_scalars = false;            // the BVH's mesh came with scalars
+  std::optional<Shape> planned_shape;  // the shape `planned` was made for
   std::optional<PolicyPlan> planned;
   std::int64_t steps = 0;
+
+  // What prepare() found, for the render() that follows.
+  struct Prepared {
+    const Plan* plan = nullptr;
+    int batch_size = 0;
+    bool plan_reused = false;
+    double bvh_seconds = 0;
+  };
 
   Impl(MPI_Comm host, SessionOptions opts)
       : comm(Comm(host).duplicate()),
@@ -76,12 +85,12 @@ struct Session::Impl {
         log(or_silent(options.log)),
         executor(comm, {.threads = options.threads,
                         .memory_budget = options.budget_bytes,
-                        .observers = {&times},
-                        .log = log}) {
-    if (options.policy.make_plan == nullptr) {
-      throw Error(comm.rank(), "starting the session",
-                  "SessionOptions::policy is empty: pass find_policy(name)");
-    }
+                        .observers = observers_with(options.observers, &times),
+                        .log = log}) {}
+
+  static std::vector<Observer*> observers_with(std::vector<Observer*> v, Observer* o) {
+    v.push_back(o);
+    return v;
   }
 
   Job job_for(const StepInput& step) const {
@@ -93,6 +102,125 @@ struct Session::Impl {
     job.compositor = options.compositor;
     job.budget_bytes = options.budget_bytes;
     return job;
+  }
+
+  // Checks the step on every rank, then builds what changed: the BVH of
+  // this rank's geometry, and the plan when no plan is `given` and the shape
+  // differs from the last one.
+  Prepared prepare(const StepInput& step, const Plan* given) {
+    all_or_none(comm, "checking the step", [&] {
+      if (std::string why = local_problem(step); !why.empty()) throw std::invalid_argument(why);
+    });
+    const Shape shape{int(step.views.size()), step.width, step.height, step.type};
+    agree_on_shape(comm, shape);
+
+    Prepared p;
+    all_or_none(comm, "building the BVH", [&] {
+      if (!step.geometry_changed && renderer) return;
+      const double t = now_seconds();
+      renderer.reset();  // the old BVH goes before the new one is built
+      executor.arena().execute([&] { renderer = std::make_unique<Renderer>(step.mesh); });
+      triangles = step.mesh.indices.size() / 3;
+      has_scalars = !step.mesh.scalars.empty();
+      p.bvh_seconds = now_seconds() - t;
+    });
+
+    if (given) {
+      p.plan = given;
+      p.batch_size = 0;
+      return p;
+    }
+    p.plan_reused = planned_shape == shape;
+    if (!p.plan_reused) {
+      planned_shape.reset();
+      all_or_none(comm, "planning the step", [&] {
+        if (options.policy.make_plan == nullptr)
+          throw std::invalid_argument("SessionOptions::policy is empty: pass find_policy(name)");
+        planned = options.policy.make_plan(job_for(step), comm.size());
+        planned->plan.validate();
+      });
+      planned_shape = shape;
+    }
+    p.plan = &planned->plan;
+    p.batch_size = planned->batch_size;
+    return p;
+  }
+
+  StepReport render(const StepInput& step, const Plan* given) {
+    const double start = now_seconds();
+    StepReport report;
+    report.index = steps++;  // every call counts, failed or not
+    const Prepared prepared = prepare(step, given);
+
+    StepInfo info{step.time, step.cycle, report.index, &step.views, step.type};
+    all_or_none(comm, "starting the sinks", [&] {
+      for (auto& sink : sinks) sink->begin_step(info, comm, log);
+    });
+
+    ScalarColouring colouring = step.colouring;
+    colouring.enabled = colouring.enabled && has_scalars;
+    ImageOutput output;
+    output.write_images = false;
+    output.subimage_dir = options.subimage_dir;
+    output.on_image = [&](int view, const Image& image) {
+      for (auto& sink : sinks) sink->consume(info, view, image);
+    };
+    ImageTaskCounters counters;
+    const Job job = job_for(step);
+    TaskBodies bodies = image_task_bodies(job, *renderer, step.views, colouring, output, counters);
+    times.reset();
+    RunReport run;
+    try {
+      run = executor.run(*prepared.plan, bodies);
+    } catch (...) {
+      // Every rank is here together (the executor agrees on failures and
+      // refuses plans everywhere alike): the sinks drop what the step left.
+      const std::exception_ptr failure = std::current_exception();
+      all_or_none(comm, "abandoning the step", [&] {
+        for (auto& sink : sinks) sink->end_step(info, false, comm, log);
+      });
+      all_or_none(comm, "running the plan", [&] { std::rethrow_exception(failure); });
+      throw;  // not reached: every rank threw above
+    }
+    all_or_none(comm, "finishing the sinks", [&] {
+      for (auto& sink : sinks) sink->end_step(info, true, comm, log);
+    });
+
+    RankStepFigures& local = report.local;
+    local.run_seconds = run.seconds;
+    local.render_seconds = times.seconds_of(kinds::render);
+    local.composite_seconds =
+        times.seconds_of(kinds::composite) + times.seconds_of(kinds::multi_composite);
+    local.gather_seconds = times.seconds_of(kinds::gather);
+    local.write_seconds = times.seconds_of(kinds::write);
+    local.bvh_seconds = prepared.bvh_seconds;
+    local.triangles = triangles;
+    local.peak_reserved_bytes = run.peak_reserved_bytes;
+    local.peak_live_bytes = run.peak_live_bytes;
+    local.bytes_sent = counters.bytes_sent;
+    local.bytes_received = counters.bytes_received;
+    local.active_pixels = std::move(counters.active_pixels);
+    local.subimages = std::move(counters.subimages);
+
+    // One reduction for the report: every rank returns the slowest's figures.
+    std::array<double, 7> mine{
+        now_seconds() - start,          local.run_seconds,   local.render_seconds,
+        local.composite_seconds,        local.write_seconds, local.bvh_seconds,
+        double(run.peak_reserved_bytes)};
+    std::array<double, 7> worst{};
+    check_mpi(MPI_Allreduce(mine.data(), worst.data(), 7, MPI_DOUBLE, MPI_MAX, comm.handle()),
+              "MPI_Allreduce");
+    report.images = int(step.views.size());
+    report.batch_size = prepared.batch_size;
+    report.plan_reused = prepared.plan_reused;
+    report.seconds = worst[0];
+    report.run_seconds = worst[1];
+    report.render_seconds = worst[2];
+    report.composite_seconds = worst[3];
+    report.write_seconds = worst[4];
+    report.bvh_seconds = worst[5];
+    report.peak_reserved_bytes = std::uint64_t(worst[6]);
+    return report;
   }
 };
 
@@ -108,93 +236,16 @@ void Session::add_sink(std::shared_ptr<ImageSink> sink) {
   impl_->sinks.push_back(std::move(sink));
 }
 
-StepReport Session::render(const StepInput& step) {
-  Impl& s = *impl_;
-  const Comm& comm = s.comm;
-  const double start = now_seconds();
-  StepReport report;
-  report.index = s.steps++;  // every call counts, failed or not
+StepReport Session::render(const StepInput& step) { return impl_->render(step, nullptr); }
 
-  all_or_none(comm, "checking the step", [&] {
-    if (std::string why = local_problem(step); !why.empty()) throw std::invalid_argument(why);
-  });
-  const Shape shape{int(step.views.size()), step.width, step.height, step.type};
-  agree_on_shape(comm, shape);
+StepReport Session::render(const StepInput& step, const Plan& plan) {
+  return impl_->render(step, &plan);
+}
 
-  // The BVH: rebuilt when this rank's geometry changed (ranks may differ).
-  double bvh = 0;
-  all_or_none(comm, "building the BVH", [&] {
-    if (!step.geometry_changed && s.renderer) return;
-    const double t = now_seconds();
-    s.renderer.reset();  // the old BVH goes before the new one is built
-    s.executor.arena().execute([&] { s.renderer = std::make_unique<Renderer>(step.mesh); });
-    s.triangles = step.mesh.indices.size() / 3;
-    bvh = now_seconds() - t;
-  });
+const Plan& Session::prepare(const StepInput& step) { return *impl_->prepare(step, nullptr).plan; }
 
-  const Job job = s.job_for(step);
-  report.plan_reused = s.planned_shape == shape;
-  if (!report.plan_reused) {
-    s.planned_shape.reset();
-    all_or_none(comm, "planning the step", [&] {
-      s.planned = s.options.policy.make_plan(job, comm.size());
-      s.planned->plan.validate();
-    });
-    s.planned_shape = shape;
-  }
-
-  StepInfo info{step.time, step.cycle, report.index, &step.views, step.type};
-  all_or_none(comm, "starting the sinks", [&] {
-    for (auto& sink : s.sinks) sink->begin_step(info, comm, s.log);
-  });
-
-  ScalarColouring colouring = step.colouring;
-  if (step.mesh.scalars.empty()) colouring.enabled = false;
-
-  ImageOutput output;
-  output.write_images = false;
-  output.on_image = [&](int view, const Image& image) {
-    for (auto& sink : s.sinks) sink->consume(info, view, image);
-  };
-  ImageTaskCounters counters;
-  TaskBodies bodies = image_task_bodies(job, *s.renderer, step.views, colouring, output, counters);
-  s.times.reset();
-  RunReport run;
-  try {
-    run = s.executor.run(s.planned->plan, bodies);
-  } catch (const Error&) {
-    // Every rank is here together: the sinks drop what the step left.
-    all_or_none(comm, "abandoning the step", [&] {
-      for (auto& sink : s.sinks) sink->end_step(info, false, comm, s.log);
-    });
-    throw;
-  }
-  all_or_none(comm, "finishing the sinks", [&] {
-    for (auto& sink : s.sinks) sink->end_step(info, true, comm, s.log);
-  });
-
-  // One reduction for the report: every rank returns the slowest's figures.
-  std::array<double, 7> mine{
-      now_seconds() - start,
-      run.seconds,
-      s.times.seconds_of(kinds::render),
-      s.times.seconds_of(kinds::composite) + s.times.seconds_of(kinds::multi_composite),
-      s.times.seconds_of(kinds::write),
-      bvh,
-      double(run.peak_reserved_bytes)};
-  std::array<double, 7> worst{};
-  check_mpi(MPI_Allreduce(mine.data(), worst.data(), 7, MPI_DOUBLE, MPI_MAX, comm.handle()),
-            "MPI_Allreduce");
-  report.images = shape.images;
-  report.batch_size = s.planned->batch_size;
-  report.seconds = worst[0];
-  report.run_seconds = worst[1];
-  report.render_seconds = worst[2];
-  report.composite_seconds = worst[3];
-  report.write_seconds = worst[4];
-  report.bvh_seconds = worst[5];
-  report.peak_reserved_bytes = std::uint64_t(worst[6]);
-  return report;
+const Plan& Session::prepare(const StepInput& step, const Plan& plan) {
+  return *impl_->prepare(step, &plan).plan;
 }
 
 }  // namespace cinesched

@@ -24,13 +24,16 @@
 #include <mpi.h>
 
 #include <cstdint>
+#include <filesystem>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <vector>
 
 #include "composite/compositor.hpp"
 #include "runtime/error.hpp"
 #include "runtime/log.hpp"
 #include "runtime/memory_budget.hpp"
+#include "runtime/observer.hpp"
 #include "tasks/image_sink.hpp"
 #include "tasks/policy.hpp"
 #include "tasks/step_input.hpp"
@@ -43,6 +46,24 @@ struct SessionOptions {
   std::uint64_t budget_bytes = kUnlimitedBytes;  // per rank, images and compositor buffers
   CompositeOptions compositor;
   Logger log;  // null: silent
+  /// Observers of every step's tasks (a TraceRecorder, a ProgressLogger),
+  /// which must outlive the Session.
+  std::vector<Observer*> observers;
+  /// Diagnostics: every rank also dumps its sub-images here before they are
+  /// composited (composite/subimage_dump.hpp).
+  std::filesystem::path subimage_dir;
+};
+
+/// What one step did on this rank alone.
+struct RankStepFigures {
+  double run_seconds = 0;
+  double render_seconds = 0, composite_seconds = 0, gather_seconds = 0, write_seconds = 0;
+  double bvh_seconds = 0;
+  std::size_t triangles = 0;
+  std::uint64_t peak_reserved_bytes = 0, peak_live_bytes = 0;
+  std::uint64_t bytes_sent = 0, bytes_received = 0;
+  std::vector<std::uint64_t> active_pixels;  // of this rank's sub-image of each view
+  nlohmann::json subimages;                  // index of dumped sub-images, if any
 };
 
 /// What one step did, the same on every rank (max over ranks).
@@ -58,6 +79,7 @@ struct StepReport {
   double bvh_seconds = 0;    // 0 when the geometry was unchanged
   bool plan_reused = false;
   std::uint64_t peak_reserved_bytes = 0;
+  RankStepFigures local;  // this rank's own figures
 };
 
 class Session {
@@ -74,6 +96,14 @@ class Session {
 
   /// Renders, composites and delivers one step (collective).
   StepReport render(const StepInput& step);
+  /// The same with a plan of the caller's (made by a policy for this step's
+  /// shape and this communicator's size) instead of the Session's policy.
+  StepReport render(const StepInput& step, const Plan& plan);
+
+  /// Checks the step, builds the BVH and the plan render() would use, and
+  /// returns that plan, without running it (collective): a host's warm-up.
+  const Plan& prepare(const StepInput& step);
+  const Plan& prepare(const StepInput& step, const Plan& plan);
 
   int threads() const;
 

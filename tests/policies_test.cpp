@@ -20,7 +20,7 @@
 #include "tasks/cinema_database.hpp"
 #include "tasks/image_files.hpp"
 #include "tasks/run_job.hpp"
-#include "tasks/scene.hpp"
+#include "tasks/workload_step.hpp"
 
 namespace cinesched {
 namespace {
@@ -40,11 +40,13 @@ Job small_job(ImageType type) {
 // Every rank renders the whole scene alone (P = 1) as the reference.
 std::vector<Image> reference_images(const Job& job) {
   tbb::task_arena arena(1);
-  Scene whole = build_scene(job, 0, 1, arena);
+  const WorkloadStep whole(job, 0, 1);
+  std::unique_ptr<Renderer> renderer;
+  arena.execute([&] { renderer = std::make_unique<Renderer>(whole.step().mesh); });
   std::vector<Image> refs;
   for (int i = 0; i < job.images; ++i) {
     Image img(job.type, job.width, job.height);
-    arena.execute([&] { whole.renderer->render(whole.views[i], img); });
+    arena.execute([&] { renderer->render(whole.step().views[i], img); });
     refs.push_back(std::move(img));
   }
   return refs;

@@ -208,7 +208,11 @@ CommandRunner add_render_command(CLI::App& app) {
       if (comm.rank() == 0) std::cerr << "cinesched render: " << e.what() << '\n';
       return kUsageError;
     } catch (const Error& e) {
-      // A task failed: every rank holds the same Error, no database was written.
+      // Every rank holds the same Error; no database was written.
+      if (e.kind() == ErrorKind::bad_input) {
+        if (comm.rank() == 0) std::cerr << "cinesched render: " << e.message() << '\n';
+        return kUsageError;
+      }
       if (comm.rank() == 0) std::cerr << "cinesched render: the run failed: " << e.what() << '\n';
       return kRunFailed;
     } catch (const std::exception& e) {
