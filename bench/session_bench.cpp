@@ -148,6 +148,36 @@ int main(int argc, char** argv) {
     }
   }
 
+  // Time-budget mode: budgets of 75, 50 and 25 % of a full step; how many
+  // views the model let in, and how close the step came to its budget.
+  {
+    Session session(MPI_COMM_WORLD, {.policy = find_policy(policy), .threads = threads});
+    session.add_sink(callback_sink([&](const ImageEvent&) { ++delivered; }));
+    step.geometry_changed = true;
+    step.time_budget_seconds = 1e9;
+    session.render(step);
+    step.geometry_changed = false;
+    const double full = session.render(step).seconds;  // measured, steady
+    if (rank == 0)
+      std::printf(
+          "\ntime budget (full step %.4f s): fraction, views, predicted s, step s, step/budget\n",
+          full);
+    for (const double fraction : {0.75, 0.5, 0.25}) {
+      step.time_budget_seconds = fraction * full;
+      std::vector<double> seconds, predicted, images;
+      for (int s = 0; s < steps; ++s) {
+        const StepReport r = session.render(step);
+        seconds.push_back(r.seconds);
+        predicted.push_back(r.predicted_seconds);
+        images.push_back(r.images);
+      }
+      if (rank == 0)
+        std::printf("  %.2f %4.0f %9.4f %9.4f %6.2f\n", fraction, median(images), median(predicted),
+                    median(seconds), median(seconds) / step.time_budget_seconds);
+    }
+    step.time_budget_seconds = 0;
+  }
+
   // The same plan and bodies, run by a bare Executor: what a host driving
   // the engine directly pays per step.
   {

@@ -7,8 +7,7 @@ namespace cinesched {
 
 const std::vector<Policy>& policies() {
   static const std::vector<Policy> all = {
-      {"traditional", "A1", "R(*,1) C(1) R(*,2) C(2) ...: one barrier per image",
-       plan_traditional},
+      {"traditional", "A1", "R(*,1) C(1) R(*,2) C(2) ...: one barrier per image", plan_traditional},
       {"render-then-composite", "A2", "all renders, then C(1) ... C(n)",
        plan_render_then_composite},
       {"multi-composite", "A3", "all renders, one multi-image composite, gather to rank 0",
@@ -16,8 +15,10 @@ const std::vector<Policy>& policies() {
       {"no-gather", "A4", "A3 without the gather: owners write their images", plan_no_gather},
       {"pipelined", "", "A4 in batches whose renders overlap the previous batch's composite",
        plan_pipelined},
-      {"adaptive", "", "the policy whose plan the simulator finishes first, on measured or "
-       "estimated costs", plan_adaptive},
+      {"adaptive", "",
+       "the policy whose plan the simulator finishes first, on measured or "
+       "estimated costs",
+       plan_adaptive, /*learns=*/true},
   };
   return all;
 }
@@ -32,8 +33,8 @@ const Policy& find_policy(std::string_view name) {
   for (const Policy& p : policies()) {
     if (p.name == name) return p;
   }
-  throw std::invalid_argument("unknown policy '" + std::string(name) + "'; allowed: " +
-                              policy_names());
+  throw std::invalid_argument("unknown policy '" + std::string(name) +
+                              "'; allowed: " + policy_names());
 }
 
 }  // namespace cinesched

@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <chrono>
+
 #include "composite/compositor.hpp"
 #include "composite/subimage_dump.hpp"
 #include "tasks/cinema_database.hpp"
@@ -36,11 +38,15 @@ TaskBodies image_task_bodies(const Job& job, const Renderer& renderer,
                              const ImageOutput& output, ImageTaskCounters& counters) {
   TaskBodies bodies;
   counters.active_pixels.assign(std::size_t(job.images), 0);
+  counters.render_seconds.assign(std::size_t(job.images), 0.0);
   bodies[kinds::render] = [&job, &renderer, &views, &colouring, &output,
                            &counters](TaskContext& ctx) {
     int image = int(ctx.task().args.at(0));
     Image out(job.type, job.width, job.height);
+    const auto start = std::chrono::steady_clock::now();
     renderer.render(views.at(image), out, colouring);
+    counters.render_seconds.at(image) =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     counters.active_pixels.at(image) = active_pixels(out);  // one R per image and rank
     if (!output.subimage_dir.empty()) {
       auto entry = write_subimage(output.subimage_dir, ctx.rank(), out, image);

@@ -32,12 +32,14 @@ struct ImageTaskCounters {
   /// Non-background pixels of this rank's sub-image i, set by R(p,i): what
   /// active-pixel compositing moves, for replay's cost model.
   std::vector<std::uint64_t> active_pixels;
+  /// Seconds R(p,i) spent rendering sub-image i here (its body's own clock).
+  std::vector<double> render_seconds;
   std::mutex mutex;
   nlohmann::json subimages = nlohmann::json::array();  // index entries of dumped sub-images
 };
 
 /// The bodies for `job`'s plan, rendering `views` with `renderer`;
-/// `counters.active_pixels` is sized to `job.images` here. Everything passed
+/// `counters.active_pixels` and `render_seconds` are sized to `job.images` here. Everything passed
 /// is referenced, not copied, and must outlive the run.
 TaskBodies image_task_bodies(const Job& job, const Renderer& renderer,
                              const std::vector<View>& views, const ScalarColouring& colouring,

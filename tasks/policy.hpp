@@ -26,6 +26,9 @@ struct Policy {
   std::string_view paper_name;  // "A1".."A4", or "" beyond the paper
   std::string_view summary;
   PolicyPlan (*make_plan)(const Job& job, int ranks) = nullptr;
+  /// Its plan depends on the costs in job.measured: a Session that runs it
+  /// measures every step and plans the next one from them.
+  bool learns = false;
 };
 
 }  // namespace cinesched

@@ -4,11 +4,16 @@
 #include <chrono>
 #include <optional>
 #include <stdexcept>
+#include <thread>
 
+#include "composite/composite_cost.hpp"
 #include "runtime/executor.hpp"
 #include "runtime/kind_times.hpp"
+#include "tasks/estimated_run.hpp"
+#include "tasks/image_cost_model.hpp"
 #include "tasks/image_tasks.hpp"
 #include "tasks/task_kinds.hpp"
+#include "tasks/time_budget.hpp"
 
 namespace cinesched {
 namespace {
@@ -70,6 +75,10 @@ struct Session::Impl {
   std::optional<Shape> planned_shape;  // the shape `planned` was made for
   std::optional<PolicyPlan> planned;
   std::int64_t steps = 0;
+  // Time-budget mode and learning policies: what the last step measured.
+  std::optional<StepCosts> last_costs;
+  bool costs_changed = false;  // since the plan was made
+  double cores_per_rank = 0;
 
   // What prepare() found, for the render() that follows.
   struct Prepared {
@@ -86,7 +95,20 @@ struct Session::Impl {
         executor(comm, {.threads = options.threads,
                         .memory_budget = options.budget_bytes,
                         .observers = observers_with(options.observers, &times),
-                        .log = log}) {}
+                        .log = log}),
+        cores_per_rank(double(std::max(1u, std::thread::hardware_concurrency())) /
+                       comm.ranks_on_node()) {}
+
+  bool measures(const StepInput& step) const {
+    return step.time_budget_seconds > 0 || options.policy.learns;
+  }
+
+  SimulatedMachine machine() const {
+    return {.threads = executor.threads(),
+            .memory_budget = options.budget_bytes,
+            .cores_per_rank = cores_per_rank,
+            .collective_threads = kCollectiveCoreShare};
+  }
 
   static std::vector<Observer*> observers_with(std::vector<Observer*> v, Observer* o) {
     v.push_back(o);
@@ -101,6 +123,8 @@ struct Session::Impl {
     job.type = step.type;
     job.compositor = options.compositor;
     job.budget_bytes = options.budget_bytes;
+    if (last_costs && options.policy.learns)
+      job.measured = std::make_shared<const MeasuredRun>(last_costs->run);
     return job;
   }
 
@@ -130,7 +154,7 @@ struct Session::Impl {
       p.batch_size = 0;
       return p;
     }
-    p.plan_reused = planned_shape == shape;
+    p.plan_reused = planned_shape == shape && !(options.policy.learns && costs_changed);
     if (!p.plan_reused) {
       planned_shape.reset();
       all_or_none(comm, "planning the step", [&] {
@@ -140,16 +164,90 @@ struct Session::Impl {
         planned->plan.validate();
       });
       planned_shape = shape;
+      costs_changed = false;
     }
     p.plan = &planned->plan;
     p.batch_size = planned->batch_size;
     return p;
   }
 
-  StepReport render(const StepInput& step, const Plan* given) {
+  // The views this step renders: all, or in time-budget mode the prefix
+  // the model predicts to fit (the same on every rank: the costs are).
+  std::vector<View> chosen_views(const StepInput& step, const Plan* given, StepReport& report) {
+    report.views_requested = int(step.views.size());
+    if (given || step.time_budget_seconds <= 0 || step.views.empty()) return step.views;
+    std::vector<View> views = step.views;
+    all_or_none(comm, "choosing the views that fit the time budget", [&] {
+      if (options.policy.make_plan == nullptr)
+        throw std::invalid_argument("SessionOptions::policy is empty: pass find_policy(name)");
+      Job job = job_for(step);
+      const StepCosts costs =
+          last_costs ? *last_costs : StepCosts{estimated_run(job, comm.size()), 1.0};
+      const ViewChoice choice = choose_views(options.policy, job, comm.size(), costs, machine(),
+                                             step.time_budget_seconds);
+      views.resize(std::size_t(choice.views));
+      report.predicted_seconds = choice.predicted_seconds;
+    });
+    return views;
+  }
+
+  // Every rank's per-view render costs and active pixels of the step, and
+  // how far the model was from the step's real time.
+  void measure(const StepInput& step, const Plan& plan, const ImageTaskCounters& counters,
+               double step_seconds) {
+    const int n = int(step.views.size()), P = comm.size();
+    std::vector<double> mine(2 * std::size_t(n));
+    for (int i = 0; i < n; ++i) {
+      mine[i] = counters.render_seconds[i];
+      mine[n + i] = double(counters.active_pixels[i]);
+    }
+    std::vector<double> all(mine.size() * P);
+    check_mpi(
+        MPI_Allgather(mine.data(), 2 * n, MPI_DOUBLE, all.data(), 2 * n, MPI_DOUBLE, comm.handle()),
+        "MPI_Allgather");
+    double write = times.seconds_of(kinds::write), writes = 0, slowest = 0;
+    check_mpi(MPI_Allreduce(&write, &writes, 1, MPI_DOUBLE, MPI_SUM, comm.handle()),
+              "MPI_Allreduce");
+    // The slowest rank's step: every rank must scale alike to choose alike.
+    check_mpi(MPI_Allreduce(&step_seconds, &slowest, 1, MPI_DOUBLE, MPI_MAX, comm.handle()),
+              "MPI_Allreduce");
+    StepCosts costs;
+    MeasuredRun& run = costs.run;
+    run.source = "session";
+    run.job = job_for(step);
+    run.job.measured.reset();
+    run.policy = std::string(options.policy.name);
+    run.threads = executor.threads();
+    run.cores_per_rank = cores_per_rank;
+    run.images_written = true;
+    run.rank_counts = {P};
+    run.ranks = P;
+    for (int p = 0; p < P; ++p)
+      for (int i = 0; i < n; ++i) {
+        run.render.push_back(all[std::size_t(p) * 2 * n + i]);
+        run.active_pixels.push_back(all[std::size_t(p) * 2 * n + n + i]);
+      }
+    run.write_seconds_per_image = writes / n;
+    const ImageCostModel model(run, network_preset("shared-memory"));
+    const double simulated = simulate(plan, model, machine()).seconds;
+    costs.scale = simulated > 0 ? slowest / simulated : 1.0;
+    last_costs = std::move(costs);
+    costs_changed = true;
+  }
+
+  StepReport render(const StepInput& requested, const Plan* given) {
     const double start = now_seconds();
     StepReport report;
     report.index = steps++;  // every call counts, failed or not
+    std::vector<View> views = chosen_views(requested, given, report);
+    const StepInput* chosen = &requested;
+    StepInput fewer;
+    if (views.size() != requested.views.size()) {
+      fewer = requested;
+      fewer.views = std::move(views);
+      chosen = &fewer;
+    }
+    const StepInput& step = *chosen;
     const Prepared prepared = prepare(step, given);
 
     StepInfo info{step.time, step.cycle, report.index, &step.views, step.type};
@@ -199,8 +297,9 @@ struct Session::Impl {
     local.peak_live_bytes = run.peak_live_bytes;
     local.bytes_sent = counters.bytes_sent;
     local.bytes_received = counters.bytes_received;
-    local.active_pixels = std::move(counters.active_pixels);
+    local.active_pixels = counters.active_pixels;
     local.subimages = std::move(counters.subimages);
+    if (measures(step) && !given) measure(step, *prepared.plan, counters, now_seconds() - start);
 
     // One reduction for the report: every rank returns the slowest's figures.
     std::array<double, 7> mine{

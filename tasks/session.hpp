@@ -69,7 +69,9 @@ struct RankStepFigures {
 /// What one step did, the same on every rank (max over ranks).
 struct StepReport {
   std::int64_t index = 0;
-  int images = 0;
+  int images = 0;  // rendered and delivered
+  int views_requested = 0;
+  double predicted_seconds = 0;  // time-budget mode: what the model expected of `images`
   int batch_size = 0;
   double seconds = 0;         // render(): the whole step
   double run_seconds = 0;     // of which the plan's tasks

@@ -37,6 +37,12 @@ struct StepInput {
   /// Static images: colour by the vertex scalar over this global range
   /// (ignored when the mesh has no scalars).
   ScalarColouring colouring;
+
+  /// > 0: render only the largest prefix of `views` that the replay model
+  /// predicts to fit this many seconds (tasks/time_budget.hpp), at least one
+  /// view; the model learns from every step rendered under a budget. 0:
+  /// every view.
+  double time_budget_seconds = 0;
 };
 
 }  // namespace cinesched

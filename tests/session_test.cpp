@@ -267,5 +267,55 @@ TEST(Session, RanksThatDisagreeOnTheViewsAreRefused) {
   EXPECT_THROW(session.render(step), Error);
 }
 
+// Time-budget mode: a budget every view fits renders them all; half of
+// what that step took renders fewer (at least one), the same number on
+// every rank, predicted within the budget; a budget nothing fits, one.
+TEST(Session, ATimeBudgetRendersThePrefixOfViewsThatFits) {
+  Comm comm(MPI_COMM_WORLD);
+  const TriangleMesh mine = my_part(whole_scene(), comm);
+  Session session(MPI_COMM_WORLD, {.policy = find_policy("no-gather"), .threads = 1});
+  std::atomic<int> delivered{0};
+  session.add_sink(callback_sink([&](const ImageEvent&) { ++delivered; }));
+  StepInput step = step_of(mine, 0.0, ImageType::static_color);
+  step.views = make_views(CameraSetKind::cinema, 24, kBounds, kWidth, kHeight);
+
+  step.time_budget_seconds = 1e6;
+  const StepReport all = session.render(step);  // also measures every view
+  EXPECT_EQ(all.images, 24);
+  EXPECT_EQ(all.views_requested, 24);
+  EXPECT_LE(all.predicted_seconds, 1e6);
+
+  // The model, scaled to that step, predicts 24 views to take what it took.
+  step.geometry_changed = false;
+  step.time_budget_seconds = all.seconds / 2;
+  delivered = 0;
+  const StepReport r = session.render(step);
+  EXPECT_GE(r.images, 1);
+  EXPECT_LT(r.images, 24) << "half the time of 24 views was predicted to fit 24";
+  EXPECT_LE(r.predicted_seconds, all.seconds / 2);
+  EXPECT_EQ(sum_over(comm, delivered.load()), r.images);
+  int lo = 0, hi = 0;
+  MPI_Allreduce(&r.images, &lo, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
+  MPI_Allreduce(&r.images, &hi, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+  EXPECT_EQ(lo, hi);
+
+  step.time_budget_seconds = 1e-9;
+  EXPECT_EQ(session.render(step).images, 1);
+}
+
+// adaptive in a Session plans each step from what the last one measured.
+TEST(Session, AdaptiveLearnsFromThePreviousStep) {
+  Comm comm(MPI_COMM_WORLD);
+  const TriangleMesh mine = my_part(whole_scene(), comm);
+  Session session(MPI_COMM_WORLD, {.policy = find_policy("adaptive"), .threads = 1});
+  StepInput step = step_of(mine, 0.0, ImageType::static_color);
+  const StepReport first = session.render(step);
+  step.geometry_changed = false;
+  const StepReport second = session.render(step);
+  EXPECT_FALSE(first.plan_reused);
+  EXPECT_FALSE(second.plan_reused) << "adaptive did not replan from the measured step";
+  EXPECT_EQ(second.images, kViews);
+}
+
 }  // namespace
 }  // namespace cinesched

@@ -1,0 +1,64 @@
+#include "tasks/time_budget.hpp"
+
+#include "composite/composite_cost.hpp"
+#include "tasks/image_cost_model.hpp"
+
+namespace cinesched {
+namespace {
+
+// `costs` reshaped to `job`'s views: view i costs what view i mod measured cost.
+MeasuredRun for_job(const MeasuredRun& costs, const Job& job, int ranks) {
+  MeasuredRun run = costs;
+  run.job = job;
+  run.job.measured.reset();
+  run.ranks = ranks;
+  run.rank_counts = {ranks};
+  const int measured = costs.job.images, n = job.images;
+  run.render.assign(std::size_t(ranks) * n, 0.0);
+  run.active_pixels.assign(std::size_t(ranks) * n, 0.0);
+  for (int p = 0; p < ranks; ++p)
+    for (int i = 0; i < n; ++i) {
+      const std::size_t from = std::size_t(p) * measured + i % measured;
+      run.render[std::size_t(p) * n + i] = costs.render.at(from);
+      run.active_pixels[std::size_t(p) * n + i] = costs.active_pixels.at(from);
+    }
+  run.collectives.clear();
+  return run;
+}
+
+}  // namespace
+
+double simulated_seconds(const Policy& policy, const Job& job, int ranks, const MeasuredRun& costs,
+                         const SimulatedMachine& machine) {
+  const MeasuredRun run = for_job(costs, job, ranks);
+  const ImageCostModel model(run, network_preset("shared-memory"));
+  return simulate(policy.make_plan(job, ranks).plan, model, machine).seconds;
+}
+
+ViewChoice choose_views(const Policy& policy, const Job& job, int ranks, const StepCosts& costs,
+                        const SimulatedMachine& machine, double seconds) {
+  auto predicted = [&](int k) {
+    Job some = job;
+    some.images = k;
+    return costs.scale * simulated_seconds(policy, some, ranks, costs.run, machine);
+  };
+  // More views never take less time: bisect for the last k that fits.
+  int lo = 1, hi = job.images;
+  double at_lo = predicted(1);
+  if (at_lo > seconds) return {1, at_lo};
+  const double at_hi = predicted(hi);
+  if (at_hi <= seconds) return {hi, at_hi};
+  while (hi - lo > 1) {
+    const int mid = (lo + hi) / 2;
+    const double t = predicted(mid);
+    if (t <= seconds) {
+      lo = mid;
+      at_lo = t;
+    } else {
+      hi = mid;
+    }
+  }
+  return {lo, at_lo};
+}
+
+}  // namespace cinesched

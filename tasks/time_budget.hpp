@@ -1,0 +1,39 @@
+#pragma once
+/// @brief How many of a step's views fit a time budget, by the simulator.
+///
+/// The paper's motivation: a faster order renders more images in the same
+/// time. Given T seconds per step, a Session renders the largest prefix of
+/// the requested views (they come in priority order) whose predicted step
+/// time fits. The prediction is the replay model (runtime/simulator.hpp on
+/// tasks/image_cost_model.hpp) on the previous step's measured per-view
+/// render costs and active pixels (estimated ones before any step ran),
+/// scaled by how far that model missed the previous step's real time.
+#include "runtime/simulator.hpp"
+#include "tasks/measured_run.hpp"
+#include "tasks/policy.hpp"
+
+namespace cinesched {
+
+/// What a step measured, the same on every rank, and how the model did on it.
+struct StepCosts {
+  MeasuredRun run;   // per-view R(p,i) and active pixels of the step's views
+  double scale = 1;  // measured step seconds / simulated run seconds
+};
+
+struct ViewChoice {
+  int views = 0;                 // how many of the requested views to render (at least 1)
+  double predicted_seconds = 0;  // for that many
+};
+
+/// Simulated run seconds of `policy`'s plan for `job` on `ranks` ranks, on
+/// `costs` (whose per-view figures are reused cyclically when `job` has more
+/// views than were measured).
+double simulated_seconds(const Policy& policy, const Job& job, int ranks, const MeasuredRun& costs,
+                         const SimulatedMachine& machine);
+
+/// The largest number of `job.images` views whose predicted step time fits
+/// `seconds` (at least one, even if that does not fit).
+ViewChoice choose_views(const Policy& policy, const Job& job, int ranks, const StepCosts& costs,
+                        const SimulatedMachine& machine, double seconds);
+
+}  // namespace cinesched
