@@ -5,7 +5,7 @@
 //   mpiexec -n 2 bench/composite_bench [--size 1024] [--quick] [--cache-mib 2048]
 //                                       [--warm-heap]
 //
-// --cache-mib sets set_composite_buffer_cache (the library keeps 256 MiB by
+// --cache-mib sets what the CompositeContext's buffer pool keeps (256 MiB by
 // default; a 40-image explorable batch on 2 ranks works on ~1 GiB). The
 // output images are new allocations on every call, and glibc hands freed
 // memory back to the kernel, so each call pays a page fault per 4 KiB of
@@ -151,7 +151,7 @@ int main(int argc, char** argv) {
       mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's maximum
       mallopt(M_TRIM_THRESHOLD, INT_MAX);
     }
-    cinesched::set_composite_buffer_cache(cache_mib << 20);
+    cinesched::CompositeContext context(comm, cache_mib << 20);
     const bool root = comm.rank() == 0;
     const int ranks = comm.size();
     double copy_gbs = 0;
@@ -191,7 +191,7 @@ int main(int argc, char** argv) {
           std::fflush(stdout);
         };
         report("C(i): to root", 1, measure(comm, quick ? 3 : 10, [&](CompositeStats& stats) {
-                 cinesched::composite_image(comm, local, 0, options, stats);
+                 cinesched::composite_image(context, local, 0, options, stats);
                }));
         for (int n : batch_sizes) {
           // One sub-image stands for all n: the cost does not depend on the
@@ -200,11 +200,11 @@ int main(int argc, char** argv) {
           const int reps = quick ? 1 : (n > 10 ? 3 : 5);
           const std::vector<int> owners = cinesched::default_owners(n, ranks);
           report("MC no gather (A4)", n, measure(comm, reps, [&](CompositeStats& stats) {
-                   cinesched::multi_composite(comm, locals, owners, options, stats);
+                   cinesched::multi_composite(context, locals, owners, options, stats);
                  }));
           const std::vector<int> to_root(std::size_t(n), 0);
           report("MC to rank 0 (A3)", n, measure(comm, reps, [&](CompositeStats& stats) {
-                   cinesched::multi_composite(comm, locals, to_root, options, stats);
+                   cinesched::multi_composite(context, locals, to_root, options, stats);
                  }));
         }
       }

@@ -182,6 +182,7 @@ int main(int argc, char** argv) {
   // the engine directly pays per step.
   {
     Executor exec(Comm(MPI_COMM_WORLD), {.threads = threads});
+    CompositeContext compositing(exec.comm());
     std::unique_ptr<Renderer> renderer;
     exec.arena().execute([&] { renderer = std::make_unique<Renderer>(mesh); });
     Job job;
@@ -194,8 +195,8 @@ int main(int argc, char** argv) {
     std::vector<double> run, faults;
     for (int s = 0; s < steps; ++s) {
       ImageTaskCounters counters;
-      TaskBodies bodies =
-          image_task_bodies(job, *renderer, step.views, step.colouring, output, counters);
+      TaskBodies bodies = image_task_bodies(job, *renderer, step.views, step.colouring, compositing,
+                                            output, counters);
       MPI_Barrier(MPI_COMM_WORLD);
       const long f0 = minor_faults();
       const auto t0 = std::chrono::steady_clock::now();

@@ -31,11 +31,6 @@ bool before(const WordBuffer& a, const WordBuffer& b) {
 
 }  // namespace
 
-BufferPool& BufferPool::instance() {
-  static BufferPool pool;
-  return pool;
-}
-
 WordBuffer BufferPool::take(std::size_t words, BufferUse use) {
   WordBuffer out;
   if (words * sizeof(std::uint32_t) < kSmallBytes) {
@@ -86,7 +81,7 @@ void BufferPool::set_limit(std::size_t bytes) {
 
 void PooledBuffer::release() noexcept {
   try {
-    BufferPool::instance().give(std::move(words_), use_);
+    if (pool_) pool_->give(std::move(words_), use_);
   } catch (...) {
     // Keeping a buffer is an optimisation; if that fails it is simply freed.
   }

@@ -1,5 +1,5 @@
 #pragma once
-/// @brief A process-wide cache of message and strip buffers reused across composites.
+/// @brief A cache of message and strip buffers reused across composites.
 ///
 /// Freshly mapped pages cost a page fault each, and under virtualisation a
 /// fault costs more than copying the page: allocating every message anew made
@@ -23,9 +23,13 @@ namespace cinesched {
 /// What a pooled buffer is for; each use has its own free list.
 enum class BufferUse { scratch, receive };
 
+/// One per CompositeContext (composite/compositor.hpp): whoever composites
+/// owns what is kept, and a memory budget can keep nothing.
 class BufferPool {
  public:
-  static BufferPool& instance();
+  explicit BufferPool(std::size_t limit_bytes) : limit_bytes_(limit_bytes) {}
+  BufferPool(const BufferPool&) = delete;
+  BufferPool& operator=(const BufferPool&) = delete;
 
   /// A buffer of `words` words, contents unspecified.
   WordBuffer take(std::size_t words, BufferUse use = BufferUse::scratch);
@@ -40,18 +44,19 @@ class BufferPool {
   std::mutex mutex_;
   std::array<std::vector<WordBuffer>, 2> free_;  // by BufferUse, ordered by size then address
   std::size_t kept_bytes_ = 0;
-  std::size_t limit_bytes_ = std::size_t(256) << 20;
+  std::size_t limit_bytes_;
 };
 
 /// A buffer from the pool that goes back to it when destroyed or replaced.
 class PooledBuffer {
  public:
   PooledBuffer() = default;
-  explicit PooledBuffer(std::size_t words, BufferUse use = BufferUse::scratch)
-      : words_(BufferPool::instance().take(words, use)), use_(use) {}
+  PooledBuffer(BufferPool& pool, std::size_t words, BufferUse use = BufferUse::scratch)
+      : pool_(&pool), words_(pool.take(words, use)), use_(use) {}
   PooledBuffer(PooledBuffer&&) noexcept = default;
   PooledBuffer& operator=(PooledBuffer&& other) noexcept {
     release();
+    pool_ = other.pool_;
     words_ = std::move(other.words_);
     use_ = other.use_;
     other.words_ = WordBuffer();
@@ -65,6 +70,7 @@ class PooledBuffer {
  private:
   void release() noexcept;
 
+  BufferPool* pool_ = nullptr;
   WordBuffer words_;
   BufferUse use_ = BufferUse::scratch;
 };

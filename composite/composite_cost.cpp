@@ -193,8 +193,9 @@ NetworkModel fit_latency(std::span<const CompositeWork> work, std::span<const do
     const double r = rest.rounds, b = rest.bytes_out + rest.bytes_in;
     rest.rounds = 0;
     rest.bytes_in = rest.bytes_out = 0;
-    const double y = seconds[s] - work_seconds(rest, network) -
-                     std::max(work[s].bytes_out, work[s].bytes_in) / network.bandwidth_bytes_per_second;
+    const double y =
+        seconds[s] - work_seconds(rest, network) -
+        std::max(work[s].bytes_out, work[s].bytes_in) / network.bandwidth_bytes_per_second;
     rr += r * r, rb += r * b, bb += b * b, ry += r * y, by += b * y;
     rounds += r;
     left += std::max(0.0, y - b / network.composite_bytes_per_second);

@@ -2,6 +2,8 @@
 
 #include <mpi.h>
 
+#include <algorithm>
+#include <climits>
 #include <stdexcept>
 #include <string>
 
@@ -26,7 +28,13 @@ CompositorKind parse_compositor(std::string_view text) {
 
 std::string_view to_string(CompositorKind kind) { return compositor(kind).name; }
 
-void set_composite_buffer_cache(std::size_t bytes) { BufferPool::instance().set_limit(bytes); }
+CompositeContext::CompositeContext(const Comm& comm, std::size_t cache_bytes,
+                                   std::size_t chunk_words)
+    : comm_(comm.duplicate()),
+      pool_(std::make_unique<BufferPool>(cache_bytes)),
+      chunk_words_(std::clamp(chunk_words, std::size_t(16), std::size_t(INT_MAX))) {}
+
+CompositeContext::~CompositeContext() = default;
 
 std::vector<int> default_owners(int n, int ranks) {
   std::vector<int> owners(std::size_t(n < 0 ? 0 : n));
@@ -34,19 +42,19 @@ std::vector<int> default_owners(int n, int ranks) {
   return owners;
 }
 
-std::optional<Image> composite_image(const Comm& comm, const Image& local, int root,
+std::optional<Image> composite_image(CompositeContext& context, const Image& local, int root,
                                      const CompositeOptions& options, CompositeStats& stats) {
   const Image* locals[1] = {&local};
   const int owners[1] = {root};
-  std::vector<Image> owned = multi_composite(comm, locals, owners, options, stats);
+  std::vector<Image> owned = multi_composite(context, locals, owners, options, stats);
   if (owned.empty()) return std::nullopt;
   return std::move(owned.front());
 }
 
-std::vector<Image> multi_composite(const Comm& comm, std::span<const Image* const> locals,
+std::vector<Image> multi_composite(CompositeContext& context, std::span<const Image* const> locals,
                                    std::span<const int> owners, const CompositeOptions& options,
                                    CompositeStats& stats) {
-  const Comm own = comm.duplicate();
+  const Comm& own = context.comm();
   const int ranks = own.size();
   // Every check is local, then agreed on by all ranks, so bad arguments throw
   // everywhere instead of leaving the ranks that accepted them waiting.
@@ -83,7 +91,7 @@ std::vector<Image> multi_composite(const Comm& comm, std::span<const Image* cons
     }
   }
   agree(own, error, signature, "multi_composite");
-  return swap_composite(own, *schedule, locals, owners, stats);
+  return swap_composite(context, *schedule, locals, owners, stats);
 }
 
 }  // namespace cinesched

@@ -6,13 +6,14 @@
 /// wins, so the result never depends on message order or on which rank owned
 /// a triangle.
 ///
-/// Every function taking a Comm is collective over it (every rank calls it, in
-/// the same order) and works on a private duplicate, so it never collides with
-/// the caller's messages. Bad or mismatched arguments on any rank throw
-/// std::invalid_argument on every rank, before any pixel is sent. Background
-/// pixels (depth +inf) must carry zero payload; they are never transferred.
+/// Every function taking a CompositeContext is collective over its
+/// communicator (every rank calls it, in the same order); the context's
+/// private duplicate keeps its messages apart from the caller's. Bad or mismatched arguments on any
+/// rank throw std::invalid_argument on every rank, before any pixel is sent. Background pixels
+/// (depth +inf) must carry zero payload; they are never transferred.
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <span>
 #include <string_view>
@@ -44,25 +45,51 @@ struct CompositeOptions {
   std::vector<int> radix_k;
 };
 
+class BufferPool;
+
+/// What compositing keeps between calls, owned by whoever composites (a
+/// Session, a test, a benchmark), never by the process: a private duplicate
+/// of the communicator, the pool of message buffers reused across calls, and
+/// the size of one message.
+class CompositeContext {
+ public:
+  /// Reusing mapped pages avoids a page fault per 4 KiB per call; a batch
+  /// needs about 3x its share of the range. Under a memory budget keep 0.
+  static constexpr std::size_t kDefaultCacheBytes = std::size_t(256) << 20;
+  /// 4 MiB: no message buffer reaches glibc's largest mmap threshold, so with
+  /// it raised every buffer comes from the heap and one serves any phase.
+  static constexpr std::size_t kDefaultChunkWords = std::size_t(1) << 20;
+
+  /// Collective over `comm` (duplicates it). `cache_bytes`: what the pool
+  /// keeps between composites; `chunk_words`: most words in one message
+  /// (clamped to 16..INT_MAX; tests use tiny ones), the same on every rank.
+  explicit CompositeContext(const Comm& comm, std::size_t cache_bytes = kDefaultCacheBytes,
+                            std::size_t chunk_words = kDefaultChunkWords);
+  ~CompositeContext();
+  CompositeContext(const CompositeContext&) = delete;
+  CompositeContext& operator=(const CompositeContext&) = delete;
+
+  const Comm& comm() const { return comm_; }
+  BufferPool& pool() { return *pool_; }
+  std::size_t chunk_words() const { return chunk_words_; }
+
+ private:
+  Comm comm_;
+  std::unique_ptr<BufferPool> pool_;
+  std::size_t chunk_words_;
+};
+
 /// Composites one image; the whole result ends on `root` (returned there,
 /// std::nullopt on other ranks). This is C(i) of the paper: composite + gather.
-std::optional<Image> composite_image(const Comm& comm, const Image& local, int root,
+std::optional<Image> composite_image(CompositeContext& context, const Image& local, int root,
                                      const CompositeOptions& options, CompositeStats& stats);
 
 /// Composites a batch of images in one operation (the paper's MC). locals[i]
 /// is this rank's sub-image of batch image i; owners[i] is the rank that ends
 /// with image i whole. Returns, in batch order, the images this rank owns.
-std::vector<Image> multi_composite(const Comm& comm, std::span<const Image* const> locals,
+std::vector<Image> multi_composite(CompositeContext& context, std::span<const Image* const> locals,
                                    std::span<const int> owners, const CompositeOptions& options,
                                    CompositeStats& stats);
-
-/// Bytes of message and strip buffers this process keeps between composites
-/// (default 256 MiB, 0 keeps none). Reusing mapped pages avoids a page fault
-/// per 4 KiB per call; a batch needs about 3x its share of the range. No
-/// buffer is larger than one 4 MiB message chunk, so with malloc's mmap
-/// threshold raised (glibc allows up to 32 MiB) every buffer comes from the
-/// heap, and one kept buffer serves any phase or call.
-void set_composite_buffer_cache(std::size_t bytes);
 
 /// The default owners of a batch of n images: image i on rank i mod `ranks`.
 std::vector<int> default_owners(int n, int ranks);
@@ -73,7 +100,7 @@ std::vector<int> default_owners(int n, int ranks);
 /// are copied into it), nothing elsewhere. For MC then gather in one step,
 /// call multi_composite with every owner = root instead: it sends each
 /// composited part to root directly.
-std::vector<Image> gather_images(const Comm& comm, std::span<const Image* const> owned,
+std::vector<Image> gather_images(CompositeContext& context, std::span<const Image* const> owned,
                                  std::span<const int> owners, int root, CompositeStats& stats);
 
 }  // namespace cinesched

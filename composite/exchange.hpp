@@ -2,7 +2,7 @@
 /// @brief Exchange: nonblocking sends and receives of encoded pixel messages, counted in stats.
 ///
 /// A pixel range goes as a series of chunk messages of at most
-/// message_chunk_words() words each, never as one message: a buffer above
+/// CompositeContext::chunk_words() words each, never as one message: a buffer above
 /// glibc's mmap threshold (32 MiB at most) is mapped afresh and faults in on
 /// every use, and chunks of one size let every phase (swap rounds,
 /// redistribution, gather) reuse the same pool buffers. Sender and receiver
@@ -11,7 +11,6 @@
 #include <mpi.h>
 
 #include <algorithm>
-#include <atomic>
 #include <climits>
 #include <cstdint>
 #include <limits>
@@ -33,27 +32,17 @@ inline int as_count(std::size_t words) {
   return int(words);
 }
 
-inline std::atomic<std::size_t> g_message_chunk_words{std::size_t(1) << 20};  // 4 MiB
-
-/// Most words in one message.
-inline std::size_t message_chunk_words() { return g_message_chunk_words.load(); }
-
-/// Sets message_chunk_words() (tests use tiny chunks). Every rank must set the
-/// same value, between composites.
-inline void set_message_chunk_words(std::size_t words) {
-  g_message_chunk_words.store(std::clamp(words, std::size_t(16), std::size_t(INT_MAX)));
-}
-
 /// Pixels per chunk message with `planes` payload planes.
-inline std::size_t chunk_pixels(int planes) {
-  const std::size_t words = message_chunk_words() - max_encoded_words(0, planes);
+inline std::size_t chunk_pixels(std::size_t chunk_words, int planes) {
+  const std::size_t words = chunk_words - max_encoded_words(0, planes);
   return std::max<std::size_t>(1, words / std::size_t(1 + planes));
 }
 
 /// Calls fn(first, last) for each chunk of the pixel range [first, last), in order.
 template <class Fn>
-void for_each_chunk(std::size_t first, std::size_t last, int planes, Fn fn) {
-  const std::size_t step = chunk_pixels(planes);
+void for_each_chunk(std::size_t chunk_words, std::size_t first, std::size_t last, int planes,
+                    Fn fn) {
+  const std::size_t step = chunk_pixels(chunk_words, planes);
   for (std::size_t at = first; at < last;) {
     const std::size_t next = std::min(last, at + step);
     fn(at, next);
@@ -70,10 +59,10 @@ struct ChunkArrival {
 
 /// Encodes `src` into a pool buffer sized for the worst case, so encoding
 /// never reallocates.
-inline PooledBuffer encode_pooled(std::span<const PixelSegment> src, int planes) {
+inline PooledBuffer encode_pooled(BufferPool& pool, std::span<const PixelSegment> src, int planes) {
   std::size_t pixels = 0;
   for (const PixelSegment& s : src) pixels += s.count;
-  PooledBuffer message(max_encoded_words(pixels, planes));
+  PooledBuffer message(pool, max_encoded_words(pixels, planes));
   encode_active_pixels(src, planes, message.words());
   return message;
 }
@@ -86,9 +75,13 @@ class Exchange {
   /// where the receiver never waits for this rank's later messages first.
   // No waiting destructor: sends are only left pending on the way to abort,
   // where waiting for a peer that failed would hang instead.
-  Exchange(const Comm& comm, CompositeStats& stats,
+  Exchange(CompositeContext& context, CompositeStats& stats,
            std::size_t max_pending = std::numeric_limits<std::size_t>::max())
-      : comm_(comm), stats_(stats), max_pending_(std::max<std::size_t>(1, max_pending)) {}
+      : comm_(context.comm()),
+        pool_(context.pool()),
+        chunk_words_(context.chunk_words()),
+        stats_(stats),
+        max_pending_(std::max<std::size_t>(1, max_pending)) {}
 
   void send(PooledBuffer message, int to, int tag) {
     bound_sends();
@@ -107,9 +100,9 @@ class Exchange {
   template <class Segments>
   void send_chunks(std::size_t first, std::size_t last, int planes, Segments segments, int to,
                    int tag) {
-    for_each_chunk(first, last, planes, [&](std::size_t a, std::size_t b) {
+    for_each_chunk(chunk_words_, first, last, planes, [&](std::size_t a, std::size_t b) {
       bound_sends();  // before encoding, so that a finished send's buffer is reused
-      send(encode_pooled(segments(a, b), planes), to, tag);
+      send(encode_pooled(pool_, segments(a, b), planes), to, tag);
     });
   }
 
@@ -117,7 +110,7 @@ class Exchange {
   /// tag) on rank `from`, appending one arrival and request per chunk.
   void receive_chunks(std::size_t first, std::size_t last, int planes, int from, int tag,
                       std::vector<ChunkArrival>& arrivals, std::vector<MPI_Request>& requests) {
-    for_each_chunk(first, last, planes, [&](std::size_t a, std::size_t b) {
+    for_each_chunk(chunk_words_, first, last, planes, [&](std::size_t a, std::size_t b) {
       arrivals.push_back({a, b, {}});
       requests.push_back(
           receive(arrivals.back().buffer, max_encoded_words(b - a, planes), from, tag));
@@ -126,7 +119,7 @@ class Exchange {
 
   // Posts a receive of at most `capacity` words into `buffer`.
   MPI_Request receive(PooledBuffer& buffer, std::size_t capacity, int from, int tag) {
-    buffer = PooledBuffer(capacity, BufferUse::receive);
+    buffer = PooledBuffer(pool_, capacity, BufferUse::receive);
     MPI_Request request;
     check_mpi(MPI_Irecv(buffer.words().data(), as_count(capacity), MPI_UINT32_T, from, tag,
                         comm_.handle(), &request),
@@ -161,6 +154,8 @@ class Exchange {
   }
 
   const Comm& comm() const { return comm_; }
+  BufferPool& pool() { return pool_; }
+  std::size_t chunk_words() const { return chunk_words_; }
 
  private:
   void bound_sends() {
@@ -172,6 +167,8 @@ class Exchange {
   }
 
   const Comm& comm_;
+  BufferPool& pool_;
+  const std::size_t chunk_words_;
   CompositeStats& stats_;
   std::vector<PooledBuffer> outbox_;
   std::vector<MPI_Request> sends_;

@@ -59,9 +59,10 @@ std::vector<Image> gather_root(Exchange& ex, std::span<const Image* const> owned
     const auto& h = headers[i];
     if (h[0] > 1) throw std::runtime_error("gather: bad image type in header");
     result[i] = Image(static_cast<ImageType>(h[0]), int(h[1]), int(h[2]));
-    for_each_chunk(0, result[i].pixels(), result[i].planes(), [&](std::size_t a, std::size_t b) {
-      chunks.push_back({i, a, b});
-    });
+    for_each_chunk(ex.chunk_words(), 0, result[i].pixels(), result[i].planes(),
+                   [&](std::size_t a, std::size_t b) {
+                     chunks.push_back({i, a, b});
+                   });
   }
   const std::size_t slots = std::min(kWindow, chunks.size());
   std::vector<PooledBuffer> inbox(slots);
@@ -119,9 +120,9 @@ void gather_send(Exchange& ex, std::span<const Image* const> owned, int root) {
 
 }  // namespace
 
-std::vector<Image> gather_images(const Comm& comm, std::span<const Image* const> owned,
+std::vector<Image> gather_images(CompositeContext& context, std::span<const Image* const> owned,
                                  std::span<const int> owners, int root, CompositeStats& stats) {
-  const Comm own = comm.duplicate();
+  const Comm& own = context.comm();
   std::string error;
   Signature signature;
   signature.add(owners.size());
@@ -146,7 +147,7 @@ std::vector<Image> gather_images(const Comm& comm, std::span<const Image* const>
   }
   agree(own, error, signature, "gather_images");
   try {
-    Exchange ex(own, stats, kWindow);
+    Exchange ex(context, stats, kWindow);
     if (own.rank() == root) return gather_root(ex, owned, owners);
     gather_send(ex, owned, root);
     return {};

@@ -71,12 +71,14 @@ Layout make_layout(const SwapSchedule& schedule, std::span<const Image* const> l
 class Strip {
  public:
   Strip() = default;
-  Strip(Range range, int planes) : range_(range), step_(chunk_pixels(planes)) {
-    for_each_chunk(range.first, range.second, planes, [&](std::size_t a, std::size_t b) {
-      // Sized as a message of its pixels so that pieces and messages share
-      // the pool's buffers.
-      pieces_.emplace_back(max_encoded_words(b - a, planes));
-    });
+  Strip(Exchange& ex, Range range, int planes)
+      : range_(range), step_(chunk_pixels(ex.chunk_words(), planes)) {
+    for_each_chunk(ex.chunk_words(), range.first, range.second, planes,
+                   [&](std::size_t a, std::size_t b) {
+                     // Sized as a message of its pixels so that pieces and messages share
+                     // the pool's buffers.
+                     pieces_.emplace_back(ex.pool(), max_encoded_words(b - a, planes));
+                   });
   }
 
   Range range() const { return range_; }
@@ -257,7 +259,7 @@ void fold(Exchange& ex, const SwapSchedule& schedule, const Layout& layout, Hold
   std::vector<ChunkArrival> inbox;
   std::vector<MPI_Request> requests;
   ex.receive_chunks(all.first, all.second, layout.planes, from, kFoldTag, inbox, requests);
-  Strip strip(all, layout.planes);
+  Strip strip(ex, all, layout.planes);
   copy_into(holding.segments(all), strip.write(all), layout.planes);
   for (std::size_t done = 0; done < requests.size(); ++done) {
     ChunkArrival& in = inbox[ex.next_arrival(requests, inbox)];
@@ -311,7 +313,7 @@ void swap_round(Exchange& ex, const SwapSchedule& schedule, int member, int roun
   // place there, saving a strip and a copy per pixel.
   const bool in_place = round == schedule.rounds() - 1 && length(mine) > 0 && batch.owns_all(mine);
   Strip strip;
-  if (!in_place) strip = Strip(mine, planes);
+  if (!in_place) strip = Strip(ex, mine, planes);
   auto dst = [&](Range r) { return in_place ? batch.output_segments(r) : strip.write(r); };
   copy_into(holding.segments(mine), dst(mine), planes);
   // Chunks of the two members at the ends of the run merge in any order
@@ -411,7 +413,7 @@ std::vector<Image> redistribute(Exchange& ex, const SwapSchedule& schedule, Batc
 
 }  // namespace
 
-std::vector<Image> swap_composite(const Comm& comm, const SwapSchedule& schedule,
+std::vector<Image> swap_composite(CompositeContext& context, const SwapSchedule& schedule,
                                   std::span<const Image* const> locals, std::span<const int> owners,
                                   CompositeStats& stats) {
   try {
@@ -419,13 +421,13 @@ std::vector<Image> swap_composite(const Comm& comm, const SwapSchedule& schedule
     Batch batch{layout,
                 locals,
                 owners,
-                comm.rank(),
+                context.comm().rank(),
                 std::vector<Image>(locals.size()),
                 std::vector<bool>(locals.size(), false)};
     Holding holding(batch);
-    Exchange ex(comm, stats);
+    Exchange ex(context, stats);
     fold(ex, schedule, layout, holding);
-    const int member = schedule.member(comm.rank());
+    const int member = schedule.member(context.comm().rank());
     if (member >= 0) {
       for (int round = 0; round < schedule.rounds(); ++round) {
         swap_round(ex, schedule, member, round, batch, holding);
@@ -434,9 +436,9 @@ std::vector<Image> swap_composite(const Comm& comm, const SwapSchedule& schedule
     return redistribute(ex, schedule, batch, holding);
   } catch (const std::exception& e) {
     // Peers may be blocked on messages this rank will never send or receive.
-    std::fprintf(stderr, "cinesched composite: rank %d failed: %s; aborting\n", comm.rank(),
-                 e.what());
-    comm.abort(3);
+    std::fprintf(stderr, "cinesched composite: rank %d failed: %s; aborting\n",
+                 context.comm().rank(), e.what());
+    context.comm().abort(3);
   }
 }
 

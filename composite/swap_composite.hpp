@@ -16,11 +16,11 @@
 namespace cinesched {
 
 /// Composites locals[i] (same on every rank: type, size) onto owners[i] and
-/// returns this rank's images in batch order. `comm` must be private to this
-/// call (a duplicate), arguments already checked to agree on all ranks; an
-/// internal failure once messages are in flight aborts `comm` instead of
+/// returns this rank's images in batch order, on `context`'s private
+/// communicator; arguments already checked to agree on all ranks; an
+/// internal failure once messages are in flight aborts the job instead of
 /// leaving the other ranks waiting.
-std::vector<Image> swap_composite(const Comm& comm, const SwapSchedule& schedule,
+std::vector<Image> swap_composite(CompositeContext& context, const SwapSchedule& schedule,
                                   std::span<const Image* const> locals, std::span<const int> owners,
                                   CompositeStats& stats);
 

@@ -35,7 +35,8 @@ void put_image(TaskContext& ctx, DataId id, Image image) {
 
 TaskBodies image_task_bodies(const Job& job, const Renderer& renderer,
                              const std::vector<View>& views, const ScalarColouring& colouring,
-                             const ImageOutput& output, ImageTaskCounters& counters) {
+                             CompositeContext& compositing, const ImageOutput& output,
+                             ImageTaskCounters& counters) {
   TaskBodies bodies;
   counters.active_pixels.assign(std::size_t(job.images), 0);
   counters.render_seconds.assign(std::size_t(job.images), 0.0);
@@ -56,23 +57,23 @@ TaskBodies image_task_bodies(const Job& job, const Renderer& renderer,
     put_image(ctx, ctx.local_outputs().at(0), std::move(out));
   };
 
-  bodies[kinds::composite] = [&job, &counters](TaskContext& ctx) {
+  bodies[kinds::composite] = [&job, &compositing, &counters](TaskContext& ctx) {
     const Image& local = ctx.get<Image>(ctx.local_inputs().at(0));
     int root = int(ctx.task().args.at(1));
     CompositeStats stats;
-    auto result = composite_image(ctx.comm(), local, root, job.compositor, stats);
+    auto result = composite_image(compositing, local, root, job.compositor, stats);
     count(counters, stats);
     if (result) put_image(ctx, ctx.local_outputs().at(0), std::move(*result));
   };
 
-  bodies[kinds::multi_composite] = [&job, &counters](TaskContext& ctx) {
+  bodies[kinds::multi_composite] = [&job, &compositing, &counters](TaskContext& ctx) {
     const Plan& plan = ctx.plan();
     std::vector<const Image*> locals;
     for (DataId in : ctx.local_inputs()) locals.push_back(&ctx.get<Image>(in));
     std::vector<int> owners;
     for (DataId out : ctx.task().outputs) owners.push_back(plan.data()[out].rank);
     CompositeStats stats;
-    std::vector<Image> owned = multi_composite(ctx.comm(), locals, owners, job.compositor, stats);
+    std::vector<Image> owned = multi_composite(compositing, locals, owners, job.compositor, stats);
     count(counters, stats);
     auto outs = ctx.local_outputs();
     if (owned.size() != outs.size()) {
@@ -82,7 +83,7 @@ TaskBodies image_task_bodies(const Job& job, const Renderer& renderer,
     for (std::size_t k = 0; k < outs.size(); ++k) put_image(ctx, outs[k], std::move(owned[k]));
   };
 
-  bodies[kinds::gather] = [&counters](TaskContext& ctx) {
+  bodies[kinds::gather] = [&compositing, &counters](TaskContext& ctx) {
     const Plan& plan = ctx.plan();
     const Task& task = ctx.task();
     if (task.outputs.empty()) return;  // every image already on root
@@ -93,7 +94,7 @@ TaskBodies image_task_bodies(const Job& job, const Renderer& renderer,
     std::vector<const Image*> mine;
     for (DataId in : ctx.local_inputs()) mine.push_back(&ctx.get<Image>(in));
     CompositeStats stats;
-    std::vector<Image> all = gather_images(ctx.comm(), mine, owners, root, stats);
+    std::vector<Image> all = gather_images(compositing, mine, owners, root, stats);
     count(counters, stats);
     if (ctx.rank() == root) {
       for (std::size_t k = 0; k < all.size(); ++k)

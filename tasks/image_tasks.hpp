@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <vector>
 
+#include "composite/compositor.hpp"
 #include "render/renderer.hpp"
 #include "runtime/executor.hpp"
 #include "tasks/job.hpp"
@@ -38,11 +39,13 @@ struct ImageTaskCounters {
   nlohmann::json subimages = nlohmann::json::array();  // index entries of dumped sub-images
 };
 
-/// The bodies for `job`'s plan, rendering `views` with `renderer`;
+/// The bodies for `job`'s plan, rendering `views` with `renderer` and
+/// compositing on `compositing` (built on the executor's communicator);
 /// `counters.active_pixels` and `render_seconds` are sized to `job.images` here. Everything passed
 /// is referenced, not copied, and must outlive the run.
 TaskBodies image_task_bodies(const Job& job, const Renderer& renderer,
                              const std::vector<View>& views, const ScalarColouring& colouring,
-                             const ImageOutput& output, ImageTaskCounters& counters);
+                             CompositeContext& compositing, const ImageOutput& output,
+                             ImageTaskCounters& counters);
 
 }  // namespace cinesched

@@ -106,10 +106,6 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
     if (std::string why = database_dir_problem(comm, {out}); !why.empty())
       throw std::invalid_argument("output directory: " + why);
   }
-  // Buffers the compositor keeps between composites would be memory outside
-  // every reservation: under a budget, keep none (the heap still recycles).
-  if (job.budget_bytes != kUnlimitedBytes) set_composite_buffer_cache(0);
-
   // The CLI is a host of the Session like any other: the job's workload is
   // a producer of the step input, the database a sink.
   TraceRecorder trace;

@@ -1,15 +1,14 @@
 #pragma once
-/// @brief run_job: executes a Plan of image tasks and writes the database.
+/// @brief run_job: one batch run of a Job's plan, as the CLI makes it.
 ///
-/// The caller's communicator is used throughout. With `job.out` set, rank 0
-/// locks it, creates a staging directory beside it, every writer writes
-/// there, and only after every rank succeeded does rank 0 add data.csv and
-/// run.json and swap the staging directory into place atomically (see
-/// tasks/database_directory.hpp): a failed run leaves no partial database
-/// behind, and the database at `job.out` is never lost. With a memory budget the compositor's
-/// process-wide buffer cache is switched off (set_composite_buffer_cache(0)),
-/// so that nothing outlives its reservation. Throws std::invalid_argument on every
-/// rank, before any work, if `job.out` fails database_dir_problem.
+/// A host of the Session like any other (tasks/session.hpp): the job's
+/// workload is the step input (tasks/workload_step.hpp), the database at
+/// `job.out` a CinemaSink (one image set, data.csv `image,phi,theta,FILE`),
+/// sealed with run.json only after every rank succeeded, so a failed run
+/// leaves no partial database behind and the one at `job.out` is never lost
+/// (tasks/database_directory.hpp). Throws std::invalid_argument on every
+/// rank, before any work, if `job.out` fails database_dir_problem, and
+/// cinesched::Error on every rank if the run fails.
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>

@@ -68,6 +68,9 @@ struct Session::Impl {
   Logger log;
   KindTimes times;  // before the executor, which observes through it
   Executor executor;
+  // Under a memory budget the compositor keeps no buffers between
+  // composites: they would be memory outside every reservation.
+  CompositeContext compositing;
   std::vector<std::shared_ptr<ImageSink>> sinks;
   std::unique_ptr<Renderer> renderer;
   std::size_t triangles = 0;
@@ -96,6 +99,9 @@ struct Session::Impl {
                         .memory_budget = options.budget_bytes,
                         .observers = observers_with(options.observers, &times),
                         .log = log}),
+        compositing(executor.comm(), options.budget_bytes == kUnlimitedBytes
+                                         ? CompositeContext::kDefaultCacheBytes
+                                         : 0),
         cores_per_rank(double(std::max(1u, std::thread::hardware_concurrency())) /
                        comm.ranks_on_node()) {}
 
@@ -265,7 +271,8 @@ struct Session::Impl {
     };
     ImageTaskCounters counters;
     const Job job = job_for(step);
-    TaskBodies bodies = image_task_bodies(job, *renderer, step.views, colouring, output, counters);
+    TaskBodies bodies =
+        image_task_bodies(job, *renderer, step.views, colouring, compositing, output, counters);
     times.reset();
     RunReport run;
     try {

@@ -188,9 +188,7 @@ TEST(ActivePixels, MalformedMessagesThrow) {
 // ---------------------------------------------------------------- schedules
 
 TEST(BufferPool, ReceiveBuffersComeBackInAddressOrderAndApart) {
-  BufferPool& pool = BufferPool::instance();
-  pool.set_limit(0);  // start empty
-  pool.set_limit(std::size_t(256) << 20);
+  BufferPool pool(std::size_t(256) << 20);
   const std::size_t words = std::size_t(1) << 18;  // 1 MiB
   std::vector<WordBuffer> taken;
   std::vector<const std::uint32_t*> where;
@@ -212,7 +210,6 @@ TEST(BufferPool, ReceiveBuffersComeBackInAddressOrderAndApart) {
     EXPECT_EQ(again.data(), where[i]) << i;
     EXPECT_EQ(again.size(), words - 7);
   }
-  pool.set_limit(std::size_t(256) << 20);
 }
 
 TEST(Compositor, ParseAndNameEveryRegisteredAlgorithm) {
@@ -294,6 +291,7 @@ TEST(SwapSchedule, RadixKFactorsLikeIceT) {
 
 TEST(CompositeImage, EveryAlgorithmAndTypeMatchesReferenceOnRoot) {
   const Comm comm = world();
+  CompositeContext ctx(comm);
   for (const CompositorEntry& e : compositors()) {
     for (ImageType type : kTypes) {
       for (int root : {0, comm.size() - 1}) {
@@ -303,7 +301,7 @@ TEST(CompositeImage, EveryAlgorithmAndTypeMatchesReferenceOnRoot) {
           CompositeOptions options;
           options.algorithm = e.kind;
           CompositeStats stats;
-          const auto result = composite_image(comm, local, root, options, stats);
+          const auto result = composite_image(ctx, local, root, options, stats);
           // EXPECT, not ASSERT, in MPI tests: returning early on one rank
           // would leave the others in the next collective.
           EXPECT_EQ(result.has_value(), comm.rank() == root) << e.name;
@@ -321,15 +319,16 @@ TEST(CompositeImage, EveryAlgorithmAndTypeMatchesReferenceOnRoot) {
 }
 
 // Runs one batch, checks every owner's images, then gathers them to rank 0.
-void check_batch(const Comm& comm, const CompositeOptions& options, ImageType type, int n,
+void check_batch(CompositeContext& ctx, const CompositeOptions& options, ImageType type, int n,
                  const std::vector<int>& owners, std::uint64_t seed, const std::string& what) {
+  const Comm& comm = ctx.comm();
   std::vector<Image> locals;
   for (int i = 0; i < n; ++i)
     locals.push_back(make_subimage(type, size_of(i), comm.rank(), i, seed));
   std::vector<const Image*> ptrs;
   for (const Image& im : locals) ptrs.push_back(&im);
   CompositeStats stats;
-  std::vector<Image> owned = multi_composite(comm, ptrs, owners, options, stats);
+  std::vector<Image> owned = multi_composite(ctx, ptrs, owners, options, stats);
   const auto mine = std::count(owners.begin(), owners.end(), comm.rank());
   EXPECT_EQ(std::ptrdiff_t(owned.size()), mine) << what;
   std::size_t j = 0;
@@ -348,7 +347,7 @@ void check_batch(const Comm& comm, const CompositeOptions& options, ImageType ty
   CompositeStats gstats;
   std::vector<const Image*> owned_ptrs;
   for (const Image& im : owned) owned_ptrs.push_back(&im);
-  const std::vector<Image> all = gather_images(comm, owned_ptrs, owners, 0, gstats);
+  const std::vector<Image> all = gather_images(ctx, owned_ptrs, owners, 0, gstats);
   if (comm.rank() == 0) {
     EXPECT_EQ(int(all.size()), n) << what;
     for (int i = 0; i < n && i < int(all.size()); ++i) {
@@ -362,13 +361,14 @@ void check_batch(const Comm& comm, const CompositeOptions& options, ImageType ty
 
 TEST(MultiComposite, EveryAlgorithmTypeAndBatchSizeWithDefaultOwners) {
   const Comm comm = world();
+  CompositeContext ctx(comm);
   for (const CompositorEntry& e : compositors()) {
     for (ImageType type : kTypes) {
       for (int n : {1, 3, 7}) {
         CompositeOptions options;
         options.algorithm = e.kind;
         check_batch(
-            comm, options, type, n, default_owners(n, comm.size()), 2 + n,
+            ctx, options, type, n, default_owners(n, comm.size()), 2 + n,
             std::string(e.name) + " " + std::string(to_string(type)) + " n=" + std::to_string(n));
       }
     }
@@ -377,59 +377,50 @@ TEST(MultiComposite, EveryAlgorithmTypeAndBatchSizeWithDefaultOwners) {
 
 TEST(MultiComposite, AllOwnedByOneRankIsCompositeAndGather) {
   const Comm comm = world();
+  CompositeContext ctx(comm);
   for (const CompositorEntry& e : compositors()) {
     CompositeOptions options;
     options.algorithm = e.kind;
     const int last = comm.size() - 1;
-    check_batch(comm, options, ImageType::explorable, 5, std::vector<int>(5, last), 17,
+    check_batch(ctx, options, ImageType::explorable, 5, std::vector<int>(5, last), 17,
                 std::string(e.name) + " all on rank " + std::to_string(last));
   }
 }
 
 TEST(MultiComposite, ScatteredOwnersAreRedistributed) {
   const Comm comm = world();
+  CompositeContext ctx(comm);
   // Owners that do not follow the final parts: most pixels move once more.
   std::vector<int> owners(7);
   for (int i = 0; i < 7; ++i) owners[i] = (3 * i + 1) % comm.size();
   for (const CompositorEntry& e : compositors()) {
     CompositeOptions options;
     options.algorithm = e.kind;
-    check_batch(comm, options, ImageType::static_color, 7, owners, 29,
+    check_batch(ctx, options, ImageType::static_color, 7, owners, 29,
                 std::string(e.name) + " scattered owners");
   }
 }
 
 // Shrinks every message to `words` for one scope (on every rank alike).
-class ChunkWords {
- public:
-  explicit ChunkWords(std::size_t words) : saved_(message_chunk_words()) {
-    set_message_chunk_words(words);
-  }
-  ChunkWords(const ChunkWords&) = delete;
-  ChunkWords& operator=(const ChunkWords&) = delete;
-  ~ChunkWords() { set_message_chunk_words(saved_); }
-
- private:
-  std::size_t saved_;
-};
 
 TEST(MultiComposite, TinyChunksSplitEveryMessageAndStrip) {
   const Comm comm = world();
+  CompositeContext ctx(comm);
   std::vector<int> scattered(7);
   for (int i = 0; i < 7; ++i) scattered[i] = (3 * i + 1) % comm.size();
   // A few pixels per message and strip piece: chunk edges fall inside images
   // and parts, and never line up with either.
   for (const std::size_t words : {std::size_t(37), std::size_t(1001)}) {
-    const ChunkWords chunk(words);
+    CompositeContext chunked(comm, CompositeContext::kDefaultCacheBytes, words);
     for (const CompositorEntry& e : compositors()) {
       CompositeOptions options;
       options.algorithm = e.kind;
       for (ImageType type : kTypes) {
         const std::string what = std::string(e.name) + " " + std::string(to_string(type)) +
                                  " chunk " + std::to_string(words) + " words";
-        check_batch(comm, options, type, 7, default_owners(7, comm.size()), 41, what);
-        check_batch(comm, options, type, 7, scattered, 43, what + " scattered owners");
-        check_batch(comm, options, type, 5, std::vector<int>(5, comm.size() - 1), 47,
+        check_batch(chunked, options, type, 7, default_owners(7, comm.size()), 41, what);
+        check_batch(chunked, options, type, 7, scattered, 43, what + " scattered owners");
+        check_batch(chunked, options, type, 5, std::vector<int>(5, comm.size() - 1), 47,
                     what + " all on the last rank");
       }
     }
@@ -438,6 +429,7 @@ TEST(MultiComposite, TinyChunksSplitEveryMessageAndStrip) {
 
 TEST(MultiComposite, TinyAndEmptyImagesLeaveSomeRanksNothing) {
   const Comm comm = world();
+  CompositeContext ctx(comm);
   for (const CompositorEntry& e : compositors()) {
     const Image tiny = make_subimage(ImageType::explorable, {3, 1}, comm.rank(), 0, 31);
     const Image none(ImageType::explorable, 0, 0);
@@ -446,7 +438,7 @@ TEST(MultiComposite, TinyAndEmptyImagesLeaveSomeRanksNothing) {
     CompositeOptions options;
     options.algorithm = e.kind;
     CompositeStats stats;
-    const std::vector<Image> owned = multi_composite(comm, locals, owners, options, stats);
+    const std::vector<Image> owned = multi_composite(ctx, locals, owners, options, stats);
     std::size_t j = 0;
     for (int i = 0; i < 3 && j < owned.size(); ++i) {
       if (owners[i] != comm.rank()) continue;
@@ -459,13 +451,15 @@ TEST(MultiComposite, TinyAndEmptyImagesLeaveSomeRanksNothing) {
 
 TEST(MultiComposite, EmptyBatchIsANoOp) {
   const Comm comm = world();
+  CompositeContext ctx(comm);
   CompositeStats stats;
-  EXPECT_TRUE(multi_composite(comm, {}, {}, {}, stats).empty());
+  EXPECT_TRUE(multi_composite(ctx, {}, {}, {}, stats).empty());
   EXPECT_EQ(stats.bytes_sent, 0u);
 }
 
 TEST(GatherImages, WrongOwnedCountThrowsOnEveryRank) {
   const Comm comm = world();
+  CompositeContext ctx(comm);
   CompositeStats stats;
   const std::vector<int> owners = default_owners(2, comm.size());
   // Every rank claims one image, but with P > 2 ranks 2.. own none and with
@@ -473,13 +467,14 @@ TEST(GatherImages, WrongOwnedCountThrowsOnEveryRank) {
   const Image image(ImageType::static_color, 4, 4);
   const Image* owned[] = {&image};
   if (comm.size() != 2) {
-    EXPECT_THROW(gather_images(comm, owned, owners, 0, stats), std::invalid_argument);
+    EXPECT_THROW(gather_images(ctx, owned, owners, 0, stats), std::invalid_argument);
   }
-  EXPECT_THROW(gather_images(comm, {}, owners, comm.size(), stats), std::invalid_argument);
+  EXPECT_THROW(gather_images(ctx, {}, owners, comm.size(), stats), std::invalid_argument);
 }
 
 TEST(MultiComposite, RadixKWithExplicitKVectors) {
   const Comm comm = world();
+  CompositeContext ctx(comm);
   std::vector<std::vector<int>> ks = {{2}, {3}, {comm.size()}};
   if (comm.size() == 8) ks.insert(ks.end(), {{2, 4}, {4, 2}, {2, 2, 2}});
   if (comm.size() == 4) ks.push_back({2, 2});
@@ -490,13 +485,13 @@ TEST(MultiComposite, RadixKWithExplicitKVectors) {
     std::string name = "radix-k k=";
     for (int v : k) name += std::to_string(v) + ",";
     if (k.front() < 2) continue;
-    check_batch(comm, options, ImageType::static_color, 3, default_owners(3, comm.size()), 23,
-                name);
+    check_batch(ctx, options, ImageType::static_color, 3, default_owners(3, comm.size()), 23, name);
   }
 }
 
 TEST(MultiComposite, EqualDepthEverywhereKeepsRankZerosFragments) {
   const Comm comm = world();
+  CompositeContext ctx(comm);
   for (const CompositorEntry& e : compositors()) {
     Image local(ImageType::static_color, 33, 17);
     std::fill(local.depth().begin(), local.depth().end(), 1.0f);
@@ -504,7 +499,7 @@ TEST(MultiComposite, EqualDepthEverywhereKeepsRankZerosFragments) {
     CompositeOptions options;
     options.algorithm = e.kind;
     CompositeStats stats;
-    const auto result = composite_image(comm, local, 0, options, stats);
+    const auto result = composite_image(ctx, local, 0, options, stats);
     if (result) {
       EXPECT_EQ(std::count(result->plane(0).begin(), result->plane(0).end(), 100u),
                 std::ptrdiff_t(result->pixels()))
@@ -515,12 +510,13 @@ TEST(MultiComposite, EqualDepthEverywhereKeepsRankZerosFragments) {
 
 TEST(MultiComposite, BackgroundIsNotSent) {
   const Comm comm = world();
+  CompositeContext ctx(comm);
   const Image empty(ImageType::explorable, 64, 48);
   for (const auto& e : compositors()) {
     CompositeStats stats;
     CompositeOptions options;
     options.algorithm = e.kind;
-    const auto result = composite_image(comm, empty, 0, options, stats);
+    const auto result = composite_image(ctx, empty, 0, options, stats);
     // A few run headers per message instead of 16 bytes per pixel; on one
     // rank nothing at all crosses the communicator.
     if (comm.size() == 1) {
@@ -536,25 +532,26 @@ TEST(MultiComposite, BackgroundIsNotSent) {
 
 TEST(MultiComposite, ArgumentErrorsThrowOnEveryRank) {
   const Comm comm = world();
+  CompositeContext ctx(comm);
   const Image local(ImageType::static_color, 8, 8);
   const Image* ptrs[1] = {&local};
   CompositeStats stats;
   // Only the last rank names a bad owner; all ranks must still throw.
   const int bad[1] = {comm.rank() == comm.size() - 1 ? comm.size() : 0};
-  EXPECT_THROW(multi_composite(comm, ptrs, bad, {}, stats), std::invalid_argument);
+  EXPECT_THROW(multi_composite(ctx, ptrs, bad, {}, stats), std::invalid_argument);
   // Sizes that differ between ranks.
   const Image odd(ImageType::static_color, 8, comm.rank() == 0 ? 9 : 8);
   const Image* odd_ptrs[1] = {&odd};
   const int owners[1] = {0};
   if (comm.size() > 1) {
-    EXPECT_THROW(multi_composite(comm, odd_ptrs, owners, {}, stats), std::invalid_argument);
+    EXPECT_THROW(multi_composite(ctx, odd_ptrs, owners, {}, stats), std::invalid_argument);
   }
   CompositeOptions wrong_k;
   wrong_k.algorithm = CompositorKind::radix_k;
   wrong_k.radix_k = {comm.size() + 1, 2};
-  EXPECT_THROW(composite_image(comm, local, 0, wrong_k, stats), std::invalid_argument);
+  EXPECT_THROW(composite_image(ctx, local, 0, wrong_k, stats), std::invalid_argument);
   // Still usable afterwards: nothing was left in flight.
-  const auto ok = composite_image(comm, local, 0, {}, stats);
+  const auto ok = composite_image(ctx, local, 0, {}, stats);
   EXPECT_EQ(ok.has_value(), comm.rank() == 0);
 }
 
