@@ -6,10 +6,12 @@ set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 # openimageio-tools: Debian's OpenImageIO CMake config checks that its tool
 # binaries (/usr/bin/iconvert, ...) exist, and --no-install-recommends leaves
-# them out.
+# them out. The last line is the Python module (python/, built unless
+# -DCINESCHED_BUILD_PYTHON=OFF), for Debian's /usr/bin/python3.
 packages=(cmake ninja-build g++ libopenmpi-dev openmpi-bin libtbb-dev libembree-dev
           libopenimageio-dev openimageio-tools libspdlog-dev libfmt-dev libgtest-dev
-          libbenchmark-dev libcli11-dev nlohmann-json3-dev libassimp-dev)
+          libbenchmark-dev libcli11-dev nlohmann-json3-dev libassimp-dev
+          python3-dev pybind11-dev python3-numpy python3-mpi4py)
 say() { echo "install_deps: $*"; }
 
 missing=()
