@@ -11,6 +11,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(CINESCHED_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(CINESCHED_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(CINESCHED_BUILD_PYTHON "Build the Python module (python/) for Debian's python3" ON)
 
 # -fopenmp-simd honours `#pragma omp simd` without pulling in the OpenMP
 # runtime: GCC 12 at -O2 leaves the pixel loops scalar otherwise.
@@ -32,6 +33,9 @@ add_subdirectory(composite)
 add_subdirectory(tasks)
 add_subdirectory(policies)
 add_subdirectory(tools)
+if(CINESCHED_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
 
 # The umbrella: <cinesched/cinesched.hpp> and everything behind it. Headers
 # install under include/cinesched/<folder>/; the build tree gets a copy of the

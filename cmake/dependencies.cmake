@@ -27,6 +27,26 @@ foreach(_oiio_target OpenImageIO::OpenImageIO OpenImageIO::OpenImageIO_Util)
   endif()
 endforeach()
 
+# The Python module is for the interpreter whose packages it uses: numpy,
+# mpi4py and pybind11 are Debian's (tools/install_deps.sh), installed for
+# /usr/bin/python3, while a pyenv or virtualenv python3 often comes first on
+# PATH and has none of them. -DPython_EXECUTABLE=... chooses another one.
+if(CINESCHED_BUILD_PYTHON)
+  if(EXISTS /usr/bin/python3)
+    set(Python_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python the module is built for")
+  endif()
+  find_package(Python 3 REQUIRED COMPONENTS Interpreter Development.Module NumPy)
+  find_package(pybind11 2.6 CONFIG REQUIRED)
+  # mpi4py's C API (PyMPIComm_Get) turns an mpi4py communicator into MPI_Comm.
+  execute_process(COMMAND ${Python_EXECUTABLE} -c "import mpi4py; print(mpi4py.get_include())"
+                  RESULT_VARIABLE _mpi4py_rc OUTPUT_VARIABLE CINESCHED_MPI4PY_INCLUDE
+                  ERROR_VARIABLE _mpi4py_err OUTPUT_STRIP_TRAILING_WHITESPACE)
+  if(_mpi4py_rc OR NOT EXISTS "${CINESCHED_MPI4PY_INCLUDE}/mpi4py/mpi4py.h")
+    message(FATAL_ERROR "${Python_EXECUTABLE} cannot import mpi4py (${_mpi4py_err}): install "
+                        "python3-mpi4py (tools/install_deps.sh) or pass -DCINESCHED_BUILD_PYTHON=OFF")
+  endif()
+endif()
+
 if(CINESCHED_BUILD_TESTS)
   find_package(GTest REQUIRED)
 endif()
