@@ -245,3 +245,15 @@ add_executable(api_minimal ${CMAKE_CURRENT_BINARY_DIR}/api_minimal.cpp)
 target_link_libraries(api_minimal PRIVATE cinesched::cinesched)
 add_mpi_test(api_minimal NP 2 TARGET api_minimal
              ARGS ${CMAKE_CURRENT_BINARY_DIR}/api_minimal.cdb)
+
+# The Python module (python/) under mpiexec with Debian's python3, imported
+# from its build directory.
+if(CINESCHED_BUILD_PYTHON)
+  set(python_env "${CINESCHED_MPI_ENV};PYTHONPATH=$<TARGET_FILE_DIR:cinesched_python>")
+  add_test(NAME python_session_np2
+    COMMAND ${CINESCHED_MPIEXEC} ${MPIEXEC_NUMPROC_FLAG} 2 ${Python_EXECUTABLE}
+            ${CMAKE_CURRENT_SOURCE_DIR}/python_session_test.py
+            ${CMAKE_CURRENT_BINARY_DIR}/python_session)
+  set_tests_properties(python_session_np2 PROPERTIES
+    ENVIRONMENT "${python_env}" RESOURCE_LOCK mpi TIMEOUT 300 LABELS mpi)
+endif()

@@ -1,0 +1,257 @@
+"""The Python module under mpiexec: a Session on an mpi4py communicator, the
+host's numpy triangles over time steps, a Cinema sink and callbacks, errors
+that reach every rank alike.
+
+    mpiexec -n 2 /usr/bin/python3 tests/python_session_test.py SCRATCH_DIR
+
+with PYTHONPATH naming the directory of the built module. Every rank runs
+every check; the exit code is 1 if any check failed on any rank. An
+unexpected exception aborts the job rather than leave peers waiting.
+"""
+import csv
+import os
+import shutil
+import sys
+import threading
+import traceback
+
+import numpy as np
+from mpi4py import MPI
+
+import cinesched
+
+comm = MPI.COMM_WORLD
+rank, size = comm.Get_rank(), comm.Get_size()
+failures = []
+
+VIEWS, W, H = 4, 64, 48
+BOX = ((-1.0, -1.0, -1.0), (1.0, 1.0, 1.0))
+
+
+def check(condition, what):
+    if not condition:
+        failures.append(what)
+        print(f"rank {rank}: FAILED: {what}", file=sys.stderr, flush=True)
+
+
+def my_square():
+    """This rank's slice of one square in z = 0; scalar = x."""
+    x0 = -1.0 + 2.0 * rank / size
+    x1 = x0 + 2.0 / size
+    positions = np.array([[x0, -0.5, 0], [x1, -0.5, 0], [x1, 0.5, 0], [x0, 0.5, 0]],
+                         dtype=np.float32)
+    indices = np.array([[0, 1, 2], [0, 2, 3]], dtype=np.uint32)
+    return positions, indices, positions[:, 0].copy()
+
+
+def scratch(out, name):
+    path = os.path.join(out, name)
+    if rank == 0:
+        shutil.rmtree(path, ignore_errors=True)
+    comm.Barrier()
+    return path
+
+
+def read_csv(path):
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    return rows[0], rows[1:]
+
+
+def test_time_steps_sink_and_failing_callback(out):
+    db = scratch(out, "steps.cdb")
+    events, lock = [], threading.Lock()
+
+    def collect(image):  # on worker threads, maybe several at once
+        with lock:
+            events.append(image)
+
+    class HostFailure(Exception):
+        pass
+
+    victim = size - 1  # owns view victim under no-gather (view i on rank i mod P)
+
+    def fail_in_cycle_3(image):
+        if image["cycle"] == 3 and rank == victim:
+            raise HostFailure("the host's callback failed")
+
+    positions, indices, scalars = my_square()
+    with cinesched.Session(comm, policy="no-gather", threads=1) as session:
+        session.add_cinema_sink(db)
+        session.add_callback(collect)
+        session.add_callback(fail_in_cycle_3)
+
+        def step(time, cycle, changed):
+            return session.render(time, cycle, positions, indices, scalars=scalars, bounds=BOX,
+                                  camera="cinema", count=VIEWS, width=W, height=H,
+                                  colouring=(-1.0, 1.0), geometry_changed=changed)
+
+        for n in range(3):
+            report = step(0.1 * n, n, n == 0)
+            check(report["images"] == VIEWS, f"step {n}: report says {report['images']} images")
+            check(report["plan_reused"] == (n > 0), f"step {n}: plan_reused {report['plan_reused']}")
+            check(report["index"] == n, f"step {n}: index {report['index']}")
+            if n > 0:
+                check(report["bvh_seconds"] == 0, f"step {n}: BVH rebuilt for unchanged geometry")
+
+        delivered = comm.allreduce(len(events), op=MPI.SUM)
+        check(delivered == 3 * VIEWS, f"{delivered} images delivered over all ranks, not {3 * VIEWS}")
+        got = {(e["cycle"], e["view"]) for e in events}
+        want = {(n, v) for n in range(3) for v in range(VIEWS) if v % size == rank}
+        check(got == want, f"rank {rank} got images {sorted(got)}, not {sorted(want)}")
+        views = cinesched.make_views("cinema", VIEWS, BOX, W, H)
+        foreground = 0
+        for e in events:
+            depth, rgba = e["depth"], e["rgba"]
+            check(depth.shape == (H, W) and depth.dtype == np.float32, f"depth {depth.shape} {depth.dtype}")
+            check(rgba.shape == (H, W, 4) and rgba.dtype == np.uint8, f"rgba {rgba.shape} {rgba.dtype}")
+            check(abs(e["time"] - 0.1 * e["cycle"]) < 1e-12, f"time {e['time']} for cycle {e['cycle']}")
+            check(e["type"] == "static", f"type {e['type']}")
+            check((e["phi"], e["theta"]) == (views[e["view"]].phi, views[e["view"]].theta),
+                  f"view {e['view']}: phi, theta {e['phi']}, {e['theta']}")
+            hit = np.isfinite(depth)
+            foreground += int(hit.sum())
+            check(np.all(rgba[hit][:, 3] == 255), "a foreground pixel is not opaque")
+            check(np.all(rgba[~hit] == 0), "a background pixel has colour")
+        foreground = comm.allreduce(foreground, op=MPI.SUM)
+        check(foreground > 0, "no image shows the squares")
+
+        if rank == 0:
+            header, rows = read_csv(os.path.join(db, "data.csv"))
+            check(header[:5] == ["time", "cycle", "view", "phi", "theta"] and header[-1] == "FILE",
+                  f"data.csv header {header}")
+            check(len(rows) == 3 * VIEWS, f"data.csv has {len(rows)} rows, not {3 * VIEWS}")
+            times = sorted({round(float(r[0]), 6) for r in rows})
+            check(times == [0.0, 0.1, 0.2], f"data.csv times {times}")
+            for r in rows:
+                check(os.path.isfile(os.path.join(db, r[-1])), f"data.csv names missing {r[-1]}")
+
+        # A callback that raises on one rank: the same Error on every rank.
+        try:
+            step(0.3, 3, False)
+            check(False, "the step succeeded although a callback raised")
+        except cinesched.Error as e:
+            check(e.rank == victim, f"Error.rank {e.rank}, not {victim}")
+            check(e.message == "HostFailure: the host's callback failed", f"Error.message {e.message!r}")
+            check(e.task != "", "Error.task is empty")
+            check(str(e).startswith(f"rank {victim}"), f"str(Error) {str(e)!r}")
+            if rank == victim:
+                check(isinstance(e.__cause__, HostFailure), f"__cause__ {e.__cause__!r}")
+            else:
+                check(e.__cause__ is None, f"__cause__ {e.__cause__!r} on a rank that did not fail")
+
+        # ... and the next step works.
+        report = step(0.4, 4, False)
+        check(report["images"] == VIEWS, f"after the failure: {report['images']} images")
+        good = comm.allreduce(sum(1 for e in events if e["cycle"] != 3), op=MPI.SUM)
+        check(good == 4 * VIEWS, f"{good} images of the good steps delivered, not {4 * VIEWS}")
+        if rank == 0:
+            _, rows = read_csv(os.path.join(db, "data.csv"))
+            times = sorted({round(float(r[0]), 6) for r in rows})
+            check(len(rows) == 4 * VIEWS and times == [0.0, 0.1, 0.2, 0.4],
+                  f"after the failed step data.csv has {len(rows)} rows, times {times}")
+
+
+def test_bad_argument_on_one_rank():
+    positions, indices, _ = my_square()
+    with cinesched.Session(comm, policy="traditional", threads=1) as session:
+        mine = positions.astype(np.float64) if rank == size - 1 else positions
+        try:
+            session.render(0.0, 0, mine, indices, count=2, width=16, height=16)
+            check(False, "float64 positions on one rank were accepted")
+        except cinesched.ArgumentError as e:
+            check(isinstance(e, ValueError) and isinstance(e, cinesched.Error), "not both kinds")
+            check(e.rank == size - 1, f"ArgumentError.rank {e.rank}")
+            check("positions" in e.message and "float64" in e.message, f"message {e.message!r}")
+        try:
+            session.render(0.0, 0, positions, indices[:, ::-1], count=2, width=16, height=16)
+            check(False, "non-contiguous indices were accepted")
+        except cinesched.ArgumentError as e:
+            check("indices" in e.message and "non-contiguous" in e.message, f"message {e.message!r}")
+        try:
+            session.render(0.0, 0, positions, indices, count=2, type="hdr")
+            check(False, "type 'hdr' was accepted")
+        except cinesched.ArgumentError as e:
+            check("'static' or 'explorable'" in e.message, f"message {e.message!r}")
+        report = session.render(0.0, 0, positions, indices, count=2, width=16, height=16)
+        check(report["images"] == 2, "the session is unusable after bad arguments")
+    try:
+        cinesched.Session(None)
+        check(False, "Session(None) was accepted")
+    except TypeError:
+        pass
+
+
+def test_explorable_image_of_a_host_camera():
+    """A camera 3 units in front of the squares: depth 3 at the centre, the
+    scalar (x) across the image, normals along z."""
+    positions, indices, scalars = my_square()
+    images = []
+    head_on = cinesched.View(position=(0, 0, 3), direction=(0, 0, -2), up=(0, 1, 0.5),
+                             fov_y_degrees=45, phi=0, theta=0)
+    check(head_on.direction == (0.0, 0.0, -1.0) and head_on.up == (0.0, 1.0, 0.0),
+          f"View not normalised: {head_on.direction}, {head_on.up}")
+    with cinesched.Session(comm, policy="no-gather", threads=1) as session:
+        session.add_callback(images.append)
+        session.render(1.0, 10, positions, indices, scalars=scalars, views=[head_on],
+                       width=64, height=64, type="explorable")
+    check(comm.allreduce(len(images), op=MPI.SUM) == 1, "not one image over all ranks")
+    for e in images:
+        depth, scalar, normal = e["depth"], e["scalar"], e["normal"]
+        check(e["type"] == "explorable" and "rgba" not in e, "explorable image has rgba")
+        check(scalar.shape == (64, 64) and normal.shape == (64, 64, 3), "explorable shapes")
+        check(abs(depth[32, 32] - 3.0) < 0.01, f"depth at the centre {depth[32, 32]}")
+        hit = np.isfinite(depth)
+        check(np.all(np.abs(normal[hit][:, 2]) > 0.999), "a normal of the squares is not along z")
+        check(np.all(normal[~hit] == 0) and np.all(scalar[~hit] == 0), "background has payload")
+        # 45 degrees at distance 3: columns 16 and 48 see x = -/+ 0.6.
+        left, right = sorted([scalar[32, 16], scalar[32, 48]])
+        check(abs(left + 0.6) < 0.06 and abs(right - 0.6) < 0.06, f"scalars {left}, {right}")
+
+
+def test_marching_cubes_of_a_grid():
+    """The isosurface of distance-from-centre on each rank's block is the sphere."""
+    d = cinesched.Decomposition(size, 16, BOX)
+    lo, hi = np.array(d.cell_lo(rank)), np.array(d.cell_hi(rank))
+    axes = [np.linspace(-1 + 2 * lo[a] / 16, -1 + 2 * hi[a] / 16, hi[a] - lo[a] + 1) for a in range(3)]
+    x, y, z = np.meshgrid(*axes, indexing="ij")
+    values = np.sqrt(x * x + y * y + z * z).astype(np.float32)
+    positions, indices, scalars = cinesched.marching_cubes(d, rank, values, 0.6)
+    check(positions.dtype == np.float32 and positions.shape[1] == 3, "positions dtype or shape")
+    check(indices.dtype == np.uint32 and indices.shape[1] == 3, "indices dtype or shape")
+    check(scalars.shape == (positions.shape[0],), "one scalar per vertex")
+    radius = np.linalg.norm(positions, axis=1)
+    check(np.all(np.abs(radius - 0.6) < 0.03), f"vertices off the sphere: {radius.min()}..{radius.max()}")
+    check(indices.size == 0 or indices.max() < positions.shape[0], "an index out of range")
+    triangles = comm.allreduce(indices.shape[0], op=MPI.SUM)
+    check(triangles > 100, f"{triangles} triangles of the sphere")
+    try:
+        cinesched.marching_cubes(d, rank, values[:-1], 0.6)
+        check(False, "a grid of the wrong shape was accepted")
+    except ValueError:
+        pass
+
+
+def main():
+    out = sys.argv[1]
+    if rank == 0:
+        os.makedirs(out, exist_ok=True)
+    comm.Barrier()
+    tests = [lambda: test_time_steps_sink_and_failing_callback(out), test_bad_argument_on_one_rank,
+             test_explorable_image_of_a_host_camera, test_marching_cubes_of_a_grid]
+    for test in tests:
+        test()
+    failed = comm.allreduce(len(failures), op=MPI.SUM)
+    if rank == 0:
+        print(f"python_session_test on {size} ranks: {failed} failed checks")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    try:
+        code = main()
+    except BaseException:  # a peer would wait for this rank forever
+        traceback.print_exc()
+        sys.stderr.flush()
+        comm.Abort(1)
+    sys.exit(code)
