@@ -256,4 +256,25 @@ if(CINESCHED_BUILD_PYTHON)
             ${CMAKE_CURRENT_BINARY_DIR}/python_session)
   set_tests_properties(python_session_np2 PROPERTIES
     ENVIRONMENT "${python_env}" RESOURCE_LOCK mpi TIMEOUT 300 LABELS mpi)
+
+  # The Python twin of the in situ example: 3 rendered steps of 4 views, as
+  # above, and the same database as the C++ example's, image for image.
+  set(py_heat ${CMAKE_CURRENT_BINARY_DIR}/python_heat_insitu.cdb)
+  string(REPLACE ";" "|" py_heat_cmd "${CINESCHED_MPIEXEC};${MPIEXEC_NUMPROC_FLAG};2;\
+${Python_EXECUTABLE};${PROJECT_SOURCE_DIR}/examples/python/heat_insitu.py;${py_heat};20;10;4;64")
+  add_test(NAME example_python_heat_insitu
+    COMMAND ${CMAKE_COMMAND} "-DCMD=${py_heat_cmd}" -DEXPECT_RC=0
+            "-DEXPECT_REGEX=step 0: 4 images|step 20: 4 images"
+            -DEXPECT_CSV=${py_heat}/data.csv -DEXPECT_ROWS=12
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.cmake)
+  set_tests_properties(example_python_heat_insitu PROPERTIES
+    ENVIRONMENT "${python_env}" RESOURCE_LOCK mpi TIMEOUT 300 LABELS mpi
+    FIXTURES_SETUP python_heat_db)
+  find_program(CINESCHED_IDIFF idiff REQUIRED)  # openimageio-tools
+  set_tests_properties(example_heat_insitu PROPERTIES FIXTURES_SETUP heat_db)
+  add_test(NAME example_python_matches_cpp
+    COMMAND ${CMAKE_COMMAND} -DA=${heat_work}/out.cdb -DB=${py_heat} -DIDIFF=${CINESCHED_IDIFF}
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/compare_databases.cmake)
+  set_tests_properties(example_python_matches_cpp PROPERTIES
+    FIXTURES_REQUIRED "heat_db;python_heat_db" TIMEOUT 60)
 endif()

@@ -2,6 +2,7 @@
 #   EXPECT_RC     exit code the command must return
 #   EXPECT_REGEX  regular expressions (;-list) the combined output must match
 #   NO_PATH       a path that must not exist afterwards (nothing written)
+#   EXPECT_CSV, EXPECT_ROWS  a data.csv the command wrote and its row count
 string(REPLACE "|" ";" CMD "${CMD}")
 string(REPLACE "|" ";" EXPECT_REGEX "${EXPECT_REGEX}")
 execute_process(COMMAND ${CMD} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err
@@ -17,4 +18,12 @@ foreach(re IN LISTS EXPECT_REGEX)
 endforeach()
 if(NO_PATH AND EXISTS "${NO_PATH}")
   message(FATAL_ERROR "'${NO_PATH}' was written although the command failed")
+endif()
+if(EXPECT_CSV)
+  file(STRINGS ${EXPECT_CSV} lines)
+  list(LENGTH lines n)
+  math(EXPR rows "${n} - 1")
+  if(NOT rows EQUAL EXPECT_ROWS)
+    message(FATAL_ERROR "${EXPECT_CSV} has ${rows} rows, expected ${EXPECT_ROWS}:\n${all}")
+  endif()
 endif()
