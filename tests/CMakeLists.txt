@@ -277,4 +277,25 @@ ${Python_EXECUTABLE};${PROJECT_SOURCE_DIR}/examples/python/heat_insitu.py;${py_h
             -P ${CMAKE_CURRENT_SOURCE_DIR}/compare_databases.cmake)
   set_tests_properties(example_python_matches_cpp PROPERTIES
     FIXTURES_REQUIRED "heat_db;python_heat_db" TIMEOUT 60)
+
+  # docs/API.md's Python program, extracted from the page like the C++ one.
+  string(FIND "${api_text}" "```python\n" py_begin)
+  if(py_begin LESS 0)
+    message(FATAL_ERROR "docs/API.md has no ```python block")
+  endif()
+  math(EXPR py_begin "${py_begin} + 10")
+  string(SUBSTRING "${api_text}" ${py_begin} -1 py_rest)
+  string(FIND "${py_rest}" "\n```" py_len)
+  string(SUBSTRING "${py_rest}" 0 ${py_len} py_code)
+  file(GENERATE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/api_python_minimal.py CONTENT "${py_code}\n")
+  set(py_api_db ${CMAKE_CURRENT_BINARY_DIR}/api_python_minimal.cdb)
+  string(REPLACE ";" "|" py_api_cmd "${CINESCHED_MPIEXEC};${MPIEXEC_NUMPROC_FLAG};2;\
+${Python_EXECUTABLE};${CMAKE_CURRENT_BINARY_DIR}/api_python_minimal.py;${py_api_db}")
+  add_test(NAME api_python_minimal_np2
+    COMMAND ${CMAKE_COMMAND} "-DCMD=${py_api_cmd}" -DEXPECT_RC=0
+            "-DEXPECT_REGEX=step 2: 4 images|12 images delivered"
+            -DEXPECT_CSV=${py_api_db}/data.csv -DEXPECT_ROWS=12
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.cmake)
+  set_tests_properties(api_python_minimal_np2 PROPERTIES
+    ENVIRONMENT "${python_env}" RESOURCE_LOCK mpi TIMEOUT 300 LABELS mpi)
 endif()
