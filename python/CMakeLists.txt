@@ -3,6 +3,9 @@
 # target is not named `cinesched` (that is the CLI); the file is. In the
 # build tree it sits alone in this directory, so PYTHONPATH=<build>/python
 # imports it.
+# Defined, pybind11 adds no -flto of its own: the hot code is in the static
+# libraries, built without LTO, and GCC's serial LTO link warned and cost time.
+set(CMAKE_INTERPROCEDURAL_OPTIMIZATION OFF)
 pybind11_add_module(cinesched_python MODULE module.cpp numpy_io.cpp)
 set_target_properties(cinesched_python PROPERTIES OUTPUT_NAME cinesched
                       LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
