@@ -245,3 +245,57 @@ add_executable(api_minimal ${CMAKE_CURRENT_BINARY_DIR}/api_minimal.cpp)
 target_link_libraries(api_minimal PRIVATE cinesched::cinesched)
 add_mpi_test(api_minimal NP 2 TARGET api_minimal
              ARGS ${CMAKE_CURRENT_BINARY_DIR}/api_minimal.cdb)
+
+# The Python module (python/) under mpiexec with Debian's python3, imported
+# from its build directory.
+if(CINESCHED_BUILD_PYTHON)
+  set(python_env "${CINESCHED_MPI_ENV};PYTHONPATH=$<TARGET_FILE_DIR:cinesched_python>")
+  add_test(NAME python_session_np2
+    COMMAND ${CINESCHED_MPIEXEC} ${MPIEXEC_NUMPROC_FLAG} 2 ${Python_EXECUTABLE}
+            ${CMAKE_CURRENT_SOURCE_DIR}/python_session_test.py
+            ${CMAKE_CURRENT_BINARY_DIR}/python_session)
+  set_tests_properties(python_session_np2 PROPERTIES
+    ENVIRONMENT "${python_env}" RESOURCE_LOCK mpi TIMEOUT 300 LABELS mpi)
+
+  # The Python twin of the in situ example: 3 rendered steps of 4 views, as
+  # above, and the same database as the C++ example's, image for image.
+  set(py_heat ${CMAKE_CURRENT_BINARY_DIR}/python_heat_insitu.cdb)
+  string(REPLACE ";" "|" py_heat_cmd "${CINESCHED_MPIEXEC};${MPIEXEC_NUMPROC_FLAG};2;\
+${Python_EXECUTABLE};${PROJECT_SOURCE_DIR}/examples/python/heat_insitu.py;${py_heat};20;10;4;64")
+  add_test(NAME example_python_heat_insitu
+    COMMAND ${CMAKE_COMMAND} "-DCMD=${py_heat_cmd}" -DEXPECT_RC=0
+            "-DEXPECT_REGEX=step 0: 4 images|step 20: 4 images"
+            -DEXPECT_CSV=${py_heat}/data.csv -DEXPECT_ROWS=12
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.cmake)
+  set_tests_properties(example_python_heat_insitu PROPERTIES
+    ENVIRONMENT "${python_env}" RESOURCE_LOCK mpi TIMEOUT 300 LABELS mpi
+    FIXTURES_SETUP python_heat_db)
+  find_program(CINESCHED_IDIFF idiff REQUIRED)  # openimageio-tools
+  set_tests_properties(example_heat_insitu PROPERTIES FIXTURES_SETUP heat_db)
+  add_test(NAME example_python_matches_cpp
+    COMMAND ${CMAKE_COMMAND} -DA=${heat_work}/out.cdb -DB=${py_heat} -DIDIFF=${CINESCHED_IDIFF}
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/compare_databases.cmake)
+  set_tests_properties(example_python_matches_cpp PROPERTIES
+    FIXTURES_REQUIRED "heat_db;python_heat_db" TIMEOUT 60)
+
+  # docs/API.md's Python program, extracted from the page like the C++ one.
+  string(FIND "${api_text}" "```python\n" py_begin)
+  if(py_begin LESS 0)
+    message(FATAL_ERROR "docs/API.md has no ```python block")
+  endif()
+  math(EXPR py_begin "${py_begin} + 10")
+  string(SUBSTRING "${api_text}" ${py_begin} -1 py_rest)
+  string(FIND "${py_rest}" "\n```" py_len)
+  string(SUBSTRING "${py_rest}" 0 ${py_len} py_code)
+  file(GENERATE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/api_python_minimal.py CONTENT "${py_code}\n")
+  set(py_api_db ${CMAKE_CURRENT_BINARY_DIR}/api_python_minimal.cdb)
+  string(REPLACE ";" "|" py_api_cmd "${CINESCHED_MPIEXEC};${MPIEXEC_NUMPROC_FLAG};2;\
+${Python_EXECUTABLE};${CMAKE_CURRENT_BINARY_DIR}/api_python_minimal.py;${py_api_db}")
+  add_test(NAME api_python_minimal_np2
+    COMMAND ${CMAKE_COMMAND} "-DCMD=${py_api_cmd}" -DEXPECT_RC=0
+            "-DEXPECT_REGEX=step 2: 4 images|12 images delivered"
+            -DEXPECT_CSV=${py_api_db}/data.csv -DEXPECT_ROWS=12
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.cmake)
+  set_tests_properties(api_python_minimal_np2 PROPERTIES
+    ENVIRONMENT "${python_env}" RESOURCE_LOCK mpi TIMEOUT 300 LABELS mpi)
+endif()
