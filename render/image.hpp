@@ -1,6 +1,8 @@
 #pragma once
 /// @brief Image: a sub-image or final image as planes of 32-bit values.
 ///
+/// Header-only, so that the compositor uses it without linking the renderer.
+///
 /// Plane 0 is always depth (float, distance along the primary ray; +inf marks
 /// background so compositing and run-length encoding can skip it). The payload
 /// planes follow, each one 32-bit word per pixel, stored plane after plane
@@ -21,11 +23,15 @@ namespace cinesched {
 enum class ImageType { static_color, explorable };
 
 /// "static" or "explorable": the spelling used by the CLI, run.json and data.csv.
-std::string_view to_string(ImageType type);
+inline std::string_view to_string(ImageType type) {
+  return type == ImageType::static_color ? "static" : "explorable";
+}
 /// Number of 32-bit payload planes after depth: 1 for static, 3 for explorable.
-int payload_planes(ImageType type);
+inline int payload_planes(ImageType type) { return type == ImageType::static_color ? 1 : 3; }
 /// Bytes an image of this type and size occupies in memory (depth + payload).
-std::size_t image_bytes(ImageType type, int width, int height);
+inline std::size_t image_bytes(ImageType type, int width, int height) {
+  return std::size_t(width) * std::size_t(height) * sizeof(float) * (1 + payload_planes(type));
+}
 
 inline constexpr float kBackgroundDepth = std::numeric_limits<float>::infinity();
 
@@ -33,7 +39,12 @@ class Image {
  public:
   Image() = default;
   /// An image of background pixels: depth +inf, payload 0.
-  Image(ImageType type, int width, int height);
+  Image(ImageType type, int width, int height)
+      : type_(type),
+        width_(width),
+        height_(height),
+        depth_(std::size_t(width) * height, kBackgroundDepth),
+        payload_(std::size_t(width) * height * payload_planes(type), 0u) {}
 
   ImageType type() const { return type_; }
   int width() const { return width_; }
@@ -45,8 +56,12 @@ class Image {
   std::span<float> depth() { return depth_; }
   std::span<const float> depth() const { return depth_; }
   /// Payload plane k (0-based, after depth).
-  std::span<std::uint32_t> plane(int k);
-  std::span<const std::uint32_t> plane(int k) const;
+  std::span<std::uint32_t> plane(int k) {
+    return std::span(payload_).subspan(std::size_t(k) * pixels(), pixels());
+  }
+  std::span<const std::uint32_t> plane(int k) const {
+    return std::span(payload_).subspan(std::size_t(k) * pixels(), pixels());
+  }
 
   friend bool operator==(const Image&, const Image&) = default;
 

@@ -5,7 +5,7 @@
 #include <chrono>
 
 #include "composite/compositor.hpp"
-#include "composite/subimage_dump.hpp"
+#include "tasks/subimage_dump.hpp"
 #include "tasks/cinema_database.hpp"
 #include "tasks/image_files.hpp"
 #include "tasks/task_kinds.hpp"

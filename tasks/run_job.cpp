@@ -8,7 +8,7 @@
 #include <optional>
 #include <thread>
 
-#include "composite/subimage_dump.hpp"
+#include "tasks/subimage_dump.hpp"
 #include "runtime/executor.hpp"
 #include "runtime/first_touch.hpp"
 #include "runtime/progress.hpp"

@@ -50,7 +50,7 @@ struct SessionOptions {
   /// which must outlive the Session.
   std::vector<Observer*> observers;
   /// Diagnostics: every rank also dumps its sub-images here before they are
-  /// composited (composite/subimage_dump.hpp).
+  /// composited (tasks/subimage_dump.hpp).
   std::filesystem::path subimage_dir;
 };
 

@@ -30,7 +30,7 @@ cinesched_unit_test(render_test SOURCES render_test.cpp DEPS cinesched::render)
 cinesched_mpi_test(composite_test SOURCES composite_test.cpp DEPS cinesched::composite
   NP 1 2 3 4 5 8)
 cinesched_unit_test(composite_dump_test SOURCES composite_dump_test.cpp
-  DEPS cinesched::composite)
+  DEPS cinesched::tasks)
 cinesched_unit_test(composite_cost_test SOURCES composite_cost_test.cpp DEPS cinesched::composite)
 
 # --- runtime ---

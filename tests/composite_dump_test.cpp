@@ -11,7 +11,7 @@
 #include <sstream>
 #include <string>
 
-#include "composite/subimage_dump.hpp"
+#include "tasks/subimage_dump.hpp"
 
 namespace cinesched {
 namespace {

@@ -15,7 +15,7 @@
 #include <utility>
 
 #include "composite/pixel_kernels.hpp"
-#include "composite/subimage_dump.hpp"
+#include "tasks/subimage_dump.hpp"
 #include "policies/policy.hpp"
 #include "tasks/cinema_database.hpp"
 #include "tasks/image_files.hpp"

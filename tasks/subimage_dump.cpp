@@ -1,4 +1,4 @@
-#include "composite/subimage_dump.hpp"
+#include "tasks/subimage_dump.hpp"
 
 #include <OpenImageIO/imageio.h>
 
