@@ -30,3 +30,15 @@ target_link_libraries(render_bench PRIVATE cinesched::render benchmark::benchmar
 #   mpiexec -n 2 bench/session_bench [--steps 12] [--views 20] [--size 512]
 add_executable(session_bench session_bench.cpp)
 target_link_libraries(session_bench PRIVATE cinesched::policies CLI11::CLI11)
+
+# What embedding costs a host at start-up (shared objects, resident memory):
+#   mpiexec -n 2 bench/footprint_mpi; ... footprint_callback; ... footprint_cinema
+add_executable(footprint_mpi footprint.cpp)
+target_compile_definitions(footprint_mpi PRIVATE FOOTPRINT_LEVEL=0)
+target_link_libraries(footprint_mpi PRIVATE MPI::MPI_CXX)
+add_executable(footprint_callback footprint.cpp)
+target_compile_definitions(footprint_callback PRIVATE FOOTPRINT_LEVEL=1)
+target_link_libraries(footprint_callback PRIVATE cinesched::cinesched)
+add_executable(footprint_cinema footprint.cpp)
+target_compile_definitions(footprint_cinema PRIVATE FOOTPRINT_LEVEL=2)
+target_link_libraries(footprint_cinema PRIVATE cinesched::cinesched)

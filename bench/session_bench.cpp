@@ -190,7 +190,6 @@ int main(int argc, char** argv) {
     job.width = job.height = size;
     const PolicyPlan planned = find_policy(policy).make_plan(job, ranks);
     ImageOutput output;
-    output.write_images = false;
     output.on_image = [&](int, const Image&) { ++delivered; };
     std::vector<double> run, faults;
     for (int s = 0; s < steps; ++s) {

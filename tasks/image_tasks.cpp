@@ -5,9 +5,6 @@
 #include <chrono>
 
 #include "composite/compositor.hpp"
-#include "tasks/subimage_dump.hpp"
-#include "tasks/cinema_database.hpp"
-#include "tasks/image_files.hpp"
 #include "tasks/task_kinds.hpp"
 
 namespace cinesched {
@@ -49,11 +46,7 @@ TaskBodies image_task_bodies(const Job& job, const Renderer& renderer,
     counters.render_seconds.at(image) =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     counters.active_pixels.at(image) = active_pixels(out);  // one R per image and rank
-    if (!output.subimage_dir.empty()) {
-      auto entry = write_subimage(output.subimage_dir, ctx.rank(), out, image);
-      std::lock_guard lock(counters.mutex);
-      counters.subimages.push_back(std::move(entry));
-    }
+    if (output.on_subimage) output.on_subimage(image, out);
     put_image(ctx, ctx.local_outputs().at(0), std::move(out));
   };
 
@@ -102,13 +95,11 @@ TaskBodies image_task_bodies(const Job& job, const Renderer& renderer,
     }
   };
 
-  bodies[kinds::write] = [&job, &output, &counters](TaskContext& ctx) {
+  bodies[kinds::write] = [&output, &counters](TaskContext& ctx) {
     auto ins = ctx.local_inputs();
     for (std::size_t k = 0; k < ins.size(); ++k) {
       int image = int(ctx.task().args.at(k));
       const Image& img = ctx.get<Image>(ins[k]);
-      if (output.write_images && !output.dir.empty())
-        write_image_file(img, output.dir / image_file_name(image, job.type));
       if (output.on_image) output.on_image(image, img);
       ++counters.images_written;
     }

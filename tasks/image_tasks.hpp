@@ -18,11 +18,11 @@ namespace cinesched {
 /// Receives each final image once, on the rank that writes it.
 using ImageCallback = std::function<void(int image, const Image&)>;
 
+/// Where images go: callbacks only, so that the bodies need no image codec
+/// (a host that never writes a file never links one).
 struct ImageOutput {
-  std::filesystem::path dir;           // where W writes files; empty = no files
-  bool write_images = true;            // false: W consumes images but writes no file
-  ImageCallback on_image;              // optional
-  std::filesystem::path subimage_dir;  // set: every R also dumps its sub-image here
+  ImageCallback on_image;     // W: each final image, on its owner
+  ImageCallback on_subimage;  // R: each sub-image before compositing (diagnostics)
 };
 
 /// What the bodies measured on this rank.
@@ -35,8 +35,6 @@ struct ImageTaskCounters {
   std::vector<std::uint64_t> active_pixels;
   /// Seconds R(p,i) spent rendering sub-image i here (its body's own clock).
   std::vector<double> render_seconds;
-  std::mutex mutex;
-  nlohmann::json subimages = nlohmann::json::array();  // index entries of dumped sub-images
 };
 
 /// The bodies for `job`'s plan, rendering `views` with `renderer` and

@@ -8,7 +8,6 @@
 #include <optional>
 #include <thread>
 
-#include "tasks/subimage_dump.hpp"
 #include "runtime/executor.hpp"
 #include "runtime/first_touch.hpp"
 #include "runtime/progress.hpp"
@@ -16,7 +15,9 @@
 #include "tasks/cinema_database.hpp"
 #include "tasks/cinema_sink.hpp"
 #include "tasks/database_directory.hpp"
+#include "tasks/image_codecs.hpp"
 #include "tasks/session.hpp"
+#include "tasks/subimage_dump.hpp"
 #include "tasks/task_kinds.hpp"
 #include "tasks/workload_step.hpp"
 
@@ -25,8 +26,9 @@ namespace {
 
 // Fixed-size per-rank figures, gathered to rank 0 in one MPI_Gather.
 struct RankFigures {
-  double setup_seconds, bvh_build_seconds, first_touch_seconds, first_touch_bytes, run_seconds,
-      render_seconds, composite_seconds, gather_seconds, write_seconds;
+  double setup_seconds, bvh_build_seconds, first_touch_seconds, first_touch_bytes,
+      codec_load_seconds, run_seconds, render_seconds, composite_seconds, gather_seconds,
+      write_seconds;
   double triangles, peak_reserved_bytes, peak_live_bytes, bytes_sent, bytes_received, threads,
       page_faults;
 };
@@ -114,12 +116,21 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   ProgressLogger progress(my_tasks, options.policy.empty() ? "run" : options.policy, log);
   std::vector<Observer*> observers{&trace};
   if (rank == 0) observers.push_back(&progress);  // progress of long runs, from rank 0 only
+  std::mutex subimages_mutex;
+  nlohmann::json subimages = nlohmann::json::array();  // this rank's dump index
+  auto dump_subimage = [&](int view, const Image& image) {
+    auto entry = write_subimage(options.subimage_dir, rank, image, view);
+    std::lock_guard lock(subimages_mutex);
+    subimages.push_back(std::move(entry));
+  };
   Session session(comm.handle(), {.threads = options.threads,
                                   .budget_bytes = job.budget_bytes,
                                   .compositor = job.compositor,
                                   .log = log,
                                   .observers = observers,
-                                  .subimage_dir = options.subimage_dir});
+                                  .on_subimage = options.subimage_dir.empty()
+                                                     ? std::function<void(int, const Image&)>()
+                                                     : dump_subimage});
   std::shared_ptr<CinemaSink> database;
   if (!job.out.empty()) {
     database = std::make_shared<CinemaSink>(
@@ -140,6 +151,19 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   all_or_none(comm, "building the workload", [&] { input.emplace(job, rank, comm.size()); });
   session.prepare(input->step(), plan);
   const double bvh_build = MPI_Wtime() - bvh_start;
+  // A rank that writes image files loads the codecs now, not in its first
+  // write task (tasks/image_codecs.hpp): a third of a second, once.
+  const double codec_start = MPI_Wtime();
+  bool writes = database && options.write_images;
+  if (writes) {
+    writes = false;
+    for (const Task& t : plan.tasks())
+      writes = writes || (t.kind == kinds::write && t.rank == rank);
+  }
+  all_or_none(comm, "loading the image codecs", [&] {
+    if (writes) image_codecs();
+  });
+  const double codec_load = MPI_Wtime() - codec_start;
   // The least this rank's images and scratch take at once in the plan's own
   // order: what every run of this plan holds, and what admission may exceed
   // only when a budget or unlimited memory lets renders run ahead.
@@ -159,13 +183,14 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   const RankStepFigures& local = report.local;
   if (!options.subimage_dir.empty()) {
     all_or_none(comm, "writing the sub-image index",
-                [&] { write_subimage_index(options.subimage_dir, rank, local.subimages); });
+                [&] { write_subimage_index(options.subimage_dir, rank, subimages); });
   }
 
   RankFigures mine{setup,
                    bvh_build,
                    touched.seconds,
                    double(touched.bytes),
+                   codec_load,
                    local.run_seconds,
                    local.render_seconds,
                    local.composite_seconds,
@@ -220,6 +245,7 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
     run["setup_seconds"] = max_of(&RankFigures::setup_seconds);
     run["bvh_build_seconds"] = max_of(&RankFigures::bvh_build_seconds);
     run["first_touch_seconds"] = max_of(&RankFigures::first_touch_seconds);
+    run["codec_load_seconds"] = max_of(&RankFigures::codec_load_seconds);
     run["first_touch_bytes"] = std::uint64_t(max_of(&RankFigures::first_touch_bytes));
     // Page faults inside the run: near zero when setup mapped what the run
     // uses, so the task times above are steady state from the first image.

@@ -264,8 +264,7 @@ struct Session::Impl {
     ScalarColouring colouring = step.colouring;
     colouring.enabled = colouring.enabled && has_scalars;
     ImageOutput output;
-    output.write_images = false;
-    output.subimage_dir = options.subimage_dir;
+    output.on_subimage = options.on_subimage;
     output.on_image = [&](int view, const Image& image) {
       for (auto& sink : sinks) sink->consume(info, view, image);
     };
@@ -305,7 +304,6 @@ struct Session::Impl {
     local.bytes_sent = counters.bytes_sent;
     local.bytes_received = counters.bytes_received;
     local.active_pixels = counters.active_pixels;
-    local.subimages = std::move(counters.subimages);
     if (measures(step) && !given) measure(step, *prepared.plan, counters, now_seconds() - start);
 
     // One reduction for the report: every rank returns the slowest's figures.

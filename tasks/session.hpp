@@ -24,9 +24,8 @@
 #include <mpi.h>
 
 #include <cstdint>
-#include <filesystem>
+#include <functional>
 #include <memory>
-#include <nlohmann/json.hpp>
 #include <vector>
 
 #include "composite/compositor.hpp"
@@ -49,9 +48,9 @@ struct SessionOptions {
   /// Observers of every step's tasks (a TraceRecorder, a ProgressLogger),
   /// which must outlive the Session.
   std::vector<Observer*> observers;
-  /// Diagnostics: every rank also dumps its sub-images here before they are
-  /// composited (tasks/subimage_dump.hpp).
-  std::filesystem::path subimage_dir;
+  /// Diagnostics: called with every sub-image before it is composited, on
+  /// the rank that rendered it, from a worker thread (view index, image).
+  std::function<void(int, const Image&)> on_subimage;
 };
 
 /// What one step did on this rank alone.
@@ -63,7 +62,6 @@ struct RankStepFigures {
   std::uint64_t peak_reserved_bytes = 0, peak_live_bytes = 0;
   std::uint64_t bytes_sent = 0, bytes_received = 0;
   std::vector<std::uint64_t> active_pixels;  // of this rank's sub-image of each view
-  nlohmann::json subimages;                  // index of dumped sub-images, if any
 };
 
 /// What one step did, the same on every rank (max over ranks).
