@@ -30,9 +30,10 @@ MeasuredRun costs_of(const Job& job, int ranks) {
 NetworkModel network_of(const MeasuredRun& run) {
   if (run.source == "synth-trace") return network_preset("gemini");
   NetworkModel network = network_preset("shared-memory");
-  if (run.source == "estimate" || run.policy.empty() || run.policy == "adaptive") return network;
+  if (run.source == "estimate" || run.policy.empty()) return network;
   for (const Policy& p : policies()) {
-    if (p.name != run.policy) continue;
+    // A learning policy's plan cannot be rebuilt from the run alone.
+    if (p.name != run.policy || p.learns) continue;
     Job recorded = run.job;
     recorded.budget_bytes = kUnlimitedBytes;
     return calibrate(run, p.make_plan(recorded, run.ranks).plan, network);
@@ -54,7 +55,7 @@ PolicyPlan plan_adaptive(const Job& job, int ranks) {
   std::optional<PolicyPlan> chosen;
   std::string chosen_name;
   for (const Policy& candidate : policies()) {
-    if (candidate.make_plan == plan_adaptive) continue;
+    if (candidate.learns) continue;  // the candidates are the policies that do not choose
     PolicyPlan p = candidate.make_plan(job, ranks);
     const double seconds = simulate(p.plan, costs, machine).seconds;
     predictions[std::string(candidate.name)] = {{"batch_size", p.batch_size},

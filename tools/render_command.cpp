@@ -150,7 +150,7 @@ CommandRunner add_render_command(CLI::App& app) {
         // With --policy all and no --costs, adaptive (listed last) replays its
         // candidates on what this run measured under traditional, not on
         // estimates that know nothing of this machine.
-        if (all && chosen[k]->name == "adaptive" && !job.measured && !runs.empty()) {
+        if (all && chosen[k]->learns && !job.measured && !runs.empty()) {
           // run_job's summaries live on rank 0; every rank must plan alike.
           const std::string first =
               broadcast_string(comm, comm.rank() == 0 ? runs.front().dump() : std::string());
