@@ -111,6 +111,8 @@ py::dict report_dict(const StepReport& r) {
   py::dict d;
   d["index"] = r.index;
   d["images"] = r.images;
+  d["views_requested"] = r.views_requested;
+  d["predicted_seconds"] = r.predicted_seconds;
   d["batch_size"] = r.batch_size;
   d["seconds"] = r.seconds;
   d["run_seconds"] = r.run_seconds;
@@ -185,7 +187,8 @@ class PySession {
   py::dict render(py::object time, py::object cycle, py::object positions, py::object indices,
                   py::object scalars, py::object bounds, py::object views, py::object camera,
                   py::object count, py::object width, py::object height, py::object type,
-                  py::object colouring, py::object geometry_changed) {
+                  py::object colouring, py::object geometry_changed,
+                  py::object time_budget_seconds) {
     Session& s = session();
     StepInput step;
     std::string problem;
@@ -193,6 +196,8 @@ class PySession {
       step.time = argument<double>(time, "time", "a number");
       step.cycle = argument<std::int64_t>(cycle, "cycle", "an integer");
       step.geometry_changed = argument<bool>(geometry_changed, "geometry_changed", "a bool");
+      step.time_budget_seconds =
+          argument<double>(time_budget_seconds, "time_budget_seconds", "a number");
       step.bounds = box_argument(bounds, "bounds");
       step.width = argument<int>(width, "width", "an integer");
       step.height = argument<int>(height, "height", "an integer");
@@ -424,7 +429,7 @@ PYBIND11_MODULE(cinesched, m) {
            py::arg("views") = py::none(), py::arg("camera") = "cinema",
            py::arg("count") = py::none(), py::arg("width") = 512, py::arg("height") = 512,
            py::arg("type") = "static", py::arg("colouring") = py::none(),
-           py::arg("geometry_changed") = true,
+           py::arg("geometry_changed") = true, py::arg("time_budget_seconds") = 0.0,
            "Renders one step (collective) and returns its report as a dict. positions (N, 3) "
            "float32, indices (M, 3) uint32 and scalars (N,) float32 are this rank's triangles, "
            "read in place during the call; everything else must be the same on every rank. "
