@@ -1,10 +1,15 @@
 // libcinesched_codecs: every use of OpenImageIO, in a module that a rank
 // loads on its first image file (tasks/image_codecs.hpp), so that ranks
 // that never write one never map OpenImageIO and its ~250 libraries.
+#include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
+#include <fcntl.h>
+#include <unistd.h>
 
 #include <bit>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <stdexcept>
 #include <string>
@@ -18,20 +23,53 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// Writes all of `bytes` to `fd`; false with errno set if the system refused
+// any of them (a full disk: ENOSPC; a file size limit: EFBIG).
+bool write_all(int fd, const unsigned char* bytes, std::size_t size) {
+  while (size > 0) {
+    const ssize_t n = ::write(fd, bytes, size);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return false;
+    bytes += n;
+    size -= std::size_t(n);
+  }
+  return true;
+}
+
+// Encodes in memory, then writes the file with every error checked:
+// OpenImageIO's own file output does not report a short write, so a full
+// disk left truncated images behind that looked written (PNG, 2026-12-12).
+// Atomic: a temporary name, renamed once complete.
 void write_pixels(const std::filesystem::path& path, const OIIO::ImageSpec& spec,
                   const void* pixels) {
-  // The temporary keeps the extension so OpenImageIO picks the right format.
-  auto tmp = path;
-  tmp.replace_filename("." + path.stem().string() + ".partial" + path.extension().string());
-  auto out = OIIO::ImageOutput::create(tmp.string());
+  std::vector<unsigned char> encoded;
+  OIIO::Filesystem::IOVecOutput memory(encoded);
+  auto out = OIIO::ImageOutput::create(path.string());
+  if (!out || !out->supports("ioproxy")) {
+    throw std::runtime_error("cannot write image '" + path.string() + "': " +
+                             (out ? "its writer cannot encode to memory" : OIIO::geterror()));
+  }
   // The write task's own thread does the work: what runs in parallel is the
   // scheduler's choice, and a hidden pool would take cores from other ranks.
-  if (out) out->threads(1);
-  if (!out || !out->open(tmp.string(), spec) || !out->write_image(spec.format, pixels) ||
-      !out->close()) {
-    std::string why = out ? out->geterror() : OIIO::geterror();
-    std::filesystem::remove(tmp);
-    throw std::runtime_error("cannot write image '" + path.string() + "': " + why);
+  out->threads(1);
+  out->set_ioproxy(&memory);
+  if (!out->open(path.string(), spec) || !out->write_image(spec.format, pixels) || !out->close()) {
+    throw std::runtime_error("cannot write image '" + path.string() + "': " + out->geterror());
+  }
+  auto tmp = path;
+  tmp.replace_filename("." + path.stem().string() + ".partial" + path.extension().string());
+  int error = 0;
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) {
+    error = errno;
+  } else {
+    if (!write_all(fd, encoded.data(), encoded.size())) error = errno;
+    if (::close(fd) != 0 && error == 0) error = errno;
+  }
+  if (error != 0) {
+    std::error_code ignored;
+    std::filesystem::remove(tmp, ignored);
+    throw std::runtime_error("cannot write image '" + path.string() + "': " + std::strerror(error));
   }
   std::filesystem::rename(tmp, path);
 }
@@ -135,12 +173,7 @@ void write_subimage_exr(const fs::path& file, const Image& image) {
       for (int k = 0; k < 3; ++k) px[1 + k] = std::bit_cast<float>(image.plane(k)[p]);
     }
   }
-  auto out = OIIO::ImageOutput::create(file.string());
-  if (!out) fail(file, "no OpenEXR writer: " + OIIO::geterror());
-  if (!out->open(file.string(), spec) || !out->write_image(OIIO::TypeDesc::FLOAT, data.data()) ||
-      !out->close()) {
-    fail(file, out->geterror());
-  }
+  write_pixels(file, spec, data.data());
 }
 
 Image read_subimage_exr(const fs::path& file) {

@@ -7,8 +7,11 @@
 #include <tbb/global_control.h>
 #include <tbb/task_arena.h>
 
+#include <sys/resource.h>
+
 #include <atomic>
 #include <cmath>
+#include <csignal>
 #include <filesystem>
 #include <map>
 #include <mutex>
@@ -226,6 +229,43 @@ TEST(Session, AThrowingCallbackIsOneErrorEverywhereAndTheNextStepWorks) {
     ASSERT_EQ(table.rows.size(), std::size_t(2 * kViews));
     EXPECT_EQ(table.rows.front()[0], "0.000000");
     EXPECT_EQ(table.rows.back()[0], "2.000000");
+  }
+}
+
+// A write that fails as on a full disk (the file size limit, EFBIG) on one
+// rank: the same Error everywhere, the database keeps the last good step,
+// and once there is room again the next step is written.
+TEST(Session, AFailedImageWriteIsOneErrorEverywhereAndTheDatabaseSurvives) {
+  Comm comm(MPI_COMM_WORLD);
+  const TriangleMesh mine = my_part(whole_scene(), comm);
+  Session session(MPI_COMM_WORLD, {.policy = find_policy("no-gather"), .threads = 1});
+  const fs::path db = scratch(comm, "write_fails");
+  session.add_sink(std::make_shared<CinemaSink>(db));
+  session.render(step_of(mine, 0.0, ImageType::static_color));
+  const int victim = std::min(comm.size(), kViews) - 1;  // owns image `victim`
+  rlimit saved{};
+  getrlimit(RLIMIT_FSIZE, &saved);
+  auto old_handler = std::signal(SIGXFSZ, SIG_IGN);  // EFBIG instead of a signal
+  if (comm.rank() == victim) {
+    rlimit tiny = saved;
+    tiny.rlim_cur = 16;  // bytes: no PNG fits
+    setrlimit(RLIMIT_FSIZE, &tiny);
+  }
+  try {
+    session.render(step_of(mine, 1.0, ImageType::static_color));
+    ADD_FAILURE() << "the step succeeded although a write failed";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.rank(), victim);
+    EXPECT_NE(e.message().find("cannot write"), std::string::npos) << e.message();
+  }
+  setrlimit(RLIMIT_FSIZE, &saved);
+  std::signal(SIGXFSZ, old_handler);
+  if (comm.rank() == 0) {
+    EXPECT_EQ(read_cinema_csv(db / "data.csv").rows.size(), std::size_t(kViews));
+  }
+  session.render(step_of(mine, 2.0, ImageType::static_color));
+  if (comm.rank() == 0) {
+    EXPECT_EQ(read_cinema_csv(db / "data.csv").rows.size(), std::size_t(2 * kViews));
   }
 }
 
