@@ -1,5 +1,5 @@
 cinesched_library(render
-  SOURCES image.cpp decomposition.cpp workload.cpp camera.cpp renderer.cpp field.cpp
+  SOURCES image.cpp decomposition.cpp workload.cpp camera.cpp renderer.cpp field.cpp ply_check.cpp
           isosurface.cpp mesh_file.cpp
   DEPS embree TBB::tbb assimp::assimp)
 # Let `#pragma omp simd` vectorise the pixel loops: GCC otherwise keeps a

@@ -2,45 +2,129 @@
 
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <assimp/Importer.hpp>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <limits>
+#include <optional>
 #include <stdexcept>
+#include <string_view>
 #include <unordered_map>
 
 #include "render/field.hpp"
+#include "render/ply_check.hpp"
 
 namespace cinesched {
 
-TriangleMesh read_mesh(const std::string& path) {
-  Assimp::Importer importer;
-  // Points and lines carry no surface to render; dropping them keeps every
-  // face a triangle after aiProcess_Triangulate.
-  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE,
-                              aiPrimitiveType_POINT | aiPrimitiveType_LINE);
-  const aiScene* scene =
-      importer.ReadFile(path, aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
-                                  aiProcess_SortByPType | aiProcess_PreTransformVertices);
-  if (scene == nullptr) {
-    throw std::runtime_error("cannot read mesh '" + path + "': " + importer.GetErrorString());
+namespace {
+
+// The file's bytes, mapped read-only for as long as this lives.
+class MappedFile {
+ public:
+  explicit MappedFile(const std::string& path) {
+    fd_ = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd_ < 0) throw std::runtime_error(std::strerror(errno));
+    struct stat st {};
+    if (::fstat(fd_, &st) != 0) throw std::runtime_error(std::strerror(errno));
+    if (S_ISDIR(st.st_mode)) throw std::runtime_error("it is a directory");
+    if (!S_ISREG(st.st_mode)) throw std::runtime_error("it is not a regular file");
+    if (st.st_size == 0) throw std::runtime_error("it is empty");
+    size_ = std::size_t(st.st_size);
+    data_ = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE, fd_, 0);
+    if (data_ == MAP_FAILED) throw std::runtime_error(std::strerror(errno));
+    ::madvise(data_, size_, MADV_SEQUENTIAL);
   }
-  TriangleMesh mesh;
-  for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
-    const aiMesh* in = scene->mMeshes[m];
+  ~MappedFile() {
+    if (data_ != MAP_FAILED) ::munmap(data_, size_);
+    if (fd_ >= 0) ::close(fd_);
+  }
+  MappedFile(const MappedFile&) = delete;
+  MappedFile& operator=(const MappedFile&) = delete;
+
+  std::string_view bytes() const { return {static_cast<const char*>(data_), size_}; }
+
+ private:
+  int fd_ = -1;
+  void* data_ = MAP_FAILED;
+  std::size_t size_ = 0;
+};
+
+// Why Assimp's triangles of `scene` cannot be rendered, or "", with them
+// appended to `mesh`.
+std::string take_triangles(const aiScene& scene, TriangleMesh& mesh) {
+  for (unsigned m = 0; m < scene.mNumMeshes; ++m) {
+    const aiMesh* in = scene.mMeshes[m];
+    // After aiProcess_SortByPType a mesh holds one primitive type: points
+    // and lines carry no surface to render.
+    if (!(in->mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) continue;
+    if (mesh.vertex_count() + in->mNumVertices > std::numeric_limits<std::uint32_t>::max()) {
+      return "more than 2^32 vertices";
+    }
     const auto base = std::uint32_t(mesh.vertex_count());
     for (unsigned v = 0; v < in->mNumVertices; ++v) {
       const aiVector3D& p = in->mVertices[v];
+      // A NaN would reach Embree (which aborts on it) and the partition's
+      // float-to-int cell index (undefined behaviour).
+      if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) {
+        return "vertex " + std::to_string(v) + " of mesh " + std::to_string(m) +
+               " has a coordinate that is not finite";
+      }
       mesh.positions.insert(mesh.positions.end(), {p.x, p.y, p.z});
     }
     for (unsigned f = 0; f < in->mNumFaces; ++f) {
       const aiFace& face = in->mFaces[f];
       if (face.mNumIndices != 3) continue;
-      mesh.indices.insert(mesh.indices.end(), {base + face.mIndices[0], base + face.mIndices[1],
-                                               base + face.mIndices[2]});
+      for (unsigned k = 0; k < 3; ++k) {
+        if (face.mIndices[k] >= in->mNumVertices) {
+          return "face " + std::to_string(f) + " of mesh " + std::to_string(m) + " names vertex " +
+                 std::to_string(face.mIndices[k]) + " of " + std::to_string(in->mNumVertices);
+        }
+        mesh.indices.push_back(base + face.mIndices[k]);
+      }
     }
   }
-  if (mesh.indices.empty()) throw std::runtime_error("mesh '" + path + "' holds no triangles");
+  if (mesh.indices.empty()) return "it holds no triangles (points and lines are not rendered)";
+  return {};
+}
+
+}  // namespace
+
+TriangleMesh read_mesh(const std::string& path) {
+  auto error = [&](const std::string& why) {
+    return MeshFileError("mesh file '" + path + "': " + why);
+  };
+  Assimp::Importer importer;
+  const unsigned steps = aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
+                         aiProcess_SortByPType | aiProcess_PreTransformVertices;
+  const aiScene* scene = nullptr;
+  {
+    std::optional<MappedFile> file;
+    try {
+      file.emplace(path);
+    } catch (const std::runtime_error& e) {
+      throw error(std::string("cannot read it: ") + e.what());
+    }
+    if (looks_like_ply(file->bytes())) {
+      if (std::string why = ply_problem(file->bytes()); !why.empty()) throw error(why);
+      // From the bytes just checked: the file is read once, and is the one checked.
+      scene = importer.ReadFileFromMemory(file->bytes().data(), file->bytes().size(), steps, "ply");
+    } else {
+      file.reset();
+      scene = importer.ReadFile(path, steps);
+    }
+  }
+  if (scene == nullptr) {
+    throw error(std::string("Assimp cannot read it: ") + importer.GetErrorString());
+  }
+  TriangleMesh mesh;
+  if (std::string why = take_triangles(*scene, mesh); !why.empty()) throw error(why);
   const Box bounds = mesh_bounds(mesh);
   mesh.scalars.reserve(mesh.vertex_count());
   for (std::size_t v = 0; v < mesh.vertex_count(); ++v) {
@@ -61,14 +145,30 @@ Box mesh_bounds(const TriangleMesh& mesh) {
   return box;
 }
 
+Box mesh_domain(const TriangleMesh& mesh) {
+  Box box = mesh_bounds(mesh);
+  const float extent = std::max({box.hi.x - box.lo.x, box.hi.y - box.lo.y, box.hi.z - box.lo.z});
+  const float pad = extent > 0 ? 1e-3f * extent : 1.0f;
+  for (float Vec3::*axis : {&Vec3::x, &Vec3::y, &Vec3::z}) {
+    if (!(box.lo.*axis < box.hi.*axis)) {
+      box.lo.*axis -= pad;
+      box.hi.*axis += pad;
+    }
+  }
+  return box;
+}
+
 TriangleMesh partition_mesh(const TriangleMesh& mesh, const Decomposition& d, int rank) {
   const Box& dom = d.domain();
   const auto grid = d.grid();
   // Block boundaries per axis as cell indices, so ownership follows the same
   // integer grid as every other workload.
   auto cell_of = [&](double c, float lo, float hi) {
-    const double t = (c - lo) / (double(hi) - lo) * d.cells();
-    return std::clamp(int(std::floor(t)), 0, d.cells() - 1);
+    const double t = std::floor((c - lo) / (double(hi) - lo) * d.cells());
+    // Clamped before the cast: converting a double outside int's range (a
+    // centroid far outside the domain) is undefined behaviour.
+    if (!(t > 0)) return 0;
+    return int(std::min(t, double(d.cells() - 1)));
   };
   auto block_of = [&](int cell, int axis) {
     // Inverse of lo = b * cells / grid: the largest b whose first cell <= cell.

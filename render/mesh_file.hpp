@@ -1,5 +1,6 @@
 #pragma once
-/// @brief Triangle meshes from PLY, OBJ or STL files, partitioned over the block grid.
+/// @brief Triangle meshes from PLY, OBJ or STL files, checked, partitioned over the block grid.
+#include <stdexcept>
 #include <string>
 
 #include "render/decomposition.hpp"
@@ -7,14 +8,26 @@
 
 namespace cinesched {
 
+/// A mesh file that cannot be rendered; the message names the file and says
+/// what is wrong with it.
+class MeshFileError : public std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
 /// Every triangle of every mesh in the file (Assimp, triangulated, identical
-/// vertices joined), with synthetic_field of the file's bounds as the scalar.
-/// Throws std::runtime_error with Assimp's message when the file cannot be read.
+/// vertices joined; points and lines dropped), with synthetic_scalar of the
+/// file's bounds as the scalar. Throws MeshFileError unless the file can be
+/// read, holds at least one triangle, every coordinate is finite and every
+/// index names a vertex; a PLY file must also hold every element its header
+/// declares (render/ply_check.hpp), which Assimp does not check.
 TriangleMesh read_mesh(const std::string& path);
 
-/// Axis-aligned bounds of the mesh's vertices: the domain a mesh workload's
-/// Decomposition should use.
+/// Axis-aligned bounds of the mesh's vertices.
 Box mesh_bounds(const TriangleMesh& mesh);
+
+/// The box a mesh workload decomposes: mesh_bounds, a flat axis widened so
+/// that every axis has lo < hi.
+Box mesh_domain(const TriangleMesh& mesh);
 
 /// The triangles whose centroid falls in `rank`'s block (cells of the global
 /// grid, half-open; centroids outside the domain go to the nearest block), so

@@ -106,16 +106,7 @@ std::string to_string(const WorkloadSpec& spec) {
 
 Box workload_domain(const WorkloadSpec& spec, const Box& default_domain) {
   if (spec.kind != WorkloadKind::mesh) return default_domain;
-  Box box = mesh_bounds(read_mesh(spec.mesh_path));
-  const float extent = std::max({box.hi.x - box.lo.x, box.hi.y - box.lo.y, box.hi.z - box.lo.z});
-  const float pad = extent > 0 ? 1e-3f * extent : 1.0f;
-  for (float Vec3::*axis : {&Vec3::x, &Vec3::y, &Vec3::z}) {
-    if (!(box.lo.*axis < box.hi.*axis)) {
-      box.lo.*axis -= pad;
-      box.hi.*axis += pad;
-    }
-  }
-  return box;
+  return mesh_domain(read_mesh(spec.mesh_path));
 }
 
 TriangleMesh build_workload(const WorkloadSpec& spec, const Decomposition& decomposition,

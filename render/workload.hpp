@@ -21,7 +21,7 @@ WorkloadSpec parse_workload(std::string_view text);
 std::string to_string(const WorkloadSpec& spec);
 
 /// The box to decompose for `spec`: `default_domain`, or for a mesh workload
-/// the file's bounds (a flat axis widened so every axis has lo < hi).
+/// the file's mesh_domain (the file read and checked, see read_mesh).
 Box workload_domain(const WorkloadSpec& spec, const Box& default_domain);
 
 /// The triangles `rank` owns under `spec`.

@@ -7,11 +7,14 @@
 #include <array>
 #include <bit>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <memory>
 #include <numeric>
+#include <random>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -384,14 +387,165 @@ TEST_F(MeshFile, ReadsObjAndStlAndPartitionsByCentroid) {
   }
 }
 
-TEST_F(MeshFile, UnreadableFileNamesThePath) {
-  const std::string path = (dir_ / "missing.ply").string();
-  try {
-    read_mesh(path);
-    ADD_FAILURE();
-  } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find(path), std::string::npos);
+// Little-endian or big-endian bytes of a value, for binary PLY bodies.
+template <class T>
+std::string bytes_of(T value, bool big_endian = false) {
+  std::string out(sizeof value, '\0');
+  std::memcpy(out.data(), &value, sizeof value);
+  if (big_endian) std::reverse(out.begin(), out.end());
+  return out;
+}
+
+std::string ply_header(const std::string& format, int vertices, int faces) {
+  return "ply\nformat " + format + " 1.0\ncomment made by render_test\nelement vertex " +
+         std::to_string(vertices) +
+         "\nproperty float x\nproperty float y\nproperty float z\nelement face " +
+         std::to_string(faces) + "\nproperty list uchar int vertex_indices\nend_header\n";
+}
+
+// Three vertices and the faces `faces` (three indices each), binary.
+std::string binary_ply(const std::vector<float>& xyz, const std::vector<int>& faces,
+                       bool big_endian = false, int declared_faces = -1) {
+  std::string out =
+      ply_header(big_endian ? "binary_big_endian" : "binary_little_endian", int(xyz.size() / 3),
+                 declared_faces >= 0 ? declared_faces : int(faces.size() / 3));
+  for (float c : xyz) out += bytes_of(c, big_endian);
+  for (std::size_t f = 0; f < faces.size(); f += 3) {
+    out += char(3);
+    for (int k = 0; k < 3; ++k) out += bytes_of(std::int32_t(faces[f + k]), big_endian);
   }
+  return out;
+}
+
+const std::vector<float> kTriangle{0, 0, 0, 1, 0, 0, 0, 1, 0};
+constexpr const char* kAsciiBody = "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+
+std::string mesh_error(const std::filesystem::path& path) {
+  try {
+    read_mesh(path.string());
+  } catch (const MeshFileError& e) {
+    return e.what();
+  }
+  return {};
+}
+
+TEST_F(MeshFile, ReadsPlyAsciiAndBinaryOfEitherByteOrder) {
+  const std::pair<const char*, std::string> files[] = {
+      {"ascii.ply", ply_header("ascii", 3, 1) + kAsciiBody},
+      {"little.ply", binary_ply(kTriangle, {0, 1, 2})},
+      {"big.ply", binary_ply(kTriangle, {0, 1, 2}, true)}};
+  for (const auto& [name, content] : files) {
+    std::ofstream(dir_ / name, std::ios::binary) << content;
+    const TriangleMesh m = read_mesh((dir_ / name).string());
+    EXPECT_EQ(m.triangle_count(), 1u) << name;
+    const Box b = mesh_bounds(m);
+    EXPECT_EQ(b.lo, (Vec3{0, 0, 0})) << name;
+    EXPECT_EQ(b.hi, (Vec3{1, 1, 0})) << name;
+  }
+}
+
+// Each used to crash (SIGSEGV in Assimp, SIGABRT in Embree), be cut short
+// silently, or end in Assimp's words only: now the file is refused, named,
+// with what is wrong.
+TEST_F(MeshFile, RefusesWhatCannotBeRenderedAndSaysWhy) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  std::string truncated = binary_ply(kTriangle, {0, 1, 2, 0, 2, 1});
+  truncated.resize(truncated.size() - 7);  // inside the second face
+  const std::pair<const char*, std::string> text_files[] = {
+      {"nan.ply", ply_header("ascii", 3, 1) + "0 0 0\nnan 0 0\n0 1 0\n3 0 1 2\n"},
+      {"nan_binary.ply", binary_ply({0, 0, 0, nan, 0, 0, 0, 1, 0}, {0, 1, 2})},
+      {"inf.obj", "v 0 0 0\nv 1 0 0\nv 0 inf 0\nf 1 2 3\n"},
+      {"index.ply", ply_header("ascii", 3, 1) + "0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n"},
+      {"index_binary.ply", binary_ply(kTriangle, {0, 1, -3})},
+      {"index.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n"},
+      {"claims_faces.ply", ply_header("ascii", 3, 5) + kAsciiBody},
+      {"claims_vertices.ply", ply_header("ascii", 1000000, 1) + kAsciiBody},
+      {"claims_binary.ply", binary_ply(kTriangle, {0, 1, 2}, false, 200000000)},
+      {"truncated.ply", truncated},
+      {"no_faces.ply", ply_header("ascii", 3, 0) + "0 0 0\n1 0 0\n0 1 0\n"},
+      {"lines.obj", "v 0 0 0\nv 1 0 0\nl 1 2\n"},
+      {"empty.obj", ""},
+      // Three that made Assimp abort on an ai_assert (found by fuzzing).
+      {"empty_face.ply", ply_header("ascii", 3, 1) + "0 0 0\n1 0 0\n0 1 0\n0\n"},
+      {"no_y.ply",
+       "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float "
+       "z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0\n"
+       "1 0\n0 1\n3 0 1 2\n"},
+      {"odd_magic.ply",
+       "pLy\nformat ascii 1.0\nelement vertex 3\nproperty float x2property "
+       "float y\n"},
+      // Read as PLY by its content, whatever its name.
+      {"ply_inside.dat", ply_header("ascii", 3, 5) + kAsciiBody}};
+  const std::pair<const char*, const char*> expected[] = {
+      {"nan.ply", "vertex 1 of 3: coordinate x is not finite"},
+      {"nan_binary.ply", "vertex 1 of 3: coordinate x is not finite"},
+      {"inf.obj", "vertex 2 of mesh 0 has a coordinate that is not finite"},
+      {"index.ply", "face 0 of 1: vertex index 7 is outside 0..2 (3 vertices declared)"},
+      {"index_binary.ply", "face 0 of 1: vertex index -3 is outside 0..2"},
+      {"index.obj", "vertex index out of range"},
+      {"claims_faces.ply", "declares 5 face elements but the file ends after 1 (truncated?)"},
+      {"claims_vertices.ply", "declares 1000000 vertex elements but the file ends after 4"},
+      {"claims_binary.ply",
+       "declares 200000000 face elements of at least 1 bytes each, but "
+       "only 13 bytes are left"},
+      {"truncated.ply", "the file ends inside face 1 of 2 (truncated?)"},
+      {"no_faces.ply", "the header declares no faces: it holds no triangles"},
+      {"lines.obj", "it holds no triangles"},
+      {"empty.obj", "cannot read it: it is empty"},
+      {"empty_face.ply", "face 0 of 1: a face of no vertices"},
+      {"no_y.ply", "the vertex element has no property y"},
+      {"odd_magic.ply", "header line 4: expected 'property TYPE NAME'"},
+      {"ply_inside.dat", "declares 5 face elements but the file ends after 1"},
+      {"missing.ply", "cannot read it: No such file or directory"},
+      {"a_directory.obj", "cannot read it: it is a directory"}};
+  for (const auto& [name, content] : text_files) {
+    std::ofstream(dir_ / name, std::ios::binary) << content;
+  }
+  std::filesystem::create_directory(dir_ / "a_directory.obj");
+  for (const auto& [name, why] : expected) {
+    const std::filesystem::path path = dir_ / name;
+    const std::string error = mesh_error(path);
+    EXPECT_EQ(error.rfind("mesh file '" + path.string() + "': ", 0), 0u) << name << ": " << error;
+    EXPECT_NE(error.find(why), std::string::npos) << name << ": " << error;
+  }
+}
+
+// A brief fuzz: truncations and byte flips of valid PLY files, in the
+// header or the body, are read or refused with MeshFileError; none may
+// crash Assimp (which reads past a truncated body, follows bad indices and
+// aborts on faces without vertices or vertices without y).
+TEST_F(MeshFile, MangledPlyFilesAreRefusedNeverCrash) {
+  const std::string seeds[] = {
+      binary_ply({0, 0, 0, 1, 0, 0, 0, 1, 0, 1, 1, 0}, {0, 1, 2, 1, 3, 2}),
+      binary_ply({0, 0, 0, 1, 0, 0, 0, 1, 0, 1, 1, 0}, {0, 1, 2, 1, 3, 2}, true),
+      ply_header("ascii", 4, 2) +
+          "0 0 0\n1 0 0\n0 1 0\n1 1 0\n3 0 1 2\n"
+          "4 1 3 2 0\n"};
+  std::mt19937 random(2024);
+  const std::filesystem::path path = dir_ / "mangled.ply";
+  int refused = 0;
+  for (int round = 0; round < 3000; ++round) {
+    std::string text = seeds[round % 3];
+    const std::size_t header = text.find("end_header");
+    switch (round % 3) {
+      case 0:
+        text.resize(random() % text.size());
+        break;
+      case 1:
+        for (int k = 0; k < 1 + int(random() % 4); ++k)
+          text[random() % text.size()] = char(random());
+        break;
+      default:
+        text[random() % header] = "0123456789 \nxyz"[random() % 15];
+    }
+    std::ofstream(path, std::ios::binary | std::ios::trunc) << text;
+    try {
+      read_mesh(path.string());
+    } catch (const MeshFileError&) {
+      ++refused;
+    }
+  }
+  EXPECT_GT(refused, 1500);
 }
 
 TEST(CameraSets, ParseAndName) {

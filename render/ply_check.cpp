@@ -1,0 +1,401 @@
+#include "render/ply_check.hpp"
+
+#include <algorithm>
+#include <bit>
+#include <cctype>
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <optional>
+#include <stdexcept>
+#include <vector>
+
+namespace cinesched {
+namespace {
+
+enum class Number : std::uint8_t { signed_int, unsigned_int, floating };
+
+struct ScalarType {
+  int bytes = 0;
+  Number number = Number::signed_int;
+};
+
+std::optional<ScalarType> scalar_type(std::string_view name) {
+  struct Named {
+    std::string_view name;
+    ScalarType type;
+  };
+  static constexpr Named kTypes[] = {
+      {"char", {1, Number::signed_int}},     {"int8", {1, Number::signed_int}},
+      {"uchar", {1, Number::unsigned_int}},  {"uint8", {1, Number::unsigned_int}},
+      {"short", {2, Number::signed_int}},    {"int16", {2, Number::signed_int}},
+      {"ushort", {2, Number::unsigned_int}}, {"uint16", {2, Number::unsigned_int}},
+      {"int", {4, Number::signed_int}},      {"int32", {4, Number::signed_int}},
+      {"uint", {4, Number::unsigned_int}},   {"uint32", {4, Number::unsigned_int}},
+      {"float", {4, Number::floating}},      {"float32", {4, Number::floating}},
+      {"double", {8, Number::floating}},     {"float64", {8, Number::floating}}};
+  for (const Named& t : kTypes) {
+    if (t.name == name) return t.type;
+  }
+  return std::nullopt;
+}
+
+// What a property's values are checked for.
+enum class Role : std::uint8_t { none, coordinate, vertex_index };
+
+struct Property {
+  std::string name;
+  ScalarType value;                      // the scalar, or each item of a list
+  std::optional<ScalarType> list_count;  // set for a list
+  Role role = Role::none;
+};
+
+struct Element {
+  std::string name;
+  std::uint64_t count = 0;
+  std::vector<Property> properties;
+};
+
+struct Header {
+  bool ascii = false;
+  bool big_endian = false;
+  std::vector<Element> elements;
+  std::uint64_t vertices = 0;  // of the element "vertex", what face indices may name
+  std::size_t body = 0;        // offset of the first byte after the end_header line
+  int body_line = 0;           // its line number, from 1
+};
+
+[[noreturn]] void fail(const std::string& why) { throw std::runtime_error(why); }
+
+std::vector<std::string_view> words(std::string_view line) {
+  std::vector<std::string_view> out;
+  std::size_t i = 0;
+  while (i < line.size()) {
+    while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
+    const std::size_t start = i;
+    while (i < line.size() && line[i] != ' ' && line[i] != '\t') ++i;
+    if (i > start) out.push_back(line.substr(start, i - start));
+  }
+  return out;
+}
+
+// The line starting at `at` without its end ("\n" or "\r\n"); `at` moves past it.
+std::string_view next_line(std::string_view bytes, std::size_t& at) {
+  const std::size_t end = std::min(bytes.find('\n', at), bytes.size());
+  std::string_view line = bytes.substr(at, end - at);
+  at = end + (end < bytes.size());
+  if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+  return line;
+}
+
+std::string element_at(const Element& e, std::uint64_t i) {
+  return e.name + " " + std::to_string(i) + " of " + std::to_string(e.count);
+}
+
+Header read_header(std::string_view bytes) {
+  Header h;
+  std::size_t at = 0;
+  int line_number = 0;
+  bool format_seen = false;
+  while (true) {
+    if (at >= bytes.size()) fail("the header has no end_header line");
+    const std::string_view line = next_line(bytes, at);
+    ++line_number;
+    const std::vector<std::string_view> w = words(line);
+    auto problem = [&](const std::string& why) {
+      fail("header line " + std::to_string(line_number) + ": " + why);
+    };
+    if (line_number == 1) {
+      if (w.size() != 1 || w[0].size() != 3 || !looks_like_ply(w[0])) problem("not 'ply'");
+      continue;
+    }
+    if (w.empty() || w[0] == "comment" || w[0] == "obj_info") continue;
+    if (w[0] == "end_header") break;
+    if (w[0] == "format") {
+      if (w.size() != 3) problem("expected 'format TYPE VERSION'");
+      if (w[1] == "ascii") {
+        h.ascii = true;
+      } else if (w[1] == "binary_little_endian") {
+        h.big_endian = false;
+      } else if (w[1] == "binary_big_endian") {
+        h.big_endian = true;
+      } else {
+        problem("unknown format '" + std::string(w[1]) + "'");
+      }
+      format_seen = true;
+    } else if (w[0] == "element") {
+      if (w.size() != 3) problem("expected 'element NAME COUNT'");
+      Element e{std::string(w[1]), 0, {}};
+      auto [end, ec] = std::from_chars(w[2].data(), w[2].data() + w[2].size(), e.count);
+      if (ec != std::errc() || end != w[2].data() + w[2].size()) {
+        problem("element count '" + std::string(w[2]) + "' is not a non-negative integer");
+      }
+      h.elements.push_back(std::move(e));
+    } else if (w[0] == "property") {
+      if (h.elements.empty()) problem("a property before any element");
+      Element& e = h.elements.back();
+      Property p;
+      if (w.size() == 5 && w[1] == "list") {
+        p.list_count = scalar_type(w[2]);
+        const auto item = scalar_type(w[3]);
+        if (!p.list_count || !item) problem("unknown type in '" + std::string(line) + "'");
+        if (p.list_count->number == Number::floating) problem("a list count must be an integer");
+        p.value = *item;
+        p.name = std::string(w[4]);
+      } else if (w.size() == 3) {
+        const auto type = scalar_type(w[1]);
+        if (!type) problem("unknown type '" + std::string(w[1]) + "'");
+        p.value = *type;
+        p.name = std::string(w[2]);
+      } else {
+        problem("expected 'property TYPE NAME' or 'property list COUNT_TYPE TYPE NAME'");
+      }
+      // What Assimp uses: vertex x/y/z, and the index lists of faces and strips.
+      if (e.name == "vertex" && !p.list_count && (p.name == "x" || p.name == "y" || p.name == "z"))
+        p.role = Role::coordinate;
+      if ((e.name == "face" || e.name == "tristrips") && p.list_count &&
+          (p.name == "vertex_indices" || p.name == "vertex_index"))
+        p.role = Role::vertex_index;
+      e.properties.push_back(std::move(p));
+    } else {
+      problem("unknown keyword '" + std::string(w[0]) + "'");
+    }
+  }
+  if (!format_seen) fail("the header has no format line");
+  // What Assimp's loader takes for granted (it aborts on an ai_assert
+  // otherwise): one vertex element with x, y and z, one face list per face.
+  bool has_vertex = false;
+  for (std::size_t k = 0; k < h.elements.size(); ++k) {
+    const Element& e = h.elements[k];
+    for (std::size_t j = 0; j < k; ++j) {
+      if (h.elements[j].name == e.name) fail("the header declares element '" + e.name + "' twice");
+    }
+    auto has = [&](Role role, const char* name) {
+      for (const Property& p : e.properties) {
+        if (p.role == role && (name == nullptr || p.name == name)) return true;
+      }
+      return false;
+    };
+    if (e.name == "vertex") {
+      has_vertex = true;
+      h.vertices = e.count;
+      for (const char* axis : {"x", "y", "z"}) {
+        if (!has(Role::coordinate, axis))
+          fail("the vertex element has no property " + std::string(axis));
+      }
+    }
+    if ((e.name == "face" || e.name == "tristrips") && !has(Role::vertex_index, nullptr)) {
+      fail("the " + e.name + " element has no vertex_indices list");
+    }
+  }
+  if (!has_vertex) fail("the header declares no vertex element");
+  h.body = at;
+  h.body_line = line_number + 1;
+  return h;
+}
+
+// Checks one value of property `p` of element `e`'s instance `i`.
+void check_value(const Header& h, const Element& e, std::uint64_t i, const Property& p,
+                 double value) {
+  if (p.role == Role::coordinate && !std::isfinite(value)) {
+    fail(element_at(e, i) + ": coordinate " + p.name + " is not finite");
+  }
+  if (p.role == Role::vertex_index) {
+    // A triangle strip restarts at -1.
+    if (e.name == "tristrips" && value == -1) return;
+    if (!(value >= 0 && value < double(h.vertices))) {
+      fail(element_at(e, i) + ": vertex index " + std::to_string(std::int64_t(value)) +
+           " is outside 0.." + std::to_string(std::int64_t(h.vertices) - 1) + " (" +
+           std::to_string(h.vertices) + " vertices declared)");
+    }
+  }
+}
+
+// A face of no vertices makes Assimp's triangulation abort (ai_assert).
+void check_list_size(const Element& e, std::uint64_t i, double n) {
+  if (n == 0) fail(element_at(e, i) + ": a face of no vertices");
+}
+
+class BinaryBody {
+ public:
+  BinaryBody(std::string_view bytes, std::size_t at, bool big_endian)
+      : bytes_(bytes), at_(at), swap_(big_endian != (std::endian::native == std::endian::big)) {}
+
+  std::uint64_t left() const { return bytes_.size() - at_; }
+  bool skip(std::uint64_t n) {
+    if (n > left()) return false;
+    at_ += std::size_t(n);
+    return true;
+  }
+  // Every PLY type fits a double exactly.
+  bool read(ScalarType t, double& value) {
+    if (std::uint64_t(t.bytes) > left()) return false;
+    unsigned char raw[8];
+    std::memcpy(raw, bytes_.data() + at_, std::size_t(t.bytes));
+    at_ += std::size_t(t.bytes);
+    if (swap_) std::reverse(raw, raw + t.bytes);
+    auto as = [&]<class T>(T) {
+      T v;
+      std::memcpy(&v, raw, sizeof v);
+      return double(v);
+    };
+    switch (t.number) {
+      case Number::signed_int:
+        value = t.bytes == 1   ? as(std::int8_t())
+                : t.bytes == 2 ? as(std::int16_t())
+                               : as(std::int32_t());
+        break;
+      case Number::unsigned_int:
+        value = t.bytes == 1   ? as(std::uint8_t())
+                : t.bytes == 2 ? as(std::uint16_t())
+                               : as(std::uint32_t());
+        break;
+      case Number::floating:
+        value = t.bytes == 4 ? as(float()) : as(double());
+        break;
+    }
+    return true;
+  }
+
+ private:
+  std::string_view bytes_;
+  std::size_t at_;
+  bool swap_;
+};
+
+void check_binary(std::string_view bytes, const Header& h) {
+  BinaryBody body(bytes, h.body, h.big_endian);
+  for (const Element& e : h.elements) {
+    std::uint64_t fixed = 0, least = 0;
+    bool lists = false, checked = false;
+    for (const Property& p : e.properties) {
+      least += std::uint64_t(p.list_count ? p.list_count->bytes : p.value.bytes);
+      if (!p.list_count) fixed += std::uint64_t(p.value.bytes);
+      lists = lists || p.list_count.has_value();
+      checked = checked || p.role != Role::none;
+    }
+    if (least == 0) continue;  // no properties: the element takes no bytes
+    // Before walking: a header that claims far more than the file holds is
+    // refused at once, not after billions of steps.
+    if (e.count > body.left() / least) {
+      fail("the header declares " + std::to_string(e.count) + " " + e.name +
+           " elements of at least " + std::to_string(least) + " bytes each, but only " +
+           std::to_string(body.left()) + " bytes are left for them (truncated?)");
+    }
+    if (!lists && !checked) {
+      body.skip(e.count * fixed);
+      continue;
+    }
+    auto truncated = [&](std::uint64_t i) {
+      fail("the file ends inside " + element_at(e, i) + " (truncated?)");
+    };
+    double value = 0;
+    for (std::uint64_t i = 0; i < e.count; ++i) {
+      for (const Property& p : e.properties) {
+        if (!p.list_count) {
+          if (p.role == Role::none) {
+            if (!body.skip(std::uint64_t(p.value.bytes))) truncated(i);
+          } else {
+            if (!body.read(p.value, value)) truncated(i);
+            check_value(h, e, i, p, value);
+          }
+          continue;
+        }
+        double n = 0;
+        if (!body.read(*p.list_count, n)) truncated(i);
+        if (n < 0) fail(element_at(e, i) + ": a list of " + std::to_string(n) + " items");
+        if (p.role == Role::none) {
+          if (!body.skip(std::uint64_t(n) * std::uint64_t(p.value.bytes))) truncated(i);
+          continue;
+        }
+        check_list_size(e, i, n);
+        for (std::uint64_t k = 0; k < std::uint64_t(n); ++k) {
+          if (!body.read(p.value, value)) truncated(i);
+          check_value(h, e, i, p, value);
+        }
+      }
+    }
+  }
+}
+
+void check_ascii(std::string_view bytes, const Header& h) {
+  std::size_t at = h.body;
+  int line_number = h.body_line - 1;
+  for (const Element& e : h.elements) {
+    for (std::uint64_t i = 0; i < e.count; ++i) {
+      // One line per element; blank lines hold none.
+      std::vector<std::string_view> w;
+      while (w.empty()) {
+        if (at >= bytes.size()) {
+          fail("the header declares " + std::to_string(e.count) + " " + e.name +
+               " elements but the file ends after " + std::to_string(i) + " (truncated?)");
+        }
+        w = words(next_line(bytes, at));
+        ++line_number;
+      }
+      std::size_t next = 0;
+      auto value = [&](const Property& p) {
+        const std::string where = element_at(e, i) + " (line " + std::to_string(line_number) + ")";
+        if (next >= w.size()) fail(where + ": fewer values than its properties declare");
+        const std::string_view token = w[next++];
+        double v = 0;
+        auto [end, ec] = std::from_chars(token.data(), token.data() + token.size(), v);
+        if (end != token.data() + token.size() ||
+            (ec != std::errc() && ec != std::errc::result_out_of_range)) {
+          fail(where + ": '" + std::string(token) + "' is not a number");
+        }
+        if (ec == std::errc::result_out_of_range) v = INFINITY;
+        if (p.list_count && p.value.number != Number::floating && v != std::floor(v)) {
+          fail(where + ": '" + std::string(token) + "' is not an integer");
+        }
+        return v;
+      };
+      for (const Property& p : e.properties) {
+        if (!p.list_count) {
+          check_value(h, e, i, p, value(p));
+          continue;
+        }
+        const double n = value(Property{p.name, *p.list_count, std::nullopt, Role::none});
+        if (!(n >= 0 && n == std::floor(n)) || n > double(w.size())) {
+          fail(element_at(e, i) + " (line " + std::to_string(line_number) + "): a list of " +
+               std::string(w[next - 1]) + " items");
+        }
+        if (p.role != Role::none) check_list_size(e, i, n);
+        for (std::uint64_t k = 0; k < std::uint64_t(n); ++k) check_value(h, e, i, p, value(p));
+      }
+    }
+  }
+}
+
+}  // namespace
+
+bool looks_like_ply(std::string_view bytes) {
+  // What Assimp's PLY loader goes on with: "ply" in any case, whatever follows.
+  auto is = [&](std::size_t i, char c) {
+    return std::tolower(static_cast<unsigned char>(bytes[i])) == c;
+  };
+  return bytes.size() >= 3 && is(0, 'p') && is(1, 'l') && is(2, 'y');
+}
+
+std::string ply_problem(std::string_view bytes) {
+  try {
+    const Header h = read_header(bytes);
+    if (h.ascii) {
+      check_ascii(bytes, h);
+    } else {
+      check_binary(bytes, h);
+    }
+    // Assimp would say "all meshes are orphaned" of a point cloud.
+    bool faces = false;
+    for (const Element& e : h.elements) {
+      faces = faces || ((e.name == "face" || e.name == "tristrips") && e.count > 0);
+    }
+    if (!faces) return "the header declares no faces: it holds no triangles";
+  } catch (const std::runtime_error& e) {
+    return e.what();
+  }
+  return {};
+}
+
+}  // namespace cinesched

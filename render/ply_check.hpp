@@ -1,0 +1,24 @@
+#pragma once
+/// @brief The checks of a PLY file that Assimp does not make before it reads one.
+///
+/// Assimp 5.2 reads a binary PLY body as far as its header says, past the end
+/// of a truncated file (SIGSEGV), follows face indices beyond the vertices
+/// (SIGSEGV), and quietly drops the elements an ASCII file lacks. So a PLY
+/// file is checked against its own header before Assimp sees it: every
+/// declared element present, every face index naming a declared vertex and
+/// every vertex coordinate finite. One pass over the bytes, nothing kept.
+#include <string>
+#include <string_view>
+
+namespace cinesched {
+
+/// True if Assimp would read `bytes` as a PLY file: they start with "ply"
+/// in any case (its loader's only test), whatever the file is called.
+bool looks_like_ply(std::string_view bytes);
+
+/// Why the PLY file `bytes` does not hold what its header declares, or
+/// declares no faces, or "": the first problem found, with its element and
+/// index ("face 3 of 5").
+std::string ply_problem(std::string_view bytes);
+
+}  // namespace cinesched
