@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "render/field.hpp"
 #include "render/isosurface.hpp"
@@ -107,6 +108,24 @@ std::string to_string(const WorkloadSpec& spec) {
 Box workload_domain(const WorkloadSpec& spec, const Box& default_domain) {
   if (spec.kind != WorkloadKind::mesh) return default_domain;
   return mesh_domain(read_mesh(spec.mesh_path));
+}
+
+RankGeometry workload_geometry(const WorkloadSpec& spec, const Box& default_domain, int ranks,
+                               int cells, int rank) {
+  if (spec.kind != WorkloadKind::mesh) {
+    Decomposition d(ranks, cells, default_domain);
+    TriangleMesh mine = build_workload(spec, d, rank);
+    return {std::move(d), rank, std::move(mine)};
+  }
+  // One read gives both: the bounds every rank decomposes and this rank's part.
+  const TriangleMesh whole = read_mesh(spec.mesh_path);
+  Decomposition d(ranks, cells, mesh_domain(whole));
+  if (rank < 0 || rank >= ranks) {
+    throw std::out_of_range("rank " + std::to_string(rank) + " outside [0, " +
+                            std::to_string(ranks) + ")");
+  }
+  TriangleMesh mine = partition_mesh(whole, d, rank);
+  return {std::move(d), rank, std::move(mine)};
 }
 
 TriangleMesh build_workload(const WorkloadSpec& spec, const Decomposition& decomposition,

@@ -24,7 +24,24 @@ std::string to_string(const WorkloadSpec& spec);
 /// the file's mesh_domain (the file read and checked, see read_mesh).
 Box workload_domain(const WorkloadSpec& spec, const Box& default_domain);
 
-/// The triangles `rank` owns under `spec`.
+/// The triangles `rank` owns under `spec`; a mesh workload reads its file
+/// (use workload_geometry to read it once for the domain and the triangles).
 TriangleMesh build_workload(const WorkloadSpec& spec, const Decomposition& decomposition, int rank);
+
+/// What one rank renders: the decomposition of the whole domain, and the
+/// triangles of the rank's block.
+struct RankGeometry {
+  Decomposition decomposition;
+  int rank = 0;
+  TriangleMesh triangles;
+};
+
+/// `rank`'s geometry under `spec` for `ranks` ranks and `cells` cells per
+/// axis, over `default_domain` or, for a mesh workload, the file's own
+/// domain (mesh_domain), the file read once. Throws MeshFileError for a mesh
+/// file that cannot be rendered, std::invalid_argument for a grid that
+/// cannot be decomposed.
+RankGeometry workload_geometry(const WorkloadSpec& spec, const Box& default_domain, int ranks,
+                               int cells, int rank);
 
 }  // namespace cinesched

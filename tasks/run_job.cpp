@@ -147,7 +147,7 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   const double cores_per_rank =
       double(std::max(1u, std::thread::hardware_concurrency())) / comm.ranks_on_node();
   const double bvh_start = MPI_Wtime();
-  Scene scene = build_scene(job, rank, comm.size(), executor.arena());
+  Scene scene = build_scene(job, rank, comm.size(), executor.arena(), options.geometry.get());
   const double bvh_build = MPI_Wtime() - bvh_start;
   // The least this rank's images and scratch take at once in the plan's own
   // order: what every run of this plan holds, and what admission may exceed

@@ -11,6 +11,7 @@
 /// so that nothing outlives its reservation. Throws std::invalid_argument on every
 /// rank, before any work, if `job.out` fails database_dir_problem.
 #include <filesystem>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -35,6 +36,9 @@ struct RunOptions {
   // Useful only where the heap keeps freed memory (tools/main.cpp).
   bool touch_memory_first = false;
   nlohmann::ordered_json extra;  // merged into run.json (policy details)
+  // This rank's geometry, made once by a caller that checks it up front and
+  // runs the job several times (the CLI's mesh files); null: run_job makes it.
+  std::shared_ptr<const RankGeometry> geometry;
 };
 
 /// Why rank 0 could not write each database directory of `dbs` (its parent

@@ -19,7 +19,10 @@ struct Scene {
 };
 
 /// Builds rank `rank`'s share of the job's scene; the BVH is built inside
-/// `arena` so that its threads do the work.
-Scene build_scene(const Job& job, int rank, int ranks, tbb::task_arena& arena);
+/// `arena` so that its threads do the work. The geometry is `geometry` when
+/// given (made once by the caller for several runs, for the same ranks and
+/// cells), else made here by workload_geometry.
+Scene build_scene(const Job& job, int rank, int ranks, tbb::task_arena& arena,
+                  const RankGeometry* geometry = nullptr);
 
 }  // namespace cinesched

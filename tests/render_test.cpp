@@ -548,6 +548,28 @@ TEST_F(MeshFile, MangledPlyFilesAreRefusedNeverCrash) {
   EXPECT_GT(refused, 1500);
 }
 
+TEST_F(MeshFile, WorkloadGeometryIsTheFilesDomainAndThePartition) {
+  write_obj(dir_ / "sheet.obj", wavy_sheet(12));
+  const auto spec = parse_workload("mesh:" + (dir_ / "sheet.obj").string());
+  const Box domain = workload_domain(spec, kUnit);
+  for (int p : {1, 3, 8}) {
+    for (int r = 0; r < p; ++r) {
+      const RankGeometry g = workload_geometry(spec, kUnit, p, 12, r);
+      EXPECT_EQ(g.decomposition.domain().lo, domain.lo);
+      EXPECT_EQ(g.decomposition.domain().hi, domain.hi);
+      EXPECT_EQ(g.rank, r);
+      const TriangleMesh part = build_workload(spec, Decomposition(p, 12, domain), r);
+      EXPECT_EQ(g.triangles.positions, part.positions) << "P=" << p << " rank " << r;
+      EXPECT_EQ(g.triangles.indices, part.indices) << "P=" << p << " rank " << r;
+    }
+  }
+  // A synthetic workload: the unit box handed in, the triangles build_workload's.
+  const RankGeometry g = workload_geometry(parse_workload("balanced"), kUnit, 2, 8, 1);
+  EXPECT_EQ(g.decomposition.domain().hi, kUnit.hi);
+  EXPECT_EQ(g.triangles.indices,
+            build_workload(parse_workload("balanced"), Decomposition(2, 8, kUnit), 1).indices);
+}
+
 TEST(CameraSets, ParseAndName) {
   for (const char* name : {"cinema", "inverse-cinema", "surface"}) {
     EXPECT_EQ(to_string(parse_camera_set(name)), name);

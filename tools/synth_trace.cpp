@@ -242,9 +242,12 @@ SynthTrace measure_synth_trace(const SynthTraceConfig& c, const SynthTraceProgre
   Scene scene;
   // As a real run: the unit box, or a mesh file's bounds; views for the full
   // size (only its aspect matters to them), the same for every rank count.
-  scene.domain = workload_domain(c.workload, job_domain());
+  scene.domain = job_domain();
+  if (c.workload.kind == WorkloadKind::mesh) {  // read once, for its bounds and its triangles
+    scene.mesh_file = read_mesh(c.workload.mesh_path);
+    scene.domain = mesh_domain(*scene.mesh_file);
+  }
   scene.views = make_views(c.camera, c.images, scene.domain, c.width, c.height);
-  if (c.workload.kind == WorkloadKind::mesh) scene.mesh_file = read_mesh(c.workload.mesh_path);
 
   // One report at a time, in order: a display never sees 511 after 512.
   std::mutex report_mutex;
