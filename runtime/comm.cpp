@@ -24,8 +24,11 @@ void all_or_none(const Comm& comm, std::string_view what, const std::function<vo
   int first = comm.size();
   check_mpi(MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, comm.handle()), "MPI_Allreduce");
   if (first == comm.size()) return;
-  if (!error.empty()) throw std::runtime_error(error);
-  throw std::runtime_error(std::string(what) + " failed on rank " + std::to_string(first));
+  // Only a failure pays for this broadcast.
+  const std::string first_error = broadcast_string(comm, error, first);
+  if (!error.empty()) throw CollectiveError(error);
+  throw CollectiveError(std::string(what) + " failed on rank " + std::to_string(first) + ": " +
+                        first_error);
 }
 
 Comm::Comm(MPI_Comm comm) : comm_(comm) {

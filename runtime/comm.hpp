@@ -9,6 +9,7 @@
 
 #include <functional>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <string_view>
 
@@ -40,10 +41,17 @@ class Comm {
   std::shared_ptr<MPI_Comm> owned_;  // set for duplicates only
 };
 
+/// A failure every rank of a communicator throws at once: each may return
+/// from it (nobody waits for it in a collective), no abort needed.
+class CollectiveError : public std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
 /// Runs `step` on this rank, then agrees with every rank of `comm`
-/// (collective): if it threw anywhere, it throws everywhere, with the local
-/// message where it failed and a note naming the first failing rank
-/// elsewhere, so no rank is left waiting in a later collective.
+/// (collective): if it threw anywhere, it throws CollectiveError everywhere,
+/// with the local message where it failed and, elsewhere, the first failing
+/// rank's message naming that rank, so no rank is left waiting in a later
+/// collective and rank 0 can tell the user why.
 void all_or_none(const Comm& comm, std::string_view what, const std::function<void()>& step);
 
 /// Rank `root`'s `text`, returned on every rank of `comm` (collective).

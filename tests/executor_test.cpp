@@ -4,13 +4,13 @@
 #include <mpi.h>
 
 #include <atomic>
+#include <chrono>
 #include <filesystem>
 #include <fstream>
-#include <nlohmann/json.hpp>
-#include <set>
-#include <chrono>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <random>
+#include <set>
 #include <thread>
 
 #include "runtime/executor.hpp"
@@ -33,8 +33,11 @@ TEST(Executor, CollectivesMatchAcrossRanksAndDataFlows) {
     Task collective{.kind = "sum", .name = "S" + std::to_string(s), .args = {s}};
     for (int r = 0; r < P; ++r) {
       local_value[s][r] = plan.add_data("v" + std::to_string(s) + "@" + std::to_string(r), r, 8);
-      Task t{.kind = "produce", .name = "L" + std::to_string(s) + "@" + std::to_string(r), .rank = r,
-             .outputs = {local_value[s][r]}, .args = {s}};
+      Task t{.kind = "produce",
+             .name = "L" + std::to_string(s) + "@" + std::to_string(r),
+             .rank = r,
+             .outputs = {local_value[s][r]},
+             .args = {s}};
       if (s > 0) t.inputs.push_back(summed[s - 1][r]);
       plan.add_task(std::move(t));
       summed[s][r] = plan.add_data("s" + std::to_string(s) + "@" + std::to_string(r), r, 8);
@@ -144,10 +147,10 @@ TEST(Trace, WritesOneChromeTraceWithEveryRank) {
     plan.add_task({.kind = "make", .name = "M" + std::to_string(r), .rank = r, .outputs = {d}});
     plan.add_task({.kind = "all", .name = "A" + std::to_string(r), .inputs = {d}});
   }
-  TaskBodies bodies{{"make", [](TaskContext& ctx) {
-                       ctx.put(ctx.local_outputs()[0], std::make_shared<int>(1), 64);
-                     }},
-                    {"all", [](TaskContext& ctx) { ctx.comm().barrier(); }}};
+  TaskBodies bodies{
+      {"make",
+       [](TaskContext& ctx) { ctx.put(ctx.local_outputs()[0], std::make_shared<int>(1), 64); }},
+      {"all", [](TaskContext& ctx) { ctx.comm().barrier(); }}};
   TraceRecorder trace;
   Executor exec(comm, {.threads = 1, .observers = {&trace}});
   exec.run(plan, bodies);
@@ -199,6 +202,28 @@ TEST(Executor, RefusesAnOutputLargerThanItsReservation) {
   TaskContext ctx(plan, 0, self, store, 0);
   EXPECT_THROW(ctx.put(d, std::make_shared<int>(1), 9), std::logic_error);
   EXPECT_NO_THROW(ctx.put(d, std::make_shared<int>(1), 8));
+}
+
+// A step that fails on one rank fails on every rank, with one type each
+// may return from, and every rank can say why: rank 0 prints for all.
+TEST(AllOrNone, EveryRankThrowsTheFirstFailingRanksReason) {
+  Comm comm(MPI_COMM_WORLD);
+  const int victim = comm.size() - 1;
+  try {
+    all_or_none(comm, "the step", [&] {
+      if (comm.rank() == victim) throw std::runtime_error("disk full on the victim");
+    });
+    ADD_FAILURE() << "rank " << comm.rank() << " did not throw";
+  } catch (const CollectiveError& e) {
+    const std::string why = e.what();
+    if (comm.rank() == victim) {
+      EXPECT_EQ(why, "disk full on the victim");
+    } else {
+      EXPECT_EQ(why,
+                "the step failed on rank " + std::to_string(victim) + ": disk full on the victim");
+    }
+  }
+  EXPECT_NO_THROW(all_or_none(comm, "a step that works", [] {}));
 }
 
 }  // namespace
