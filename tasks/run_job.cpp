@@ -78,6 +78,23 @@ std::string writable_dir_problem(const Comm& comm, const std::filesystem::path& 
   return broadcast_string(comm, comm.rank() == 0 ? local_dir_problem(dir) : std::string());
 }
 
+std::string writable_file_problem(const Comm& comm, const std::filesystem::path& file) {
+  namespace fs = std::filesystem;
+  std::string why;
+  if (comm.rank() == 0) {
+    std::error_code ec;
+    const fs::file_status status = fs::status(file, ec);
+    if (fs::is_directory(status)) {
+      why = "'" + file.string() + "' is a directory; name a file";
+    } else if (fs::exists(status)) {
+      if (access(file.c_str(), W_OK) != 0) why = "cannot write '" + file.string() + "'";
+    } else {
+      why = local_dir_problem(fs::absolute(file, ec).parent_path());
+    }
+  }
+  return broadcast_string(comm, why);
+}
+
 std::string database_dir_problem(const Comm& comm, const std::vector<std::filesystem::path>& dbs) {
   namespace fs = std::filesystem;
   std::string why;
@@ -147,7 +164,13 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   const double cores_per_rank =
       double(std::max(1u, std::thread::hardware_concurrency())) / comm.ranks_on_node();
   const double bvh_start = MPI_Wtime();
-  Scene scene = build_scene(job, rank, comm.size(), executor.arena(), options.geometry.get());
+  // Together: a rank that cannot build its part (memory, an unreadable mesh)
+  // fails every rank here, and rank 0's staging directory goes with it.
+  std::optional<Scene> built;
+  all_or_none(comm, "building the scene", [&] {
+    built.emplace(build_scene(job, rank, comm.size(), executor.arena(), options.geometry.get()));
+  });
+  Scene& scene = *built;
   const double bvh_build = MPI_Wtime() - bvh_start;
   // The least this rank's images and scratch take at once in the plan's own
   // order: what every run of this plan holds, and what admission may exceed

@@ -9,7 +9,10 @@
 /// behind, and the database at `job.out` is never lost. With a memory budget the compositor's
 /// process-wide buffer cache is switched off (set_composite_buffer_cache(0)),
 /// so that nothing outlives its reservation. Throws std::invalid_argument on every
-/// rank, before any work, if `job.out` fails database_dir_problem.
+/// rank, before any work, if `job.out` fails database_dir_problem. A step all
+/// ranks take together (building the scene, writing the trace, sealing) that
+/// fails on any rank throws CollectiveError on every rank, the staging
+/// directory removed; a task that fails aborts the job (runtime/executor.hpp).
 #include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -53,6 +56,11 @@ std::filesystem::path database_path(const std::filesystem::path& dir);
 
 /// Why rank 0 could not create or write in `dir`, or "" (collective).
 std::string writable_dir_problem(const Comm& comm, const std::filesystem::path& dir);
+
+/// Why rank 0 could not write the file `file`, or "" (collective): an
+/// existing file need only be writable itself (a trace of an earlier run,
+/// /dev/null), a new one needs a directory it can be made in.
+std::string writable_file_problem(const Comm& comm, const std::filesystem::path& file);
 
 /// Runs `plan` for `job` on every rank of `comm` (collective). Returns the
 /// run summary (run.json's content) on rank 0, an empty object elsewhere.

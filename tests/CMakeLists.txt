@@ -98,6 +98,11 @@ cli_test(budget_too_small RC 2 NP 2 REGEX "--budget: .*budget of 1.0 KiB \\(1024
 cli_test(out_not_a_directory RC 2 NP 2 REGEX "--out: '/etc/hostname' exists and is not a directory"
          ARGS render --images 1 --out /etc/hostname)
 cli_test(cells_below_block_grid RC 2 NP 3 REGEX "--cells: " ARGS render --cells 2 --out @OUT@)
+# A failure while running (the trace cannot be written: /dev/full) exits 3
+# on every rank, and the staging directory goes with it.
+cli_test(run_failed_removes_staging RC 3 NP 2
+         REGEX "cinesched render: the run failed: cannot write trace file '/dev/full'"
+         ARGS render --images 2 --resolution 32x32 --cells 8 --trace /dev/full --out @OUT@)
 cli_test(trace_unwritable RC 2 REGEX "--trace: ./etc/hostname. is not a directory"
          ARGS render --images 1 --trace /etc/hostname/trace.json --out @OUT@)
 # A trailing slash names the database directory itself.

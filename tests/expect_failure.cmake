@@ -1,4 +1,4 @@
-# Runs EXE on NP ranks and passes only if the job fails (non-zero exit) and
+# Runs EXE on NP ranks and passes only if the job fails (exit code 3) and
 # its output names the failing rank, the task and the error message.
 string(REPLACE "|" ";" mpiexec "${MPIEXEC}")
 execute_process(COMMAND ${mpiexec} ${NUMPROC_FLAG} ${NP} ${EXE}
@@ -6,6 +6,10 @@ execute_process(COMMAND ${mpiexec} ${NUMPROC_FLAG} ${NP} ${EXE}
 set(all "${out}${err}")
 if(rc EQUAL 0)
   message(FATAL_ERROR "the job succeeded although a task threw:\n${all}")
+endif()
+# 3 is the exit code of a run that failed while running (docs/RELIABILITY.md).
+if(NOT rc EQUAL 3)
+  message(FATAL_ERROR "exit code ${rc}, expected 3 (a failed run):\n${all}")
 endif()
 if(NOT all MATCHES "rank ${VICTIM}: task 'boom' \\(work\\) failed: deliberate failure for the test")
   message(FATAL_ERROR "the failure message does not name rank, task and cause:\n${all}")

@@ -15,7 +15,11 @@ CommandRunner add_plan_command(CLI::App& app);
 CommandRunner add_replay_command(CLI::App& app);
 CommandRunner add_synth_trace_command(CLI::App& app);
 
-/// Exit code for bad input (usage, values, budgets that cannot fit).
+/// Exit codes, the same for every subcommand (docs/RELIABILITY.md):
+/// 0 done; 2 bad input (usage, values, files, budgets that cannot fit),
+/// found before anything is written; 3 a run that failed while running (a
+/// task, a write, a rank lost), after which no partial output is left.
 inline constexpr int kUsageError = 2;
+inline constexpr int kRunFailed = 3;
 
 }  // namespace cinesched

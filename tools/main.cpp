@@ -2,10 +2,10 @@
 #include <mpi.h>
 #include <spdlog/spdlog.h>
 
+#include <malloc.h>
 #include <CLI/CLI.hpp>
 #include <climits>
 #include <cstdlib>
-#include <malloc.h>
 
 #include "tools/commands.hpp"
 
@@ -60,10 +60,17 @@ int main(int argc, char** argv) {
     return e.get_exit_code() == 0 ? 0 : cinesched::kUsageError;
   }
   spdlog::set_level(spdlog::level::from_str(log_level));
-  if (app.got_subcommand("render")) code = render(world);
-  if (app.got_subcommand("plan")) code = plan(world);
-  if (app.got_subcommand("replay")) code = replay(world);
-  if (app.got_subcommand("synth-trace")) code = synth_trace(world);
+  try {
+    if (app.got_subcommand("render")) code = render(world);
+    if (app.got_subcommand("plan")) code = plan(world);
+    if (app.got_subcommand("replay")) code = replay(world);
+    if (app.got_subcommand("synth-trace")) code = synth_trace(world);
+  } catch (const std::exception& e) {
+    // A command lets nothing out on purpose; if something does, end every
+    // rank with the failed-run code, not std::terminate's 134.
+    std::fprintf(stderr, "cinesched: rank %d: %s\n", world.rank(), e.what());
+    world.abort(cinesched::kRunFailed);
+  }
   MPI_Finalize();
   return code;
 }

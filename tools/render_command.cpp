@@ -112,11 +112,11 @@ CommandRunner add_render_command(CLI::App& app) {
     };
     if (why.empty() && !state->trace.empty()) {
       why = inside_a_database(state->trace);
-      if (why.empty() && std::filesystem::is_directory(state->trace)) {
-        why = "'" + state->trace + "' is a directory; name a file";
-      }
       if (why.empty()) {
-        why = writable_dir_problem(comm, std::filesystem::absolute(state->trace).parent_path());
+        // With --policy all each policy's trace is a new file beside it.
+        why =
+            all ? writable_dir_problem(comm, std::filesystem::absolute(state->trace).parent_path())
+                : writable_file_problem(comm, state->trace);
       }
       if (!why.empty()) why = "--trace: " + why;
     }
@@ -206,10 +206,16 @@ CommandRunner add_render_command(CLI::App& app) {
       // throws it together, so every rank returns.
       if (comm.rank() == 0) std::cerr << "cinesched render: " << e.what() << '\n';
       return kUsageError;
+    } catch (const CollectiveError& e) {
+      // Every rank failed here together, and run_job removed the staging
+      // directory on the way out: return, rather than abort the others
+      // while rank 0 may still be removing it.
+      if (comm.rank() == 0) std::cerr << "cinesched render: the run failed: " << e.what() << '\n';
+      return kRunFailed;
     } catch (const std::exception& e) {
       spdlog::error("rank {}: {}", comm.rank(), e.what());
       spdlog::default_logger()->flush();
-      comm.abort(1);
+      comm.abort(kRunFailed);
     }
   };
 }

@@ -286,7 +286,7 @@ CommandRunner add_replay_command(CLI::App& app) {
       return kUsageError;
     } catch (const std::exception& e) {  // PlanError, a file that cannot be written
       if (speak) std::cerr << "cinesched replay: " << e.what() << '\n';
-      return kUsageError;
+      return kRunFailed;
     }
     const double base = results.front()["total_seconds"].get<double>();
     for (auto& r : results) {

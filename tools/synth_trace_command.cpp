@@ -293,7 +293,7 @@ CommandRunner add_synth_trace_command(CLI::App& app) {
       return 0;
     } catch (const std::exception& e) {
       std::cerr << "cinesched synth-trace: " << e.what() << '\n';
-      return 1;
+      return kRunFailed;
     }
   };
 }
