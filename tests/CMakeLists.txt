@@ -105,6 +105,14 @@ cli_test(run_failed_removes_staging RC 3 NP 2
          ARGS render --images 2 --resolution 32x32 --cells 8 --trace /dev/full --out @OUT@)
 cli_test(trace_unwritable RC 2 REGEX "--trace: ./etc/hostname. is not a directory"
          ARGS render --images 1 --trace /etc/hostname/trace.json --out @OUT@)
+# A user's speedup.csv with --trace on 2 ranks: rank 0 alone found the
+# problem and the ranks' checks went out of step (a hang); refused instead.
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/cli_users_suite/speedup.csv "mine\n")
+cli_test(speedup_not_ours_np2 RC 2 NP 2
+         REGEX "--out: '.*speedup.csv' exists and was not written by cinesched"
+         ARGS render --policy all --images 2 --cells 8
+              --trace ${CMAKE_CURRENT_BINARY_DIR}/cli_users_suite_trace.json
+              --out ${CMAKE_CURRENT_BINARY_DIR}/cli_users_suite)
 # A trailing slash names the database directory itself.
 cli_test(out_trailing_slash RC 0 NP 2 REGEX "Cinema database: .*cli_slash.cdb  "
          ARGS render --images 2 --resolution 32x32 --cells 8

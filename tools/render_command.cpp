@@ -100,6 +100,8 @@ CommandRunner add_render_command(CLI::App& app) {
     // --policy all writes speedup.csv beside the databases.
     if (why.empty() && all && comm.rank() == 0) why = owned_file_problem(out / "speedup.csv");
     if (!why.empty()) why = "--out: " + why;
+    // The same on every rank before the collective checks below.
+    why = broadcast_string(comm, why);
     // A file inside a database would go when the database is sealed.
     auto inside_a_database = [&](const std::string& path) -> std::string {
       for (const auto& db : dbs) {
