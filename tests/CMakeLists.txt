@@ -105,6 +105,46 @@ cli_test(run_failed_removes_staging RC 3 NP 2
          ARGS render --images 2 --resolution 32x32 --cells 8 --trace /dev/full --out @OUT@)
 cli_test(trace_unwritable RC 2 REGEX "--trace: ./etc/hostname. is not a directory"
          ARGS render --images 1 --trace /etc/hostname/trace.json --out @OUT@)
+# Bad mesh files (written by the fixture's script) are bad input: refused
+# on every rank before any output exists, exit 2, naming --workload and the
+# file. Each of these crashed, hung, was cut short silently or ended in
+# MPI_Abort with a staging directory left.
+set(mesh_dir ${CMAKE_CURRENT_BINARY_DIR}/mesh_files)
+add_test(NAME mesh_files_made
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/make_mesh_files.sh ${mesh_dir})
+set_tests_properties(mesh_files_made PROPERTIES FIXTURES_SETUP mesh_files)
+foreach(t IN ITEMS
+    "nan|2|nan.ply|vertex 1 of 3: coordinate x is not finite"
+    "nan_binary|1|nan_binary.ply|vertex 1 of 3: coordinate x is not finite"
+    "index_ply|2|index.ply|face 0 of 1: vertex index 7 is outside 0..2"
+    "index_obj|1|index.obj|vertex index out of range"
+    "claims_faces|1|claims_faces.ply|declares 5 face elements but the file ends after 1"
+    "claims_binary|2|claims_binary.ply|declares 200000000 face elements"
+    "truncated|2|truncated.ply|the file ends inside face 1 of 2"
+    "no_faces|1|no_faces.ply|it holds no triangles"
+    "lines|1|lines.obj|it holds no triangles"
+    "missing|2|missing.ply|cannot read it: No such file or directory"
+    "directory|1|a_directory.ply|cannot read it: it is a directory")
+  string(REPLACE "|" ";" parts "${t}")
+  list(GET parts 0 name)
+  list(GET parts 1 np)
+  list(GET parts 2 file)
+  list(GET parts 3 why)
+  cli_test(mesh_${name} RC 2 NP ${np}
+           REGEX "cinesched render: --workload: .*mesh file '${mesh_dir}/${file}': .*${why}"
+           ARGS render --workload mesh:${mesh_dir}/${file} --images 2 --resolution 32x32
+                --cells 8 --out @OUT@)
+  set_tests_properties(cli_mesh_${name} PROPERTIES FIXTURES_REQUIRED mesh_files)
+endforeach()
+# The fixture's good file renders: the bad ones fail for what is wrong with them.
+cli_test(mesh_good RC 0 NP 2 REGEX "Cinema database: "
+         ARGS render --workload mesh:${mesh_dir}/good.ply --images 2 --resolution 32x32 --cells 8
+              --out ${CMAKE_CURRENT_BINARY_DIR}/cli_mesh_good.cdb)
+cli_test(synth_mesh_truncated RC 2
+         REGEX "cinesched synth-trace: --workload: mesh file '${mesh_dir}/truncated.ply'"
+         ARGS synth-trace --workload mesh:${mesh_dir}/truncated.ply --ranks 8 --cells 8 --out @OUT@)
+set_tests_properties(cli_mesh_good cli_synth_mesh_truncated PROPERTIES
+                     FIXTURES_REQUIRED mesh_files)
 # A user's speedup.csv with --trace on 2 ranks: rank 0 alone found the
 # problem and the ranks' checks went out of step (a hang); refused instead.
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/cli_users_suite/speedup.csv "mine\n")

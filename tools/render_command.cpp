@@ -127,6 +127,21 @@ CommandRunner add_render_command(CLI::App& app) {
       if (why.empty()) why = writable_dir_problem(comm, state->dump_subimages);
       if (!why.empty()) why = "--dump-subimages: " + why;
     }
+    // The costliest check, after the cheap ones: every rank reads the mesh
+    // file at once, before any output exists, so a bad file is bad input.
+    // Each rank keeps its part for every policy and repeat, instead of
+    // reading the file again for each.
+    std::shared_ptr<const RankGeometry> geometry;
+    if (why.empty() && job.workload.kind == WorkloadKind::mesh) {
+      try {
+        all_or_none(comm, "reading the mesh file", [&] {
+          geometry = std::make_shared<const RankGeometry>(
+              workload_geometry(job.workload, job_domain(), comm.size(), job.cells, comm.rank()));
+        });
+      } catch (const std::exception& e) {
+        why = std::string("--workload: ") + e.what();
+      }
+    }
     // One run per --out at a time, held until this command ends (rank 0);
     // taken last, as it makes --out's parent.
     std::optional<OutputLock> lock;
@@ -182,6 +197,7 @@ CommandRunner add_render_command(CLI::App& app) {
             // touched in setup serve the run's images.
             .touch_memory_first = !state->no_first_touch,
             .extra = {}};
+        options.geometry = geometry;
         options.extra["paper_algorithm"] = std::string(chosen[k]->paper_name);
         options.extra["batch_size"] = plans[k].batch_size;
         options.extra["policy_details"] = plans[k].details;

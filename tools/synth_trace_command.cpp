@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "render/decomposition.hpp"
+#include "render/mesh_file.hpp"
 #include "tools/commands.hpp"
 #include "tools/job_options.hpp"
 #include "tools/progress_line.hpp"
@@ -223,13 +224,15 @@ CommandRunner add_synth_trace_command(CLI::App& app) {
             "or images per run",
             entries, kMaxEntries));
       }
-      Box domain;
-      try {
-        domain = workload_domain(job.workload, job_domain());
-      } catch (const std::exception& e) {
-        throw std::invalid_argument(std::string("--workload: ") + e.what());
+      if (job.workload.kind == WorkloadKind::mesh) {
+        try {
+          read_mesh(job.workload.mesh_path);  // checked before hours of measuring
+        } catch (const std::exception& e) {
+          throw std::invalid_argument(std::string("--workload: ") + e.what());
+        }
       }
-      if (std::string why = problem_cells(config.rank_counts, config.cells, domain); !why.empty()) {
+      if (std::string why = problem_cells(config.rank_counts, config.cells, job_domain());
+          !why.empty()) {
         throw std::invalid_argument(why);
       }
       if (std::string why = synth_trace_out_problem(state->out); !why.empty()) {
