@@ -110,6 +110,71 @@ Box workload_domain(const WorkloadSpec& spec, const Box& default_domain) {
   return mesh_domain(read_mesh(spec.mesh_path));
 }
 
+namespace {
+
+// Bytes per vertex and per triangle of a built block, from a balanced
+// workload of 512 cells on one rank (3.1 M triangles, 1.6 M vertices,
+// 468 MB above the process without geometry). The mesh: positions and
+// scalar (16 B), indices (12 B). The Renderer: Embree's vertex (12 B) and
+// index (12 B) copies, the corner scalars (12 B) and the BVH (about 100 B).
+constexpr double kMeshVertexBytes = 16, kMeshTriangleBytes = 12;
+constexpr double kRendererVertexBytes = 12, kRendererTriangleBytes = 124;
+// Marching cubes samples a point and a value per block vertex (16 B) and
+// keeps one edge-to-vertex map entry per output vertex (about 40 B). The
+// synthetic isosurface crosses a block in at most about 11 triangles per
+// cell of the block's three mid-planes (measured at 64 and 128 cells: 7.3
+// on one rank, 10.8 in the densest block of 8 ranks).
+constexpr double kSampleBytes = 16, kEdgeMapBytes = 40, kIsoTrianglesPerCell = 11;
+
+struct Counts {
+  double vertices = 0, triangles = 0;
+  void add_patch(double u, double v) {
+    vertices += (u + 1) * (v + 1);
+    triangles += 2 * u * v;
+  }
+};
+
+}  // namespace
+
+std::uint64_t workload_bytes(const WorkloadSpec& spec, const Decomposition& d, int rank) {
+  if (spec.kind == WorkloadKind::mesh) return 0;
+  const auto lo = d.cell_lo(rank), hi = d.cell_hi(rank);
+  double e[3];
+  for (int a = 0; a < 3; ++a) e[a] = hi[a] - lo[a];
+  Counts c;
+  double transient = 0;  // held while building only, before the Renderer exists
+  for (int a = 0; a < 3; ++a) {
+    const double u = e[(a + 1) % 3], v = e[(a + 2) % 3];
+    switch (spec.kind) {
+      case WorkloadKind::balanced:
+        c.add_patch(u, v);
+        c.add_patch(u, v);
+        break;
+      case WorkloadKind::imbalanced:
+        if (lo[a] == 0) c.add_patch(u, v);
+        if (hi[a] == d.cells()) c.add_patch(u, v);
+        break;
+      case WorkloadKind::slice:
+        if (lo[a] <= d.cells() / 2 && d.cells() / 2 < hi[a]) c.add_patch(u, v);
+        break;
+      case WorkloadKind::isosurface:
+        c.triangles += kIsoTrianglesPerCell * u * v;
+        break;
+      case WorkloadKind::mesh:
+        break;
+    }
+  }
+  if (spec.kind == WorkloadKind::isosurface) {
+    c.vertices = c.triangles / 2;  // a closed surface's vertices are half its triangles
+    transient = (e[0] + 1) * (e[1] + 1) * (e[2] + 1) * kSampleBytes + c.vertices * kEdgeMapBytes;
+  }
+  const double mesh = c.vertices * kMeshVertexBytes + c.triangles * kMeshTriangleBytes;
+  const double renderer = c.vertices * kRendererVertexBytes + c.triangles * kRendererTriangleBytes;
+  // build_scene holds the mesh while the Renderer is built from it.
+  const double bytes = std::max(mesh + transient, mesh + renderer);
+  return std::uint64_t(std::min(bytes, 1.8e19));
+}
+
 RankGeometry workload_geometry(const WorkloadSpec& spec, const Box& default_domain, int ranks,
                                int cells, int rank) {
   if (spec.kind != WorkloadKind::mesh) {

@@ -1,5 +1,6 @@
 #pragma once
 /// @brief Workloads: each rank builds only the triangles of its own block.
+#include <cstdint>
 #include <string>
 #include <string_view>
 
@@ -27,6 +28,15 @@ Box workload_domain(const WorkloadSpec& spec, const Box& default_domain);
 /// The triangles `rank` owns under `spec`; a mesh workload reads its file
 /// (use workload_geometry to read it once for the domain and the triangles).
 TriangleMesh build_workload(const WorkloadSpec& spec, const Decomposition& decomposition, int rank);
+
+/// About the most bytes `rank` holds while its share of `spec` is built and
+/// put in a Renderer (the triangles, Embree's copy and BVH; for the
+/// isosurface the field sampled on the block's vertices): what --cells
+/// costs. A closed form of the block's extent, calibrated on this project's
+/// machine (render_test checks it against real builds); 0 for a mesh file,
+/// whose size does not follow the cells.
+std::uint64_t workload_bytes(const WorkloadSpec& spec, const Decomposition& decomposition,
+                             int rank);
 
 /// What one rank renders: the decomposition of the whole domain, and the
 /// triangles of the rank's block.

@@ -97,7 +97,17 @@ cli_test(budget_too_small RC 2 NP 2 REGEX "--budget: .*budget of 1.0 KiB \\(1024
          ARGS render --budget 1KiB --out @OUT@)
 cli_test(out_not_a_directory RC 2 NP 2 REGEX "--out: '/etc/hostname' exists and is not a directory"
          ARGS render --images 1 --out /etc/hostname)
-cli_test(cells_below_block_grid RC 2 NP 3 REGEX "--cells: " ARGS render --cells 2 --out @OUT@)
+cli_test(cells_below_block_grid RC 2 NP 3 REGEX "--cells: 2 is fewer than the 3 blocks"
+         "allowed for 3 ranks: 3\\.\\.4096" ARGS render --cells 2 --out @OUT@)
+# plan checks the cells the same way, for the ranks it plans for.
+cli_test(plan_cells_below_block_grid RC 2 REGEX "--cells: 1 is fewer than the 3 blocks"
+         "allowed for 3 ranks: 3\\.\\.4096" ARGS plan --cells 1 --ranks 3)
+# 4097^3 field samples (1.1 TB) were a bare std::bad_alloc; on any machine
+# now a refusal up front with the most cells that fit.
+cli_test(cells_beyond_memory RC 2 NP 2
+         REGEX "--cells: 4096 cells make the isosurface workload's largest block \\(rank . of 2\\)"
+         "more than the .* of memory per rank here" "allowed here: --cells 2\\.\\.[0-9]+"
+         ARGS render --workload isosurface --cells 4096 --out @OUT@)
 # A failure while running (the trace cannot be written: /dev/full) exits 3
 # on every rank, and the staging directory goes with it.
 cli_test(run_failed_removes_staging RC 3 NP 2
@@ -227,7 +237,8 @@ cli_test(synth_ranks_malformed RC 2 REGEX "--ranks: 'x' in '8,x' is not a rank c
          ARGS synth-trace --ranks 8,x --out @OUT@)
 cli_test(synth_ranks_twice RC 2 REGEX "--ranks: rank count 8 is listed twice"
          ARGS synth-trace --ranks 8,1..8 --out @OUT@)
-cli_test(synth_cells_below_block_grid RC 2 REGEX "--cells: cells per axis \\(12\\)" "of 4096 ranks"
+cli_test(synth_cells_below_block_grid RC 2 REGEX "--cells: 12 is fewer than the 16 blocks"
+         "of 4096 ranks"
          ARGS synth-trace --ranks 8,4096 --cells 12 --out @OUT@)
 cli_test(synth_out_not_ours RC 2
          REGEX "--out: '/etc/hostname' exists and is not a synth-trace file written by cinesched"

@@ -570,6 +570,39 @@ TEST_F(MeshFile, WorkloadGeometryIsTheFilesDomainAndThePartition) {
             build_workload(parse_workload("balanced"), Decomposition(2, 8, kUnit), 1).indices);
 }
 
+// The --cells check's estimate follows the real geometry: exactly the
+// calibrated bytes of the triangles and vertices for the surface workloads
+// (28 B per vertex, 136 B per triangle, render/workload.cpp), and for the
+// isosurface, whose triangles it can only estimate, at least that for the
+// densest block and not more than 1.6 times.
+TEST(Workload, BytesFollowTheGeometryBuilt) {
+  auto built_bytes = [](const TriangleMesh& m) {
+    return 28.0 * double(m.vertex_count()) + 136.0 * double(m.triangle_count());
+  };
+  for (const char* name : {"balanced", "imbalanced", "slice"}) {
+    const auto spec = parse_workload(name);
+    for (int p : {1, 2, 3, 8}) {
+      const Decomposition d(p, 24, kUnit);
+      for (int r = 0; r < p; ++r) {
+        EXPECT_NEAR(double(workload_bytes(spec, d, r)), built_bytes(build_workload(spec, d, r)), 1)
+            << name << " P=" << p << " rank " << r;
+      }
+    }
+  }
+  const auto iso = parse_workload("isosurface");
+  for (int p : {1, 8}) {
+    const Decomposition d(p, 48, kUnit);
+    double most_built = 0, most_estimated = 0;
+    for (int r = 0; r < p; ++r) {
+      most_built = std::max(most_built, built_bytes(build_workload(iso, d, r)));
+      most_estimated = std::max(most_estimated, double(workload_bytes(iso, d, r)));
+    }
+    EXPECT_GE(most_estimated, most_built) << "P=" << p;
+    EXPECT_LE(most_estimated, 1.6 * most_built) << "P=" << p;
+  }
+  EXPECT_EQ(workload_bytes(parse_workload("mesh:any.ply"), Decomposition(1, 8, kUnit), 0), 0u);
+}
+
 TEST(CameraSets, ParseAndName) {
   for (const char* name : {"cinema", "inverse-cinema", "surface"}) {
     EXPECT_EQ(to_string(parse_camera_set(name)), name);

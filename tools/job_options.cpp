@@ -1,5 +1,7 @@
 #include "tools/job_options.hpp"
 
+#include <fmt/format.h>
+#include <array>
 #include <charconv>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -69,9 +71,11 @@ void add_job_options(CLI::App& app, JobOptions& o, bool allow_all) {
                              "'";
           },
           "WxH"));
-  app.add_option("--cells", o.cells, "cells per axis of the whole domain, 1..4096")
+  app.add_option("--cells", o.cells,
+                 "cells per axis of the whole domain, 1..4096: at least the block grid's "
+                 "largest factor, and few enough for the geometry to fit in memory")
       ->capture_default_str()
-      ->check(CLI::Range(1, 4096));
+      ->check(CLI::Range(1, kMaxCells));
   app.add_option("--compositor", o.compositor, "direct-send | binary-swap | radix-k")
       ->capture_default_str()
       ->check(from_parser("COMPOSITOR", [](const std::string& v) { parse_compositor(v); }));
@@ -110,6 +114,42 @@ Job to_job(const JobOptions& o) {
     }
   }
   return job;
+}
+
+std::string cells_problem(int cells, int ranks) {
+  if (cells > kMaxCells) return fmt::format("--cells: {} is more than {}", cells, kMaxCells);
+  const std::array<int, 3> grid = factor_ranks(ranks);
+  if (cells >= grid[0]) return {};
+  return fmt::format(
+      "--cells: {} is fewer than the {} blocks along the longest axis of the block grid of {} "
+      "ranks ({}x{}x{}), and every block needs a cell per axis; allowed for {} ranks: {}..{}",
+      cells, grid[0], ranks, grid[0], grid[1], grid[2], ranks, grid[0], kMaxCells);
+}
+
+std::string cells_memory_problem(const Job& job, int ranks, std::uint64_t memory_per_rank) {
+  // The largest block's bytes, and which rank holds it.
+  auto largest = [&](int cells) {
+    const Decomposition d(ranks, cells, job_domain());
+    std::pair<std::uint64_t, int> most{0, 0};
+    for (int r = 0; r < ranks; ++r) most = std::max(most, {workload_bytes(job.workload, d, r), r});
+    return most;
+  };
+  const auto [bytes, rank] = largest(job.cells);
+  if (bytes <= memory_per_rank) return {};
+  // The most cells that fit: bytes grow with the cells.
+  const int least = factor_ranks(ranks)[0];
+  int lo = least - 1, hi = job.cells;  // largest(lo) fits or lo is below the range; hi does not
+  while (hi - lo > 1) {
+    const int mid = lo + (hi - lo) / 2;
+    (largest(mid).first <= memory_per_rank ? lo : hi) = mid;
+  }
+  const std::string allowed = lo < least ? std::string("none fits; run fewer ranks per node")
+                                         : fmt::format("allowed here: --cells {}..{}", least, lo);
+  return fmt::format(
+      "--cells: {} cells make the {} workload's largest block (rank {} of {}) about {} of "
+      "geometry, more than the {} of memory per rank here (the node's memory over its ranks); {}",
+      job.cells, to_string(job.workload), rank, ranks, format_bytes(bytes),
+      format_bytes(memory_per_rank), allowed);
 }
 
 }  // namespace cinesched

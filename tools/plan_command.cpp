@@ -24,9 +24,14 @@ CommandRunner add_plan_command(CLI::App& app) {
   return [state](const Comm& comm) {
     try {
       Job job = to_job(state->job);
+      // The same check as render's, for the rank count planned for.
+      if (std::string why = cells_problem(job.cells, state->ranks); !why.empty()) {
+        throw std::invalid_argument(why);
+      }
       PolicyPlan p = find_policy(state->job.policy).make_plan(job, state->ranks);
       p.plan.validate();
-      if (comm.rank() == 0) std::cout << (state->format == "json" ? p.plan.to_json() : p.plan.to_dot()) << '\n';
+      if (comm.rank() == 0)
+        std::cout << (state->format == "json" ? p.plan.to_json() : p.plan.to_dot()) << '\n';
       return 0;
     } catch (const std::exception& e) {
       if (comm.rank() == 0) std::cerr << "cinesched plan: " << e.what() << '\n';

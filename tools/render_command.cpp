@@ -2,6 +2,9 @@
 
 #include <fmt/format.h>
 
+#include <unistd.h>
+
+#include <algorithm>
 #include <fstream>
 #include <iostream>
 #include <optional>
@@ -15,6 +18,23 @@
 #include "tools/speedup_table.hpp"
 
 namespace cinesched {
+namespace {
+
+// The memory one rank of this node may use: the node's (or its cgroup's,
+// if lower) over the ranks on it, the least over every node (collective).
+std::uint64_t memory_per_rank(const Comm& comm) {
+  double bytes = double(sysconf(_SC_PHYS_PAGES)) * double(sysconf(_SC_PAGE_SIZE));
+  std::uint64_t limit = 0;
+  if (std::ifstream in("/sys/fs/cgroup/memory.max"); in >> limit && limit > 0) {
+    bytes = std::min(bytes, double(limit));
+  }
+  std::uint64_t mine = std::uint64_t(bytes / comm.ranks_on_node()), least = 0;
+  check_mpi(MPI_Allreduce(&mine, &least, 1, MPI_UINT64_T, MPI_MIN, comm.handle()), "MPI_Allreduce");
+  return least;
+}
+
+}  // namespace
+
 CommandRunner add_render_command(CLI::App& app) {
   auto* cmd = app.add_subcommand("render", "render a Cinema database under one policy or all");
   struct State {
@@ -61,11 +81,12 @@ CommandRunner add_render_command(CLI::App& app) {
     // way on every rank, before any file is touched.
     try {
       job = to_job(state->job);
-      try {
-        // The block grid needs at least one cell per block along each axis.
-        Decomposition(comm.size(), job.cells, job_domain());
-      } catch (const std::exception& e) {
-        throw std::invalid_argument(std::string("--cells: ") + e.what());
+      if (std::string why = cells_problem(job.cells, comm.size()); !why.empty()) {
+        throw std::invalid_argument(why);
+      }
+      if (std::string why = cells_memory_problem(job, comm.size(), memory_per_rank(comm));
+          !why.empty()) {
+        throw std::invalid_argument(why);
       }
       if (job.measured &&
           (job.measured->ranks != comm.size() || job.measured->job.images != job.images)) {

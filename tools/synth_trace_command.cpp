@@ -55,12 +55,10 @@ constexpr const char* kFooter =
     "Output: JSON (\"source\": \"synth-trace\", written atomically) that `cinesched replay` "
     "reads; an existing --out is replaced only if it is such a file.";
 
-std::string problem_cells(const std::vector<int>& ranks, int cells, const Box& domain) {
+std::string problem_cells(const std::vector<int>& ranks, int cells) {
   for (int p : ranks) {
-    try {
-      Decomposition(p, cells, domain);
-    } catch (const std::exception& e) {
-      return std::string("--cells: ") + e.what() + "; lower --ranks or raise --cells";
+    if (std::string why = cells_problem(cells, p); !why.empty()) {
+      return why + "; lower --ranks or raise --cells";
     }
   }
   return {};
@@ -231,8 +229,7 @@ CommandRunner add_synth_trace_command(CLI::App& app) {
           throw std::invalid_argument(std::string("--workload: ") + e.what());
         }
       }
-      if (std::string why = problem_cells(config.rank_counts, config.cells, job_domain());
-          !why.empty()) {
+      if (std::string why = problem_cells(config.rank_counts, config.cells); !why.empty()) {
         throw std::invalid_argument(why);
       }
       if (std::string why = synth_trace_out_problem(state->out); !why.empty()) {
