@@ -1,9 +1,9 @@
 #include "runtime/memory_budget.hpp"
 
+#include <fmt/format.h>
 #include <algorithm>
 #include <cctype>
 #include <cmath>
-#include <fmt/format.h>
 
 namespace cinesched {
 
@@ -16,7 +16,8 @@ bool MemoryBudget::try_reserve(std::uint64_t bytes) {
 
 void MemoryBudget::release(std::uint64_t bytes) {
   if (bytes > reserved_) {
-    throw std::logic_error(fmt::format("released {} bytes but only {} are reserved", bytes, reserved_));
+    throw std::logic_error(
+        fmt::format("released {} bytes but only {} are reserved", bytes, reserved_));
   }
   reserved_ -= bytes;
 }
@@ -40,16 +41,29 @@ std::uint64_t parse_bytes(const std::string& text) {
     const char* name;
     double scale;
   };
-  static constexpr Unit units[] = {{"", 1},       {"b", 1},          {"k", 1024},
-                                   {"kib", 1024}, {"kb", 1e3},       {"m", 1 << 20},
-                                   {"mib", 1 << 20}, {"mb", 1e6},    {"g", 1 << 30},
-                                   {"gib", 1 << 30}, {"gb", 1e9},    {"t", 1099511627776.0},
-                                   {"tib", 1099511627776.0}, {"tb", 1e12}};
+  static constexpr Unit units[] = {{"", 1},
+                                   {"b", 1},
+                                   {"k", 1024},
+                                   {"kib", 1024},
+                                   {"kb", 1e3},
+                                   {"m", 1 << 20},
+                                   {"mib", 1 << 20},
+                                   {"mb", 1e6},
+                                   {"g", 1 << 30},
+                                   {"gib", 1 << 30},
+                                   {"gb", 1e9},
+                                   {"t", 1099511627776.0},
+                                   {"tib", 1099511627776.0},
+                                   {"tb", 1e12}};
   for (const Unit& u : units) {
     if (unit == u.name) {
       double bytes = value * u.scale;
+      if (std::isnan(bytes)) throw std::invalid_argument("'" + text + "' is not " + accepted);
+      if (bytes < 0) {
+        throw std::invalid_argument("'" + text + "' is negative; expected " + accepted);
+      }
       // 2^64 is the first value a uint64 cannot hold.
-      if (!(bytes >= 0) || bytes >= 18446744073709551616.0) {
+      if (bytes >= 18446744073709551616.0) {
         throw std::invalid_argument("'" + text + "' is out of range: at most 16 EiB");
       }
       return std::uint64_t(std::nearbyint(bytes));
@@ -67,7 +81,8 @@ std::string format_bytes(std::uint64_t bytes) {
     v /= 1024;
     ++k;
   }
-  return k == 0 ? fmt::format("{} B", bytes) : fmt::format("{:.1f} {} ({} bytes)", v, names[k], bytes);
+  return k == 0 ? fmt::format("{} B", bytes)
+                : fmt::format("{:.1f} {} ({} bytes)", v, names[k], bytes);
 }
 
 }  // namespace cinesched

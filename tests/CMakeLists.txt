@@ -108,6 +108,8 @@ cli_test(cells_beyond_memory RC 2 NP 2
          REGEX "--cells: 4096 cells make the isosurface workload's largest block \\(rank . of 2\\)"
          "more than the .* of memory per rank here" "allowed here: --cells 2\\.\\.[0-9]+"
          ARGS render --workload isosurface --cells 4096 --out @OUT@)
+cli_test(budget_negative RC 2 REGEX "--budget: '-5MiB' is negative"
+         ARGS render --budget=-5MiB --out @OUT@)
 # A failure while running (the trace cannot be written: /dev/full) exits 3
 # on every rank, and the staging directory goes with it.
 cli_test(run_failed_removes_staging RC 3 NP 2

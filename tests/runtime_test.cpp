@@ -118,6 +118,24 @@ TEST(MemoryBudget, ParsesUnits) {
   EXPECT_THROW(parse_bytes("lots"), std::invalid_argument);
 }
 
+// What was wrong, not a range that hides it ("at most 16 EiB" of -5 MiB).
+TEST(MemoryBudget, SaysWhatIsWrongWithABadByteCount) {
+  auto why = [](const char* text) {
+    try {
+      parse_bytes(text);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(why("-5MiB").find("'-5MiB' is negative"), std::string::npos) << why("-5MiB");
+  EXPECT_NE(why("-1").find("is negative"), std::string::npos);
+  EXPECT_NE(why("nan").find("'nan' is not a byte count"), std::string::npos) << why("nan");
+  EXPECT_NE(why("inf").find("out of range: at most 16 EiB"), std::string::npos);
+  EXPECT_NE(why("20EiB").find("unknown unit"), std::string::npos);
+  EXPECT_EQ(parse_bytes("0"), 0u);
+}
+
 TEST(Scheduler, TakesReadyTasksInPriorityOrder) {
   Plan plan(1);
   plan.add_task({.kind = "k", .name = "low", .rank = 0, .priority = 1});
