@@ -115,6 +115,18 @@ void read_per_rank(const Reader& in, const json& per_rank, const std::string& p,
   const int n = run.job.images;
   const double pixels = double(run.job.width) * run.job.height;
   in.array(per_rank, p, std::size_t(ranks));
+  // Every entry's arrays hold their n values before ranks x n are allocated:
+  // a small file that claims many ranks and images is refused, not given
+  // gigabytes of zeros first.
+  for (std::size_t e = 0; e < per_rank.size(); ++e) {
+    const json& entry = per_rank[e];
+    const std::string q = at(p, e);
+    if (costs_from_here) in.array(in.field(entry, q, "render_costs"), at(q, "render_costs"), n);
+    if (!entry.contains("active_pixels")) {
+      in.fail(q, "missing 'active_pixels' (recorded before cinesched 0.2? record it again)");
+    }
+    in.array(entry["active_pixels"], at(q, "active_pixels"), n);
+  }
   std::vector<char> seen(std::size_t(ranks), 0);
   run.render.assign(std::size_t(ranks) * n, 0.0);
   run.active_pixels.assign(std::size_t(ranks) * n, 0.0);
@@ -340,6 +352,8 @@ MeasuredRun parse_measured_run(const std::string& text, const std::string& name,
     top = json::parse(text);
   } catch (const json::parse_error& e) {
     throw MeasuredRunError(fmt::format("{}: byte {}: not valid JSON ({})", name, e.byte, e.what()));
+  } catch (const json::exception& e) {  // a number beyond a double (1e400)
+    throw MeasuredRunError(fmt::format("{}: not valid JSON ({})", name, e.what()));
   }
   const Reader in(name);
   if (!top.is_object()) in.fail("", "expected a JSON object");

@@ -157,6 +157,30 @@ cli_test(synth_mesh_truncated RC 2
          ARGS synth-trace --workload mesh:${mesh_dir}/truncated.ply --ranks 8 --cells 8 --out @OUT@)
 set_tests_properties(cli_mesh_good cli_synth_mesh_truncated PROPERTIES
                      FIXTURES_REQUIRED mesh_files)
+# --costs: negative, non-finite and duplicate entries, and a small file that
+# claims 4000 ranks of 100000 images, refused with their position (exit 2).
+set(costs_head "{\"policy\": \"traditional\", \"images\": 2, \"image_type\": \"static\", \"width\": 32, \"height\": 32, \"workload\": \"imbalanced\", \"camera\": \"cinema\", \"cells\": 8")
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/costs_negative.json
+     "${costs_head}, \"ranks\": 1, \"per_rank\": [{\"rank\": 0, \"render_costs\": [0.1, -0.5], \"active_pixels\": [1, 2]}]}")
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/costs_nan.json
+     "${costs_head}, \"ranks\": 1, \"per_rank\": [{\"rank\": 0, \"render_costs\": [0.1, NaN], \"active_pixels\": [1, 2]}]}")
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/costs_duplicate.json
+     "${costs_head}, \"ranks\": 2, \"per_rank\": [{\"rank\": 0, \"render_costs\": [0.1, 0.2], \"active_pixels\": [1, 2]}, {\"rank\": 0, \"render_costs\": [0.1, 0.2], \"active_pixels\": [1, 2]}]}")
+string(REPEAT "{}, " 3999 many_entries)
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/costs_claims.json
+     "${costs_head}, \"ranks\": 4000, \"per_rank\": [${many_entries}{}]}")
+foreach(t IN ITEMS
+    "negative|costs_negative.json: per_rank\\[0\\]\\.render_costs\\[1\\]: -0\\.5 is negative or not finite"
+    "nan|costs_nan.json: byte [0-9]+: not valid JSON"
+    "duplicate|costs_duplicate.json: per_rank\\[1\\]\\.rank: rank 0 appears twice"
+    "claims|costs_claims.json: per_rank\\[0\\]: missing 'render_costs'")
+  string(REPLACE "|" ";" parts "${t}")
+  list(GET parts 0 name)
+  list(GET parts 1 why)
+  cli_test(costs_${name} RC 2 REGEX "cinesched render: --costs: .*${why}"
+           ARGS render --policy adaptive --costs ${CMAKE_CURRENT_BINARY_DIR}/costs_${name}.json
+                --images 2 --resolution 32x32 --cells 8 --out @OUT@)
+endforeach()
 # A user's speedup.csv with --trace on 2 ranks: rank 0 alone found the
 # problem and the ranks' checks went out of step (a hang); refused instead.
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/cli_users_suite/speedup.csv "mine\n")

@@ -4,7 +4,13 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
 #include <nlohmann/json.hpp>
+
+#include <fstream>
+#include <new>
 #include <random>
 
 namespace cinesched {
@@ -150,6 +156,80 @@ TEST(MeasuredRun, ASynthTraceIsChosenByRankCount) {
   MeasuredRun run = parse_measured_run(file.dump(), "s.json", 2);
   EXPECT_EQ(run.source, "synth-trace");
   EXPECT_EQ(run.write_seconds_per_image, 0);
+}
+
+// Negative, non-finite and duplicate entries are refused with their position.
+TEST(MeasuredRun, RefusesNegativeNonFiniteAndDuplicateEntries) {
+  json s = summary();
+  s["per_rank"][0]["render_costs"][1] = -0.5;
+  EXPECT_NE(error_of(s).find("f.json: per_rank[0].render_costs[1]: -0.5 is negative or not finite"),
+            std::string::npos)
+      << error_of(s);
+  s = summary();
+  s["per_rank"][1]["active_pixels"][0] = -1;
+  EXPECT_NE(error_of(s).find("per_rank[1].active_pixels[0]: -1 is negative"), std::string::npos);
+  // JSON has no NaN: such a file is not JSON, and the byte is named.
+  std::string text = summary().dump();
+  text.replace(text.find("0.4"), 3, "NaN");
+  try {
+    parse_measured_run(text, "f.json", std::nullopt);
+    ADD_FAILURE() << "NaN accepted";
+  } catch (const MeasuredRunError& e) {
+    EXPECT_NE(std::string(e.what()).find("f.json: byte "), std::string::npos) << e.what();
+  }
+  text = summary().dump();
+  text.replace(text.find("0.4"), 3, "1e400");  // beyond a double
+  try {
+    parse_measured_run(text, "f.json", std::nullopt);
+    ADD_FAILURE() << "1e400 accepted";
+  } catch (const MeasuredRunError& e) {
+    EXPECT_NE(std::string(e.what()).find("f.json: "), std::string::npos) << e.what();
+  }
+  s = summary();
+  s["per_rank"][1]["rank"] = 0;
+  EXPECT_NE(error_of(s).find("per_rank[1].rank: rank 0 appears twice"), std::string::npos);
+}
+
+// Whether `parse` runs with at most `headroom` bytes of address space more
+// than this process has now: in a child, whose limit ends with it.
+template <class Parse>
+bool fits_in(std::size_t headroom, const Parse& parse) {
+  const pid_t child = fork();
+  if (child == 0) {
+    std::size_t pages = 0;
+    std::ifstream("/proc/self/statm") >> pages;
+    const rlim_t limit = rlim_t(pages) * rlim_t(sysconf(_SC_PAGE_SIZE)) + headroom;
+    const rlimit r{limit, limit};
+    setrlimit(RLIMIT_AS, &r);
+    try {
+      parse();
+    } catch (const std::bad_alloc&) {
+      _exit(1);
+    } catch (...) {
+    }
+    _exit(0);
+  }
+  int status = 0;
+  waitpid(child, &status, 0);
+  return WIFEXITED(status) && WEXITSTATUS(status) == 0;
+}
+
+// 4000 ranks of 100000 images claimed in 12 kB: refused within 256 MB, not
+// after allocating the 3.2 GB the claim would take (a 49-byte file once
+// cost every rank 640 MB).
+TEST(MeasuredRun, ASmallFileCannotClaimItsWayIntoALargeAllocation) {
+  json s = summary();
+  s["ranks"] = 4000;
+  s["images"] = 100000;
+  s["per_rank"] = json::array();
+  for (int r = 0; r < 4000; ++r) s["per_rank"].push_back(json::object());
+  const std::string text = s.dump();
+  ASSERT_LT(text.size(), 16000u);
+  EXPECT_NE(error_of(s).find("per_rank[0]: missing 'render_costs'"), std::string::npos)
+      << error_of(s);
+  EXPECT_TRUE(fits_in(256u << 20, [&] { parse_measured_run(text, "f.json", std::nullopt); }));
+  // The check itself can fail: the claim, honoured, does not fit.
+  EXPECT_FALSE(fits_in(256u << 20, [] { std::vector<double>(std::size_t(4000) * 100000, 0.0); }));
 }
 
 // A brief fuzz: random truncations and byte flips of valid files are either
