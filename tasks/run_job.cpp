@@ -157,6 +157,7 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   ProgressLogger progress(my_tasks, options.policy.empty() ? "run" : options.policy);
   std::vector<Observer*> observers{&trace};
   if (rank == 0) observers.push_back(&progress);  // progress of long runs, from rank 0 only
+  observers.insert(observers.end(), options.observers.begin(), options.observers.end());
   Executor executor(
       comm,
       {.threads = options.threads, .memory_budget = job.budget_bytes, .observers = observers});

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "runtime/comm.hpp"
+#include "runtime/observer.hpp"
 #include "runtime/plan.hpp"
 #include "tasks/image_tasks.hpp"
 #include "tasks/job.hpp"
@@ -42,6 +43,7 @@ struct RunOptions {
   // This rank's geometry, made once by a caller that checks it up front and
   // runs the job several times (the CLI's mesh files); null: run_job makes it.
   std::shared_ptr<const RankGeometry> geometry;
+  std::vector<Observer*> observers;  // more observers of the executor (tests, hosts)
 };
 
 /// Why rank 0 could not write each database directory of `dbs` (its parent

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <map>
 #include <mutex>
+#include <optional>
 
 #include <fmt/format.h>
 
@@ -55,8 +56,8 @@ struct Outcome {
   nlohmann::ordered_json run;
 };
 
-Outcome run_policy(const Job& job, const Policy& policy, const Comm& comm) {
-  PolicyPlan p = policy.make_plan(job, comm.size());
+Outcome run_plan(const Job& job, const Policy& policy, const Plan& plan, const Comm& comm,
+                 std::vector<Observer*> observers = {}) {
   Outcome out;
   std::mutex m;
   RunOptions options{.policy = std::string(policy.name), .threads = 2};
@@ -64,9 +65,56 @@ Outcome run_policy(const Job& job, const Policy& policy, const Comm& comm) {
     std::lock_guard lock(m);
     out.images.emplace(i, img);
   };
-  out.run = run_job(job, p.plan, comm, options);
+  options.observers = std::move(observers);
+  out.run = run_job(job, plan, comm, options);
   return out;
 }
+
+Outcome run_policy(const Job& job, const Policy& policy, const Comm& comm) {
+  return run_plan(job, policy, policy.make_plan(job, comm.size()).plan, comm);
+}
+
+// What one rank holds by the plan's own sizes, watched from outside the
+// scheduler: an item from the start of the task that makes it to the end of
+// the last task that reads it (of its maker, if none does), a task's scratch
+// while it runs. It shares nothing with the budget's accounting, so a
+// scheduler that admitted too much, or released too early, shows here.
+class PlanLiveBytes : public Observer {
+ public:
+  PlanLiveBytes(const Plan& plan, int rank) : plan_(plan), rank_(rank) {
+    for (DataId d = 0; d < plan.data().size(); ++d) readers_left_.push_back(plan.consumers(d));
+  }
+  void on_task_start(const TaskView& view) override {
+    std::lock_guard lock(mutex_);
+    live_ += view.task.scratch_bytes;
+    for (DataId out : view.task.outputs) live_ += here(out);
+    peak_ = std::max(peak_, live_);
+  }
+  void on_task_end(const TaskView& view) override {
+    std::lock_guard lock(mutex_);
+    live_ -= view.task.scratch_bytes;
+    for (DataId in : view.task.inputs) {
+      if (plan_.data()[in].rank == rank_ && --readers_left_[in] == 0) live_ -= here(in);
+    }
+    for (DataId out : view.task.outputs) {
+      if (plan_.consumers(out) == 0) live_ -= here(out);
+    }
+  }
+  std::uint64_t peak() const {
+    std::lock_guard lock(mutex_);
+    return peak_;
+  }
+
+ private:
+  std::uint64_t here(DataId d) const {
+    return plan_.data()[d].rank == rank_ ? plan_.data()[d].bytes : 0;
+  }
+  const Plan& plan_;
+  int rank_;
+  std::vector<std::uint32_t> readers_left_;
+  mutable std::mutex mutex_;
+  std::uint64_t live_ = 0, peak_ = 0;
+};
 
 // Images written anywhere: each exactly once over all ranks.
 int count_over_ranks(const Comm& comm, int mine) {
@@ -108,8 +156,8 @@ INSTANTIATE_TEST_SUITE_P(
       return n;
     });
 
-// Budgets from "one image in flight" up: the policy batches, the run's peak
-// reservation on every rank stays within the budget, images stay right.
+// Budgets from "one image in flight" up: the policy batches, what every
+// rank holds stays within the budget, images stay right.
 TEST(Budget, IsNeverExceededAndBatchesShrinkWithIt) {
   Comm comm(MPI_COMM_WORLD);
   Job job = small_job(ImageType::static_color);
@@ -118,18 +166,24 @@ TEST(Budget, IsNeverExceededAndBatchesShrinkWithIt) {
   for (const Policy& policy : policies()) {
     for (std::uint64_t images_worth : {6u, 10u, 24u}) {
       job.budget_bytes = images_worth * image;
+      std::optional<PolicyPlan> p;
       try {
-        policy.make_plan(job, comm.size());
+        p = policy.make_plan(job, comm.size());
       } catch (const BudgetError&) {
         continue;  // too small for this policy's shape: refused up front, fine
       }
-      Outcome o = run_policy(job, policy, comm);
+      PlanLiveBytes watched(p->plan, comm.rank());
+      Outcome o = run_plan(job, policy, p->plan, comm, {&watched});
       for (auto& [i, img] : o.images) EXPECT_TRUE(img == refs[i]) << policy.name << " image " << i;
+      // Not the scheduler's peak reservation, which try_reserve keeps within
+      // the budget by construction: what the plan says was held.
+      EXPECT_LE(watched.peak(), job.budget_bytes) << policy.name << " rank " << comm.rank();
+      EXPECT_GT(watched.peak(), 0u);
       if (comm.rank() == 0) {
         for (const auto& r : o.run["per_rank"]) {
-          EXPECT_LE(r["peak_reserved_bytes"].get<std::uint64_t>(), job.budget_bytes)
+          // The bytes the data store really held, at most.
+          EXPECT_LE(r["peak_live_bytes"].get<std::uint64_t>(), job.budget_bytes)
               << policy.name << " rank " << r["rank"];
-          // The images really held never exceed what was reserved for them.
           EXPECT_LE(r["peak_live_bytes"].get<std::uint64_t>(),
                     r["peak_reserved_bytes"].get<std::uint64_t>());
         }
