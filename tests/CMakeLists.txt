@@ -97,6 +97,13 @@ cli_test(budget_too_small RC 2 NP 2 REGEX "--budget: .*budget of 1.0 KiB \\(1024
          ARGS render --budget 1KiB --out @OUT@)
 cli_test(out_not_a_directory RC 2 NP 2 REGEX "--out: '/etc/hostname' exists and is not a directory"
          ARGS render --images 1 --out /etc/hostname)
+# A directory of something else is never replaced by a database: a scratch
+# folder made here (a regression must not cost the tests' own sources).
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/cli_foreign_directory/run.json "{\"mine\": 1}\n")
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/cli_foreign_directory/notes.txt "keep\n")
+cli_test(out_foreign_directory RC 2 NP 2
+         REGEX "--out: .*cli_foreign_directory' is not a database this program wrote"
+         ARGS render --images 1 --out ${CMAKE_CURRENT_BINARY_DIR}/cli_foreign_directory)
 cli_test(cells_below_block_grid RC 2 NP 3 REGEX "--cells: 2 is fewer than the 3 blocks"
          "allowed for 3 ranks: 3\\.\\.4096" ARGS render --cells 2 --out @OUT@)
 # plan checks the cells the same way, for the ranks it plans for.
