@@ -3,6 +3,7 @@
 # - a user's folder (with a run.json) is never replaced; a user's <out>.partial stays;
 # - kill -9 at any moment leaves --out holding a complete database (the old or the new),
 #   and the next run clears what the killed one left;
+# - a run whose task fails exits 3 and the next run clears its staging directory;
 # - a second run on the same --out is refused with exit 2 while the first runs;
 # - a user's speedup.csv, and --trace/--dump-subimages inside --out, are refused up front.
 set -u
@@ -60,6 +61,22 @@ for delay in 0.05 0.1 0.15 0.2 0.25 0.3 0.4 0.5 0.7 1.0; do
   leftovers=$(ls -d db.cdb.partial-* db.cdb.lock 2>/dev/null)
   [ -z "$leftovers" ] || fail "left after the kill at ${delay}s and a new run: $leftovers"
 done
+[ "$(cat db.cdb.partial/thesis.tex 2>/dev/null)" = keep ] || fail "db.cdb.partial was touched"
+
+echo "== a task that fails: exit 3, the old database kept, the next run clears the staging"
+# A directory where a sub-image file must go makes a render task throw; the
+# executor then aborts every rank (MPI_Abort), so the staging directory stays
+# until the next run on the same --out removes it.
+rm -rf dump && mkdir -p dump/rank0000_image0000.exr
+run --images 4 --out db.cdb --dump-subimages dump >out.txt 2>&1
+rc=$?
+[ $rc -eq 3 ] || fail "failed task: exit $rc, expected 3: $(cat out.txt)"
+grep -q "task 'R(0,0)' (render) failed" out.txt || fail "failed task: message: $(cat out.txt)"
+[ "$(complete_database db.cdb)" = 4 ] || fail "failed task: db.cdb changed"
+ls -d db.cdb.partial-* >/dev/null 2>&1 || fail "failed task: no staging directory left to test the cleanup with"
+run --images 4 --out db.cdb >after.txt 2>&1 || fail "run after the failed task: $(cat after.txt)"
+leftovers=$(ls -d db.cdb.partial-* db.cdb.lock 2>/dev/null)
+[ -z "$leftovers" ] || fail "left after the failed task and a new run: $leftovers"
 [ "$(cat db.cdb.partial/thesis.tex 2>/dev/null)" = keep ] || fail "db.cdb.partial was touched"
 
 echo "== two runs on the same --out"
