@@ -82,6 +82,23 @@ std::string writable_dir_problem(const Comm& comm, const std::filesystem::path& 
   return broadcast_string(comm, comm.rank() == 0 ? local_dir_problem(dir) : std::string());
 }
 
+std::string writable_file_problem(const Comm& comm, const std::filesystem::path& file) {
+  namespace fs = std::filesystem;
+  std::string why;
+  if (comm.rank() == 0) {
+    std::error_code ec;
+    const fs::file_status status = fs::status(file, ec);
+    if (fs::is_directory(status)) {
+      why = "'" + file.string() + "' is a directory; name a file";
+    } else if (fs::exists(status)) {
+      if (access(file.c_str(), W_OK) != 0) why = "cannot write '" + file.string() + "'";
+    } else {
+      why = local_dir_problem(fs::absolute(file, ec).parent_path());
+    }
+  }
+  return broadcast_string(comm, why);
+}
+
 std::string database_dir_problem(const Comm& comm, const std::vector<std::filesystem::path>& dbs) {
   namespace fs = std::filesystem;
   std::string why;
@@ -116,6 +133,7 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   ProgressLogger progress(my_tasks, options.policy.empty() ? "run" : options.policy, log);
   std::vector<Observer*> observers{&trace};
   if (rank == 0) observers.push_back(&progress);  // progress of long runs, from rank 0 only
+  observers.insert(observers.end(), options.observers.begin(), options.observers.end());
   std::mutex subimages_mutex;
   nlohmann::json subimages = nlohmann::json::array();  // this rank's dump index
   auto dump_subimage = [&](int view, const Image& image) {
@@ -147,8 +165,11 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   const double cores_per_rank =
       double(std::max(1u, std::thread::hardware_concurrency())) / comm.ranks_on_node();
   const double bvh_start = MPI_Wtime();
+  // Together: a rank that cannot build its part (memory, an unreadable mesh)
+  // fails every rank here, before anything runs.
   std::optional<WorkloadStep> input;
-  all_or_none(comm, "building the workload", [&] { input.emplace(job, rank, comm.size()); });
+  all_or_none(comm, "building the workload",
+              [&] { input.emplace(job, rank, comm.size(), options.geometry); });
   session.prepare(input->step(), plan);
   const double bvh_build = MPI_Wtime() - bvh_start;
   // A rank that writes image files loads the codecs now, not in its first
@@ -177,6 +198,9 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   }
   StepInput step = input->step();
   step.geometry_changed = false;  // prepare() built this step's BVH
+  // Embree copied the triangles: hold them once, not twice, while the run goes.
+  step.mesh = {};
+  input.reset();
   const long faults_before = minor_page_faults();
   const StepReport report = session.render(step, plan);
   const long faults = minor_page_faults() - faults_before;

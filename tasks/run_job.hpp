@@ -10,12 +10,14 @@
 /// rank, before any work, if `job.out` fails database_dir_problem, and
 /// cinesched::Error on every rank if the run fails.
 #include <filesystem>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 #include "runtime/comm.hpp"
 #include "runtime/log.hpp"
+#include "runtime/observer.hpp"
 #include "runtime/plan.hpp"
 #include "tasks/image_tasks.hpp"
 #include "tasks/job.hpp"
@@ -36,6 +38,10 @@ struct RunOptions {
   bool touch_memory_first = false;
   nlohmann::ordered_json extra;  // merged into run.json (policy details)
   Logger log;                    // null: silent
+  // This rank's geometry, made once by a caller that checks it up front and
+  // runs the job several times (the CLI's mesh files); null: run_job makes it.
+  std::shared_ptr<const RankGeometry> geometry;
+  std::vector<Observer*> observers;  // more observers of the executor (tests, hosts)
 };
 
 /// Why rank 0 could not write each database directory of `dbs` (its parent
@@ -50,6 +56,11 @@ std::filesystem::path database_path(const std::filesystem::path& dir);
 
 /// Why rank 0 could not create or write in `dir`, or "" (collective).
 std::string writable_dir_problem(const Comm& comm, const std::filesystem::path& dir);
+
+/// Why rank 0 could not write the file `file`, or "" (collective): an
+/// existing file need only be writable itself (a trace of an earlier run,
+/// /dev/null), a new one needs a directory it can be made in.
+std::string writable_file_problem(const Comm& comm, const std::filesystem::path& file);
 
 /// Runs `plan` for `job` on every rank of `comm` (collective). Returns the
 /// run summary (run.json's content) on rank 0, an empty object elsewhere.

@@ -1,15 +1,23 @@
 #include "tasks/workload_step.hpp"
 
-#include "render/decomposition.hpp"
-#include "render/workload.hpp"
+#include <stdexcept>
 
 namespace cinesched {
 
-WorkloadStep::WorkloadStep(const Job& job, int rank, int ranks) {
+WorkloadStep::WorkloadStep(const Job& job, int rank, int ranks,
+                           std::shared_ptr<const RankGeometry> geometry)
+    : geometry_(std::move(geometry)) {
   // A mesh file brings its own bounds; the synthetic workloads use the unit box.
-  const Box domain = workload_domain(job.workload, job_domain());
-  mesh_ = build_workload(job.workload, Decomposition(ranks, job.cells, domain), rank);
-  step_.mesh = mesh_.view();
+  if (!geometry_) {
+    geometry_ = std::make_shared<const RankGeometry>(
+        workload_geometry(job.workload, job_domain(), ranks, job.cells, rank));
+  }
+  const Decomposition& d = geometry_->decomposition;
+  if (d.ranks() != ranks || d.cells() != job.cells || geometry_->rank != rank) {
+    throw std::logic_error("WorkloadStep: the geometry given is not this rank's of this job");
+  }
+  const Box& domain = d.domain();
+  step_.mesh = geometry_->triangles.view();
   step_.bounds = domain;
   step_.views = make_views(job.camera, job.images, domain, job.width, job.height);
   step_.type = job.type;

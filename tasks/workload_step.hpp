@@ -4,6 +4,9 @@
 /// What a host hands the Session, made from a Job: this rank's triangles on
 /// the job's block grid, the whole domain as bounds, and the job's camera
 /// set. The CLI renders through the Session with this, as a host would.
+#include <memory>
+
+#include "render/workload.hpp"
 #include "tasks/job.hpp"
 #include "tasks/step_input.hpp"
 
@@ -11,16 +14,19 @@ namespace cinesched {
 
 class WorkloadStep {
  public:
-  /// Rank `rank`'s share of `job`'s scene among `ranks`.
-  WorkloadStep(const Job& job, int rank, int ranks);
-  // `step.mesh` views `mesh_`: copying would leave the copy viewing ours.
+  /// Rank `rank`'s share of `job`'s scene among `ranks`: `geometry` when
+  /// given (read once by a caller that runs the job several times; for the
+  /// same ranks and cells), made here otherwise.
+  WorkloadStep(const Job& job, int rank, int ranks,
+               std::shared_ptr<const RankGeometry> geometry = nullptr);
+  // `step.mesh` views the geometry: a copy would view ours.
   WorkloadStep(const WorkloadStep&) = delete;
   WorkloadStep& operator=(const WorkloadStep&) = delete;
 
   const StepInput& step() const { return step_; }
 
  private:
-  TriangleMesh mesh_;
+  std::shared_ptr<const RankGeometry> geometry_;
   StepInput step_;
 };
 

@@ -97,9 +97,105 @@ cli_test(budget_too_small RC 2 NP 2 REGEX "--budget: .*budget of 1.0 KiB \\(1024
          ARGS render --budget 1KiB --out @OUT@)
 cli_test(out_not_a_directory RC 2 NP 2 REGEX "--out: '/etc/hostname' exists and is not a directory"
          ARGS render --images 1 --out /etc/hostname)
-cli_test(cells_below_block_grid RC 2 NP 3 REGEX "--cells: " ARGS render --cells 2 --out @OUT@)
+# A directory of something else is never replaced by a database: a scratch
+# folder made here (a regression must not cost the tests' own sources).
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/cli_foreign_directory/run.json "{\"mine\": 1}\n")
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/cli_foreign_directory/notes.txt "keep\n")
+cli_test(out_foreign_directory RC 2 NP 2
+         REGEX "--out: .*cli_foreign_directory' is not a database this program wrote"
+         ARGS render --images 1 --out ${CMAKE_CURRENT_BINARY_DIR}/cli_foreign_directory)
+cli_test(cells_below_block_grid RC 2 NP 3 REGEX "--cells: 2 is fewer than the 3 blocks"
+         "allowed for 3 ranks: 3\\.\\.4096" ARGS render --cells 2 --out @OUT@)
+# plan checks the cells the same way, for the ranks it plans for.
+cli_test(plan_cells_below_block_grid RC 2 REGEX "--cells: 1 is fewer than the 3 blocks"
+         "allowed for 3 ranks: 3\\.\\.4096" ARGS plan --cells 1 --ranks 3)
+# 4097^3 field samples (1.1 TB) were a bare std::bad_alloc; on any machine
+# now a refusal up front with the most cells that fit.
+cli_test(cells_beyond_memory RC 2 NP 2
+         REGEX "--cells: 4096 cells make the isosurface workload's largest block \\(rank . of 2\\)"
+         "more than the .* of memory per rank here" "allowed here: --cells 2\\.\\.[0-9]+"
+         ARGS render --workload isosurface --cells 4096 --out @OUT@)
+cli_test(budget_negative RC 2 REGEX "--budget: '-5MiB' is negative"
+         ARGS render --budget=-5MiB --out @OUT@)
+# A failure while running (the trace cannot be written: /dev/full) exits 3
+# on every rank, and the staging directory goes with it.
+cli_test(run_failed_removes_staging RC 3 NP 2
+         REGEX "cinesched render: the run failed: rank 0, task 'writing the trace': cannot write trace file '/dev/full'"
+         ARGS render --images 2 --resolution 32x32 --cells 8 --trace /dev/full --out @OUT@)
 cli_test(trace_unwritable RC 2 REGEX "--trace: ./etc/hostname. is not a directory"
          ARGS render --images 1 --trace /etc/hostname/trace.json --out @OUT@)
+# Bad mesh files (written by the fixture's script) are bad input: refused
+# on every rank before any output exists, exit 2, naming --workload and the
+# file. Each of these crashed, hung, was cut short silently or ended in
+# MPI_Abort with a staging directory left.
+set(mesh_dir ${CMAKE_CURRENT_BINARY_DIR}/mesh_files)
+add_test(NAME mesh_files_made
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/make_mesh_files.sh ${mesh_dir})
+set_tests_properties(mesh_files_made PROPERTIES FIXTURES_SETUP mesh_files)
+foreach(t IN ITEMS
+    "nan|2|nan.ply|vertex 1 of 3: coordinate x is not finite"
+    "nan_binary|1|nan_binary.ply|vertex 1 of 3: coordinate x is not finite"
+    "index_ply|2|index.ply|face 0 of 1: vertex index 7 is outside 0..2"
+    "index_obj|1|index.obj|vertex index out of range"
+    "claims_faces|1|claims_faces.ply|declares 5 face elements but the file ends after 1"
+    "claims_binary|2|claims_binary.ply|declares 200000000 face elements"
+    "truncated|2|truncated.ply|the file ends inside face 1 of 2"
+    "no_faces|1|no_faces.ply|it holds no triangles"
+    "lines|1|lines.obj|it holds no triangles"
+    "missing|2|missing.ply|cannot read it: No such file or directory"
+    "directory|1|a_directory.ply|cannot read it: it is a directory")
+  string(REPLACE "|" ";" parts "${t}")
+  list(GET parts 0 name)
+  list(GET parts 1 np)
+  list(GET parts 2 file)
+  list(GET parts 3 why)
+  cli_test(mesh_${name} RC 2 NP ${np}
+           REGEX "cinesched render: --workload: .*mesh file '${mesh_dir}/${file}': .*${why}"
+           ARGS render --workload mesh:${mesh_dir}/${file} --images 2 --resolution 32x32
+                --cells 8 --out @OUT@)
+  set_tests_properties(cli_mesh_${name} PROPERTIES FIXTURES_REQUIRED mesh_files)
+endforeach()
+# The fixture's good file renders: the bad ones fail for what is wrong with them.
+cli_test(mesh_good RC 0 NP 2 REGEX "Cinema database: "
+         ARGS render --workload mesh:${mesh_dir}/good.ply --images 2 --resolution 32x32 --cells 8
+              --out ${CMAKE_CURRENT_BINARY_DIR}/cli_mesh_good.cdb)
+cli_test(synth_mesh_truncated RC 2
+         REGEX "cinesched synth-trace: --workload: mesh file '${mesh_dir}/truncated.ply'"
+         ARGS synth-trace --workload mesh:${mesh_dir}/truncated.ply --ranks 8 --cells 8 --out @OUT@)
+set_tests_properties(cli_mesh_good cli_synth_mesh_truncated PROPERTIES
+                     FIXTURES_REQUIRED mesh_files)
+# --costs: negative, non-finite and duplicate entries, and a small file that
+# claims 4000 ranks of 100000 images, refused with their position (exit 2).
+set(costs_head "{\"policy\": \"traditional\", \"images\": 2, \"image_type\": \"static\", \"width\": 32, \"height\": 32, \"workload\": \"imbalanced\", \"camera\": \"cinema\", \"cells\": 8")
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/costs_negative.json
+     "${costs_head}, \"ranks\": 1, \"per_rank\": [{\"rank\": 0, \"render_costs\": [0.1, -0.5], \"active_pixels\": [1, 2]}]}")
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/costs_nan.json
+     "${costs_head}, \"ranks\": 1, \"per_rank\": [{\"rank\": 0, \"render_costs\": [0.1, NaN], \"active_pixels\": [1, 2]}]}")
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/costs_duplicate.json
+     "${costs_head}, \"ranks\": 2, \"per_rank\": [{\"rank\": 0, \"render_costs\": [0.1, 0.2], \"active_pixels\": [1, 2]}, {\"rank\": 0, \"render_costs\": [0.1, 0.2], \"active_pixels\": [1, 2]}]}")
+string(REPEAT "{}, " 3999 many_entries)
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/costs_claims.json
+     "${costs_head}, \"ranks\": 4000, \"per_rank\": [${many_entries}{}]}")
+foreach(t IN ITEMS
+    "negative|costs_negative.json: per_rank\\[0\\]\\.render_costs\\[1\\]: -0\\.5 is negative or not finite"
+    "nan|costs_nan.json: byte [0-9]+: not valid JSON"
+    "duplicate|costs_duplicate.json: per_rank\\[1\\]\\.rank: rank 0 appears twice"
+    "claims|costs_claims.json: per_rank\\[0\\]: missing 'render_costs'")
+  string(REPLACE "|" ";" parts "${t}")
+  list(GET parts 0 name)
+  list(GET parts 1 why)
+  cli_test(costs_${name} RC 2 REGEX "cinesched render: --costs: .*${why}"
+           ARGS render --policy adaptive --costs ${CMAKE_CURRENT_BINARY_DIR}/costs_${name}.json
+                --images 2 --resolution 32x32 --cells 8 --out @OUT@)
+endforeach()
+# A user's speedup.csv with --trace on 2 ranks: rank 0 alone found the
+# problem and the ranks' checks went out of step (a hang); refused instead.
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/cli_users_suite/speedup.csv "mine\n")
+cli_test(speedup_not_ours_np2 RC 2 NP 2
+         REGEX "--out: '.*speedup.csv' exists and was not written by cinesched"
+         ARGS render --policy all --images 2 --cells 8
+              --trace ${CMAKE_CURRENT_BINARY_DIR}/cli_users_suite_trace.json
+              --out ${CMAKE_CURRENT_BINARY_DIR}/cli_users_suite)
 # A trailing slash names the database directory itself.
 cli_test(out_trailing_slash RC 0 NP 2 REGEX "Cinema database: .*cli_slash.cdb  "
          ARGS render --images 2 --resolution 32x32 --cells 8
@@ -176,7 +272,8 @@ cli_test(synth_ranks_malformed RC 2 REGEX "--ranks: 'x' in '8,x' is not a rank c
          ARGS synth-trace --ranks 8,x --out @OUT@)
 cli_test(synth_ranks_twice RC 2 REGEX "--ranks: rank count 8 is listed twice"
          ARGS synth-trace --ranks 8,1..8 --out @OUT@)
-cli_test(synth_cells_below_block_grid RC 2 REGEX "--cells: cells per axis \\(12\\)" "of 4096 ranks"
+cli_test(synth_cells_below_block_grid RC 2 REGEX "--cells: 12 is fewer than the 16 blocks"
+         "of 4096 ranks"
          ARGS synth-trace --ranks 8,4096 --cells 12 --out @OUT@)
 cli_test(synth_out_not_ours RC 2
          REGEX "--out: '/etc/hostname' exists and is not a synth-trace file written by cinesched"

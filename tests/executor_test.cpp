@@ -292,5 +292,37 @@ TEST(Executor, RefusesAnOutputLargerThanItsReservation) {
   EXPECT_NO_THROW(ctx.put(d, std::make_shared<int>(1), 8));
 }
 
+// A step that fails on one rank fails on every rank with the same Error:
+// the first failing rank, the step and its reason, so rank 0 can say why;
+// refused input stays bad input, and a nested agreement's Error passes on.
+TEST(AllOrNone, EveryRankThrowsTheFirstFailingRanksReason) {
+  Comm comm(MPI_COMM_WORLD);
+  const int victim = comm.size() - 1;
+  try {
+    all_or_none(comm, "the step", [&] {
+      if (comm.rank() == victim) throw std::runtime_error("disk full on the victim");
+    });
+    ADD_FAILURE() << "rank " << comm.rank() << " did not throw";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.rank(), victim);
+    EXPECT_EQ(e.task(), "the step");
+    EXPECT_EQ(e.message(), "disk full on the victim");
+    EXPECT_EQ(e.kind(), ErrorKind::failed);
+  }
+  try {
+    all_or_none(comm, "outer", [&] {
+      all_or_none(comm, "inner", [&] {
+        if (comm.rank() == victim) throw std::invalid_argument("bad value");
+      });
+    });
+    ADD_FAILURE() << "rank " << comm.rank() << " did not throw";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.rank(), victim);
+    EXPECT_EQ(e.task(), "inner");
+    EXPECT_EQ(e.kind(), ErrorKind::bad_input);
+  }
+  EXPECT_NO_THROW(all_or_none(comm, "a step that works", [] {}));
+}
+
 }  // namespace
 }  // namespace cinesched

@@ -2,6 +2,9 @@
 
 #include <fmt/format.h>
 
+#include <unistd.h>
+
+#include <algorithm>
 #include <fstream>
 #include <iostream>
 #include <optional>
@@ -15,6 +18,23 @@
 #include "tools/speedup_table.hpp"
 
 namespace cinesched {
+namespace {
+
+// The memory one rank of this node may use: the node's (or its cgroup's,
+// if lower) over the ranks on it, the least over every node (collective).
+std::uint64_t memory_per_rank(const Comm& comm) {
+  double bytes = double(sysconf(_SC_PHYS_PAGES)) * double(sysconf(_SC_PAGE_SIZE));
+  std::uint64_t limit = 0;
+  if (std::ifstream in("/sys/fs/cgroup/memory.max"); in >> limit && limit > 0) {
+    bytes = std::min(bytes, double(limit));
+  }
+  std::uint64_t mine = std::uint64_t(bytes / comm.ranks_on_node()), least = 0;
+  check_mpi(MPI_Allreduce(&mine, &least, 1, MPI_UINT64_T, MPI_MIN, comm.handle()), "MPI_Allreduce");
+  return least;
+}
+
+}  // namespace
+
 CommandRunner add_render_command(CLI::App& app) {
   auto* cmd = app.add_subcommand("render", "render a Cinema database under one policy or all");
   struct State {
@@ -61,11 +81,12 @@ CommandRunner add_render_command(CLI::App& app) {
     // way on every rank, before any file is touched.
     try {
       job = to_job(state->job);
-      try {
-        // The block grid needs at least one cell per block along each axis.
-        Decomposition(comm.size(), job.cells, job_domain());
-      } catch (const std::exception& e) {
-        throw std::invalid_argument(std::string("--cells: ") + e.what());
+      if (std::string why = cells_problem(job.cells, comm.size()); !why.empty()) {
+        throw std::invalid_argument(why);
+      }
+      if (std::string why = cells_memory_problem(job, comm.size(), memory_per_rank(comm));
+          !why.empty()) {
+        throw std::invalid_argument(why);
       }
       if (job.measured &&
           (job.measured->ranks != comm.size() || job.measured->job.images != job.images)) {
@@ -100,6 +121,8 @@ CommandRunner add_render_command(CLI::App& app) {
     // --policy all writes speedup.csv beside the databases.
     if (why.empty() && all && comm.rank() == 0) why = owned_file_problem(out / "speedup.csv");
     if (!why.empty()) why = "--out: " + why;
+    // The same on every rank before the collective checks below.
+    why = broadcast_string(comm, why);
     // A file inside a database would go when the database is sealed.
     auto inside_a_database = [&](const std::string& path) -> std::string {
       for (const auto& db : dbs) {
@@ -112,11 +135,11 @@ CommandRunner add_render_command(CLI::App& app) {
     };
     if (why.empty() && !state->trace.empty()) {
       why = inside_a_database(state->trace);
-      if (why.empty() && std::filesystem::is_directory(state->trace)) {
-        why = "'" + state->trace + "' is a directory; name a file";
-      }
       if (why.empty()) {
-        why = writable_dir_problem(comm, std::filesystem::absolute(state->trace).parent_path());
+        // With --policy all each policy's trace is a new file beside it.
+        why =
+            all ? writable_dir_problem(comm, std::filesystem::absolute(state->trace).parent_path())
+                : writable_file_problem(comm, state->trace);
       }
       if (!why.empty()) why = "--trace: " + why;
     }
@@ -124,6 +147,21 @@ CommandRunner add_render_command(CLI::App& app) {
       why = inside_a_database(state->dump_subimages);
       if (why.empty()) why = writable_dir_problem(comm, state->dump_subimages);
       if (!why.empty()) why = "--dump-subimages: " + why;
+    }
+    // The costliest check, after the cheap ones: every rank reads the mesh
+    // file at once, before any output exists, so a bad file is bad input.
+    // Each rank keeps its part for every policy and repeat, instead of
+    // reading the file again for each.
+    std::shared_ptr<const RankGeometry> geometry;
+    if (why.empty() && job.workload.kind == WorkloadKind::mesh) {
+      try {
+        all_or_none(comm, "reading the mesh file", [&] {
+          geometry = std::make_shared<const RankGeometry>(
+              workload_geometry(job.workload, job_domain(), comm.size(), job.cells, comm.rank()));
+        });
+      } catch (const std::exception& e) {
+        why = std::string("--workload: ") + e.what();
+      }
     }
     // One run per --out at a time, held until this command ends (rank 0);
     // taken last, as it makes --out's parent.
@@ -181,6 +219,7 @@ CommandRunner add_render_command(CLI::App& app) {
             .touch_memory_first = !state->no_first_touch,
             .extra = {},
             .log = spdlog::default_logger()};
+        options.geometry = geometry;
         options.extra["paper_algorithm"] = std::string(chosen[k]->paper_name);
         options.extra["batch_size"] = plans[k].batch_size;
         options.extra["policy_details"] = plans[k].details;
@@ -218,7 +257,7 @@ CommandRunner add_render_command(CLI::App& app) {
     } catch (const std::exception& e) {
       spdlog::error("rank {}: {}", comm.rank(), e.what());
       spdlog::default_logger()->flush();
-      comm.abort(1);
+      comm.abort(kRunFailed);
     }
   };
 }

@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "render/decomposition.hpp"
+#include "render/mesh_file.hpp"
 #include "tools/commands.hpp"
 #include "tools/job_options.hpp"
 #include "tools/progress_line.hpp"
@@ -54,12 +55,10 @@ constexpr const char* kFooter =
     "Output: JSON (\"source\": \"synth-trace\", written atomically) that `cinesched replay` "
     "reads; an existing --out is replaced only if it is such a file.";
 
-std::string problem_cells(const std::vector<int>& ranks, int cells, const Box& domain) {
+std::string problem_cells(const std::vector<int>& ranks, int cells) {
   for (int p : ranks) {
-    try {
-      Decomposition(p, cells, domain);
-    } catch (const std::exception& e) {
-      return std::string("--cells: ") + e.what() + "; lower --ranks or raise --cells";
+    if (std::string why = cells_problem(cells, p); !why.empty()) {
+      return why + "; lower --ranks or raise --cells";
     }
   }
   return {};
@@ -223,13 +222,14 @@ CommandRunner add_synth_trace_command(CLI::App& app) {
             "or images per run",
             entries, kMaxEntries));
       }
-      Box domain;
-      try {
-        domain = workload_domain(job.workload, job_domain());
-      } catch (const std::exception& e) {
-        throw std::invalid_argument(std::string("--workload: ") + e.what());
+      if (job.workload.kind == WorkloadKind::mesh) {
+        try {
+          read_mesh(job.workload.mesh_path);  // checked before hours of measuring
+        } catch (const std::exception& e) {
+          throw std::invalid_argument(std::string("--workload: ") + e.what());
+        }
       }
-      if (std::string why = problem_cells(config.rank_counts, config.cells, domain); !why.empty()) {
+      if (std::string why = problem_cells(config.rank_counts, config.cells); !why.empty()) {
         throw std::invalid_argument(why);
       }
       if (std::string why = synth_trace_out_problem(state->out); !why.empty()) {
@@ -293,7 +293,7 @@ CommandRunner add_synth_trace_command(CLI::App& app) {
       return 0;
     } catch (const std::exception& e) {
       std::cerr << "cinesched synth-trace: " << e.what() << '\n';
-      return 1;
+      return kRunFailed;
     }
   };
 }
