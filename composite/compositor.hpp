@@ -13,6 +13,7 @@
 /// (depth +inf) must carry zero payload; they are never transferred.
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <span>
@@ -72,6 +73,12 @@ class CompositeContext {
   const Comm& comm() const { return comm_; }
   BufferPool& pool() { return *pool_; }
   std::size_t chunk_words() const { return chunk_words_; }
+
+  /// Where the images a composite returns come from: new ones by default; a
+  /// Session hands out recycled ones (tasks/image_pool.hpp).
+  std::function<Image(ImageType, int, int)> new_image = [](ImageType t, int w, int h) {
+    return Image(t, w, h);
+  };
 
  private:
   Comm comm_;

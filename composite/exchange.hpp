@@ -77,7 +77,8 @@ class Exchange {
   // where waiting for a peer that failed would hang instead.
   Exchange(CompositeContext& context, CompositeStats& stats,
            std::size_t max_pending = std::numeric_limits<std::size_t>::max())
-      : comm_(context.comm()),
+      : new_image(context.new_image),
+        comm_(context.comm()),
         pool_(context.pool()),
         chunk_words_(context.chunk_words()),
         stats_(stats),
@@ -156,6 +157,7 @@ class Exchange {
   const Comm& comm() const { return comm_; }
   BufferPool& pool() { return pool_; }
   std::size_t chunk_words() const { return chunk_words_; }
+  const std::function<Image(ImageType, int, int)>& new_image;
 
  private:
   void bound_sends() {

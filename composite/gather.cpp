@@ -58,7 +58,7 @@ std::vector<Image> gather_root(Exchange& ex, std::span<const Image* const> owned
   for (const int i : remote) {
     const auto& h = headers[i];
     if (h[0] > 1) throw std::runtime_error("gather: bad image type in header");
-    result[i] = Image(static_cast<ImageType>(h[0]), int(h[1]), int(h[2]));
+    result[i] = ex.new_image(static_cast<ImageType>(h[0]), int(h[1]), int(h[2]));
     for_each_chunk(ex.chunk_words(), 0, result[i].pixels(), result[i].planes(),
                    [&](std::size_t a, std::size_t b) {
                      chunks.push_back({i, a, b});

@@ -136,6 +136,7 @@ struct Batch {
   int me;
   std::vector<Image> outputs;
   std::vector<bool> made;
+  const std::function<Image(ImageType, int, int)>& new_image;
 
   Range image_range(int i) const { return layout.image_range(i, locals); }
 
@@ -156,7 +157,7 @@ struct Batch {
 
   Image& output(int i) {
     if (!made[i]) {
-      outputs[i] = Image(locals[i]->type(), locals[i]->width(), locals[i]->height());
+      outputs[i] = new_image(locals[i]->type(), locals[i]->width(), locals[i]->height());
       made[i] = true;
     }
     return outputs[i];
@@ -423,7 +424,8 @@ std::vector<Image> swap_composite(CompositeContext& context, const SwapSchedule&
                 owners,
                 context.comm().rank(),
                 std::vector<Image>(locals.size()),
-                std::vector<bool>(locals.size(), false)};
+                std::vector<bool>(locals.size(), false),
+                context.new_image};
     Holding holding(batch);
     Exchange ex(context, stats);
     fold(ex, schedule, layout, holding);

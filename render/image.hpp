@@ -52,6 +52,19 @@ class Image {
   std::size_t pixels() const { return depth_.size(); }
   int planes() const { return payload_planes(type_); }
   std::size_t bytes() const { return image_bytes(type_, width_, height_); }
+  /// Turns this image into a background image of the given shape, reusing
+  /// its memory where it is large enough (see tasks/image_pool.hpp).
+  void reset(ImageType type, int width, int height) {
+    type_ = type;
+    width_ = width;
+    height_ = height;
+    depth_.assign(std::size_t(width) * height, kBackgroundDepth);
+    payload_.assign(std::size_t(width) * height * payload_planes(type), 0u);
+  }
+  /// Bytes its planes have room for.
+  std::size_t capacity_bytes() const {
+    return depth_.capacity() * sizeof(float) + payload_.capacity() * sizeof(std::uint32_t);
+  }
 
   std::span<float> depth() { return depth_; }
   std::span<const float> depth() const { return depth_; }

@@ -23,9 +23,10 @@ std::uint64_t active_pixels(const Image& image) {
   return n;
 }
 
-void put_image(TaskContext& ctx, DataId id, Image image) {
+void put_image(TaskContext& ctx, DataId id, Image image, ImagePool* pool) {
   std::uint64_t bytes = image.bytes();
-  ctx.put(id, std::make_shared<Image>(std::move(image)), bytes);
+  ctx.put(id, pool ? pool->share(std::move(image)) : std::make_shared<Image>(std::move(image)),
+          bytes);
 }
 
 }  // namespace
@@ -33,33 +34,34 @@ void put_image(TaskContext& ctx, DataId id, Image image) {
 TaskBodies image_task_bodies(const Job& job, const Renderer& renderer,
                              const std::vector<View>& views, const ScalarColouring& colouring,
                              CompositeContext& compositing, const ImageOutput& output,
-                             ImageTaskCounters& counters) {
+                             ImageTaskCounters& counters, ImagePool* pool) {
   TaskBodies bodies;
   counters.active_pixels.assign(std::size_t(job.images), 0);
   counters.render_seconds.assign(std::size_t(job.images), 0.0);
-  bodies[kinds::render] = [&job, &renderer, &views, &colouring, &output,
-                           &counters](TaskContext& ctx) {
+  bodies[kinds::render] = [&job, &renderer, &views, &colouring, &output, &counters,
+                           pool](TaskContext& ctx) {
     int image = int(ctx.task().args.at(0));
-    Image out(job.type, job.width, job.height);
+    Image out =
+        pool ? pool->take(job.type, job.width, job.height) : Image(job.type, job.width, job.height);
     const auto start = std::chrono::steady_clock::now();
     renderer.render(views.at(image), out, colouring);
     counters.render_seconds.at(image) =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     counters.active_pixels.at(image) = active_pixels(out);  // one R per image and rank
     if (output.on_subimage) output.on_subimage(image, out);
-    put_image(ctx, ctx.local_outputs().at(0), std::move(out));
+    put_image(ctx, ctx.local_outputs().at(0), std::move(out), pool);
   };
 
-  bodies[kinds::composite] = [&job, &compositing, &counters](TaskContext& ctx) {
+  bodies[kinds::composite] = [&job, &compositing, &counters, pool](TaskContext& ctx) {
     const Image& local = ctx.get<Image>(ctx.local_inputs().at(0));
     int root = int(ctx.task().args.at(1));
     CompositeStats stats;
     auto result = composite_image(compositing, local, root, job.compositor, stats);
     count(counters, stats);
-    if (result) put_image(ctx, ctx.local_outputs().at(0), std::move(*result));
+    if (result) put_image(ctx, ctx.local_outputs().at(0), std::move(*result), pool);
   };
 
-  bodies[kinds::multi_composite] = [&job, &compositing, &counters](TaskContext& ctx) {
+  bodies[kinds::multi_composite] = [&job, &compositing, &counters, pool](TaskContext& ctx) {
     const Plan& plan = ctx.plan();
     std::vector<const Image*> locals;
     for (DataId in : ctx.local_inputs()) locals.push_back(&ctx.get<Image>(in));
@@ -73,10 +75,11 @@ TaskBodies image_task_bodies(const Job& job, const Renderer& renderer,
       throw std::logic_error(fmt::format("multi-composite returned {} images, this rank owns {}",
                                          owned.size(), outs.size()));
     }
-    for (std::size_t k = 0; k < outs.size(); ++k) put_image(ctx, outs[k], std::move(owned[k]));
+    for (std::size_t k = 0; k < outs.size(); ++k)
+      put_image(ctx, outs[k], std::move(owned[k]), pool);
   };
 
-  bodies[kinds::gather] = [&compositing, &counters](TaskContext& ctx) {
+  bodies[kinds::gather] = [&compositing, &counters, pool](TaskContext& ctx) {
     const Plan& plan = ctx.plan();
     const Task& task = ctx.task();
     if (task.outputs.empty()) return;  // every image already on root
@@ -91,7 +94,7 @@ TaskBodies image_task_bodies(const Job& job, const Renderer& renderer,
     count(counters, stats);
     if (ctx.rank() == root) {
       for (std::size_t k = 0; k < all.size(); ++k)
-        put_image(ctx, task.outputs[k], std::move(all[k]));
+        put_image(ctx, task.outputs[k], std::move(all[k]), pool);
     }
   };
 

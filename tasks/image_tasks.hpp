@@ -11,6 +11,7 @@
 #include "composite/compositor.hpp"
 #include "render/renderer.hpp"
 #include "runtime/executor.hpp"
+#include "tasks/image_pool.hpp"
 #include "tasks/job.hpp"
 
 namespace cinesched {
@@ -40,10 +41,11 @@ struct ImageTaskCounters {
 /// The bodies for `job`'s plan, rendering `views` with `renderer` and
 /// compositing on `compositing` (built on the executor's communicator);
 /// `counters.active_pixels` and `render_seconds` are sized to `job.images` here. Everything passed
-/// is referenced, not copied, and must outlive the run.
+/// is referenced, not copied, and must outlive the run. With `pool`, images
+/// are taken from it and return to it when released.
 TaskBodies image_task_bodies(const Job& job, const Renderer& renderer,
                              const std::vector<View>& views, const ScalarColouring& colouring,
                              CompositeContext& compositing, const ImageOutput& output,
-                             ImageTaskCounters& counters);
+                             ImageTaskCounters& counters, ImagePool* pool = nullptr);
 
 }  // namespace cinesched

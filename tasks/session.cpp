@@ -11,6 +11,7 @@
 #include "runtime/kind_times.hpp"
 #include "tasks/estimated_run.hpp"
 #include "tasks/image_cost_model.hpp"
+#include "tasks/image_pool.hpp"
 #include "tasks/image_tasks.hpp"
 #include "tasks/task_kinds.hpp"
 #include "tasks/time_budget.hpp"
@@ -67,6 +68,11 @@ struct Session::Impl {
   SessionOptions options;
   Logger log;
   KindTimes times;  // before the executor, which observes through it
+  // The Session's heap policy: its images recycled between steps, so a
+  // step's pages are mapped once (image_pool.hpp); declared before the
+  // executor and the compositor, whose images return here.
+  ImagePool images;
+  std::uint64_t last_peak_live = 0;
   Executor executor;
   // Under a memory budget the compositor keeps no buffers between
   // composites: they would be memory outside every reservation.
@@ -103,7 +109,9 @@ struct Session::Impl {
                                          ? CompositeContext::kDefaultCacheBytes
                                          : 0),
         cores_per_rank(double(std::max(1u, std::thread::hardware_concurrency())) /
-                       comm.ranks_on_node()) {}
+                       comm.ranks_on_node()) {
+    compositing.new_image = [this](ImageType t, int w, int h) { return images.take(t, w, h); };
+  }
 
   bool measures(const StepInput& step) const {
     return step.time_budget_seconds > 0 || options.policy.learns;
@@ -270,8 +278,15 @@ struct Session::Impl {
     };
     ImageTaskCounters counters;
     const Job job = job_for(step);
-    TaskBodies bodies =
-        image_task_bodies(job, *renderer, step.views, colouring, compositing, output, counters);
+    TaskBodies bodies = image_task_bodies(job, *renderer, step.views, colouring, compositing,
+                                          output, counters, &images);
+    // Keep what this step will hold at once (what the last one held, at
+    // least the plan's own order's peak); under a memory budget nothing, as
+    // kept images would be memory outside every reservation.
+    images.set_limit(
+        options.budget_bytes == kUnlimitedBytes
+            ? std::max<std::uint64_t>(last_peak_live, prepared.plan->sequential_peak(comm.rank()))
+            : 0);
     times.reset();
     RunReport run;
     try {
@@ -301,6 +316,7 @@ struct Session::Impl {
     local.triangles = triangles;
     local.peak_reserved_bytes = run.peak_reserved_bytes;
     local.peak_live_bytes = run.peak_live_bytes;
+    last_peak_live = run.peak_live_bytes;
     local.bytes_sent = counters.bytes_sent;
     local.bytes_received = counters.bytes_received;
     local.active_pixels = counters.active_pixels;

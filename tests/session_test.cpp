@@ -25,6 +25,7 @@
 #include "tasks/cinema_database.hpp"
 #include "tasks/cinema_sink.hpp"
 #include "tasks/image_files.hpp"
+#include "tasks/image_pool.hpp"
 #include "tasks/session.hpp"
 
 namespace cinesched {
@@ -188,6 +189,28 @@ TEST(Session, TheScalarColoursStaticImages) {
   };
   EXPECT_GT(bluish_pixels(whole), 20);
   EXPECT_EQ(bluish_pixels(plain), 0);
+}
+
+// The Session's images come back to its pool and are handed out again,
+// memory and all, within the pool's limit; a shared image returns itself.
+TEST(ImagePool, RecyclesImageMemoryWithinItsLimit) {
+  const std::size_t one = image_bytes(ImageType::static_color, 64, 32);
+  ImagePool pool(2 * one);
+  Image a = pool.take(ImageType::static_color, 64, 32);
+  const float* memory = a.depth().data();
+  a.depth()[5] = 1.0f;
+  pool.give(std::move(a));
+  EXPECT_EQ(pool.kept_bytes(), one);
+  Image b = pool.take(ImageType::static_color, 64, 32);
+  EXPECT_EQ(b.depth().data(), memory) << "a fresh image instead of the kept one";
+  EXPECT_EQ(b.depth()[5], kBackgroundDepth) << "a recycled image must come back as background";
+  EXPECT_EQ(pool.kept_bytes(), 0u);
+  { std::shared_ptr<Image> shared = pool.share(std::move(b)); }
+  EXPECT_EQ(pool.kept_bytes(), one);
+  for (int k = 0; k < 3; ++k) pool.give(Image(ImageType::static_color, 64, 32));
+  EXPECT_EQ(pool.kept_bytes(), 2 * one) << "the limit was not kept";
+  pool.set_limit(0);
+  EXPECT_EQ(pool.kept_bytes(), 0u);
 }
 
 // A sink that throws on one rank in step 1: every rank gets the same
