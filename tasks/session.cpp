@@ -45,20 +45,20 @@ std::string local_problem(const StepInput& step) {
   return {};
 }
 
-// Throws unless every rank passed the same shape (collective).
+// Throws the same Error on every rank unless every rank passed rank 0's
+// shape, naming the first rank that did not (collective).
 void agree_on_shape(const Comm& comm, const Shape& shape) {
-  const std::array<int, 4> mine{shape.images, shape.width, shape.height, int(shape.type)};
-  std::array<int, 4> lo{}, hi{};
-  check_mpi(MPI_Allreduce(mine.data(), lo.data(), 4, MPI_INT, MPI_MIN, comm.handle()),
-            "MPI_Allreduce");
-  check_mpi(MPI_Allreduce(mine.data(), hi.data(), 4, MPI_INT, MPI_MAX, comm.handle()),
-            "MPI_Allreduce");
-  if (lo != hi) {
-    throw Error(comm.rank(), "checking the step",
-                "the ranks passed different views, image sizes or types (views " +
-                    std::to_string(lo[0]) + " to " + std::to_string(hi[0]) +
-                    "): every rank must pass the same");
-  }
+  std::array<int, 4> root{shape.images, shape.width, shape.height, int(shape.type)};
+  const std::array<int, 4> mine = root;
+  check_mpi(MPI_Bcast(root.data(), 4, MPI_INT, 0, comm.handle()), "MPI_Bcast");
+  int differs = mine == root ? comm.size() : comm.rank(), first = comm.size();
+  check_mpi(MPI_Allreduce(&differs, &first, 1, MPI_INT, MPI_MIN, comm.handle()), "MPI_Allreduce");
+  if (first == comm.size()) return;
+  throw Error(first, "checking the step",
+              "its views, image size or type differ from rank 0's (" + std::to_string(root[0]) +
+                  " views at " + std::to_string(root[1]) + "x" + std::to_string(root[2]) +
+                  "): every rank must pass the same",
+              ErrorKind::bad_input);
 }
 
 }  // namespace

@@ -327,7 +327,13 @@ TEST(Session, RanksThatDisagreeOnTheViewsAreRefused) {
   Session session(MPI_COMM_WORLD, {.policy = find_policy("no-gather"), .threads = 1});
   StepInput step = step_of(mine, 0.0, ImageType::static_color);
   if (comm.rank() == 1) step.views.pop_back();
-  EXPECT_THROW(session.render(step), Error);
+  try {
+    session.render(step);
+    ADD_FAILURE() << "ranks with different views were accepted";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.rank(), 1);
+    EXPECT_EQ(e.kind(), ErrorKind::bad_input);
+  }
 }
 
 // Time-budget mode: a budget every view fits renders them all; half of
