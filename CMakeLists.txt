@@ -10,12 +10,23 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(CINESCHED_BUILD_TESTS "Build the GoogleTest suite" ON)
+# Sanitizer builds (tools/sanitize.sh runs the suite under them):
+#   -DCINESCHED_SANITIZE=address,undefined   or   -DCINESCHED_SANITIZE=thread
+set(CINESCHED_SANITIZE "" CACHE STRING "address,undefined | thread | empty for none")
 option(CINESCHED_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(CINESCHED_BUILD_PYTHON "Build the Python module (python/) for Debian's python3" ON)
 
 # -fopenmp-simd honours `#pragma omp simd` without pulling in the OpenMP
 # runtime: GCC 12 at -O2 leaves the pixel loops scalar otherwise.
 add_compile_options(-Wall -Wextra -fopenmp-simd)
+if(CINESCHED_SANITIZE)
+  if(NOT CINESCHED_SANITIZE MATCHES "^(address,undefined|undefined,address|address|undefined|thread)$")
+    message(FATAL_ERROR "CINESCHED_SANITIZE='${CINESCHED_SANITIZE}': allowed are "
+                        "address,undefined, address, undefined or thread")
+  endif()
+  add_compile_options(-fsanitize=${CINESCHED_SANITIZE} -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=${CINESCHED_SANITIZE})
+endif()
 # GCC 12 warns about members left out of designated initializers, which is
 # how plans are written here ({.kind = ..., .rank = ...}); GCC 13 stopped.
 add_compile_options(-Wno-missing-field-initializers)

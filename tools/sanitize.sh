@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Builds cinesched under a sanitizer and runs the suite (or a ctest -R subset).
+#   tools/sanitize.sh address,undefined [REGEX]     tools/sanitize.sh thread [REGEX]
+# Build directory: build-asan or build-tsan. Suppressions for what MPI, oneTBB
+# and Embree do inside themselves are in tools/sanitizers/ (each says why).
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+kind="${1:?usage: tools/sanitize.sh address,undefined|thread [ctest regex]}"
+regex="${2:-}"
+case "$kind" in
+  thread) build="$root/build-tsan" ;;
+  *) build="$root/build-asan" ;;
+esac
+cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DCINESCHED_SANITIZE="$kind" -DCINESCHED_BUILD_BENCH=OFF -DCINESCHED_BUILD_PYTHON=OFF >/dev/null
+cmake --build "$build" -j "$(nproc)"
+. "$root/tools/env.sh"
+sup="$root/tools/sanitizers"
+# Leak checks stay on; MPI's own allocations that live until exit are
+# suppressed. Open MPI unloads its plugins at MPI_Finalize, which leaves
+# their frames unnamed in a leak report: keep them loaded so they are named.
+export OMPI_MCA_mca_base_component_disable_dlclose=1
+export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:strict_string_checks=1"
+export LSAN_OPTIONS="suppressions=$sup/lsan.supp:print_suppressions=0"
+export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+export TSAN_OPTIONS="suppressions=$sup/tsan.supp:halt_on_error=1:second_deadlock_stack=1"
+cd "$build"
+if [ -n "$regex" ]; then ctest -j 2 --output-on-failure -R "$regex"; else ctest -j 2 --output-on-failure; fi
