@@ -319,18 +319,31 @@ TEST(Session, ABadMeshOnOneRankIsOneErrorEverywhere) {
   EXPECT_EQ(sum_over(comm, delivered.load()), kViews);
 }
 
-// Ranks that disagree on the views get an Error, not a hang.
-TEST(Session, RanksThatDisagreeOnTheViewsAreRefused) {
+// Bad shapes get an Error on every rank, not a hang: an image size of zero
+// on the last rank (any rank count), and, with two ranks or more, ranks
+// that pass different views.
+TEST(Session, BadOrDisagreeingShapesAreRefusedOnEveryRank) {
   Comm comm(MPI_COMM_WORLD);
-  if (comm.size() == 1) GTEST_SKIP() << "needs two ranks";
   const TriangleMesh mine = my_part(whole_scene(), comm);
   Session session(MPI_COMM_WORLD, {.policy = find_policy("no-gather"), .threads = 1});
+  const int last = comm.size() - 1;
+  StepInput bad = step_of(mine, 0.0, ImageType::static_color);
+  if (comm.rank() == last) bad.width = 0;
+  try {
+    session.render(bad);
+    ADD_FAILURE() << "an image width of 0 was accepted";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.rank(), last);
+    EXPECT_EQ(e.task(), "checking the step");
+    EXPECT_EQ(e.kind(), ErrorKind::bad_input);
+  }
   StepInput step = step_of(mine, 0.0, ImageType::static_color);
-  if (comm.rank() == 1) step.views.pop_back();
+  if (comm.size() > 1 && comm.rank() == 1) step.views.pop_back();
   try {
     session.render(step);
-    ADD_FAILURE() << "ranks with different views were accepted";
+    EXPECT_EQ(comm.size(), 1) << "ranks with different views were accepted";
   } catch (const Error& e) {
+    EXPECT_GT(comm.size(), 1) << e.what();
     EXPECT_EQ(e.rank(), 1);
     EXPECT_EQ(e.kind(), ErrorKind::bad_input);
   }
