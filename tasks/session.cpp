@@ -86,6 +86,7 @@ struct Session::Impl {
   std::int64_t steps = 0;
   // Time-budget mode and learning policies: what the last step measured.
   std::optional<StepCosts> last_costs;
+  std::shared_ptr<const MeasuredRun> last_run;  // last_costs->run, shared with learning plans
   bool costs_changed = false;  // since the plan was made
   double cores_per_rank = 0;
 
@@ -137,8 +138,7 @@ struct Session::Impl {
     job.type = step.type;
     job.compositor = options.compositor;
     job.budget_bytes = options.budget_bytes;
-    if (last_costs && options.policy.learns)
-      job.measured = std::make_shared<const MeasuredRun>(last_costs->run);
+    if (options.policy.learns) job.measured = last_run;
     return job;
   }
 
@@ -245,6 +245,7 @@ struct Session::Impl {
     const ImageCostModel model(run, network_preset("shared-memory"));
     const double simulated = simulate(plan, model, machine()).seconds;
     costs.scale = simulated > 0 ? slowest / simulated : 1.0;
+    last_run = std::make_shared<const MeasuredRun>(costs.run);
     last_costs = std::move(costs);
     costs_changed = true;
   }
