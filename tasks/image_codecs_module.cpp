@@ -128,7 +128,9 @@ Image read_image(const std::filesystem::path& path, ImageType type) {
   Image image(type, spec.width, spec.height);
   if (type == ImageType::static_color) {
     if (spec.nchannels != 4) throw std::runtime_error(path.string() + ": expected 4 channels");
-    in->read_image(0, 0, 0, 4, OIIO::TypeDesc::UINT8, image.plane(0).data());
+    // A truncated file opens and fails only here.
+    if (!in->read_image(0, 0, 0, 4, OIIO::TypeDesc::UINT8, image.plane(0).data()))
+      throw std::runtime_error("cannot read image '" + path.string() + "': " + in->geterror());
     // A PNG has no depth: mark covered pixels as such so tests can compare coverage.
     auto color = image.plane(0);
     auto depth = image.depth();
@@ -137,7 +139,8 @@ Image read_image(const std::filesystem::path& path, ImageType type) {
   }
   if (spec.nchannels != 5) throw std::runtime_error(path.string() + ": expected 5 channels");
   std::vector<float> pixels(image.pixels() * 5);
-  in->read_image(0, 0, 0, 5, OIIO::TypeDesc::FLOAT, pixels.data());
+  if (!in->read_image(0, 0, 0, 5, OIIO::TypeDesc::FLOAT, pixels.data()))
+    throw std::runtime_error("cannot read image '" + path.string() + "': " + in->geterror());
   auto depth = image.depth();
   auto scalar = image.plane(0), nu = image.plane(1), nv = image.plane(2);
   for (std::size_t i = 0; i < image.pixels(); ++i) {
