@@ -39,9 +39,12 @@ void CinemaSink::begin_step(const StepInfo&, const Comm& comm, const Logger& log
       }
       if (std::string why = database_replace_problem(dir_); !why.empty())
         throw std::invalid_argument(why);
-      for (const std::string& action : recover_interrupted(dir_)) log->info("{}", action);
+      const fs::path resumed = options_.resume ? options_.resume->staged : fs::path();
+      for (const std::string& action : recover_interrupted(dir_, resumed)) log->info("{}", action);
+      staged_ = std::make_unique<StagedDatabase>(dir_, options_.job, resumed);
+    } else {
+      staged_ = std::make_unique<StagedDatabase>(dir_, options_.job);
     }
-    staged_ = std::make_unique<StagedDatabase>(dir_);
     if (sealed_once_ && options_.layout == CinemaSinkOptions::Layout::time_steps)
       staged_->carry_over(dir_);
     staging = staged_->dir().string();
@@ -52,7 +55,8 @@ void CinemaSink::begin_step(const StepInfo&, const Comm& comm, const Logger& log
 std::string CinemaSink::file_name(const StepInfo& step, int view) const {
   return options_.layout == CinemaSinkOptions::Layout::time_steps
              ? cinema_image_name(step.time, view, step.type)
-             : image_file_name(view, step.type);
+             : image_file_name(options_.resume ? options_.resume->view_numbers.at(view) : view,
+                               step.type);
 }
 
 void CinemaSink::consume(const StepInfo& step, int view, const Image& image) {
@@ -83,7 +87,8 @@ void CinemaSink::seal(const Comm& comm, const std::map<std::string, std::string>
 
 void CinemaSink::write_data_csv(const StepInfo& step) {
   if (options_.layout == CinemaSinkOptions::Layout::one_image_set) {
-    write_cinema_csv(staged_->dir(), *step.views, step.type);
+    write_cinema_csv(staged_->dir(), options_.resume ? options_.resume->all_views : *step.views,
+                     step.type);
     return;
   }
   staged_rows_ = rows_;

@@ -18,6 +18,7 @@
 #include <optional>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "tasks/image_sink.hpp"
 
@@ -36,6 +37,18 @@ struct CinemaSinkOptions {
   /// false: end_step stages but does not seal; the caller seals with
   /// seal(), adding files of its own (the CLI's run.json).
   bool seal_at_end_of_step = true;
+  /// What the images depend on (tasks/resume.hpp resume_job), recorded
+  /// with the staged database and in its manifest; may be empty.
+  std::string job;
+  /// one_image_set: the first step continues the staging directory a
+  /// killed run of the same job left, keeping its images; the step's views
+  /// are those missing from it.
+  struct Continued {
+    std::filesystem::path staged;   // find_interrupted's directory
+    std::vector<View> all_views;    // the whole camera set, for data.csv
+    std::vector<int> view_numbers;  // the image number of each of the step's views
+  };
+  std::optional<Continued> resume;
 };
 
 class CinemaSink : public ImageSink {

@@ -198,7 +198,7 @@ OutputLock::~OutputLock() {
   locks.erase(it);
 }
 
-std::vector<std::string> recover_interrupted(const fs::path& target) {
+std::vector<std::string> recover_interrupted(const fs::path& target, const fs::path& spare) {
   std::vector<std::string> actions;
   const std::string prefix = target.filename().string() + ".partial-";
   std::vector<fs::path> sealed_new, sealed_old, leftovers;
@@ -206,6 +206,7 @@ std::vector<std::string> recover_interrupted(const fs::path& target) {
   for (const fs::directory_entry& e : fs::directory_iterator(target.parent_path(), ec)) {
     const std::string name = e.path().filename().string();
     if (!name.starts_with(prefix) || !is_ours(e.path())) continue;
+    if (!spare.empty() && e.path() == spare) continue;
     const bool complete = not_a_sealed_database(e.path()).empty();
     if (complete && name.ends_with(".old")) {
       sealed_old.push_back(e.path());
@@ -235,7 +236,46 @@ std::vector<std::string> recover_interrupted(const fs::path& target) {
   return actions;
 }
 
-StagedDatabase::StagedDatabase(const fs::path& target) : target_(target) {
+fs::path find_interrupted(const fs::path& target, const std::string& job) {
+  const std::string prefix = target.filename().string() + ".partial-";
+  fs::path best;
+  std::size_t best_files = 0;
+  std::error_code ec;
+  for (const fs::directory_entry& e : fs::directory_iterator(target.parent_path(), ec)) {
+    const fs::path& dir = e.path();
+    if (!dir.filename().string().starts_with(prefix) || dir.filename().string().ends_with(".old") ||
+        !fs::is_directory(fs::symlink_status(dir, ec)) || !fs::exists(dir / kStagingMarker, ec)) {
+      continue;
+    }
+    std::ifstream in(dir / kStagingJob);
+    const nlohmann::json recorded = nlohmann::json::parse(in, nullptr, false);
+    if (recorded.is_discarded() || recorded != nlohmann::json::parse(job, nullptr, false)) continue;
+    std::size_t files = 0;
+    for (auto it = fs::directory_iterator(dir, ec); !ec && it != fs::directory_iterator();
+         it.increment(ec)) {
+      ++files;
+    }
+    if (best.empty() || files > best_files) {
+      best = dir;
+      best_files = files;
+    }
+  }
+  return best;
+}
+
+std::string sealed_job(const fs::path& dir) {
+  if (!not_a_sealed_database(dir).empty()) return {};
+  std::ifstream in(dir / kDatabaseManifest);
+  const nlohmann::json manifest = nlohmann::json::parse(in, nullptr, false);
+  if (manifest.is_discarded() || !manifest.contains("job") || !manifest["job"].is_object()) {
+    return {};
+  }
+  return manifest["job"].dump();
+}
+
+StagedDatabase::StagedDatabase(const fs::path& target, const std::string& job,
+                               const fs::path& adopt)
+    : target_(target), job_(job) {
   fs::create_directories(target.parent_path());
   std::string pattern = (target.parent_path() / (target.filename().string() + ".partial-" +
                                                  std::to_string(::getpid()) + "-XXXXXX"))
@@ -245,11 +285,30 @@ StagedDatabase::StagedDatabase(const fs::path& target) : target_(target) {
                              errno_text());
   }
   dir_ = pattern;
+  if (!adopt.empty()) {
+    // One rename onto the empty directory: a kill leaves the files under
+    // one name or the other, never split between them.
+    if (::rename(adopt.c_str(), dir_.c_str()) != 0) {
+      const std::string why = errno_text();
+      fs::remove(dir_);
+      throw std::runtime_error("cannot take over " + quoted(adopt) + ": " + why);
+    }
+    adopted_ = true;
+    // What a killed write or seal left half done (".image_0003.partial.png",
+    // ".data.csv.tmp", a manifest's ".tmp") is not part of the database.
+    for (const std::string& name : file_names(dir_)) {
+      if (name.starts_with(".") && name != kStagingMarker && name != kStagingJob)
+        fs::remove(dir_ / name);
+    }
+  }
   write_file(dir_ / kStagingMarker, lock_owner_line());
+  if (!job.empty()) write_file(dir_ / kStagingJob, job + "\n");
 }
 
 StagedDatabase::~StagedDatabase() {
-  if (sealed_) return;
+  // A resumed database holds images of earlier runs: a failure keeps them
+  // for the next --resume (a run without it removes them).
+  if (sealed_ || adopted_) return;
   std::error_code ec;
   fs::remove_all(dir_, ec);  // a failed run leaves nothing behind
 }
@@ -269,8 +328,10 @@ void StagedDatabase::carry_over(const fs::path& sealed) {
 
 void StagedDatabase::seal() {
   nlohmann::ordered_json manifest = {{"program", kProgram}, {"format", kFormatVersion}};
+  if (!job_.empty()) manifest["job"] = nlohmann::ordered_json::parse(job_);
   std::set<std::string> names = file_names(dir_);
   names.erase(kStagingMarker);
+  names.erase(kStagingJob);
   manifest["files"] = std::vector<std::string>(names.begin(), names.end());
   for (const std::string& name : names) sync_path(dir_ / name);
   const fs::path tmp = dir_ / (std::string(kDatabaseManifest) + ".tmp");
@@ -279,6 +340,7 @@ void StagedDatabase::seal() {
   fs::rename(tmp, dir_ / kDatabaseManifest);
   // The marker goes only now: at every instant the directory carries the
   // marker or a manifest, so recover_interrupted knows it for ours.
+  fs::remove(dir_ / kStagingJob);
   fs::remove(dir_ / kStagingMarker);
   sync_path(dir_);
 

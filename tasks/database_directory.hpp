@@ -25,6 +25,10 @@ namespace cinesched {
 /// File names inside a database that mark it as this program's.
 inline constexpr const char* kDatabaseManifest = ".cinesched-database";
 inline constexpr const char* kStagingMarker = ".cinesched-staging";
+/// In a staging directory: the job it is being written for (a JSON object,
+/// tasks/resume.hpp), which a resumed run matches. Sealing moves it into
+/// the manifest's "job".
+inline constexpr const char* kStagingJob = ".cinesched-job";
 
 /// Why `target` may not receive a database, or "" (see the rules above).
 std::string database_replace_problem(const std::filesystem::path& target);
@@ -51,15 +55,31 @@ class OutputLock {
 
 /// What a killed run for `target` left beside it, put right: a complete
 /// database missing from `target` is moved back, every other staging
-/// directory of ours removed. Call with the OutputLock held. Returns what it
-/// did, one line per action, for the log.
-std::vector<std::string> recover_interrupted(const std::filesystem::path& target);
+/// directory of ours removed but `spare` (one a resumed run continues).
+/// Call with the OutputLock held. Returns what it did, one line per action,
+/// for the log.
+std::vector<std::string> recover_interrupted(const std::filesystem::path& target,
+                                             const std::filesystem::path& spare = {});
+
+/// The staging directory a killed run left for `target` while writing the
+/// job `job` (kStagingJob), the one holding the most files if there are
+/// several, or "" if there is none. Call with the OutputLock held.
+std::filesystem::path find_interrupted(const std::filesystem::path& target, const std::string& job);
+
+/// The job recorded in the manifest of the sealed database `dir`, "" if it
+/// has none (a database written without one, or before version 0.3).
+std::string sealed_job(const std::filesystem::path& dir);
 
 /// A new database for `target`, staged beside it until sealed; removed on
-/// destruction unless sealed. Construct with the OutputLock held.
+/// destruction unless sealed. Construct with the OutputLock held. `job`
+/// (a JSON object, may be empty) is recorded for find_interrupted and the
+/// manifest. `adopt`, a directory find_interrupted returned, is taken over
+/// whole (one rename) with the files a killed run completed in it; its
+/// temporary files are removed, and it is kept if never sealed.
 class StagedDatabase {
  public:
-  explicit StagedDatabase(const std::filesystem::path& target);
+  explicit StagedDatabase(const std::filesystem::path& target, const std::string& job = {},
+                          const std::filesystem::path& adopt = {});
   ~StagedDatabase();
   StagedDatabase(const StagedDatabase&) = delete;
   StagedDatabase& operator=(const StagedDatabase&) = delete;
@@ -75,8 +95,10 @@ class StagedDatabase {
 
  private:
   std::filesystem::path target_;
+  std::string job_;
   std::filesystem::path dir_;
   bool sealed_ = false;
+  bool adopted_ = false;
 };
 
 /// Files this program writes beside its databases (speedup.csv) are listed

@@ -2,9 +2,10 @@
 /// @brief Job: everything a run needs to know, before any policy looks at it.
 #include <cstdint>
 #include <filesystem>
-#include <string>
-
 #include <memory>
+#include <optional>
+#include <string>
+#include <vector>
 
 #include "composite/compositor.hpp"
 #include "render/camera.hpp"
@@ -16,11 +17,21 @@ namespace cinesched {
 
 struct MeasuredRun;
 
+/// Some views of a camera set: a resumed run renders only those a killed
+/// run did not write (tasks/resume.hpp).
+struct ViewSubset {
+  int of = 0;                // the camera set's size
+  std::vector<int> numbers;  // ascending, each in [0, of)
+};
+
 struct Job {
   WorkloadSpec workload;
   int cells = 64;  // per axis of the whole domain
   CameraSetKind camera = CameraSetKind::cinema;
-  int images = 20;
+  int images = 20;  // images this job renders: the plan's
+  /// Unset: image i is view i of a camera set of `images`. Set: image i is
+  /// view `subset->numbers[i]` of a set of `subset->of` (images == numbers.size()).
+  std::optional<ViewSubset> subset;
   int width = 256;
   int height = 256;
   ImageType type = ImageType::static_color;
@@ -32,6 +43,10 @@ struct Job {
   std::filesystem::path out;  // Cinema database directory; empty = keep images in memory
 
   std::uint64_t image_bytes() const { return cinesched::image_bytes(type, width, height); }
+  /// The size of the camera set the images are views of.
+  int camera_set_size() const { return subset ? subset->of : images; }
+  /// Which view of that set image `i` is.
+  int view_number(int i) const { return subset ? subset->numbers.at(i) : i; }
 };
 
 /// The whole-domain box every workload and camera set is defined over.

@@ -16,6 +16,7 @@
 #include "tasks/cinema_sink.hpp"
 #include "tasks/database_directory.hpp"
 #include "tasks/image_codecs.hpp"
+#include "tasks/resume.hpp"
 #include "tasks/session.hpp"
 #include "tasks/subimage_dump.hpp"
 #include "tasks/task_kinds.hpp"
@@ -149,18 +150,6 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
                                   .on_subimage = options.subimage_dir.empty()
                                                      ? std::function<void(int, const Image&)>()
                                                      : dump_subimage});
-  std::shared_ptr<CinemaSink> database;
-  if (!job.out.empty()) {
-    database = std::make_shared<CinemaSink>(
-        out, CinemaSinkOptions{.layout = CinemaSinkOptions::Layout::one_image_set,
-                               .write_images = options.write_images,
-                               .seal_at_end_of_step = false});
-    session.add_sink(database);
-  }
-  if (options.on_image) {
-    session.add_sink(
-        callback_sink([&](const ImageEvent& e) { options.on_image(e.view, e.image); }));
-  }
   // What replay needs to tell a task's work from its time on a shared core.
   const double cores_per_rank =
       double(std::max(1u, std::thread::hardware_concurrency())) / comm.ranks_on_node();
@@ -170,6 +159,23 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   std::optional<WorkloadStep> input;
   all_or_none(comm, "building the workload",
               [&] { input.emplace(job, rank, comm.size(), options.geometry); });
+  std::shared_ptr<CinemaSink> database;
+  if (!job.out.empty()) {
+    CinemaSinkOptions sink{.layout = CinemaSinkOptions::Layout::one_image_set,
+                           .write_images = options.write_images,
+                           .seal_at_end_of_step = false,
+                           .job = resume_job(job)};
+    if (job.subset || !options.resume_from.empty()) {
+      sink.resume = {.staged = options.resume_from, .all_views = input->camera_set()};
+      for (int i = 0; i < job.images; ++i) sink.resume->view_numbers.push_back(job.view_number(i));
+    }
+    database = std::make_shared<CinemaSink>(out, std::move(sink));
+    session.add_sink(database);
+  }
+  if (options.on_image) {
+    session.add_sink(callback_sink(
+        [&](const ImageEvent& e) { options.on_image(job.view_number(e.view), e.image); }));
+  }
   session.prepare(input->step(), plan);
   const double bvh_build = MPI_Wtime() - bvh_start;
   // A rank that writes image files loads the codecs now, not in its first
@@ -246,6 +252,12 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
     run["policy"] = options.policy;
     run["ranks"] = comm.size();
     run["images"] = job.images;
+    if (job.subset) {
+      // A resumed run: the timings above and below are of the views it rendered.
+      run["resume"] = {{"database_images", job.camera_set_size()},
+                       {"images_kept", job.camera_set_size() - job.images},
+                       {"views_rendered", job.subset->numbers}};
+    }
     run["image_type"] = std::string(to_string(job.type));
     run["resolution"] = fmt::format("{}x{}", job.width, job.height);
     run["width"] = job.width;

@@ -42,6 +42,9 @@ struct RunOptions {
   // runs the job several times (the CLI's mesh files); null: run_job makes it.
   std::shared_ptr<const RankGeometry> geometry;
   std::vector<Observer*> observers;  // more observers of the executor (tests, hosts)
+  // A killed run's staging directory of this job to continue (tasks/resume.hpp):
+  // `job` then renders the views missing from it (Job::subset).
+  std::filesystem::path resume_from;
 };
 
 /// Why rank 0 could not write each database directory of `dbs` (its parent

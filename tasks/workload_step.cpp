@@ -19,7 +19,8 @@ WorkloadStep::WorkloadStep(const Job& job, int rank, int ranks,
   const Box& domain = d.domain();
   step_.mesh = geometry_->triangles.view();
   step_.bounds = domain;
-  step_.views = make_views(job.camera, job.images, domain, job.width, job.height);
+  camera_set_ = make_views(job.camera, job.camera_set_size(), domain, job.width, job.height);
+  for (int i = 0; i < job.images; ++i) step_.views.push_back(camera_set_.at(job.view_number(i)));
   step_.type = job.type;
   step_.width = job.width;
   step_.height = job.height;

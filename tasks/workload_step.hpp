@@ -24,10 +24,14 @@ class WorkloadStep {
   WorkloadStep& operator=(const WorkloadStep&) = delete;
 
   const StepInput& step() const { return step_; }
+  /// The job's whole camera set: step().views, or a superset of them for a
+  /// job of some views (Job::subset).
+  const std::vector<View>& camera_set() const { return camera_set_; }
 
  private:
   std::shared_ptr<const RankGeometry> geometry_;
   StepInput step_;
+  std::vector<View> camera_set_;
 };
 
 }  // namespace cinesched

@@ -221,6 +221,13 @@ add_test(NAME output_safety
           ${CMAKE_CURRENT_BINARY_DIR}/output_safety)
 set_tests_properties(output_safety PROPERTIES ENVIRONMENT "${CINESCHED_MPI_ENV}"
                      RESOURCE_LOCK mpi TIMEOUT 300)
+# --resume after kill -9: the images a killed run wrote are kept, and the
+# database sealed is an uninterrupted run's, file for file.
+add_test(NAME resume_after_kill
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/resume_after_kill.sh $<TARGET_FILE:cinesched>
+          ${CMAKE_CURRENT_BINARY_DIR}/resume_after_kill ${CINESCHED_MPIEXEC} ${MPIEXEC_NUMPROC_FLAG})
+set_tests_properties(resume_after_kill PROPERTIES ENVIRONMENT "${CINESCHED_MPI_ENV}"
+                     RESOURCE_LOCK mpi TIMEOUT 300 LABELS mpi)
 # replay: one small trace recorded, then replayed every way; bad input exits 2.
 set(replay_trace ${CMAKE_CURRENT_BINARY_DIR}/replay_trace.json)
 cli_test(replay_record RC 0 NP 2 REGEX "Cinema database: "

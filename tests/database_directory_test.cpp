@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <set>
 
 namespace cinesched {
@@ -112,6 +113,45 @@ TEST_F(DatabaseDirectory, RecoveryRemovesAKilledRunsStagingAndKeepsTheDatabase) 
   EXPECT_EQ(read(users / "thesis.tex"), "keep me");
   EXPECT_EQ(names_in(root_),
             (std::set<std::string>{"db.cdb", "db.cdb.lock", "db.cdb.partial-mine"}));
+}
+
+TEST_F(DatabaseDirectory, AResumedRunTakesOverTheStagingOfItsJobOnly) {
+  const std::string job = R"({"images":4,"workload":"balanced"})";
+  // Two runs killed mid-way: one of this job with two images, one of another job.
+  auto killed = [&](const std::string& name, const std::string& recorded, int images) {
+    const fs::path dir = root_ / ("db.cdb.partial-99999-" + name);
+    fs::create_directory(dir);
+    write(dir / kStagingMarker, "cinesched 99999\n");
+    write(dir / kStagingJob, recorded);
+    for (int i = 0; i < images; ++i) write(dir / ("image_000" + std::to_string(i) + ".png"), "px");
+    write(dir / ".image_0002.partial.png", "hal");  // a write the kill cut short
+    return dir;
+  };
+  const fs::path ours = killed("aaaaaa", R"({"workload":"balanced","images":4})", 2);
+  killed("bbbbbb", R"({"images":5,"workload":"balanced"})", 3);
+  OutputLock lock(target_);
+  EXPECT_EQ(find_interrupted(target_, job), ours);  // the same JSON object, keys in any order
+  EXPECT_EQ(recover_interrupted(target_, ours).size(), 1u);  // the other job's goes
+  fs::path after_failure;
+  {
+    StagedDatabase staged(target_, job, ours);
+    EXPECT_FALSE(fs::exists(ours));
+    EXPECT_EQ(names_in(staged.dir()), (std::set<std::string>{kStagingMarker, kStagingJob,
+                                                             "image_0000.png", "image_0001.png"}));
+    // Not sealed (the run failed): the images it took over stay for the next --resume.
+    after_failure = staged.dir();
+  }
+  ASSERT_TRUE(fs::exists(after_failure / "image_0001.png"));
+  EXPECT_EQ(find_interrupted(target_, job), after_failure);
+  {
+    StagedDatabase staged(target_, job, after_failure);
+    write(staged.dir() / "image_0002.png", "px");
+    staged.seal();
+  }
+  EXPECT_EQ(nlohmann::json::parse(sealed_job(target_)), nlohmann::json::parse(job));
+  EXPECT_EQ(names_in(target_), (std::set<std::string>{kDatabaseManifest, "image_0000.png",
+                                                      "image_0001.png", "image_0002.png"}));
+  EXPECT_EQ(find_interrupted(target_, job), fs::path());
 }
 
 TEST_F(DatabaseDirectory, RecoveryPutsBackTheNewestCompleteDatabaseAKillLeftOutside) {

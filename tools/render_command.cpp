@@ -12,6 +12,7 @@
 #include "policies/policy.hpp"
 #include "tasks/database_directory.hpp"
 #include "tasks/measured_run.hpp"
+#include "tasks/resume.hpp"
 #include "tasks/run_job.hpp"
 #include "tools/commands.hpp"
 #include "tools/job_options.hpp"
@@ -33,6 +34,41 @@ std::uint64_t memory_per_rank(const Comm& comm) {
   return least;
 }
 
+// --resume for one database: true if `job.out` is complete for this job
+// already (`kept` then holds its run.json on rank 0). Otherwise `job` and
+// `plan` become those of the views still missing, and `resume_from` the
+// killed run's staging directory that holds the others (collective; rank 0
+// looks, with the output lock held).
+bool resume_step(const Comm& comm, Job& job, PolicyPlan& plan, const Policy& policy,
+                 std::filesystem::path& resume_from, std::optional<nlohmann::ordered_json>& kept) {
+  std::string found;
+  all_or_none(comm, "looking for a run to resume", [&] {
+    if (comm.rank() != 0) return;
+    const ResumePoint point = find_resume_point(job, job.out);
+    for (const std::string& note : point.notes) spdlog::info("{}", note);
+    nlohmann::json j = {{"complete", point.complete},
+                        {"staged", point.staged.string()},
+                        {"missing", point.missing}};
+    if (point.complete) {
+      std::ifstream in(job.out / "run.json");
+      kept = nlohmann::ordered_json::parse(in);
+    }
+    found = j.dump();
+  });
+  const nlohmann::json point = nlohmann::json::parse(broadcast_string(comm, found));
+  if (point["complete"].get<bool>()) return true;
+  resume_from = point["staged"].get<std::string>();
+  const Job part = job_for_views(job, point["missing"].get<std::vector<int>>());
+  if (part.subset) {
+    Job planned = part;
+    planned.out = job.out;
+    plan = policy.make_plan(planned, comm.size());
+    plan.plan.validate();
+    job = planned;
+  }
+  return false;
+}
+
 }  // namespace
 
 CommandRunner add_render_command(CLI::App& app) {
@@ -46,6 +82,7 @@ CommandRunner add_render_command(CLI::App& app) {
     int repeat = 1;
     bool no_images = false;
     bool no_first_touch = false;
+    bool resume = false;
   };
   auto state = std::make_shared<State>();
   add_job_options(*cmd, state->job, true);
@@ -67,6 +104,10 @@ CommandRunner add_render_command(CLI::App& app) {
                   "code renders every time step, and later runs see a warm heap like it does")
       ->capture_default_str()
       ->check(CLI::Range(1, 100));
+  cmd->add_flag("--resume", state->resume,
+                "continue what a killed run of the same job left beside --out: keep the images "
+                "it wrote (each read back and checked) and render only the others; a database "
+                "already complete for this job is kept as it is");
   cmd->add_option("--trace", state->trace, "write a Chrome trace (Perfetto) JSON file here");
   cmd->add_option("--dump-subimages", state->dump_subimages,
                   "write every rank's sub-images before compositing here (OpenEXR colour/depth "
@@ -93,6 +134,14 @@ CommandRunner add_render_command(CLI::App& app) {
         throw std::invalid_argument(fmt::format(
             "--costs: the run measured {} images on {} ranks; this job is {} images on {} ranks",
             job.measured->job.images, job.measured->ranks, job.images, comm.size()));
+      }
+      if (state->resume && state->no_images) {
+        throw std::invalid_argument("--resume: with --no-images there are no images to keep");
+      }
+      if (state->resume && state->repeat > 1) {
+        throw std::invalid_argument(
+            "--resume: cannot be combined with --repeat (a measuring option; a resumed run "
+            "renders only the images a killed run did not write)");
       }
       if (all) {
         for (const Policy& p : policies()) chosen.push_back(&p);
@@ -185,6 +234,16 @@ CommandRunner add_render_command(CLI::App& app) {
       for (std::size_t k = 0; k < chosen.size(); ++k) {
         Job j = job;
         j.out = dbs[k];
+        std::filesystem::path resume_from;
+        if (state->resume) {
+          std::optional<nlohmann::ordered_json> kept;
+          if (resume_step(comm, j, plans[k], *chosen[k], resume_from, kept)) {
+            runs.push_back(std::move(*kept));  // complete already: its run.json, on rank 0
+            if (comm.rank() == 0)
+              std::cout << "Cinema database: " << j.out.string() << "  (kept)\n";
+            continue;
+          }
+        }
         // With --policy all and no --costs, adaptive (listed last) replays its
         // candidates on what this run measured under traditional, not on
         // estimates that know nothing of this machine.
@@ -220,6 +279,7 @@ CommandRunner add_render_command(CLI::App& app) {
             .extra = {},
             .log = spdlog::default_logger()};
         options.geometry = geometry;
+        options.resume_from = resume_from;
         options.extra["paper_algorithm"] = std::string(chosen[k]->paper_name);
         options.extra["batch_size"] = plans[k].batch_size;
         options.extra["policy_details"] = plans[k].details;

@@ -1,0 +1,111 @@
+#!/usr/bin/env bash
+# render --resume after kill -9 (issue: resumable runs). Usage:
+#   resume_after_kill.sh CINESCHED WORKDIR MPIEXEC [MPIEXEC FLAGS...]
+# - a run killed mid-way leaves its staging directory; --resume keeps its
+#   images and renders only the others, and the database it seals holds the
+#   same files, byte for byte, as an uninterrupted run (run.json aside);
+# - that holds across rank counts and policies (killed at 2 ranks under
+#   no-gather, resumed at 1 under traditional);
+# - a kept image that does not read back whole is rendered again;
+# - a staging directory of another job is not resumed, and is removed;
+# - a database already complete for the job is kept as it is.
+set -u
+exe="$1"
+work="$2"
+shift 2
+mpiexec=("$@")
+rm -rf "$work" && mkdir -p "$work" && cd "$work" || exit 1
+failures=0
+fail() { echo "FAIL: $*"; failures=$((failures + 1)); }
+job=(--cells 16 --images 40 --resolution 256x256 --camera cinema --threads 1)
+run() { "$exe" --log-level info render "${job[@]}" "$@"; }
+
+# Every file of database $1 but run.json against database $2's, byte for byte.
+same_database() {
+  local a="$1" b="$2" f
+  [ "$(ls -A "$a" | sort)" = "$(ls -A "$b" | sort)" ] || { echo "files differ"; return 1; }
+  for f in $(ls -A "$a"); do
+    [ "$f" = run.json ] && continue
+    cmp -s "$a/$f" "$b/$f" || { echo "$f differs"; return 1; }
+  done
+}
+images_in() { ls "$1" 2>/dev/null | grep -c '^image_'; }
+
+# SIGKILL to a process and every descendant (mpiexec's ranks are not in
+# its process group), children first stopped so none outlives the kill.
+kill_tree() {
+  local child
+  kill -STOP "$1" 2>/dev/null
+  for child in $(pgrep -P "$1"); do kill_tree "$child"; done
+  kill -9 "$1" 2>/dev/null
+}
+
+# Starts a run in the background, kills it and every rank with SIGKILL once
+# its staging directory holds at least $1 images, and prints how many it
+# held. $2...: the command.
+kill_after_images() {
+  local want="$1" n=0 staging
+  shift
+  "$@" >killed.txt 2>&1 &
+  local pid=$!
+  for _ in $(seq 3000); do
+    staging=$(ls -d db.cdb.partial-* 2>/dev/null | head -1)
+    n=$(images_in "$staging")
+    [ "$n" -ge "$want" ] && break
+    kill -0 $pid 2>/dev/null || break
+    sleep 0.01
+  done
+  kill_tree $pid
+  wait $pid 2>/dev/null
+  images_in "$(ls -d db.cdb.partial-* 2>/dev/null | head -1)"
+}
+
+run --policy traditional --out ref.cdb >ref.txt 2>&1 || fail "reference run: $(cat ref.txt)"
+[ "$(images_in ref.cdb)" = 40 ] || fail "reference run: $(images_in ref.cdb) images"
+
+echo "== killed at 2 ranks, resumed at 1 rank under another policy"
+kept=$(kill_after_images 8 "${mpiexec[@]}" 2 "$exe" render "${job[@]}" --policy no-gather \
+  --out db.cdb)
+[ -e db.cdb ] && fail "a killed first run left db.cdb"
+[ "$kept" -ge 1 ] && [ "$kept" -lt 40 ] || fail "the kill was not mid-run: $kept images staged"
+run --policy traditional --out db.cdb --resume >resume.txt 2>&1 || fail "resume: $(cat resume.txt)"
+grep -q "$kept of 40 images kept, $((40 - kept)) to render" resume.txt ||
+  fail "resume: expected $kept kept: $(cat resume.txt)"
+why=$(same_database ref.cdb db.cdb) || fail "resumed database differs: $why"
+grep -q "\"images_kept\": $kept" db.cdb/run.json || fail "run.json: no images_kept $kept"
+[ -z "$(ls -d db.cdb.partial-* 2>/dev/null)" ] || fail "staging left after the resume"
+
+echo "== a kept image that does not read back whole"
+rm -rf db.cdb
+kept=$(kill_after_images 6 "$exe" render "${job[@]}" --policy traditional --out db.cdb)
+staging=$(ls -d db.cdb.partial-* | head -1)
+[ "$kept" -ge 2 ] || fail "too few images staged: $kept"
+truncate -s 100 "$staging/image_0001.png"
+run --policy traditional --out db.cdb --resume >resume.txt 2>&1 || fail "resume: $(cat resume.txt)"
+grep -q "$((kept - 1)) of 40 images kept.*1 that did not read back whole removed" resume.txt ||
+  fail "truncated image: $(cat resume.txt)"
+why=$(same_database ref.cdb db.cdb) || fail "resumed database differs: $why"
+
+echo "== a database already complete for the job"
+inode=$(stat -c %i db.cdb/image_0000.png)
+run --policy no-gather --out db.cdb --resume >resume.txt 2>&1 || fail "resume: $(cat resume.txt)"
+grep -q "already holds this job's 40 images" resume.txt || fail "complete: $(cat resume.txt)"
+[ "$(stat -c %i db.cdb/image_0000.png)" = "$inode" ] || fail "a complete database was rewritten"
+
+echo "== a staging directory of another job"
+rm -rf db.cdb
+kept=$(kill_after_images 4 "$exe" render "${job[@]}" --policy traditional --out db.cdb)
+job=(--cells 16 --images 40 --resolution 256x192 --camera cinema --threads 1)
+run --policy traditional --out db.cdb --resume >resume.txt 2>&1 || fail "resume: $(cat resume.txt)"
+grep -q "nothing to resume" resume.txt || fail "another job was resumed: $(cat resume.txt)"
+grep -q "images_kept" db.cdb/run.json && fail "another job's images were kept"
+[ -z "$(ls -d db.cdb.partial-* 2>/dev/null)" ] || fail "the other job's staging was left"
+
+echo "== --resume with --repeat"
+run --policy traditional --out db.cdb --resume --repeat 2 >resume.txt 2>&1
+rc=$?
+[ $rc -eq 2 ] || fail "--resume --repeat: exit $rc, expected 2"
+grep -q -- "--resume: cannot be combined with --repeat" resume.txt || fail "message: $(cat resume.txt)"
+
+[ $failures -eq 0 ] && echo "all resume checks passed"
+exit $((failures > 0))
