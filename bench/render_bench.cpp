@@ -26,6 +26,7 @@
 #include "render/camera.hpp"
 #include "render/decomposition.hpp"
 #include "render/image.hpp"
+#include "render/mesh_file.hpp"
 #include "render/primary_rays.hpp"
 #include "render/renderer.hpp"
 #include "render/workload.hpp"
@@ -38,12 +39,19 @@ constexpr int kViews = 8;
 const Box kUnit{{0, 0, 0}, {1, 1, 1}};
 
 // Cell counts giving about 1M triangles on one rank: the balanced cube has
-// 12 * 289^2 = 1,002,252; the isosurface about 1.0M at 213^3 cells.
+// 12 * 289^2 = 1,002,252; the isosurface about 1.0M at 213^3 cells. The
+// block is one rank's part of that isosurface among 8 (a corner block):
+// what footprint culling is for, as each rank of a real run renders a block.
 struct Workload {
+  const char* label;
   const char* name;
   int cells;
+  int ranks = 1;
 };
-constexpr Workload kWorkloads[] = {{"balanced", 289}, {"isosurface", 213}};
+constexpr Workload kWorkloads[] = {{"balanced", "balanced", 289},
+                                   {"isosurface", "isosurface", 213},
+                                   {"block", "isosurface", 213, 8}};
+constexpr int kWorkloadCount = int(std::size(kWorkloads));
 
 struct Scene {
   TriangleMesh mesh;
@@ -56,7 +64,7 @@ const Scene& scene(int index) {
   if (it == cache.end()) {
     const Workload& w = kWorkloads[index];
     Scene s;
-    s.mesh = build_workload(parse_workload(w.name), Decomposition(1, w.cells, kUnit), 0);
+    s.mesh = build_workload(parse_workload(w.name), Decomposition(w.ranks, w.cells, kUnit), 0);
     s.views = make_views(CameraSetKind::cinema, kViews, kUnit, kSize, kSize);
     it = cache.emplace(index, std::move(s)).first;
   }
@@ -67,15 +75,16 @@ void set_labels(benchmark::State& state, const Scene& s, std::size_t rays, doubl
   state.counters["Mrays"] = benchmark::Counter(double(rays) / 1e6, benchmark::Counter::kIsRate);
   state.counters["coverage"] = coverage;
   state.counters["triangles"] = double(s.mesh.triangle_count());
-  state.SetLabel(std::string(kWorkloads[state.range(0)].name) + " " +
+  state.SetLabel(std::string(kWorkloads[state.range(0)].label) + " " +
                  std::to_string(state.range(1)) + "T");
 }
 
-void BM_Renderer(benchmark::State& state, ImageType type) {
+void BM_Renderer(benchmark::State& state, ImageType type, bool cull = true) {
   const Scene& s = scene(int(state.range(0)));
   tbb::task_arena arena(int(state.range(1)));
   std::unique_ptr<Renderer> renderer;
   arena.execute([&] { renderer = std::make_unique<Renderer>(s.mesh); });
+  renderer->set_footprint_culling(cull);
   Image image(type, kSize, kSize);
   std::size_t rays = 0, view = 0;
   for (auto _ : state) {
@@ -96,9 +105,14 @@ void BM_Renderer(benchmark::State& state, ImageType type) {
 
 void BM_RendererStatic(benchmark::State& state) { BM_Renderer(state, ImageType::static_color); }
 void BM_RendererExplorable(benchmark::State& state) { BM_Renderer(state, ImageType::explorable); }
+// What footprint culling saves: every pixel traced.
+void BM_RendererStaticEveryPixel(benchmark::State& state) {
+  BM_Renderer(state, ImageType::static_color, false);
+}
 
 /// The same rays (PrimaryRays, the renderer's own generator) straight into
-/// rtcIntersect16 with the renderer's tiles, packets and MXCSR; no shading, no image.
+/// rtcIntersect16 with the renderer's tiles, packets, footprint culling and
+/// MXCSR; no shading, no image.
 class BareEmbree {
  public:
   explicit BareEmbree(const TriangleMesh& mesh) {
@@ -119,6 +133,9 @@ class BareEmbree {
     rtcSetSceneBuildQuality(scene_, RTC_BUILD_QUALITY_MEDIUM);
     rtcCommitScene(scene_);
     if (rtcGetDeviceError(device_) != RTC_ERROR_NONE) throw std::runtime_error("embree");
+    const Box box = mesh_bounds(mesh);
+    lo_[0] = box.lo.x, lo_[1] = box.lo.y, lo_[2] = box.lo.z;
+    hi_[0] = box.hi.x, hi_[1] = box.hi.y, hi_[2] = box.hi.z;
   }
   ~BareEmbree() {
     rtcReleaseScene(scene_);
@@ -128,6 +145,7 @@ class BareEmbree {
   /// Returns the number of rays that hit.
   std::size_t trace(const View& view, int width, int height) const {
     const PrimaryRays rays(view.camera, width, height);
+    const PrimaryRays::Rect footprint = rays.footprint(lo_, hi_);
     const int tiles_x = (width + 15) / 16, tiles_y = (height + 15) / 16;
     std::atomic<std::size_t> hits{0};
     tbb::parallel_for(tbb::blocked_range<int>(0, tiles_x * tiles_y), [&](const auto& range) {
@@ -143,8 +161,10 @@ class BareEmbree {
       for (int tile = range.begin(); tile != range.end(); ++tile) {
         const int tx0 = (tile % tiles_x) * 16, ty0 = (tile / tiles_x) * 16;
         const int tx1 = std::min(tx0 + 16, width), ty1 = std::min(ty0 + 16, height);
+        if (!footprint.overlaps(tx0, ty0, tx1, ty1)) continue;
         for (int py = ty0; py < ty1; py += 4) {
           for (int px = tx0; px < tx1; px += 4) {
+            if (!footprint.overlaps(px, py, px + 4, py + 4)) continue;
             rays.packet(px, py, tx1, ty1, rh, valid);
             rtcIntersect16(valid, scene_, &context, &rh);
             for (int l = 0; l < 16; ++l)
@@ -161,6 +181,7 @@ class BareEmbree {
  private:
   RTCDevice device_ = nullptr;
   RTCScene scene_ = nullptr;
+  float lo_[3] = {}, hi_[3] = {};
 };
 
 void BM_BareEmbree(benchmark::State& state) {
@@ -188,11 +209,13 @@ void BM_BareEmbree(benchmark::State& state) {
 // renderer rows it is compared with, under the same machine load.
 int main(int argc, char** argv) {
   using namespace cinesched;
-  for (int w = 0; w < 2; ++w) {
+  for (int w = 0; w < kWorkloadCount; ++w) {
     for (int threads = 1; threads <= 2; ++threads) {
-      for (auto [name, fn] : {std::pair{"BareEmbree", &BM_BareEmbree},
-                              std::pair{"RendererStatic", &BM_RendererStatic},
-                              std::pair{"RendererExplorable", &BM_RendererExplorable}}) {
+      for (auto [name, fn] :
+           {std::pair{"BareEmbree", &BM_BareEmbree},
+            std::pair{"RendererStatic", &BM_RendererStatic},
+            std::pair{"RendererExplorable", &BM_RendererExplorable},
+            std::pair{"RendererStaticEveryPixel", &BM_RendererStaticEveryPixel}}) {
         benchmark::RegisterBenchmark(name, fn)
             ->Args({w, threads})
             ->ArgNames({"workload", "threads"})

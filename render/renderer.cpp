@@ -10,6 +10,7 @@
 #include <bit>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -84,6 +85,8 @@ struct Renderer::Impl {
   // one cache line instead of an index triple plus three scattered scalars.
   std::vector<float> corner_scalars;
   std::size_t triangles = 0;
+  float lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};  // the vertices' bounding box
+  bool cull = true;
 };
 
 Renderer::Renderer(const MeshView& mesh) : impl_(std::make_unique<Impl>()) {
@@ -109,6 +112,14 @@ Renderer::Renderer(const MeshView& mesh) : impl_(std::make_unique<Impl>()) {
     }
   }
   impl_->triangles = nt;
+  for (int a = 0; a < 3; ++a) {
+    impl_->lo[a] = std::numeric_limits<float>::max();
+    impl_->hi[a] = std::numeric_limits<float>::lowest();
+  }
+  for (std::size_t k = 0; k < mesh.positions.size(); ++k) {
+    impl_->lo[k % 3] = std::min(impl_->lo[k % 3], mesh.positions[k]);
+    impl_->hi[k % 3] = std::max(impl_->hi[k % 3], mesh.positions[k]);
+  }
   impl_->corner_scalars.assign(3 * nt, 0.0f);
   if (!mesh.scalars.empty()) {
     for (std::size_t k = 0; k < 3 * nt; ++k)
@@ -135,6 +146,8 @@ Renderer::Renderer(const MeshView& mesh) : impl_(std::make_unique<Impl>()) {
   check("rtcCommitScene");
 }
 
+void Renderer::set_footprint_culling(bool on) { impl_->cull = on; }
+
 Renderer::~Renderer() {
   if (impl_ && impl_->scene) rtcReleaseScene(impl_->scene);
 }
@@ -157,6 +170,11 @@ void Renderer::render(const View& view, Image& out, const ScalarColouring& colou
   }
 
   const PrimaryRays rays(view.camera, width, height);
+  // Only the rays that can reach this rank's geometry are traced: a rank's
+  // block covers a fraction of the frame, and a ray that misses every box
+  // still costs Embree a traversal start. The others stay preset misses.
+  const PrimaryRays::Rect footprint =
+      impl_->cull ? rays.footprint(impl_->lo, impl_->hi) : PrimaryRays::Rect{0, 0, width, height};
   const int tiles_x = (width + kTile - 1) / kTile, tiles_y = (height + kTile - 1) / kTile;
   const RTCScene scene = impl_->scene;
   const float* corner_scalars = impl_->corner_scalars.data();
@@ -175,6 +193,19 @@ void Renderer::render(const View& view, Image& out, const ScalarColouring& colou
     for (int tile = range.begin(); tile != range.end(); ++tile) {
       const int tx0 = (tile % tiles_x) * kTile, ty0 = (tile / tiles_x) * kTile;
       const int tx1 = std::min(tx0 + kTile, width), ty1 = std::min(ty0 + kTile, height);
+      if (!footprint.overlaps(tx0, ty0, tx1, ty1)) {
+        // What a traced miss writes, without making the rays.
+        for (int y = ty0; y < ty1; ++y) {
+          const std::size_t p = std::size_t(y) * width + tx0, n = std::size_t(tx1 - tx0);
+          std::fill_n(depth + p, n, kBackgroundDepth);
+          std::fill_n(plane0 + p, n, 0u);
+          if (explorable) {
+            std::fill_n(plane1 + p, n, 0u);
+            std::fill_n(plane2 + p, n, 0u);
+          }
+        }
+        continue;
+      }
       // Ask for the tile's image lines now: their read-for-ownership misses
       // then overlap the tracing instead of stalling the stores (explorable
       // images are 16 bytes a pixel; this alone was ~15 % of render time).
@@ -190,7 +221,8 @@ void Renderer::render(const View& view, Image& out, const ScalarColouring& colou
       for (int py = ty0; py < ty1; py += kPacket) {
         for (int px = tx0; px < tx1; px += kPacket) {
           rays.packet(px, py, tx1, ty1, rh, valid);
-          rtcIntersect16(valid, scene, &context, &rh);
+          if (footprint.overlaps(px, py, px + kPacket, py + kPacket))
+            rtcIntersect16(valid, scene, &context, &rh);
           // Colour, normal and scalar come from the triangle's own vertices
           // and the ray only, so the same triangle looks the same whichever
           // rank holds it. Normals are turned to face the viewer (two-sided

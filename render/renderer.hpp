@@ -27,6 +27,12 @@ class Renderer {
   /// one base colour, or in `colouring`'s map of the vertex scalar.
   void render(const View& view, Image& out, const ScalarColouring& colouring = {}) const;
 
+  /// On (the default), only the pixels inside the screen-space bounds of
+  /// the mesh's bounding box are traced; the others cannot hit and are
+  /// written as misses, so the image is the same either way. Off traces
+  /// every pixel: for measuring what culling saves, and for tests.
+  void set_footprint_culling(bool on);
+
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;

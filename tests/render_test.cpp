@@ -842,5 +842,32 @@ TEST(Renderer, SameTriangleLooksTheSameOnEveryRank) {
   }
 }
 
+TEST(Renderer, FootprintCullingChangesNoPixel) {
+  // Each block's image traced only inside its footprint against every pixel
+  // traced: bit for bit, for blocks seen from outside (cinema), from within
+  // the domain (inverse-cinema: box corners behind the eye) and close up.
+  const int w = 97, h = 61;  // odd: footprints end inside packets
+  const auto spec = parse_workload("isosurface");
+  for (int ranks : {8, 27}) {
+    const Decomposition d(ranks, 24, kUnit);
+    for (int r : {0, ranks / 2, ranks - 1}) {
+      Renderer renderer(build_workload(spec, d, r));
+      for (CameraSetKind set :
+           {CameraSetKind::cinema, CameraSetKind::inverse_cinema, CameraSetKind::surface}) {
+        for (const View& view : make_views(set, 4, kUnit, w, h)) {
+          for (ImageType type : {ImageType::static_color, ImageType::explorable}) {
+            Image culled(type, w, h), every(type, w, h);
+            renderer.set_footprint_culling(true);
+            renderer.render(view, culled);
+            renderer.set_footprint_culling(false);
+            renderer.render(view, every);
+            EXPECT_TRUE(culled == every) << ranks << " ranks, block " << r;
+          }
+        }
+      }
+    }
+  }
+}
+
 }  // namespace
 }  // namespace cinesched
