@@ -90,9 +90,12 @@ void write_image(const Image& image, const std::filesystem::path& path) {
     // words are already the RGBA byte sequence PNG wants.
     static_assert(std::endian::native == std::endian::little);
     OIIO::ImageSpec spec(w, h, 4, OIIO::TypeDesc::UINT8);
-    // zlib level 1: several times faster than the default for little larger
-    // files, and in situ writing sits on the critical path of a run.
+    // In situ writing sits on the critical path of a run. zlib level 1 and
+    // the Up filter alone (libpng otherwise tries every filter on every
+    // row): 15 against 28 ms for a 1024x1024 image of ours, files within a
+    // few per cent of the size (docs/PERFORMANCE.md, "Writing images").
     spec.attribute("png:compressionLevel", 1);
+    spec.attribute("png:filter", 0x20);  // PNG_FILTER_UP
     write_pixels(path, spec, image.plane(0).data());
     return;
   }
@@ -100,7 +103,9 @@ void write_image(const Image& image, const std::filesystem::path& path) {
   spec.channelnames = {"Z", "scalar", "N.X", "N.Y", "N.Z"};
   spec.z_channel = 0;
   spec.alpha_channel = -1;
-  spec.attribute("compression", "zip");
+  // Run-length: lossless and 7x faster than zip on these images (37 against
+  // 274 ms at 1024x1024), for files 1.5x as large; the background is long runs.
+  spec.attribute("compression", "rle");
   std::vector<float> pixels(std::size_t(w) * h * 5);
   auto depth = image.depth();
   auto scalar = image.plane(0), nu = image.plane(1), nv = image.plane(2);
@@ -162,7 +167,9 @@ void write_subimage_exr(const fs::path& file, const Image& image) {
   spec.channelnames = names;
   spec.z_channel = image.type() == ImageType::static_color ? 4 : 0;
   spec.alpha_channel = image.type() == ImageType::static_color ? 3 : -1;
-  spec.attribute("compression", "zip");
+  // Run-length: lossless and 7x faster than zip on these images (37 against
+  // 274 ms at 1024x1024), for files 1.5x as large; the background is long runs.
+  spec.attribute("compression", "rle");
   std::vector<float> data(image.pixels() * std::size_t(nch));
   for (std::size_t p = 0; p < image.pixels(); ++p) {
     float* px = data.data() + p * nch;
