@@ -1,15 +1,18 @@
 #!/usr/bin/env bash
 # Replay against reality at 2 ranks: a trace recorded under A1 (traditional) predicts every
-# policy's total; each policy is also run for real. ROUNDS rounds per configuration (default
-# 3); the medians are compared. Prints a markdown table (predicted, measured, error) and
-# writes out/replay_validation/results.csv.
-#   bench/replay_validation.sh            (needs /usr/bin/python3; about 5 minutes)
+# policy's total; each policy is also run for real. Steady state on both sides: every run is
+# the second of --repeat 2 (REPEAT), as an in situ code's later time steps are. ROUNDS rounds
+# per configuration (default 3); the medians are compared. Prints a markdown table
+# (predicted, measured, error), whether the policy adaptive picked measured within 5 % of the
+# best, and writes out/replay_validation/results.csv.
+#   bench/replay_validation.sh            (needs /usr/bin/python3; about 10 minutes)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 . tools/env.sh
 exe=build/tools/cinesched
-out=out/replay_validation
+out=${OUT:-out/replay_validation}
 rounds=${ROUNDS:-3}
+repeat=${REPEAT:-2}
 mkdir -p "$out"
 configs=(
   "imbalanced inverse-cinema static 512x512 40"
@@ -19,12 +22,14 @@ configs=(
   "slice cinema explorable 512x512 40"
   "imbalanced inverse-cinema static 1024x1024 20"
 )
+# CONFIGS="workload camera type WxH images;..." replaces the list (a quick look at one).
+if [ -n "${CONFIGS:-}" ]; then IFS=';' read -r -a configs <<<"$CONFIGS"; fi
 : >"$out/rows.jsonl"
 for c in "${configs[@]}"; do
   read -r workload camera type res images <<<"$c"
   name="$workload-$camera-$type-$res-$images"
   args=(--workload "$workload" --camera "$camera" --type "$type" --resolution "$res"
-    --images "$images" --cells 64)
+    --images "$images" --cells 64 --repeat "$repeat")
   echo "== $name" >&2
   for r in $(seq "$rounds"); do
     d="$out/$name/round$r"
@@ -40,8 +45,9 @@ pred = {p["policy"]: p["total_seconds"] for p in json.load(open(f"{d}/predicted.
 traced = json.load(open(f"{d}/a1.cdb/run.json"))["total_seconds"]  # the run the trace is of
 for p in pred:
     run = json.load(open(f"{d}/all/{p}.cdb/run.json"))
+    picked = run.get("policy_details", {}).get("chosen_policy", "")
     print(json.dumps({"config": name, "round": int(r), "policy": p, "traced_a1": traced,
-                      "predicted": pred[p], "measured": run["total_seconds"]}))
+                      "predicted": pred[p], "measured": run["total_seconds"], "picked": picked}))
 EOF
   done
 done
@@ -72,4 +78,20 @@ with open(f"{out}/results.csv", "w") as csv:
               f"{100*noise[config]:+.1f} % |")
 print(f"\nmedian |error| {100*statistics.median(errors):.1f} %, "
       f"within 10 %: {sum(e <= 0.10 for e in errors)} of {len(errors)}")
+# The policy adaptive picked, by its own measured median, against the best measured one.
+print("\n| configuration | adaptive picked | its measured s | best measured | gap |")
+print("|---|---|---|---|---|")
+within = 0
+configs = sorted({c for c, _ in cells})
+for config in configs:
+    med = {p: statistics.median(x["measured"] for x in rs)
+           for (c, p), rs in cells.items() if c == config and p != "adaptive"}
+    picks = [x["picked"] for x in cells[(config, "adaptive")] if x["picked"]]
+    picked = max(set(picks), key=picks.count) if picks else ""
+    best = min(med, key=med.get)
+    gap = (med[picked] - med[best]) / med[best] if picked in med else float("nan")
+    within += gap <= 0.05
+    print(f"| {config} | {picked} | {med.get(picked, float('nan')):.3f} | {best} "
+          f"{med[best]:.3f} | {100*gap:+.1f} % |")
+print(f"\nadaptive's pick within 5 % of the best measured: {within} of {len(configs)}")
 EOF
