@@ -9,7 +9,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 . tools/env.sh
-exe=build/tools/cinesched
+exe=${EXE:-build/tools/cinesched}
 out=${OUT:-out/replay_validation}
 rounds=${ROUNDS:-3}
 repeat=${REPEAT:-2}
@@ -33,19 +33,26 @@ for c in "${configs[@]}"; do
   echo "== $name" >&2
   for r in $(seq "$rounds"); do
     d="$out/$name/round$r"
-    rm -rf "$d" && mkdir -p "$d"
-    mpiexec -n 2 "$exe" --log-level warn render "${args[@]}" --policy traditional \
-      --trace "$d/a1-trace.json" --out "$d/a1.cdb" >/dev/null
-    mpiexec -n 2 "$exe" --log-level warn render "${args[@]}" --policy all --out "$d/all" >/dev/null
+    # PREDICT_ONLY=1: replay the traces an earlier run recorded (another model, same runs).
+    if [ -z "${PREDICT_ONLY:-}" ]; then
+      rm -rf "$d" && mkdir -p "$d"
+      mpiexec -n 2 "$exe" --log-level warn render "${args[@]}" --policy traditional \
+        --trace "$d/a1-trace.json" --out "$d/a1.cdb" >/dev/null
+      mpiexec -n 2 "$exe" --log-level warn render "${args[@]}" --policy all --out "$d/all" >/dev/null
+    fi
     "$exe" replay "$d/a1-trace.json" --policy all --json >"$d/predicted.json"
     /usr/bin/python3 - "$d" "$name" "$r" >>"$out/rows.jsonl" <<'EOF'
 import json, sys, os
 d, name, r = sys.argv[1:]
-pred = {p["policy"]: p["total_seconds"] for p in json.load(open(f"{d}/predicted.json"))}
+predicted = json.load(open(f"{d}/predicted.json"))
+pred = {p["policy"]: p["total_seconds"] for p in predicted}
+# What adaptive picks from the A1 trace (the replay's pick: the model under test)
+replay_pick = {p["policy"]: p.get("policy_details", {}).get("chosen_policy", "")
+               for p in predicted}.get("adaptive", "")
 traced = json.load(open(f"{d}/a1.cdb/run.json"))["total_seconds"]  # the run the trace is of
 for p in pred:
     run = json.load(open(f"{d}/all/{p}.cdb/run.json"))
-    picked = run.get("policy_details", {}).get("chosen_policy", "")
+    picked = replay_pick
     print(json.dumps({"config": name, "round": int(r), "policy": p, "traced_a1": traced,
                       "predicted": pred[p], "measured": run["total_seconds"], "picked": picked}))
 EOF
@@ -78,7 +85,8 @@ with open(f"{out}/results.csv", "w") as csv:
               f"{100*noise[config]:+.1f} % |")
 print(f"\nmedian |error| {100*statistics.median(errors):.1f} %, "
       f"within 10 %: {sum(e <= 0.10 for e in errors)} of {len(errors)}")
-# The policy adaptive picked, by its own measured median, against the best measured one.
+# The policy adaptive picks on the A1 trace, by that policy's measured median, against the
+# best measured one.
 print("\n| configuration | adaptive picked | its measured s | best measured | gap |")
 print("|---|---|---|---|---|")
 within = 0
