@@ -42,3 +42,8 @@ target_link_libraries(footprint_callback PRIVATE cinesched::cinesched)
 add_executable(footprint_cinema footprint.cpp)
 target_compile_definitions(footprint_cinema PRIVATE FOOTPRINT_LEVEL=2)
 target_link_libraries(footprint_cinema PRIVATE cinesched::cinesched)
+
+# --- issue 14: end-to-end throughput on ParaView's wavelet contour ---
+#   wavelet_mesh --out wavelet.ply           the mesh (Wavelet source, contour at 157)
+add_executable(wavelet_mesh wavelet_mesh.cpp)
+target_link_libraries(wavelet_mesh PRIVATE cinesched::render assimp::assimp CLI11::CLI11)
