@@ -46,7 +46,10 @@ target_link_libraries(footprint_cinema PRIVATE cinesched::cinesched)
 # --- issue 14: end-to-end throughput on ParaView's wavelet contour ---
 #   wavelet_mesh --out wavelet.ply           the mesh (Wavelet source, contour at 157)
 #   bare_rays --mesh wavelet.ply --rank R    bare Embree against the Renderer, one block
+#   encode_rate --db DIR.cdb                 the PNG / OpenEXR encoder's own rate
 add_executable(wavelet_mesh wavelet_mesh.cpp)
 target_link_libraries(wavelet_mesh PRIVATE cinesched::render assimp::assimp CLI11::CLI11)
 add_executable(bare_rays bare_rays.cpp)
 target_link_libraries(bare_rays PRIVATE cinesched::render CLI11::CLI11)
+add_executable(encode_rate encode_rate.cpp)
+target_link_libraries(encode_rate PRIVATE cinesched::tasks CLI11::CLI11)
