@@ -44,6 +44,7 @@ target_compile_definitions(footprint_cinema PRIVATE FOOTPRINT_LEVEL=2)
 target_link_libraries(footprint_cinema PRIVATE cinesched::cinesched)
 
 # --- issue 14: end-to-end throughput on ParaView's wavelet contour ---
+# bench/throughput.sh runs these three beside `cinesched render`:
 #   wavelet_mesh --out wavelet.ply           the mesh (Wavelet source, contour at 157)
 #   bare_rays --mesh wavelet.ply --rank R    bare Embree against the Renderer, one block
 #   encode_rate --db DIR.cdb                 the PNG / OpenEXR encoder's own rate
