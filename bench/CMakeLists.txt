@@ -54,3 +54,32 @@ add_executable(bare_rays bare_rays.cpp)
 target_link_libraries(bare_rays PRIVATE cinesched::render CLI11::CLI11)
 add_executable(encode_rate encode_rate.cpp)
 target_link_libraries(encode_rate PRIVATE cinesched::tasks CLI11::CLI11)
+
+# They cannot rot: each runs at a tiny size in the test suite (about 5 s in
+# all here), on a 15-cell wavelet and 64x64 images.
+if(CINESCHED_BUILD_TESTS)
+  include(${PROJECT_SOURCE_DIR}/cmake/mpi_test.cmake)
+  set(small_ply ${CMAKE_CURRENT_BINARY_DIR}/wavelet_small.ply)
+  add_test(NAME bench_wavelet_mesh COMMAND wavelet_mesh --extent=-7,8 --out ${small_ply})
+  set_tests_properties(bench_wavelet_mesh PROPERTIES FIXTURES_SETUP wavelet_small TIMEOUT 60
+    PASS_REGULAR_EXPRESSION "contour at 157: [1-9][0-9]* triangles.*read back: [1-9]")
+  add_test(NAME bench_bare_rays
+    COMMAND bare_rays --mesh ${small_ply} --ranks 2 --rank 1 --views 2 --resolution 64x64
+            --passes 1)
+  set_tests_properties(bench_bare_rays PROPERTIES FIXTURES_REQUIRED wavelet_small TIMEOUT 60
+    PASS_REGULAR_EXPRESSION "rank 1 of 2: [1-9][0-9]* triangles.*bare Embree .* render ratio")
+  foreach(type static explorable)
+    set(db ${CMAKE_CURRENT_BINARY_DIR}/wavelet_small_${type}.cdb)
+    add_test(NAME bench_encode_rate_db_${type}
+      COMMAND ${CINESCHED_MPIEXEC} ${MPIEXEC_NUMPROC_FLAG} 2 $<TARGET_FILE:cinesched>
+              --log-level warn render --workload mesh:${small_ply} --images 2
+              --resolution 64x64 --type ${type} --policy no-gather --out ${db})
+    set_tests_properties(bench_encode_rate_db_${type} PROPERTIES FIXTURES_REQUIRED wavelet_small
+      FIXTURES_SETUP encode_db_${type} ENVIRONMENT "${CINESCHED_MPI_ENV}" RESOURCE_LOCK mpi
+      TIMEOUT 60 LABELS mpi)
+    add_test(NAME bench_encode_rate_${type}
+      COMMAND encode_rate --db ${db} --repeat 1 --tmp ${CMAKE_CURRENT_BINARY_DIR})
+    set_tests_properties(bench_encode_rate_${type} PROPERTIES FIXTURES_REQUIRED encode_db_${type}
+      TIMEOUT 60 PASS_REGULAR_EXPRESSION "2 images of .* ms/image, [0-9.]+ MB/s")
+  endforeach()
+endif()
