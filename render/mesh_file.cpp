@@ -17,6 +17,7 @@
 #include <stdexcept>
 #include <string_view>
 #include <unordered_map>
+#include <utility>
 
 #include "render/field.hpp"
 #include "render/ply_check.hpp"
@@ -126,10 +127,21 @@ TriangleMesh read_mesh(const std::string& path) {
   TriangleMesh mesh;
   if (std::string why = take_triangles(*scene, mesh); !why.empty()) throw error(why);
   const Box bounds = mesh_bounds(mesh);
+  for (auto [axis, name] : {std::pair{&Vec3::x, "x"}, {&Vec3::y, "y"}, {&Vec3::z, "z"}}) {
+    // Rays, cameras and cells are floats: an extent beyond a float's range
+    // (coordinates of +-3e38) would make every one of them infinite or NaN.
+    if (!std::isfinite(bounds.hi.*axis - bounds.lo.*axis)) {
+      throw error(std::string("its coordinates along ") + name + " span more than a float holds (" +
+                  std::to_string(bounds.lo.*axis) + " to " + std::to_string(bounds.hi.*axis) + ")");
+    }
+  }
+  // Over the domain, not the bounds: along a flat axis (a planar mesh) the
+  // bounds have no extent, and the scalar would be 0/0 at every vertex.
+  const Box domain = mesh_domain(mesh);
   mesh.scalars.reserve(mesh.vertex_count());
   for (std::size_t v = 0; v < mesh.vertex_count(); ++v) {
     const float* p = &mesh.positions[3 * v];
-    mesh.scalars.push_back(synthetic_scalar({p[0], p[1], p[2]}, bounds));
+    mesh.scalars.push_back(synthetic_scalar({p[0], p[1], p[2]}, domain));
   }
   return mesh;
 }
@@ -149,10 +161,14 @@ Box mesh_domain(const TriangleMesh& mesh) {
   Box box = mesh_bounds(mesh);
   const float extent = std::max({box.hi.x - box.lo.x, box.hi.y - box.lo.y, box.hi.z - box.lo.z});
   const float pad = extent > 0 ? 1e-3f * extent : 1.0f;
+  constexpr float kMax = std::numeric_limits<float>::max();
   for (float Vec3::*axis : {&Vec3::x, &Vec3::y, &Vec3::z}) {
     if (!(box.lo.*axis < box.hi.*axis)) {
-      box.lo.*axis -= pad;
-      box.hi.*axis += pad;
+      const float v = box.lo.*axis;
+      // Kept finite near a float's limits, and at least a float apart where
+      // the pad is below the spacing of floats at v (a flat axis at 1e30).
+      box.lo.*axis = std::min(std::max(v - pad, -kMax), std::nextafter(v, -kMax));
+      box.hi.*axis = std::max(std::min(v + pad, kMax), std::nextafter(v, kMax));
     }
   }
   return box;

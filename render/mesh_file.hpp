@@ -15,18 +15,19 @@ class MeshFileError : public std::runtime_error {
 };
 
 /// Every triangle of every mesh in the file (Assimp, triangulated, identical
-/// vertices joined; points and lines dropped), with synthetic_scalar of the
-/// file's bounds as the scalar. Throws MeshFileError unless the file can be
-/// read, holds at least one triangle, every coordinate is finite and every
-/// index names a vertex; a PLY file must also hold every element its header
-/// declares (render/ply_check.hpp), which Assimp does not check.
+/// vertices joined; points and lines dropped), with synthetic_scalar over its
+/// mesh_domain as the scalar. Throws MeshFileError unless the file can be
+/// read, holds at least one triangle, every coordinate and the extent along
+/// every axis are finite and every index names a vertex; a PLY file must also
+/// hold every element its header declares (render/ply_check.hpp), which
+/// Assimp does not check.
 TriangleMesh read_mesh(const std::string& path);
 
 /// Axis-aligned bounds of the mesh's vertices.
 Box mesh_bounds(const TriangleMesh& mesh);
 
 /// The box a mesh workload decomposes: mesh_bounds, a flat axis widened so
-/// that every axis has lo < hi.
+/// that every axis has lo < hi, within a float's finite range.
 Box mesh_domain(const TriangleMesh& mesh);
 
 /// The triangles whose centroid falls in `rank`'s block (cells of the global

@@ -510,6 +510,34 @@ TEST_F(MeshFile, RefusesWhatCannotBeRenderedAndSaysWhy) {
   }
 }
 
+// Found by fuzzing (tests/fuzz/mesh_fuzz.cpp): the scalar of every vertex of
+// a planar mesh was NaN (0/0 over the flat axis of its bounds), and a flat
+// axis at a float's limit widened to infinity. Both are finite now, and a mesh
+// whose extent no float holds is refused.
+TEST_F(MeshFile, EveryScalarAndTheDomainAreFiniteForAnyMeshRead) {
+  const std::pair<const char*, std::string> files[] = {
+      {"flat.ply", ply_header("ascii", 3, 1) + kAsciiBody},
+      {"far_point.obj", "v 1e30 1e30 1e30\nv 1e30 1e30 1e30\nv 1e30 1e30 1e30\nf 1 2 3\n"},
+      {"at_the_limit.obj",
+       "v 3.4028234e38 0 0\nv 3.4028234e38 1e38 0\nv 3.4028234e38 0 1e38\nf 1 2 3\n"}};
+  for (const auto& [name, content] : files) {
+    std::ofstream(dir_ / name, std::ios::binary) << content;
+    const TriangleMesh m = read_mesh((dir_ / name).string());
+    ASSERT_EQ(m.scalars.size(), m.vertex_count()) << name;
+    for (float s : m.scalars) EXPECT_TRUE(std::isfinite(s)) << name;
+    const Box d = mesh_domain(m);
+    for (auto axis : {&Vec3::x, &Vec3::y, &Vec3::z}) {
+      EXPECT_TRUE(std::isfinite(d.lo.*axis) && std::isfinite(d.hi.*axis)) << name;
+      EXPECT_LT(d.lo.*axis, d.hi.*axis) << name;
+    }
+  }
+  std::ofstream(dir_ / "too_wide.obj") << "v -3e38 0 0\nv 3e38 0 0\nv 0 1 0\nf 1 2 3\n";
+  EXPECT_NE(
+      mesh_error(dir_ / "too_wide.obj").find("its coordinates along x span more than a float"),
+      std::string::npos)
+      << mesh_error(dir_ / "too_wide.obj");
+}
+
 // A brief fuzz: truncations and byte flips of valid PLY files, in the
 // header or the body, are read or refused with MeshFileError; none may
 // crash Assimp (which reads past a truncated body, follows bad indices and
