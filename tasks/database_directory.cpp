@@ -46,15 +46,25 @@ std::string not_a_sealed_database(const fs::path& dir) {
            " manifest; a database of a cinesched before version 0.2 has none: remove it yourself "
            "if it is one";
   }
-  nlohmann::json manifest = nlohmann::json::parse(in, nullptr, false);
-  if (manifest.is_discarded() || !manifest.is_object() ||
-      manifest.value("program", "") != kProgram || manifest.value("format", 0) != kFormatVersion ||
-      !manifest.contains("files") || !manifest["files"].is_array()) {
+  const nlohmann::json manifest = nlohmann::json::parse(in, nullptr, false);
+  // Each field's type is checked before its value is read: json::value()
+  // throws on a field of another type, which made a damaged manifest end
+  // the run with exit 3 instead of this refusal.
+  auto field = [&](const char* key) -> const nlohmann::json* {
+    if (!manifest.is_object()) return nullptr;
+    const auto it = manifest.find(key);
+    return it == manifest.end() ? nullptr : &*it;
+  };
+  const nlohmann::json* program = field("program");
+  const nlohmann::json* format = field("format");
+  const nlohmann::json* files = field("files");
+  if (!program || !program->is_string() || *program != kProgram || !format ||
+      !format->is_number_integer() || *format != kFormatVersion || !files || !files->is_array()) {
     return "its " + std::string(kDatabaseManifest) + " is not a cinesched format " +
            std::to_string(kFormatVersion) + " manifest";
   }
   std::set<std::string> listed{kDatabaseManifest};
-  for (const auto& f : manifest["files"]) {
+  for (const auto& f : *files) {
     if (!f.is_string()) return "its manifest lists a file name that is not a string";
     listed.insert(f.get<std::string>());
   }

@@ -71,6 +71,37 @@ TEST_F(DatabaseDirectory, ReplacesOnlyWhatThisProgramWrote) {
   EXPECT_NE(database_replace_problem(target_).find("symbolic link"), std::string::npos);
 }
 
+// Found while writing the database_manifest fuzz target: a manifest field of another
+// type made nlohmann's value() throw out of the check, and `render --out` end
+// with exit 3 instead of refusing the directory with exit 2.
+TEST_F(DatabaseDirectory, AManifestOfTheWrongShapeIsRefusedNeverThrown) {
+  // The same check decides which staging-named directories beside --out a
+  // killed run left (recover_interrupted): one with a damaged manifest is
+  // not ours, and stays.
+  const fs::path staging = root_ / "db.cdb.partial-1-XXXXXX";
+  for (const fs::path& dir : {target_, staging}) {
+    fs::create_directory(dir);
+    write(dir / "data.csv", "FILE\n");
+  }
+  for (const char* manifest :
+       {R"({"program": 1, "format": 1, "files": ["data.csv"]})",
+        R"({"program": "cinesched", "format": "1", "files": ["data.csv"]})",
+        R"({"program": "cinesched", "format": 1.0, "files": ["data.csv"]})",
+        R"({"program": "cinesched", "format": 1, "files": "data.csv"})",
+        R"({"program": "cinesched", "format": 1, "files": [1]})", R"(["cinesched", 1])", "{"}) {
+    write(target_ / kDatabaseManifest, manifest);
+    write(staging / kDatabaseManifest, manifest);
+    std::string why;
+    EXPECT_NO_THROW(why = database_replace_problem(target_)) << manifest;
+    EXPECT_NE(why.find("not a database this program wrote"), std::string::npos) << manifest;
+    EXPECT_NO_THROW(recover_interrupted(target_)) << manifest;
+    EXPECT_TRUE(fs::exists(staging / "data.csv")) << manifest;
+  }
+  write(target_ / kDatabaseManifest,
+        R"({"program": "cinesched", "format": 1, "files": ["data.csv"]})");
+  EXPECT_EQ(database_replace_problem(target_), "");
+}
+
 TEST_F(DatabaseDirectory, SealReplacesTheOldDatabaseAndLeavesNothingBeside) {
   make_database("old");
   make_database("new");
