@@ -37,6 +37,10 @@ class Reader {
   std::int64_t integer(const json& v, const std::string& path, std::int64_t lo,
                        std::int64_t hi) const {
     if (!v.is_number_integer()) fail(path, "expected an integer");
+    // An unsigned value beyond int64 would wrap to a negative one in the message.
+    if (v.is_number_unsigned() && v.get<std::uint64_t>() > std::uint64_t(INT64_MAX)) {
+      fail(path, fmt::format("{} is outside {}..{}", v.get<std::uint64_t>(), lo, hi));
+    }
     const std::int64_t x = v.get<std::int64_t>();
     if (x < lo || x > hi) fail(path, fmt::format("{} is outside {}..{}", x, lo, hi));
     return x;

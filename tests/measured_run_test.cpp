@@ -139,6 +139,12 @@ TEST(MeasuredRun, NamesThePositionOfWhatIsWrong) {
   EXPECT_NE(error_of(s).find("image_type: 'hdr' (allowed: static, explorable)"), std::string::npos);
   EXPECT_NE(error_of(summary(), 512).find("recorded on 2 ranks, not 512"), std::string::npos);
   EXPECT_NE(error_of(json{{"a", 1}}).find("neither a trace"), std::string::npos);
+  // Beyond int64 the value is named as written, not wrapped to -1.
+  s = summary();
+  s["ranks"] = std::uint64_t(18446744073709551615u);
+  EXPECT_NE(error_of(s).find("ranks: 18446744073709551615 is outside 1..1048576"),
+            std::string::npos)
+      << error_of(s);
 }
 
 TEST(MeasuredRun, ASynthTraceIsChosenByRankCount) {
