@@ -21,7 +21,9 @@ struct Preset {
 // per core: a Gemini NIC of ~5.8 GB/s shared by the node's 16 cores, ~1.5 us
 // MPI latency, and half this machine's compositing rate for its 2.2 GHz
 // Opteron 6274 cores. Assumptions, stated in docs/PERFORMANCE.md.
-constexpr Preset kPresets[] = {
+// const, not constexpr: a constexpr std::string member is beyond clang 14
+// with GCC 12's library (the fuzz build, tools/fuzz.sh).
+const Preset kPresets[] = {
     {"shared-memory", {"shared-memory", 2e-6, 0.5e-6, 9.4e9, 3.4e9}},
     {"gemini", {"gemini", 1.5e-6, 1e-6, 5.8e9 / 16, 1.7e9}},
 };
