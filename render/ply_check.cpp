@@ -151,10 +151,10 @@ Header read_header(std::string_view bytes) {
       } else {
         problem("expected 'property TYPE NAME' or 'property list COUNT_TYPE TYPE NAME'");
       }
-      // What Assimp uses: vertex x/y/z, and the index lists of faces and strips.
+      // What Assimp uses: vertex x/y/z, and the index lists of faces.
       if (e.name == "vertex" && !p.list_count && (p.name == "x" || p.name == "y" || p.name == "z"))
         p.role = Role::coordinate;
-      if ((e.name == "face" || e.name == "tristrips") && p.list_count &&
+      if (e.name == "face" && p.list_count &&
           (p.name == "vertex_indices" || p.name == "vertex_index"))
         p.role = Role::vertex_index;
       e.properties.push_back(std::move(p));
@@ -185,8 +185,17 @@ Header read_header(std::string_view bytes) {
           fail("the vertex element has no property " + std::string(axis));
       }
     }
-    if ((e.name == "face" || e.name == "tristrips") && !has(Role::vertex_index, nullptr)) {
-      fail("the " + e.name + " element has no vertex_indices list");
+    if (e.name == "face" && !has(Role::vertex_index, nullptr)) {
+      fail("the face element has no vertex_indices list");
+    }
+    // Assimp 5.2 makes one face of each strip, its last triangle, and drops
+    // the others unsaid; a strip of fewer than three indices leaves an empty
+    // face that aborts its triangulation (ai_assert), and it takes a strip's
+    // indices from its first list whatever the name, unchecked (SIGSEGV).
+    if (e.name == "tristrips" && e.count > 0) {
+      fail("the header declares " + std::to_string(e.count) +
+           " tristrips elements: triangle strips are not read (Assimp 5.2 keeps only the last "
+           "triangle of each strip); store the triangles as face elements");
     }
   }
   if (!has_vertex) fail("the header declares no vertex element");
@@ -202,8 +211,6 @@ void check_value(const Header& h, const Element& e, std::uint64_t i, const Prope
     fail(element_at(e, i) + ": coordinate " + p.name + " is not finite");
   }
   if (p.role == Role::vertex_index) {
-    // A triangle strip restarts at -1.
-    if (e.name == "tristrips" && value == -1) return;
     if (!(value >= 0 && value < double(h.vertices))) {
       fail(element_at(e, i) + ": vertex index " + std::to_string(std::int64_t(value)) +
            " is outside 0.." + std::to_string(std::int64_t(h.vertices) - 1) + " (" +
@@ -389,7 +396,7 @@ std::string ply_problem(std::string_view bytes) {
     // Assimp would say "all meshes are orphaned" of a point cloud.
     bool faces = false;
     for (const Element& e : h.elements) {
-      faces = faces || ((e.name == "face" || e.name == "tristrips") && e.count > 0);
+      faces = faces || (e.name == "face" && e.count > 0);
     }
     if (!faces) return "the header declares no faces: it holds no triangles";
   } catch (const std::runtime_error& e) {

@@ -6,7 +6,9 @@
 /// (SIGSEGV), and quietly drops the elements an ASCII file lacks. So a PLY
 /// file is checked against its own header before Assimp sees it: every
 /// declared element present, every face index naming a declared vertex and
-/// every vertex coordinate finite. One pass over the bytes, nothing kept.
+/// every vertex coordinate finite. Triangle strips (tristrips elements) are
+/// refused: Assimp 5.2 keeps one triangle of each, and crashes on some. One
+/// pass over the bytes, nothing kept.
 #include <string>
 #include <string_view>
 

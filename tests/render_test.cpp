@@ -538,6 +538,37 @@ TEST_F(MeshFile, EveryScalarAndTheDomainAreFiniteForAnyMeshRead) {
       << mesh_error(dir_ / "too_wide.obj");
 }
 
+// Found by fuzzing (tests/fuzz/mesh_fuzz.cpp): a strip of fewer than three
+// indices made Assimp's triangulation abort (ai_assert), and one whose first
+// list was not its indices made Assimp read out of bounds (SIGSEGV). Assimp
+// 5.2 also keeps only the last triangle of every strip. Strips are refused,
+// whatever they hold; an element of none is no strip.
+TEST_F(MeshFile, TriangleStripsAreRefused) {
+  const std::string vertices =
+      "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+      "property float z\n";
+  const std::string strips = "element tristrips 1\nproperty list int int vertex_indices\n";
+  const std::string body = "end_header\n0 0 0\n1 0 0\n0 1 0\n1 1 0\n";
+  const std::pair<const char*, std::string> refused[] = {
+      {"strip.ply", vertices + strips + body + "4 0 1 2 3\n"},
+      {"short_strip.ply", vertices + strips + body + "2 0 1\n"},
+      {"first_list.ply", vertices +
+                             "element tristrips 1\nproperty list uchar float extra\n"
+                             "property list int int vertex_indices\n" +
+                             body + "2 1e6 2e6 3 0 1 2\n"}};
+  for (const auto& [name, content] : refused) {
+    std::ofstream(dir_ / name, std::ios::binary) << content;
+    const std::string error = mesh_error(dir_ / name);
+    EXPECT_NE(error.find("declares 1 tristrips elements: triangle strips are not read"),
+              std::string::npos)
+        << name << ": " << error;
+  }
+  std::ofstream(dir_ / "no_strip.ply", std::ios::binary)
+      << vertices + "element tristrips 0\nproperty list int int vertex_indices\n" +
+             "element face 1\nproperty list uchar int vertex_indices\n" + body + "3 0 1 2\n";
+  EXPECT_EQ(read_mesh((dir_ / "no_strip.ply").string()).triangle_count(), 1u);
+}
+
 // A brief fuzz: truncations and byte flips of valid PLY files, in the
 // header or the body, are read or refused with MeshFileError; none may
 // crash Assimp (which reads past a truncated body, follows bad indices and
