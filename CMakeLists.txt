@@ -27,11 +27,33 @@ if(CINESCHED_SANITIZE)
   add_compile_options(-fsanitize=${CINESCHED_SANITIZE} -fno-omit-frame-pointer -g)
   add_link_options(-fsanitize=${CINESCHED_SANITIZE})
 endif()
+# libFuzzer targets (tests/fuzz/, run by tools/fuzz.sh): clang only. Every
+# library is built with the fuzzer's coverage and ASan+UBSan, so that the
+# fuzzer sees into them and undefined behaviour ends the run as a crash.
+option(CINESCHED_FUZZ "Build the libFuzzer targets in tests/fuzz (clang)" OFF)
+if(CINESCHED_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "CINESCHED_FUZZ needs clang (libFuzzer): CXX=clang++-14, "
+                        "or run tools/fuzz.sh")
+  endif()
+  if(CINESCHED_SANITIZE OR NOT CINESCHED_BUILD_TESTS)
+    message(FATAL_ERROR "CINESCHED_FUZZ brings its own sanitizers and needs "
+                        "CINESCHED_BUILD_TESTS=ON: leave CINESCHED_SANITIZE empty")
+  endif()
+  # -Wno-pass-failed: under the instrumentation `#pragma omp simd` loops do
+  # not vectorise, which clang reports; expected in this build.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer -g -Wno-pass-failed)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 # GCC 12 warns about members left out of designated initializers, which is
 # how plans are written here ({.kind = ..., .rank = ...}); GCC 13 stopped.
 add_compile_options(-Wno-missing-field-initializers)
-# GCC 12 false positive on std::string concatenation (GCC bug 105329).
-add_compile_options(-Wno-restrict)
+# GCC 12 false positive on std::string concatenation (GCC bug 105329);
+# clang has no such warning and would warn about the unknown option.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  add_compile_options(-Wno-restrict)
+endif()
 # We use MPI's C API only; the deprecated C++ bindings warn under -Wextra.
 add_compile_definitions(OMPI_SKIP_MPICXX=1 MPICH_SKIP_MPICXX=1)
 

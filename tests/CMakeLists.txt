@@ -394,3 +394,6 @@ ${Python_EXECUTABLE};${CMAKE_CURRENT_BINARY_DIR}/api_python_minimal.py;${py_api_
   set_tests_properties(api_python_minimal_np2 PROPERTIES
     ENVIRONMENT "${python_env}" RESOURCE_LOCK mpi TIMEOUT 300 LABELS mpi)
 endif()
+
+# The fuzz targets and, in every build, the replay of their committed corpora.
+add_subdirectory(fuzz)

@@ -13,18 +13,6 @@
 namespace cinesched {
 namespace {
 
-constexpr int kMaxSide = 16384;
-
-// "WxH" with both sides in [1, kMaxSide].
-bool parse_resolution(const std::string& text, int& w, int& h) {
-  auto x = text.find('x');
-  if (x == std::string::npos) return false;
-  auto a = std::from_chars(text.data(), text.data() + x, w);
-  auto b = std::from_chars(text.data() + x + 1, text.data() + text.size(), h);
-  return a.ec == std::errc() && a.ptr == text.data() + x && b.ec == std::errc() &&
-         b.ptr == text.data() + text.size() && w >= 1 && h >= 1 && w <= kMaxSide && h <= kMaxSide;
-}
-
 // Wraps a parser that throws std::invalid_argument as a CLI11 validator, so
 // that its message reaches the user next to the flag's name.
 template <class Parse>
@@ -42,6 +30,16 @@ CLI::Validator from_parser(std::string description, Parse parse) {
 }
 
 }  // namespace
+
+bool parse_resolution(const std::string& text, int& w, int& h) {
+  auto x = text.find('x');
+  if (x == std::string::npos) return false;
+  auto a = std::from_chars(text.data(), text.data() + x, w);
+  auto b = std::from_chars(text.data() + x + 1, text.data() + text.size(), h);
+  return a.ec == std::errc() && a.ptr == text.data() + x && b.ec == std::errc() &&
+         b.ptr == text.data() + text.size() && w >= 1 && h >= 1 && w <= kMaxImageSide &&
+         h <= kMaxImageSide;
+}
 
 void add_job_options(CLI::App& app, JobOptions& o, bool allow_all) {
   app.add_option("--costs", o.costs,

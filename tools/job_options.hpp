@@ -31,6 +31,13 @@ void add_job_options(CLI::App& app, JobOptions& options, bool allow_all);
 /// Throws std::invalid_argument naming the field if a value is malformed.
 Job to_job(const JobOptions& options);
 
+/// The longest side --resolution allows.
+inline constexpr int kMaxImageSide = 16384;
+
+/// "WxH" with both sides in 1..kMaxImageSide: true with `width` and `height` set,
+/// or false (and either may have been written).
+bool parse_resolution(const std::string& text, int& width, int& height);
+
 /// The most --cells there are: more would not fit a block of one rank.
 inline constexpr int kMaxCells = 4096;
 
