@@ -56,7 +56,13 @@ std::string network_preset_names() {
 NetworkModel network_from_json(const nlohmann::json& j) {
   if (!j.is_object()) throw std::invalid_argument("network: expected a JSON object");
   NetworkModel n;
-  n.name = j.value("name", std::string("custom"));
+  n.name = "custom";
+  // Checked, not j.value(): that throws nlohmann's type_error for a name of
+  // another type, past the std::invalid_argument promised.
+  if (j.contains("name")) {
+    if (!j["name"].is_string()) throw std::invalid_argument("network: 'name' must be a string");
+    n.name = j["name"].get<std::string>();
+  }
   n.latency_seconds = positive_field(j, "latency_seconds");
   n.message_seconds = positive_field(j, "message_seconds");
   n.bandwidth_bytes_per_second = positive_field(j, "bandwidth_bytes_per_second");

@@ -115,6 +115,18 @@ TEST(CompositeCost, NetworksByNameOrJsonAndTheirErrors) {
     EXPECT_NE(std::string(e.what()).find("'message_seconds' must be a number > 0"),
               std::string::npos);
   }
+  // A name that is not a string was nlohmann's type_error (found with the
+  // value_parsers fuzz target's --network FILE mode).
+  j["message_seconds"] = 1e-7;
+  j["name"] = 5;
+  try {
+    network_from_json(j);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("'name' must be a string"), std::string::npos);
+  }
+  j["name"] = "ib";
+  EXPECT_EQ(network_from_json(j).name, "ib");
 }
 
 }  // namespace
