@@ -113,9 +113,11 @@ TriangleMesh read_mesh(const std::string& path) {
       throw error(std::string("cannot read it: ") + e.what());
     }
     if (looks_like_ply(file->bytes())) {
-      if (std::string why = ply_problem(file->bytes()); !why.empty()) throw error(why);
+      std::string copy;  // only where Assimp would misread the file itself
+      const std::string_view bytes = ply_for_assimp(file->bytes(), copy);
+      if (std::string why = ply_problem(bytes); !why.empty()) throw error(why);
       // From the bytes just checked: the file is read once, and is the one checked.
-      scene = importer.ReadFileFromMemory(file->bytes().data(), file->bytes().size(), steps, "ply");
+      scene = importer.ReadFileFromMemory(bytes.data(), bytes.size(), steps, "ply");
     } else {
       file.reset();
       scene = importer.ReadFile(path, steps);

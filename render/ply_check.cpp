@@ -80,12 +80,18 @@ std::vector<std::string_view> words(std::string_view line) {
   return out;
 }
 
-// The line starting at `at` without its end ("\n" or "\r\n"); `at` moves past it.
+// The line starting at `at`, split as Assimp 5.2's reader splits them: a
+// line ends at the first '\r' or '\n', and one '\n' right after that belongs
+// to its end too ("\r\n", but also "\n\n": one blank line vanishes, and so
+// does a binary body's first byte if it is 0x0a). `at` moves past the end.
+// Checking the lines Assimp reads, not those an editor shows, is what keeps
+// the two from disagreeing on where an element or the body starts.
 std::string_view next_line(std::string_view bytes, std::size_t& at) {
-  const std::size_t end = std::min(bytes.find('\n', at), bytes.size());
-  std::string_view line = bytes.substr(at, end - at);
-  at = end + (end < bytes.size());
-  if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+  const std::size_t end = std::min(bytes.find_first_of("\r\n", at), bytes.size());
+  const std::string_view line = bytes.substr(at, end - at);
+  at = end;
+  if (at < bytes.size()) ++at;
+  if (at < bytes.size() && bytes[at] == '\n') ++at;
   return line;
 }
 
@@ -331,16 +337,14 @@ void check_ascii(std::string_view bytes, const Header& h) {
   int line_number = h.body_line - 1;
   for (const Element& e : h.elements) {
     for (std::uint64_t i = 0; i < e.count; ++i) {
-      // One line per element; blank lines hold none.
-      std::vector<std::string_view> w;
-      while (w.empty()) {
-        if (at >= bytes.size()) {
-          fail("the header declares " + std::to_string(e.count) + " " + e.name +
-               " elements but the file ends after " + std::to_string(i) + " (truncated?)");
-        }
-        w = words(next_line(bytes, at));
-        ++line_number;
+      // One line per element, as Assimp reads them: a blank line it does not
+      // fold into the line before is an element of no values.
+      if (at >= bytes.size()) {
+        fail("the header declares " + std::to_string(e.count) + " " + e.name +
+             " elements but the file ends after " + std::to_string(i) + " (truncated?)");
       }
+      const std::vector<std::string_view> w = words(next_line(bytes, at));
+      ++line_number;
       std::size_t next = 0;
       auto value = [&](const Property& p) {
         const std::string where = element_at(e, i) + " (line " + std::to_string(line_number) + ")";
@@ -383,6 +387,30 @@ bool looks_like_ply(std::string_view bytes) {
     return std::tolower(static_cast<unsigned char>(bytes[i])) == c;
   };
   return bytes.size() >= 3 && is(0, 'p') && is(1, 'l') && is(2, 'y');
+}
+
+std::string_view ply_for_assimp(std::string_view bytes, std::string& storage) {
+  std::size_t at = 0;
+  bool binary = false;
+  for (int line_number = 1; at < bytes.size(); ++line_number) {
+    const std::size_t start = at;
+    const std::vector<std::string_view> w = words(next_line(bytes, at));
+    if (line_number == 1 || w.empty()) continue;
+    if (w[0] == "format" && w.size() > 1) binary = w[1].starts_with("binary_");
+    if (w[0] != "end_header") continue;
+    // The character that ends the end_header line.
+    const std::size_t end = bytes.find_first_of("\r\n", start);
+    if (!binary || end == std::string_view::npos || bytes[end] != '\n' || end + 1 >= bytes.size() ||
+        bytes[end + 1] != '\n') {
+      return bytes;
+    }
+    storage.reserve(bytes.size() + 1);
+    storage.assign(bytes.substr(0, end));
+    storage += '\r';
+    storage.append(bytes.substr(end));
+    return storage;
+  }
+  return bytes;
 }
 
 std::string ply_problem(std::string_view bytes) {

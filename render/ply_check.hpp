@@ -18,6 +18,15 @@ namespace cinesched {
 /// in any case (its loader's only test), whatever the file is called.
 bool looks_like_ply(std::string_view bytes);
 
+/// The bytes to give Assimp for the PLY file `bytes` (and to check): `bytes`
+/// themselves, or where Assimp 5.2 would read them one byte off, a copy in
+/// `storage`. Its reader takes a '\n' right after the end of a line for part
+/// of that end, so a binary body whose first byte is 0x0a (1 in 256 little-
+/// endian files: the low byte of the first value), after an end_header line
+/// ending in a bare '\n', loses that byte. The copy ends the line with "\r\n",
+/// which Assimp reads right.
+std::string_view ply_for_assimp(std::string_view bytes, std::string& storage);
+
 /// Why the PLY file `bytes` does not hold what its header declares, or
 /// declares no faces, or "": the first problem found, with its element and
 /// index ("face 3 of 5").

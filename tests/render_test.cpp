@@ -569,6 +569,39 @@ TEST_F(MeshFile, TriangleStripsAreRefused) {
   EXPECT_EQ(read_mesh((dir_ / "no_strip.ply").string()).triangle_count(), 1u);
 }
 
+// Found by fuzzing (tests/fuzz/mesh_fuzz.cpp): Assimp 5.2 ends a line at
+// '\r' or '\n' and takes one '\n' after it for part of the same end. A valid
+// binary file whose body starts with byte 0x0a lost that byte and was read
+// one byte off (here an ai_assert abort); it now reads right. ASCII lines are
+// checked as Assimp splits them: a blank line it does not fold away is an
+// element with no values (Assimp read it as one and aborted), refused.
+TEST_F(MeshFile, LinesAreSplitAsAssimpSplitsThem) {
+  float first;  // little endian 0a 00 80 3f: the body's first byte is '\n'
+  const std::uint32_t bits = 0x3f80000a;
+  std::memcpy(&first, &bits, sizeof first);
+  std::ofstream(dir_ / "newline_first.ply", std::ios::binary)
+      << binary_ply({first, 0, 0, 0, 1, 0, 0, 0, 1}, {0, 1, 2});
+  const TriangleMesh m = read_mesh((dir_ / "newline_first.ply").string());
+  ASSERT_EQ(m.triangle_count(), 1u);
+  EXPECT_EQ(m.positions[3 * m.indices[0]], first);
+
+  const std::string header = ply_header("ascii", 3, 1);  // ends "end_header\n"
+  const std::string head = header.substr(0, header.size() - 1);
+  const std::string body = "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  std::ofstream(dir_ / "one_blank.ply", std::ios::binary) << head + "\n\n" + body;
+  EXPECT_EQ(read_mesh((dir_ / "one_blank.ply").string()).triangle_count(), 1u);
+  const std::pair<const char*, std::string> refused[] = {
+      {"crlf_then_blank.ply", head + "\r\n\n" + body},
+      {"two_blank.ply", head + "\n\n\n" + body},
+      {"space_line.ply", head + "\n0 0 0\n \n1 0 0\n0 1 0\n3 0 1 2\n"}};
+  for (const auto& [name, content] : refused) {
+    std::ofstream(dir_ / name, std::ios::binary) << content;
+    const std::string error = mesh_error(dir_ / name);
+    EXPECT_NE(error.find("fewer values than its properties declare"), std::string::npos)
+        << name << ": " << error;
+  }
+}
+
 // A brief fuzz: truncations and byte flips of valid PLY files, in the
 // header or the body, are read or refused with MeshFileError; none may
 // crash Assimp (which reads past a truncated body, follows bad indices and

@@ -114,14 +114,17 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   using namespace cinesched;
   static const InputFile input;
   const std::string_view bytes(reinterpret_cast<const char*>(data), size);
-  // Returns its reason; a throw would be a bug.
+  // Returns its reason; a throw would be a bug. What read_mesh checks is
+  // what it gives Assimp (ply_for_assimp).
+  std::string copy;
   const std::string problem = ply_problem(bytes);
+  const std::string problem_read = ply_problem(ply_for_assimp(bytes, copy));
   input.write(bytes);
   if (looks_like_ply(bytes)) {
     // Read as PLY whatever the name: once is enough, and a file its check
     // refused never reaches Assimp.
     const bool read = read_one(input.path("ply"));
-    FUZZ_CHECK(!read || problem.empty(), "a PLY file ply_problem refused was read");
+    FUZZ_CHECK(!read || problem_read.empty(), "a PLY file ply_problem refused was read");
     return 0;
   }
   for (const char* ext : InputFile::kExtensions) read_one(input.path(ext));
