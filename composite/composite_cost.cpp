@@ -21,7 +21,9 @@ struct Preset {
 // per core: a Gemini NIC of ~5.8 GB/s shared by the node's 16 cores, ~1.5 us
 // MPI latency, and half this machine's compositing rate for its 2.2 GHz
 // Opteron 6274 cores. Assumptions, stated in docs/PERFORMANCE.md.
-constexpr Preset kPresets[] = {
+// const, not constexpr: a constexpr std::string member is beyond clang 14
+// with GCC 12's library (the fuzz build, tools/fuzz.sh).
+const Preset kPresets[] = {
     {"shared-memory", {"shared-memory", 2e-6, 0.5e-6, 9.4e9, 3.4e9}},
     {"gemini", {"gemini", 1.5e-6, 1e-6, 5.8e9 / 16, 1.7e9}},
 };
@@ -54,7 +56,13 @@ std::string network_preset_names() {
 NetworkModel network_from_json(const nlohmann::json& j) {
   if (!j.is_object()) throw std::invalid_argument("network: expected a JSON object");
   NetworkModel n;
-  n.name = j.value("name", std::string("custom"));
+  n.name = "custom";
+  // Checked, not j.value(): that throws nlohmann's type_error for a name of
+  // another type, past the std::invalid_argument promised.
+  if (j.contains("name")) {
+    if (!j["name"].is_string()) throw std::invalid_argument("network: 'name' must be a string");
+    n.name = j["name"].get<std::string>();
+  }
   n.latency_seconds = positive_field(j, "latency_seconds");
   n.message_seconds = positive_field(j, "message_seconds");
   n.bandwidth_bytes_per_second = positive_field(j, "bandwidth_bytes_per_second");

@@ -80,12 +80,18 @@ std::vector<std::string_view> words(std::string_view line) {
   return out;
 }
 
-// The line starting at `at` without its end ("\n" or "\r\n"); `at` moves past it.
+// The line starting at `at`, split as Assimp 5.2's reader splits them: a
+// line ends at the first '\r' or '\n', and one '\n' right after that belongs
+// to its end too ("\r\n", but also "\n\n": one blank line vanishes, and so
+// does a binary body's first byte if it is 0x0a). `at` moves past the end.
+// Checking the lines Assimp reads, not those an editor shows, is what keeps
+// the two from disagreeing on where an element or the body starts.
 std::string_view next_line(std::string_view bytes, std::size_t& at) {
-  const std::size_t end = std::min(bytes.find('\n', at), bytes.size());
-  std::string_view line = bytes.substr(at, end - at);
-  at = end + (end < bytes.size());
-  if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+  const std::size_t end = std::min(bytes.find_first_of("\r\n", at), bytes.size());
+  const std::string_view line = bytes.substr(at, end - at);
+  at = end;
+  if (at < bytes.size()) ++at;
+  if (at < bytes.size() && bytes[at] == '\n') ++at;
   return line;
 }
 
@@ -151,10 +157,10 @@ Header read_header(std::string_view bytes) {
       } else {
         problem("expected 'property TYPE NAME' or 'property list COUNT_TYPE TYPE NAME'");
       }
-      // What Assimp uses: vertex x/y/z, and the index lists of faces and strips.
+      // What Assimp uses: vertex x/y/z, and the index lists of faces.
       if (e.name == "vertex" && !p.list_count && (p.name == "x" || p.name == "y" || p.name == "z"))
         p.role = Role::coordinate;
-      if ((e.name == "face" || e.name == "tristrips") && p.list_count &&
+      if (e.name == "face" && p.list_count &&
           (p.name == "vertex_indices" || p.name == "vertex_index"))
         p.role = Role::vertex_index;
       e.properties.push_back(std::move(p));
@@ -185,8 +191,17 @@ Header read_header(std::string_view bytes) {
           fail("the vertex element has no property " + std::string(axis));
       }
     }
-    if ((e.name == "face" || e.name == "tristrips") && !has(Role::vertex_index, nullptr)) {
-      fail("the " + e.name + " element has no vertex_indices list");
+    if (e.name == "face" && !has(Role::vertex_index, nullptr)) {
+      fail("the face element has no vertex_indices list");
+    }
+    // Assimp 5.2 makes one face of each strip, its last triangle, and drops
+    // the others unsaid; a strip of fewer than three indices leaves an empty
+    // face that aborts its triangulation (ai_assert), and it takes a strip's
+    // indices from its first list whatever the name, unchecked (SIGSEGV).
+    if (e.name == "tristrips" && e.count > 0) {
+      fail("the header declares " + std::to_string(e.count) +
+           " tristrips elements: triangle strips are not read (Assimp 5.2 keeps only the last "
+           "triangle of each strip); store the triangles as face elements");
     }
   }
   if (!has_vertex) fail("the header declares no vertex element");
@@ -202,8 +217,6 @@ void check_value(const Header& h, const Element& e, std::uint64_t i, const Prope
     fail(element_at(e, i) + ": coordinate " + p.name + " is not finite");
   }
   if (p.role == Role::vertex_index) {
-    // A triangle strip restarts at -1.
-    if (e.name == "tristrips" && value == -1) return;
     if (!(value >= 0 && value < double(h.vertices))) {
       fail(element_at(e, i) + ": vertex index " + std::to_string(std::int64_t(value)) +
            " is outside 0.." + std::to_string(std::int64_t(h.vertices) - 1) + " (" +
@@ -324,16 +337,14 @@ void check_ascii(std::string_view bytes, const Header& h) {
   int line_number = h.body_line - 1;
   for (const Element& e : h.elements) {
     for (std::uint64_t i = 0; i < e.count; ++i) {
-      // One line per element; blank lines hold none.
-      std::vector<std::string_view> w;
-      while (w.empty()) {
-        if (at >= bytes.size()) {
-          fail("the header declares " + std::to_string(e.count) + " " + e.name +
-               " elements but the file ends after " + std::to_string(i) + " (truncated?)");
-        }
-        w = words(next_line(bytes, at));
-        ++line_number;
+      // One line per element, as Assimp reads them: a blank line it does not
+      // fold into the line before is an element of no values.
+      if (at >= bytes.size()) {
+        fail("the header declares " + std::to_string(e.count) + " " + e.name +
+             " elements but the file ends after " + std::to_string(i) + " (truncated?)");
       }
+      const std::vector<std::string_view> w = words(next_line(bytes, at));
+      ++line_number;
       std::size_t next = 0;
       auto value = [&](const Property& p) {
         const std::string where = element_at(e, i) + " (line " + std::to_string(line_number) + ")";
@@ -378,6 +389,30 @@ bool looks_like_ply(std::string_view bytes) {
   return bytes.size() >= 3 && is(0, 'p') && is(1, 'l') && is(2, 'y');
 }
 
+std::string_view ply_for_assimp(std::string_view bytes, std::string& storage) {
+  std::size_t at = 0;
+  bool binary = false;
+  for (int line_number = 1; at < bytes.size(); ++line_number) {
+    const std::size_t start = at;
+    const std::vector<std::string_view> w = words(next_line(bytes, at));
+    if (line_number == 1 || w.empty()) continue;
+    if (w[0] == "format" && w.size() > 1) binary = w[1].starts_with("binary_");
+    if (w[0] != "end_header") continue;
+    // The character that ends the end_header line.
+    const std::size_t end = bytes.find_first_of("\r\n", start);
+    if (!binary || end == std::string_view::npos || bytes[end] != '\n' || end + 1 >= bytes.size() ||
+        bytes[end + 1] != '\n') {
+      return bytes;
+    }
+    storage.reserve(bytes.size() + 1);
+    storage.assign(bytes.substr(0, end));
+    storage += '\r';
+    storage.append(bytes.substr(end));
+    return storage;
+  }
+  return bytes;
+}
+
 std::string ply_problem(std::string_view bytes) {
   try {
     const Header h = read_header(bytes);
@@ -389,7 +424,7 @@ std::string ply_problem(std::string_view bytes) {
     // Assimp would say "all meshes are orphaned" of a point cloud.
     bool faces = false;
     for (const Element& e : h.elements) {
-      faces = faces || ((e.name == "face" || e.name == "tristrips") && e.count > 0);
+      faces = faces || (e.name == "face" && e.count > 0);
     }
     if (!faces) return "the header declares no faces: it holds no triangles";
   } catch (const std::runtime_error& e) {

@@ -6,7 +6,9 @@
 /// (SIGSEGV), and quietly drops the elements an ASCII file lacks. So a PLY
 /// file is checked against its own header before Assimp sees it: every
 /// declared element present, every face index naming a declared vertex and
-/// every vertex coordinate finite. One pass over the bytes, nothing kept.
+/// every vertex coordinate finite. Triangle strips (tristrips elements) are
+/// refused: Assimp 5.2 keeps one triangle of each, and crashes on some. One
+/// pass over the bytes, nothing kept.
 #include <string>
 #include <string_view>
 
@@ -15,6 +17,15 @@ namespace cinesched {
 /// True if Assimp would read `bytes` as a PLY file: they start with "ply"
 /// in any case (its loader's only test), whatever the file is called.
 bool looks_like_ply(std::string_view bytes);
+
+/// The bytes to give Assimp for the PLY file `bytes` (and to check): `bytes`
+/// themselves, or where Assimp 5.2 would read them one byte off, a copy in
+/// `storage`. Its reader takes a '\n' right after the end of a line for part
+/// of that end, so a binary body whose first byte is 0x0a (1 in 256 little-
+/// endian files: the low byte of the first value), after an end_header line
+/// ending in a bare '\n', loses that byte. The copy ends the line with "\r\n",
+/// which Assimp reads right.
+std::string_view ply_for_assimp(std::string_view bytes, std::string& storage);
 
 /// Why the PLY file `bytes` does not hold what its header declares, or
 /// declares no faces, or "": the first problem found, with its element and

@@ -510,6 +510,98 @@ TEST_F(MeshFile, RefusesWhatCannotBeRenderedAndSaysWhy) {
   }
 }
 
+// Found by fuzzing (tests/fuzz/mesh_fuzz.cpp): the scalar of every vertex of
+// a planar mesh was NaN (0/0 over the flat axis of its bounds), and a flat
+// axis at a float's limit widened to infinity. Both are finite now, and a mesh
+// whose extent no float holds is refused.
+TEST_F(MeshFile, EveryScalarAndTheDomainAreFiniteForAnyMeshRead) {
+  const std::pair<const char*, std::string> files[] = {
+      {"flat.ply", ply_header("ascii", 3, 1) + kAsciiBody},
+      {"far_point.obj", "v 1e30 1e30 1e30\nv 1e30 1e30 1e30\nv 1e30 1e30 1e30\nf 1 2 3\n"},
+      {"at_the_limit.obj",
+       "v 3.4028234e38 0 0\nv 3.4028234e38 1e38 0\nv 3.4028234e38 0 1e38\nf 1 2 3\n"}};
+  for (const auto& [name, content] : files) {
+    std::ofstream(dir_ / name, std::ios::binary) << content;
+    const TriangleMesh m = read_mesh((dir_ / name).string());
+    ASSERT_EQ(m.scalars.size(), m.vertex_count()) << name;
+    for (float s : m.scalars) EXPECT_TRUE(std::isfinite(s)) << name;
+    const Box d = mesh_domain(m);
+    for (auto axis : {&Vec3::x, &Vec3::y, &Vec3::z}) {
+      EXPECT_TRUE(std::isfinite(d.lo.*axis) && std::isfinite(d.hi.*axis)) << name;
+      EXPECT_LT(d.lo.*axis, d.hi.*axis) << name;
+    }
+  }
+  std::ofstream(dir_ / "too_wide.obj") << "v -3e38 0 0\nv 3e38 0 0\nv 0 1 0\nf 1 2 3\n";
+  EXPECT_NE(
+      mesh_error(dir_ / "too_wide.obj").find("its coordinates along x span more than a float"),
+      std::string::npos)
+      << mesh_error(dir_ / "too_wide.obj");
+}
+
+// Found by fuzzing (tests/fuzz/mesh_fuzz.cpp): a strip of fewer than three
+// indices made Assimp's triangulation abort (ai_assert), and one whose first
+// list was not its indices made Assimp read out of bounds (SIGSEGV). Assimp
+// 5.2 also keeps only the last triangle of every strip. Strips are refused,
+// whatever they hold; an element of none is no strip.
+TEST_F(MeshFile, TriangleStripsAreRefused) {
+  const std::string vertices =
+      "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+      "property float z\n";
+  const std::string strips = "element tristrips 1\nproperty list int int vertex_indices\n";
+  const std::string body = "end_header\n0 0 0\n1 0 0\n0 1 0\n1 1 0\n";
+  const std::pair<const char*, std::string> refused[] = {
+      {"strip.ply", vertices + strips + body + "4 0 1 2 3\n"},
+      {"short_strip.ply", vertices + strips + body + "2 0 1\n"},
+      {"first_list.ply", vertices +
+                             "element tristrips 1\nproperty list uchar float extra\n"
+                             "property list int int vertex_indices\n" +
+                             body + "2 1e6 2e6 3 0 1 2\n"}};
+  for (const auto& [name, content] : refused) {
+    std::ofstream(dir_ / name, std::ios::binary) << content;
+    const std::string error = mesh_error(dir_ / name);
+    EXPECT_NE(error.find("declares 1 tristrips elements: triangle strips are not read"),
+              std::string::npos)
+        << name << ": " << error;
+  }
+  std::ofstream(dir_ / "no_strip.ply", std::ios::binary)
+      << vertices + "element tristrips 0\nproperty list int int vertex_indices\n" +
+             "element face 1\nproperty list uchar int vertex_indices\n" + body + "3 0 1 2\n";
+  EXPECT_EQ(read_mesh((dir_ / "no_strip.ply").string()).triangle_count(), 1u);
+}
+
+// Found by fuzzing (tests/fuzz/mesh_fuzz.cpp): Assimp 5.2 ends a line at
+// '\r' or '\n' and takes one '\n' after it for part of the same end. A valid
+// binary file whose body starts with byte 0x0a lost that byte and was read
+// one byte off (here an ai_assert abort); it now reads right. ASCII lines are
+// checked as Assimp splits them: a blank line it does not fold away is an
+// element with no values (Assimp read it as one and aborted), refused.
+TEST_F(MeshFile, LinesAreSplitAsAssimpSplitsThem) {
+  float first;  // little endian 0a 00 80 3f: the body's first byte is '\n'
+  const std::uint32_t bits = 0x3f80000a;
+  std::memcpy(&first, &bits, sizeof first);
+  std::ofstream(dir_ / "newline_first.ply", std::ios::binary)
+      << binary_ply({first, 0, 0, 0, 1, 0, 0, 0, 1}, {0, 1, 2});
+  const TriangleMesh m = read_mesh((dir_ / "newline_first.ply").string());
+  ASSERT_EQ(m.triangle_count(), 1u);
+  EXPECT_EQ(m.positions[3 * m.indices[0]], first);
+
+  const std::string header = ply_header("ascii", 3, 1);  // ends "end_header\n"
+  const std::string head = header.substr(0, header.size() - 1);
+  const std::string body = "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  std::ofstream(dir_ / "one_blank.ply", std::ios::binary) << head + "\n\n" + body;
+  EXPECT_EQ(read_mesh((dir_ / "one_blank.ply").string()).triangle_count(), 1u);
+  const std::pair<const char*, std::string> refused[] = {
+      {"crlf_then_blank.ply", head + "\r\n\n" + body},
+      {"two_blank.ply", head + "\n\n\n" + body},
+      {"space_line.ply", head + "\n0 0 0\n \n1 0 0\n0 1 0\n3 0 1 2\n"}};
+  for (const auto& [name, content] : refused) {
+    std::ofstream(dir_ / name, std::ios::binary) << content;
+    const std::string error = mesh_error(dir_ / name);
+    EXPECT_NE(error.find("fewer values than its properties declare"), std::string::npos)
+        << name << ": " << error;
+  }
+}
+
 // A brief fuzz: truncations and byte flips of valid PLY files, in the
 // header or the body, are read or refused with MeshFileError; none may
 // crash Assimp (which reads past a truncated body, follows bad indices and
