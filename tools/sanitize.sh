@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Builds cinesched under a sanitizer and runs the suite (or a ctest -R subset).
 #   tools/sanitize.sh address,undefined [REGEX]     tools/sanitize.sh thread [REGEX]
+# JOBS=n builds and tests with n jobs (default: all cores to build, 2 tests).
 # Build directory: build-asan or build-tsan. Suppressions for what MPI, oneTBB
 # and Embree do inside themselves are in tools/sanitizers/ (each says why).
 set -euo pipefail
@@ -13,7 +14,7 @@ case "$kind" in
 esac
 cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCINESCHED_SANITIZE="$kind" -DCINESCHED_BUILD_BENCH=OFF -DCINESCHED_BUILD_PYTHON=OFF >/dev/null
-cmake --build "$build" -j "$(nproc)"
+cmake --build "$build" -j "${JOBS:-$(nproc)}"
 . "$root/tools/env.sh"
 sup="$root/tools/sanitizers"
 # Leak checks stay on; MPI's own allocations that live until exit are
@@ -34,7 +35,7 @@ cd "$build"
 # without the sanitizer's flags, so they cannot link its instrumented libraries.
 skip="FirstTouch|install_and_consume|example_heat_insitu"
 if [ -n "$regex" ]; then
-  ctest -j 2 --output-on-failure -R "$regex" -E "$skip"
+  ctest -j "${JOBS:-2}" --output-on-failure -R "$regex" -E "$skip"
 else
-  ctest -j 2 --output-on-failure -E "$skip"
+  ctest -j "${JOBS:-2}" --output-on-failure -E "$skip"
 fi
