@@ -17,15 +17,13 @@ cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
 cmake --build "$build" -j "${JOBS:-$(nproc)}"
 . "$root/tools/env.sh"
 sup="$root/tools/sanitizers"
-# Leak checks stay on; MPI's own allocations that live until exit are
-# suppressed. Open MPI unloads its plugins at MPI_Finalize, which leaves
-# their frames unnamed in a leak report: keep them loaded so they are named.
-export OMPI_MCA_mca_base_component_disable_dlclose=1
-# LEAKS=1 turns leak checking on. Not triaged yet (2026-12-12): most of its
-# reports here are allocations made in libraries that were unloaded before
-# the report (frames "<unknown module>": Open MPI's plugins, OpenImageIO's
-# dependencies), a few in oneTBB; see docs/RELIABILITY.md.
-export ASAN_OPTIONS="detect_leaks=${LEAKS:-0}:abort_on_error=1:strict_string_checks=1"
+# LEAKS=0 turns leak checking off (it is on by default). The full unwinder
+# (fast_unwind_on_malloc=0): the fast one stops at the first frame of a
+# library built without frame pointers, often an Open MPI plugin that is
+# unloaded before the report ("<unknown module>"), and no suppression can
+# match what is left; the full one goes on to the frames of libmpi and the
+# other libraries that tools/sanitizers/lsan.supp names.
+export ASAN_OPTIONS="detect_leaks=${LEAKS:-1}:fast_unwind_on_malloc=0:malloc_context_size=30:abort_on_error=1:strict_string_checks=1"
 export LSAN_OPTIONS="suppressions=$sup/lsan.supp:print_suppressions=0"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 export TSAN_OPTIONS="suppressions=$sup/tsan.supp:halt_on_error=1:second_deadlock_stack=1"
