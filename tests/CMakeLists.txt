@@ -56,6 +56,27 @@ foreach(np 2 3 4)
     ENVIRONMENT "${CINESCHED_MPI_ENV}" RESOURCE_LOCK mpi TIMEOUT 60 LABELS mpi)
 endforeach()
 
+# Sanitizer builds: a leak and a race of ours, through the Executor under
+# MPI, must be reported whatever tools/sanitizers/ suppresses (see there).
+if(CINESCHED_SANITIZE)
+  add_executable(sanitizer_canary sanitizer_canary.cpp)
+  target_link_libraries(sanitizer_canary PRIVATE cinesched::runtime)
+  set(canary_modes "")
+  if(CINESCHED_SANITIZE MATCHES "address")
+    list(APPEND canary_modes "leak|LeakSanitizer: detected memory leaks[^@]*canary_leak")
+  endif()
+  if(CINESCHED_SANITIZE MATCHES "thread")
+    list(APPEND canary_modes "race|ThreadSanitizer: data race[^@]*canary_race")
+  endif()
+  foreach(m IN LISTS canary_modes)
+    string(REPLACE "|" ";" parts "${m}")
+    list(GET parts 0 mode)
+    list(GET parts 1 expect)
+    add_mpi_test(sanitizer_canary_${mode} NP 2 TARGET sanitizer_canary ARGS ${mode} TIMEOUT 120)
+    set_tests_properties(sanitizer_canary_${mode}_np2 PROPERTIES PASS_REGULAR_EXPRESSION "${expect}")
+  endforeach()
+endif()
+
 # --- tasks, policies, tools ---
 cinesched_unit_test(database_directory_test SOURCES database_directory_test.cpp
   DEPS cinesched::tasks)
