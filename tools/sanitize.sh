@@ -12,8 +12,15 @@ case "$kind" in
   thread) build="$root/build-tsan" ;;
   *) build="$root/build-asan" ;;
 esac
+extra=()
+if [ "$kind" = thread ]; then
+  # oneTBB built with TSan (tools/sanitizers/tsan_tbb.sh says why).
+  tbb="$(JOBS="${JOBS:-}" "$root/tools/sanitizers/tsan_tbb.sh" "$build/tbb-tsan")"
+  extra+=("-DTBB_DIR=$tbb/lib/cmake/TBB")
+fi
 cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCINESCHED_SANITIZE="$kind" -DCINESCHED_BUILD_BENCH=OFF -DCINESCHED_BUILD_PYTHON=OFF >/dev/null
+  -DCINESCHED_SANITIZE="$kind" -DCINESCHED_BUILD_BENCH=OFF -DCINESCHED_BUILD_PYTHON=OFF \
+  "${extra[@]}" >/dev/null
 cmake --build "$build" -j "${JOBS:-$(nproc)}"
 . "$root/tools/env.sh"
 sup="$root/tools/sanitizers"
