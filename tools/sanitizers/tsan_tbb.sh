@@ -16,7 +16,9 @@
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
 prefix="${1:-$root/build-tsan/tbb-tsan}"
-version="$(dpkg-query -W -f='${Version}' libtbb-dev)"
+# The source package and version of the installed libtbb-dev.
+srcpkg="$(dpkg-query -W -f='${source:Package}' libtbb-dev)"
+version="$(dpkg-query -W -f='${source:Version}' libtbb-dev)"
 if [ -f "$prefix/version" ] && [ "$(cat "$prefix/version")" = "$version" ]; then
   echo "$prefix"
   exit 0
@@ -36,9 +38,9 @@ apt=(apt-get -q -o "Dir::Etc::SourceList=$work/sources.list" -o Dir::Etc::Source
 log="$work/log"
 {
   "${apt[@]}" update
-  (cd "$work" && "${apt[@]}" source "onetbb=$version")
+  (cd "$work" && "${apt[@]}" source "$srcpkg=$version")
 } >"$log" 2>&1 || { tail -n 20 "$log" >&2; exit 1; }
-src="$(find "$work" -maxdepth 1 -type d -name 'onetbb-*' | head -n 1)"
+src="$(find "$work" -maxdepth 1 -type d -name "$srcpkg-*" | head -n 1)"
 # Only libtbb: tbbmalloc and tbbbind are not used here, nor are the tests.
 cmake -S "$src" -B "$work/build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_INSTALL_PREFIX="$prefix" -DTBB_SANITIZE=thread -DTBB_TEST=OFF -DTBB_EXAMPLES=OFF \
