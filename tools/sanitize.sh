@@ -2,8 +2,6 @@
 # Builds cinesched under a sanitizer and runs the suite (or a ctest -R subset).
 #   tools/sanitize.sh address,undefined [REGEX]     tools/sanitize.sh thread [REGEX]
 # JOBS=n builds and tests with n jobs (default: all cores to build, 2 tests).
-# TARGETS="a b" builds only those targets (the tests a REGEX selects).
-# OPT="-O1 -g1" sets the optimisation and debug flags (default "-O2 -g").
 # Build directory: build-asan or build-tsan. Suppressions for what MPI, oneTBB
 # and Embree do inside themselves are in tools/sanitizers/ (each says why).
 set -euo pipefail
@@ -21,12 +19,9 @@ if [ "$kind" = thread ]; then
   extra+=("-DTBB_DIR=$tbb/lib/cmake/TBB")
 fi
 cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="${OPT:--O2 -g} -DNDEBUG" \
   -DCINESCHED_SANITIZE="$kind" -DCINESCHED_BUILD_BENCH=OFF -DCINESCHED_BUILD_PYTHON=OFF \
   "${extra[@]}" >/dev/null
-targets=()
-for t in ${TARGETS:-}; do targets+=(--target "$t"); done
-cmake --build "$build" -j "${JOBS:-$(nproc)}" "${targets[@]}"
+cmake --build "$build" -j "${JOBS:-$(nproc)}"
 . "$root/tools/env.sh"
 sup="$root/tools/sanitizers"
 # LEAKS=0 turns leak checking off (it is on by default). The full unwinder
