@@ -25,17 +25,7 @@ namespace {
 const std::set<std::string> kFiles = {"data.csv",       "image_0000.png", "image_0001.png",
                                       "image_0002.png", "image_0003.png", "run.json"};
 
-void write_file(const std::string& path, std::string_view bytes) {
-  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
-  FUZZ_CHECK(fd >= 0, "cannot write a file");
-  std::size_t done = 0;
-  while (done < bytes.size()) {
-    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
-    FUZZ_CHECK(n > 0, "cannot write a file");
-    done += std::size_t(n);
-  }
-  ::close(fd);
-}
+void write_file(const std::string& path, std::string_view bytes) { fuzz_write_file(path, bytes); }
 
 // A private directory, removed at exit.
 class Database {

@@ -45,18 +45,7 @@ class InputFile {
     ::rmdir(dir_.c_str());
   }
 
-  void write(std::string_view bytes) const {
-    const int fd =
-        ::open((dir_ + "/input").c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
-    FUZZ_CHECK(fd >= 0, "cannot write the input file");
-    std::size_t done = 0;
-    while (done < bytes.size()) {
-      const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
-      FUZZ_CHECK(n > 0, "cannot write the input file");
-      done += std::size_t(n);
-    }
-    ::close(fd);
-  }
+  void write(std::string_view bytes) const { fuzz_write_file(dir_ + "/input", bytes); }
 
   std::string path(const char* ext) const { return dir_ + "/input." + ext; }
 
