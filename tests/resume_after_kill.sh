@@ -92,6 +92,15 @@ run --policy no-gather --out db.cdb --resume >resume.txt 2>&1 || fail "resume: $
 grep -q "already holds this job's 40 images" resume.txt || fail "complete: $(cat resume.txt)"
 [ "$(stat -c %i db.cdb/image_0000.png)" = "$inode" ] || fail "a complete database was rewritten"
 
+echo "== a database complete for the job, at 2 ranks under every policy"
+rm -rf all && mkdir all
+for p in traditional render-then-composite multi-composite no-gather pipelined adaptive; do
+  cp -a db.cdb "all/$p.cdb"
+done
+"${mpiexec[@]}" 2 "$exe" --log-level warn render "${job[@]}" --policy all --out all --resume \
+  >resume.txt 2>&1 || fail "resume --policy all at 2 ranks: $(cat resume.txt)"
+[ "$(grep -c '(kept)' resume.txt)" = 6 ] || fail "resume --policy all: $(cat resume.txt)"
+
 echo "== a staging directory of another job"
 rm -rf db.cdb
 kept=$(kill_after_images 4 "$exe" render "${job[@]}" --policy traditional --out db.cdb)

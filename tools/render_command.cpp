@@ -238,7 +238,8 @@ CommandRunner add_render_command(CLI::App& app) {
         if (state->resume) {
           std::optional<nlohmann::ordered_json> kept;
           if (resume_step(comm, j, plans[k], *chosen[k], resume_from, kept)) {
-            runs.push_back(std::move(*kept));  // complete already: its run.json, on rank 0
+            // Complete already: its run.json on rank 0, an empty summary elsewhere (as run_job).
+            runs.push_back(kept ? std::move(*kept) : nlohmann::ordered_json::object());
             if (comm.rank() == 0)
               std::cout << "Cinema database: " << j.out.string() << "  (kept)\n";
             continue;
