@@ -189,13 +189,18 @@ double collective_seconds(std::span<const CompositeWork> work, const NetworkMode
   return worst;
 }
 
-NetworkModel fit_latency(std::span<const CompositeWork> work, std::span<const double> seconds,
+NetworkModel fit_network(std::span<const CompositeWork> work, std::span<const double> seconds,
                          NetworkModel network) {
   // Least squares for seconds = rounds * latency + bytes * k + the rest, k
   // = 1 / compositing rate: the samples' different active-pixel counts tell
   // the two apart. Where they cannot (one sample, equal bytes, or a fit
-  // below zero), the rate stays and only the latency is fitted.
-  double rr = 0, rb = 0, bb = 0, ry = 0, by = 0, rounds = 0, left = 0;
+  // below zero), the latency stays and only the rate is fitted: on a node
+  // a round's latency is microseconds, and what the run measures beyond the
+  // preset is the rate at which its cores, shared with renders, composite.
+  // Fitting the latency instead charged it per round, so a batch of many
+  // images in a few rounds was predicted several times too fast.
+  double rr = 0, rb = 0, bb = 0, ry = 0, by = 0, rounds = 0, bytes = 0;
+  double left_for_rate = 0, left_for_latency = 0;
   for (std::size_t s = 0; s < work.size() && s < seconds.size(); ++s) {
     CompositeWork rest = work[s];
     const double r = rest.rounds, b = rest.bytes_out + rest.bytes_in;
@@ -206,7 +211,9 @@ NetworkModel fit_latency(std::span<const CompositeWork> work, std::span<const do
         std::max(work[s].bytes_out, work[s].bytes_in) / network.bandwidth_bytes_per_second;
     rr += r * r, rb += r * b, bb += b * b, ry += r * y, by += b * y;
     rounds += r;
-    left += std::max(0.0, y - b / network.composite_bytes_per_second);
+    bytes += b;
+    left_for_rate += std::max(0.0, y - r * network.latency_seconds);
+    left_for_latency += std::max(0.0, y - b / network.composite_bytes_per_second);
   }
   const double det = rr * bb - rb * rb;
   if (det > 1e-12 * rr * bb && work.size() > 2) {
@@ -218,7 +225,13 @@ NetworkModel fit_latency(std::span<const CompositeWork> work, std::span<const do
       return network;
     }
   }
-  if (rounds > 0) network.latency_seconds = std::max(left / rounds, 1e-9);
+  if (bytes > 0 && left_for_rate > 0) {
+    network.composite_bytes_per_second = bytes / left_for_rate;
+  } else if (rounds > 0) {
+    // Nothing composited, or faster than the latency alone: what is left
+    // after the rest is the rounds' own.
+    network.latency_seconds = std::max(left_for_latency / rounds, 1e-9);
+  }
   return network;
 }
 

@@ -80,11 +80,12 @@ double collective_seconds(std::span<const CompositeWork> work, const NetworkMode
 /// measured collectives best (least squares; where threads share cores, a
 /// round waits for the partner's thread to be scheduled, which no network
 /// figure describes). Where the samples cannot tell the two apart (fewer
-/// than 3, or the same bytes in each), only the latency is fitted: the time
-/// left after messages, transfer and compositing, over the rounds. `work[s]`
-/// is the busiest rank's work of sample s, `seconds[s]` its measured time
-/// without waiting for the last rank to arrive. Unchanged without samples.
-NetworkModel fit_latency(std::span<const CompositeWork> work, std::span<const double> seconds,
+/// than 3, or the same bytes in each), the latency stays and only the rate
+/// is fitted: the bytes over the time left after latency, messages and
+/// transfer (the latency, if nothing was composited). `work[s]` is the
+/// busiest rank's work of sample s, `seconds[s]` its measured time without
+/// waiting for the last rank to arrive. Unchanged without samples.
+NetworkModel fit_network(std::span<const CompositeWork> work, std::span<const double> seconds,
                          NetworkModel network);
 
 }  // namespace cinesched

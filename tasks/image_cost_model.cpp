@@ -96,7 +96,7 @@ NetworkModel calibrate(const MeasuredRun& run, const Plan& recorded, NetworkMode
     seconds.push_back(run.composite_busy_seconds);
   }
   if (fitted) *fitted = int(work.size());
-  return fit_latency(work, seconds, std::move(base));
+  return fit_network(work, seconds, std::move(base));
 }
 
 }  // namespace cinesched

@@ -81,15 +81,22 @@ TEST(CompositeCost, TheFitRecoversLatencyAndRateOfSyntheticSamples) {
   std::vector<CompositeWork> work{{2, 3, 4e6, 8e6}, {1, 2, 1e6, 1e6}, {3, 4, 0, 5e6}};
   std::vector<double> seconds;
   for (const auto& w : work) seconds.push_back(work_seconds(w, truth));
-  NetworkModel fitted = fit_latency(work, seconds, network_preset("shared-memory"));
+  NetworkModel fitted = fit_network(work, seconds, network_preset("shared-memory"));
   EXPECT_NEAR(fitted.latency_seconds, 3e-3, 1e-9);
   EXPECT_NEAR(fitted.composite_bytes_per_second, 1.1e9, 1e3);
-  // Two samples cannot tell the two apart: the latency alone absorbs the rest.
-  NetworkModel two = fit_latency(std::span(work).first(2), std::span(seconds).first(2),
-                                 network_preset("shared-memory"));
-  EXPECT_DOUBLE_EQ(two.composite_bytes_per_second,
-                   network_preset("shared-memory").composite_bytes_per_second);
-  EXPECT_GT(two.latency_seconds, 3e-3);
+  // Two samples cannot tell the two apart: the latency stays, and the rate
+  // takes what is left (slower than the truth, as it also absorbs latency).
+  const NetworkModel preset = network_preset("shared-memory");
+  NetworkModel two = fit_network(std::span(work).first(2), std::span(seconds).first(2), preset);
+  EXPECT_DOUBLE_EQ(two.latency_seconds, preset.latency_seconds);
+  EXPECT_LT(two.composite_bytes_per_second, 1.1e9);
+  EXPECT_GT(two.composite_bytes_per_second, 0.2e9);
+  // Nothing composited: the latency absorbs the rest.
+  std::vector<CompositeWork> bare{{2, 2, 0, 0}};
+  std::vector<double> bare_seconds{work_seconds(bare[0], truth)};
+  NetworkModel rounds_only = fit_network(bare, bare_seconds, preset);
+  EXPECT_NEAR(rounds_only.latency_seconds, 3e-3, 1e-9);
+  EXPECT_DOUBLE_EQ(rounds_only.composite_bytes_per_second, preset.composite_bytes_per_second);
 }
 
 TEST(CompositeCost, NetworksByNameOrJsonAndTheirErrors) {

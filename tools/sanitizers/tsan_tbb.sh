@@ -26,13 +26,18 @@ fi
 work="$prefix.work"
 rm -rf "$work" "$prefix"
 mkdir -p "$work/lists/partial"
-# Debian's source list for this release, from the machine's own suite name.
-. /etc/os-release
-for suite in "$VERSION_CODENAME" "$VERSION_CODENAME-updates"; do
-  echo "deb-src http://deb.debian.org/debian $suite main"
-done >"$work/sources.list"
-echo "deb-src http://deb.debian.org/debian-security $VERSION_CODENAME-security main" \
-  >>"$work/sources.list"
+# The source list: the machine's own binary repositories as deb-src (a CI
+# machine may reach Debian only through its own mirror), else Debian's.
+apt-get indextargets --format '$(TARGET_OF) $(REPO_URI) $(RELEASE) $(COMPONENT)' 2>/dev/null |
+  awk '$1 == "deb" && NF == 4 { print "deb-src " $2 " " $3 " " $4 }' | sort -u >"$work/sources.list"
+if [ ! -s "$work/sources.list" ]; then
+  . /etc/os-release
+  for suite in "$VERSION_CODENAME" "$VERSION_CODENAME-updates"; do
+    echo "deb-src http://deb.debian.org/debian $suite main"
+  done >"$work/sources.list"
+  echo "deb-src http://deb.debian.org/debian-security $VERSION_CODENAME-security main" \
+    >>"$work/sources.list"
+fi
 apt=(apt-get -q -o "Dir::Etc::SourceList=$work/sources.list" -o Dir::Etc::SourceParts=/dev/null
      -o "Dir::State::Lists=$work/lists" -o Debug::NoLocking=1)
 log="$work/log"
