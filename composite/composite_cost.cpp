@@ -16,16 +16,18 @@ struct Preset {
 
 // shared-memory: Open MPI's vader between the ranks of this 2-core node:
 // MPI_Sendrecv 9.4 GB/s one way and dense compositing at 3.4 GB/s of image
-// bytes per rank (bench/composite_bench, 2026-12-12); replay fits the
-// latency to the run. gemini: Titan's Cray XK7 as the paper ran it, one rank
+// bytes per rank (bench/composite_bench, 2026-12-12), and a scan of the
+// held range at 0.3 Gpixel/s (the median of the rates fitted to 18 quiet
+// traces of traditional, bench/replay_validation.sh, 2026-12-21); replay
+// fits both rates to the run. gemini: Titan's Cray XK7 as the paper ran it, one rank
 // per core: a Gemini NIC of ~5.8 GB/s shared by the node's 16 cores, ~1.5 us
 // MPI latency, and half this machine's compositing rate for its 2.2 GHz
-// Opteron 6274 cores. Assumptions, stated in docs/PERFORMANCE.md.
+// Opteron 6274 cores (both rates). Assumptions, stated in docs/PERFORMANCE.md.
 // const, not constexpr: a constexpr std::string member is beyond clang 14
 // with GCC 12's library (the fuzz build, tools/fuzz.sh).
 const Preset kPresets[] = {
-    {"shared-memory", {"shared-memory", 2e-6, 0.5e-6, 9.4e9, 3.4e9}},
-    {"gemini", {"gemini", 1.5e-6, 1e-6, 5.8e9 / 16, 1.7e9}},
+    {"shared-memory", {"shared-memory", 2e-6, 0.5e-6, 9.4e9, 3.4e9, 0.3e9}},
+    {"gemini", {"gemini", 1.5e-6, 1e-6, 5.8e9 / 16, 1.7e9, 0.3e9 / 2}},
 };
 
 double positive_field(const nlohmann::json& j, const char* key) {
@@ -67,6 +69,9 @@ NetworkModel network_from_json(const nlohmann::json& j) {
   n.message_seconds = positive_field(j, "message_seconds");
   n.bandwidth_bytes_per_second = positive_field(j, "bandwidth_bytes_per_second");
   n.composite_bytes_per_second = positive_field(j, "composite_bytes_per_second");
+  n.scan_pixels_per_second = j.contains("scan_pixels_per_second")
+                                 ? positive_field(j, "scan_pixels_per_second")
+                                 : kPresets[0].model.scan_pixels_per_second;
   return n;
 }
 
@@ -96,8 +101,10 @@ std::vector<CompositeWork> composite_work(const CompositeBatch& b,
     const double bytes = density[p] * range * bpp;
     work[p].messages += 1;
     work[p].bytes_out += bytes;
+    work[p].pixels += range;
     work[into].messages += 1;
     work[into].bytes_in += bytes;
+    work[into].pixels += range;
     folding = true;
     density[into] = std::min(1.0, density[into] + density[p]);
   }
@@ -116,6 +123,7 @@ std::vector<CompositeWork> composite_work(const CompositeBatch& b,
         w.messages += 2 * (k - 1);
         w.bytes_out += density[p] * size * (k - 1) / k * bpp;
         w.bytes_in += (group_density - density[p]) * size / k * bpp;
+        w.pixels += size;
         next[p] = std::min(1.0, group_density);
       }
     }
@@ -134,6 +142,7 @@ std::vector<CompositeWork> composite_work(const CompositeBatch& b,
     if (away <= 0) continue;
     final_sends = true;
     work[p].bytes_out += away;
+    work[p].pixels += size - kept;
     work[p].messages += std::clamp(std::ceil((size - kept) / double(b.pixels)), 1.0, double(P - 1));
   }
   for (int p = 0; p < P; ++p) {
@@ -169,8 +178,10 @@ std::vector<CompositeWork> gather_work(const CompositeBatch& b, int root) {
     const double bytes = std::min(a, double(b.pixels)) * b.bytes_per_pixel;
     work[owner].messages += 1;
     work[owner].bytes_out += bytes;
+    work[owner].pixels += double(b.pixels);
     work[root].messages += 1;
     work[root].bytes_in += bytes;
+    work[root].pixels += double(b.pixels);  // its new image, cleared to background
   }
   const bool moves = std::any_of(work.begin(), work.end(), [](auto& w) { return w.messages > 0; });
   for (CompositeWork& w : work) w.rounds = moves ? 1 : 0;
@@ -180,7 +191,8 @@ std::vector<CompositeWork> gather_work(const CompositeBatch& b, int root) {
 double work_seconds(const CompositeWork& w, const NetworkModel& n) {
   return w.rounds * n.latency_seconds + w.messages * n.message_seconds +
          std::max(w.bytes_out, w.bytes_in) / n.bandwidth_bytes_per_second +
-         (w.bytes_out + w.bytes_in) / n.composite_bytes_per_second;
+         (w.bytes_out + w.bytes_in) / n.composite_bytes_per_second +
+         w.pixels / n.scan_pixels_per_second;
 }
 
 double collective_seconds(std::span<const CompositeWork> work, const NetworkModel& network) {
@@ -191,45 +203,42 @@ double collective_seconds(std::span<const CompositeWork> work, const NetworkMode
 
 NetworkModel fit_network(std::span<const CompositeWork> work, std::span<const double> seconds,
                          NetworkModel network) {
-  // Least squares for seconds = rounds * latency + bytes * k + the rest, k
-  // = 1 / compositing rate: the samples' different active-pixel counts tell
-  // the two apart. Where they cannot (one sample, equal bytes, or a fit
-  // below zero), the latency stays and only the rate is fitted: on a node
-  // a round's latency is microseconds, and what the run measures beyond the
-  // preset is the rate at which its cores, shared with renders, composite.
-  // Fitting the latency instead charged it per round, so a batch of many
-  // images in a few rounds was predicted several times too fast.
-  double rr = 0, rb = 0, bb = 0, ry = 0, by = 0, rounds = 0, bytes = 0;
-  double left_for_rate = 0, left_for_latency = 0;
-  for (std::size_t s = 0; s < work.size() && s < seconds.size(); ++s) {
-    CompositeWork rest = work[s];
-    const double r = rest.rounds, b = rest.bytes_out + rest.bytes_in;
-    rest.rounds = 0;
-    rest.bytes_in = rest.bytes_out = 0;
-    const double y =
-        seconds[s] - work_seconds(rest, network) -
-        std::max(work[s].bytes_out, work[s].bytes_in) / network.bandwidth_bytes_per_second;
-    rr += r * r, rb += r * b, bb += b * b, ry += r * y, by += b * y;
-    rounds += r;
-    bytes += b;
-    left_for_rate += std::max(0.0, y - r * network.latency_seconds);
-    left_for_latency += std::max(0.0, y - b / network.composite_bytes_per_second);
+  // y = what the rates must explain: the time after latency, messages and
+  // transfer; least squares for y = bytes * kb + pixels * kp.
+  double bb = 0, bp = 0, pp = 0, by = 0, py = 0, total_y = 0, total_model = 0, rounds = 0,
+         left_for_latency = 0;
+  const double kb0 = 1 / network.composite_bytes_per_second;
+  const double kp0 = 1 / network.scan_pixels_per_second;
+  const std::size_t n = std::min(work.size(), seconds.size());
+  for (std::size_t s = 0; s < n; ++s) {
+    const CompositeWork& w = work[s];
+    const double b = w.bytes_out + w.bytes_in, px = w.pixels;
+    const double y = seconds[s] - w.rounds * network.latency_seconds -
+                     w.messages * network.message_seconds -
+                     std::max(w.bytes_out, w.bytes_in) / network.bandwidth_bytes_per_second;
+    bb += b * b, bp += b * px, pp += px * px, by += b * y, py += px * y;
+    total_y += y;
+    total_model += b * kb0 + px * kp0;
+    rounds += w.rounds;
+    left_for_latency += std::max(0.0, y + w.rounds * network.latency_seconds - b * kb0 - px * kp0);
   }
-  const double det = rr * bb - rb * rb;
-  if (det > 1e-12 * rr * bb && work.size() > 2) {
-    const double latency = (ry * bb - rb * by) / det;
-    const double k = (rr * by - rb * ry) / det;
-    if (latency > 0 && k > 0) {
-      network.latency_seconds = latency;
-      network.composite_bytes_per_second = 1 / k;
+  const double det = bb * pp - bp * bp;
+  if (n > 2 && det > 1e-9 * bb * pp) {
+    const double kb = (by * pp - bp * py) / det;
+    const double kp = (bb * py - bp * by) / det;
+    if (kb > 0 && kp > 0) {
+      network.composite_bytes_per_second = 1 / kb;
+      network.scan_pixels_per_second = 1 / kp;
       return network;
     }
   }
-  if (bytes > 0 && left_for_rate > 0) {
-    network.composite_bytes_per_second = bytes / left_for_rate;
+  if (total_model > 0 && total_y > 0) {
+    const double scale = total_y / total_model;
+    network.composite_bytes_per_second /= scale;
+    network.scan_pixels_per_second /= scale;
   } else if (rounds > 0) {
-    // Nothing composited, or faster than the latency alone: what is left
-    // after the rest is the rounds' own.
+    // Nothing scanned, or the latency alone exceeds what was measured: the
+    // rounds' own time is what is left after the rest.
     network.latency_seconds = std::max(left_for_latency / rounds, 1e-9);
   }
   return network;

@@ -7,6 +7,9 @@
 /// final parts to the images' owners:
 ///   seconds = rounds * latency + messages * per-message overhead
 ///           + max(bytes out, bytes in) / bandwidth + (bytes out + bytes in) / compositing rate
+///           + pixels scanned / scan rate
+/// where a rank scans every pixel of the range it holds in a round (to find
+/// the active ones it sends and to copy the part it keeps), active or not.
 /// A round's messages travel together, so latency is paid per round.
 /// and a collective lasts as long as its busiest rank. Only active pixels
 /// travel: round 0 moves each rank's own, and a range that k ranks composited
@@ -35,6 +38,7 @@ struct NetworkModel {
   double message_seconds = 1e-6;            // per message sent or received
   double bandwidth_bytes_per_second = 9e9;  // per rank, one way
   double composite_bytes_per_second = 2e9;  // encode, blend and decode, per rank
+  double scan_pixels_per_second = 1e9;      // pixels of a held range scanned or copied, per rank
 };
 
 /// "shared-memory" (one node like this one) or "gemini" (a Titan-class Cray
@@ -43,8 +47,9 @@ struct NetworkModel {
 NetworkModel network_preset(std::string_view name);
 std::string network_preset_names();
 /// {"latency_seconds": ..., "message_seconds": ..., "bandwidth_bytes_per_second": ...,
-///  "composite_bytes_per_second": ..., "name": optional}; every number > 0
-/// and finite. Throws std::invalid_argument naming the field.
+///  "composite_bytes_per_second": ..., "scan_pixels_per_second": optional
+///  (default: shared-memory's), "name": optional}; every number > 0 and
+/// finite. Throws std::invalid_argument naming the field.
 NetworkModel network_from_json(const nlohmann::json& j);
 
 /// One composite collective as the model sees it.
@@ -63,6 +68,7 @@ struct CompositeWork {
   double messages = 0;
   double bytes_out = 0;
   double bytes_in = 0;
+  double pixels = 0;  // scanned or copied, active or not
 };
 
 /// Per rank: the rounds of `options`' schedule, then the final parts to owners.
@@ -76,15 +82,17 @@ double work_seconds(const CompositeWork& work, const NetworkModel& network);
 /// Seconds of a collective: its busiest rank.
 double collective_seconds(std::span<const CompositeWork> work, const NetworkModel& network);
 
-/// The per-round latency and the compositing rate that make the model meet
-/// measured collectives best (least squares; where threads share cores, a
-/// round waits for the partner's thread to be scheduled, which no network
-/// figure describes). Where the samples cannot tell the two apart (fewer
-/// than 3, or the same bytes in each), the latency stays and only the rate
-/// is fitted: the bytes over the time left after latency, messages and
-/// transfer (the latency, if nothing was composited). `work[s]` is the
-/// busiest rank's work of sample s, `seconds[s]` its measured time without
-/// waiting for the last rank to arrive. Unchanged without samples.
+/// The compositing and scan rates that make the model meet measured
+/// collectives best (least squares over the samples, whose active pixels
+/// differ while their scanned pixels do not). The per-round latency stays
+/// the network's: at 2 ranks every collective has one round per scanned
+/// range, so no sample can tell a round from its scan, and on a node it is
+/// microseconds. Where the samples cannot separate the rates (one sample,
+/// or the same bytes in each), both are scaled by one factor to meet the
+/// samples' total; if the latency alone exceeds what was measured, the
+/// latency is fitted instead. `work[s]` is the busiest rank's work of
+/// sample s, `seconds[s]` its measured time without waiting for the last
+/// rank to arrive. Unchanged without samples.
 NetworkModel fit_network(std::span<const CompositeWork> work, std::span<const double> seconds,
                          NetworkModel network);
 

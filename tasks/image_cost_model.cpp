@@ -10,60 +10,88 @@ namespace {
 
 int wire_bytes_per_pixel(ImageType type) { return 4 * (1 + payload_planes(type)); }
 
+// What a collective's cost depends on besides the run: its kind, images,
+// their owners and the gather's root. Plans of different policies number
+// their tasks alike, so a cache keyed on the TaskId alone would give one
+// plan's multi-image composite the cost of another plan's C(i).
+struct CollectiveShape {
+  int ranks = 0;
+  std::vector<int> images, owners;
+  int root = -1;
+};
+
+CollectiveShape shape_of(const Plan& plan, TaskId id) {
+  const Task& t = plan.task(id);
+  CollectiveShape s{.ranks = plan.ranks()};
+  if (t.kind == kinds::composite) {
+    s.images = {int(t.args.at(0))};
+    s.owners = {int(t.args.at(1))};
+  } else if (t.kind == kinds::multi_composite) {
+    for (std::int64_t i : t.args) s.images.push_back(int(i));
+    for (DataId out : t.outputs) s.owners.push_back(plan.data()[out].rank);
+  } else if (t.kind == kinds::gather) {
+    if (t.outputs.empty()) return s;
+    for (std::int64_t i : t.args) s.images.push_back(int(i));
+    for (DataId in : t.inputs) s.owners.push_back(plan.data()[in].rank);
+    s.root = plan.data()[t.outputs.front()].rank;
+  } else {
+    throw std::invalid_argument("'" + t.name + "' is not a collective the model knows");
+  }
+  if (s.owners.size() != s.images.size()) {
+    throw std::invalid_argument("'" + t.name + "': images and owners do not pair up");
+  }
+  return s;
+}
+
+std::string key_of(const CollectiveShape& s) {
+  const int head[2] = {s.ranks, s.root};
+  std::string key(reinterpret_cast<const char*>(head), sizeof head);
+  key.append(reinterpret_cast<const char*>(s.images.data()), s.images.size() * sizeof(int));
+  key.append(reinterpret_cast<const char*>(s.owners.data()), s.owners.size() * sizeof(int));
+  return key;
+}
+
+CompositeWork work_of(const MeasuredRun& run, const NetworkModel& network,
+                      const CollectiveShape& shape) {
+  const auto& [P, images, owners, root] = shape;
+  const int n = run.job.images;
+  if (images.empty()) return {};
+  std::vector<double> active(std::size_t(P) * images.size());
+  for (int p = 0; p < P; ++p) {
+    for (std::size_t k = 0; k < images.size(); ++k) {
+      active[std::size_t(p) * images.size() + k] =
+          run.active_pixels.at(std::size_t(p) * n + images[k]);
+    }
+  }
+  CompositeBatch batch{.ranks = P,
+                       .images = int(images.size()),
+                       .pixels = std::size_t(run.job.width) * run.job.height,
+                       .bytes_per_pixel = wire_bytes_per_pixel(run.job.type),
+                       .active = active,
+                       .owners = owners};
+  std::vector<CompositeWork> work =
+      root >= 0 ? gather_work(batch, root) : composite_work(batch, run.job.compositor);
+  return *std::max_element(work.begin(), work.end(), [&](const auto& a, const auto& b) {
+    return work_seconds(a, network) < work_seconds(b, network);
+  });
+}
+
 }  // namespace
 
 ImageCostModel::ImageCostModel(const MeasuredRun& run, NetworkModel network)
     : run_(run), network_(std::move(network)) {}
 
 CompositeWork ImageCostModel::collective_work(const Plan& plan, TaskId id) const {
-  const Task& t = plan.task(id);
-  const int P = plan.ranks();
-  const int n = run_.job.images;
-  std::vector<int> images, owners;
-  int root = -1;
-  if (t.kind == kinds::composite) {
-    images = {int(t.args.at(0))};
-    owners = {int(t.args.at(1))};
-  } else if (t.kind == kinds::multi_composite) {
-    for (std::int64_t i : t.args) images.push_back(int(i));
-    for (DataId out : t.outputs) owners.push_back(plan.data()[out].rank);
-  } else if (t.kind == kinds::gather) {
-    if (t.outputs.empty()) return {};
-    for (std::int64_t i : t.args) images.push_back(int(i));
-    for (DataId in : t.inputs) owners.push_back(plan.data()[in].rank);
-    root = plan.data()[t.outputs.front()].rank;
-  } else {
-    throw std::invalid_argument("'" + t.name + "' is not a collective the model knows");
-  }
-  if (owners.size() != images.size()) {
-    throw std::invalid_argument("'" + t.name + "': images and owners do not pair up");
-  }
-  std::vector<double> active(std::size_t(P) * images.size());
-  for (int p = 0; p < P; ++p) {
-    for (std::size_t k = 0; k < images.size(); ++k) {
-      active[std::size_t(p) * images.size() + k] =
-          run_.active_pixels.at(std::size_t(p) * n + images[k]);
-    }
-  }
-  CompositeBatch batch{.ranks = P,
-                       .images = int(images.size()),
-                       .pixels = std::size_t(run_.job.width) * run_.job.height,
-                       .bytes_per_pixel = wire_bytes_per_pixel(run_.job.type),
-                       .active = active,
-                       .owners = owners};
-  std::vector<CompositeWork> work =
-      root >= 0 ? gather_work(batch, root) : composite_work(batch, run_.job.compositor);
-  return *std::max_element(work.begin(), work.end(), [&](const auto& a, const auto& b) {
-    return work_seconds(a, network_) < work_seconds(b, network_);
-  });
+  return work_of(run_, network_, shape_of(plan, id));
 }
 
 double ImageCostModel::seconds(const Plan& plan, TaskId id, int rank) const {
   const Task& t = plan.task(id);
   if (t.kind == kinds::render) return run_.r(rank, int(t.args.at(0)));
   if (t.kind == kinds::write) return double(t.args.size()) * run_.write_seconds_per_image;
-  auto [it, inserted] = collective_seconds_.try_emplace(id, 0.0);
-  if (inserted) it->second = work_seconds(collective_work(plan, id), network_);
+  const CollectiveShape shape = shape_of(plan, id);
+  auto [it, inserted] = collective_seconds_.try_emplace(key_of(shape), 0.0);
+  if (inserted) it->second = work_seconds(work_of(run_, network_, shape), network_);
   return it->second;
 }
 
@@ -91,6 +119,7 @@ NetworkModel calibrate(const MeasuredRun& run, const Plan& recorded, NetworkMode
       sum.messages += w.messages;
       sum.bytes_out += w.bytes_out;
       sum.bytes_in += w.bytes_in;
+      sum.pixels += w.pixels;
     }
     work.push_back(sum);
     seconds.push_back(run.composite_busy_seconds);

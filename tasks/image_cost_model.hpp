@@ -13,6 +13,7 @@
 ///   NetworkModel net = calibrate(run, recorded_plan, network_preset("shared-memory"));
 ///   ImageCostModel costs(run, net);
 ///   SimulationResult r = simulate(plan, costs, {.threads = run.threads});
+#include <string>
 #include <unordered_map>
 
 #include "composite/composite_cost.hpp"
@@ -35,7 +36,9 @@ class ImageCostModel : public CostSource {
  private:
   const MeasuredRun& run_;
   NetworkModel network_;
-  mutable std::unordered_map<TaskId, double> collective_seconds_;  // asked once per rank
+  // By the collective's images, owners and root: asked once per rank, and
+  // by every plan that makes the same collective.
+  mutable std::unordered_map<std::string, double> collective_seconds_;
 };
 
 /// `base` with its per-round latency fitted to the collectives `run`

@@ -74,29 +74,44 @@ TEST(CompositeCost, GatherMovesTheComposedImagesNotOnRoot) {
   EXPECT_DOUBLE_EQ(gather_work(batch(2, 2, active, on_root), 0)[0].rounds, 0);
 }
 
-TEST(CompositeCost, TheFitRecoversLatencyAndRateOfSyntheticSamples) {
-  NetworkModel truth = network_preset("shared-memory");
-  truth.latency_seconds = 3e-3;
+TEST(CompositeCost, TheFitRecoversBothRatesOfSyntheticSamples) {
+  const NetworkModel preset = network_preset("shared-memory");
+  NetworkModel truth = preset;
   truth.composite_bytes_per_second = 1.1e9;
-  std::vector<CompositeWork> work{{2, 3, 4e6, 8e6}, {1, 2, 1e6, 1e6}, {3, 4, 0, 5e6}};
+  truth.scan_pixels_per_second = 0.25e9;
+  // {rounds, messages, bytes out, bytes in, pixels}: active pixels differ
+  // while scanned ones need not, as in the C(i) of a traditional run.
+  std::vector<CompositeWork> work{
+      {1, 2, 4e6, 8e6, 1e6}, {1, 2, 1e6, 1e6, 1e6}, {1, 2, 0, 5e6, 1e6}, {2, 4, 3e6, 3e6, 2e6}};
   std::vector<double> seconds;
   for (const auto& w : work) seconds.push_back(work_seconds(w, truth));
-  NetworkModel fitted = fit_network(work, seconds, network_preset("shared-memory"));
-  EXPECT_NEAR(fitted.latency_seconds, 3e-3, 1e-9);
+  NetworkModel fitted = fit_network(work, seconds, preset);
+  EXPECT_DOUBLE_EQ(fitted.latency_seconds, preset.latency_seconds);
   EXPECT_NEAR(fitted.composite_bytes_per_second, 1.1e9, 1e3);
-  // Two samples cannot tell the two apart: the latency stays, and the rate
-  // takes what is left (slower than the truth, as it also absorbs latency).
-  const NetworkModel preset = network_preset("shared-memory");
+  EXPECT_NEAR(fitted.scan_pixels_per_second, 0.25e9, 1e2);
+  // Two samples cannot separate the rates: one factor scales both, and the
+  // model then meets the samples' total.
   NetworkModel two = fit_network(std::span(work).first(2), std::span(seconds).first(2), preset);
   EXPECT_DOUBLE_EQ(two.latency_seconds, preset.latency_seconds);
-  EXPECT_LT(two.composite_bytes_per_second, 1.1e9);
-  EXPECT_GT(two.composite_bytes_per_second, 0.2e9);
-  // Nothing composited: the latency absorbs the rest.
-  std::vector<CompositeWork> bare{{2, 2, 0, 0}};
+  EXPECT_NEAR(two.composite_bytes_per_second / two.scan_pixels_per_second,
+              preset.composite_bytes_per_second / preset.scan_pixels_per_second, 1e-6);
+  EXPECT_NEAR(work_seconds(work[0], two) + work_seconds(work[1], two), seconds[0] + seconds[1],
+              1e-12);
+  // Nothing composited or scanned: the latency absorbs the rest.
+  std::vector<CompositeWork> bare{{2, 2, 0, 0, 0}};
+  truth.latency_seconds = 3e-3;
   std::vector<double> bare_seconds{work_seconds(bare[0], truth)};
   NetworkModel rounds_only = fit_network(bare, bare_seconds, preset);
   EXPECT_NEAR(rounds_only.latency_seconds, 3e-3, 1e-9);
   EXPECT_DOUBLE_EQ(rounds_only.composite_bytes_per_second, preset.composite_bytes_per_second);
+}
+
+TEST(CompositeCost, EveryRoundScansTheRangeItHoldsActiveOrNot) {
+  std::vector<double> empty{0, 0};  // [p * 1 + k]: nothing active anywhere
+  std::vector<int> owners{0};
+  auto work = composite_work(batch(2, 1, empty, owners), {});
+  EXPECT_DOUBLE_EQ(work[0].pixels, kPixels);  // sends half, keeps half: scans all
+  EXPECT_DOUBLE_EQ(work[0].bytes_out + work[0].bytes_in, 0);
 }
 
 TEST(CompositeCost, NetworksByNameOrJsonAndTheirErrors) {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "policies/policy.hpp"
+#include "tasks/image_cost_model.hpp"
 #include "tasks/measured_run.hpp"
 #include "tasks/task_kinds.hpp"
 
@@ -132,6 +133,39 @@ TEST(Adaptive, ReplaysItsCandidatesOnMeasuredCosts) {
   EXPECT_NEAR(a4, 1.0, 1e-3);
   // Another rank count than measured: the estimate, not the measurement.
   EXPECT_EQ(find_policy("adaptive").make_plan(job, 4).details["costs"], "estimated");
+}
+
+// One model replays every candidate plan (adaptive, replay --policy all).
+// Plans number their tasks alike: no-gather's multi-image composite has the
+// TaskId of one of render-then-composite's C(i), and must still cost its
+// whole batch.
+TEST(ImageCostModel, EveryPlansCollectivesCostTheirOwnBatch) {
+  Job job = job_of(8);
+  job.width = job.height = 256;  // enough pixels for the batch to outweigh a round's latency
+  MeasuredRun run;
+  run.source = "run.json";
+  run.job = job;
+  run.ranks = 2;
+  run.render.assign(16, 0.01);
+  run.active_pixels.assign(16, double(job.width * job.height));
+  const NetworkModel network = network_preset("shared-memory");
+  const ImageCostModel shared(run, network);
+  const Plan a1 = find_policy("render-then-composite").make_plan(job, 2).plan;
+  const Plan a4 = find_policy("no-gather").make_plan(job, 2).plan;
+  std::vector<bool> collective_in_a1(a1.tasks().size() + a4.tasks().size(), false);
+  for (TaskId id : a1.collectives()) {
+    shared.seconds(a1, id, 0);
+    collective_in_a1[id] = true;
+  }
+  double one_image = shared.seconds(a1, a1.collectives().front(), 0);
+  bool same_id = false;
+  for (TaskId id : a4.collectives()) {
+    same_id = same_id || collective_in_a1[id];
+    const ImageCostModel fresh(run, network);
+    EXPECT_DOUBLE_EQ(shared.seconds(a4, id, 0), fresh.seconds(a4, id, 0)) << a4.task(id).name;
+    EXPECT_GT(shared.seconds(a4, id, 0), 4 * one_image) << a4.task(id).name;
+  }
+  ASSERT_TRUE(same_id) << "the plans no longer share a collective's TaskId: the test shows nothing";
 }
 
 }  // namespace

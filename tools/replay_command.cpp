@@ -221,10 +221,10 @@ CommandRunner add_replay_command(CLI::App& app) {
         int samples = 0;
         network = calibrate(run, plan.plan, network_preset("shared-memory"), &samples);
         network_note = fmt::format(
-            "shared-memory fitted to {} measured collective{}: latency per round {:.1f} us, "
-            "compositing {:.2f} GB/s",
+            "shared-memory fitted to {} measured collective{} (latency per round {:.1f} us), "
+            "compositing {:.2f} GB/s, scanning {:.2f} Gpixel/s",
             samples, samples == 1 ? "" : "s", network.latency_seconds * 1e6,
-            network.composite_bytes_per_second * 1e-9);
+            network.composite_bytes_per_second * 1e-9, network.scan_pixels_per_second * 1e-9);
       }
       if (state->policy == "all") {
         for (const Policy& p : policies()) chosen.push_back(&p);

@@ -35,6 +35,8 @@ void replay(const MeasuredRun& run) {
   FUZZ_CHECK(
       std::isfinite(network.composite_bytes_per_second) && network.composite_bytes_per_second > 0,
       "the fitted compositing rate");
+  FUZZ_CHECK(std::isfinite(network.scan_pixels_per_second) && network.scan_pixels_per_second > 0,
+             "the fitted scan rate");
   Job job = run.job;
   job.measured = std::make_shared<MeasuredRun>(run);
   const ImageCostModel costs(run, network);

@@ -91,7 +91,7 @@ void network_file(const std::string& v) {
   }
   const NetworkModel n = network_from_json(j);
   for (double x : {n.latency_seconds, n.message_seconds, n.bandwidth_bytes_per_second,
-                   n.composite_bytes_per_second}) {
+                   n.composite_bytes_per_second, n.scan_pixels_per_second}) {
     FUZZ_CHECK(std::isfinite(x) && x > 0, "a network figure");
   }
 }
