@@ -24,7 +24,13 @@ if(CINESCHED_SANITIZE)
     message(FATAL_ERROR "CINESCHED_SANITIZE='${CINESCHED_SANITIZE}': allowed are "
                         "address,undefined, address, undefined or thread")
   endif()
-  add_compile_options(-fsanitize=${CINESCHED_SANITIZE} -fno-omit-frame-pointer -g)
+  add_compile_options(-fsanitize=${CINESCHED_SANITIZE} -fno-omit-frame-pointer)
+  # Reports need file:line: full debug information, unless the flags ask
+  # for line tables only (-g1: tools/test.sh, which compiles faster so).
+  string(TOUPPER "${CMAKE_BUILD_TYPE}" _build_type)
+  if(NOT "${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${_build_type}}" MATCHES "(^| )-g1( |$)")
+    add_compile_options(-g)
+  endif()
   add_link_options(-fsanitize=${CINESCHED_SANITIZE})
 endif()
 # libFuzzer targets (tests/fuzz/, run by tools/fuzz.sh): clang only. Every
