@@ -40,20 +40,36 @@ kill_tree() {
   kill -9 "$1" 2>/dev/null
 }
 
+# A process and every descendant, by pid.
+tree() {
+  local child
+  echo "$1"
+  for child in $(pgrep -P "$1"); do tree "$child"; done
+}
+
 # Starts a run in the background, kills it and every rank with SIGKILL once
 # its staging directory holds at least $1 images, and prints how many it
-# held. $2...: the command.
+# held. $2...: the command. The run goes on in slices of 5 ms and is counted
+# while every process of it is stopped (one builtin kill for all, no fork in
+# between), so a burst of writes (no-gather writes its 40 images within
+# 20 ms) cannot carry it past the count to the end unseen, however loaded
+# the machine.
 kill_after_images() {
-  local want="$1" n=0 staging
+  local want="$1" n=0 staging pids
   shift
   "$@" >killed.txt 2>&1 &
   local pid=$!
-  for _ in $(seq 3000); do
+  pids=$pid
+  for _ in $(seq 20000); do
+    kill -STOP $pids 2>/dev/null
+    pids=$(tree $pid)
+    kill -STOP $pids 2>/dev/null # any process forked since the last slice
     staging=$(ls -d db.cdb.partial-* 2>/dev/null | head -1)
     n=$(images_in "$staging")
     [ "$n" -ge "$want" ] && break
     kill -0 $pid 2>/dev/null || break
-    sleep 0.01
+    kill -CONT $pids 2>/dev/null
+    sleep 0.005
   done
   kill_tree $pid
   wait $pid 2>/dev/null

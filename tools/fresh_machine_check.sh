@@ -7,6 +7,7 @@
 # mirror; takes about 20 minutes on 2 cores.
 #
 #   sudo tools/fresh_machine_check.sh [WORKDIR]   (default: a new /var/tmp/cinesched-fresh.XXXXXX)
+#   sudo ONLY=test tools/fresh_machine_check.sh   (one of the two commands)
 #
 # Each command's whole output is kept in WORKDIR/<command>.log. The script
 # removes only the roots it made; WORKDIR itself is kept with the logs.
@@ -69,9 +70,14 @@ run_fresh() {
   return $rc
 }
 
+# ONLY=demo or ONLY=test runs that command alone (both by default).
 status=0
-run_fresh demo tools/demo.sh || status=1
-run_fresh test tools/test.sh || status=1
+case "${ONLY:-}" in
+  "" | demo | test) ;;
+  *) say "ONLY='$ONLY': expected demo or test (or unset for both)"; exit 2 ;;
+esac
+[ "${ONLY:-demo}" = demo ] && { run_fresh demo tools/demo.sh || status=1; }
+[ "${ONLY:-test}" = test ] && { run_fresh test tools/test.sh || status=1; }
 [ $status -eq 0 ] && say "both README commands passed on a fresh Debian 12 root" ||
   say "a README command failed on a fresh Debian 12 root"
 exit $status
