@@ -78,8 +78,8 @@ Plan fan(std::size_t n) {
   Task join{.kind = "node", .name = "J", .rank = 0};
   join.after.reserve(n - 2);
   for (std::size_t i = 1; i + 1 < n; ++i) {
-    join.after.push_back(
-        plan.add_task({.kind = "node", .name = "M" + std::to_string(i), .rank = 0, .after = {source}}));
+    join.after.push_back(plan.add_task(
+        {.kind = "node", .name = "M" + std::to_string(i), .rank = 0, .after = {source}}));
   }
   plan.add_task(std::move(join));
   return plan;
@@ -93,7 +93,10 @@ Plan render(std::size_t n) {
     for (int p = 0; p < kRenders; ++p) {
       std::string tag = std::to_string(i) + "," + std::to_string(p);
       DataId d = plan.add_data("img(" + tag + ")", 0, 1024);
-      plan.add_task({.kind = "render", .name = "R(" + tag + ")", .rank = 0, .outputs = {d},
+      plan.add_task({.kind = "render",
+                     .name = "R(" + tag + ")",
+                     .rank = 0,
+                     .outputs = {d},
                      .priority = int(images - i)});
       composite.inputs.push_back(d);
     }
@@ -248,23 +251,32 @@ void bm_scheduler(benchmark::State& state, const Graph& g) {
 // With --benchmark_repetitions the "min" aggregate is the figure to quote on
 // a shared machine: other load only ever adds time.
 benchmark::internal::Benchmark* common(benchmark::internal::Benchmark* b) {
-  return b->Unit(benchmark::kMillisecond)->UseRealTime()->ComputeStatistics(
-      "min", [](const std::vector<double>& v) { return *std::min_element(v.begin(), v.end()); });
+  return b->Unit(benchmark::kMillisecond)
+      ->UseRealTime()
+      ->ComputeStatistics("min", [](const std::vector<double>& v) {
+        return *std::min_element(v.begin(), v.end());
+      });
 }
 
 void register_all() {
   for (const Graph& g : kGraphs) {
     std::string n = g.name;
-    common(benchmark::RegisterBenchmark((n + "/plan_build_validate").c_str(), bm_plan, std::cref(g)));
+    common(
+        benchmark::RegisterBenchmark((n + "/plan_build_validate").c_str(), bm_plan, std::cref(g)));
     common(benchmark::RegisterBenchmark((n + "/validate_only").c_str(), bm_validate, std::cref(g)));
-    common(benchmark::RegisterBenchmark((n + "/scheduler_only").c_str(), bm_scheduler, std::cref(g)));
+    common(
+        benchmark::RegisterBenchmark((n + "/scheduler_only").c_str(), bm_scheduler, std::cref(g)));
     for (int threads : {1, 2}) {
       common(benchmark::RegisterBenchmark((n + "/cinesched").c_str(), bm_cinesched, std::cref(g)))
-          ->Arg(threads)->ArgName("threads");
+          ->Arg(threads)
+          ->ArgName("threads");
       common(benchmark::RegisterBenchmark((n + "/tbb_flow").c_str(), bm_tbb, std::cref(g), false))
-          ->Arg(threads)->ArgName("threads");
-      common(benchmark::RegisterBenchmark((n + "/tbb_flow_build").c_str(), bm_tbb, std::cref(g), true))
-          ->Arg(threads)->ArgName("threads");
+          ->Arg(threads)
+          ->ArgName("threads");
+      common(
+          benchmark::RegisterBenchmark((n + "/tbb_flow_build").c_str(), bm_tbb, std::cref(g), true))
+          ->Arg(threads)
+          ->ArgName("threads");
     }
   }
 }

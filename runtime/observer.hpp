@@ -14,9 +14,9 @@ struct TaskView {
   TaskId id;
   const Task& task;
   int rank;
-  int worker;  // oneTBB worker slot, or kCommThread for collectives
-  double start_seconds;  // since the executor started
-  double end_seconds;    // == start_seconds in on_task_start
+  int worker;                    // oneTBB worker slot, or kCommThread for collectives
+  double start_seconds;          // since the executor started
+  double end_seconds;            // == start_seconds in on_task_start
   std::uint64_t reserved_bytes;  // this rank's reservation when the task started
 };
 

@@ -100,10 +100,12 @@ void Plan::validate() const {
   for (TaskId id = 0; id < tasks_.size(); ++id) {
     const Task& t = tasks_[id];
     if (!t.collective() && (t.rank < 0 || t.rank >= ranks_)) {
-      throw PlanError(me(t) + ": rank must be in [0, " + std::to_string(ranks_) + ") or collective");
+      throw PlanError(me(t) + ": rank must be in [0, " + std::to_string(ranks_) +
+                      ") or collective");
     }
     for (DataId out : t.outputs) {
-      if (out >= data_.size()) throw PlanError(me(t) + ": output id " + std::to_string(out) + " unknown");
+      if (out >= data_.size())
+        throw PlanError(me(t) + ": output id " + std::to_string(out) + " unknown");
       if (produced[out]) {
         throw PlanError(me(t) + ": item '" + data_[out].name + "' already has a producer");
       }
@@ -118,7 +120,8 @@ void Plan::validate() const {
       }
     }
     for (DataId in : t.inputs) {
-      if (in >= data_.size()) throw PlanError(me(t) + ": input id " + std::to_string(in) + " unknown");
+      if (in >= data_.size())
+        throw PlanError(me(t) + ": input id " + std::to_string(in) + " unknown");
       if (producer_[in] == kNoTask) {
         throw PlanError(me(t) + ": input '" + data_[in].name + "' is never produced");
       }
@@ -250,7 +253,9 @@ std::string Plan::to_json() const {
   j["ranks"] = ranks_;
   auto& items = j["data"] = nlohmann::ordered_json::array();
   for (DataId id = 0; id < data_.size(); ++id) {
-    items.push_back({{"id", id}, {"name", data_[id].name}, {"rank", data_[id].rank},
+    items.push_back({{"id", id},
+                     {"name", data_[id].name},
+                     {"rank", data_[id].rank},
                      {"bytes", data_[id].bytes}});
   }
   auto& tasks = j["tasks"] = nlohmann::ordered_json::array();
@@ -279,8 +284,9 @@ std::string Plan::to_dot() const {
   os << "digraph plan {\n  rankdir=LR;\n  node [shape=box, fontname=\"monospace\"];\n";
   for (TaskId id = 0; id < tasks_.size(); ++id) {
     const Task& t = tasks_[id];
-    os << "  t" << id << " [label=\"" << t.name << "\\n" << where(t) << "\""
-       << (t.collective() ? ", style=filled, fillcolor=lightblue" : "") << "];\n";
+    os << "  t" << id << " [label=\"" << t.name << "\\n"
+       << where(t) << "\"" << (t.collective() ? ", style=filled, fillcolor=lightblue" : "")
+       << "];\n";
   }
   for (TaskId id = 0; id < tasks_.size(); ++id) {
     for (DataId in : tasks_[id].inputs) {

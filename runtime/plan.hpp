@@ -36,15 +36,15 @@ struct DataItem {
 };
 
 struct Task {
-  std::string kind;  // what body runs it ("render", "composite", ...)
-  std::string name;  // unique, for messages and traces ("R(2,17)")
+  std::string kind;        // what body runs it ("render", "composite", ...)
+  std::string name;        // unique, for messages and traces ("R(2,17)")
   int rank = kCollective;  // one rank, or kCollective
   std::vector<DataId> inputs;
   std::vector<DataId> outputs;
-  std::vector<TaskId> after;  // ordering edges that carry no data
+  std::vector<TaskId> after;        // ordering edges that carry no data
   std::uint64_t scratch_bytes = 0;  // per participating rank, held while running
-  int priority = 0;  // among ready local tasks, higher first
-  std::vector<std::int64_t> args;  // opaque to the runtime: what the body works on
+  int priority = 0;                 // among ready local tasks, higher first
+  std::vector<std::int64_t> args;   // opaque to the runtime: what the body works on
 
   bool collective() const { return rank == kCollective; }
   bool runs_on(int r) const { return collective() || rank == r; }
@@ -126,7 +126,7 @@ class Plan {
   int ranks_;
   std::vector<Task> tasks_;
   std::vector<DataItem> data_;
-  std::vector<TaskId> producer_;  // per item; kNoTask until produced
+  std::vector<TaskId> producer_;          // per item; kNoTask until produced
   std::vector<std::uint32_t> consumers_;  // per item
   // Derived as items and tasks are added; entries that would need an id or
   // rank out of range are left out, and validate() rejects such plans.

@@ -1,7 +1,7 @@
 #include "runtime/task_context.hpp"
 
-#include <algorithm>
 #include <fmt/format.h>
+#include <algorithm>
 
 namespace cinesched {
 
@@ -44,14 +44,15 @@ std::vector<DataId> TaskContext::local_outputs() const {
 void TaskContext::check_output(DataId id, std::uint64_t bytes) const {
   const auto& outs = task().outputs;
   if (std::find(outs.begin(), outs.end(), id) == outs.end() || plan_.data().at(id).rank != rank()) {
-    throw std::logic_error(fmt::format("task '{}' wrote item {} that is not one of its outputs here",
-                                       task().name, id));
+    throw std::logic_error(fmt::format(
+        "task '{}' wrote item {} that is not one of its outputs here", task().name, id));
   }
   const DataItem& item = plan_.data()[id];
   if (bytes > item.bytes) {
-    throw std::logic_error(fmt::format(
-        "task '{}' produced {} bytes for item '{}' but the plan reserved {}: accounting must be exact",
-        task().name, bytes, item.name, item.bytes));
+    throw std::logic_error(
+        fmt::format("task '{}' produced {} bytes for item '{}' but the plan reserved {}: "
+                    "accounting must be exact",
+                    task().name, bytes, item.name, item.bytes));
   }
 }
 

@@ -10,10 +10,11 @@ namespace {
 
 int wire_bytes_per_pixel(ImageType type) { return 4 * (1 + payload_planes(type)); }
 
-// What a collective's cost depends on besides the run: its kind, images,
-// their owners and the gather's root. Plans of different policies number
-// their tasks alike, so a cache keyed on the TaskId alone would give one
-// plan's multi-image composite the cost of another plan's C(i).
+// What a collective's cost depends on besides the run: the ranks, its
+// images, their owners and a gather's root (a C(i) and a one-image MC cost
+// the same). Plans of different policies number their tasks alike, so a
+// cache keyed on the TaskId alone would give one plan's multi-image
+// composite the cost of another plan's C(i).
 struct CollectiveShape {
   int ranks = 0;
   std::vector<int> images, owners;

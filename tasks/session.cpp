@@ -87,7 +87,7 @@ struct Session::Impl {
   // Time-budget mode and learning policies: what the last step measured.
   std::optional<StepCosts> last_costs;
   std::shared_ptr<const MeasuredRun> last_run;  // last_costs->run, shared with learning plans
-  bool costs_changed = false;  // since the plan was made
+  bool costs_changed = false;                   // since the plan was made
   double cores_per_rank = 0;
 
   // What prepare() found, for the render() that follows.

@@ -16,11 +16,11 @@
 #include <utility>
 
 #include "composite/pixel_kernels.hpp"
-#include "tasks/subimage_dump.hpp"
 #include "policies/policy.hpp"
 #include "tasks/cinema_database.hpp"
 #include "tasks/image_files.hpp"
 #include "tasks/run_job.hpp"
+#include "tasks/subimage_dump.hpp"
 #include "tasks/workload_step.hpp"
 
 namespace cinesched {
