@@ -23,10 +23,10 @@ struct Running {
   TaskId id;
   double start;
   std::uint64_t reserved;     // the rank's reservation when the task started
-  std::uint32_t version = 0;  // a local task's end moves when its rank's speed changes
+  std::uint32_t version = 0;  // a task's end moves when its rank's speed changes
 };
 
-// A local task's progress under processor sharing.
+// A task's progress on one rank under processor sharing.
 struct Progress {
   double remaining;  // seconds of work at full speed
   double since;      // when `remaining` was last brought up to date
@@ -49,8 +49,12 @@ struct RankState {
   std::vector<int> free_workers;  // min-heap of worker slots
   bool comm_busy = false;         // in a collective, or waiting in it for the other ranks
   bool in_collective = false;     // running one (not waiting): takes a core
-  std::vector<TaskId> active;     // local tasks running
-  bool touched = false;           // listed in Simulation::touched_
+  Progress collective{};          // the running collective's, on this rank
+  TaskId collective_id = 0;
+  double collective_start = 0;
+  std::uint64_t collective_reserved = 0;
+  std::vector<TaskId> active;  // local tasks running
+  bool touched = false;        // listed in Simulation::touched_
   SimulatedRank result;
 };
 
@@ -94,11 +98,13 @@ class Simulation {
       while (!running_.empty() && running_.top().end == now) {
         Running done = running_.top();
         running_.pop();
-        if (done.worker != kCommThread) {
+        // Superseded entries: the rank's speed changed since they were made.
+        if (done.worker == kCommThread) {
+          const RankState& s = ranks_[done.rank];
+          if (!s.in_collective || s.collective.version != done.version) continue;
+        } else {
           auto it = progress_.find(done.id);
-          if (it == progress_.end() || it->second.version != done.version) {
-            continue;  // superseded: its rank's speed changed since
-          }
+          if (it == progress_.end() || it->second.version != done.version) continue;
         }
         complete(done);
       }
@@ -156,7 +162,14 @@ class Simulation {
     const double before = speed(s);
     if (worker == kCommThread) {
       s.in_collective = true;
-      running_.push({now + cost, started_++, rank, worker, id, now, reserved});
+      s.collective = {cost, now, s.collective.version + 1};
+      s.collective_id = id;
+      s.collective_start = now;
+      s.collective_reserved = reserved;
+      if (speed(s) == before) {
+        schedule_collective(rank, id, now);
+        return;
+      }
     } else {
       s.active.push_back(id);
       progress_[id] = {cost, now, 0};
@@ -170,24 +183,37 @@ class Simulation {
     reflow(rank, now, before);
   }
 
-  // Local tasks progress at cores / busy threads of full speed, at most 1.
+  // Every task of a rank, its collective too, progresses at cores / busy
+  // threads of full speed, at most 1.
   double speed(const RankState& s) const {
     const double busy = double(s.active.size()) + (s.in_collective ? collective_threads_ : 0);
     return cores_ <= 0 || busy <= cores_ ? 1.0 : cores_ / busy;
   }
 
-  // The rank's busy threads changed at `now`: every running local task
-  // keeps the work it did at the old speed and gets a new end.
+  // The rank's busy threads changed at `now`: every running task keeps the
+  // work it did at the old speed and gets a new end.
   void reflow(int rank, double now, double before) {
     RankState& s = ranks_[rank];
     if (speed(s) == before) return;
-    for (TaskId id : s.active) {
-      Progress& p = progress_[id];
+    auto advance = [&](Progress& p) {
       p.remaining = std::max(0.0, p.remaining - (now - p.since) * before);
       p.since = now;
       ++p.version;
+    };
+    for (TaskId id : s.active) {
+      advance(progress_[id]);
       schedule(rank, id, now);
     }
+    if (s.in_collective) {
+      advance(s.collective);
+      schedule_collective(rank, s.collective_id, now);
+    }
+  }
+
+  void schedule_collective(int rank, TaskId id, double now) {
+    const RankState& s = ranks_[rank];
+    running_.push({now + s.collective.remaining / speed(s), started_++, rank, kCommThread, id,
+                   s.collective_start, s.collective_reserved, s.collective.version});
   }
 
   void schedule(int rank, TaskId id, double now) {

@@ -6,7 +6,7 @@
 /// one is free, and one communication thread runs the collectives in plan
 /// order. A collective starts when every rank's communication thread has
 /// reached it and it is ready there, and then occupies each rank for that
-/// rank's cost. No images, no MPI: costs come from a CostSource, so a plan
+/// rank's cost (at full speed). No images, no MPI: costs come from a CostSource, so a plan
 /// of any policy and rank count can be timed on one core. Deterministic:
 /// the same inputs give the same result and the same observer calls.
 ///
@@ -38,11 +38,11 @@ struct SimulatedMachine {
   int threads = 1;
   std::uint64_t memory_budget = kUnlimitedBytes;
   /// Cores a rank's threads share; 0 = every thread has a core of its own.
-  /// With more threads busy than cores, a rank's local tasks progress at
+  /// With more threads busy than cores, a rank's tasks progress at
   /// cores / busy threads of their speed (processor sharing), a running
   /// collective counting as `collective_threads` busy threads (it waits for
-  /// messages part of the time); a collective's own duration is its cost
-  /// (its share of contention is in what it was measured at).
+  /// messages part of the time) and progressing at the same share: a
+  /// collective's cost is its work with the rank to itself.
   double cores_per_rank = 0;
   double collective_threads = 1;
 };

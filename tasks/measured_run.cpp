@@ -209,6 +209,8 @@ void read_trace_events(const Reader& in, const json& events, MeasuredRun& run) {
     int ranks = 0;
   };
   std::map<std::string, Span> spans;
+  std::map<std::string, double> collective_work;  // the slowest rank's
+  double write_work = 0;
   double images_written = 0;
   // Local tasks per rank, to take out the time they shared a core.
   struct Local {
@@ -269,51 +271,55 @@ void read_trace_events(const Reader& in, const json& events, MeasuredRun& run) {
       in.fail("traceEvents",
               fmt::format("collective '{}' appears on {} of {} ranks", name, s.ranks, run.ranks));
     }
-    run.collectives.push_back({name, s.kind, std::max(0.0, s.last_end - s.last_start)});
   }
-  // A local task's work: its time at full speed, where `cores` cores were
-  // shared by the rank's busy threads (locals, and a collective from its
-  // last rank's arrival to its end, at kCollectiveCoreShare of a thread;
-  // waiting for that arrival takes no core).
-  double write_work = 0;
+  // A task's work: its time at full speed, where `cores` cores were shared
+  // by the rank's busy threads (locals, and a collective from its last
+  // rank's arrival to its end, at kCollectiveCoreShare of a thread; waiting
+  // for that arrival takes no core). The simulator shares a core the same way.
   for (int p = 0; p < run.ranks; ++p) {
-    std::vector<std::pair<double, double>> busy;
-    for (const Local& l : locals[p]) busy.push_back({l.start, l.end});
+    std::vector<std::pair<std::pair<double, double>, double>> busy;  // interval, threads
+    for (const Local& l : locals[p]) busy.push_back({{l.start, l.end}, 1.0});
     for (const auto& [name, end] : collective_ends[p])
-      busy.push_back({spans[name].last_start, end});
-    for (std::size_t k = 0; k < locals[p].size(); ++k) {
-      const Local& l = locals[p][k];
-      double work = l.end - l.start;
-      if (run.cores_per_rank > 0) {
-        // Only what overlaps this task: a long trace stays linear per task.
-        std::vector<std::pair<std::pair<double, double>, double>> beside;  // interval, threads
-        std::vector<double> cuts{l.start, l.end};
-        for (std::size_t q = 0; q < busy.size(); ++q) {
-          const auto& [a, b] = busy[q];
-          if (b <= l.start || a >= l.end) continue;
-          beside.push_back({busy[q], q < locals[p].size() ? 1.0 : kCollectiveCoreShare});
-          if (a > l.start) cuts.push_back(a);
-          if (b < l.end) cuts.push_back(b);
-        }
-        std::sort(cuts.begin(), cuts.end());
-        work = 0;
-        for (std::size_t c = 0; c + 1 < cuts.size(); ++c) {
-          const double mid = 0.5 * (cuts[c] + cuts[c + 1]);
-          double threads = 0;
-          for (const auto& [interval, weight] : beside) {
-            if (interval.first <= mid && mid < interval.second) threads += weight;
-          }
-          work +=
-              (cuts[c + 1] - cuts[c]) * std::min(1.0, run.cores_per_rank / std::max(1.0, threads));
-        }
+      busy.push_back({{spans[name].last_start, end}, kCollectiveCoreShare});
+    // Only what overlaps the task: a long trace stays linear per task.
+    auto work = [&](double start, double end) {
+      if (end <= start) return 0.0;
+      if (run.cores_per_rank <= 0) return end - start;
+      std::vector<std::pair<std::pair<double, double>, double>> beside;
+      std::vector<double> cuts{start, end};
+      for (const auto& [interval, threads] : busy) {
+        const auto& [a, b] = interval;
+        if (b <= start || a >= end) continue;
+        beside.push_back({interval, threads});
+        if (a > start) cuts.push_back(a);
+        if (b < end) cuts.push_back(b);
       }
+      std::sort(cuts.begin(), cuts.end());
+      double w = 0;
+      for (std::size_t c = 0; c + 1 < cuts.size(); ++c) {
+        const double mid = 0.5 * (cuts[c] + cuts[c + 1]);
+        double threads = 0;
+        for (const auto& [interval, weight] : beside) {
+          if (interval.first <= mid && mid < interval.second) threads += weight;
+        }
+        w += (cuts[c + 1] - cuts[c]) * std::min(1.0, run.cores_per_rank / threads);
+      }
+      return w;
+    };
+    for (const Local& l : locals[p]) {
       if (l.render_index >= 0) {
-        run.render[std::size_t(l.render_index)] = work;
+        run.render[std::size_t(l.render_index)] = work(l.start, l.end);
       } else {
-        write_work += work;
+        write_work += work(l.start, l.end);
       }
     }
+    for (const auto& [name, end] : collective_ends[p]) {
+      double& w = collective_work[name];
+      w = std::max(w, work(spans[name].last_start, end));
+    }
   }
+  for (const auto& [name, s] : spans)
+    run.collectives.push_back({name, s.kind, collective_work[name]});
   run.write_seconds_per_image = images_written > 0 ? write_work / images_written : 0;
 }
 

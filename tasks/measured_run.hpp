@@ -33,7 +33,9 @@ inline constexpr double kCollectiveCoreShare = 0.5;
 struct MeasuredCollective {
   std::string name;         // the task's name in the plan ("C(3)", "MC(0..39)")
   std::string kind;         // composite, multi_composite, gather
-  double work_seconds = 0;  // from the last rank's arrival to the last rank's end
+  /// From the last rank's arrival to its end on the slowest rank, at full
+  /// speed: its time on a core shared with the rank's busy threads taken out.
+  double work_seconds = 0;
 };
 
 struct MeasuredRun {

@@ -107,6 +107,19 @@ TEST(MeasuredRun, ATracesLocalTasksKeepTheirWorkNotTheirTimeOnASharedCore) {
   EXPECT_NEAR(run.r(1, 1), 0.4, 1e-12);  // alone on its core
 }
 
+// A collective's work is taken out of a shared core as a local task's is:
+// C(0) on rank 1 [0.3, 0.36] runs alone to 0.33 and then beside R(1,1), at
+// 1 / (1 + kCollectiveCoreShare) of full speed; rank 0's part is less.
+TEST(MeasuredRun, ATracesCollectivesKeepTheirWorkNotTheirTimeOnASharedCore) {
+  json t = trace();
+  t["cinesched"]["cores_per_rank"] = 1;
+  t["traceEvents"][5] = event("render", "R(1,1)", 1, 3.3e5, 4e5, {1});
+  MeasuredRun run = parse_measured_run(t.dump(), "t.json", std::nullopt);
+  ASSERT_EQ(run.collectives.size(), 1u);
+  EXPECT_NEAR(run.collectives[0].work_seconds, 0.03 + 0.03 / (1 + kCollectiveCoreShare), 1e-12);
+  EXPECT_NEAR(run.r(1, 1), 0.37 + 0.03 / (1 + kCollectiveCoreShare), 1e-12);
+}
+
 TEST(MeasuredRun, NamesThePositionOfWhatIsWrong) {
   const std::string text = trace().dump();
   try {

@@ -142,21 +142,28 @@ TEST(Simulator, ThreadsSharingACoreRunAtTheirShareOfIt) {
   EXPECT_THROW(simulate(plan, costs, {.threads = 2, .cores_per_rank = -1}), std::invalid_argument);
 }
 
-// A collective takes a core: a local task beside it on a one-core rank
-// progresses at half speed while the collective runs, its own cost unchanged.
-TEST(Simulator, ARunningCollectiveSlowsTheLocalTasksBesideIt) {
+// A collective takes a core: on a one-core rank it and a local task beside
+// it share the core, each at its share of full speed, as two local tasks do.
+TEST(Simulator, ARunningCollectiveSharesTheCoreWithTheLocalTasksBesideIt) {
   Plan plan(1);
   plan.add_task({.kind = "k", .name = "L", .rank = 0});
   plan.add_task({.kind = "c", .name = "C"});
   Log log;
   simulate(plan, TableCosts({{"L", 2}, {"C", 1}}), {.threads = 1, .cores_per_rank = 1}, {&log});
-  EXPECT_DOUBLE_EQ(log.end_of("C").end, 1);
-  EXPECT_DOUBLE_EQ(log.end_of("L").end, 2.5);  // 0.5 s of work in the first second
-  // A collective that waits half the time takes a third of the core from L.
+  EXPECT_DOUBLE_EQ(log.end_of("C").end, 2);  // 1 s of work at half speed
+  EXPECT_DOUBLE_EQ(log.end_of("L").end, 3);  // 1 s of work done by then, 1 s alone
+  // A collective that waits half the time counts as half a thread: both run
+  // at 1 / 1.5 of full speed until C's 1 s of work is done at 1.5 s.
   Log shared;
   simulate(plan, TableCosts({{"L", 2}, {"C", 1}}),
            {.threads = 1, .cores_per_rank = 1, .collective_threads = 0.5}, {&shared});
-  EXPECT_NEAR(shared.end_of("L").end, 1 + (2 - 1 / 1.5), 1e-12);
+  EXPECT_NEAR(shared.end_of("C").end, 1.5, 1e-12);
+  EXPECT_NEAR(shared.end_of("L").end, 2.5, 1e-12);
+  // With a core each, neither slows.
+  Log apart;
+  simulate(plan, TableCosts({{"L", 2}, {"C", 1}}), {.threads = 1, .cores_per_rank = 2}, {&apart});
+  EXPECT_DOUBLE_EQ(apart.end_of("C").end, 1);
+  EXPECT_DOUBLE_EQ(apart.end_of("L").end, 2);
 }
 
 // R0 is quick and R1 slow; the collective starts on both ranks when rank 1
