@@ -8,6 +8,7 @@
 #include <limits>
 
 #include "policies/paper_policies.hpp"
+#include "policies/prediction.hpp"
 #include "runtime/simulator.hpp"
 #include "tasks/estimated_run.hpp"
 #include "tasks/image_cost_model.hpp"
@@ -25,31 +26,12 @@ MeasuredRun costs_of(const Job& job, int ranks) {
   return estimated_run(job, ranks);
 }
 
-// This node's network, its latency fitted to what the run measured when
-// the plan that ran can be rebuilt; the paper's machine for a synth-trace.
-NetworkModel network_of(const MeasuredRun& run) {
-  if (run.source == "synth-trace") return network_preset("gemini");
-  NetworkModel network = network_preset("shared-memory");
-  if (run.source == "estimate" || run.policy.empty()) return network;
-  for (const Policy& p : policies()) {
-    // A learning policy's plan cannot be rebuilt from the run alone.
-    if (p.name != run.policy || p.learns) continue;
-    Job recorded = run.job;
-    recorded.budget_bytes = kUnlimitedBytes;
-    return calibrate(run, p.make_plan(recorded, run.ranks).plan, network);
-  }
-  return network;
-}
-
 }  // namespace
 
 PolicyPlan plan_adaptive(const Job& job, int ranks) {
   const MeasuredRun run = costs_of(job, ranks);
-  const ImageCostModel costs(run, network_of(run));
-  const SimulatedMachine machine{.threads = run.threads,
-                                 .memory_budget = job.budget_bytes,
-                                 .cores_per_rank = run.cores_per_rank,
-                                 .collective_threads = kCollectiveCoreShare};
+  const ImageCostModel costs(run, default_network(run));
+  const SimulatedMachine machine = machine_of(run);
   nlohmann::ordered_json predictions;
   double best = std::numeric_limits<double>::infinity();
   std::optional<PolicyPlan> chosen;

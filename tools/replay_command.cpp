@@ -8,6 +8,7 @@
 #include <iostream>
 
 #include "policies/policy.hpp"
+#include "policies/prediction.hpp"
 #include "runtime/simulator.hpp"
 #include "runtime/trace.hpp"
 #include "tasks/image_cost_model.hpp"
@@ -63,45 +64,6 @@ std::string trace_out_problem(const std::filesystem::path& path) {
     }
   }
   return {};
-}
-
-double max_busy(const SimulationResult& r, std::initializer_list<const char*> kinds_of) {
-  double worst = 0;
-  for (const SimulatedRank& rank : r.ranks) {
-    double busy = 0;
-    for (const char* k : kinds_of) {
-      auto it = rank.busy_seconds.find(k);
-      if (it != rank.busy_seconds.end()) busy += it->second;
-    }
-    worst = std::max(worst, busy);
-  }
-  return worst;
-}
-
-nlohmann::ordered_json summary(const MeasuredRun& run, const Policy& policy, const PolicyPlan& p,
-                               const SimulationResult& r, const NetworkModel& network) {
-  std::uint64_t peak = 0;
-  for (const SimulatedRank& rank : r.ranks) peak = std::max(peak, rank.peak_reserved_bytes);
-  nlohmann::ordered_json s;
-  s["policy"] = std::string(policy.name);
-  s["paper_algorithm"] = std::string(policy.paper_name);
-  s["batch_size"] = p.batch_size;
-  s["predicted"] = true;
-  s["source"] = run.source;
-  s["network"] = network.name;
-  s["ranks"] = run.ranks;
-  s["images"] = run.job.images;
-  s["image_type"] = std::string(to_string(run.job.type));
-  s["resolution"] = fmt::format("{}x{}", run.job.width, run.job.height);
-  s["workload"] = to_string(run.job.workload);
-  s["camera"] = std::string(to_string(run.job.camera));
-  s["total_seconds"] = r.seconds;
-  s["render_seconds"] = max_busy(r, {kinds::render});
-  s["composite_seconds"] = max_busy(r, {kinds::composite, kinds::multi_composite});
-  s["gather_seconds"] = max_busy(r, {kinds::gather});
-  s["write_seconds"] = max_busy(r, {kinds::write});
-  s["peak_reserved_bytes"] = peak;
-  return s;
 }
 
 // Figure 3 of the paper: per image i, max_p R(p,i) (Algorithm 1's render
@@ -210,21 +172,8 @@ CommandRunner add_replay_command(CLI::App& app) {
       if (!state->network.empty()) {
         network = chosen_network(state->network);
         network_note = network.name;
-      } else if (run.source == "synth-trace") {
-        network = network_preset("gemini");
-        network_note = "gemini (the default for synth-trace files)";
       } else {
-        // The plan that really ran, for matching its measured collectives.
-        Job recorded = run.job;
-        recorded.budget_bytes = kUnlimitedBytes;
-        const PolicyPlan plan = find_policy(run.policy).make_plan(recorded, run.ranks);
-        int samples = 0;
-        network = calibrate(run, plan.plan, network_preset("shared-memory"), &samples);
-        network_note = fmt::format(
-            "shared-memory fitted to {} measured collective{} (latency per round {:.1f} us), "
-            "compositing {:.2f} GB/s, scanning {:.2f} Gpixel/s",
-            samples, samples == 1 ? "" : "s", network.latency_seconds * 1e6,
-            network.composite_bytes_per_second * 1e-9, network.scan_pixels_per_second * 1e-9);
+        network = default_network(run, &network_note);
       }
       if (state->policy == "all") {
         for (const Policy& p : policies()) chosen.push_back(&p);
@@ -249,28 +198,16 @@ CommandRunner add_replay_command(CLI::App& app) {
     }
 
     // adaptive chooses on the replayed costs, as with --costs.
-    Job job = run.job;
-    job.measured = std::make_shared<MeasuredRun>(run);
     const ImageCostModel costs(run, network);
     std::vector<nlohmann::ordered_json> results;
     try {
       for (const Policy* p : chosen) {
-        const PolicyPlan plan = p->make_plan(job, run.ranks);
         TraceRecorder trace;
         const bool traced =
             !state->trace_out.empty() && (state->policy == "all" || p->name == state->policy);
         std::vector<Observer*> observers;
         if (traced) observers.push_back(&trace);
-        const SimulationResult r = simulate(plan.plan, costs,
-                                            {.threads = run.threads,
-                                             .memory_budget = job.budget_bytes,
-                                             .cores_per_rank = run.cores_per_rank,
-                                             .collective_threads = kCollectiveCoreShare},
-                                            observers);
-        results.push_back(summary(run, *p, plan, r, network));
-        if (plan.details.contains("chosen_policy")) {
-          results.back()["policy_details"] = {{"chosen_policy", plan.details["chosen_policy"]}};
-        }
+        results.push_back(prediction_summary(*p, run, predict(*p, run, costs, observers), network));
         if (traced && speak) {
           trace.write_chrome_trace(state->policy == "all"
                                        ? state->trace_out + "." + std::string(p->name) + ".json"
@@ -288,11 +225,7 @@ CommandRunner add_replay_command(CLI::App& app) {
       if (speak) std::cerr << "cinesched replay: " << e.what() << '\n';
       return kRunFailed;
     }
-    const double base = results.front()["total_seconds"].get<double>();
-    for (auto& r : results) {
-      const double total = r["total_seconds"].get<double>();
-      r["speedup_over_traditional"] = total > 0 ? base / total : 0.0;
-    }
+    add_speedups(results);
     if (state->policy != "all" && state->policy != "traditional") results.erase(results.begin());
     if (!speak) return 0;
     if (!state->render_profile.empty()) {
