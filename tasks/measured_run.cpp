@@ -409,4 +409,45 @@ MeasuredRun read_measured_run(const std::filesystem::path& file, std::optional<i
   return parse_measured_run(text.str(), file.string(), ranks);
 }
 
+std::string render_profile_csv(const MeasuredRun& run) {
+  const int n = run.job.images;
+  int limiting = 0;
+  double worst = -1;
+  for (int p = 0; p < run.ranks; ++p) {
+    double sum = 0;
+    for (int i = 0; i < n; ++i) sum += run.r(p, i);
+    if (sum > worst) worst = sum, limiting = p;
+  }
+  std::string csv = "image,slowest_rank,slowest_rank_seconds,limiting_rank,limiting_rank_seconds\n";
+  for (int i = 0; i < n; ++i) {
+    int slowest = 0;
+    for (int p = 1; p < run.ranks; ++p) {
+      if (run.r(p, i) > run.r(slowest, i)) slowest = p;
+    }
+    csv += fmt::format("{},{},{:.6g},{},{:.6g}\n", i, slowest, run.r(slowest, i), limiting,
+                       run.r(limiting, i));
+  }
+  return csv;
+}
+
+double render_sum_of_max(const MeasuredRun& run) {
+  double total = 0;
+  for (int i = 0; i < run.job.images; ++i) {
+    double slowest = 0;
+    for (int p = 0; p < run.ranks; ++p) slowest = std::max(slowest, run.r(p, i));
+    total += slowest;
+  }
+  return total;
+}
+
+double render_max_of_sum(const MeasuredRun& run) {
+  double worst = 0;
+  for (int p = 0; p < run.ranks; ++p) {
+    double sum = 0;
+    for (int i = 0; i < run.job.images; ++i) sum += run.r(p, i);
+    worst = std::max(worst, sum);
+  }
+  return worst;
+}
+
 }  // namespace cinesched

@@ -31,8 +31,8 @@ class MeasuredRunError : public std::invalid_argument {
 inline constexpr double kCollectiveCoreShare = 0.5;
 
 struct MeasuredCollective {
-  std::string name;         // the task's name in the plan ("C(3)", "MC(0..39)")
-  std::string kind;         // composite, multi_composite, gather
+  std::string name;  // the task's name in the plan ("C(3)", "MC(0..39)")
+  std::string kind;  // composite, multi_composite, gather
   /// From the last rank's arrival to its end on the slowest rank, at full
   /// speed: its time on a core shared with the rank's busy threads taken out.
   double work_seconds = 0;
@@ -62,6 +62,18 @@ struct MeasuredRun {
 /// when it holds several) and must match the recorded one otherwise. Throws
 /// MeasuredRunError for anything malformed, inconsistent or missing.
 MeasuredRun read_measured_run(const std::filesystem::path& file, std::optional<int> ranks);
+
+/// The paper's Figure 3 for the run's render costs, as CSV
+/// `image,slowest_rank,slowest_rank_seconds,limiting_rank,limiting_rank_seconds`:
+/// per image i, max_p R(p,i) (what Algorithm 1 waits for; its slowest rank
+/// may change from image to image) beside R(q,i) of the one rank q with the
+/// largest sum over all images (what bounds Algorithms 2-4).
+std::string render_profile_csv(const MeasuredRun& run);
+
+/// sum_i max_p R(p,i): Algorithm 1's render time (paper eq. 1).
+double render_sum_of_max(const MeasuredRun& run);
+/// max_p sum_i R(p,i): the render time of Algorithms 2-4 (eqs. 2-4).
+double render_max_of_sum(const MeasuredRun& run);
 
 /// The same from text already read (`name` for messages): for tests and fuzzing.
 MeasuredRun parse_measured_run(const std::string& text, const std::string& name,

@@ -7,12 +7,13 @@ root="$(cd "$(dirname "$0")/.." && pwd)"
 # openimageio-tools: Debian's OpenImageIO CMake config checks that its tool
 # binaries (/usr/bin/iconvert, ...) exist, and --no-install-recommends leaves
 # them out. The last line is the Python module (python/, built unless
-# -DCINESCHED_BUILD_PYTHON=OFF), for Debian's /usr/bin/python3. dpkg-dev:
+# -DCINESCHED_BUILD_PYTHON=OFF) and the study's plots (tools/study_plots.py,
+# matplotlib), for Debian's /usr/bin/python3. dpkg-dev:
 # tools/sanitizers/tsan_tbb.sh unpacks oneTBB's Debian source with it.
 packages=(cmake ninja-build g++ dpkg-dev libopenmpi-dev openmpi-bin libtbb-dev libembree-dev
           libopenimageio-dev openimageio-tools libspdlog-dev libfmt-dev libgtest-dev
           libbenchmark-dev libcli11-dev nlohmann-json3-dev libassimp-dev
-          python3-dev pybind11-dev python3-numpy python3-mpi4py)
+          python3-dev pybind11-dev python3-numpy python3-mpi4py python3-matplotlib)
 say() { echo "install_deps: $*"; }
 
 missing=()

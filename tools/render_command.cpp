@@ -16,6 +16,7 @@
 #include "tasks/run_job.hpp"
 #include "tools/commands.hpp"
 #include "tools/job_options.hpp"
+#include "tools/policy_run.hpp"
 #include "tools/speedup_table.hpp"
 
 namespace cinesched {
@@ -245,25 +246,6 @@ CommandRunner add_render_command(CLI::App& app) {
             continue;
           }
         }
-        // With --policy all and no --costs, adaptive (listed last) replays its
-        // candidates on what this run measured under traditional, not on
-        // estimates that know nothing of this machine.
-        if (all && chosen[k]->learns && !job.measured && !runs.empty()) {
-          // run_job's summaries live on rank 0; every rank must plan alike.
-          const std::string first =
-              broadcast_string(comm, comm.rank() == 0 ? runs.front().dump() : std::string());
-          j.measured = std::make_shared<MeasuredRun>(parse_measured_run(
-              first, "this run's " + std::string(chosen[0]->name), std::nullopt));
-          plans[k] = chosen[k]->make_plan(j, comm.size());
-          plans[k].plan.validate();
-        }
-        if (comm.rank() == 0) {
-          spdlog::info("policy {} ({} images, batch size {})", chosen[k]->name, j.images,
-                       plans[k].batch_size);
-          if (plans[k].details.contains("why")) {
-            spdlog::info("{}: {}", chosen[k]->name, plans[k].details["why"].get<std::string>());
-          }
-        }
         RunOptions options{
             .policy = std::string(chosen[k]->name),
             .threads = state->threads,
@@ -281,17 +263,10 @@ CommandRunner add_render_command(CLI::App& app) {
             .log = spdlog::default_logger()};
         options.geometry = geometry;
         options.resume_from = resume_from;
-        options.extra["paper_algorithm"] = std::string(chosen[k]->paper_name);
-        options.extra["batch_size"] = plans[k].batch_size;
-        options.extra["policy_details"] = plans[k].details;
-        options.extra["repeat"] = state->repeat;
-        for (int rep = 1; rep < state->repeat; ++rep) {
-          RunOptions warm = options;
-          warm.trace_path.clear();
-          warm.subimage_dir.clear();
-          run_job(j, plans[k].plan, comm, warm);
-        }
-        runs.push_back(run_job(j, plans[k].plan, comm, options));
+        // With --policy all and no --costs, adaptive (listed last) replays its
+        // candidates on what this run measured under traditional.
+        runs.push_back(run_policy(comm, j, plans[k], *chosen[k], options, state->repeat,
+                                  all && !runs.empty() ? &runs.front() : nullptr));
         if (comm.rank() == 0) {
           std::cout << "Cinema database: " << j.out.string() << "  (" << std::fixed
                     << runs.back()["total_seconds"].get<double>() << " s)\n";

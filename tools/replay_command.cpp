@@ -66,32 +66,6 @@ std::string trace_out_problem(const std::filesystem::path& path) {
   return {};
 }
 
-// Figure 3 of the paper: per image i, max_p R(p,i) (Algorithm 1's render
-// time, whose slowest rank may change from image to image) against R(q,i)
-// of the one rank q with the largest sum over all images (Algorithms 2-4).
-void write_render_profile(const MeasuredRun& run, const std::string& path) {
-  const int n = run.job.images;
-  int limiting = 0;
-  double worst = -1;
-  for (int p = 0; p < run.ranks; ++p) {
-    double sum = 0;
-    for (int i = 0; i < n; ++i) sum += run.r(p, i);
-    if (sum > worst) worst = sum, limiting = p;
-  }
-  std::string csv = "image,slowest_rank,slowest_rank_seconds,limiting_rank,limiting_rank_seconds\n";
-  for (int i = 0; i < n; ++i) {
-    int slowest = 0;
-    for (int p = 1; p < run.ranks; ++p) {
-      if (run.r(p, i) > run.r(slowest, i)) slowest = p;
-    }
-    csv += fmt::format("{},{},{:.6g},{},{:.6g}\n", i, slowest, run.r(slowest, i), limiting,
-                       run.r(limiting, i));
-  }
-  std::ofstream out(path);
-  out << csv;
-  if (!out.flush()) throw std::runtime_error("cannot write '" + path + "'");
-}
-
 }  // namespace
 
 CommandRunner add_replay_command(CLI::App& app) {
@@ -230,7 +204,9 @@ CommandRunner add_replay_command(CLI::App& app) {
     if (!speak) return 0;
     if (!state->render_profile.empty()) {
       try {
-        write_render_profile(run, state->render_profile);
+        std::ofstream out(state->render_profile);
+        out << render_profile_csv(run);
+        if (!out.flush()) throw std::runtime_error("cannot write '" + state->render_profile + "'");
       } catch (const std::exception& e) {
         std::cerr << "cinesched replay: --render-profile: " << e.what() << '\n';
         return kUsageError;

@@ -1,0 +1,23 @@
+#pragma once
+/// @brief run_policy: one policy's steady-state run of a job, as `render` and `study` make it.
+#include <nlohmann/json.hpp>
+
+#include "runtime/comm.hpp"
+#include "tasks/policy.hpp"
+#include "tasks/run_job.hpp"
+
+namespace cinesched {
+
+/// Runs `plan` (of `policy` for `job`) `repeat` times and returns the last
+/// run's summary (run_job's: run.json on rank 0, empty elsewhere); the runs
+/// before it are warm-ups, as an in situ code's earlier time steps, without
+/// trace or sub-image dump. A learning policy (adaptive) of a job without
+/// measured costs learns from `baseline`, the summary of a run of another
+/// policy of this job (rank 0's counts; null: it keeps its estimates), and is
+/// planned again first. run.json gets paper_algorithm, batch_size,
+/// policy_details and repeat. Collective; throws what run_job throws.
+nlohmann::ordered_json run_policy(const Comm& comm, Job job, PolicyPlan& plan, const Policy& policy,
+                                  RunOptions options, int repeat,
+                                  const nlohmann::ordered_json* baseline);
+
+}  // namespace cinesched

@@ -1,0 +1,105 @@
+#pragma once
+/// @brief The study: a StudyConfig's cells, run for real at the rank count the
+/// study runs on and simulated (replay on synth-trace costs) at every other.
+///
+/// Output directory (every file listed as this program's, tasks/database_directory.hpp):
+///   config.json               the config as resolved (--resume checks it)
+///   results.csv, results.json one row per cell (a policy on a configuration), rewritten
+///                             atomically after each configuration: a killed study
+///                             loses at most the configuration in flight
+///   runs/<configuration>/<policy>.cdb/run.json   measured cells
+///   costs/<...>.json          synth-trace files of the simulated cells (reused by --resume)
+///   figure3/<workload>-<camera>.csv   the paper's Figure 3 input (see render_profile_csv)
+/// Tables and plots are made from results.csv (tools/study_tables.hpp).
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "runtime/comm.hpp"
+#include "tools/study_config.hpp"
+
+namespace cinesched {
+
+/// One row of results.csv.
+struct StudyRow {
+  std::string phase, mode, policy, paper_algorithm;  // mode: measured | simulated
+  std::string workload, camera, image_type;
+  int images = 0;
+  std::string resolution;
+  int ranks = 0;
+  std::string budget;
+  int cells = 0;
+  int batch_size = 0;
+  double total_seconds = 0, render_seconds = 0, composite_seconds = 0, gather_seconds = 0,
+         write_seconds = 0;
+  double render_sum_of_max_seconds = 0;  // sum_i max_p R(p,i): A1's render time (eq. 1)
+  double render_max_of_sum_seconds = 0;  // max_p sum_i R(p,i): A2-A4's (eqs. 2-4)
+  double speedup_over_traditional = 0;
+  double max_over_mean_triangles = 0;
+  double share_of_ranks_with_geometry = 0;
+  double peak_reserved_bytes = 0;
+  std::string network;  // simulated: the network model; measured: "measured"
+
+  /// Its factors: what --resume matches.
+  std::string key() const;
+};
+
+/// results.csv's header line (no newline) and rows.
+std::string study_csv_header();
+std::string study_csv_line(const StudyRow& row);
+/// Reads a results.csv; throws std::invalid_argument naming the line.
+std::vector<StudyRow> read_study_csv(const std::string& text, const std::string& origin);
+
+/// A configuration: one phase's factors except the policy; its cells share
+/// traditional's run as the baseline of their speed-ups.
+struct StudyConfiguration {
+  const StudyPhase* phase = nullptr;
+  std::string workload, camera, image_type;
+  int images = 0;
+  std::string resolution;
+  int ranks = 0;  // resolved: never 0
+  std::string budget;
+  bool measured = false;     // at the rank count the study runs on
+  std::string name() const;  // file-name safe
+};
+
+/// Every configuration of `config`, phases in order, `launched_ranks`
+/// standing for 0; measured ones first within each phase.
+std::vector<StudyConfiguration> study_configurations(const StudyConfig& config, int launched_ranks);
+
+/// Why `config` cannot run on `launched_ranks` ranks, naming the field, or
+/// "": the cells of phases at the launched rank count, a measure_resolution
+/// that is not a reduced size of every resolution.
+std::string study_config_problem(const StudyConfig& config, int launched_ranks);
+
+struct StudyOptions {
+  std::filesystem::path out;
+  bool resume = false;
+};
+
+/// Why the study cannot write `options.out` (collective; "" if it can): it
+/// must be absent, empty, or a study directory, and with results there only
+/// with --resume and the same config.
+std::string study_out_problem(const Comm& comm, const StudyConfig& config,
+                              const StudyOptions& options);
+
+/// What run_study reports before and after each configuration (rank 0).
+struct StudyProgress {
+  std::size_t done = 0, total = 0, skipped = 0;
+  const StudyConfiguration* current = nullptr;  // null when all are done
+  std::string activity;                         // what the current one is doing, when it takes long
+  double elapsed_seconds = 0, left_seconds = 0;
+};
+
+/// Runs every configuration not already in results.csv (collective: the
+/// measured ones on every rank together, the simulated ones on rank 0 while
+/// the others wait without spinning). Returns every row on rank 0 (those
+/// kept from earlier runs too), none elsewhere. Throws cinesched::Error on
+/// every rank if a measured run fails, std::runtime_error for a simulated
+/// one (on every rank); results.csv keeps every configuration that ended.
+std::vector<StudyRow> run_study(const Comm& comm, const StudyConfig& config,
+                                const StudyOptions& options,
+                                const std::function<void(const StudyProgress&)>& progress);
+
+}  // namespace cinesched

@@ -1,0 +1,192 @@
+// `cinesched study`: the paper's experiment matrix (or any other) as one
+// command: cells run here or simulated, results.csv, the paper's tables
+// beside ours, and the plots.
+#include <fmt/format.h>
+#include <spawn.h>
+#include <spdlog/spdlog.h>
+#include <sys/wait.h>
+
+#include <filesystem>
+#include <iostream>
+
+#include "runtime/error.hpp"
+#include "tasks/database_directory.hpp"
+#include "tools/commands.hpp"
+#include "tools/progress_line.hpp"
+#include "tools/study.hpp"
+#include "tools/study_tables.hpp"
+
+extern char** environ;
+
+namespace cinesched {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct StudyState {
+  std::string config;
+  std::string out;
+  bool resume = false;
+  bool no_plots = false;
+};
+
+// The plotting script beside the sources, or where `install` puts it.
+fs::path plot_script() {
+  const fs::path source = fs::path(CINESCHED_SOURCE_DIR) / "tools" / "study_plots.py";
+  if (fs::exists(source)) return source;
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  return exe.parent_path().parent_path() / "share" / "cinesched" / "study_plots.py";
+}
+
+// Runs Debian's python3 (it has matplotlib; a pyenv python3 on PATH may not)
+// on the script; returns why it did not work, or "".
+std::string make_plots(const fs::path& out) {
+  const fs::path script = plot_script();
+  const char* python = "/usr/bin/python3";
+  if (!fs::exists(python))
+    return "/usr/bin/python3 is missing (apt-get install python3-matplotlib)";
+  if (!fs::exists(script)) return "'" + script.string() + "' is missing";
+  std::string s = script.string(), o = out.string();
+  char* argv[] = {const_cast<char*>(python), s.data(), o.data(), nullptr};
+  pid_t pid = 0;
+  if (int rc = posix_spawn(&pid, python, nullptr, nullptr, argv, environ); rc != 0) {
+    return fmt::format("cannot start {}: {}", python, std::strerror(rc));
+  }
+  int status = 0;
+  waitpid(pid, &status, 0);
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+    return fmt::format("{} {} {} failed (status {})", python, s, o, status);
+  }
+  return {};
+}
+
+std::string describe(const StudyConfiguration& c) {
+  return fmt::format("{}: {} {} {} {} images {} {} ranks{}", c.phase->name, c.workload, c.camera,
+                     c.image_type, c.images, c.resolution, c.ranks,
+                     c.budget == "unlimited" ? std::string() : " budget " + c.budget);
+}
+
+}  // namespace
+
+CommandRunner add_study_command(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "study",
+      "run a factor matrix of policies (the paper's, or a config's): cells at the rank count "
+      "it runs on are measured, the others simulated by replay on synth-trace costs; writes "
+      "results.csv/json, the paper's tables beside ours and the plots");
+  auto state = std::make_shared<StudyState>();
+  cmd->add_option("--config", state->config,
+                  std::string("a JSON config file, or a built-in one: ") + kBuiltinStudyConfigs +
+                      " (quick: minutes on 2 cores; paper: the paper's 552 tests, simulated)")
+      ->required();
+  cmd->add_option("--out", state->out,
+                  "the study's directory (new, empty, or a study's with --resume)")
+      ->required();
+  cmd->add_flag("--resume", state->resume,
+                "continue the study in --out: configurations already in its results.csv are kept");
+  cmd->add_flag("--no-plots", state->no_plots, "do not run tools/study_plots.py");
+  cmd->footer(
+      "Config keys: name, phases (a list; each a name and any factor), and per phase or at the "
+      "top level the factors policies, workloads, cameras, image_types, images, resolutions, "
+      "ranks (a list or A..B), budgets, cells; at the top level repeat, threads, write_images, "
+      "network, measure_resolution, synth_repeat. See docs/STUDY.md.");
+
+  return [state](const Comm& comm) {
+    const bool speak = comm.rank() == 0;
+    StudyConfig config;
+    StudyOptions options{.out = fs::absolute(state->out).lexically_normal(),
+                         .resume = state->resume};
+    try {
+      config = load_study_config(state->config);
+      if (std::string why = study_config_problem(config, comm.size()); !why.empty()) {
+        throw StudyConfigError("--config: " + why);
+      }
+    } catch (const std::invalid_argument& e) {
+      if (speak) std::cerr << "cinesched study: " << e.what() << '\n';
+      return kUsageError;
+    }
+    std::string why = study_out_problem(comm, config, options);
+    std::optional<OutputLock> lock;
+    if (why.empty() && speak) {
+      try {
+        lock.emplace(options.out);
+      } catch (const std::exception& e) {
+        why = e.what();
+      }
+    }
+    why = broadcast_string(comm, why);
+    if (!why.empty()) {
+      if (speak) std::cerr << "cinesched study: --out: " << why << '\n';
+      return kUsageError;
+    }
+
+    ProgressLine line(stderr, speak && spdlog::get_level() <= spdlog::level::info);
+    auto on_progress = [&](const StudyProgress& p) {
+      if (!p.current) {
+        line.finish(fmt::format("study: {} of {} configurations done ({} kept from before) in {}",
+                                p.done, p.total, p.skipped, format_duration(p.elapsed_seconds)));
+        return;
+      }
+      line.update([&] {
+        return fmt::format("study: {}/{} · {}{} · {} elapsed, ~{} left", p.done + 1, p.total,
+                           describe(*p.current),
+                           p.activity.empty() ? std::string() : " (" + p.activity + ")",
+                           format_duration(p.elapsed_seconds), format_duration(p.left_seconds));
+      });
+    };
+    std::vector<StudyRow> rows;
+    try {
+      rows = run_study(comm, config, options, on_progress);
+    } catch (const Error& e) {
+      if (speak) std::cerr << "cinesched study: a measured run failed: " << e.what() << '\n';
+      return e.kind() == ErrorKind::bad_input ? kUsageError : kRunFailed;
+    } catch (const std::exception& e) {
+      // run_study throws on every rank together.
+      if (speak) std::cerr << "cinesched study: " << e.what() << '\n';
+      return kRunFailed;
+    }
+    if (!speak) return 0;
+    try {
+      const StudyTables tables = study_tables(rows, config);
+      fs::create_directories(options.out / "tables");
+      std::string all;
+      for (const StudyTable& t : tables.tables) {
+        write_owned_file(options.out / "tables" / (t.name + ".csv"), t.csv());
+        write_owned_file(options.out / "tables" / (t.name + ".md"), t.markdown());
+        all += t.markdown() + "\n";
+      }
+      const std::string rho =
+          tables.spearman_cells >= 3
+              ? fmt::format(
+                    "Spearman rank correlation of our Figure 2 cells and the paper's: {:.2f} "
+                    "over {} cells",
+                    tables.spearman, tables.spearman_cells)
+              : fmt::format(
+                    "Spearman rank correlation: not enough Figure 2 cells with a paper "
+                    "value ({})",
+                    tables.spearman_cells);
+      all += rho + "\n\n";
+      if (!tables.most_different.rows.empty()) {
+        write_owned_file(options.out / "tables" / "figure2_differences.csv",
+                         tables.most_different.csv());
+        all += tables.most_different.markdown() + "\n";
+      }
+      write_owned_file(options.out / "tables" / "summary.md", all);
+      std::cout << all;
+    } catch (const std::exception& e) {
+      std::cerr << "cinesched study: writing the tables: " << e.what() << '\n';
+      return kRunFailed;
+    }
+    if (!state->no_plots) {
+      if (std::string problem = make_plots(options.out); !problem.empty()) {
+        spdlog::warn("rank 0: plots not made: {}", problem);
+      }
+    }
+    std::cout << "study: " << options.out.string() << "/results.csv (" << rows.size()
+              << " cells)\n";
+    return 0;
+  };
+}
+
+}  // namespace cinesched

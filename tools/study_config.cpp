@@ -1,0 +1,334 @@
+#include "tools/study_config.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "composite/composite_cost.hpp"
+#include "policies/policy.hpp"
+#include "render/camera.hpp"
+#include "render/workload.hpp"
+#include "runtime/memory_budget.hpp"
+#include "tools/job_options.hpp"
+#include "tools/rank_counts.hpp"
+
+namespace cinesched {
+namespace {
+
+constexpr const char* kFactorKeys[] = {"policies",    "workloads", "cameras",
+                                       "image_types", "images",    "resolutions",
+                                       "ranks",       "budgets",   "cells"};
+constexpr const char* kTopKeys[] = {
+    "name",        "phases", "repeat", "threads", "write_images", "network", "measure_resolution",
+    "synth_repeat"};
+
+class Reader {
+ public:
+  explicit Reader(std::string origin) : origin_(std::move(origin)) {}
+
+  [[noreturn]] void fail(const std::string& where, const std::string& what) const {
+    throw StudyConfigError(fmt::format("{}: {}: {}", origin_, where, what));
+  }
+
+  void only_keys(const nlohmann::json& object, const std::string& where, bool top) const {
+    if (!object.is_object()) fail(where.empty() ? "config" : where, "expected a JSON object");
+    std::set<std::string> allowed(std::begin(kFactorKeys), std::end(kFactorKeys));
+    if (top)
+      allowed.insert(std::begin(kTopKeys), std::end(kTopKeys));
+    else
+      allowed.insert("name");
+    for (const auto& [key, value] : object.items()) {
+      if (allowed.contains(key)) continue;
+      std::string list;
+      for (const std::string& k : allowed) list += (list.empty() ? "" : ", ") + k;
+      fail(at(where, key), "unknown key (allowed: " + list + ")");
+    }
+  }
+
+  std::string string(const nlohmann::json& v, const std::string& where) const {
+    if (!v.is_string()) fail(where, "expected a string");
+    return v.get<std::string>();
+  }
+
+  int integer(const nlohmann::json& v, const std::string& where, int low, int high) const {
+    if (!v.is_number_integer()) fail(where, "expected an integer");
+    const auto n = v.get<std::int64_t>();
+    if (n < low || n > high) fail(where, fmt::format("{} is outside {}..{}", n, low, high));
+    return int(n);
+  }
+
+  // A non-empty list of strings, each checked by `check` (which throws
+  // std::invalid_argument with the allowed values), no value twice.
+  template <class Check>
+  std::vector<std::string> strings(const nlohmann::json& v, const std::string& where,
+                                   Check check) const {
+    if (!v.is_array() || v.empty()) fail(where, "expected a non-empty list");
+    std::vector<std::string> out;
+    for (std::size_t k = 0; k < v.size(); ++k) {
+      const std::string item = at(where, k);
+      std::string s = string(v[k], item);
+      try {
+        check(s);
+      } catch (const std::invalid_argument& e) {
+        fail(item, e.what());
+      }
+      if (std::find(out.begin(), out.end(), s) != out.end())
+        fail(item, "'" + s + "' is listed twice");
+      out.push_back(std::move(s));
+    }
+    return out;
+  }
+
+  static std::string at(const std::string& where, const std::string& key) {
+    return where.empty() ? key : where + "." + key;
+  }
+  static std::string at(const std::string& where, std::size_t k) {
+    return fmt::format("{}[{}]", where, k);
+  }
+
+ private:
+  std::string origin_;
+};
+
+void read_factors(const Reader& in, const nlohmann::json& o, const std::string& where,
+                  StudyPhase& phase) {
+  auto has = [&](const char* key) { return o.contains(key); };
+  auto path = [&](const char* key) { return Reader::at(where, key); };
+  if (has("policies")) {
+    phase.policies =
+        in.strings(o["policies"], path("policies"), [](const std::string& s) { find_policy(s); });
+    if (phase.policies.front() != "traditional") {
+      auto it = std::find(phase.policies.begin(), phase.policies.end(), "traditional");
+      if (it == phase.policies.end()) {
+        in.fail(path("policies"),
+                "must list traditional, the baseline of every speed-up (allowed: " +
+                    policy_names() + ")");
+      }
+      std::rotate(phase.policies.begin(), it, it + 1);
+    }
+  }
+  if (has("workloads")) {
+    phase.workloads = in.strings(o["workloads"], path("workloads"), [](const std::string& s) {
+      if (s.find(',') != std::string::npos) {
+        throw std::invalid_argument("a study's workload may not contain ','");
+      }
+      parse_workload(s);
+    });
+  }
+  if (has("cameras")) {
+    phase.cameras = in.strings(o["cameras"], path("cameras"),
+                               [](const std::string& s) { parse_camera_set(s); });
+  }
+  if (has("image_types")) {
+    phase.image_types = in.strings(o["image_types"], path("image_types"), [](const std::string& s) {
+      if (s != "static" && s != "explorable") {
+        throw std::invalid_argument("'" + s +
+                                    "' is not an image type (allowed: static, explorable)");
+      }
+    });
+  }
+  if (has("images")) {
+    const nlohmann::json& v = o["images"];
+    if (!v.is_array() || v.empty()) in.fail(path("images"), "expected a non-empty list");
+    phase.images.clear();
+    for (std::size_t k = 0; k < v.size(); ++k) {
+      phase.images.push_back(in.integer(v[k], Reader::at(path("images"), k), 1, 100000));
+    }
+  }
+  if (has("resolutions")) {
+    phase.resolutions = in.strings(o["resolutions"], path("resolutions"), [](const std::string& s) {
+      int w = 0, h = 0;
+      if (!parse_resolution(s, w, h)) {
+        throw std::invalid_argument(
+            fmt::format("'{}' is not WxH with each side in 1..{}", s, kMaxImageSide));
+      }
+    });
+  }
+  if (has("ranks")) {
+    const nlohmann::json& v = o["ranks"];
+    phase.ranks.clear();
+    if (v.is_string()) {
+      try {
+        phase.ranks = parse_rank_counts(v.get<std::string>());
+      } catch (const std::invalid_argument& e) {
+        in.fail(path("ranks"), e.what());
+      }
+    } else {
+      if (!v.is_array() || v.empty()) {
+        in.fail(path("ranks"),
+                "expected a non-empty list of rank counts, or " + rank_counts_forms());
+      }
+      for (std::size_t k = 0; k < v.size(); ++k) {
+        const int r = in.integer(v[k], Reader::at(path("ranks"), k), 1, kMaxRankCount);
+        if (std::find(phase.ranks.begin(), phase.ranks.end(), r) != phase.ranks.end()) {
+          in.fail(Reader::at(path("ranks"), k), fmt::format("rank count {} is listed twice", r));
+        }
+        phase.ranks.push_back(r);
+      }
+    }
+  }
+  if (has("budgets")) {
+    phase.budgets =
+        in.strings(o["budgets"], path("budgets"), [](const std::string& s) { parse_bytes(s); });
+  }
+  if (has("cells")) phase.cells = in.integer(o["cells"], path("cells"), 1, kMaxCells);
+}
+
+}  // namespace
+
+StudyConfig parse_study_config(const nlohmann::json& config, const std::string& origin) {
+  const Reader in(origin);
+  in.only_keys(config, "", true);
+  StudyConfig c;
+  c.name = config.contains("name") ? in.string(config["name"], "name") : "study";
+  if (config.contains("repeat")) c.repeat = in.integer(config["repeat"], "repeat", 1, 100);
+  if (config.contains("threads")) c.threads = in.integer(config["threads"], "threads", 0, 1024);
+  if (config.contains("write_images")) {
+    if (!config["write_images"].is_boolean()) in.fail("write_images", "expected true or false");
+    c.write_images = config["write_images"].get<bool>();
+  }
+  if (config.contains("network")) {
+    c.network = in.string(config["network"], "network");
+    try {
+      network_preset(c.network);
+    } catch (const std::invalid_argument& e) {
+      in.fail("network", e.what());
+    }
+  }
+  if (config.contains("measure_resolution")) {
+    c.measure_resolution = in.string(config["measure_resolution"], "measure_resolution");
+    int w = 0, h = 0;
+    if (!parse_resolution(c.measure_resolution, w, h)) {
+      in.fail("measure_resolution", fmt::format("'{}' is not WxH with each side in 1..{}",
+                                                c.measure_resolution, kMaxImageSide));
+    }
+  }
+  if (config.contains("synth_repeat")) {
+    c.synth_repeat = in.integer(config["synth_repeat"], "synth_repeat", 1, 100);
+  }
+  // Every phase starts from the top level's factors.
+  StudyPhase defaults{
+      .name = "main",
+      .policies = {"traditional", "render-then-composite", "multi-composite", "no-gather"},
+      .workloads = {"imbalanced"},
+      .cameras = {"cinema"},
+      .image_types = {"static"},
+      .images = {20},
+      .resolutions = {"256x256"},
+      .ranks = {0},
+      .budgets = {"unlimited"}};
+  read_factors(in, config, "", defaults);
+  if (!config.contains("phases")) {
+    c.phases.push_back(defaults);
+  } else {
+    const nlohmann::json& phases = config["phases"];
+    if (!phases.is_array() || phases.empty()) in.fail("phases", "expected a non-empty list");
+    for (std::size_t k = 0; k < phases.size(); ++k) {
+      const std::string where = Reader::at("phases", k);
+      in.only_keys(phases[k], where, false);
+      StudyPhase phase = defaults;
+      phase.name = phases[k].contains("name") ? in.string(phases[k]["name"], where + ".name")
+                                              : fmt::format("phase{}", k + 1);
+      if (phase.name.empty() || phase.name.find_first_of(",/\\\"") != std::string::npos) {
+        in.fail(where + ".name", "'" + phase.name + "' must be non-empty, without , / \\ or \"");
+      }
+      for (const StudyPhase& other : c.phases) {
+        if (other.name == phase.name)
+          in.fail(where + ".name", "'" + phase.name + "' is used twice");
+      }
+      read_factors(in, phases[k], where, phase);
+      c.phases.push_back(std::move(phase));
+    }
+  }
+  // Every block of every rank count needs a cell per axis.
+  for (std::size_t k = 0; k < c.phases.size(); ++k) {
+    for (int r : c.phases[k].ranks) {
+      if (r == 0) continue;
+      if (std::string why = cells_problem(c.phases[k].cells, r); !why.empty()) {
+        in.fail(config.contains("phases") ? Reader::at("phases", k) + ".cells" : "cells", why);
+      }
+    }
+  }
+  return c;
+}
+
+StudyConfig builtin_study_config(const std::string& name) {
+  const std::vector<std::string> paper_algorithms = {"traditional", "render-then-composite",
+                                                     "multi-composite", "no-gather"};
+  nlohmann::json c;
+  if (name == "quick") {
+    // The paper's matrix in small: every policy measured on this machine's
+    // rank count; the paper's algorithms simulated at 64 ranks on costs
+    // measured here, and from 8 to 64 ranks for Table 2.
+    c = {{"name", "quick"},
+         {"cells", 64},
+         {"image_types", {"static", "explorable"}},
+         {"phases",
+          {{{"name", "measured"},
+            {"policies",
+             {"traditional", "render-then-composite", "multi-composite", "no-gather", "pipelined",
+              "adaptive"}},
+            {"workloads", {"balanced", "imbalanced", "slice", "isosurface"}},
+            {"cameras", {"cinema", "inverse-cinema"}},
+            {"images", {20, 40}},
+            {"resolutions", {"256x256"}}},
+           {{"name", "simulated"},
+            {"policies", paper_algorithms},
+            {"workloads", {"balanced", "imbalanced", "slice", "isosurface"}},
+            {"cameras", {"cinema", "inverse-cinema", "surface"}},
+            {"images", {40}},
+            {"resolutions", {"512x512"}},
+            {"ranks", {64}}},
+           {{"name", "scaling"},
+            {"policies", paper_algorithms},
+            {"workloads", {"balanced"}},
+            {"cameras", {"cinema"}},
+            {"images", {40}},
+            {"resolutions", {"512x512"}},
+            {"ranks", "8..64"}}}}};
+  } else if (name == "paper") {
+    // Section 4.2: phase 1 is 4 algorithms x 2 image types x 4 workloads x
+    // 3 cameras x 5 image counts at 512 ranks (480 tests); phase 2 holds
+    // 40 images, balanced, cinema and varies the ranks over the 9 cubes
+    // 512..4096 (72 tests). 1024^2 throughout.
+    c = {{"name", "paper"},
+         {"cells", 512},
+         {"policies", paper_algorithms},
+         {"resolutions", {"1024x1024"}},
+         {"image_types", {"static", "explorable"}},
+         {"phases",
+          {{{"name", "phase1"},
+            {"workloads", {"balanced", "imbalanced", "slice", "isosurface"}},
+            {"cameras", {"cinema", "inverse-cinema", "surface"}},
+            {"images", {20, 40, 60, 80, 100}},
+            {"ranks", {512}}},
+           {{"name", "phase2"},
+            {"workloads", {"balanced"}},
+            {"cameras", {"cinema"}},
+            {"images", {40}},
+            {"ranks", "512..4096"}}}}};
+  } else {
+    throw StudyConfigError(fmt::format(
+        "--config: '{}' is neither a file nor a built-in config ({})", name, kBuiltinStudyConfigs));
+  }
+  return parse_study_config(c, "built-in config '" + name + "'");
+}
+
+StudyConfig load_study_config(const std::string& spec) {
+  std::ifstream in(spec);
+  if (!in) return builtin_study_config(spec);
+  std::stringstream text;
+  text << in.rdbuf();
+  nlohmann::json config;
+  try {
+    config = nlohmann::json::parse(text.str());
+  } catch (const nlohmann::json::parse_error& e) {
+    throw StudyConfigError(fmt::format("{}: byte {}: not JSON ({})", spec, e.byte, e.what()));
+  }
+  return parse_study_config(config, spec);
+}
+
+}  // namespace cinesched

@@ -1,0 +1,63 @@
+#pragma once
+/// @brief StudyConfig: the factor matrix of `cinesched study`, from JSON or built in.
+///
+/// A config is one or more phases; each phase is the cross product of its
+/// factors (policies x workloads x cameras x image types x image counts x
+/// resolutions x ranks x budgets). Settings and factors at the top level are
+/// every phase's defaults. Example (a file for --config):
+///   {"name": "mine", "cells": 64, "repeat": 2,
+///    "phases": [{"name": "here", "ranks": [2], "workloads": ["imbalanced", "balanced"]},
+///               {"name": "large", "ranks": "512..4096", "images": [40], "cells": 512}]}
+/// Keys (all optional): name; phases; per phase or top level: policies,
+/// workloads, cameras, image_types, images, resolutions, ranks (a list or
+/// `rank_counts_forms()`), budgets, cells; top level only: repeat, threads,
+/// write_images, network, measure_resolution, synth_repeat.
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace cinesched {
+
+/// A bad config: the message names the field ("phases[1].cameras[0]") and
+/// what is allowed there.
+class StudyConfigError : public std::invalid_argument {
+  using std::invalid_argument::invalid_argument;
+};
+
+struct StudyPhase {
+  std::string name;
+  std::vector<std::string> policies;  // traditional first: every speed-up's baseline
+  std::vector<std::string> workloads, cameras, image_types;
+  std::vector<int> images;
+  std::vector<std::string> resolutions;  // WxH
+  std::vector<int> ranks;                // 0: the rank count the study runs on
+  std::vector<std::string> budgets;      // parse_bytes forms
+  int cells = 64;                        // per axis of the whole domain
+};
+
+struct StudyConfig {
+  std::string name;
+  std::vector<StudyPhase> phases;
+  int repeat = 2;                  // measured cells: the last of `repeat` runs (steady state)
+  int threads = 0;                 // measured cells: worker threads per rank, 0 = cores / ranks
+  bool write_images = false;       // measured cells: the paper timed rendering and compositing only
+  std::string network;             // simulated cells: a preset, or "" for gemini
+  std::string measure_resolution;  // synth-trace's reduced size, "" = 256 on the long side
+  int synth_repeat = 2;            // synth-trace: each render timed this often, fastest kept
+};
+
+/// Reads a config; `origin` (a file name) prefixes every error. Throws StudyConfigError.
+StudyConfig parse_study_config(const nlohmann::json& config, const std::string& origin);
+
+/// "quick" (a few minutes on 2 cores: measured at 2 ranks, simulated at 8
+/// and 64) or "paper" (the paper's 552 tests, simulated at 512-4096 ranks);
+/// throws StudyConfigError for another name.
+StudyConfig builtin_study_config(const std::string& name);
+inline constexpr const char* kBuiltinStudyConfigs = "quick, paper";
+
+/// A built-in name, or a JSON file; throws StudyConfigError (also for a
+/// file that cannot be read or parsed, with the byte of the syntax error).
+StudyConfig load_study_config(const std::string& spec);
+
+}  // namespace cinesched
