@@ -425,3 +425,23 @@ endif()
 
 # The fuzz targets and, in every build, the replay of their committed corpora.
 add_subdirectory(fuzz)
+
+# --- study: the factor matrix, its results and the paper's tables ---
+cinesched_unit_test(study_test SOURCES study_test.cpp
+  ${PROJECT_SOURCE_DIR}/tools/study.cpp ${PROJECT_SOURCE_DIR}/tools/study_config.cpp
+  ${PROJECT_SOURCE_DIR}/tools/study_tables.cpp ${PROJECT_SOURCE_DIR}/tools/policy_run.cpp
+  ${PROJECT_SOURCE_DIR}/tools/job_options.cpp ${PROJECT_SOURCE_DIR}/tools/rank_counts.cpp
+  ${PROJECT_SOURCE_DIR}/tools/synth_trace.cpp ${PROJECT_SOURCE_DIR}/tools/synth_trace_file.cpp
+  ${CMAKE_BINARY_DIR}/tools/paper_reference.cpp
+  DEPS cinesched::policies CLI11::CLI11)
+add_test(NAME study_end_to_end
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/study_cli_test.sh $<TARGET_FILE:cinesched>
+          ${CMAKE_CURRENT_BINARY_DIR}/study_end_to_end ${CINESCHED_MPIEXEC} ${MPIEXEC_NUMPROC_FLAG})
+set_tests_properties(study_end_to_end PROPERTIES ENVIRONMENT "${CINESCHED_MPI_ENV}"
+                     RESOURCE_LOCK mpi TIMEOUT 300)
+cli_test(study_unknown_key RC 2 REGEX "phases\\[0\\]\\.camera: unknown key \\(allowed: "
+         ARGS study --config ${CMAKE_CURRENT_SOURCE_DIR}/data/study_bad_key.json --out @OUT@)
+cli_test(study_unknown_builtin RC 2 REGEX "--config: 'huge' is neither a file nor a built-in config \\(quick, paper\\)"
+         ARGS study --config huge --out @OUT@)
+cli_test(study_out_not_ours RC 2 REGEX "--out: '/etc' holds files this program did not write"
+         ARGS study --config quick --out /etc)
