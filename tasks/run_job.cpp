@@ -303,6 +303,19 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
       sum_of_max += m;
     }
     run["render_sum_of_max_seconds"] = sum_of_max;
+    // The workload's imbalance at this rank count, a property of how the
+    // scene is split: the paper's imbalanced workload has geometry on 224 of
+    // its 512 ranks.
+    double most = 0, total = 0;
+    int with = 0;
+    for (const RankFigures& f : figures) {
+      most = std::max(most, f.triangles);
+      total += f.triangles;
+      with += f.triangles > 0;
+    }
+    run["geometry"] = {{"max_over_mean_triangles", total > 0 ? most / (total / comm.size()) : 0.0},
+                       {"ranks_with_geometry", with},
+                       {"share_of_ranks_with_geometry", double(with) / comm.size()}};
     auto& per_rank = run["per_rank"] = nlohmann::ordered_json::array();
     for (int p = 0; p < comm.size(); ++p) {
       const RankFigures& f = figures[p];

@@ -328,8 +328,9 @@ class Study {
             fmt::format("{}: {}: budget {}: {}", c.name(), name, c.budget, e.what()));
       }
     }
+    const nlohmann::json file = nlohmann::json::parse(text);
     nlohmann::json per_rank;
-    for (const auto& counts : nlohmann::json::parse(text)["rank_counts"]) {
+    for (const auto& counts : file["rank_counts"]) {
       if (counts["ranks"] == c.ranks) per_rank = counts["per_rank"];
     }
     add(rows_of(c, "simulated", summaries, run, per_rank, network.name), c, run);

@@ -319,6 +319,32 @@ StudyTables study_tables(const std::vector<StudyRow>& rows, const StudyConfig& c
     out.tables.push_back(std::move(t));
   }
 
+  // Each workload's imbalance at each rank count, beside what the paper
+  // states of its Lulesh workloads (balanced: 393,216 faces on every rank;
+  // imbalanced 25.1 million faces on 224 of 512 ranks).
+  {
+    StudyTable t{"workloads",
+                 "Workloads: largest over mean triangles per rank and the share of ranks with "
+                 "geometry, per rank count",
+                 {"workload", "ranks", "max_over_mean_triangles", "share_of_ranks_with_geometry",
+                  "paper_share"},
+                 {}};
+    std::map<std::pair<std::string, int>, std::pair<double, double>> seen;
+    for (const StudyRow& r : rows) {
+      if (r.policy == "traditional") {
+        seen[{r.workload, r.ranks}] = {r.max_over_mean_triangles, r.share_of_ranks_with_geometry};
+      }
+    }
+    for (const auto& [key, v] : seen) {
+      const auto& [w, ranks] = key;
+      double paper = NAN;
+      if (ranks == 512 && w == "imbalanced") paper = 224.0 / 512;
+      if (ranks == 512 && w == "balanced") paper = 1;
+      t.rows.push_back({w, std::to_string(ranks), num(v.first), num(v.second), num(paper)});
+    }
+    out.tables.push_back(std::move(t));
+  }
+
   // Spearman over Figure 2's cells, and the cells ranked most differently.
   out.spearman_cells = int(ours2.size());
   out.spearman = spearman_rho(ours2, paper2);
