@@ -1,5 +1,5 @@
 cinesched_library(policies
   SOURCES batching.cpp registry.cpp traditional.cpp render_then_composite.cpp
-          multi_composite.cpp no_gather.cpp pipelined.cpp
+          multi_composite.cpp no_gather.cpp render_composite_overlap.cpp pipelined.cpp
           adaptive.cpp prediction.cpp
   DEPS cinesched::tasks cinesched::runtime)

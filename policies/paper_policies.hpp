@@ -10,6 +10,7 @@ PolicyPlan plan_traditional(const Job& job, int ranks);            // A1
 PolicyPlan plan_render_then_composite(const Job& job, int ranks);  // A2
 PolicyPlan plan_multi_composite(const Job& job, int ranks);        // A3
 PolicyPlan plan_no_gather(const Job& job, int ranks);              // A4
+PolicyPlan plan_render_composite_overlap(const Job& job, int ranks);
 PolicyPlan plan_pipelined(const Job& job, int ranks);
 PolicyPlan plan_adaptive(const Job& job, int ranks);
 

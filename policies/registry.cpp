@@ -8,11 +8,15 @@ namespace cinesched {
 const std::vector<Policy>& policies() {
   static const std::vector<Policy> all = {
       {"traditional", "A1", "R(*,1) C(1) R(*,2) C(2) ...: one barrier per image", plan_traditional},
-      {"render-then-composite", "A2", "all renders, then C(1) ... C(n)",
+      {"render-then-composite", "A2", "all renders, a barrier, then C(1) ... C(n)",
        plan_render_then_composite},
       {"multi-composite", "A3", "all renders, one multi-image composite, gather to rank 0",
        plan_multi_composite},
       {"no-gather", "A4", "A3 without the gather: owners write their images", plan_no_gather},
+      {"render-composite-overlap", "",
+       "A2 without its barrier: C(i) starts once image i is rendered everywhere, while later "
+       "renders go on",
+       plan_render_composite_overlap},
       {"pipelined", "", "A4 in batches whose renders overlap the previous batch's composite",
        plan_pipelined},
       {"adaptive", "",

@@ -1,5 +1,7 @@
-// A2, equation 2: every rank renders all its sub-images independently, then
-// C(1) ... C(n). Under a budget, batches of k images run that way in turn.
+// A2, equation 2: every rank renders all its sub-images, then C(1) ... C(n),
+// after one barrier: no composite starts before every render of the batch
+// is done, as the paper ran it. Under a budget, batches of k images run
+// that way in turn.
 #include "policies/batching.hpp"
 #include "policies/paper_policies.hpp"
 #include "tasks/plan_builder.hpp"
@@ -10,9 +12,10 @@ PolicyPlan plan_render_then_composite(const Job& job, int ranks) {
   return plan_largest_batch(job, ranks, job.images, [](const Job& j, int r, int k) {
     return batched_plan(j, r, k, true, [](PlanBuilder& b, const std::vector<int>& batch) {
       TaskId last = 0;
-      for (int i : batch) {
-        last = b.composite(i);
-        b.write(0, std::vector<int>{i});
+      for (std::size_t n = 0; n < batch.size(); ++n) {
+        // Collectives run in plan order, so a barrier before the first is one before all.
+        last = b.composite(batch[n], 0, n == 0 ? b.renders(batch) : std::vector<TaskId>{});
+        b.write(0, std::vector<int>{batch[n]});
       }
       return last;
     });

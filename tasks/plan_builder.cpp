@@ -45,6 +45,16 @@ TaskId PlanBuilder::render(int rank, int image, std::vector<TaskId> after) {
                          .args = {image}});
 }
 
+std::vector<TaskId> PlanBuilder::renders(std::span<const int> images) const {
+  std::vector<TaskId> out;
+  for (int i : images) {
+    for (int r = 0; r < ranks_; ++r) {
+      if (const auto& sub = sub_images_.at(i).at(r)) out.push_back(plan_.producer(*sub));
+    }
+  }
+  return out;
+}
+
 TaskId PlanBuilder::composite(int image, int root, std::vector<TaskId> after) {
   Task t{.kind = kinds::composite, .name = fmt::format("C({})", image), .rank = kCollective};
   for (int r = 0; r < ranks_; ++r) {

@@ -32,6 +32,10 @@ class PlanBuilder {
   /// W: rank writes the images of B it holds to the database.
   TaskId write(int rank, std::span<const int> images, std::vector<TaskId> after = {});
 
+  /// The R(p,i) tasks added so far of `images`, every rank's: what a
+  /// barrier after a batch's renders waits for.
+  std::vector<TaskId> renders(std::span<const int> images) const;
+
   /// The rank holding final image i now, if it was composited.
   std::optional<int> image_rank(int image) const;
 

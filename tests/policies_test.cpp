@@ -147,7 +147,8 @@ TEST_P(EveryPolicy, MatchesTheSingleRankRenderPixelForPixel) {
 INSTANTIATE_TEST_SUITE_P(
     AllPolicies, EveryPolicy,
     testing::Combine(testing::Values("traditional", "render-then-composite", "multi-composite",
-                                     "no-gather", "pipelined", "adaptive"),
+                                     "no-gather", "render-composite-overlap", "pipelined",
+                                     "adaptive"),
                      testing::Values(ImageType::static_color, ImageType::explorable)),
     [](const auto& info) {
       std::string n =

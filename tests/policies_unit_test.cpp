@@ -65,6 +65,26 @@ TEST(Policies, UnbudgetedPaperPoliciesUseOneBatch) {
   EXPECT_EQ(count_kind(find_policy("no-gather").make_plan(job_of(10), 4).plan, kinds::gather), 0);
 }
 
+// The paper's A2 has one barrier between all renders and the first
+// composite; render-composite-overlap lets C(i) start once image i is rendered.
+TEST(Policies, RenderThenCompositeWaitsForEveryRenderBeforeItsFirstComposite) {
+  const Plan a2 = find_policy("render-then-composite").make_plan(job_of(5), 3).plan;
+  const Plan overlap = find_policy("render-composite-overlap").make_plan(job_of(5), 3).plan;
+  int composites = 0;
+  for (const Task& t : a2.tasks()) {
+    if (t.kind != kinds::composite) continue;
+    if (composites++ == 0) {
+      ASSERT_EQ(t.after.size(), 15u);  // R(p,i) of 5 images on 3 ranks
+      for (TaskId dep : t.after) EXPECT_EQ(a2.task(dep).kind, kinds::render);
+    } else {
+      EXPECT_TRUE(t.after.empty()) << t.name;  // collectives run in plan order anyway
+    }
+  }
+  EXPECT_EQ(composites, 5);
+  for (const Task& t : overlap.tasks()) EXPECT_TRUE(t.after.empty()) << t.name;
+  EXPECT_EQ(count_kind(overlap, kinds::composite), 5);
+}
+
 TEST(Policies, NoGatherWritesEachImageOnItsOwner) {
   PolicyPlan p = find_policy("no-gather").make_plan(job_of(7), 3);
   for (const Task& t : p.plan.tasks()) {

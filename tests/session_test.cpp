@@ -154,7 +154,7 @@ TEST_P(EveryPolicy, HostGeometryOverThreeStepsMatchesTheSingleRankRender) {
 INSTANTIATE_TEST_SUITE_P(
     Session, EveryPolicy,
     testing::Combine(testing::Values("traditional", "render-then-composite", "multi-composite",
-                                     "no-gather", "pipelined"),
+                                     "no-gather", "render-composite-overlap", "pipelined"),
                      testing::Values(ImageType::static_color, ImageType::explorable)),
     [](const auto& info) {
       std::string name =

@@ -32,7 +32,8 @@ TEST(StudyConfig, ThePaperConfigIsThePapers552Tests) {
   }
   EXPECT_EQ(cells[0], 480u);
   EXPECT_EQ(cells[1], 72u);
-  EXPECT_EQ(paper.phases[1].ranks, (std::vector<int>{512, 729, 1000, 1331, 1728, 2197, 2744, 3375, 4096}));
+  EXPECT_EQ(paper.phases[1].ranks,
+            (std::vector<int>{512, 729, 1000, 1331, 1728, 2197, 2744, 3375, 4096}));
 }
 
 TEST(StudyConfig, CellsAtTheLaunchedRankCountAreMeasuredAndListedFirst) {
@@ -61,29 +62,43 @@ TEST(StudyConfig, PhasesInheritTheTopLevelAndOverrideIt) {
 }
 
 TEST(StudyConfig, BadFieldsAreNamedWithWhatIsAllowed) {
-  EXPECT_NE(error_of({{"phases", {{{"camera", {"cinema"}}}}}}).find("c.json: phases[0].camera: unknown key (allowed: "),
+  EXPECT_NE(error_of({{"phases", {{{"camera", {"cinema"}}}}}})
+                .find("c.json: phases[0].camera: unknown key (allowed: "),
             std::string::npos);
   EXPECT_NE(error_of({{"cameras", {"cinema", "fisheye"}}}).find("cameras[1]: "), std::string::npos);
-  EXPECT_NE(error_of({{"cameras", {"cinema", "fisheye"}}}).find("inverse-cinema"), std::string::npos);
+  EXPECT_NE(error_of({{"cameras", {"cinema", "fisheye"}}}).find("inverse-cinema"),
+            std::string::npos);
   EXPECT_NE(error_of({{"policies", {"no-gather"}}}).find("policies: must list traditional"),
             std::string::npos);
-  EXPECT_NE(error_of({{"images", {0}}}).find("images[0]: 0 is outside 1..100000"), std::string::npos);
-  EXPECT_NE(error_of({{"ranks", "130..200"}}).find("ranks: range '130..200' contains no perfect cube"),
+  EXPECT_NE(error_of({{"images", {0}}}).find("images[0]: 0 is outside 1..100000"),
             std::string::npos);
+  EXPECT_NE(
+      error_of({{"ranks", "130..200"}}).find("ranks: range '130..200' contains no perfect cube"),
+      std::string::npos);
   EXPECT_NE(error_of({{"ranks", {8, 8}}}).find("ranks[1]: rank count 8 is listed twice"),
             std::string::npos);
   EXPECT_NE(error_of({{"phases", {{{"ranks", {512}}, {"cells", 4}}}}}).find("phases[0].cells: "),
             std::string::npos);
   EXPECT_NE(error_of({{"budgets", {"lots"}}}).find("budgets[0]: "), std::string::npos);
-  EXPECT_NE(error_of({{"phases", nlohmann::json::array()}}).find("phases: expected a non-empty list"),
-            std::string::npos);
+  EXPECT_NE(
+      error_of({{"phases", nlohmann::json::array()}}).find("phases: expected a non-empty list"),
+      std::string::npos);
   EXPECT_THROW(builtin_study_config("huge"), StudyConfigError);
 }
 
 StudyRow row(const std::string& policy, const std::string& alg, double total) {
-  StudyRow r{.phase = "p1", .mode = "simulated", .policy = policy, .paper_algorithm = alg,
-             .workload = "balanced", .camera = "cinema", .image_type = "static", .images = 100,
-             .resolution = "64x64", .ranks = 8, .budget = "unlimited", .cells = 64};
+  StudyRow r{.phase = "p1",
+             .mode = "simulated",
+             .policy = policy,
+             .paper_algorithm = alg,
+             .workload = "balanced",
+             .camera = "cinema",
+             .image_type = "static",
+             .images = 100,
+             .resolution = "64x64",
+             .ranks = 8,
+             .budget = "unlimited",
+             .cells = 64};
   r.total_seconds = total;
   r.render_seconds = total / 2;
   r.composite_seconds = total / 4;
@@ -121,7 +136,8 @@ TEST(StudyTables, SpearmanRanksWithTies) {
 
 TEST(StudyTables, EachFigureIsOursBesideThePapers) {
   StudyConfig config = parse_study_config({{"phases", {{{"name", "p1"}}}}}, "c.json");
-  const std::vector<StudyRow> rows = {row("traditional", "A1", 4), row("render-then-composite", "A2", 2),
+  const std::vector<StudyRow> rows = {row("traditional", "A1", 4),
+                                      row("render-then-composite", "A2", 2),
                                       row("no-gather", "A4", 1)};
   const StudyTables t = study_tables(rows, config);
   ASSERT_GE(t.tables.size(), 4u);
@@ -134,11 +150,13 @@ TEST(StudyTables, EachFigureIsOursBesideThePapers) {
   // Figure 2 at 100 images: balanced, static, A4, cinema is 1.8 in the paper.
   const StudyTable& fig2 = t.tables[1];
   ASSERT_EQ(fig2.rows.size(), 2u);
-  EXPECT_EQ(fig2.rows[1], (std::vector<std::string>{"balanced", "static", "4", "cinema", "4.00", "1.80", "2.22"}));
+  EXPECT_EQ(fig2.rows[1], (std::vector<std::string>{"balanced", "static", "4", "cinema", "4.00",
+                                                    "1.80", "2.22"}));
   // Figure 4: 3 s of per-image slowest renders over 2 s of the slowest rank's.
   const StudyTable& fig4 = t.tables[2];
   ASSERT_EQ(fig4.rows.size(), 1u);
-  EXPECT_EQ(fig4.rows[0], (std::vector<std::string>{"balanced", "cinema", "100", "1.50", "1.61", "0.93"}));
+  EXPECT_EQ(fig4.rows[0],
+            (std::vector<std::string>{"balanced", "cinema", "100", "1.50", "1.61", "0.93"}));
   EXPECT_NE(fig1.markdown().find("| static | 2 | 1 | 2.00 | 2.00 | 1.00 |"), std::string::npos);
   EXPECT_EQ(fig1.csv().substr(0, 45), "image_type,algorithm,cells,ours,paper,ratio\ns");
 }
