@@ -51,6 +51,8 @@ replay_pick = {p["policy"]: p.get("policy_details", {}).get("chosen_policy", "")
                for p in predicted}.get("adaptive", "")
 traced = json.load(open(f"{d}/a1.cdb/run.json"))["total_seconds"]  # the run the trace is of
 for p in pred:
+    if not os.path.exists(f"{d}/all/{p}.cdb/run.json"):
+        continue  # a policy newer than the saved runs (PREDICT_ONLY)
     run = json.load(open(f"{d}/all/{p}.cdb/run.json"))
     picked = replay_pick
     print(json.dumps({"config": name, "round": int(r), "policy": p, "traced_a1": traced,

@@ -27,7 +27,7 @@ struct Preset {
 // with GCC 12's library (the fuzz build, tools/fuzz.sh).
 const Preset kPresets[] = {
     {"shared-memory", {"shared-memory", 2e-6, 0.5e-6, 9.4e9, 3.4e9, 0.3e9}},
-    {"gemini", {"gemini", 1.5e-6, 1e-6, 5.8e9 / 16, 1.7e9, 0.3e9 / 2}},
+    {"gemini", {"gemini", 1.5e-6, 1e-6, 5.8e9 / 16, 1.7e9, 0.3e9 / 2, 5.8e9}},
 };
 
 double positive_field(const nlohmann::json& j, const char* key) {
@@ -72,6 +72,9 @@ NetworkModel network_from_json(const nlohmann::json& j) {
   n.scan_pixels_per_second = j.contains("scan_pixels_per_second")
                                  ? positive_field(j, "scan_pixels_per_second")
                                  : kPresets[0].model.scan_pixels_per_second;
+  if (j.contains("node_bandwidth_bytes_per_second")) {
+    n.node_bandwidth_bytes_per_second = positive_field(j, "node_bandwidth_bytes_per_second");
+  }
   return n;
 }
 
@@ -179,19 +182,39 @@ std::vector<CompositeWork> gather_work(const CompositeBatch& b, int root) {
     work[owner].messages += 1;
     work[owner].bytes_out += bytes;
     work[owner].pixels += double(b.pixels);
+    work[owner].blends = false;
     work[root].messages += 1;
     work[root].bytes_in += bytes;
     work[root].pixels += double(b.pixels);  // its new image, cleared to background
   }
   const bool moves = std::any_of(work.begin(), work.end(), [](auto& w) { return w.messages > 0; });
-  for (CompositeWork& w : work) w.rounds = moves ? 1 : 0;
+  for (CompositeWork& w : work) {
+    w.rounds = moves ? 1 : 0;
+    w.blends = false;
+  }
+  // The root receives while the other ranks of its node wait for it.
+  work[root].alone_on_node = true;
   return work;
 }
 
-double work_seconds(const CompositeWork& w, const NetworkModel& n) {
+namespace {
+
+// Rounds, messages and bytes on the wire: what the rates do not cover.
+double transfer_seconds(const CompositeWork& w, const NetworkModel& n) {
+  const double bandwidth = w.alone_on_node && n.node_bandwidth_bytes_per_second > 0
+                               ? n.node_bandwidth_bytes_per_second
+                               : n.bandwidth_bytes_per_second;
   return w.rounds * n.latency_seconds + w.messages * n.message_seconds +
-         std::max(w.bytes_out, w.bytes_in) / n.bandwidth_bytes_per_second +
-         (w.bytes_out + w.bytes_in) / n.composite_bytes_per_second +
+         std::max(w.bytes_out, w.bytes_in) / bandwidth;
+}
+
+// Bytes encoded, blended and decoded; a copy (a gather) is in the scan.
+double blended_bytes(const CompositeWork& w) { return w.blends ? w.bytes_out + w.bytes_in : 0; }
+
+}  // namespace
+
+double work_seconds(const CompositeWork& w, const NetworkModel& n) {
+  return transfer_seconds(w, n) + blended_bytes(w) / n.composite_bytes_per_second +
          w.pixels / n.scan_pixels_per_second;
 }
 
@@ -212,10 +235,8 @@ NetworkModel fit_network(std::span<const CompositeWork> work, std::span<const do
   const std::size_t n = std::min(work.size(), seconds.size());
   for (std::size_t s = 0; s < n; ++s) {
     const CompositeWork& w = work[s];
-    const double b = w.bytes_out + w.bytes_in, px = w.pixels;
-    const double y = seconds[s] - w.rounds * network.latency_seconds -
-                     w.messages * network.message_seconds -
-                     std::max(w.bytes_out, w.bytes_in) / network.bandwidth_bytes_per_second;
+    const double b = blended_bytes(w), px = w.pixels;
+    const double y = seconds[s] - transfer_seconds(w, network);
     bb += b * b, bp += b * px, pp += px * px, by += b * y, py += px * y;
     total_y += y;
     total_model += b * kb0 + px * kp0;

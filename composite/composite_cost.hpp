@@ -39,6 +39,9 @@ struct NetworkModel {
   double bandwidth_bytes_per_second = 9e9;  // per rank, one way
   double composite_bytes_per_second = 2e9;  // encode, blend and decode, per rank
   double scan_pixels_per_second = 1e9;      // pixels of a held range scanned or copied, per rank
+  /// One rank's bandwidth when no other rank of its node moves data (0 =
+  /// bandwidth_bytes_per_second).
+  double node_bandwidth_bytes_per_second = 0;
 };
 
 /// "shared-memory" (one node like this one) or "gemini" (a Titan-class Cray
@@ -48,7 +51,8 @@ NetworkModel network_preset(std::string_view name);
 std::string network_preset_names();
 /// {"latency_seconds": ..., "message_seconds": ..., "bandwidth_bytes_per_second": ...,
 ///  "composite_bytes_per_second": ..., "scan_pixels_per_second": optional
-///  (default: shared-memory's), "name": optional}; every number > 0 and
+///  (default: shared-memory's), "node_bandwidth_bytes_per_second": optional
+///  (default: bandwidth_bytes_per_second), "name": optional}; every number > 0 and
 /// finite. Throws std::invalid_argument naming the field.
 NetworkModel network_from_json(const nlohmann::json& j);
 
@@ -68,7 +72,11 @@ struct CompositeWork {
   double messages = 0;
   double bytes_out = 0;
   double bytes_in = 0;
-  double pixels = 0;  // scanned or copied, active or not
+  double pixels = 0;   // scanned or copied, active or not
+  bool blends = true;  // false: the bytes are copied (a gather), not composited
+  /// Moves its bytes with no other rank of its node moving any (a gather's
+  /// root receives alone): at the node's bandwidth, not a rank's share.
+  bool alone_on_node = false;
 };
 
 /// Per rank: the rounds of `options`' schedule, then the final parts to owners.

@@ -74,6 +74,30 @@ TEST(CompositeCost, GatherMovesTheComposedImagesNotOnRoot) {
   EXPECT_DOUBLE_EQ(gather_work(batch(2, 2, active, on_root), 0)[0].rounds, 0);
 }
 
+// A gather copies what it receives (no blending) and its root receives
+// with its node's bandwidth to itself, where the senders share theirs.
+TEST(CompositeCost, AGatherCopiesAndItsRootHasTheNodesBandwidth) {
+  std::vector<double> active{300, 500, 400, 900};
+  std::vector<int> owners{0, 1};
+  const auto work = gather_work(batch(2, 2, active, owners), 0);
+  EXPECT_FALSE(work[0].blends);
+  EXPECT_TRUE(work[0].alone_on_node);
+  EXPECT_FALSE(work[1].alone_on_node);
+  NetworkModel n{.latency_seconds = 0,
+                 .message_seconds = 0,
+                 .bandwidth_bytes_per_second = 1e3,
+                 .composite_bytes_per_second = 1,
+                 .scan_pixels_per_second = 1e12,
+                 .node_bandwidth_bytes_per_second = 16e3};
+  const double bytes = kPixels * kBpp;
+  // No blend term (it would be 8000 s at 1 byte/s); the root at 16x the sender's bandwidth.
+  EXPECT_NEAR(work_seconds(work[0], n), bytes / 16e3 + kPixels / 1e12, 1e-12);  // image 1 only
+  EXPECT_NEAR(work_seconds(work[1], n), bytes / 1e3 + kPixels / 1e12, 1e-12);
+  n.node_bandwidth_bytes_per_second = 0;  // unset: a rank's share
+  EXPECT_NEAR(work_seconds(work[0], n), bytes / 1e3 + kPixels / 1e12, 1e-12);
+  EXPECT_DOUBLE_EQ(network_preset("gemini").node_bandwidth_bytes_per_second, 5.8e9);
+}
+
 TEST(CompositeCost, TheFitRecoversBothRatesOfSyntheticSamples) {
   const NetworkModel preset = network_preset("shared-memory");
   NetworkModel truth = preset;

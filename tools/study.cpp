@@ -71,6 +71,7 @@ nlohmann::ordered_json config_json(const StudyConfig& c) {
   j["repeat"] = c.repeat;
   j["threads"] = c.threads;
   j["write_images"] = c.write_images;
+  j["compositor"] = c.compositor;
   j["network"] = c.network;
   j["measure_resolution"] = c.measure_resolution;
   j["synth_repeat"] = c.synth_repeat;
@@ -117,6 +118,20 @@ nlohmann::ordered_json row_json(const StudyRow& r) {
           {"network", r.network}};
 }
 
+// A row of `policy` on `c` with its factors only.
+StudyRow factors_of(const StudyConfiguration& c, const std::string& policy) {
+  return {.phase = c.phase->name,
+          .policy = policy,
+          .workload = c.workload,
+          .camera = c.camera,
+          .image_type = c.image_type,
+          .images = c.images,
+          .resolution = c.resolution,
+          .ranks = c.ranks,
+          .budget = c.budget,
+          .cells = c.phase->cells};
+}
+
 // The rows of one configuration, from the summaries of its policies
 // (traditional's first): the factors, the timings and the speed-ups.
 std::vector<StudyRow> rows_of(const StudyConfiguration& c, const std::string& mode,
@@ -135,19 +150,9 @@ std::vector<StudyRow> rows_of(const StudyConfiguration& c, const std::string& mo
   const double base = summaries.front()["total_seconds"].get<double>();
   std::vector<StudyRow> rows;
   for (const auto& s : summaries) {
-    StudyRow r;
-    r.phase = c.phase->name;
+    StudyRow r = factors_of(c, s["policy"].get<std::string>());
     r.mode = mode;
-    r.policy = s["policy"].get<std::string>();
     r.paper_algorithm = s.value("paper_algorithm", std::string());
-    r.workload = c.workload;
-    r.camera = c.camera;
-    r.image_type = c.image_type;
-    r.images = c.images;
-    r.resolution = c.resolution;
-    r.ranks = c.ranks;
-    r.budget = c.budget;
-    r.cells = c.phase->cells;
     r.batch_size = s.value("batch_size", 0);
     r.total_seconds = s["total_seconds"].get<double>();
     r.render_seconds = s.value("render_seconds", 0.0);
@@ -166,8 +171,9 @@ std::vector<StudyRow> rows_of(const StudyConfiguration& c, const std::string& mo
   return rows;
 }
 
-Job job_of(const StudyConfiguration& c) {
+Job job_of(const StudyConfiguration& c, const StudyConfig& config) {
   JobOptions o;
+  o.compositor = config.compositor;
   o.workload = c.workload;
   o.camera = c.camera;
   o.images = c.images;
@@ -265,24 +271,13 @@ class Study {
 
  private:
   static std::string key_of(const StudyConfiguration& c, const std::string& policy) {
-    StudyRow r;
-    r.phase = c.phase->name;
-    r.policy = policy;
-    r.workload = c.workload;
-    r.camera = c.camera;
-    r.image_type = c.image_type;
-    r.images = c.images;
-    r.resolution = c.resolution;
-    r.ranks = c.ranks;
-    r.budget = c.budget;
-    r.cells = c.phase->cells;
-    return r.key();
+    return factors_of(c, policy).key();
   }
 
   void run_measured(const StudyConfiguration& c) {
     report(&c);
     const auto start = Clock::now();
-    const Job job = job_of(c);
+    const Job job = job_of(c, config_);
     std::vector<nlohmann::ordered_json> summaries;
     for (const std::string& name : c.phase->policies) {
       const Policy& policy = find_policy(name);
@@ -315,6 +310,7 @@ class Study {
     const std::string& text = synth_text(c);
     MeasuredRun run = parse_measured_run(text, synth_path(c).string(), c.ranks);
     run.job.budget_bytes = parse_bytes(c.budget);
+    run.job.compositor = job_of(c, config_).compositor;
     const NetworkModel network =
         network_preset(config_.network.empty() ? "gemini" : config_.network);
     const ImageCostModel costs(run, network);
@@ -354,34 +350,48 @@ class Study {
       }
     }
     const fs::path path = synth_path(c);
-    if (fs::exists(path)) {
-      std::ifstream in(path);
+    const Job job = job_of(c, config_);
+    int measured_width = 0, measured_height = 0;
+    measured_size(job, measured_width, measured_height);
+    // A file of an earlier run of this study, or of the study --reuse-costs
+    // names, that holds every rank count needed at the same measured size.
+    for (const fs::path& held :
+         {path, options_.reuse_costs.empty() ? fs::path()
+                                             : options_.reuse_costs / "costs" / path.filename()}) {
+      if (held.empty() || !fs::exists(held)) continue;
+      std::ifstream in(held);
       std::stringstream text;
       text << in.rdbuf();
-      // A file of an earlier run of this study holds every rank count it needs.
       bool complete = true;
       try {
         const nlohmann::json file = nlohmann::json::parse(text.str());
-        std::set<int> held;
-        for (const auto& r : file.at("rank_counts")) held.insert(r.at("ranks").get<int>());
-        for (int r : ranks) complete &= held.contains(r);
+        complete = file.at("measured_width") == measured_width &&
+                   file.at("measured_height") == measured_height;
+        std::set<int> counts;
+        for (const auto& r : file.at("rank_counts")) counts.insert(r.at("ranks").get<int>());
+        for (int r : ranks) complete &= counts.contains(r);
       } catch (const std::exception&) {
         complete = false;
       }
-      if (complete) return synth_text_[key] = text.str();
+      if (!complete) continue;
+      if (held != path) {
+        fs::create_directories(path.parent_path());
+        write_synth_trace(path, text.str());
+      }
+      return synth_text_[key] = text.str();
     }
-    const Job job = job_of(c);
     SynthTraceConfig s{.workload = job.workload,
                        .camera = job.camera,
                        .images = job.images,
                        .type = job.type,
                        .width = job.width,
                        .height = job.height,
+                       .measured_width = measured_width,
+                       .measured_height = measured_height,
                        .cells = job.cells,
                        .rank_counts = ranks,
                        .threads = int(std::max(1u, std::thread::hardware_concurrency())),
                        .repeat = config_.synth_repeat};
-    measured_size(job, s.measured_width, s.measured_height);
     std::size_t blocks = 0;
     for (int r : ranks) blocks += std::size_t(r);
     std::size_t before = 0, phase = 0;

@@ -76,6 +76,9 @@ std::string study_config_problem(const StudyConfig& config, int launched_ranks);
 struct StudyOptions {
   std::filesystem::path out;
   bool resume = false;
+  /// Another study's directory whose costs/ files (synth-trace, of the same
+  /// job, rank counts and measured size) are used instead of measuring.
+  std::filesystem::path reuse_costs;
 };
 
 /// Why the study cannot write `options.out` (collective; "" if it can): it

@@ -28,6 +28,7 @@ struct StudyState {
   std::string out;
   bool resume = false;
   bool no_plots = false;
+  std::string reuse_costs;
 };
 
 // The plotting script beside the sources, or where `install` puts it.
@@ -86,6 +87,10 @@ CommandRunner add_study_command(CLI::App& app) {
   cmd->add_flag("--resume", state->resume,
                 "continue the study in --out: configurations already in its results.csv are kept");
   cmd->add_flag("--no-plots", state->no_plots, "do not run tools/study_plots.py");
+  cmd->add_option("--reuse-costs", state->reuse_costs,
+                  "another study's directory: its synth-trace costs (costs/) of the same jobs "
+                  "are used instead of measuring them again")
+      ->check(CLI::ExistingDirectory);
   cmd->footer(
       "Config keys: name, phases (a list; each a name and any factor), and per phase or at the "
       "top level the factors policies, workloads, cameras, image_types, images, resolutions, "
@@ -96,7 +101,8 @@ CommandRunner add_study_command(CLI::App& app) {
     const bool speak = comm.rank() == 0;
     StudyConfig config;
     StudyOptions options{.out = fs::absolute(state->out).lexically_normal(),
-                         .resume = state->resume};
+                         .resume = state->resume,
+                         .reuse_costs = state->reuse_costs};
     try {
       config = load_study_config(state->config);
       if (std::string why = study_config_problem(config, comm.size()); !why.empty()) {

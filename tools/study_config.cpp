@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "composite/composite_cost.hpp"
+#include "composite/compositor.hpp"
 #include "policies/policy.hpp"
 #include "render/camera.hpp"
 #include "render/workload.hpp"
@@ -21,9 +22,9 @@ namespace {
 constexpr const char* kFactorKeys[] = {"policies",    "workloads", "cameras",
                                        "image_types", "images",    "resolutions",
                                        "ranks",       "budgets",   "cells"};
-constexpr const char* kTopKeys[] = {
-    "name",        "phases", "repeat", "threads", "write_images", "network", "measure_resolution",
-    "synth_repeat"};
+constexpr const char* kTopKeys[] = {"name",         "phases",     "repeat",  "threads",
+                                    "write_images", "compositor", "network", "measure_resolution",
+                                    "synth_repeat"};
 
 class Reader {
  public:
@@ -190,6 +191,14 @@ StudyConfig parse_study_config(const nlohmann::json& config, const std::string& 
     if (!config["write_images"].is_boolean()) in.fail("write_images", "expected true or false");
     c.write_images = config["write_images"].get<bool>();
   }
+  if (config.contains("compositor")) {
+    c.compositor = in.string(config["compositor"], "compositor");
+    try {
+      parse_compositor(c.compositor);
+    } catch (const std::invalid_argument& e) {
+      in.fail("compositor", e.what());
+    }
+  }
   if (config.contains("network")) {
     c.network = in.string(config["network"], "network");
     try {
@@ -294,8 +303,10 @@ StudyConfig builtin_study_config(const std::string& name) {
     // 3 cameras x 5 image counts at 512 ranks (480 tests); phase 2 holds
     // 40 images, balanced, cinema and varies the ranks over the 9 cubes
     // 512..4096 (72 tests). 1024^2 throughout.
+    // IceT composited, whose automatic strategy is radix-k.
     c = {{"name", "paper"},
          {"cells", 512},
+         {"compositor", "radix-k"},
          {"policies", paper_algorithms},
          {"resolutions", {"1024x1024"}},
          {"image_types", {"static", "explorable"}},

@@ -11,7 +11,7 @@
 /// Keys (all optional): name; phases; per phase or top level: policies,
 /// workloads, cameras, image_types, images, resolutions, ranks (a list or
 /// `rank_counts_forms()`), budgets, cells; top level only: repeat, threads,
-/// write_images, network, measure_resolution, synth_repeat.
+/// write_images, compositor, network, measure_resolution, synth_repeat.
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
@@ -39,12 +39,13 @@ struct StudyPhase {
 struct StudyConfig {
   std::string name;
   std::vector<StudyPhase> phases;
-  int repeat = 2;                  // measured cells: the last of `repeat` runs (steady state)
-  int threads = 0;                 // measured cells: worker threads per rank, 0 = cores / ranks
-  bool write_images = false;       // measured cells: the paper timed rendering and compositing only
-  std::string network;             // simulated cells: a preset, or "" for gemini
-  std::string measure_resolution;  // synth-trace's reduced size, "" = 256 on the long side
-  int synth_repeat = 2;            // synth-trace: each render timed this often, fastest kept
+  int repeat = 2;             // measured cells: the last of `repeat` runs (steady state)
+  int threads = 0;            // measured cells: worker threads per rank, 0 = cores / ranks
+  bool write_images = false;  // measured cells: the paper timed rendering and compositing only
+  std::string compositor = "direct-send";  // every cell's compositing schedule
+  std::string network;                     // simulated cells: a preset, or "" for gemini
+  std::string measure_resolution;          // synth-trace's reduced size, "" = 256 on the long side
+  int synth_repeat = 2;  // synth-trace: each render timed this often, fastest kept
 };
 
 /// Reads a config; `origin` (a file name) prefixes every error. Throws StudyConfigError.
