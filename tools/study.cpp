@@ -75,6 +75,7 @@ nlohmann::ordered_json config_json(const StudyConfig& c) {
   j["network"] = c.network;
   j["measure_resolution"] = c.measure_resolution;
   j["synth_repeat"] = c.synth_repeat;
+  j["render_cost_scale"] = c.render_cost_scale;
   for (const StudyPhase& p : c.phases) {
     j["phases"].push_back({{"name", p.name},
                            {"policies", p.policies},
@@ -311,6 +312,7 @@ class Study {
     MeasuredRun run = parse_measured_run(text, synth_path(c).string(), c.ranks);
     run.job.budget_bytes = parse_bytes(c.budget);
     run.job.compositor = job_of(c, config_).compositor;
+    for (double& r : run.render) r *= config_.render_cost_scale;
     const NetworkModel network =
         network_preset(config_.network.empty() ? "gemini" : config_.network);
     const ImageCostModel costs(run, network);

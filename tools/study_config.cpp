@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -22,9 +23,10 @@ namespace {
 constexpr const char* kFactorKeys[] = {"policies",    "workloads", "cameras",
                                        "image_types", "images",    "resolutions",
                                        "ranks",       "budgets",   "cells"};
-constexpr const char* kTopKeys[] = {"name",         "phases",     "repeat",  "threads",
-                                    "write_images", "compositor", "network", "measure_resolution",
-                                    "synth_repeat"};
+constexpr const char* kTopKeys[] = {
+    "name",         "phases",           "repeat",  "threads",
+    "write_images", "compositor",       "network", "measure_resolution",
+    "synth_repeat", "render_cost_scale"};
 
 class Reader {
  public:
@@ -214,6 +216,13 @@ StudyConfig parse_study_config(const nlohmann::json& config, const std::string& 
       in.fail("measure_resolution", fmt::format("'{}' is not WxH with each side in 1..{}",
                                                 c.measure_resolution, kMaxImageSide));
     }
+  }
+  if (config.contains("render_cost_scale")) {
+    const nlohmann::json& v = config["render_cost_scale"];
+    if (!v.is_number() || !(v.get<double>() > 0) || !std::isfinite(v.get<double>())) {
+      in.fail("render_cost_scale", "expected a number > 0");
+    }
+    c.render_cost_scale = v.get<double>();
   }
   if (config.contains("synth_repeat")) {
     c.synth_repeat = in.integer(config["synth_repeat"], "synth_repeat", 1, 100);

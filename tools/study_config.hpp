@@ -11,7 +11,8 @@
 /// Keys (all optional): name; phases; per phase or top level: policies,
 /// workloads, cameras, image_types, images, resolutions, ranks (a list or
 /// `rank_counts_forms()`), budgets, cells; top level only: repeat, threads,
-/// write_images, compositor, network, measure_resolution, synth_repeat.
+/// write_images, compositor, network, measure_resolution, synth_repeat,
+/// render_cost_scale.
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
@@ -46,6 +47,9 @@ struct StudyConfig {
   std::string network;                     // simulated cells: a preset, or "" for gemini
   std::string measure_resolution;          // synth-trace's reduced size, "" = 256 on the long side
   int synth_repeat = 2;  // synth-trace: each render timed this often, fastest kept
+  /// Simulated cells: every measured render cost times this. A sensitivity
+  /// knob for a slower renderer than this machine's Embree, not a fit.
+  double render_cost_scale = 1;
 };
 
 /// Reads a config; `origin` (a file name) prefixes every error. Throws StudyConfigError.
