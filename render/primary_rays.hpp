@@ -41,30 +41,66 @@ class PrimaryRays {
   };
 
   /// The pixels outside which no ray can hit anything inside the box
-  /// [lo, hi]: its corners projected, widened by two pixels against the
-  /// rounding of the rays' own arithmetic; the whole image when a corner is
-  /// not in front of the eye (the projection of such a box is unbounded).
+  /// [lo, hi], widened by two pixels against the rounding of the rays' own
+  /// arithmetic. A ray only goes forward, so only the part of the box in
+  /// front of the eye counts: empty if none is (the whole image if a corner
+  /// is within rounding of the eye's plane). Where the box crosses the
+  /// eye's plane its projection is unbounded towards the side of the eye
+  /// each crossing lies on (a pixel's offset is lateral over forward
+  /// distance), and unbounded both ways when a crossing is level with the eye.
   Rect footprint(const float lo[3], const float hi[3]) const {
     const Rect whole{0, 0, int(sx_.size()), int(sy_.size())};
-    double min_x = 1e300, max_x = -1e300, min_y = 1e300, max_y = -1e300;
+    double fz[8], fr[8], fu[8], length[8];
+    bool any_in_front = false, on_the_plane = false;
     for (int corner = 0; corner < 8; ++corner) {
       const double d[3] = {double((corner & 1) ? hi[0] : lo[0]) - eye_.x,
                            double((corner & 2) ? hi[1] : lo[1]) - eye_.y,
                            double((corner & 4) ? hi[2] : lo[2]) - eye_.z};
-      const double z = d[0] * fwd_.x + d[1] * fwd_.y + d[2] * fwd_.z;
-      const double length = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-      if (!(z > 1e-3 * length)) return whole;
-      const double a = (d[0] * right_.x + d[1] * right_.y + d[2] * right_.z) / z;
-      const double b = (d[0] * up_.x + d[1] * up_.y + d[2] * up_.z) / z;
-      // Inverse of sx_ and sy_: pixel centre x + 0.5 maps to offset a.
-      const double x = (a / half_w_ + 1.0) * 0.5 * double(sx_.size()) - 0.5;
-      const double y = (1.0 - b / half_h_) * 0.5 * double(sy_.size()) - 0.5;
-      min_x = std::min(min_x, x), max_x = std::max(max_x, x);
-      min_y = std::min(min_y, y), max_y = std::max(max_y, y);
+      fz[corner] = d[0] * fwd_.x + d[1] * fwd_.y + d[2] * fwd_.z;
+      fr[corner] = d[0] * right_.x + d[1] * right_.y + d[2] * right_.z;
+      fu[corner] = d[0] * up_.x + d[1] * up_.y + d[2] * up_.z;
+      length[corner] = std::sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+      // Within rounding of the eye's plane, a corner's side is not trusted.
+      const double margin = 1e-6 * length[corner];
+      any_in_front |= fz[corner] > -margin;
+      on_the_plane |= std::abs(fz[corner]) <= margin;
     }
-    auto clamp = [](double v, int n) { return int(std::clamp(v, 0.0, double(n))); };
-    return {clamp(std::floor(min_x) - 2, whole.x1), clamp(std::floor(min_y) - 2, whole.y1),
-            clamp(std::ceil(max_x) + 3, whole.x1), clamp(std::ceil(max_y) + 3, whole.y1)};
+    if (!any_in_front) return {};
+    if (on_the_plane) return whole;
+    // Offsets a = lateral / forward, b likewise upwards, over the corners in
+    // front and the limits at the crossings of the eye's plane.
+    double min_a = 1e300, max_a = -1e300, min_b = 1e300, max_b = -1e300;
+    constexpr double kInf = std::numeric_limits<double>::infinity();
+    for (int c = 0; c < 8; ++c) {
+      if (fz[c] > 0) {
+        min_a = std::min(min_a, fr[c] / fz[c]), max_a = std::max(max_a, fr[c] / fz[c]);
+        min_b = std::min(min_b, fu[c] / fz[c]), max_b = std::max(max_b, fu[c] / fz[c]);
+      }
+      for (int bit : {1, 2, 4}) {
+        if (c & bit) continue;
+        const int e = c | bit;  // the edge (c, e)
+        if ((fz[c] > 0) == (fz[e] > 0)) continue;
+        // Where the edge crosses the eye's plane (z = 0), and which side of
+        // the eye that is: the offsets grow without bound towards it.
+        const double t = fz[c] / (fz[c] - fz[e]);
+        const double r = fr[c] + t * (fr[e] - fr[c]), u = fu[c] + t * (fu[e] - fu[c]);
+        const double level = 1e-6 * (length[c] + length[e]);
+        if (r > -level) max_a = kInf;
+        if (r < level) min_a = -kInf;
+        if (u > -level) max_b = kInf;
+        if (u < level) min_b = -kInf;
+      }
+    }
+    // Inverse of sx_ and sy_: pixel centre x + 0.5 maps to offset a.
+    const double n_x = double(sx_.size()), n_y = double(sy_.size());
+    auto x_of = [&](double a) { return (a / half_w_ + 1.0) * 0.5 * n_x - 0.5; };
+    auto y_of = [&](double b) { return (1.0 - b / half_h_) * 0.5 * n_y - 0.5; };
+    auto clamp = [](double v, int n) {
+      return std::isnan(v) ? 0 : int(std::clamp(v, 0.0, double(n)));
+    };
+    return {
+        clamp(std::floor(x_of(min_a)) - 2, whole.x1), clamp(std::floor(y_of(max_b)) - 2, whole.y1),
+        clamp(std::ceil(x_of(max_a)) + 3, whole.x1), clamp(std::ceil(y_of(min_b)) + 3, whole.y1)};
   }
 
   /// Fills the 4x4 packet whose top-left pixel is (px, py); lanes at or past

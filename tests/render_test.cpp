@@ -25,6 +25,7 @@
 #include "render/isosurface.hpp"
 #include "render/mesh_file.hpp"
 #include "render/normal_encoding.hpp"
+#include "render/primary_rays.hpp"
 #include "render/renderer.hpp"
 #include "render/workload.hpp"
 
@@ -934,31 +935,101 @@ TEST(Renderer, SameTriangleLooksTheSameOnEveryRank) {
   }
 }
 
+// The footprint holds every pixel whose ray meets the box (in double
+// precision, slab test, t > 0), for boxes in front of, behind, around and
+// across the plane of eyes looking every way: brute force over the pixels.
+TEST(PrimaryRays, TheFootprintHoldsEveryPixelWhoseRayMeetsTheBox) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> coord(-1, 1), size(0.01f, 0.8f), fov(20, 120);
+  const int w = 41, h = 29;
+  int behind = 0, crossing = 0, hit_boxes = 0;
+  for (int trial = 0; trial < 3000; ++trial) {
+    Vec3 dir{coord(rng), coord(rng), coord(rng)};
+    const float n = std::sqrt(dir.x * dir.x + dir.y * dir.y + dir.z * dir.z);
+    if (n < 0.1f) continue;
+    dir = {dir.x / n, dir.y / n, dir.z / n};
+    // Any unit vector orthogonal to dir.
+    Vec3 up = std::abs(dir.z) < 0.9f ? Vec3{-dir.y, dir.x, 0} : Vec3{0, -dir.z, dir.y};
+    const float m = std::sqrt(up.x * up.x + up.y * up.y + up.z * up.z);
+    up = {up.x / m, up.y / m, up.z / m};
+    const Camera camera{{0, 0, 0}, dir, up, fov(rng)};
+    const float lo[3] = {coord(rng), coord(rng), coord(rng)};
+    const float hi[3] = {lo[0] + size(rng), lo[1] + size(rng), lo[2] + size(rng)};
+    const PrimaryRays rays(camera, w, h);
+    const PrimaryRays::Rect f = rays.footprint(lo, hi);
+    // The rays as the renderer makes them, in double.
+    const double fx = dir.x, fy = dir.y, fz = dir.z;
+    const double rx = fy * up.z - fz * up.y, ry = fz * up.x - fx * up.z, rz = fx * up.y - fy * up.x;
+    const double ux = ry * fz - rz * fy, uy = rz * fx - rx * fz, uz = rx * fy - ry * fx;
+    const double t = std::tan(camera.fov_y_degrees * 0.5 * 3.14159265358979 / 180.0);
+    bool any_hit = false;
+    for (int y = 0; y < h; ++y) {
+      for (int x = 0; x < w; ++x) {
+        const double a = (2.0 * (x + 0.5) / w - 1.0) * t * double(w) / h;
+        const double b = (1.0 - 2.0 * (y + 0.5) / h) * t;
+        const double d[3] = {fx + a * rx + b * ux, fy + a * ry + b * uy, fz + a * rz + b * uz};
+        double t0 = 0, t1 = 1e300;
+        for (int k = 0; k < 3; ++k) {
+          const double ta = lo[k] / d[k], tb = hi[k] / d[k];
+          t0 = std::max(t0, std::min(ta, tb));
+          t1 = std::min(t1, std::max(ta, tb));
+        }
+        if (t0 > t1) continue;
+        any_hit = true;
+        EXPECT_TRUE(x >= f.x0 && x < f.x1 && y >= f.y0 && y < f.y1)
+            << "trial " << trial << ": pixel " << x << "," << y << " outside [" << f.x0 << ","
+            << f.x1 << ")x[" << f.y0 << "," << f.y1 << ")";
+      }
+    }
+    hit_boxes += any_hit;
+    bool all_behind = true, some_behind = false;
+    for (int c = 0; c < 8; ++c) {
+      const double z = ((c & 1) ? hi[0] : lo[0]) * fx + ((c & 2) ? hi[1] : lo[1]) * fy +
+                       ((c & 4) ? hi[2] : lo[2]) * fz;
+      all_behind &= z < 0;
+      some_behind |= z < 0;
+    }
+    if (all_behind) {
+      ++behind;
+      EXPECT_EQ(f.x1 - f.x0, 0) << "a box behind the eye has pixels";
+    } else if (some_behind) {
+      ++crossing;
+    }
+  }
+  // The cases the test is for did occur.
+  EXPECT_GT(behind, 200);
+  EXPECT_GT(crossing, 200);
+  EXPECT_GT(hit_boxes, 500);
+}
+
 TEST(Renderer, FootprintCullingChangesNoPixel) {
   // Each block's image traced only inside its footprint against every pixel
   // traced: bit for bit, for blocks seen from outside (cinema), from within
   // the domain (inverse-cinema: box corners behind the eye) and close up.
   const int w = 97, h = 61;  // odd: footprints end inside packets
-  const auto spec = parse_workload("isosurface");
-  for (int ranks : {8, 27}) {
-    const Decomposition d(ranks, 24, kUnit);
-    for (int r : {0, ranks / 2, ranks - 1}) {
-      Renderer renderer(build_workload(spec, d, r));
-      for (CameraSetKind set :
-           {CameraSetKind::cinema, CameraSetKind::inverse_cinema, CameraSetKind::surface}) {
-        for (const View& view : make_views(set, 4, kUnit, w, h)) {
-          for (ImageType type : {ImageType::static_color, ImageType::explorable}) {
-            Image culled(type, w, h), every(type, w, h);
-            renderer.set_footprint_culling(true);
-            renderer.render(view, culled);
-            renderer.set_footprint_culling(false);
-            renderer.render(view, every);
-            EXPECT_TRUE(culled == every) << ranks << " ranks, block " << r;
+  // imbalanced: the domain's outer faces, which inverse-cinema's eye at the
+  // centre sees from within, some blocks wholly behind it and some across its plane.
+  for (const char* workload : {"isosurface", "imbalanced"})
+    for (int ranks : {8, 27}) {
+      const auto spec = parse_workload(workload);
+      const Decomposition d(ranks, 24, kUnit);
+      for (int r : {0, ranks / 2, ranks - 1}) {
+        Renderer renderer(build_workload(spec, d, r));
+        for (CameraSetKind set :
+             {CameraSetKind::cinema, CameraSetKind::inverse_cinema, CameraSetKind::surface}) {
+          for (const View& view : make_views(set, 8, kUnit, w, h)) {
+            for (ImageType type : {ImageType::static_color, ImageType::explorable}) {
+              Image culled(type, w, h), every(type, w, h);
+              renderer.set_footprint_culling(true);
+              renderer.render(view, culled);
+              renderer.set_footprint_culling(false);
+              renderer.render(view, every);
+              EXPECT_TRUE(culled == every) << workload << ", " << ranks << " ranks, block " << r;
+            }
           }
         }
       }
     }
-  }
 }
 
 }  // namespace

@@ -222,7 +222,10 @@ class Study {
     const std::vector<StudyConfiguration> all = study_configurations(config_, comm_.size());
     // Every rank learns what is done from rank 0's results.csv.
     std::string kept;
-    if (comm_.rank() == 0) {
+    // Rank 0's file work: a failure there must end every rank, not leave
+    // them waiting in the runs.
+    all_or_none(comm_, "preparing the study directory", [&] {
+      if (comm_.rank() != 0) return;
       fs::create_directories(options_.out);
       const fs::path results = options_.out / "results.csv";
       if (options_.resume && fs::exists(results)) {
@@ -232,7 +235,7 @@ class Study {
         kept = text.str();
       }
       write_owned_file(options_.out / "config.json", config_json(config_).dump(2) + "\n");
-    }
+    });
     kept = broadcast_string(comm_, kept);
     if (!kept.empty()) rows_ = read_study_csv(kept, (options_.out / "results.csv").string());
     std::set<std::string> done;
@@ -294,12 +297,13 @@ class Study {
       summaries.push_back(run_policy(comm_, j, plan, policy, options, config_.repeat,
                                      summaries.empty() ? nullptr : &summaries.front()));
     }
-    if (comm_.rank() == 0) {
+    all_or_none(comm_, "writing results.csv", [&] {
+      if (comm_.rank() != 0) return;
       const MeasuredRun costs =
           parse_measured_run(summaries.front().dump(), "traditional's run.json", std::nullopt);
       const nlohmann::json per_rank = nlohmann::json(summaries.front()["per_rank"]);
       add(rows_of(c, "measured", summaries, costs, per_rank, "measured"), c, costs);
-    }
+    });
     finished(c, start, false);
   }
 

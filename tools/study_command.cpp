@@ -145,7 +145,7 @@ CommandRunner add_study_command(CLI::App& app) {
     try {
       rows = run_study(comm, config, options, on_progress);
     } catch (const Error& e) {
-      if (speak) std::cerr << "cinesched study: a measured run failed: " << e.what() << '\n';
+      if (speak) std::cerr << "cinesched study: " << e.what() << '\n';
       return e.kind() == ErrorKind::bad_input ? kUsageError : kRunFailed;
     } catch (const std::exception& e) {
       // run_study throws on every rank together.
