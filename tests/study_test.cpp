@@ -83,6 +83,13 @@ TEST(StudyConfig, BadFieldsAreNamedWithWhatIsAllowed) {
   EXPECT_NE(
       error_of({{"phases", nlohmann::json::array()}}).find("phases: expected a non-empty list"),
       std::string::npos);
+  EXPECT_NE(error_of({{"compositor", "fancy"}}).find("compositor: "), std::string::npos);
+  EXPECT_NE(error_of({{"compositor", "fancy"}}).find("radix-k"), std::string::npos);
+  EXPECT_NE(error_of({{"network", "infiniband"}}).find("network: "), std::string::npos);
+  EXPECT_NE(error_of({{"measure_resolution", "big"}}).find("measure_resolution: 'big' is not WxH"),
+            std::string::npos);
+  EXPECT_NE(error_of({{"render_cost_scale", -1}}).find("render_cost_scale: expected a number > 0"),
+            std::string::npos);
   EXPECT_THROW(builtin_study_config("huge"), StudyConfigError);
 }
 

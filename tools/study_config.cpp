@@ -63,6 +63,19 @@ class Reader {
     return int(n);
   }
 
+  // A string that `check` accepts (it throws std::invalid_argument naming
+  // the allowed values).
+  template <class Check>
+  std::string checked(const nlohmann::json& v, const std::string& where, Check check) const {
+    std::string s = string(v, where);
+    try {
+      check(s);
+    } catch (const std::invalid_argument& e) {
+      fail(where, e.what());
+    }
+    return s;
+  }
+
   // A non-empty list of strings, each checked by `check` (which throws
   // std::invalid_argument with the allowed values), no value twice.
   template <class Check>
@@ -72,12 +85,7 @@ class Reader {
     std::vector<std::string> out;
     for (std::size_t k = 0; k < v.size(); ++k) {
       const std::string item = at(where, k);
-      std::string s = string(v[k], item);
-      try {
-        check(s);
-      } catch (const std::invalid_argument& e) {
-        fail(item, e.what());
-      }
+      std::string s = checked(v[k], item, check);
       if (std::find(out.begin(), out.end(), s) != out.end())
         fail(item, "'" + s + "' is listed twice");
       out.push_back(std::move(s));
@@ -95,6 +103,14 @@ class Reader {
  private:
   std::string origin_;
 };
+
+void check_resolution(const std::string& s) {
+  int w = 0, h = 0;
+  if (!parse_resolution(s, w, h)) {
+    throw std::invalid_argument(
+        fmt::format("'{}' is not WxH with each side in 1..{}", s, kMaxImageSide));
+  }
+}
 
 void read_factors(const Reader& in, const nlohmann::json& o, const std::string& where,
                   StudyPhase& phase) {
@@ -142,13 +158,7 @@ void read_factors(const Reader& in, const nlohmann::json& o, const std::string& 
     }
   }
   if (has("resolutions")) {
-    phase.resolutions = in.strings(o["resolutions"], path("resolutions"), [](const std::string& s) {
-      int w = 0, h = 0;
-      if (!parse_resolution(s, w, h)) {
-        throw std::invalid_argument(
-            fmt::format("'{}' is not WxH with each side in 1..{}", s, kMaxImageSide));
-      }
-    });
+    phase.resolutions = in.strings(o["resolutions"], path("resolutions"), check_resolution);
   }
   if (has("ranks")) {
     const nlohmann::json& v = o["ranks"];
@@ -194,28 +204,16 @@ StudyConfig parse_study_config(const nlohmann::json& config, const std::string& 
     c.write_images = config["write_images"].get<bool>();
   }
   if (config.contains("compositor")) {
-    c.compositor = in.string(config["compositor"], "compositor");
-    try {
-      parse_compositor(c.compositor);
-    } catch (const std::invalid_argument& e) {
-      in.fail("compositor", e.what());
-    }
+    c.compositor = in.checked(config["compositor"], "compositor",
+                              [](const std::string& v) { parse_compositor(v); });
   }
   if (config.contains("network")) {
-    c.network = in.string(config["network"], "network");
-    try {
-      network_preset(c.network);
-    } catch (const std::invalid_argument& e) {
-      in.fail("network", e.what());
-    }
+    c.network =
+        in.checked(config["network"], "network", [](const std::string& v) { network_preset(v); });
   }
   if (config.contains("measure_resolution")) {
-    c.measure_resolution = in.string(config["measure_resolution"], "measure_resolution");
-    int w = 0, h = 0;
-    if (!parse_resolution(c.measure_resolution, w, h)) {
-      in.fail("measure_resolution", fmt::format("'{}' is not WxH with each side in 1..{}",
-                                                c.measure_resolution, kMaxImageSide));
-    }
+    c.measure_resolution =
+        in.checked(config["measure_resolution"], "measure_resolution", check_resolution);
   }
   if (config.contains("render_cost_scale")) {
     const nlohmann::json& v = config["render_cost_scale"];
