@@ -8,7 +8,8 @@
 ///                             atomically after each configuration: a killed study
 ///                             loses at most the configuration in flight
 ///   runs/<configuration>/<policy>.cdb/run.json   measured cells
-///   costs/<...>.json          synth-trace files of the simulated cells (reused by --resume)
+///   costs/<...>.json          synth-trace files of the simulated cells (reused by --resume,
+///                             and by other studies with --reuse-costs)
 ///   figure3/<workload>-<camera>.csv   the paper's Figure 3 input (see render_profile_csv)
 /// Tables and plots are made from results.csv (tools/study_tables.hpp).
 #include <filesystem>
