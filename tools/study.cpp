@@ -240,26 +240,26 @@ class Study {
     if (!kept.empty()) rows_ = read_study_csv(kept, (options_.out / "results.csv").string());
     std::set<std::string> done;
     for (const StudyRow& r : rows_) done.insert(r.key());
-    std::vector<const StudyConfiguration*> todo;
+    std::vector<const StudyConfiguration*> pending;
     for (const StudyConfiguration& c : all) {
       bool complete = true;
       for (const std::string& p : c.phase->policies) complete &= done.contains(key_of(c, p));
       if (complete)
         ++skipped_;
       else
-        todo.push_back(&c);
+        pending.push_back(&c);
     }
     total_ = all.size();
-    todo_ = todo;
+    pending_ = pending;
     started_ = Clock::now();
-    for (const StudyConfiguration* c : todo) {
+    for (const StudyConfiguration* c : pending) {
       if (c->measured) run_measured(*c);
     }
     // Simulated configurations: rank 0 alone; the others wait without spinning.
     std::string failure;
     if (comm_.rank() == 0) {
       try {
-        for (const StudyConfiguration* c : todo) {
+        for (const StudyConfiguration* c : pending) {
           if (!c->measured) run_simulated(*c);
         }
       } catch (const std::exception& e) {
@@ -349,7 +349,7 @@ class Study {
     const std::string key = synth_key(c);
     if (auto it = synth_text_.find(key); it != synth_text_.end()) return it->second;
     std::vector<int> ranks;
-    for (const StudyConfiguration* other : todo_) {
+    for (const StudyConfiguration* other : pending_) {
       if (!other->measured && synth_key(*other) == key &&
           std::find(ranks.begin(), ranks.end(), other->ranks) == ranks.end()) {
         ranks.push_back(other->ranks);
@@ -481,7 +481,7 @@ class Study {
       std::set<std::string> costs_held;
       for (const auto& [key, text] : synth_text_) costs_held.insert(key);
       double left = 0;
-      for (const StudyConfiguration* next : todo_) {
+      for (const StudyConfiguration* next : pending_) {
         if (finished_.contains(next)) continue;
         const StudyConfiguration& c = *next;
         const bool measuring = !c.measured && !costs_held.contains(synth_key(c));
@@ -513,7 +513,7 @@ class Study {
   std::map<std::string, std::string> synth_text_;
   std::set<std::string> profiles_;
   std::map<std::pair<bool, bool>, std::vector<double>> durations_;
-  std::vector<const StudyConfiguration*> todo_;
+  std::vector<const StudyConfiguration*> pending_;
   std::set<const StudyConfiguration*> finished_;
   std::size_t skipped_ = 0, total_ = 0;
   std::string activity_;
