@@ -148,6 +148,8 @@ std::vector<CompositeWork> composite_work(const CompositeBatch& b,
     work[p].pixels += size - kept;
     work[p].messages += std::clamp(std::ceil((size - kept) / double(b.pixels)), 1.0, double(P - 1));
   }
+  const int receivers = int(
+      std::count_if(owned.begin(), owned.end(), [&](double o) { return o > std::min(size, o); }));
   for (int p = 0; p < P; ++p) {
     const double arriving = owned[p] - std::min(size, owned[p]);
     if (arriving <= 0) continue;
@@ -160,6 +162,8 @@ std::vector<CompositeWork> composite_work(const CompositeBatch& b,
     }
     d /= owned[p];
     work[p].bytes_in += arriving * d * bpp;
+    // One owner (every image on one rank): it receives as a gather's root does.
+    if (receivers == 1) work[p].bytes_in_alone = arriving * d * bpp;
     work[p].messages += std::min(double(s.members() - 1), std::ceil(arriving / size));
   }
   if (final_sends) rounds += 1;
@@ -193,7 +197,7 @@ std::vector<CompositeWork> gather_work(const CompositeBatch& b, int root) {
     w.blends = false;
   }
   // The root receives while the other ranks of its node wait for it.
-  work[root].alone_on_node = true;
+  work[root].bytes_in_alone = work[root].bytes_in;
   return work;
 }
 
@@ -201,11 +205,11 @@ namespace {
 
 // Rounds, messages and bytes on the wire: what the rates do not cover.
 double transfer_seconds(const CompositeWork& w, const NetworkModel& n) {
-  const double bandwidth = w.alone_on_node && n.node_bandwidth_bytes_per_second > 0
-                               ? n.node_bandwidth_bytes_per_second
-                               : n.bandwidth_bytes_per_second;
+  const double node = n.node_bandwidth_bytes_per_second > 0 ? n.node_bandwidth_bytes_per_second
+                                                            : n.bandwidth_bytes_per_second;
   return w.rounds * n.latency_seconds + w.messages * n.message_seconds +
-         std::max(w.bytes_out, w.bytes_in) / bandwidth;
+         std::max(w.bytes_out, w.bytes_in - w.bytes_in_alone) / n.bandwidth_bytes_per_second +
+         w.bytes_in_alone / node;
 }
 
 // Bytes encoded, blended and decoded; a copy (a gather) is in the scan.

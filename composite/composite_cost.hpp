@@ -74,9 +74,10 @@ struct CompositeWork {
   double bytes_in = 0;
   double pixels = 0;   // scanned or copied, active or not
   bool blends = true;  // false: the bytes are copied (a gather), not composited
-  /// Moves its bytes with no other rank of its node moving any (a gather's
-  /// root receives alone): at the node's bandwidth, not a rank's share.
-  bool alone_on_node = false;
+  /// The part of bytes_in received while no other rank of its node receives
+  /// (a gather's root, the one owner of a one-step composite): at the node's
+  /// bandwidth, not a rank's share.
+  double bytes_in_alone = 0;
 };
 
 /// Per rank: the rounds of `options`' schedule, then the final parts to owners.

@@ -81,8 +81,8 @@ TEST(CompositeCost, AGatherCopiesAndItsRootHasTheNodesBandwidth) {
   std::vector<int> owners{0, 1};
   const auto work = gather_work(batch(2, 2, active, owners), 0);
   EXPECT_FALSE(work[0].blends);
-  EXPECT_TRUE(work[0].alone_on_node);
-  EXPECT_FALSE(work[1].alone_on_node);
+  EXPECT_DOUBLE_EQ(work[0].bytes_in_alone, work[0].bytes_in);
+  EXPECT_DOUBLE_EQ(work[1].bytes_in_alone, 0);
   NetworkModel n{.latency_seconds = 0,
                  .message_seconds = 0,
                  .bandwidth_bytes_per_second = 1e3,
@@ -96,6 +96,27 @@ TEST(CompositeCost, AGatherCopiesAndItsRootHasTheNodesBandwidth) {
   n.node_bandwidth_bytes_per_second = 0;  // unset: a rank's share
   EXPECT_NEAR(work_seconds(work[0], n), bytes / 1e3 + kPixels / 1e12, 1e-12);
   EXPECT_DOUBLE_EQ(network_preset("gemini").node_bandwidth_bytes_per_second, 5.8e9);
+}
+
+// With every image owned by rank 0 the final parts go there in one step,
+// received as a gather's root receives: at the node's bandwidth.
+TEST(CompositeCost, AOneStepCompositeCostsNoMoreThanCompositeThenGather) {
+  const int P = 4, n = 3;
+  std::vector<double> active(P * n, 0.4 * kPixels);
+  const std::vector<int> round_robin{0, 1, 2}, on_root(n, 0);
+  const CompositeOptions direct{};
+  const auto one_step = composite_work(batch(P, n, active, on_root), direct);
+  const auto two_steps = composite_work(batch(P, n, active, round_robin), direct);
+  const auto gather = gather_work(batch(P, n, active, round_robin), 0);
+  EXPECT_GT(one_step[0].bytes_in_alone, 0);
+  EXPECT_LE(one_step[0].bytes_in_alone, one_step[0].bytes_in);
+  for (int p = 1; p < P; ++p) EXPECT_DOUBLE_EQ(one_step[p].bytes_in_alone, 0);
+  for (const char* name : {"gemini", "shared-memory"}) {
+    const NetworkModel net = network_preset(name);
+    EXPECT_LT(collective_seconds(one_step, net),
+              collective_seconds(two_steps, net) + collective_seconds(gather, net))
+        << name;
+  }
 }
 
 TEST(CompositeCost, TheFitRecoversBothRatesOfSyntheticSamples) {
