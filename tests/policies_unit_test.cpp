@@ -85,6 +85,36 @@ TEST(Policies, RenderThenCompositeWaitsForEveryRenderBeforeItsFirstComposite) {
   EXPECT_EQ(count_kind(overlap, kinds::composite), 5);
 }
 
+// A3 gathers images that its composite left on their owners; with fewer
+// images than the schedule has members every image straddles ranks, and
+// each part goes to rank 0 in the composite itself instead of moving twice.
+TEST(Policies, MultiCompositeMovesEachPartOnce) {
+  const auto owners_of = [](const Plan& plan) {
+    std::vector<int> owners;
+    for (const Task& t : plan.tasks()) {
+      if (t.kind != kinds::multi_composite) continue;
+      for (DataId d : t.outputs) owners.push_back(plan.data()[d].rank);
+    }
+    return owners;
+  };
+  const Plan whole = find_policy("multi-composite").make_plan(job_of(7), 4).plan;
+  EXPECT_EQ(owners_of(whole), (std::vector<int>{0, 1, 2, 3, 0, 1, 2}));
+  EXPECT_EQ(count_kind(whole, kinds::gather), 1);
+
+  const Plan straddling = find_policy("multi-composite").make_plan(job_of(3), 4).plan;
+  EXPECT_EQ(owners_of(straddling), std::vector<int>(3, 0));
+  EXPECT_EQ(count_kind(straddling, kinds::gather), 0);
+  EXPECT_EQ(count_kind(straddling, kinds::write), 1);
+
+  Job folding = job_of(4);  // binary swap folds 6 ranks into 4 members
+  folding.compositor.algorithm = CompositorKind::binary_swap;
+  EXPECT_EQ(count_kind(find_policy("multi-composite").make_plan(folding, 6).plan, kinds::gather),
+            1);
+  folding.images = 3;
+  EXPECT_EQ(count_kind(find_policy("multi-composite").make_plan(folding, 6).plan, kinds::gather),
+            0);
+}
+
 TEST(Policies, NoGatherWritesEachImageOnItsOwner) {
   PolicyPlan p = find_policy("no-gather").make_plan(job_of(7), 3);
   for (const Task& t : p.plan.tasks()) {
