@@ -145,6 +145,7 @@ std::vector<CompositeWork> composite_work(const CompositeBatch& b,
     if (away <= 0) continue;
     final_sends = true;
     work[p].bytes_out += away;
+    work[p].copied_bytes += away;
     work[p].pixels += size - kept;
     work[p].messages += std::clamp(std::ceil((size - kept) / double(b.pixels)), 1.0, double(P - 1));
   }
@@ -161,9 +162,13 @@ std::vector<CompositeWork> composite_work(const CompositeBatch& b,
       d += std::min(1.0, a / double(b.pixels)) * double(b.pixels);
     }
     d /= owned[p];
-    work[p].bytes_in += arriving * d * bpp;
-    // One owner (every image on one rank): it receives as a gather's root does.
-    if (receivers == 1) work[p].bytes_in_alone = arriving * d * bpp;
+    // What arrives is decoded onto the owner's background, as a gather's
+    // root does, and with one owner it receives as that root does too.
+    const double bytes = arriving * d * bpp;
+    work[p].bytes_in += bytes;
+    work[p].copied_bytes += bytes;
+    work[p].pixels += arriving;
+    if (receivers == 1) work[p].bytes_in_alone = bytes;
     work[p].messages += std::min(double(s.members() - 1), std::ceil(arriving / size));
   }
   if (final_sends) rounds += 1;
@@ -186,7 +191,6 @@ std::vector<CompositeWork> gather_work(const CompositeBatch& b, int root) {
     work[owner].messages += 1;
     work[owner].bytes_out += bytes;
     work[owner].pixels += double(b.pixels);
-    work[owner].blends = false;
     work[root].messages += 1;
     work[root].bytes_in += bytes;
     work[root].pixels += double(b.pixels);  // its new image, cleared to background
@@ -194,7 +198,7 @@ std::vector<CompositeWork> gather_work(const CompositeBatch& b, int root) {
   const bool moves = std::any_of(work.begin(), work.end(), [](auto& w) { return w.messages > 0; });
   for (CompositeWork& w : work) {
     w.rounds = moves ? 1 : 0;
-    w.blends = false;
+    w.copied_bytes = w.bytes_out + w.bytes_in;
   }
   // The root receives while the other ranks of its node wait for it.
   work[root].bytes_in_alone = work[root].bytes_in;
@@ -212,8 +216,10 @@ double transfer_seconds(const CompositeWork& w, const NetworkModel& n) {
          w.bytes_in_alone / node;
 }
 
-// Bytes encoded, blended and decoded; a copy (a gather) is in the scan.
-double blended_bytes(const CompositeWork& w) { return w.blends ? w.bytes_out + w.bytes_in : 0; }
+// Bytes encoded, blended and decoded; a copy (gather, final part) is in the scan.
+double blended_bytes(const CompositeWork& w) {
+  return std::max(0.0, w.bytes_out + w.bytes_in - w.copied_bytes);
+}
 
 }  // namespace
 

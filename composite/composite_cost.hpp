@@ -6,10 +6,11 @@
 /// runs (direct send, binary swap with folding, radix-k), then the sends of
 /// final parts to the images' owners:
 ///   seconds = rounds * latency + messages * per-message overhead
-///           + max(bytes out, bytes in) / bandwidth + (bytes out + bytes in) / compositing rate
+///           + max(bytes out, bytes in) / bandwidth + bytes composited / compositing rate
 ///           + pixels scanned / scan rate
 /// where a rank scans every pixel of the range it holds in a round (to find
 /// the active ones it sends and to copy the part it keeps), active or not.
+/// Final parts and gathers are copies onto background: scanned, not composited.
 /// A round's messages travel together, so latency is paid per round.
 /// and a collective lasts as long as its busiest rank. Only active pixels
 /// travel: round 0 moves each rank's own, and a range that k ranks composited
@@ -73,7 +74,10 @@ struct CompositeWork {
   double bytes_out = 0;
   double bytes_in = 0;
   double pixels = 0;   // scanned or copied, active or not
-  bool blends = true;  // false: the bytes are copied (a gather), not composited
+  /// The part of bytes_out + bytes_in copied, not composited: a gather's
+  /// images and a composite's final parts, decoded onto background. Their
+  /// cost is in the scan, not the compositing rate.
+  double copied_bytes = 0;
   /// The part of bytes_in received while no other rank of its node receives
   /// (a gather's root, the one owner of a one-step composite): at the node's
   /// bandwidth, not a rank's share.

@@ -80,7 +80,8 @@ TEST(CompositeCost, AGatherCopiesAndItsRootHasTheNodesBandwidth) {
   std::vector<double> active{300, 500, 400, 900};
   std::vector<int> owners{0, 1};
   const auto work = gather_work(batch(2, 2, active, owners), 0);
-  EXPECT_FALSE(work[0].blends);
+  EXPECT_DOUBLE_EQ(work[0].copied_bytes, work[0].bytes_in);
+  EXPECT_DOUBLE_EQ(work[1].copied_bytes, work[1].bytes_out);
   EXPECT_DOUBLE_EQ(work[0].bytes_in_alone, work[0].bytes_in);
   EXPECT_DOUBLE_EQ(work[1].bytes_in_alone, 0);
   NetworkModel n{.latency_seconds = 0,
@@ -155,7 +156,9 @@ TEST(CompositeCost, EveryRoundScansTheRangeItHoldsActiveOrNot) {
   std::vector<double> empty{0, 0};  // [p * 1 + k]: nothing active anywhere
   std::vector<int> owners{0};
   auto work = composite_work(batch(2, 1, empty, owners), {});
-  EXPECT_DOUBLE_EQ(work[0].pixels, kPixels);  // sends half, keeps half: scans all
+  // Sends half and keeps half: scans all; the half that arrives lands on
+  // background it clears, as a gather's root does.
+  EXPECT_DOUBLE_EQ(work[0].pixels, kPixels + kPixels / 2);
   EXPECT_DOUBLE_EQ(work[0].bytes_out + work[0].bytes_in, 0);
 }
 
