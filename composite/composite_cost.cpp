@@ -149,8 +149,9 @@ std::vector<CompositeWork> composite_work(const CompositeBatch& b,
     work[p].pixels += size - kept;
     work[p].messages += std::clamp(std::ceil((size - kept) / double(b.pixels)), 1.0, double(P - 1));
   }
-  const int receivers = int(
-      std::count_if(owned.begin(), owned.end(), [&](double o) { return o > std::min(size, o); }));
+  // Ranks owning more than the part they hold: those receive.
+  const auto receivers =
+      std::count_if(owned.begin(), owned.end(), [&](double o) { return o > size; });
   for (int p = 0; p < P; ++p) {
     const double arriving = owned[p] - std::min(size, owned[p]);
     if (arriving <= 0) continue;
