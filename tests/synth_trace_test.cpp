@@ -142,6 +142,30 @@ TEST(MeasureSynthTrace, EveryRankOfEveryCountWithEmptyBlocksAtZero) {
   }
 }
 
+// Only the rays scale: a reduced render's background fill is replaced by the
+// full size's, measured once per trace (0 when nothing is scaled).
+TEST(MeasureSynthTrace, ACostIsTheFullSizeFillPlusTheScaledRays) {
+  const BackgroundFill fill{.measured = 0.001, .full = 0.010};
+  EXPECT_DOUBLE_EQ(scaled_render_cost(0.003, fill, 16), 0.010 + 0.002 * 16);
+  EXPECT_DOUBLE_EQ(scaled_render_cost(0.0005, fill, 16), 0.010);  // noise below the fill
+  EXPECT_DOUBLE_EQ(scaled_render_cost(0.003, {}, 1), 0.003);
+
+  SynthTraceConfig c = tiny_config();
+  c.rank_counts = {8};
+  const SynthTrace scaled = measure_synth_trace(c, nullptr);
+  EXPECT_GT(scaled.background_fill.measured, 0);
+  EXPECT_GT(scaled.background_fill.full, 0);
+  for (const RankCosts& r : scaled.rank_counts[0].per_rank) {
+    if (r.triangles == 0) continue;
+    for (double cost : r.render_costs) EXPECT_GE(cost, scaled.background_fill.full - 1e-9);
+  }
+  c.measured_width = c.width;
+  c.measured_height = c.height;
+  const SynthTrace whole = measure_synth_trace(c, nullptr);
+  EXPECT_EQ(whole.background_fill.full, 0);
+  EXPECT_EQ(whole.background_fill.measured, 0);
+}
+
 // Active pixels and triangles do not depend on timing or on how blocks are
 // spread over workers.
 TEST(MeasureSynthTrace, ActivePixelsAreDeterministic) {
@@ -184,6 +208,7 @@ TEST_F(TraceFile, WritesTheSchemaAtomicallyAndReplacesOnlyItsOwn) {
   EXPECT_EQ(j["format"], 1);
   EXPECT_EQ(j["resolution"], "64x64");
   EXPECT_EQ(j["scale"], 4.0);
+  EXPECT_TRUE(j["background_fill_seconds"].contains("full"));
   EXPECT_EQ(j["cost_unit"], "single-thread seconds at the full resolution");
   ASSERT_EQ(j["rank_counts"].size(), 1u);
   EXPECT_EQ(j["rank_counts"][0]["per_rank"].size(), 8u);

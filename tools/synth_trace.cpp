@@ -105,8 +105,36 @@ double timed_render(const Renderer& renderer, const View& view, Image& image) {
   return thread_seconds() - t0;
 }
 
+/// The fastest of a few renders of `view` by a Renderer whose one triangle
+/// lies behind the eye: its footprint is empty, so the render is the fill of
+/// every pixel with background, at each size.
+BackgroundFill measure_background_fill(const SynthTraceConfig& c, const View& view) {
+  BackgroundFill fill;
+  const Vec3 e = view.camera.position, d = view.camera.direction, u = view.camera.up;
+  const auto at = [&](float back, float side) {
+    return Vec3{e.x - back * d.x + side * u.x, e.y - back * d.y + side * u.y,
+                e.z - back * d.z + side * u.z};
+  };
+  TriangleMesh behind;
+  for (const Vec3& v : {at(1, 0), at(2, 0), at(1.5f, 1)}) {
+    behind.positions.insert(behind.positions.end(), {v.x, v.y, v.z});
+    behind.scalars.push_back(0);
+  }
+  behind.indices = {0, 1, 2};
+  on_single_thread_workers(1, 1, [&](std::size_t, Worker&) {
+    const Renderer renderer(behind);
+    Image measured(c.type, c.measured_width, c.measured_height), full(c.type, c.width, c.height);
+    fill.measured = fill.full = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < 5; ++k) {
+      fill.measured = std::min(fill.measured, timed_render(renderer, view, measured));
+      fill.full = std::min(fill.full, timed_render(renderer, view, full));
+    }
+  });
+  return fill;
+}
+
 RankCosts measure_block(const SynthTraceConfig& c, const Scene& scene, const Decomposition& d,
-                        int rank, double scale, Worker& worker) {
+                        int rank, double scale, const BackgroundFill& fill, Worker& worker) {
   RankCosts out;
   out.render_costs.assign(c.images, 0.0);
   out.active_pixels.assign(c.images, 0);
@@ -132,7 +160,9 @@ RankCosts measure_block(const SynthTraceConfig& c, const Scene& scene, const Dec
       }
     }
   }
-  for (int i = 0; i < c.images; ++i) out.render_costs[i] = round_ns(fastest[i] * scale);
+  for (int i = 0; i < c.images; ++i) {
+    out.render_costs[i] = round_ns(scaled_render_cost(fastest[i], fill, scale));
+  }
   return out;
 }
 
@@ -235,6 +265,12 @@ bool same_aspect(int width, int height, int w, int h) {
   return std::abs(cross) < std::max(width, height);
 }
 
+// Only the rays scale with the pixels: the fill of the image is measured at
+// both sizes, since at the reduced one it stays in cache.
+double scaled_render_cost(double reduced_seconds, const BackgroundFill& fill, double scale) {
+  return fill.full + std::max(0.0, reduced_seconds - fill.measured) * scale;
+}
+
 SynthTrace measure_synth_trace(const SynthTraceConfig& c, const SynthTraceProgressFn& progress) {
   SynthTrace trace;
   trace.config = c;
@@ -248,6 +284,9 @@ SynthTrace measure_synth_trace(const SynthTraceConfig& c, const SynthTraceProgre
     scene.domain = mesh_domain(*scene.mesh_file);
   }
   scene.views = make_views(c.camera, c.images, scene.domain, c.width, c.height);
+  if (trace.scale != 1 && !scene.views.empty()) {
+    trace.background_fill = measure_background_fill(c, scene.views.front());
+  }
 
   // One report at a time, in order: a display never sees 511 after 512.
   std::mutex report_mutex;
@@ -265,7 +304,7 @@ SynthTrace measure_synth_trace(const SynthTraceConfig& c, const SynthTraceProgre
     rc.per_rank.resize(ranks);
     std::size_t done = 0;
     on_single_thread_workers(c.threads, std::size_t(ranks), [&](std::size_t p, Worker& w) {
-      rc.per_rank[p] = measure_block(c, scene, d, int(p), trace.scale, w);
+      rc.per_rank[p] = measure_block(c, scene, d, int(p), trace.scale, trace.background_fill, w);
       report(phase, ranks, done, std::size_t(ranks));
     });
     trace.rank_counts.push_back(std::move(rc));

@@ -11,12 +11,15 @@
 /// BVH lives only while its views render, so memory holds `threads` BVHs.
 ///
 /// Reduced resolution: renders run at measured_width x measured_height (same
-/// aspect) and costs and active-pixel counts are multiplied by
-/// scale = (width * height) / (measured_width * measured_height): both grow
-/// with the number of primary rays. scaling_check renders a few blocks again
-/// at the full size to show how far that holds: misses scale exactly, hits
-/// cost more at reduced size (a packet's rays spread over more triangles), so
-/// views where a block covers many pixels come out up to ~25% too costly.
+/// aspect). Active-pixel counts are multiplied by
+/// scale = (width * height) / (measured_width * measured_height), the ratio of
+/// primary rays, and so is a render's cost less its background fill; the fill
+/// is measured at both sizes (an image of the reduced size stays in cache):
+/// cost = fill(full) + (cost(reduced) - fill(reduced)) * scale.
+/// scaling_check renders a few blocks again at the full size to show how far
+/// that holds: hits cost more at reduced size (a packet's rays spread over
+/// more triangles), so views where a block covers many pixels come out too
+/// costly.
 ///
 /// Example (the paper's phase 2 ranks):
 ///   SynthTraceConfig c{.images = 40, .width = 1024, .height = 1024, ...,
@@ -85,9 +88,20 @@ struct ScalingCheck {
   double ratio() const { return scaled_seconds > 0 ? measured_full_seconds / scaled_seconds : 0; }
 };
 
+/// Seconds of a render that traces no ray: every pixel filled with background.
+struct BackgroundFill {
+  double measured = 0;  // at measured_width x measured_height
+  double full = 0;      // at width x height
+};
+
+/// A render's cost at full size from its cost at the reduced size: the fill
+/// at full size plus the rest scaled with the rays (never below the fill).
+double scaled_render_cost(double reduced_seconds, const BackgroundFill& fill, double scale);
+
 struct SynthTrace {
   SynthTraceConfig config;
-  double scale = 1;  // (width * height) / (measured_width * measured_height)
+  double scale = 1;                // (width * height) / (measured_width * measured_height)
+  BackgroundFill background_fill;  // 0 when nothing is scaled
   std::vector<RankCountTrace> rank_counts;
   std::vector<ScalingCheck> scaling_check;
 };

@@ -45,12 +45,14 @@ constexpr const char* kFooter =
     "arena and timed by the thread's CPU clock: single-thread seconds, as the paper ran one MPI "
     "rank per core, not counting time other processes held the core. --threads workers measure "
     "blocks side by side, one BVH each at a time.\n"
-    "Scaling rule: renders run at --measure-resolution w x h; every cost and active-pixel count "
-    "is multiplied by (W*H)/(w*h), the ratio of primary rays. Checked on the first rank count: "
-    "its 4 costliest and 4 median blocks (by pixels covered) render their fullest and median "
-    "view again at W x H, listed in scaling_check with ratio = measured / scaled. Hit rays cost "
-    "more at reduced size (packets spread over more triangles), so views where a block covers "
-    "many pixels come out too costly, by up to about 25%.\n"
+    "Scaling rule: renders run at --measure-resolution w x h; active-pixel counts are "
+    "multiplied by (W*H)/(w*h), the ratio of primary rays, and so is each render's cost less "
+    "the background fill, which is measured at both sizes (a render that traces no ray; at w x "
+    "h the image stays in cache): cost = fill(W x H) + (cost(w x h) - fill(w x h)) * (W*H)/(w*h). "
+    "Checked on the first rank count: its 4 costliest and 4 median blocks (by pixels covered) "
+    "render their fullest and median view again at W x H, listed in scaling_check with ratio = "
+    "measured / scaled. Hit rays cost more at reduced size (packets spread over more "
+    "triangles), so views where a block covers many pixels come out too costly.\n"
     "Blocks without triangles cost 0 and have 0 active pixels: they are not rendered.\n"
     "Output: JSON (\"source\": \"synth-trace\", written atomically) that `cinesched replay` "
     "reads; an existing --out is replaced only if it is such a file.";
@@ -76,8 +78,10 @@ void print_summary(const SynthTrace& t, double wall_seconds, const std::string& 
       to_string(c.workload), to_string(c.camera), c.images, to_string(c.type), c.width, c.height,
       c.cells);
   std::cout << fmt::format(
-      "scaling rule: rendered at {}x{}, costs and active pixels x (W*H)/(w*h) = {:g}\n",
-      c.measured_width, c.measured_height, t.scale);
+      "scaling rule: rendered at {}x{}; active pixels x (W*H)/(w*h) = {:g}; costs = fill at {}x{} "
+      "({:.3f} ms) + (cost - fill at {}x{} ({:.3f} ms)) x {:g}\n",
+      c.measured_width, c.measured_height, t.scale, c.width, c.height, 1e3 * t.background_fill.full,
+      c.measured_width, c.measured_height, 1e3 * t.background_fill.measured, t.scale);
   std::cout << fmt::format("{:>6} {:>10} {:>14} {:>14} {:>14} {:>12}\n", "ranks", "with geom",
                            "max/mean tris", "sum-of-max s", "max-of-sum s", "A1/A2-4");
   for (const RankCountTrace& rc : t.rank_counts) {
