@@ -15,26 +15,23 @@ namespace {
 // place and the gather moves each once; sending every part straight to rank
 // 0 instead makes the other ranks composite into scratch, which measured 25 %
 // slower at 2 ranks with 41 explorable images (docs/PERFORMANCE.md).
-bool parts_straddle_images(const Job& job, int ranks, std::size_t images) {
-  const SwapSchedule s = compositor(job.compositor.algorithm).schedule(ranks, job.compositor);
-  return images < std::size_t(s.members());
+int schedule_members(const Job& job, int ranks) {
+  return compositor(job.compositor.algorithm).schedule(ranks, job.compositor).members();
 }
 
 }  // namespace
 
 PolicyPlan plan_multi_composite(const Job& job, int ranks) {
-  return plan_largest_batch(job, ranks, job.images, [](const Job& j, int r, int k) {
-    return batched_plan(j, r, k, true, [&j, r](PlanBuilder& b, const std::vector<int>& batch) {
-      if (parts_straddle_images(j, r, batch.size())) {
-        // One step: every part goes straight to rank 0, the gather's place.
-        TaskId mc = b.multi_composite(batch, std::vector<int>(batch.size(), 0));
-        b.write(0, batch);
-        return mc;
-      }
-      b.multi_composite(batch, round_robin_owners(batch, r));
-      TaskId gather = b.gather(batch);  // equation 3 counts G_b before the next batch
+  const std::size_t members = std::size_t(schedule_members(job, ranks));
+  return plan_largest_batch(job, ranks, job.images, [members](const Job& j, int r, int k) {
+    return batched_plan(j, r, k, true, [members, r](PlanBuilder& b, const std::vector<int>& batch) {
+      const bool one_step = batch.size() < members;  // every part straight to rank 0
+      const TaskId mc = b.multi_composite(
+          batch, one_step ? std::vector<int>(batch.size(), 0) : round_robin_owners(batch, r));
+      // Equation 3 counts G_b before the next batch; in one step MC is the gather.
+      const TaskId last = one_step ? mc : b.gather(batch);
       b.write(0, batch);
-      return gather;
+      return last;
     });
   });
 }
