@@ -7,6 +7,7 @@
 #include <xmmintrin.h>
 
 #include <algorithm>
+#include <atomic>
 #include <bit>
 #include <cmath>
 #include <cstring>
@@ -87,6 +88,13 @@ struct Renderer::Impl {
   std::size_t triangles = 0;
   float lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};  // the vertices' bounding box
   bool cull = true;
+
+  /// render()'s tile loop; with kSample, render_sample()'s: no fill, and of
+  /// each traced tile only the packets k (row-major in the tile) with
+  /// (k + tile) % stride == 0, their hits counted.
+  template <bool kSample>
+  RenderSample trace(const View& view, Image& out, const ScalarColouring& colouring,
+                     int stride) const;
 };
 
 Renderer::Renderer(const MeshView& mesh) : impl_(std::make_unique<Impl>()) {
@@ -153,8 +161,22 @@ Renderer::~Renderer() {
 }
 
 void Renderer::render(const View& view, Image& out, const ScalarColouring& colouring) const {
+  impl_->trace<false>(view, out, colouring, 1);
+}
+
+RenderSample Renderer::render_sample(const View& view, Image& out, int stride) const {
+  if (stride != 1 && stride != 2 && stride != 4 && stride != 8 && stride != 16) {
+    throw std::invalid_argument("render_sample stride " + std::to_string(stride) +
+                                " is not 1, 2, 4, 8 or 16");
+  }
+  return impl_->trace<true>(view, out, {}, stride);
+}
+
+template <bool kSample>
+RenderSample Renderer::Impl::trace(const View& view, Image& out, const ScalarColouring& colouring,
+                                   int stride) const {
   const int width = out.width(), height = out.height();
-  if (width <= 0 || height <= 0) return;
+  if (width <= 0 || height <= 0) return {};
   const bool explorable = out.type() == ImageType::explorable;
   const bool by_scalar = !explorable && colouring.enabled;
   const float scale = colouring.hi > colouring.lo ? 1.0f / (colouring.hi - colouring.lo) : 0.0f;
@@ -163,10 +185,12 @@ void Renderer::render(const View& view, Image& out, const ScalarColouring& colou
   std::uint32_t* plane1 = explorable ? out.plane(1).data() : nullptr;
   std::uint32_t* plane2 = explorable ? out.plane(2).data() : nullptr;
 
-  if (impl_->triangles == 0) {
-    std::fill(out.depth().begin(), out.depth().end(), kBackgroundDepth);
-    for (int k = 0; k < out.planes(); ++k) std::ranges::fill(out.plane(k), 0u);
-    return;
+  if (triangles == 0) {
+    if constexpr (!kSample) {
+      std::fill(out.depth().begin(), out.depth().end(), kBackgroundDepth);
+      for (int k = 0; k < out.planes(); ++k) std::ranges::fill(out.plane(k), 0u);
+    }
+    return {};
   }
 
   const PrimaryRays rays(view.camera, width, height);
@@ -174,10 +198,10 @@ void Renderer::render(const View& view, Image& out, const ScalarColouring& colou
   // block covers a fraction of the frame, and a ray that misses every box
   // still costs Embree a traversal start. The others stay preset misses.
   const PrimaryRays::Rect footprint =
-      impl_->cull ? rays.footprint(impl_->lo, impl_->hi) : PrimaryRays::Rect{0, 0, width, height};
+      cull ? rays.footprint(lo, hi) : PrimaryRays::Rect{0, 0, width, height};
   const int tiles_x = (width + kTile - 1) / kTile, tiles_y = (height + kTile - 1) / kTile;
-  const RTCScene scene = impl_->scene;
-  const float* corner_scalars = impl_->corner_scalars.data();
+  const float* corners = corner_scalars.data();
+  std::atomic<std::int64_t> tile_pixels{0}, sampled_pixels{0}, sampled_hits{0};
 
   tbb::parallel_for(tbb::blocked_range<int>(0, tiles_x * tiles_y), [&](const auto& range) {
     FlushDenormals ftz;
@@ -190,10 +214,12 @@ void Renderer::render(const View& view, Image& out, const ScalarColouring& colou
     alignas(64) float lane_depth[16];
     alignas(64) std::uint32_t lane0[16], lane1[16], lane2[16];
     alignas(64) float lane_shade[16];
+    std::int64_t range_tile_pixels = 0, range_sampled_pixels = 0, range_hits = 0;
     for (int tile = range.begin(); tile != range.end(); ++tile) {
       const int tx0 = (tile % tiles_x) * kTile, ty0 = (tile / tiles_x) * kTile;
       const int tx1 = std::min(tx0 + kTile, width), ty1 = std::min(ty0 + kTile, height);
       if (!footprint.overlaps(tx0, ty0, tx1, ty1)) {
+        if constexpr (kSample) continue;
         // What a traced miss writes, without making the rays.
         for (int y = ty0; y < ty1; ++y) {
           const std::size_t p = std::size_t(y) * width + tx0, n = std::size_t(tx1 - tx0);
@@ -218,8 +244,15 @@ void Renderer::render(const View& view, Image& out, const ScalarColouring& colou
           __builtin_prefetch(static_cast<float*>(plane) + last, 1, 3);
         }
       }
+      if constexpr (kSample) range_tile_pixels += std::int64_t(tx1 - tx0) * (ty1 - ty0);
       for (int py = ty0; py < ty1; py += kPacket) {
         for (int px = tx0; px < tx1; px += kPacket) {
+          if constexpr (kSample) {
+            const int k = (py - ty0) / kPacket * (kTile / kPacket) + (px - tx0) / kPacket;
+            if ((k + tile) % stride != 0) continue;
+            range_sampled_pixels +=
+                std::int64_t(std::min(kPacket, tx1 - px)) * std::min(kPacket, ty1 - py);
+          }
           rays.packet(px, py, tx1, ty1, rh, valid);
           if (footprint.overlaps(px, py, px + kPacket, py + kPacket))
             rtcIntersect16(valid, scene, &context, &rh);
@@ -246,7 +279,7 @@ void Renderer::render(const View& view, Image& out, const ScalarColouring& colou
               // Apart, like the explorable scalar below; misses keep 0.
               for (int l = 0; l < 16; ++l) {
                 if (rh.hit.geomID[l] == RTC_INVALID_GEOMETRY_ID) continue;
-                const float* cs = corner_scalars + 3 * std::size_t(rh.hit.primID[l]);
+                const float* cs = corners + 3 * std::size_t(rh.hit.primID[l]);
                 const float u = rh.hit.u[l], v = rh.hit.v[l];
                 const float s = (1.0f - u - v) * cs[0] + u * cs[1] + v * cs[2];
                 const auto c = colour_ramp((s - colouring.lo) * scale);
@@ -279,13 +312,17 @@ void Renderer::render(const View& view, Image& out, const ScalarColouring& colou
             // Apart, so the loop above vectorises without gathers; misses
             // read triangle 0's scalars (primID was preset) and drop them.
             for (int l = 0; l < 16; ++l) {
-              const float* cs = corner_scalars + 3 * std::size_t(rh.hit.primID[l]);
+              const float* cs = corners + 3 * std::size_t(rh.hit.primID[l]);
               const float u = rh.hit.u[l], v = rh.hit.v[l];
               const float s = (1.0f - u - v) * cs[0] + u * cs[1] + v * cs[2];
               lane0[l] = rh.hit.geomID[l] != RTC_INVALID_GEOMETRY_ID
                              ? std::bit_cast<std::uint32_t>(s)
                              : 0u;
             }
+          }
+          if constexpr (kSample) {
+            for (int l = 0; l < 16; ++l)
+              range_hits += valid[l] != 0 && rh.hit.geomID[l] != RTC_INVALID_GEOMETRY_ID;
           }
           if (px + kPacket <= tx1 && py + kPacket <= ty1) {
             // Whole packet: constant-size copies the compiler turns into moves.
@@ -313,7 +350,13 @@ void Renderer::render(const View& view, Image& out, const ScalarColouring& colou
         }
       }
     }
+    if constexpr (kSample) {
+      tile_pixels += range_tile_pixels;
+      sampled_pixels += range_sampled_pixels;
+      sampled_hits += range_hits;
+    }
   });
+  return {tile_pixels, sampled_pixels, sampled_hits};
 }
 
 }  // namespace cinesched

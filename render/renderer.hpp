@@ -1,5 +1,6 @@
 #pragma once
 /// @brief Renderer: one Embree BVH of a rank's triangles, reused for every view.
+#include <cstdint>
 #include <memory>
 
 #include "render/camera.hpp"
@@ -8,6 +9,13 @@
 #include "render/image.hpp"
 
 namespace cinesched {
+
+/// What Renderer::render_sample() traced, to scale its time to render()'s.
+struct RenderSample {
+  std::int64_t tile_pixels = 0;     // pixels of the tiles render() traces (the rest it fills)
+  std::int64_t sampled_pixels = 0;  // of those, the ones this sample traced
+  std::int64_t sampled_hits = 0;    // of those, the ones that hit the mesh
+};
 
 class Renderer {
  public:
@@ -26,6 +34,15 @@ class Renderer {
   /// bit-identical for any number of threads. Static images are shaded in
   /// one base colour, or in `colouring`'s map of the vertex scalar.
   void render(const View& view, Image& out, const ScalarColouring& colouring = {}) const;
+
+  /// For estimating what render() costs where rendering whole would take
+  /// too long (tools/synth_trace): render()'s work for one 4x4 packet in
+  /// `stride` (1, 2, 4, 8 or 16; a fixed pattern) of each tile render() would
+  /// trace, and nothing else. Those packets are render()'s own (same rays,
+  /// same neighbours in the BVH), but no other pixel of `out` is written, so
+  /// `out` is not an image afterwards. Throws std::invalid_argument on
+  /// another stride.
+  RenderSample render_sample(const View& view, Image& out, int stride) const;
 
   /// On (the default), only the pixels inside the screen-space bounds of
   /// the mesh's bounding box are traced; the others cannot hit and are

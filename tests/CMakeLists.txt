@@ -315,6 +315,8 @@ cli_test(synth_measure_aspect RC 2 REGEX "--measure-resolution: 32x16 does not h
          ARGS synth-trace --resolution 64x64 --measure-resolution 32x16 --out @OUT@)
 cli_test(synth_measure_malformed RC 2 REGEX "--measure-resolution" "WxH"
          ARGS synth-trace --measure-resolution 32 --out @OUT@)
+cli_test(synth_ray_sample_bad RC 2 REGEX "--ray-sample: 3 not in .1,2,4,8,16."
+         ARGS synth-trace --ray-sample 3 --out @OUT@)
 cli_test(synth_under_mpiexec RC 2 NP 2 REGEX "run it without mpiexec"
          ARGS synth-trace --ranks 8 --out @OUT@)
 cli_test(synth_help RC 0 REGEX "--ranks" "perfect cube" "Scaling rule: .*\\(W\\*H\\)/\\(w\\*h\\)"

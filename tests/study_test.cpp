@@ -88,6 +88,8 @@ TEST(StudyConfig, BadFieldsAreNamedWithWhatIsAllowed) {
   EXPECT_NE(error_of({{"network", "infiniband"}}).find("network: "), std::string::npos);
   EXPECT_NE(error_of({{"measure_resolution", "big"}}).find("measure_resolution: 'big' is not WxH"),
             std::string::npos);
+  EXPECT_NE(error_of({{"ray_sample", 3}}).find("ray_sample: expected 1, 2, 4, 8 or 16"),
+            std::string::npos);
   EXPECT_NE(error_of({{"render_cost_scale", -1}}).find("render_cost_scale: expected a number > 0"),
             std::string::npos);
   EXPECT_THROW(builtin_study_config("huge"), StudyConfigError);

@@ -119,12 +119,13 @@ int main(int argc, char** argv) try {
   std::vector<int> ranks;
   for (int k = 3; k < argc; ++k) ranks.push_back(std::atoi(argv[k]));
 
-  expect(keys(t) == std::vector<std::string>{"source", "format", "program", "workload", "camera",
-                                             "images", "image_type", "width", "height",
-                                             "resolution", "cells", "measured_width",
-                                             "measured_height", "scale", "background_fill_seconds",
-                                             "cost_unit", "rank_counts", "scaling_check"},
-         "top-level keys differ from the schema: " + Json(keys(t)).dump());
+  expect(
+      keys(t) == std::vector<std::string>{"source", "format", "program", "workload", "camera",
+                                          "images", "image_type", "width", "height", "resolution",
+                                          "cells", "measured_width", "measured_height", "scale",
+                                          "ray_sample", "background_fill_seconds", "cost_unit",
+                                          "rank_counts", "scaling_check"},
+      "top-level keys differ from the schema: " + Json(keys(t)).dump());
   expect(t["source"] == "synth-trace" && t["format"] == 1 && t["program"] == "cinesched",
          "not a format-1 synth-trace of cinesched");
   expect(t["images"] == images, "\"images\" is " + t["images"].dump());
@@ -133,9 +134,11 @@ int main(int argc, char** argv) try {
   expect(t["resolution"] == std::to_string(w) + "x" + std::to_string(h), "resolution != WxH");
   expect(close(t["scale"].get<double>(), double(w) * h / (double(mw) * mh)),
          "scale != (W*H)/(w*h)");
+  const Json& sample = t["ray_sample"];
+  expect(sample == 1 || sample == 2 || sample == 4 || sample == 8 || sample == 16,
+         "ray_sample is not 1, 2, 4, 8 or 16: " + sample.dump());
   const Json& fill = t["background_fill_seconds"];
-  expect(fill.is_object() && fill.value("measured", -1.0) >= 0 && fill.value("full", -1.0) >= 0,
-         "background_fill_seconds needs measured and full, each >= 0");
+  expect(fill.is_number() && fill.get<double>() > 0, "background_fill_seconds is not > 0");
   expect(t["cost_unit"] == "single-thread seconds at the full resolution", "bad cost_unit");
   const Json& counts = t["rank_counts"];
   expect(counts.is_array() && counts.size() == ranks.size(), "rank_counts has the wrong length");

@@ -96,6 +96,7 @@ SynthTraceConfig tiny_config() {
   c.rank_counts = {8, 27};
   c.threads = 2;
   c.repeat = 1;
+  c.ray_sample = 1;  // every packet: active pixels are the reduced counts times the scale
   return c;
 }
 
@@ -142,28 +143,27 @@ TEST(MeasureSynthTrace, EveryRankOfEveryCountWithEmptyBlocksAtZero) {
   }
 }
 
-// Only the rays scale: a reduced render's background fill is replaced by the
-// full size's, measured once per trace (0 when nothing is scaled).
-TEST(MeasureSynthTrace, ACostIsTheFullSizeFillPlusTheScaledRays) {
-  const BackgroundFill fill{.measured = 0.001, .full = 0.010};
-  EXPECT_DOUBLE_EQ(scaled_render_cost(0.003, fill, 16), 0.010 + 0.002 * 16);
-  EXPECT_DOUBLE_EQ(scaled_render_cost(0.0005, fill, 16), 0.010);  // noise below the fill
-  EXPECT_DOUBLE_EQ(scaled_render_cost(0.003, {}, 1), 0.003);
+// A sample's time and hits count for the share of the traced tiles it
+// traced, times the pixel scale; the tiles a render does not trace cost
+// their share of the background fill.
+TEST(MeasureSynthTrace, ACostIsTheUntracedFillPlusTheScaledSample) {
+  const SampleScaling scaling{.fill_seconds = 0.010, .pixel_scale = 4, .measured_pixels = 1000};
+  const RenderSample sample{.tile_pixels = 200, .sampled_pixels = 25, .sampled_hits = 10};
+  EXPECT_DOUBLE_EQ(scaling.cost(0.001, sample), 0.010 * 0.8 + 0.001 * 8 * 4);
+  EXPECT_EQ(scaling.active_pixels(sample), 10 * 8 * 4);
+  EXPECT_DOUBLE_EQ(scaling.cost(0.0, {}), 0.010);  // nothing in view: the fill alone
+  EXPECT_EQ(scaling.active_pixels({}), 0);
+  const RenderSample everything{.tile_pixels = 1000, .sampled_pixels = 1000, .sampled_hits = 7};
+  EXPECT_DOUBLE_EQ(scaling.cost(0.002, everything), 0.002 * 4);
 
   SynthTraceConfig c = tiny_config();
   c.rank_counts = {8};
-  const SynthTrace scaled = measure_synth_trace(c, nullptr);
-  EXPECT_GT(scaled.background_fill.measured, 0);
-  EXPECT_GT(scaled.background_fill.full, 0);
-  for (const RankCosts& r : scaled.rank_counts[0].per_rank) {
-    if (r.triangles == 0) continue;
-    for (double cost : r.render_costs) EXPECT_GE(cost, scaled.background_fill.full - 1e-9);
+  c.ray_sample = 4;
+  const SynthTrace t = measure_synth_trace(c, nullptr);
+  EXPECT_GT(t.background_fill, 0);
+  for (const RankCosts& r : t.rank_counts[0].per_rank) {
+    for (double cost : r.render_costs) EXPECT_EQ(r.triangles > 0, cost > 0);
   }
-  c.measured_width = c.width;
-  c.measured_height = c.height;
-  const SynthTrace whole = measure_synth_trace(c, nullptr);
-  EXPECT_EQ(whole.background_fill.full, 0);
-  EXPECT_EQ(whole.background_fill.measured, 0);
 }
 
 // Active pixels and triangles do not depend on timing or on how blocks are
@@ -208,7 +208,8 @@ TEST_F(TraceFile, WritesTheSchemaAtomicallyAndReplacesOnlyItsOwn) {
   EXPECT_EQ(j["format"], 1);
   EXPECT_EQ(j["resolution"], "64x64");
   EXPECT_EQ(j["scale"], 4.0);
-  EXPECT_TRUE(j["background_fill_seconds"].contains("full"));
+  EXPECT_GT(j["background_fill_seconds"].get<double>(), 0);
+  EXPECT_EQ(j["ray_sample"], 1);
   EXPECT_EQ(j["cost_unit"], "single-thread seconds at the full resolution");
   ASSERT_EQ(j["rank_counts"].size(), 1u);
   EXPECT_EQ(j["rank_counts"][0]["per_rank"].size(), 8u);

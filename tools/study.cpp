@@ -74,6 +74,7 @@ nlohmann::ordered_json config_json(const StudyConfig& c) {
   j["compositor"] = c.compositor;
   j["network"] = c.network;
   j["measure_resolution"] = c.measure_resolution;
+  j["ray_sample"] = c.ray_sample;
   j["synth_repeat"] = c.synth_repeat;
   j["render_cost_scale"] = c.render_cost_scale;
   for (const StudyPhase& p : c.phases) {
@@ -372,7 +373,8 @@ class Study {
       try {
         const nlohmann::json file = nlohmann::json::parse(text.str());
         complete = file.at("measured_width") == measured_width &&
-                   file.at("measured_height") == measured_height;
+                   file.at("measured_height") == measured_height &&
+                   file.value("ray_sample", 0) == config_.ray_sample;
         std::set<int> counts;
         for (const auto& r : file.at("rank_counts")) counts.insert(r.at("ranks").get<int>());
         for (int r : ranks) complete &= counts.contains(r);
@@ -394,6 +396,7 @@ class Study {
                        .height = job.height,
                        .measured_width = measured_width,
                        .measured_height = measured_height,
+                       .ray_sample = config_.ray_sample,
                        .cells = job.cells,
                        .rank_counts = ranks,
                        .threads = int(std::max(1u, std::thread::hardware_concurrency())),
@@ -425,7 +428,8 @@ class Study {
 
   void measured_size(const Job& job, int& w, int& h) const {
     if (config_.measure_resolution.empty()) {
-      default_measured_size(job.width, job.height, 256, w, h);
+      w = job.width;
+      h = job.height;
       return;
     }
     parse_resolution(config_.measure_resolution, w, h);

@@ -95,7 +95,7 @@ CommandRunner add_study_command(CLI::App& app) {
       "Config keys: name, phases (a list; each a name and any factor), and per phase or at the "
       "top level the factors policies, workloads, cameras, image_types, images, resolutions, "
       "ranks (a list or A..B), budgets, cells; at the top level repeat, threads, write_images, "
-      "network, measure_resolution, synth_repeat. See docs/STUDY.md.");
+      "network, measure_resolution, ray_sample, synth_repeat. See docs/STUDY.md.");
 
   return [state](const Comm& comm) {
     const bool speak = comm.rank() == 0;

@@ -24,9 +24,9 @@ constexpr const char* kFactorKeys[] = {"policies",    "workloads", "cameras",
                                        "image_types", "images",    "resolutions",
                                        "ranks",       "budgets",   "cells"};
 constexpr const char* kTopKeys[] = {
-    "name",         "phases",           "repeat",  "threads",
-    "write_images", "compositor",       "network", "measure_resolution",
-    "synth_repeat", "render_cost_scale"};
+    "name",         "phases",       "repeat",           "threads",
+    "write_images", "compositor",   "network",          "measure_resolution",
+    "ray_sample",   "synth_repeat", "render_cost_scale"};
 
 class Reader {
  public:
@@ -221,6 +221,13 @@ StudyConfig parse_study_config(const nlohmann::json& config, const std::string& 
       in.fail("render_cost_scale", "expected a number > 0");
     }
     c.render_cost_scale = v.get<double>();
+  }
+  if (config.contains("ray_sample")) {
+    const nlohmann::json& v = config["ray_sample"];
+    if (!v.is_number_integer() || (v != 1 && v != 2 && v != 4 && v != 8 && v != 16)) {
+      in.fail("ray_sample", "expected 1, 2, 4, 8 or 16");
+    }
+    c.ray_sample = v.get<int>();
   }
   if (config.contains("synth_repeat")) {
     c.synth_repeat = in.integer(config["synth_repeat"], "synth_repeat", 1, 100);

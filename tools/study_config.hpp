@@ -11,12 +11,14 @@
 /// Keys (all optional): name; phases; per phase or top level: policies,
 /// workloads, cameras, image_types, images, resolutions, ranks (a list or
 /// `rank_counts_forms()`), budgets, cells; top level only: repeat, threads,
-/// write_images, compositor, network, measure_resolution, synth_repeat,
+/// write_images, compositor, network, measure_resolution, ray_sample, synth_repeat,
 /// render_cost_scale.
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+#include "tools/synth_trace.hpp"
 
 namespace cinesched {
 
@@ -43,9 +45,10 @@ struct StudyConfig {
   int repeat = 2;             // measured cells: the last of `repeat` runs (steady state)
   int threads = 0;            // measured cells: worker threads per rank, 0 = cores / ranks
   bool write_images = false;  // measured cells: the paper timed rendering and compositing only
-  std::string compositor = "direct-send";  // every cell's compositing schedule
-  std::string network;                     // simulated cells: a preset, or "" for gemini
-  std::string measure_resolution;          // synth-trace's reduced size, "" = 256 on the long side
+  std::string compositor = "direct-send";          // every cell's compositing schedule
+  std::string network;                             // simulated cells: a preset, or "" for gemini
+  std::string measure_resolution;                  // synth-trace's reduced size, "" = the full size
+  int ray_sample = SynthTraceConfig{}.ray_sample;  // synth-trace: one packet in this many traced
   int synth_repeat = 2;  // synth-trace: each render timed this often, fastest kept
   /// Simulated cells: every measured render cost times this. A sensitivity
   /// knob for a slower renderer than this machine's Embree, not a fit.

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <barrier>
 #include <cmath>
 #include <exception>
 #include <limits>
@@ -24,11 +25,6 @@ namespace {
 /// Seconds rounded to whole nanoseconds: the clock's resolution, and it keeps
 /// the trace file short (0.001234567 rather than 17 digits of noise).
 double round_ns(double seconds) { return std::round(seconds * 1e9) / 1e9; }
-
-std::int64_t count_active(const Image& image) {
-  return std::count_if(image.depth().begin(), image.depth().end(),
-                       [](float d) { return d != kBackgroundDepth; });
-}
 
 /// What every block of every rank count is built from.
 struct Scene {
@@ -105,11 +101,20 @@ double timed_render(const Renderer& renderer, const View& view, Image& image) {
   return thread_seconds() - t0;
 }
 
-/// The fastest of a few renders of `view` by a Renderer whose one triangle
-/// lies behind the eye: its footprint is empty, so the render is the fill of
-/// every pixel with background, at each size.
-BackgroundFill measure_background_fill(const SynthTraceConfig& c, const View& view) {
-  BackgroundFill fill;
+/// Like timed_render, for render_sample().
+double timed_sample(const Renderer& renderer, const View& view, Image& image, int stride,
+                    RenderSample& sample) {
+  const double t0 = thread_seconds();
+  sample = renderer.render_sample(view, image, stride);
+  return thread_seconds() - t0;
+}
+
+/// The median of full-size renders of `view` by a Renderer whose one
+/// triangle lies behind the eye, so that each is the fill of every pixel
+/// with background. The fill is bound by memory bandwidth, which the cores
+/// share: every worker fills at once, as every rank of a run renders at once
+/// (one worker alone measured it up to 2x faster).
+double measure_background_fill(const SynthTraceConfig& c, const View& view) {
   const Vec3 e = view.camera.position, d = view.camera.direction, u = view.camera.up;
   const auto at = [&](float back, float side) {
     return Vec3{e.x - back * d.x + side * u.x, e.y - back * d.y + side * u.y,
@@ -121,20 +126,33 @@ BackgroundFill measure_background_fill(const SynthTraceConfig& c, const View& vi
     behind.scalars.push_back(0);
   }
   behind.indices = {0, 1, 2};
-  on_single_thread_workers(1, 1, [&](std::size_t, Worker&) {
-    const Renderer renderer(behind);
-    Image measured(c.type, c.measured_width, c.measured_height), full(c.type, c.width, c.height);
-    fill.measured = fill.full = std::numeric_limits<double>::infinity();
-    for (int k = 0; k < 5; ++k) {
-      fill.measured = std::min(fill.measured, timed_render(renderer, view, measured));
-      fill.full = std::min(fill.full, timed_render(renderer, view, full));
+  constexpr int kFills = 7;
+  const int workers = std::max(1, c.threads);
+  std::barrier together(workers);
+  std::mutex times_mutex;
+  std::vector<double> times;
+  on_single_thread_workers(workers, std::size_t(workers), [&](std::size_t, Worker&) {
+    try {
+      const Renderer renderer(behind);
+      Image full(c.type, c.width, c.height);
+      renderer.render(view, full);  // first touch of its pages, not timed
+      for (int k = 0; k < kFills; ++k) {
+        together.arrive_and_wait();
+        const double t = timed_render(renderer, view, full);
+        std::lock_guard lock(times_mutex);
+        times.push_back(t);
+      }
+    } catch (...) {
+      together.arrive_and_drop();  // the others must not wait for this one
+      throw;
     }
   });
-  return fill;
+  std::nth_element(times.begin(), times.begin() + times.size() / 2, times.end());
+  return times[times.size() / 2];
 }
 
 RankCosts measure_block(const SynthTraceConfig& c, const Scene& scene, const Decomposition& d,
-                        int rank, double scale, const BackgroundFill& fill, Worker& worker) {
+                        int rank, const SampleScaling& scaling, Worker& worker) {
   RankCosts out;
   out.render_costs.assign(c.images, 0.0);
   out.active_pixels.assign(c.images, 0);
@@ -151,17 +169,17 @@ RankCosts measure_block(const SynthTraceConfig& c, const Scene& scene, const Dec
   // Whole passes over the views rather than repeats back to back: each
   // render follows another view's, as in a real run.
   std::vector<double> fastest(c.images, std::numeric_limits<double>::infinity());
+  std::vector<RenderSample> samples(c.images);
   for (int pass = 0; pass < std::max(1, c.repeat); ++pass) {
     for (int i = 0; i < c.images; ++i) {
-      fastest[i] = std::min(fastest[i], timed_render(*renderer, scene.views[i], worker.measured));
-      // The image is the same in every pass (renders are deterministic).
-      if (pass == 0) {
-        out.active_pixels[i] = std::llround(double(count_active(worker.measured)) * scale);
-      }
+      // The sample is the same in every pass (renders are deterministic).
+      fastest[i] = std::min(fastest[i], timed_sample(*renderer, scene.views[i], worker.measured,
+                                                     c.ray_sample, samples[i]));
     }
   }
   for (int i = 0; i < c.images; ++i) {
-    out.render_costs[i] = round_ns(scaled_render_cost(fastest[i], fill, scale));
+    out.render_costs[i] = round_ns(scaling.cost(fastest[i], samples[i]));
+    out.active_pixels[i] = scaling.active_pixels(samples[i]);
   }
   return out;
 }
@@ -265,10 +283,20 @@ bool same_aspect(int width, int height, int w, int h) {
   return std::abs(cross) < std::max(width, height);
 }
 
-// Only the rays scale with the pixels: the fill of the image is measured at
-// both sizes, since at the reduced one it stays in cache.
-double scaled_render_cost(double reduced_seconds, const BackgroundFill& fill, double scale) {
-  return fill.full + std::max(0.0, reduced_seconds - fill.measured) * scale;
+double SampleScaling::traced_fraction(const RenderSample& s) const {
+  return s.sampled_pixels > 0 ? double(s.sampled_pixels) / double(s.tile_pixels) : 1.0;
+}
+
+// Both sizes' tiles are 16 pixels: the traced tiles' share of the image is
+// taken as the same at both (it differs by the rounding of the footprint).
+double SampleScaling::cost(double sample_seconds, const RenderSample& s) const {
+  const double traced_share =
+      std::min(1.0, double(s.tile_pixels) / (double(measured_pixels) > 0 ? measured_pixels : 1));
+  return fill_seconds * (1.0 - traced_share) + sample_seconds / traced_fraction(s) * pixel_scale;
+}
+
+std::int64_t SampleScaling::active_pixels(const RenderSample& s) const {
+  return std::llround(double(s.sampled_hits) / traced_fraction(s) * pixel_scale);
 }
 
 SynthTrace measure_synth_trace(const SynthTraceConfig& c, const SynthTraceProgressFn& progress) {
@@ -284,9 +312,11 @@ SynthTrace measure_synth_trace(const SynthTraceConfig& c, const SynthTraceProgre
     scene.domain = mesh_domain(*scene.mesh_file);
   }
   scene.views = make_views(c.camera, c.images, scene.domain, c.width, c.height);
-  if (trace.scale != 1 && !scene.views.empty()) {
-    trace.background_fill = measure_background_fill(c, scene.views.front());
-  }
+  if (!scene.views.empty()) trace.background_fill = measure_background_fill(c, scene.views.front());
+  const SampleScaling scaling{
+      .fill_seconds = trace.background_fill,
+      .pixel_scale = trace.scale,
+      .measured_pixels = std::int64_t(c.measured_width) * c.measured_height};
 
   // One report at a time, in order: a display never sees 511 after 512.
   std::mutex report_mutex;
@@ -304,7 +334,7 @@ SynthTrace measure_synth_trace(const SynthTraceConfig& c, const SynthTraceProgre
     rc.per_rank.resize(ranks);
     std::size_t done = 0;
     on_single_thread_workers(c.threads, std::size_t(ranks), [&](std::size_t p, Worker& w) {
-      rc.per_rank[p] = measure_block(c, scene, d, int(p), trace.scale, trace.background_fill, w);
+      rc.per_rank[p] = measure_block(c, scene, d, int(p), scaling, w);
       report(phase, ranks, done, std::size_t(ranks));
     });
     trace.rank_counts.push_back(std::move(rc));

@@ -32,6 +32,7 @@
 
 #include "render/camera.hpp"
 #include "render/image.hpp"
+#include "render/renderer.hpp"
 #include "render/workload.hpp"
 
 namespace cinesched {
@@ -41,9 +42,12 @@ struct SynthTraceConfig {
   CameraSetKind camera = CameraSetKind::cinema;
   int images = 40;
   ImageType type = ImageType::static_color;
-  int width = 1024, height = 1024;                  // the run's resolution
-  int measured_width = 256, measured_height = 256;  // what is rendered
-  int cells = 512;                                  // per axis of the whole domain
+  int width = 1024, height = 1024;                    // the run's resolution
+  int measured_width = 1024, measured_height = 1024;  // what is rendered
+  /// Renderer::render_sample's stride: one 4x4 packet in this many of each
+  /// tile a render traces is traced (1, 2, 4, 8 or 16).
+  int ray_sample = 4;
+  int cells = 512;  // per axis of the whole domain
   std::vector<int> rank_counts;
   int threads = 1;
   /// Each render is timed this many times, in as many passes over the views,
@@ -88,20 +92,26 @@ struct ScalingCheck {
   double ratio() const { return scaled_seconds > 0 ? measured_full_seconds / scaled_seconds : 0; }
 };
 
-/// Seconds of a render that traces no ray: every pixel filled with background.
-struct BackgroundFill {
-  double measured = 0;  // at measured_width x measured_height
-  double full = 0;      // at width x height
-};
+/// How a render's cost and active pixels at full size follow from a
+/// Renderer::render_sample() at the measured size.
+struct SampleScaling {
+  double fill_seconds = 0;  // a full-size render that traces nothing: the background fill
+  double pixel_scale = 1;   // (width * height) / (measured_width * measured_height)
+  std::int64_t measured_pixels = 0;
 
-/// A render's cost at full size from its cost at the reduced size: the fill
-/// at full size plus the rest scaled with the rays (never below the fill).
-double scaled_render_cost(double reduced_seconds, const BackgroundFill& fill, double scale);
+  /// The fill of the tiles the render does not trace, plus the sample's
+  /// time over the share of the traced tiles it did, times the pixel scale.
+  double cost(double sample_seconds, const RenderSample& sample) const;
+  /// The sample's hits scaled the same way.
+  std::int64_t active_pixels(const RenderSample& sample) const;
+  /// sampled_pixels over tile_pixels (1 when nothing was traced).
+  double traced_fraction(const RenderSample& sample) const;
+};
 
 struct SynthTrace {
   SynthTraceConfig config;
-  double scale = 1;                // (width * height) / (measured_width * measured_height)
-  BackgroundFill background_fill;  // 0 when nothing is scaled
+  double scale = 1;            // (width * height) / (measured_width * measured_height)
+  double background_fill = 0;  // seconds of a full-size render that traces nothing
   std::vector<RankCountTrace> rank_counts;
   std::vector<ScalingCheck> scaling_check;
 };

@@ -23,11 +23,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// The default --measure-resolution's long side: the paper's 512-rank,
-// 100-image imbalanced case then takes about a minute on two cores (128 takes
-// a quarter of that, with the same scaling error; see the footer).
-constexpr int kDefaultMeasuredLongSide = 256;
-
 // Sum over rank counts of ranks x images kept in memory (16 bytes each):
 // beyond this a run would exhaust memory after hours of measuring.
 constexpr double kMaxEntries = 5e7;
@@ -45,14 +40,18 @@ constexpr const char* kFooter =
     "arena and timed by the thread's CPU clock: single-thread seconds, as the paper ran one MPI "
     "rank per core, not counting time other processes held the core. --threads workers measure "
     "blocks side by side, one BVH each at a time.\n"
-    "Scaling rule: renders run at --measure-resolution w x h; active-pixel counts are "
-    "multiplied by (W*H)/(w*h), the ratio of primary rays, and so is each render's cost less "
-    "the background fill, which is measured at both sizes (a render that traces no ray; at w x "
-    "h the image stays in cache): cost = fill(W x H) + (cost(w x h) - fill(w x h)) * (W*H)/(w*h). "
-    "Checked on the first rank count: its 4 costliest and 4 median blocks (by pixels covered) "
-    "render their fullest and median view again at W x H, listed in scaling_check with ratio = "
-    "measured / scaled. Hit rays cost more at reduced size (packets spread over more "
-    "triangles), so views where a block covers many pixels come out too costly.\n"
+    "Scaling rule: each render traces only the packets of rays it samples (--ray-sample N: one "
+    "4x4 packet in N of every 16x16 tile the render traces, at --measure-resolution w x h, the "
+    "full size by default) and fills nothing. Its time is divided by the share of the traced "
+    "tiles' pixels it sampled and multiplied by (W*H)/(w*h); the tiles a render does not "
+    "trace add their share of the background fill, measured on a full-size render that traces "
+    "nothing with every worker filling at once (the fill is bound by memory bandwidth, which "
+    "the cores share): cost = fill(W x H) x (1 - traced share) + sample time / sampled share x "
+    "(W*H)/(w*h). Active pixels are the sample's hits scaled the same way. Checked on the "
+    "first rank count: its 4 costliest and 4 median blocks (by pixels covered) render their "
+    "fullest and median view whole at W x H, listed in scaling_check with ratio = measured / "
+    "scaled. Sparser samples and reduced sizes overstate the traced rays (fewer neighbouring "
+    "rays share the BVH's nodes in cache).\n"
     "Blocks without triangles cost 0 and have 0 active pixels: they are not rendered.\n"
     "Output: JSON (\"source\": \"synth-trace\", written atomically) that `cinesched replay` "
     "reads; an existing --out is replaced only if it is such a file.";
@@ -78,10 +77,11 @@ void print_summary(const SynthTrace& t, double wall_seconds, const std::string& 
       to_string(c.workload), to_string(c.camera), c.images, to_string(c.type), c.width, c.height,
       c.cells);
   std::cout << fmt::format(
-      "scaling rule: rendered at {}x{}; active pixels x (W*H)/(w*h) = {:g}; costs = fill at {}x{} "
-      "({:.3f} ms) + (cost - fill at {}x{} ({:.3f} ms)) x {:g}\n",
-      c.measured_width, c.measured_height, t.scale, c.width, c.height, 1e3 * t.background_fill.full,
-      c.measured_width, c.measured_height, 1e3 * t.background_fill.measured, t.scale);
+      "scaling rule: one packet in {} of each traced tile rendered at {}x{}; cost = fill at "
+      "{}x{} ({:.3f} ms) x untraced share + sample time / share sampled x {:g}; active pixels "
+      "likewise\n",
+      c.ray_sample, c.measured_width, c.measured_height, c.width, c.height, 1e3 * t.background_fill,
+      t.scale);
   std::cout << fmt::format("{:>6} {:>10} {:>14} {:>14} {:>14} {:>12}\n", "ranks", "with geom",
                            "max/mean tris", "sum-of-max s", "max-of-sum s", "A1/A2-4");
   for (const RankCountTrace& rc : t.rank_counts) {
@@ -125,6 +125,7 @@ CommandRunner add_synth_trace_command(CLI::App& app) {
     JobOptions job;
     std::string ranks = "512..4096";
     std::string measure_resolution;
+    int ray_sample = SynthTraceConfig{}.ray_sample;
     int threads = int(std::max(1u, std::thread::hardware_concurrency()));
     int repeat = 3;
     std::string out;
@@ -154,12 +155,16 @@ CommandRunner add_synth_trace_command(CLI::App& app) {
           },
           "RANKS"));
   cmd->add_option("--measure-resolution", state->measure_resolution,
-                  fmt::format("wxh rendered instead of --resolution, no larger and of the same "
-                              "aspect (to one pixel); costs and active pixels are scaled by "
-                              "(W*H)/(w*h). Default: --resolution scaled to {} pixels on the long "
-                              "side (itself if smaller)",
-                              kDefaultMeasuredLongSide))
+                  "wxh rendered instead of --resolution, no larger and of the same aspect (to "
+                  "one pixel); costs and active pixels are scaled by (W*H)/(w*h). Default: "
+                  "--resolution. A reduced size overstates the cost of hits (a packet's rays "
+                  "spread over more triangles): see --ray-sample instead")
       ->check(*cmd->get_option("--resolution")->get_validator());
+  cmd->add_option("--ray-sample", state->ray_sample,
+                  "trace one 4x4 packet of rays in N of each 16x16 tile a render traces, and "
+                  "scale its time by the share traced: 1 (every ray), 2, 4, 8 or 16")
+      ->capture_default_str()
+      ->check(CLI::IsMember({1, 2, 4, 8, 16}));
   cmd->add_option("--threads", state->threads,
                   "blocks measured side by side, each render on one thread, 1..1024 (default: "
                   "the cores)")
@@ -196,10 +201,10 @@ CommandRunner add_synth_trace_command(CLI::App& app) {
       config.threads = state->threads;
       config.repeat = state->repeat;
       config.rank_counts = parse_rank_counts(state->ranks);
-      if (state->measure_resolution.empty()) {
-        default_measured_size(job.width, job.height, kDefaultMeasuredLongSide,
-                              config.measured_width, config.measured_height);
-      } else {
+      config.ray_sample = state->ray_sample;
+      config.measured_width = job.width;
+      config.measured_height = job.height;
+      if (!state->measure_resolution.empty()) {
         JobOptions measured = state->job;
         measured.resolution = state->measure_resolution;
         const Job m = to_job(measured);

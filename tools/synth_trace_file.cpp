@@ -51,8 +51,8 @@ std::string synth_trace_json(const SynthTrace& t) {
             {"measured_width", c.measured_width},
             {"measured_height", c.measured_height},
             {"scale", t.scale},
-            {"background_fill_seconds",
-             {{"measured", t.background_fill.measured}, {"full", t.background_fill.full}}},
+            {"ray_sample", c.ray_sample},
+            {"background_fill_seconds", t.background_fill},
             {"cost_unit", kSynthTraceCostUnit}};
   // Written by hand around nlohmann's values: one line per rank instead of
   // one per number (dump(2)) or one line of tens of megabytes (dump()).

@@ -4,7 +4,7 @@
 /// Schema (format 1; `cinesched replay` reads it, so keys and their order are fixed):
 ///   {"source": "synth-trace", "format": 1, "program": "cinesched",
 ///    "workload", "camera", "images", "image_type", "width", "height", "resolution", "cells",
-///    "measured_width", "measured_height", "scale",
+///    "measured_width", "measured_height", "scale", "ray_sample", "background_fill_seconds",
 ///    "cost_unit": "single-thread seconds at the full resolution",
 ///    "rank_counts": [{"ranks", "per_rank": [{"rank", "triangles", "render_costs": [images],
 ///                                            "active_pixels": [images]}, ... ranks entries],
