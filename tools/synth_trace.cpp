@@ -127,7 +127,10 @@ double measure_background_fill(const SynthTraceConfig& c, const View& view) {
   }
   behind.indices = {0, 1, 2};
   constexpr int kFills = 7;
-  const int workers = std::max(1, c.threads);
+  // As many as will measure blocks side by side.
+  const int most_blocks =
+      c.rank_counts.empty() ? 1 : *std::max_element(c.rank_counts.begin(), c.rank_counts.end());
+  const int workers = std::clamp(c.threads, 1, std::max(1, most_blocks));
   std::barrier together(workers);
   std::mutex times_mutex;
   std::vector<double> times;
@@ -291,7 +294,7 @@ double SampleScaling::traced_fraction(const RenderSample& s) const {
 // taken as the same at both (it differs by the rounding of the footprint).
 double SampleScaling::cost(double sample_seconds, const RenderSample& s) const {
   const double traced_share =
-      std::min(1.0, double(s.tile_pixels) / (double(measured_pixels) > 0 ? measured_pixels : 1));
+      std::min(1.0, double(s.tile_pixels) / std::max(1.0, double(measured_pixels)));
   return fill_seconds * (1.0 - traced_share) + sample_seconds / traced_fraction(s) * pixel_scale;
 }
 

@@ -10,16 +10,16 @@
 /// passes over the views). `threads` such arenas run blocks side by side; a block's
 /// BVH lives only while its views render, so memory holds `threads` BVHs.
 ///
-/// Reduced resolution: renders run at measured_width x measured_height (same
-/// aspect). Active-pixel counts are multiplied by
-/// scale = (width * height) / (measured_width * measured_height), the ratio of
-/// primary rays, and so is a render's cost less its background fill; the fill
-/// is measured at both sizes (an image of the reduced size stays in cache):
-/// cost = fill(full) + (cost(reduced) - fill(reduced)) * scale.
-/// scaling_check renders a few blocks again at the full size to show how far
-/// that holds: hits cost more at reduced size (a packet's rays spread over
-/// more triangles), so views where a block covers many pixels come out too
-/// costly.
+/// Scaling rule: each render is a Renderer::render_sample(), one 4x4 packet
+/// of rays in `ray_sample` of each tile the render would trace, at
+/// measured_width x measured_height (the full size unless reduced, same
+/// aspect). Its time over the share it sampled, times
+/// scale = (width * height) / (measured_width * measured_height), stands
+/// for the traced tiles; the others add their share of the background fill
+/// of a full-size render, measured with every worker filling at once (see
+/// SampleScaling). scaling_check renders a few blocks whole at the full size
+/// to show how far that holds: sparser samples and reduced sizes overstate
+/// the traced rays, whose neighbours then share fewer BVH nodes in cache.
 ///
 /// Example (the paper's phase 2 ranks):
 ///   SynthTraceConfig c{.images = 40, .width = 1024, .height = 1024, ...,
