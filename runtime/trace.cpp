@@ -54,6 +54,12 @@ void write_trace_file(const std::string& path, const nlohmann::json& events,
 
 }  // namespace
 
+void TraceRecorder::clear() {
+  std::lock_guard lock(mutex_);
+  records_.clear();
+  reservations_.clear();
+}
+
 void TraceRecorder::on_task_end(const TaskView& view) {
   std::lock_guard lock(mutex_);
   records_.push_back({view.id, view.task.kind, view.task.name, view.rank, view.worker,

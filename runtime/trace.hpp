@@ -43,6 +43,8 @@ class TraceRecorder : public Observer {
   /// Copies, so a caller may read while tasks still run.
   std::vector<TaskRecord> records() const;
   std::vector<ReservationSample> reservations() const;
+  /// Forgets every record and sample (a warm-up step's, say).
+  void clear();
   /// Sum of the durations of the recorded tasks of `kind`.
   double seconds_of(const std::string& kind) const;
 

@@ -131,7 +131,11 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   TraceRecorder trace;
   std::size_t my_tasks = 0;
   for (const Task& t : plan.tasks()) my_tasks += t.runs_on(rank);
-  ProgressLogger progress(my_tasks, options.policy.empty() ? "run" : options.policy, log);
+  if (options.warm_steps < 0 || (options.warm_steps > 0 && !options.resume_from.empty())) {
+    throw std::invalid_argument("run_job: warm_steps must be >= 0, and 0 when resuming");
+  }
+  ProgressLogger progress(my_tasks * std::size_t(1 + options.warm_steps),
+                          options.policy.empty() ? "run" : options.policy, log);
   std::vector<Observer*> observers{&trace};
   if (rank == 0) observers.push_back(&progress);  // progress of long runs, from rank 0 only
   observers.insert(observers.end(), options.observers.begin(), options.observers.end());
@@ -207,6 +211,12 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   // Embree copied the triangles: hold them once, not twice, while the run goes.
   step.mesh = {};
   input.reset();
+  for (int k = 0; k < options.warm_steps; ++k) {
+    session.render(step, plan);
+    trace.clear();
+    std::lock_guard lock(subimages_mutex);
+    subimages = nlohmann::json::array();  // the last step dumps the same files again
+  }
   const long faults_before = minor_page_faults();
   const StepReport report = session.render(step, plan);
   const long faults = minor_page_faults() - faults_before;

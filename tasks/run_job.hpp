@@ -45,6 +45,13 @@ struct RunOptions {
   // A killed run's staging directory of this job to continue (tasks/resume.hpp):
   // `job` then renders the views missing from it (Job::subset).
   std::filesystem::path resume_from;
+  // Steps of the same plan rendered first, untimed, in the same Session, so
+  // that the measured one finds its image memory as every later time step of
+  // an in situ code does: recycled by the Session, not left to the heap
+  // (which returned it to the kernel for one rank in three runs of
+  // no-gather: 20,668 page faults). run.json, the trace and the sub-image
+  // dump are of the last step. Not with resume_from.
+  int warm_steps = 0;
 };
 
 /// Why rank 0 could not write each database directory of `dbs` (its parent

@@ -210,6 +210,57 @@ TEST(Budget, BelowOneImageIsRefusedWithBothNumbers) {
   }
 }
 
+// --repeat: the warm-up steps run in the same Session and leave nothing in
+// what the last step reports (trace, sub-image index); their images are the
+// last step's.
+TEST(RunJob, WarmStepsLeaveOnlyTheLastStepInTheTraceAndTheDump) {
+  Comm comm(MPI_COMM_WORLD);
+  Job job = small_job(ImageType::static_color);
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("cinesched_warm_test_" + std::to_string(comm.size()));
+  if (comm.rank() == 0) {
+    std::filesystem::remove_all(dir);
+    std::filesystem::create_directories(dir);
+  }
+  comm.barrier();
+  PolicyPlan p = find_policy("no-gather").make_plan(job, comm.size());
+  std::mutex m;
+  std::map<int, std::vector<Image>> seen;
+  RunOptions options{.policy = "no-gather",
+                     .threads = 1,
+                     .trace_path = (dir / "trace.json").string(),
+                     .subimage_dir = (dir / "dump").string()};
+  options.on_image = [&](int i, const Image& img) {
+    std::lock_guard lock(m);
+    seen[i].push_back(img);
+  };
+  options.warm_steps = 2;
+  run_job(job, p.plan, comm, options);
+  comm.barrier();
+  for (auto& [view, images] : seen) {
+    ASSERT_EQ(images.size(), 3u) << "view " << view;
+    EXPECT_TRUE(images[0] == images[2]) << "view " << view;
+  }
+  if (comm.rank() == 0) {
+    std::ifstream in(dir / "trace.json");
+    const auto trace = nlohmann::json::parse(in);
+    std::size_t records = 0, runs = 0;  // a collective runs, and is recorded, on each of its ranks
+    for (const auto& e : trace["traceEvents"]) records += e["ph"] == "X";
+    for (const Task& t : p.plan.tasks())
+      for (int r = 0; r < comm.size(); ++r) runs += t.runs_on(r);
+    EXPECT_EQ(records, runs);
+    for (int r = 0; r < comm.size(); ++r) {
+      std::ifstream index_file(dir / "dump" / fmt::format("rank{:04d}.json", r));
+      EXPECT_EQ(nlohmann::json::parse(index_file)["images"].size(), std::size_t(job.images));
+    }
+  }
+  RunOptions resuming{.policy = "no-gather", .resume_from = dir};
+  resuming.warm_steps = 1;
+  EXPECT_THROW(run_job(job, p.plan, comm, resuming), std::invalid_argument);
+  comm.barrier();
+  if (comm.rank() == 0) std::filesystem::remove_all(dir);
+}
+
 // --dump-subimages: every rank's sub-images land on disk with an index, and
 // compositing the files (nearest wins, lower rank on ties) gives the image
 // the run produced, so other compositors can be compared on the same input.

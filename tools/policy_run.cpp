@@ -31,12 +31,7 @@ nlohmann::ordered_json run_policy(const Comm& comm, Job job, PolicyPlan& plan, c
   options.extra["batch_size"] = plan.batch_size;
   options.extra["policy_details"] = plan.details;
   options.extra["repeat"] = repeat;
-  for (int rep = 1; rep < repeat; ++rep) {
-    RunOptions warm = options;
-    warm.trace_path.clear();
-    warm.subimage_dir.clear();
-    run_job(job, plan.plan, comm, warm);
-  }
+  options.warm_steps = repeat - 1;
   return run_job(job, plan.plan, comm, options);
 }
 

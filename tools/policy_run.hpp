@@ -8,10 +8,10 @@
 
 namespace cinesched {
 
-/// Runs `plan` (of `policy` for `job`) `repeat` times and returns the last
-/// run's summary (run_job's: run.json on rank 0, empty elsewhere); the runs
-/// before it are warm-ups, as an in situ code's earlier time steps, without
-/// trace or sub-image dump. A learning policy (adaptive) of a job without
+/// Runs `plan` (of `policy` for `job`) as `repeat` steps of one Session and
+/// returns the last step's summary (run_job's: run.json on rank 0, empty
+/// elsewhere); the steps before it are warm-ups, as an in situ code's
+/// earlier time steps (RunOptions::warm_steps). A learning policy (adaptive) of a job without
 /// measured costs learns from `baseline`, the summary of a run of another
 /// policy of this job (rank 0's counts; null: it keeps its estimates), and is
 /// planned again first. run.json gets paper_algorithm, batch_size,

@@ -101,8 +101,9 @@ CommandRunner add_render_command(CLI::App& app) {
                 "do not map the run's image memory during setup: the tasks of a first run then "
                 "pay its page faults (for measuring what setup saves)");
   cmd->add_option("--repeat", state->repeat,
-                  "run each policy this many times and report the last run, 1..100: an in situ "
-                  "code renders every time step, and later runs see a warm heap like it does")
+                  "run each policy this many times, as steps of one Session, and report the last, "
+                  "1..100: an in situ code renders every time step, and its later steps reuse "
+                  "the image memory of the earlier ones")
       ->capture_default_str()
       ->check(CLI::Range(1, 100));
   cmd->add_flag("--resume", state->resume,
