@@ -202,6 +202,18 @@ RenderSample Renderer::Impl::trace(const View& view, Image& out, const ScalarCol
   const int tiles_x = (width + kTile - 1) / kTile, tiles_y = (height + kTile - 1) / kTile;
   const float* corners = corner_scalars.data();
   std::atomic<std::int64_t> tile_pixels{0}, sampled_pixels{0}, sampled_hits{0};
+  // A sample traces whole tiles, one in `stride` on a staggered lattice:
+  // within a tile, packets follow each other over the same BVH nodes as in
+  // render(). A footprint of fewer than 4 x stride tiles is traced whole.
+  int tile_stride = 1;
+  if constexpr (kSample) {
+    const auto span = [](int lo, int hi) {
+      return hi > lo ? (hi + kTile - 1) / kTile - lo / kTile : 0;
+    };
+    const std::int64_t footprint_tiles =
+        std::int64_t(span(footprint.x0, footprint.x1)) * span(footprint.y0, footprint.y1);
+    if (footprint_tiles >= 4 * std::int64_t(stride)) tile_stride = stride;
+  }
 
   tbb::parallel_for(tbb::blocked_range<int>(0, tiles_x * tiles_y), [&](const auto& range) {
     FlushDenormals ftz;
@@ -232,6 +244,12 @@ RenderSample Renderer::Impl::trace(const View& view, Image& out, const ScalarCol
         }
         continue;
       }
+      if constexpr (kSample) {
+        const std::int64_t pixels = std::int64_t(tx1 - tx0) * (ty1 - ty0);
+        range_tile_pixels += pixels;
+        if ((tile % tiles_x + 3 * (tile / tiles_x)) % tile_stride != 0) continue;
+        range_sampled_pixels += pixels;
+      }
       // Ask for the tile's image lines now: their read-for-ownership misses
       // then overlap the tracing instead of stalling the stores (explorable
       // images are 16 bytes a pixel; this alone was ~15 % of render time).
@@ -244,15 +262,8 @@ RenderSample Renderer::Impl::trace(const View& view, Image& out, const ScalarCol
           __builtin_prefetch(static_cast<float*>(plane) + last, 1, 3);
         }
       }
-      if constexpr (kSample) range_tile_pixels += std::int64_t(tx1 - tx0) * (ty1 - ty0);
       for (int py = ty0; py < ty1; py += kPacket) {
         for (int px = tx0; px < tx1; px += kPacket) {
-          if constexpr (kSample) {
-            const int k = (py - ty0) / kPacket * (kTile / kPacket) + (px - tx0) / kPacket;
-            if ((k + tile) % stride != 0) continue;
-            range_sampled_pixels +=
-                std::int64_t(std::min(kPacket, tx1 - px)) * std::min(kPacket, ty1 - py);
-          }
           rays.packet(px, py, tx1, ty1, rh, valid);
           if (footprint.overlaps(px, py, px + kPacket, py + kPacket))
             rtcIntersect16(valid, scene, &context, &rh);

@@ -36,12 +36,13 @@ class Renderer {
   void render(const View& view, Image& out, const ScalarColouring& colouring = {}) const;
 
   /// For estimating what render() costs where rendering whole would take
-  /// too long (tools/synth_trace): render()'s work for one 4x4 packet in
-  /// `stride` (1, 2, 4, 8 or 16; a fixed pattern) of each tile render() would
-  /// trace, and nothing else. Those packets are render()'s own (same rays,
-  /// same neighbours in the BVH), but no other pixel of `out` is written, so
-  /// `out` is not an image afterwards. Throws std::invalid_argument on
-  /// another stride.
+  /// too long (tools/synth_trace): render()'s work for one tile in `stride`
+  /// (1, 2, 4, 8 or 16; a staggered lattice) of the tiles render() would
+  /// trace, all of them where there are fewer than 4 x stride, and nothing
+  /// else. Each sampled tile is traced as render() traces it (same rays,
+  /// packets in the same order over the same BVH nodes), but no other pixel
+  /// of `out` is written, so `out` is not an image afterwards. Throws
+  /// std::invalid_argument on another stride.
   RenderSample render_sample(const View& view, Image& out, int stride) const;
 
   /// On (the default), only the pixels inside the screen-space bounds of

@@ -1033,14 +1033,14 @@ TEST(Renderer, FootprintCullingChangesNoPixel) {
 }
 
 // render_sample traces render()'s own packets: every one at stride 1 (the
-// same hits as the image has), one in `stride` of each whole tile otherwise,
-// and only in the tiles render() traces.
-TEST(Renderer, RenderSampleTracesAShareOfRendersOwnPackets) {
-  const int w = 128, h = 64;  // whole 16x16 tiles
+// same hits as the image has), otherwise whole tiles, about one in `stride`
+// of those render() traces (all of them when there are fewer than 4 x stride).
+TEST(Renderer, RenderSampleTracesAShareOfRendersOwnTiles) {
+  const int w = 256, h = 192;  // whole 16x16 tiles
   const auto spec = parse_workload("isosurface");
   const Decomposition d(8, 24, kUnit);
   const Renderer renderer(build_workload(spec, d, 3));
-  int traced_views = 0;
+  int traced_views = 0, strided_views = 0;
   for (const View& view : make_views(CameraSetKind::cinema, 6, kUnit, w, h)) {
     Image image(ImageType::static_color, w, h), scratch(ImageType::static_color, w, h);
     renderer.render(view, image);
@@ -1052,14 +1052,25 @@ TEST(Renderer, RenderSampleTracesAShareOfRendersOwnPackets) {
     EXPECT_EQ(all.tile_pixels % (16 * 16), 0);
     EXPECT_LE(all.tile_pixels, std::int64_t(w) * h);
     traced_views += all.tile_pixels > 0;
+    const std::int64_t tiles = all.tile_pixels / (16 * 16);
     for (int stride : {2, 4, 8, 16}) {
       const RenderSample some = renderer.render_sample(view, scratch, stride);
       EXPECT_EQ(some.tile_pixels, all.tile_pixels);
-      EXPECT_EQ(some.sampled_pixels * stride, all.tile_pixels) << "stride " << stride;
+      EXPECT_EQ(some.sampled_pixels % (16 * 16), 0) << "whole tiles";
       EXPECT_LE(some.sampled_hits, all.sampled_hits);
+      if (tiles < 4 * stride) {
+        EXPECT_EQ(some.sampled_pixels, all.tile_pixels) << "stride " << stride;
+        continue;
+      }
+      ++strided_views;
+      // A staggered lattice over a rectangle of tiles: one in `stride`,
+      // give or take a row of them.
+      EXPECT_GE(some.sampled_pixels * stride * 2, all.tile_pixels) << "stride " << stride;
+      EXPECT_LE(some.sampled_pixels * stride, all.tile_pixels * 2) << "stride " << stride;
     }
   }
   EXPECT_GT(traced_views, 0);
+  EXPECT_GT(strided_views, 0);
   Image scratch(ImageType::static_color, w, h);
   const View view = make_views(CameraSetKind::cinema, 1, kUnit, w, h).front();
   for (int bad : {0, 3, 32, -1}) {

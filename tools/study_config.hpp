@@ -48,7 +48,7 @@ struct StudyConfig {
   std::string compositor = "direct-send";          // every cell's compositing schedule
   std::string network;                             // simulated cells: a preset, or "" for gemini
   std::string measure_resolution;                  // synth-trace's reduced size, "" = the full size
-  int ray_sample = SynthTraceConfig{}.ray_sample;  // synth-trace: one packet in this many traced
+  int ray_sample = SynthTraceConfig{}.ray_sample;  // synth-trace: one tile in this many traced
   int synth_repeat = 2;  // synth-trace: each render timed this often, fastest kept
   /// Simulated cells: every measured render cost times this. A sensitivity
   /// knob for a slower renderer than this machine's Embree, not a fit.

@@ -10,16 +10,16 @@
 /// passes over the views). `threads` such arenas run blocks side by side; a block's
 /// BVH lives only while its views render, so memory holds `threads` BVHs.
 ///
-/// Scaling rule: each render is a Renderer::render_sample(), one 4x4 packet
-/// of rays in `ray_sample` of each tile the render would trace, at
+/// Scaling rule: each render is a Renderer::render_sample(), one tile in
+/// `ray_sample` of those the render would trace, at
 /// measured_width x measured_height (the full size unless reduced, same
 /// aspect). Its time over the share it sampled, times
 /// scale = (width * height) / (measured_width * measured_height), stands
 /// for the traced tiles; the others add their share of the background fill
 /// of a full-size render, measured with every worker filling at once (see
 /// SampleScaling). scaling_check renders a few blocks whole at the full size
-/// to show how far that holds: sparser samples and reduced sizes overstate
-/// the traced rays, whose neighbours then share fewer BVH nodes in cache.
+/// to show how far that holds: reduced sizes overstate the traced rays
+/// (a packet's rays spread over more triangles).
 ///
 /// Example (the paper's phase 2 ranks):
 ///   SynthTraceConfig c{.images = 40, .width = 1024, .height = 1024, ...,
@@ -44,8 +44,8 @@ struct SynthTraceConfig {
   ImageType type = ImageType::static_color;
   int width = 1024, height = 1024;                    // the run's resolution
   int measured_width = 1024, measured_height = 1024;  // what is rendered
-  /// Renderer::render_sample's stride: one 4x4 packet in this many of each
-  /// tile a render traces is traced (1, 2, 4, 8 or 16).
+  /// Renderer::render_sample's stride: one tile in this many of those a
+  /// render traces is traced (1, 2, 4, 8 or 16).
   int ray_sample = 4;
   int cells = 512;  // per axis of the whole domain
   std::vector<int> rank_counts;

@@ -40,9 +40,10 @@ constexpr const char* kFooter =
     "arena and timed by the thread's CPU clock: single-thread seconds, as the paper ran one MPI "
     "rank per core, not counting time other processes held the core. --threads workers measure "
     "blocks side by side, one BVH each at a time.\n"
-    "Scaling rule: each render traces only the packets of rays it samples (--ray-sample N: one "
-    "4x4 packet in N of every 16x16 tile the render traces, at --measure-resolution w x h, the "
-    "full size by default) and fills nothing. Its time is divided by the share of the traced "
+    "Scaling rule: each render traces only the tiles it samples (--ray-sample N: one 16x16 "
+    "tile in N of those the render traces, all of them when fewer than 4N, at "
+    "--measure-resolution w x h, the full size by default) and fills nothing. Its time is divided "
+    "by the share of the traced "
     "tiles' pixels it sampled and multiplied by (W*H)/(w*h); the tiles a render does not "
     "trace add their share of the background fill, measured on a full-size render that traces "
     "nothing with every worker filling at once (the fill is bound by memory bandwidth, which "
@@ -50,8 +51,9 @@ constexpr const char* kFooter =
     "(W*H)/(w*h). Active pixels are the sample's hits scaled the same way. Checked on the "
     "first rank count: its 4 costliest and 4 median blocks (by pixels covered) render their "
     "fullest and median view whole at W x H, listed in scaling_check with ratio = measured / "
-    "scaled. Sparser samples and reduced sizes overstate the traced rays (fewer neighbouring "
-    "rays share the BVH's nodes in cache).\n"
+    "scaled. Reduced sizes overstate the traced rays (a packet's rays spread over more "
+    "triangles); a check of static images reads low where the fill dominates, since a whole "
+    "render's fill is faster while the other workers trace.\n"
     "Blocks without triangles cost 0 and have 0 active pixels: they are not rendered.\n"
     "Output: JSON (\"source\": \"synth-trace\", written atomically) that `cinesched replay` "
     "reads; an existing --out is replaced only if it is such a file.";
@@ -77,7 +79,7 @@ void print_summary(const SynthTrace& t, double wall_seconds, const std::string& 
       to_string(c.workload), to_string(c.camera), c.images, to_string(c.type), c.width, c.height,
       c.cells);
   std::cout << fmt::format(
-      "scaling rule: one packet in {} of each traced tile rendered at {}x{}; cost = fill at "
+      "scaling rule: one traced tile in {} rendered at {}x{}; cost = fill at "
       "{}x{} ({:.3f} ms) x untraced share + sample time / share sampled x {:g}; active pixels "
       "likewise\n",
       c.ray_sample, c.measured_width, c.measured_height, c.width, c.height, 1e3 * t.background_fill,
@@ -161,8 +163,8 @@ CommandRunner add_synth_trace_command(CLI::App& app) {
                   "spread over more triangles): see --ray-sample instead")
       ->check(*cmd->get_option("--resolution")->get_validator());
   cmd->add_option("--ray-sample", state->ray_sample,
-                  "trace one 4x4 packet of rays in N of each 16x16 tile a render traces, and "
-                  "scale its time by the share traced: 1 (every ray), 2, 4, 8 or 16")
+                  "trace one 16x16 tile in N of those a render traces (all when fewer than 4N), "
+                  "and scale its time by the share traced: 1 (every ray), 2, 4, 8 or 16")
       ->capture_default_str()
       ->check(CLI::IsMember({1, 2, 4, 8, 16}));
   cmd->add_option("--threads", state->threads,
