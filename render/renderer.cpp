@@ -89,9 +89,8 @@ struct Renderer::Impl {
   float lo[3] = {0, 0, 0}, hi[3] = {0, 0, 0};  // the vertices' bounding box
   bool cull = true;
 
-  /// render()'s tile loop; with kSample, render_sample()'s: no fill, and of
-  /// each traced tile only the packets k (row-major in the tile) with
-  /// (k + tile) % stride == 0, their hits counted.
+  /// render()'s tile loop; with kSample, render_sample()'s: no fill, only
+  /// the sampled tiles traced, their hits counted.
   template <bool kSample>
   RenderSample trace(const View& view, Image& out, const ScalarColouring& colouring,
                      int stride) const;
@@ -207,8 +206,8 @@ RenderSample Renderer::Impl::trace(const View& view, Image& out, const ScalarCol
   // render(). A footprint of fewer than 4 x stride tiles is traced whole.
   int tile_stride = 1;
   if constexpr (kSample) {
-    const auto span = [](int lo, int hi) {
-      return hi > lo ? (hi + kTile - 1) / kTile - lo / kTile : 0;
+    const auto span = [](int first, int end) {  // tiles over pixels [first, end)
+      return end > first ? (end + kTile - 1) / kTile - first / kTile : 0;
     };
     const std::int64_t footprint_tiles =
         std::int64_t(span(footprint.x0, footprint.x1)) * span(footprint.y0, footprint.y1);

@@ -48,9 +48,10 @@ struct RunOptions {
   // Steps of the same plan rendered first, untimed, in the same Session, so
   // that the measured one finds its image memory as every later time step of
   // an in situ code does: recycled by the Session, not left to the heap
-  // (which returned it to the kernel for one rank in three runs of
-  // no-gather: 20,668 page faults). run.json, the trace and the sub-image
-  // dump are of the last step. Not with resume_from.
+  // (which, for one rank of a no-gather job, returned it to the kernel: a
+  // second run of its own took 20,668 page faults). run.json, the trace and
+  // the sub-image dump are of the last step; sinks and on_image see every
+  // step (the database keeps the last one's images). Not with resume_from.
   int warm_steps = 0;
 };
 
