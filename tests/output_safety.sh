@@ -81,10 +81,13 @@ run --images 4 --out db.cdb >after.txt 2>&1 || fail "run after the failed task: 
 echo "== two runs on the same --out"
 # The second must start while the first holds the lock; on a loaded machine
 # the first may not have got there, or already be done: then try again.
+# --repeat 100 keeps the first busy for ~17 s here: its repeats are steps of
+# one Session now, and 20 of them ended before a second run in a fresh
+# Debian root (~5 s to start there) reached the lock.
 decided=0
 for attempt in 1 2 3; do
   rm -rf busy.cdb
-  "$exe" --log-level warn render --cells 8 --images 40 --resolution 512x512 --repeat 20 \
+  "$exe" --log-level warn render --cells 8 --images 40 --resolution 512x512 --repeat 100 \
     --out busy.cdb >first.txt 2>&1 &
   first=$!
   for _ in $(seq 600); do
