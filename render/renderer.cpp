@@ -179,6 +179,7 @@ RenderSample Renderer::Impl::trace(const View& view, Image& out, const ScalarCol
   const bool explorable = out.type() == ImageType::explorable;
   const bool by_scalar = !explorable && colouring.enabled;
   const float scale = colouring.hi > colouring.lo ? 1.0f / (colouring.hi - colouring.lo) : 0.0f;
+  const PixelRect before = out.written();  // taking the planes below widens it
   float* depth = out.depth().data();
   std::uint32_t* plane0 = out.plane(0).data();
   std::uint32_t* plane1 = explorable ? out.plane(1).data() : nullptr;
@@ -186,8 +187,8 @@ RenderSample Renderer::Impl::trace(const View& view, Image& out, const ScalarCol
 
   if (triangles == 0) {
     if constexpr (!kSample) {
-      std::fill(out.depth().begin(), out.depth().end(), kBackgroundDepth);
-      for (int k = 0; k < out.planes(); ++k) std::ranges::fill(out.plane(k), 0u);
+      out.clear(before);
+      out.background_outside({});
     }
     return {};
   }
@@ -199,6 +200,20 @@ RenderSample Renderer::Impl::trace(const View& view, Image& out, const ScalarCol
   const PrimaryRays::Rect footprint =
       cull ? rays.footprint(lo, hi) : PrimaryRays::Rect{0, 0, width, height};
   const int tiles_x = (width + kTile - 1) / kTile, tiles_y = (height + kTile - 1) / kTile;
+  // Every pixel of a tile the footprint overlaps is written (a miss as
+  // background); no other pixel is. What an earlier use of `out` left
+  // outside these tiles is cleared here, which an image fresh from reset()
+  // never needs.
+  const PixelRect traced =
+      footprint.x1 <= footprint.x0 || footprint.y1 <= footprint.y0
+          ? PixelRect{}
+          : PixelRect{std::max(0, footprint.x0) / kTile * kTile,
+                      std::max(0, footprint.y0) / kTile * kTile,
+                      std::min(width, (footprint.x1 + kTile - 1) / kTile * kTile),
+                      std::min(height, (footprint.y1 + kTile - 1) / kTile * kTile)};
+  if constexpr (!kSample) {
+    if (!traced.contains(before)) out.clear(before);
+  }
   const float* corners = corner_scalars.data();
   std::atomic<std::int64_t> tile_pixels{0}, sampled_pixels{0}, sampled_hits{0};
   // A sample traces whole tiles, one in `stride` on a staggered lattice:
@@ -229,20 +244,7 @@ RenderSample Renderer::Impl::trace(const View& view, Image& out, const ScalarCol
     for (int tile = range.begin(); tile != range.end(); ++tile) {
       const int tx0 = (tile % tiles_x) * kTile, ty0 = (tile / tiles_x) * kTile;
       const int tx1 = std::min(tx0 + kTile, width), ty1 = std::min(ty0 + kTile, height);
-      if (!footprint.overlaps(tx0, ty0, tx1, ty1)) {
-        if constexpr (kSample) continue;
-        // What a traced miss writes, without making the rays.
-        for (int y = ty0; y < ty1; ++y) {
-          const std::size_t p = std::size_t(y) * width + tx0, n = std::size_t(tx1 - tx0);
-          std::fill_n(depth + p, n, kBackgroundDepth);
-          std::fill_n(plane0 + p, n, 0u);
-          if (explorable) {
-            std::fill_n(plane1 + p, n, 0u);
-            std::fill_n(plane2 + p, n, 0u);
-          }
-        }
-        continue;
-      }
+      if (!footprint.overlaps(tx0, ty0, tx1, ty1)) continue;  // background already
       if constexpr (kSample) {
         const std::int64_t pixels = std::int64_t(tx1 - tx0) * (ty1 - ty0);
         range_tile_pixels += pixels;
@@ -366,6 +368,7 @@ RenderSample Renderer::Impl::trace(const View& view, Image& out, const ScalarCol
       sampled_hits += range_hits;
     }
   });
+  if constexpr (!kSample) out.background_outside(traced);
   return {tile_pixels, sampled_pixels, sampled_hits};
 }
 

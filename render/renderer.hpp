@@ -33,6 +33,9 @@ class Renderer {
   /// Renders `view` into `out` (which sets type and size). Deterministic:
   /// bit-identical for any number of threads. Static images are shaded in
   /// one base colour, or in `colouring`'s map of the vertex scalar.
+  /// Writes only the 16x16 tiles the mesh's footprint overlaps and clears
+  /// what `out.written()` held outside them, leaving `out.written()` those
+  /// tiles: an image from reset() costs nothing where the mesh is not.
   void render(const View& view, Image& out, const ScalarColouring& colouring = {}) const;
 
   /// For estimating what render() costs where rendering whole would take
@@ -46,9 +49,9 @@ class Renderer {
   RenderSample render_sample(const View& view, Image& out, int stride) const;
 
   /// On (the default), only the pixels inside the screen-space bounds of
-  /// the mesh's bounding box are traced; the others cannot hit and are
-  /// written as misses, so the image is the same either way. Off traces
-  /// every pixel: for measuring what culling saves, and for tests.
+  /// the mesh's bounding box are traced; the others cannot hit and are left
+  /// background, so the image is the same either way. Off traces every
+  /// pixel: for measuring what culling saves, and for tests.
   void set_footprint_culling(bool on);
 
  private:

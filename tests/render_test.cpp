@@ -17,6 +17,7 @@
 #include <random>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "render/camera.hpp"
@@ -1030,6 +1031,47 @@ TEST(Renderer, FootprintCullingChangesNoPixel) {
         }
       }
     }
+}
+
+// One image reused for view after view, as the ImagePool reuses them, holds
+// exactly what a fresh image would: reset() clears only written(), and a
+// render into an image it did not reset clears what that image held. written()
+// bounds every pixel that is not background, and is the traced tiles only.
+TEST(Renderer, AReusedImageHoldsWhatAFreshOneWould) {
+  const int w = 97, h = 61;
+  const Decomposition d(27, 24, kUnit);
+  for (ImageType type : {ImageType::static_color, ImageType::explorable}) {
+    for (int r : {0, 13}) {
+      const Renderer renderer(build_workload(parse_workload("imbalanced"), d, r));
+      Image reset_each(type, w, h), rendered_over(type, w, h), scribbled(type, w, h);
+      int partial = 0;
+      for (CameraSetKind set : {CameraSetKind::cinema, CameraSetKind::inverse_cinema}) {
+        for (const View& view : make_views(set, 10, kUnit, w, h)) {
+          Image fresh(type, w, h);
+          renderer.render(view, fresh);
+          reset_each.reset(type, w, h);
+          renderer.render(view, reset_each);
+          renderer.render(view, rendered_over);        // over the previous view's pixels
+          std::ranges::fill(scribbled.depth(), 1.0f);  // written() is now the whole image
+          std::ranges::fill(scribbled.plane(0), 7u);
+          renderer.render(view, scribbled);
+          EXPECT_TRUE(reset_each == fresh) << "block " << r;
+          EXPECT_TRUE(rendered_over == fresh) << "block " << r;
+          EXPECT_TRUE(scribbled == fresh) << "block " << r;
+          const PixelRect box = fresh.written();
+          partial += !box.contains({0, 0, w, h});
+          for (int y = 0; y < h; ++y) {
+            for (int x = 0; x < w; ++x) {
+              if (std::as_const(fresh).depth()[std::size_t(y) * w + x] == kBackgroundDepth)
+                continue;
+              EXPECT_TRUE(box.contains({x, y, x + 1, y + 1})) << x << "," << y;
+            }
+          }
+        }
+      }
+      EXPECT_GT(partial, 0) << "no view left part of the image unwritten";
+    }
+  }
 }
 
 // render_sample traces render()'s own packets: every one at stride 1 (the

@@ -144,17 +144,17 @@ TEST(MeasureSynthTrace, EveryRankOfEveryCountWithEmptyBlocksAtZero) {
 }
 
 // A sample's time and hits count for the share of the traced tiles it
-// traced, times the pixel scale; the tiles a render does not trace cost
-// their share of the background fill.
-TEST(MeasureSynthTrace, ACostIsTheUntracedFillPlusTheScaledSample) {
+// traced, times the pixel scale; the traced tiles add their share of the
+// clear of a full-size image, and a view the footprint misses costs nothing.
+TEST(MeasureSynthTrace, ACostIsTheTracedTilesClearPlusTheScaledSample) {
   const SampleScaling scaling{.fill_seconds = 0.010, .pixel_scale = 4, .measured_pixels = 1000};
   const RenderSample sample{.tile_pixels = 200, .sampled_pixels = 25, .sampled_hits = 10};
-  EXPECT_DOUBLE_EQ(scaling.cost(0.001, sample), 0.010 * 0.8 + 0.001 * 8 * 4);
+  EXPECT_DOUBLE_EQ(scaling.cost(0.001, sample), 0.010 * 0.2 + 0.001 * 8 * 4);
   EXPECT_EQ(scaling.active_pixels(sample), 10 * 8 * 4);
-  EXPECT_DOUBLE_EQ(scaling.cost(0.0, {}), 0.010);  // nothing in view: the fill alone
+  EXPECT_DOUBLE_EQ(scaling.cost(0.0, {}), 0.0);  // nothing in view: nothing written or cleared
   EXPECT_EQ(scaling.active_pixels({}), 0);
   const RenderSample everything{.tile_pixels = 1000, .sampled_pixels = 1000, .sampled_hits = 7};
-  EXPECT_DOUBLE_EQ(scaling.cost(0.002, everything), 0.002 * 4);
+  EXPECT_DOUBLE_EQ(scaling.cost(0.002, everything), 0.010 + 0.002 * 4);
 
   SynthTraceConfig c = tiny_config();
   c.rank_counts = {8};
@@ -162,7 +162,14 @@ TEST(MeasureSynthTrace, ACostIsTheUntracedFillPlusTheScaledSample) {
   const SynthTrace t = measure_synth_trace(c, nullptr);
   EXPECT_GT(t.background_fill, 0);
   for (const RankCosts& r : t.rank_counts[0].per_rank) {
-    for (double cost : r.render_costs) EXPECT_EQ(r.triangles > 0, cost > 0);
+    for (std::size_t i = 0; i < r.render_costs.size(); ++i) {
+      if (r.triangles == 0) {
+        EXPECT_EQ(r.render_costs[i], 0);
+      }
+      if (r.active_pixels[i] > 0) {
+        EXPECT_GT(r.render_costs[i], 0);
+      }
+    }
   }
 }
 

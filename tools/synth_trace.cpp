@@ -94,38 +94,26 @@ double thread_seconds() {
   return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
 }
 
-/// Renders `view` into `image` and returns the CPU seconds the render took.
+/// CPU seconds `work` takes on the calling thread.
+template <class Work>
+double timed(const Work& work) {
+  const double t0 = thread_seconds();
+  work();
+  return thread_seconds() - t0;
+}
+
+/// CPU seconds of rendering `view` into `image` and of clearing it again, as
+/// the next reset() of a pooled image does: what SampleScaling::cost stands for.
 double timed_render(const Renderer& renderer, const View& view, Image& image) {
-  const double t0 = thread_seconds();
-  renderer.render(view, image);
-  return thread_seconds() - t0;
+  return timed([&] { renderer.render(view, image); }) +
+         timed([&] { image.reset(image.type(), image.width(), image.height()); });
 }
 
-/// Like timed_render, for render_sample().
-double timed_sample(const Renderer& renderer, const View& view, Image& image, int stride,
-                    RenderSample& sample) {
-  const double t0 = thread_seconds();
-  sample = renderer.render_sample(view, image, stride);
-  return thread_seconds() - t0;
-}
-
-/// The median of full-size renders of `view` by a Renderer whose one
-/// triangle lies behind the eye, so that each is the fill of every pixel
-/// with background. The fill is bound by memory bandwidth, which the cores
-/// share: every worker fills at once, as every rank of a run renders at once
-/// (one worker alone measured it up to 2x faster).
-double measure_background_fill(const SynthTraceConfig& c, const View& view) {
-  const Vec3 e = view.camera.position, d = view.camera.direction, u = view.camera.up;
-  const auto at = [&](float back, float side) {
-    return Vec3{e.x - back * d.x + side * u.x, e.y - back * d.y + side * u.y,
-                e.z - back * d.z + side * u.z};
-  };
-  TriangleMesh behind;
-  for (const Vec3& v : {at(1, 0), at(2, 0), at(1.5f, 1)}) {
-    behind.positions.insert(behind.positions.end(), {v.x, v.y, v.z});
-    behind.scalars.push_back(0);
-  }
-  behind.indices = {0, 1, 2};
+/// The median of clearing a full-size image every pixel of which was
+/// written. The clear is bound by memory bandwidth, which the cores share:
+/// every worker clears at once, as every rank of a run renders at once (one
+/// worker alone measured it up to 2x faster).
+double measure_background_fill(const SynthTraceConfig& c) {
   constexpr int kFills = 7;
   // As many as will measure blocks side by side.
   const int most_blocks =
@@ -136,12 +124,11 @@ double measure_background_fill(const SynthTraceConfig& c, const View& view) {
   std::vector<double> times;
   on_single_thread_workers(workers, std::size_t(workers), [&](std::size_t, Worker&) {
     try {
-      const Renderer renderer(behind);
-      Image full(c.type, c.width, c.height);
-      renderer.render(view, full);  // first touch of its pages, not timed
+      Image full(c.type, c.width, c.height);  // its first touch, not timed
       for (int k = 0; k < kFills; ++k) {
+        (void)full.depth();  // as if written: written() is the whole image
         together.arrive_and_wait();
-        const double t = timed_render(renderer, view, full);
+        const double t = timed([&] { full.reset(c.type, c.width, c.height); });
         std::lock_guard lock(times_mutex);
         times.push_back(t);
       }
@@ -176,8 +163,10 @@ RankCosts measure_block(const SynthTraceConfig& c, const Scene& scene, const Dec
   for (int pass = 0; pass < std::max(1, c.repeat); ++pass) {
     for (int i = 0; i < c.images; ++i) {
       // The sample is the same in every pass (renders are deterministic).
-      fastest[i] = std::min(fastest[i], timed_sample(*renderer, scene.views[i], worker.measured,
-                                                     c.ray_sample, samples[i]));
+      fastest[i] = std::min(fastest[i], timed([&] {
+                              samples[i] = renderer->render_sample(scene.views[i], worker.measured,
+                                                                   c.ray_sample);
+                            }));
     }
   }
   for (int i = 0; i < c.images; ++i) {
@@ -295,7 +284,7 @@ double SampleScaling::traced_fraction(const RenderSample& s) const {
 double SampleScaling::cost(double sample_seconds, const RenderSample& s) const {
   const double traced_share =
       std::min(1.0, double(s.tile_pixels) / std::max(1.0, double(measured_pixels)));
-  return fill_seconds * (1.0 - traced_share) + sample_seconds / traced_fraction(s) * pixel_scale;
+  return fill_seconds * traced_share + sample_seconds / traced_fraction(s) * pixel_scale;
 }
 
 std::int64_t SampleScaling::active_pixels(const RenderSample& s) const {
@@ -315,7 +304,7 @@ SynthTrace measure_synth_trace(const SynthTraceConfig& c, const SynthTraceProgre
     scene.domain = mesh_domain(*scene.mesh_file);
   }
   scene.views = make_views(c.camera, c.images, scene.domain, c.width, c.height);
-  if (!scene.views.empty()) trace.background_fill = measure_background_fill(c, scene.views.front());
+  if (!scene.views.empty()) trace.background_fill = measure_background_fill(c);
   const SampleScaling scaling{
       .fill_seconds = trace.background_fill,
       .pixel_scale = trace.scale,

@@ -15,9 +15,11 @@
 /// measured_width x measured_height (the full size unless reduced, same
 /// aspect). Its time over the share it sampled, times
 /// scale = (width * height) / (measured_width * measured_height), stands
-/// for the traced tiles; the others add their share of the background fill
-/// of a full-size render, measured with every worker filling at once (see
-/// SampleScaling). scaling_check renders a few blocks whole at the full size
+/// for the traced tiles; clearing those tiles again when the image is reused
+/// (Image::reset) adds their share of a full-size image's clear, measured
+/// with every worker clearing at once (see SampleScaling). The tiles the
+/// footprint misses cost nothing. scaling_check renders a few blocks whole
+/// at the full size, and clears their images,
 /// to show how far that holds: reduced sizes overstate the traced rays
 /// (a packet's rays spread over more triangles).
 ///
@@ -95,12 +97,12 @@ struct ScalingCheck {
 /// How a render's cost and active pixels at full size follow from a
 /// Renderer::render_sample() at the measured size.
 struct SampleScaling {
-  double fill_seconds = 0;  // a full-size render that traces nothing: the background fill
+  double fill_seconds = 0;  // clearing a full-size image written all over
   double pixel_scale = 1;   // (width * height) / (measured_width * measured_height)
   std::int64_t measured_pixels = 0;
 
-  /// The fill of the tiles the render does not trace, plus the sample's
-  /// time over the share of the traced tiles it did, times the pixel scale.
+  /// The clear of the tiles the render traces, plus the sample's time over
+  /// the share of those tiles it traced, times the pixel scale.
   double cost(double sample_seconds, const RenderSample& sample) const;
   /// The sample's hits scaled the same way.
   std::int64_t active_pixels(const RenderSample& sample) const;
@@ -111,7 +113,7 @@ struct SampleScaling {
 struct SynthTrace {
   SynthTraceConfig config;
   double scale = 1;            // (width * height) / (measured_width * measured_height)
-  double background_fill = 0;  // seconds of a full-size render that traces nothing
+  double background_fill = 0;  // seconds of clearing a full-size image written all over
   std::vector<RankCountTrace> rank_counts;
   std::vector<ScalingCheck> scaling_check;
 };

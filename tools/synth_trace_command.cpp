@@ -42,18 +42,18 @@ constexpr const char* kFooter =
     "blocks side by side, one BVH each at a time.\n"
     "Scaling rule: each render traces only the tiles it samples (--ray-sample N: one 16x16 "
     "tile in N of those the render traces, all of them when fewer than 4N, at "
-    "--measure-resolution w x h, the full size by default) and fills nothing. Its time is divided "
-    "by the share of the traced "
-    "tiles' pixels it sampled and multiplied by (W*H)/(w*h); the tiles a render does not "
-    "trace add their share of the background fill, measured on a full-size render that traces "
-    "nothing with every worker filling at once (the fill is bound by memory bandwidth, which "
-    "the cores share): cost = fill(W x H) x (1 - traced share) + sample time / sampled share x "
-    "(W*H)/(w*h). Active pixels are the sample's hits scaled the same way. Checked on the "
-    "first rank count: its 4 costliest and 4 median blocks (by pixels covered) render their "
-    "fullest and median view whole at W x H, listed in scaling_check with ratio = measured / "
-    "scaled. Reduced sizes overstate the traced rays (a packet's rays spread over more "
-    "triangles); a check of static images reads low where the fill dominates, since a whole "
-    "render's fill is faster while the other workers trace.\n"
+    "--measure-resolution w x h, the full size by default) and writes nothing else. Its time is "
+    "divided by the share of the traced tiles' pixels it sampled and multiplied by (W*H)/(w*h). A "
+    "render writes only the tiles "
+    "its footprint overlaps, and a pooled image is cleared only where it was written, so the "
+    "traced tiles also add their share of clearing a full-size image, measured with every "
+    "worker clearing at once (the clear is bound by memory bandwidth, which the cores share): "
+    "cost = clear(W x H) x traced share + sample time / sampled share x (W*H)/(w*h). Tiles "
+    "outside the footprint cost nothing. Active pixels are the sample's hits scaled the same "
+    "way. Checked on the first rank count: its 4 costliest and 4 median blocks (by pixels "
+    "covered) render their fullest and median view whole at W x H, each render timed with the "
+    "clear of its image, listed in scaling_check with ratio = measured / scaled. Reduced sizes "
+    "overstate the traced rays (a packet's rays spread over more triangles).\n"
     "Blocks without triangles cost 0 and have 0 active pixels: they are not rendered.\n"
     "Output: JSON (\"source\": \"synth-trace\", written atomically) that `cinesched replay` "
     "reads; an existing --out is replaced only if it is such a file.";
@@ -79,8 +79,8 @@ void print_summary(const SynthTrace& t, double wall_seconds, const std::string& 
       to_string(c.workload), to_string(c.camera), c.images, to_string(c.type), c.width, c.height,
       c.cells);
   std::cout << fmt::format(
-      "scaling rule: one traced tile in {} rendered at {}x{}; cost = fill at "
-      "{}x{} ({:.3f} ms) x untraced share + sample time / share sampled x {:g}; active pixels "
+      "scaling rule: one traced tile in {} rendered at {}x{}; cost = clear at "
+      "{}x{} ({:.3f} ms) x traced share + sample time / share sampled x {:g}; active pixels "
       "likewise\n",
       c.ray_sample, c.measured_width, c.measured_height, c.width, c.height, 1e3 * t.background_fill,
       t.scale);
