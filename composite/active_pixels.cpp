@@ -1,6 +1,7 @@
 #include "composite/active_pixels.hpp"
 
 #include <algorithm>
+#include <bit>
 #include <cstring>
 #include <limits>
 #include <stdexcept>
@@ -113,6 +114,16 @@ void encode_active_pixels(std::span<const PixelSegment> src, int planes, WordBuf
     const float* depth = src[s].pixels.depth;
     const std::size_t n = src[s].count;
     total += n;
+    if (depth == nullptr) {  // known background: a run, nothing read
+      if (in_active && n > 0) {
+        runs.push_back(std::uint32_t(bg));
+        runs.push_back(std::uint32_t(act));
+        bg = act = 0;
+        in_active = false;
+      }
+      bg += n;
+      continue;
+    }
     std::size_t i = 0;
     while (i < n) {
       const std::size_t j = run_end(depth, i, n, !in_active);
@@ -167,6 +178,12 @@ void encode_active_pixels(std::span<const PixelSegment> src, int planes, WordBuf
   std::uint32_t* depth_out = out.data() + kHeaderWords;
   std::size_t at = 0;
   for (const PixelSegment& seg : src) {
+    if (seg.pixels.depth == nullptr) {
+      std::fill_n(depth_out + at, seg.count, std::bit_cast<std::uint32_t>(kInf));
+      for (int k = 0; k < planes; ++k) std::fill_n(depth_out + (k + 1) * total + at, seg.count, 0u);
+      at += seg.count;
+      continue;
+    }
     std::memcpy(depth_out + at, seg.pixels.depth, seg.count * sizeof(float));
     for (int k = 0; k < planes; ++k) {
       std::memcpy(depth_out + (k + 1) * total + at,

@@ -45,7 +45,9 @@ struct UninitAllocator : std::allocator<T> {
 /// An encoded message, in 32-bit words.
 using WordBuffer = std::vector<std::uint32_t, UninitAllocator<std::uint32_t>>;
 
-/// `count` consecutive pixels of a read-only buffer.
+/// `count` consecutive pixels of a read-only buffer; with a null
+/// pixels.depth, `count` background pixels that are never read (a
+/// sub-image's pixels outside its Image::written() span).
 struct PixelSegment {
   PixelsCRef pixels;
   std::size_t count = 0;

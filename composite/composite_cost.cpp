@@ -82,8 +82,10 @@ std::vector<CompositeWork> composite_work(const CompositeBatch& b,
                                           const CompositeOptions& options) {
   const int P = b.ranks;
   if (P < 1 || b.images < 1 || b.active.size() != std::size_t(P) * b.images ||
-      b.owners.size() != std::size_t(b.images)) {
-    throw std::invalid_argument("composite_work: active or owners do not match ranks and images");
+      b.owners.size() != std::size_t(b.images) ||
+      (!b.written.empty() && b.written.size() != b.active.size())) {
+    throw std::invalid_argument(
+        "composite_work: active, written or owners do not match ranks and images");
   }
   std::vector<CompositeWork> work(static_cast<std::size_t>(P));
   if (P == 1) return work;
@@ -96,6 +98,18 @@ std::vector<CompositeWork> composite_work(const CompositeBatch& b,
     for (int k = 0; k < b.images; ++k) a += b.active[std::size_t(p) * b.images + k];
     density[p] = std::min(1.0, a / range);
   }
+  // Pixels of its own sub-images a rank reads: their written spans (the
+  // rest is known background), all of them without spans.
+  std::vector<double> own(static_cast<std::size_t>(P), range);
+  if (!b.written.empty()) {
+    for (int p = 0; p < P; ++p) {
+      own[p] = 0;
+      for (int k = 0; k < b.images; ++k) {
+        own[p] += std::min(b.written[std::size_t(p) * b.images + k], double(b.pixels));
+      }
+    }
+  }
+  std::vector<bool> holds_own(static_cast<std::size_t>(P), true);  // not yet a strip
   const SwapSchedule s = compositor(options.algorithm).schedule(P, options);
   bool folding = false;
   for (int p = 0; p < P; ++p) {
@@ -104,7 +118,8 @@ std::vector<CompositeWork> composite_work(const CompositeBatch& b,
     const double bytes = density[p] * range * bpp;
     work[p].messages += 1;
     work[p].bytes_out += bytes;
-    work[p].pixels += range;
+    work[p].pixels += own[p];
+    holds_own[into] = false;
     work[into].messages += 1;
     work[into].bytes_in += bytes;
     work[into].pixels += range;
@@ -126,7 +141,9 @@ std::vector<CompositeWork> composite_work(const CompositeBatch& b,
         w.messages += 2 * (k - 1);
         w.bytes_out += density[p] * size * (k - 1) / k * bpp;
         w.bytes_in += (group_density - density[p]) * size / k * bpp;
-        w.pixels += size;
+        // The parts it sends are scanned, the part it keeps is copied.
+        w.pixels += holds_own[p] ? own[p] * (k - 1) / k + size / k : size;
+        holds_own[p] = false;
         next[p] = std::min(1.0, group_density);
       }
     }

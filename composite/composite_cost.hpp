@@ -9,7 +9,8 @@
 ///           + max(bytes out, bytes in) / bandwidth + bytes composited / compositing rate
 ///           + pixels scanned / scan rate
 /// where a rank scans every pixel of the range it holds in a round (to find
-/// the active ones it sends and to copy the part it keeps), active or not.
+/// the active ones it sends and to copy the part it keeps), active or not,
+/// except that of its own sub-images it reads only their written spans.
 /// Final parts and gathers are copies onto background: scanned, not composited.
 /// A round's messages travel together, so latency is paid per round.
 /// and a collective lasts as long as its busiest rank. Only active pixels
@@ -65,6 +66,9 @@ struct CompositeBatch {
   int bytes_per_pixel = 8;         // on the wire, per active pixel
   std::span<const double> active;  // [p * images + k]: active pixels of image k on rank p
   std::span<const int> owners;     // the rank each image ends on
+  /// [p * images + k]: pixels of image k's written span on rank p, which is
+  /// all its first round scans of it (empty: every pixel).
+  std::span<const double> written;
 };
 
 /// What one rank does in a collective.
@@ -73,7 +77,7 @@ struct CompositeWork {
   double messages = 0;
   double bytes_out = 0;
   double bytes_in = 0;
-  double pixels = 0;   // scanned or copied, active or not
+  double pixels = 0;  // scanned or copied, active or not
   /// The part of bytes_out + bytes_in copied, not composited: a gather's
   /// images and a composite's final parts, decoded onto background. Their
   /// cost is in the scan, not the compositing rate.

@@ -1,5 +1,6 @@
 #include "composite/pixel_kernels.hpp"
 
+#include <algorithm>
 #include <cstring>
 
 namespace cinesched {
@@ -96,6 +97,11 @@ void copy_pixels(PixelsRef dst, PixelsCRef src, std::size_t count, int planes) {
     std::memcpy(dst.payload + k * dst.plane_stride, src.payload + k * src.plane_stride,
                 count * sizeof(std::uint32_t));
   }
+}
+
+void fill_background(PixelsRef dst, std::size_t count, int planes) {
+  std::fill_n(dst.depth, count, kBackgroundDepth);
+  for (int k = 0; k < planes; ++k) std::fill_n(dst.payload + k * dst.plane_stride, count, 0u);
 }
 
 }  // namespace cinesched

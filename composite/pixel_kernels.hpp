@@ -45,4 +45,7 @@ void composite_into(PixelsRef dst, PixelsCRef src, std::size_t count, int planes
 /// Copies `count` pixels (depth and `planes` payload planes) from src to dst.
 void copy_pixels(PixelsRef dst, PixelsCRef src, std::size_t count, int planes);
 
+/// Makes `count` pixels of dst background (depth +inf, payload 0).
+void fill_background(PixelsRef dst, std::size_t count, int planes);
+
 }  // namespace cinesched

@@ -172,6 +172,20 @@ struct Batch {
   }
 };
 
+// Pixels [first, first + count) of a sub-image, those outside its written
+// span as background segments: a rank's block covers a part of the frame,
+// and scanning the rest for active pixels read memory for nothing.
+void append_local(std::vector<PixelSegment>& out, const Image& image, std::size_t first,
+                  std::size_t count) {
+  const auto [written_first, written_last] = image.written_span();
+  const std::size_t last = first + count;
+  const std::size_t a = std::clamp(written_first, first, last);
+  const std::size_t b = std::clamp(written_last, a, last);
+  if (a > first) out.push_back({{}, a - first});
+  if (b > a) out.push_back({pixels_of(image, a), b - a});
+  if (last > b) out.push_back({{}, last - b});
+}
+
 // What this rank currently holds: its own sub-images (before any merge), a
 // strip, or (after the last round) parts of its own output images. All are
 // read as segments of the long range.
@@ -201,8 +215,12 @@ class Holding {
     if (length(r) == 0) return out;
     if (state_ == State::strip) return strip_.read(r);
     batch_.for_each_image(r, [&](int i, Range piece) {
-      const Image& image = state_ == State::locals ? *batch_.locals[i] : batch_.outputs[i];
-      out.push_back({pixels_of(image, piece.first - batch_.layout.start[i]), length(piece)});
+      const std::size_t first = piece.first - batch_.layout.start[i];
+      if (state_ == State::locals) {
+        append_local(out, *batch_.locals[i], first, length(piece));
+      } else {
+        out.push_back({pixels_of(batch_.outputs[i], first), length(piece)});
+      }
     });
     return out;
   }
@@ -235,9 +253,13 @@ void copy_into(std::span<const PixelSegment> src, std::span<const PixelSegmentRe
       const std::size_t n = std::min(s.count - s_off, dst[d].count - d_off);
       const PixelsRef to{dst[d].pixels.depth + d_off, dst[d].pixels.payload + d_off,
                          dst[d].pixels.plane_stride};
-      const PixelsCRef from{s.pixels.depth + s_off, s.pixels.payload + s_off,
-                            s.pixels.plane_stride};
-      copy_pixels(to, from, n, planes);
+      if (s.pixels.depth == nullptr) {
+        fill_background(to, n, planes);
+      } else {
+        const PixelsCRef from{s.pixels.depth + s_off, s.pixels.payload + s_off,
+                              s.pixels.plane_stride};
+        copy_pixels(to, from, n, planes);
+      }
       s_off += n;
       d_off += n;
     }

@@ -17,6 +17,7 @@
 #include <limits>
 #include <span>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 namespace cinesched {
@@ -100,6 +101,13 @@ class Image {
   }
   /// A rectangle outside which every pixel is background.
   PixelRect written() const { return written_; }
+  /// written() as pixel indices in row order: [first, last) holds every
+  /// pixel that is not background; (0, 0) if none is.
+  std::pair<std::size_t, std::size_t> written_span() const {
+    if (written_.empty()) return {0, 0};
+    return {std::size_t(written_.y0) * width_ + written_.x0,
+            std::size_t(written_.y1 - 1) * width_ + written_.x1};
+  }
   /// For a writer that knows it wrote only inside `r` since the image was
   /// last background outside it, e.g. after reset() or clear(written()).
   /// Narrowing it wrongly leaves stale pixels in the next reset() image.

@@ -12,9 +12,10 @@ namespace cinesched {
 
 /// What Renderer::render_sample() traced, to scale its time to render()'s.
 struct RenderSample {
-  std::int64_t tile_pixels = 0;     // pixels of the tiles render() traces (the rest it fills)
+  std::int64_t tile_pixels = 0;     // pixels of the tiles render() traces (and writes)
   std::int64_t sampled_pixels = 0;  // of those, the ones this sample traced
   std::int64_t sampled_hits = 0;    // of those, the ones that hit the mesh
+  std::int64_t written_pixels = 0;  // of render()'s Image::written_span()
 };
 
 class Renderer {

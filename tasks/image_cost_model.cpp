@@ -58,10 +58,15 @@ CompositeWork work_of(const MeasuredRun& run, const NetworkModel& network,
   const int n = run.job.images;
   if (images.empty()) return {};
   std::vector<double> active(std::size_t(P) * images.size());
+  std::vector<double> written(run.written_pixels.empty() ? 0 : active.size());
   for (int p = 0; p < P; ++p) {
     for (std::size_t k = 0; k < images.size(); ++k) {
       active[std::size_t(p) * images.size() + k] =
           run.active_pixels.at(std::size_t(p) * n + images[k]);
+      if (!written.empty()) {
+        written[std::size_t(p) * images.size() + k] =
+            run.written_pixels.at(std::size_t(p) * n + images[k]);
+      }
     }
   }
   CompositeBatch batch{.ranks = P,
@@ -69,7 +74,8 @@ CompositeWork work_of(const MeasuredRun& run, const NetworkModel& network,
                        .pixels = std::size_t(run.job.width) * run.job.height,
                        .bytes_per_pixel = wire_bytes_per_pixel(run.job.type),
                        .active = active,
-                       .owners = owners};
+                       .owners = owners,
+                       .written = written};
   std::vector<CompositeWork> work =
       root >= 0 ? gather_work(batch, root) : composite_work(batch, run.job.compositor);
   return *std::max_element(work.begin(), work.end(), [&](const auto& a, const auto& b) {

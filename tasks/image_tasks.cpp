@@ -37,6 +37,7 @@ TaskBodies image_task_bodies(const Job& job, const Renderer& renderer,
                              ImageTaskCounters& counters, ImagePool* pool) {
   TaskBodies bodies;
   counters.active_pixels.assign(std::size_t(job.images), 0);
+  counters.written_pixels.assign(std::size_t(job.images), 0);
   counters.render_seconds.assign(std::size_t(job.images), 0.0);
   bodies[kinds::render] = [&job, &renderer, &views, &colouring, &output, &counters,
                            pool](TaskContext& ctx) {
@@ -48,6 +49,8 @@ TaskBodies image_task_bodies(const Job& job, const Renderer& renderer,
     counters.render_seconds.at(image) =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     counters.active_pixels.at(image) = active_pixels(out);  // one R per image and rank
+    const auto [first, last] = out.written_span();
+    counters.written_pixels.at(image) = last - first;
     if (output.on_subimage) output.on_subimage(image, out);
     put_image(ctx, ctx.local_outputs().at(0), std::move(out), pool);
   };

@@ -34,15 +34,18 @@ struct ImageTaskCounters {
   /// Non-background pixels of this rank's sub-image i, set by R(p,i): what
   /// active-pixel compositing moves, for replay's cost model.
   std::vector<std::uint64_t> active_pixels;
+  /// Pixels of sub-image i's Image::written_span(), set by R(p,i): what the
+  /// compositor scans of it.
+  std::vector<std::uint64_t> written_pixels;
   /// Seconds R(p,i) spent rendering sub-image i here (its body's own clock).
   std::vector<double> render_seconds;
 };
 
 /// The bodies for `job`'s plan, rendering `views` with `renderer` and
 /// compositing on `compositing` (built on the executor's communicator);
-/// `counters.active_pixels` and `render_seconds` are sized to `job.images` here. Everything passed
-/// is referenced, not copied, and must outlive the run. With `pool`, images
-/// are taken from it and return to it when released.
+/// `counters.active_pixels`, `written_pixels` and `render_seconds` are sized to `job.images` here.
+/// Everything passed is referenced, not copied, and must outlive the run. With `pool`, images are
+/// taken from it and return to it when released.
 TaskBodies image_task_bodies(const Job& job, const Renderer& renderer,
                              const std::vector<View>& views, const ScalarColouring& colouring,
                              CompositeContext& compositing, const ImageOutput& output,

@@ -130,10 +130,19 @@ void read_per_rank(const Reader& in, const json& per_rank, const std::string& p,
       in.fail(q, "missing 'active_pixels' (recorded before cinesched 0.2? record it again)");
     }
     in.array(entry["active_pixels"], at(q, "active_pixels"), n);
+    if (entry.contains("written_pixels")) {
+      in.array(entry["written_pixels"], at(q, "written_pixels"), n);
+    }
   }
   std::vector<char> seen(std::size_t(ranks), 0);
   run.render.assign(std::size_t(ranks) * n, 0.0);
   run.active_pixels.assign(std::size_t(ranks) * n, 0.0);
+  // Written spans are optional (files from before they were kept): a rank
+  // without them counts as having written every pixel, as it then did.
+  const bool any_written = std::any_of(per_rank.begin(), per_rank.end(), [](const json& e) {
+    return e.is_object() && e.contains("written_pixels");
+  });
+  run.written_pixels.assign(any_written ? std::size_t(ranks) * n : 0, pixels);
   double least_composite = INFINITY;
   for (std::size_t e = 0; e < per_rank.size(); ++e) {
     const json& entry = per_rank[e];
@@ -156,6 +165,17 @@ void read_per_rank(const Reader& in, const json& per_rank, const std::string& p,
       if (a > pixels)
         in.fail(at(at(q, "active_pixels"), std::size_t(i)), "more than the image's pixels");
       run.active_pixels[std::size_t(rank) * n + i] = a;
+    }
+    if (entry.contains("written_pixels")) {
+      const std::string w = at(q, "written_pixels");
+      const json& written = entry["written_pixels"];
+      for (int i = 0; i < n; ++i) {
+        const double a = run.active_pixels[std::size_t(rank) * n + i];
+        const double x = in.non_negative(written[i], at(w, std::size_t(i)));
+        if (x > pixels) in.fail(at(w, std::size_t(i)), "more than the image's pixels");
+        if (x < a) in.fail(at(w, std::size_t(i)), "fewer than its active pixels");
+        run.written_pixels[std::size_t(rank) * n + i] = x;
+      }
     }
     if (entry.contains("composite_seconds")) {
       double c = in.non_negative(entry["composite_seconds"], at(q, "composite_seconds"));

@@ -51,6 +51,9 @@ struct MeasuredRun {
   /// its time on a core shared with the rank's other busy threads taken out.
   std::vector<double> render;
   std::vector<double> active_pixels;  // sub-image (p,i)'s non-background pixels
+  /// Pixels of sub-image (p,i)'s written span, which the compositor scans
+  /// (empty: every pixel, as files recorded before it was kept say).
+  std::vector<double> written_pixels;
   double write_seconds_per_image = 0;
   std::vector<MeasuredCollective> collectives;  // trace only
   double composite_busy_seconds = 0;  // run.json: least composite+gather busy time of any rank

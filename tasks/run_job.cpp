@@ -250,6 +250,7 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   auto figures = gather_to_root(comm, &mine, 1);
   auto costs = gather_to_root(comm, render_costs.data(), job.images);
   auto active = gather_to_root(comm, local.active_pixels.data(), job.images);
+  auto written = gather_to_root(comm, local.written_pixels.data(), job.images);
 
   nlohmann::ordered_json run;
   all_or_none(comm, "summarising the run", [&] {
@@ -347,7 +348,10 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
                                 costs.begin() + std::ptrdiff_t(p + 1) * job.images)},
            {"active_pixels",
             std::vector<std::uint64_t>(active.begin() + std::ptrdiff_t(p) * job.images,
-                                       active.begin() + std::ptrdiff_t(p + 1) * job.images)}});
+                                       active.begin() + std::ptrdiff_t(p + 1) * job.images)},
+           {"written_pixels",
+            std::vector<std::uint64_t>(written.begin() + std::ptrdiff_t(p) * job.images,
+                                       written.begin() + std::ptrdiff_t(p + 1) * job.images)}});
     }
     for (auto& [key, value] : options.extra.items()) run[key] = value;
   });

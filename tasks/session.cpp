@@ -210,14 +210,15 @@ struct Session::Impl {
   void measure(const StepInput& step, const Plan& plan, const ImageTaskCounters& counters,
                double step_seconds) {
     const int n = int(step.views.size()), P = comm.size();
-    std::vector<double> mine(2 * std::size_t(n));
+    std::vector<double> mine(3 * std::size_t(n));
     for (int i = 0; i < n; ++i) {
       mine[i] = counters.render_seconds[i];
       mine[n + i] = double(counters.active_pixels[i]);
+      mine[2 * n + i] = double(counters.written_pixels[i]);
     }
     std::vector<double> all(mine.size() * P);
     check_mpi(
-        MPI_Allgather(mine.data(), 2 * n, MPI_DOUBLE, all.data(), 2 * n, MPI_DOUBLE, comm.handle()),
+        MPI_Allgather(mine.data(), 3 * n, MPI_DOUBLE, all.data(), 3 * n, MPI_DOUBLE, comm.handle()),
         "MPI_Allgather");
     double write = times.seconds_of(kinds::write), writes = 0, slowest = 0;
     check_mpi(MPI_Allreduce(&write, &writes, 1, MPI_DOUBLE, MPI_SUM, comm.handle()),
@@ -238,8 +239,9 @@ struct Session::Impl {
     run.ranks = P;
     for (int p = 0; p < P; ++p)
       for (int i = 0; i < n; ++i) {
-        run.render.push_back(all[std::size_t(p) * 2 * n + i]);
-        run.active_pixels.push_back(all[std::size_t(p) * 2 * n + n + i]);
+        run.render.push_back(all[std::size_t(p) * 3 * n + i]);
+        run.active_pixels.push_back(all[std::size_t(p) * 3 * n + n + i]);
+        run.written_pixels.push_back(all[std::size_t(p) * 3 * n + 2 * n + i]);
       }
     run.write_seconds_per_image = writes / n;
     const ImageCostModel model(run, network_preset("shared-memory"));
@@ -321,6 +323,7 @@ struct Session::Impl {
     local.bytes_sent = counters.bytes_sent;
     local.bytes_received = counters.bytes_received;
     local.active_pixels = counters.active_pixels;
+    local.written_pixels = counters.written_pixels;
     if (measures(step) && !given) measure(step, *prepared.plan, counters, now_seconds() - start);
 
     // One reduction for the report: every rank returns the slowest's figures.

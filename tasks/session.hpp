@@ -61,7 +61,8 @@ struct RankStepFigures {
   std::size_t triangles = 0;
   std::uint64_t peak_reserved_bytes = 0, peak_live_bytes = 0;
   std::uint64_t bytes_sent = 0, bytes_received = 0;
-  std::vector<std::uint64_t> active_pixels;  // of this rank's sub-image of each view
+  std::vector<std::uint64_t> active_pixels;   // of this rank's sub-image of each view
+  std::vector<std::uint64_t> written_pixels;  // of its written span (Image::written_span)
 };
 
 /// What one step did, the same on every rank (max over ranks).

@@ -162,6 +162,29 @@ TEST(CompositeCost, EveryRoundScansTheRangeItHoldsActiveOrNot) {
   EXPECT_DOUBLE_EQ(work[0].bytes_out + work[0].bytes_in, 0);
 }
 
+// Of its own sub-images a rank reads only the written spans: its first round
+// scans the spans' share of the parts it sends and copies the part it keeps;
+// later rounds hold strips and scan them whole.
+TEST(CompositeCost, TheFirstRoundReadsOnlyTheWrittenSpans) {
+  std::vector<double> active{10, 10, 10, 10};  // [p * 1 + k], 4 ranks, 1 image
+  std::vector<int> owners{0};
+  CompositeOptions binary;
+  binary.algorithm = CompositorKind::binary_swap;
+  const auto whole = composite_work(batch(4, 1, active, owners), binary);
+  std::vector<double> written{100, 0, kPixels, 100};
+  CompositeBatch b = batch(4, 1, active, owners);
+  b.written = written;
+  const auto spans = composite_work(b, binary);
+  // Round 0 sends half: whole 1000 scanned, spans written/2 plus the kept 500.
+  for (int p = 0; p < 4; ++p) {
+    EXPECT_DOUBLE_EQ(whole[p].pixels - spans[p].pixels, (kPixels - written[p]) / 2) << p;
+    EXPECT_DOUBLE_EQ(whole[p].bytes_out, spans[p].bytes_out) << p;
+  }
+  std::vector<double> too_few{1, 2, 3};
+  b.written = too_few;
+  EXPECT_THROW(composite_work(b, binary), std::invalid_argument);
+}
+
 TEST(CompositeCost, NetworksByNameOrJsonAndTheirErrors) {
   EXPECT_EQ(network_preset("gemini").name, "gemini");
   try {

@@ -12,6 +12,7 @@
 #include <random>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "composite/active_pixels.hpp"
@@ -61,6 +62,17 @@ Image make_subimage(ImageType type, Size size, int rank, int image, std::uint64_
       }
     }
   }
+  // As a render leaves it: written() bounds the active pixels, so that the
+  // compositor reads a part of each sub-image and takes the rest as background.
+  PixelRect box{size.width, size.height, 0, 0};
+  for (int y = 0; y < size.height; ++y) {
+    for (int x = 0; x < size.width; ++x) {
+      if (std::as_const(out).depth()[std::size_t(y) * size.width + x] == kInf) continue;
+      box = {std::min(box.x0, x), std::min(box.y0, y), std::max(box.x1, x + 1),
+             std::max(box.y1, y + 1)};
+    }
+  }
+  out.background_outside(box.empty() ? PixelRect{} : box);
   return out;
 }
 
@@ -153,6 +165,47 @@ TEST(ActivePixels, RoundTripAcrossDifferentSegmentations) {
       for (int k = 0; k < planes; ++k) ASSERT_EQ(out.plane(k)[p], s.plane(k)[q]) << p;
     }
   }
+}
+
+// A segment without pixels is background that is never read: encoded as a
+// run in a run-length message, and as background pixels in a raw one.
+TEST(ActivePixels, SegmentsWithoutPixelsAreBackground) {
+  // Sparse: run-length, the segments without pixels around the image's.
+  Image a(ImageType::explorable, 40, 1);
+  for (std::size_t p = 0; p < a.pixels(); p += 9) {
+    a.depth()[p] = 1.0f + float(p);
+    for (int k = 0; k < 3; ++k) a.plane(k)[p] = std::uint32_t(p + k);
+  }
+  const std::vector<PixelSegment> sparse = {
+      {{}, 7}, {{a.depth().data(), a.plane(0).data(), a.pixels()}, a.pixels()}, {{}, 5}};
+  WordBuffer message;
+  encode_active_pixels(sparse, 3, message);
+  EXPECT_NE(message[0], 0xFFFFFFFFu);
+  Image onto(ImageType::explorable, 52, 1);
+  const PixelSegmentRef all{{onto.depth().data(), onto.plane(0).data(), onto.pixels()}, 52};
+  composite_active_pixels(message, {&all, 1}, 3, true);
+  for (std::size_t p = 0; p < 52; ++p) {
+    const bool inside = p >= 7 && p < 47;
+    EXPECT_EQ(onto.depth()[p], inside ? a.depth()[p - 7] : kInf) << p;
+    for (int k = 0; k < 3; ++k) EXPECT_EQ(onto.plane(k)[p], inside ? a.plane(k)[p - 7] : 0u);
+  }
+
+  // Alternating, starting and ending active: raw, with pixel 11 (background)
+  // given as a segment without pixels.
+  Image b(ImageType::static_color, 41, 1);
+  for (std::size_t p = 0; p < b.pixels(); p += 2) {
+    b.depth()[p] = 2.0f;
+    b.plane(0)[p] = std::uint32_t(p + 1);
+  }
+  const PixelsCRef bp{b.depth().data(), b.plane(0).data(), b.pixels()};
+  const std::vector<PixelSegment> dense = {
+      {bp, 11}, {{}, 1}, {{bp.depth + 12, bp.payload + 12, bp.plane_stride}, 29}};
+  encode_active_pixels(dense, 1, message);
+  EXPECT_EQ(message[0], 0xFFFFFFFFu);
+  Image out(ImageType::static_color, 41, 1);
+  const PixelSegmentRef to{{out.depth().data(), out.plane(0).data(), out.pixels()}, 41};
+  composite_active_pixels(message, {&to, 1}, 1, true);
+  EXPECT_EQ(out, b);
 }
 
 TEST(ActivePixels, DenseFallsBackToRawAndEmptyIsTiny) {

@@ -178,6 +178,28 @@ TEST(MeasuredRun, ASynthTraceIsChosenByRankCount) {
 }
 
 // Negative, non-finite and duplicate entries are refused with their position.
+// Written spans are optional: without them every pixel counts as written (as
+// every pixel was, before renders wrote only their footprints); a rank
+// without them beside one with them is taken as having written every pixel.
+TEST(MeasuredRun, WrittenSpansAreReadWhereRecorded) {
+  EXPECT_TRUE(
+      parse_measured_run(summary().dump(), "run.json", std::nullopt).written_pixels.empty());
+  json s = summary();
+  s["per_rank"][1]["written_pixels"] = {0, 128};
+  const MeasuredRun run = parse_measured_run(s.dump(), "run.json", std::nullopt);
+  EXPECT_EQ(run.written_pixels, (std::vector<double>{128, 128, 0, 128}));
+  s["per_rank"][1]["written_pixels"] = {0, 129};
+  EXPECT_NE(error_of(s).find("per_rank[1].written_pixels[1]: more than the image's pixels"),
+            std::string::npos)
+      << error_of(s);
+  s["per_rank"][1]["written_pixels"] = {0, 100};
+  EXPECT_NE(error_of(s).find("per_rank[1].written_pixels[1]: fewer than its active pixels"),
+            std::string::npos)
+      << error_of(s);
+  s["per_rank"][1]["written_pixels"] = {0};
+  EXPECT_NE(error_of(s).find("per_rank[1].written_pixels"), std::string::npos) << error_of(s);
+}
+
 TEST(MeasuredRun, RefusesNegativeNonFiniteAndDuplicateEntries) {
   json s = summary();
   s["per_rank"][0]["render_costs"][1] = -0.5;

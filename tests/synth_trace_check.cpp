@@ -48,15 +48,17 @@ void check_rank_count(const Json& rc, int ranks, int images, std::int64_t pixels
   for (std::size_t p = 0; p < per_rank.size(); ++p) {
     const Json& r = per_rank[p];
     const std::string here = at + "rank " + std::to_string(p) + ": ";
-    expect(
-        keys(r) == std::vector<std::string>{"rank", "triangles", "render_costs", "active_pixels"},
-        here + "keys differ from the schema");
+    expect(keys(r) == std::vector<std::string>{"rank", "triangles", "render_costs", "active_pixels",
+                                               "written_pixels"},
+           here + "keys differ from the schema");
     expect(r["rank"] == int(p), here + "\"rank\" is " + r["rank"].dump());
     const Json& costs = r["render_costs"];
     const Json& active = r["active_pixels"];
+    const Json& written = r["written_pixels"];
     if (!costs.is_array() || int(costs.size()) != images || !active.is_array() ||
-        int(active.size()) != images) {
-      expect(false, here + "render_costs and active_pixels must hold one entry per image");
+        int(active.size()) != images || !written.is_array() || int(written.size()) != images) {
+      expect(false,
+             here + "render_costs, active_pixels and written_pixels must hold one entry per image");
       continue;
     }
     const bool geometry = r["triangles"].get<std::uint64_t>() > 0;
@@ -69,6 +71,9 @@ void check_rank_count(const Json& rc, int ranks, int images, std::int64_t pixels
       expect(active[i].is_number_integer() && active[i].get<std::int64_t>() >= 0 &&
                  active[i].get<std::int64_t>() <= pixels,
              here + "active pixel count " + active[i].dump() + " outside [0, W*H]");
+      expect(written[i].is_number_integer() && written[i].get<std::int64_t>() >= 0 &&
+                 written[i].get<std::int64_t>() <= pixels,
+             here + "written pixel count " + written[i].dump() + " outside [0, W*H]");
       if (!geometry) {
         expect(c == 0 && active[i] == 0, here + "no triangles but a cost or active pixels");
       } else {

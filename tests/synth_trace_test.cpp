@@ -169,6 +169,9 @@ TEST(MeasureSynthTrace, ACostIsTheTracedTilesClearPlusTheScaledSample) {
       if (r.active_pixels[i] > 0) {
         EXPECT_GT(r.render_costs[i], 0);
       }
+      // The span the compositor reads holds every active pixel.
+      EXPECT_GE(r.written_pixels[i], r.active_pixels[i]);
+      EXPECT_LE(r.written_pixels[i], std::int64_t(c.width) * c.height);
     }
   }
 }

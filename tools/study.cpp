@@ -376,7 +376,11 @@ class Study {
                    file.at("measured_height") == measured_height &&
                    file.value("ray_sample", 0) == config_.ray_sample;
         std::set<int> counts;
-        for (const auto& r : file.at("rank_counts")) counts.insert(r.at("ranks").get<int>());
+        for (const auto& r : file.at("rank_counts")) {
+          counts.insert(r.at("ranks").get<int>());
+          // Measured before written spans were kept: measured again.
+          complete &= r.at("per_rank").at(0).contains("written_pixels");
+        }
         for (int r : ranks) complete &= counts.contains(r);
       } catch (const std::exception&) {
         complete = false;

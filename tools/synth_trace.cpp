@@ -146,6 +146,7 @@ RankCosts measure_block(const SynthTraceConfig& c, const Scene& scene, const Dec
   RankCosts out;
   out.render_costs.assign(c.images, 0.0);
   out.active_pixels.assign(c.images, 0);
+  out.written_pixels.assign(c.images, 0);
   std::optional<Renderer> renderer;
   {
     TriangleMesh mesh = block_mesh(c, scene, d, rank);
@@ -172,6 +173,7 @@ RankCosts measure_block(const SynthTraceConfig& c, const Scene& scene, const Dec
   for (int i = 0; i < c.images; ++i) {
     out.render_costs[i] = round_ns(scaling.cost(fastest[i], samples[i]));
     out.active_pixels[i] = scaling.active_pixels(samples[i]);
+    out.written_pixels[i] = scaling.written_pixels(samples[i]);
   }
   return out;
 }
@@ -289,6 +291,11 @@ double SampleScaling::cost(double sample_seconds, const RenderSample& s) const {
 
 std::int64_t SampleScaling::active_pixels(const RenderSample& s) const {
   return std::llround(double(s.sampled_hits) / traced_fraction(s) * pixel_scale);
+}
+
+std::int64_t SampleScaling::written_pixels(const RenderSample& s) const {
+  return std::min(std::llround(double(s.written_pixels) * pixel_scale),
+                  std::llround(double(measured_pixels) * pixel_scale));
 }
 
 SynthTrace measure_synth_trace(const SynthTraceConfig& c, const SynthTraceProgressFn& progress) {

@@ -68,8 +68,9 @@ struct SynthTraceConfig {
 /// active pixels: it is not rendered (a real run would only clear an image).
 struct RankCosts {
   std::uint64_t triangles = 0;
-  std::vector<double> render_costs;         // per view, single-thread seconds at full size
-  std::vector<std::int64_t> active_pixels;  // per view, non-background pixels at full size
+  std::vector<double> render_costs;          // per view, single-thread seconds at full size
+  std::vector<std::int64_t> active_pixels;   // per view, non-background pixels at full size
+  std::vector<std::int64_t> written_pixels;  // per view, Image::written_span() at full size
 };
 
 struct RankCountTrace {
@@ -106,6 +107,8 @@ struct SampleScaling {
   double cost(double sample_seconds, const RenderSample& sample) const;
   /// The sample's hits scaled the same way.
   std::int64_t active_pixels(const RenderSample& sample) const;
+  /// The render's written span, scaled to the full size.
+  std::int64_t written_pixels(const RenderSample& sample) const;
   /// sampled_pixels over tile_pixels (1 when nothing was traced).
   double traced_fraction(const RenderSample& sample) const;
 };

@@ -25,7 +25,8 @@ Json rank_json(int rank, const RankCosts& r) {
   return Json{{"rank", rank},
               {"triangles", r.triangles},
               {"render_costs", r.render_costs},
-              {"active_pixels", r.active_pixels}};
+              {"active_pixels", r.active_pixels},
+              {"written_pixels", r.written_pixels}};
 }
 
 void sync_fd(int fd, const fs::path& what) {

@@ -24,6 +24,12 @@ inline void check_measured_run(const MeasuredRun& run) {
   for (double a : run.active_pixels) {
     FUZZ_CHECK(std::isfinite(a) && a >= 0 && a <= pixels, "active pixels");
   }
+  FUZZ_CHECK(run.written_pixels.empty() || run.written_pixels.size() == entries,
+             "written pixels per rank and image, or none");
+  for (std::size_t e = 0; e < run.written_pixels.size(); ++e) {
+    FUZZ_CHECK(run.written_pixels[e] >= run.active_pixels[e] && run.written_pixels[e] <= pixels,
+               "written pixels");
+  }
   FUZZ_CHECK(std::isfinite(run.write_seconds_per_image) && run.write_seconds_per_image >= 0,
              "write seconds");
   FUZZ_CHECK(std::isfinite(run.composite_busy_seconds) && run.composite_busy_seconds >= 0,
