@@ -61,6 +61,25 @@ Image dense_subimage(ImageType type, int size, int rank) {
   return image;
 }
 
+// A block's footprint as a render leaves it: a band of 1/8 of the rows (a
+// different band on each rank) dense, the rest background, and written()
+// that band. With `whole`, written() is the whole image, as before renders
+// kept it: the compositor then reads every pixel to find the band.
+Image footprint_subimage(ImageType type, int size, int rank, bool whole) {
+  Image image(type, size, size);
+  const int y0 = (rank * size / 8) % size, y1 = std::min(size, y0 + size / 8);
+  std::mt19937 rng(99u + unsigned(rank));
+  std::uniform_real_distribution<float> depth(1.0f, 2.0f);
+  auto d = image.depth();
+  for (std::size_t p = std::size_t(y0) * size; p < std::size_t(y1) * size; ++p) d[p] = depth(rng);
+  for (int k = 0; k < image.planes(); ++k) {
+    auto w = image.plane(k);
+    for (std::size_t p = std::size_t(y0) * size; p < std::size_t(y1) * size; ++p) w[p] = rng();
+  }
+  if (!whole) image.background_outside({0, y0, size, y1});
+  return image;
+}
+
 double memcpy_gbs(std::size_t bytes, int reps) {
   std::vector<char> a(bytes, 1), b(bytes, 2);
   std::vector<double> t;
@@ -206,6 +225,25 @@ int main(int argc, char** argv) {
           report("MC to rank 0 (A3)", n, measure(comm, reps, [&](CompositeStats& stats) {
                    cinesched::multi_composite(context, locals, to_root, options, stats);
                  }));
+        }
+      }
+    }
+    // What reading only the written span saves: the same footprints, the
+    // compositor told where they are or not (radix-k, one image to root).
+    if (root) std::printf("footprints: 1/8 of the rows active per rank\n");
+    for (ImageType type : {ImageType::static_color, ImageType::explorable}) {
+      for (bool whole : {true, false}) {
+        const Image local = footprint_subimage(type, size, comm.rank(), whole);
+        CompositeOptions options;
+        options.algorithm = cinesched::CompositorKind::radix_k;
+        const Row row = measure(comm, quick ? 3 : 10, [&](CompositeStats& stats) {
+          cinesched::composite_image(context, local, 0, options, stats);
+        });
+        if (root) {
+          std::printf("%-10s %-12s %-22s %4d %9.3f\n", std::string(to_string(type)).c_str(),
+                      "radix-k", whole ? "C(i), written: all" : "C(i), written: band", 1,
+                      1e3 * row.seconds);
+          std::fflush(stdout);
         }
       }
     }
