@@ -44,6 +44,12 @@ struct PixelRect {
   bool contains(const PixelRect& r) const {
     return r.empty() || (x0 <= r.x0 && r.x1 <= x1 && y0 <= r.y0 && r.y1 <= y1);
   }
+  /// Its pixels' indices in an image `width` wide, row after row: the
+  /// smallest [first, last) holding them all; (0, 0) if empty.
+  std::pair<std::size_t, std::size_t> span(int width) const {
+    if (empty()) return {0, 0};
+    return {std::size_t(y0) * width + x0, std::size_t(y1 - 1) * width + x1};
+  }
   friend bool operator==(const PixelRect&, const PixelRect&) = default;
 };
 
@@ -103,11 +109,7 @@ class Image {
   PixelRect written() const { return written_; }
   /// written() as pixel indices in row order: [first, last) holds every
   /// pixel that is not background; (0, 0) if none is.
-  std::pair<std::size_t, std::size_t> written_span() const {
-    if (written_.empty()) return {0, 0};
-    return {std::size_t(written_.y0) * width_ + written_.x0,
-            std::size_t(written_.y1 - 1) * width_ + written_.x1};
-  }
+  std::pair<std::size_t, std::size_t> written_span() const { return written_.span(width_); }
   /// For a writer that knows it wrote only inside `r` since the image was
   /// last background outside it, e.g. after reset() or clear(written()).
   /// Narrowing it wrongly leaves stale pixels in the next reset() image.

@@ -369,10 +369,8 @@ RenderSample Renderer::Impl::trace(const View& view, Image& out, const ScalarCol
     }
   });
   if constexpr (!kSample) out.background_outside(traced);
-  const std::int64_t written = traced.empty() ? 0
-                                              : (std::int64_t(traced.y1 - 1) * width + traced.x1) -
-                                                    (std::int64_t(traced.y0) * width + traced.x0);
-  return {tile_pixels, sampled_pixels, sampled_hits, written};
+  const auto [first, last] = traced.span(width);
+  return {tile_pixels, sampled_pixels, sampled_hits, std::int64_t(last - first)};
 }
 
 }  // namespace cinesched

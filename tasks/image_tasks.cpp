@@ -15,11 +15,14 @@ void count(ImageTaskCounters& counters, const CompositeStats& stats) {
   counters.bytes_received += stats.bytes_received;
 }
 
+// Only the written span can hold them: counting over the whole image read
+// memory the render had not touched.
 std::uint64_t active_pixels(const Image& image) {
   std::uint64_t n = 0;
+  const auto [first, last] = image.written_span();
   const std::span<const float> depth = image.depth();
 #pragma omp simd reduction(+ : n)
-  for (std::size_t k = 0; k < depth.size(); ++k) n += depth[k] != kBackgroundDepth;
+  for (std::size_t k = first; k < last; ++k) n += depth[k] != kBackgroundDepth;
   return n;
 }
 

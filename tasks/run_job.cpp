@@ -7,6 +7,8 @@
 #include <fstream>
 #include <optional>
 #include <thread>
+#include <type_traits>
+#include <vector>
 
 #include "runtime/executor.hpp"
 #include "runtime/first_touch.hpp"
@@ -328,30 +330,29 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
                        {"ranks_with_geometry", with},
                        {"share_of_ranks_with_geometry", double(with) / comm.size()}};
     auto& per_rank = run["per_rank"] = nlohmann::ordered_json::array();
+    // Rank p's values of one gathered per-image array.
+    auto of_rank = [&](const auto& all, int p) {
+      using T = typename std::decay_t<decltype(all)>::value_type;
+      return std::vector<T>(all.begin() + std::ptrdiff_t(p) * job.images,
+                            all.begin() + std::ptrdiff_t(p + 1) * job.images);
+    };
     for (int p = 0; p < comm.size(); ++p) {
       const RankFigures& f = figures[p];
-      per_rank.push_back(
-          {{"rank", p},
-           {"render_seconds", f.render_seconds},
-           {"composite_seconds", f.composite_seconds},
-           {"gather_seconds", f.gather_seconds},
-           {"write_seconds", f.write_seconds},
-           {"run_seconds", f.run_seconds},
-           {"triangles", std::uint64_t(f.triangles)},
-           {"peak_reserved_bytes", std::uint64_t(f.peak_reserved_bytes)},
-           {"peak_live_bytes", std::uint64_t(f.peak_live_bytes)},
-           {"bytes_sent", std::uint64_t(f.bytes_sent)},
-           {"bytes_received", std::uint64_t(f.bytes_received)},
-           {"minor_page_faults", std::uint64_t(f.page_faults)},
-           {"render_costs",
-            std::vector<double>(costs.begin() + std::ptrdiff_t(p) * job.images,
-                                costs.begin() + std::ptrdiff_t(p + 1) * job.images)},
-           {"active_pixels",
-            std::vector<std::uint64_t>(active.begin() + std::ptrdiff_t(p) * job.images,
-                                       active.begin() + std::ptrdiff_t(p + 1) * job.images)},
-           {"written_pixels",
-            std::vector<std::uint64_t>(written.begin() + std::ptrdiff_t(p) * job.images,
-                                       written.begin() + std::ptrdiff_t(p + 1) * job.images)}});
+      per_rank.push_back({{"rank", p},
+                          {"render_seconds", f.render_seconds},
+                          {"composite_seconds", f.composite_seconds},
+                          {"gather_seconds", f.gather_seconds},
+                          {"write_seconds", f.write_seconds},
+                          {"run_seconds", f.run_seconds},
+                          {"triangles", std::uint64_t(f.triangles)},
+                          {"peak_reserved_bytes", std::uint64_t(f.peak_reserved_bytes)},
+                          {"peak_live_bytes", std::uint64_t(f.peak_live_bytes)},
+                          {"bytes_sent", std::uint64_t(f.bytes_sent)},
+                          {"bytes_received", std::uint64_t(f.bytes_received)},
+                          {"minor_page_faults", std::uint64_t(f.page_faults)},
+                          {"render_costs", of_rank(costs, p)},
+                          {"active_pixels", of_rank(active, p)},
+                          {"written_pixels", of_rank(written, p)}});
     }
     for (auto& [key, value] : options.extra.items()) run[key] = value;
   });
