@@ -24,8 +24,9 @@ class Signature {
   std::uint64_t hash_ = 0xCBF29CE484222325ull;
 };
 
-/// Throws std::invalid_argument on every rank if `error` is set on any rank
-/// or the signatures differ; `what` names the operation.
+/// Throws CollectiveError (a std::invalid_argument, runtime/error.hpp) on
+/// every rank if `error` is set on any rank or the signatures differ; `what`
+/// names the operation.
 void agree(const Comm& comm, const std::string& error, const Signature& signature,
            std::string_view what);
 

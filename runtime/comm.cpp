@@ -60,6 +60,11 @@ Comm Comm::duplicate() const {
     delete c;
   });
   check_mpi(MPI_Comm_dup(comm_, owned.get()), "MPI_Comm_dup");
+  // The duplicate inherits the host's error handler (by default
+  // MPI_ERRORS_ARE_FATAL, which ends the job before check_mpi sees a code);
+  // on our own communicators an MPI error is returned and becomes an
+  // exception that names the call.
+  check_mpi(MPI_Comm_set_errhandler(*owned, MPI_ERRORS_RETURN), "MPI_Comm_set_errhandler");
   Comm dup(*owned);
   dup.owned_ = std::move(owned);
   return dup;

@@ -20,7 +20,8 @@ class Comm {
   /// Views `comm` without taking ownership.
   explicit Comm(MPI_Comm comm);
 
-  /// A duplicate of this communicator, freed when the last copy goes away.
+  /// A duplicate of this communicator, freed when the last copy goes away,
+  /// whose MPI errors are returned (and thrown by check_mpi), not fatal.
   Comm duplicate() const;
 
   int rank() const { return rank_; }

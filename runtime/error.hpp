@@ -12,6 +12,16 @@ namespace cinesched {
 /// fit: the caller's to fix, exit code 2 in the CLI), or while it ran.
 enum class ErrorKind { bad_input, failed };
 
+/// What a collective task body may throw without leaving a peer inside the
+/// collective's communication: thrown by every rank together (an argument
+/// check all ranks ran, composite/agree.hpp), or by one rank once its own
+/// messages of the collective completed. The Executor then ends the run
+/// like a failed local task, with an Error on every rank; anything else a
+/// collective throws aborts the job (runtime/executor.hpp).
+class CollectiveError : public std::invalid_argument {
+  using std::invalid_argument::invalid_argument;
+};
+
 class Error : public std::runtime_error {
  public:
   /// `rank` failed in `task` (empty when no task was running) with `message`.

@@ -42,14 +42,15 @@ thread_local int tl_body_depth = 0;
 // when every loop has left, so no thread touches a finished Run.
 class Run {
  public:
-  Run(const Plan& plan, const TaskBodies& bodies, const Comm& comm, const ExecutorOptions& options,
-      tbb::task_arena& arena, int threads)
+  Run(const Plan& plan, const TaskBodies& bodies, const Comm& comm, const Comm& control,
+      const ExecutorOptions& options, tbb::task_arena& arena, int threads)
       : plan_(plan),
         comm_(comm),
+        control_(control),
         options_(options),
         observed_(!options.observers.empty()),
         arena_(arena),
-        threads_(std::size_t(std::max(1, threads))),
+        threads_(std::size_t(std::max(0, threads))),
         log_(or_silent(options.log)),
         scheduler_(plan, comm.rank(), options.memory_budget),
         store_(plan.data().size()),
@@ -79,6 +80,55 @@ class Run {
   }
 
   RunReport execute() {
+    if (threads_ == 0) {
+      arena_.execute([&] { run_on_calling_thread(); });
+    } else {
+      run_with_workers();
+    }
+    throw_if_failed_anywhere();
+    RunReport report;
+    report.seconds = seconds();
+    report.peak_reserved_bytes = scheduler_.budget().peak();
+    report.peak_live_bytes = store_.peak_live_bytes();
+    return report;
+  }
+
+ private:
+  double seconds() const { return std::chrono::duration<double>(Clock::now() - start_).count(); }
+
+  // No workers (a rank bound to one core): this thread runs every task, the
+  // next collective in plan order whenever it is ready (the other ranks may
+  // be waiting in it), a ready local task otherwise.
+  void run_on_calling_thread() {
+    std::unique_lock lock(mutex_);
+    notify_reserved();
+    while (!scheduler_.all_finished()) {
+      std::optional<TaskId> id = scheduler_.pop_collective();
+      const bool collective = id.has_value();
+      if (!collective) id = scheduler_.pop_local();
+      if (!id) {
+        // The scheduler admits in plan order, so a task is always ready
+        // while any is unfinished; a plan that breaks this is a bug here.
+        log_->error("rank {}: no task is ready but {} remain; aborting the job", comm_.rank(),
+                    plan_.tasks().size());
+        log_->flush();
+        std::fprintf(stderr, "cinesched: rank %d: the scheduler has no ready task; aborting\n",
+                     comm_.rank());
+        comm_.abort(3);
+      }
+      std::uint64_t reserved = observed_ ? scheduler_.budget().reserved() : 0;
+      lock.unlock();
+      if (collective) {
+        run_collective(*id, reserved);
+      } else {
+        run_body(*id, tbb::this_task_arena::current_thread_index(), reserved);
+      }
+      lock.lock();
+      complete_locked(*id);
+    }
+  }
+
+  void run_with_workers() {
     std::unique_lock lock(mutex_);
     notify_reserved();
     spawn_locked();
@@ -94,8 +144,7 @@ class Run {
       if (id) {
         std::uint64_t reserved = observed_ ? scheduler_.budget().reserved() : 0;
         lock.unlock();
-        if (!agreed_failure_) agree_before_collective();
-        run_body(*id, kCommThread, reserved);
+        run_collective(*id, reserved);
         lock.lock();
         complete_locked(*id);
         spawn_locked();
@@ -110,17 +159,7 @@ class Run {
     comm_waiting_ = true;
     cv_.wait(lock, [&] { return scheduler_.all_finished() && loops_ == 0; });
     comm_waiting_ = false;
-    lock.unlock();
-    throw_if_failed_anywhere();
-    RunReport report;
-    report.seconds = seconds();
-    report.peak_reserved_bytes = scheduler_.budget().peak();
-    report.peak_live_bytes = store_.peak_live_bytes();
-    return report;
   }
-
- private:
-  double seconds() const { return std::chrono::duration<double>(Clock::now() - start_).count(); }
 
   // Enqueues loops for the ready tasks that no enqueued, not yet started loop
   // will take, within the thread count. Loops that are running a task are
@@ -154,11 +193,23 @@ class Run {
     wake_comm_locked();
   }
 
+  // A collective runs on every rank or on none: whether it is skipped is
+  // decided by the agreement alone, never by this rank's own failure flag,
+  // which a worker may set between the agreement and the body. (A rank that
+  // skipped on its own would leave its peers inside the collective, and its
+  // next agreement would match their messages.)
+  void run_collective(TaskId id, std::uint64_t reserved) {
+    if (!agreed_failure_) agree_before_collective();
+    if (agreed_failure_) return;
+    run_body(id, kCommThread, reserved);
+  }
+
   void run_body(TaskId id, int worker, std::uint64_t reserved) {
-    // After a failure nothing more is computed: the tasks still complete, so
-    // that the plan drains and every rank reaches the same collectives.
-    if (failed_.load(std::memory_order_acquire)) return;
     const Task& task = plan_.task(id);
+    // After a failure no more local work is computed: the tasks still
+    // complete, so that the plan drains and every rank reaches the same
+    // collectives.
+    if (!task.collective() && failed_.load(std::memory_order_acquire)) return;
     double start = observed_ ? seconds() : 0;
     TaskView view{id, task, comm_.rank(), worker, start, start, reserved};
     for (Observer* o : options_.observers) o->on_task_start(view);
@@ -166,10 +217,12 @@ class Run {
     try {
       TaskContext ctx(plan_, id, comm_, store_, worker);
       (*body_[id])(ctx);
+    } catch (const CollectiveError& e) {
+      fail(task, e.what(), /*peers_left_waiting=*/false);
     } catch (const std::exception& e) {
-      fail(task, e.what());
+      fail(task, e.what(), task.collective());
     } catch (...) {
-      fail(task, "unknown exception");
+      fail(task, "unknown exception", task.collective());
     }
     --tl_body_depth;
     if (observed_) {
@@ -220,12 +273,12 @@ class Run {
       o->on_reserved(comm_.rank(), now, scheduler_.budget().reserved());
   }
 
-  // A local task failed: remember the first failure and stop computing. The
-  // other ranks learn of it at the next collective or at the end. A
-  // collective that failed may have left its peers inside it, where nothing
-  // but an abort reaches them.
-  void fail(const Task& task, const char* what) {
-    if (task.collective()) {
+  // A task failed: remember the first failure and stop computing. The other
+  // ranks learn of it at the next collective or at the end. A collective
+  // that failed otherwise than by a CollectiveError may have left its peers
+  // inside it, where nothing but an abort reaches them.
+  void fail(const Task& task, const char* what, bool peers_left_waiting) {
+    if (peers_left_waiting) {
       log_->error("rank {}: collective task '{}' ({}) failed: {}; aborting the job", comm_.rank(),
                   task.name, task.kind, what);
       log_->flush();
@@ -247,7 +300,7 @@ class Run {
   // of the plan, so nobody waits inside a collective for a failed peer.
   void agree_before_collective() {
     int mine = failed_.load(std::memory_order_acquire) ? 1 : 0, any = 0;
-    check_mpi(MPI_Allreduce(&mine, &any, 1, MPI_INT, MPI_MAX, comm_.handle()), "MPI_Allreduce");
+    check_mpi(MPI_Allreduce(&mine, &any, 1, MPI_INT, MPI_MAX, control_.handle()), "MPI_Allreduce");
     if (!any) return;
     agreed_failure_ = true;
     failed_.store(true, std::memory_order_release);
@@ -262,15 +315,17 @@ class Run {
       local = !failed_task_.empty();
     }
     int mine = local ? comm_.rank() : size, first = size;
-    check_mpi(MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, comm_.handle()), "MPI_Allreduce");
+    check_mpi(MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, control_.handle()),
+              "MPI_Allreduce");
     if (first == size) return;
-    std::string task = broadcast_string(comm_, failed_task_, first);
-    std::string message = broadcast_string(comm_, failure_message_, first);
+    std::string task = broadcast_string(control_, failed_task_, first);
+    std::string message = broadcast_string(control_, failure_message_, first);
     throw Error(first, std::move(task), std::move(message));
   }
 
   const Plan& plan_;
-  const Comm& comm_;
+  const Comm& comm_;     // the tasks' (collective bodies communicate on it)
+  const Comm& control_;  // the executor's own agreements, which nothing else can match
   const ExecutorOptions& options_;
   const bool observed_;  // any observers: only then clocks are read
   tbb::task_arena& arena_;
@@ -282,7 +337,7 @@ class Run {
   Clock::time_point start_;
   std::mutex mutex_;
   std::condition_variable cv_;
-  std::size_t loops_ = 0;                // loop jobs enqueued or running
+  std::size_t loops_ = 0;                // loop jobs enqueued or running (none without workers)
   std::size_t starting_ = 0;             // of which enqueued but not yet started
   bool comm_waiting_ = false;            // the communication thread polls or sleeps on cv_
   std::optional<TaskId> handoff_;        // a collective popped for it while it waited
@@ -308,43 +363,62 @@ int tbb_worker_limit() {
 namespace {
 
 // What stops this rank from running an executor with `wanted` workers
-// (0 = the default), or "", and the worker count otherwise.
+// (0 = the default), or "", and the worker count otherwise: 0 when oneTBB
+// allows none (the tasks then run on the calling thread).
 std::string thread_problem(int wanted, int fallback, int& threads) {
-  int provided = MPI_THREAD_SINGLE;
-  MPI_Query_thread(&provided);
-  if (provided < MPI_THREAD_MULTIPLE) {
-    return "MPI was initialised below MPI_THREAD_MULTIPLE (level " + std::to_string(provided) +
-           "); initialise it with MPI_Init_thread(..., MPI_THREAD_MULTIPLE, ...)";
-  }
-  const int limit = tbb_worker_limit();
-  if (limit < 1) {
-    return "oneTBB allows this process no worker thread (max_allowed_parallelism 1: the rank "
-           "is bound to one core, or the host limited oneTBB); launch without binding to one "
-           "core (Open MPI: --bind-to none) or raise tbb::global_control in the host";
-  }
+  if (wanted < 0)
+    return "the thread count must be 0 (the default) or more, not " + std::to_string(wanted);
+  const int limit = std::max(0, tbb_worker_limit());
   if (wanted > limit) {
     return "asked for " + std::to_string(wanted) + " worker threads but oneTBB allows " +
-           std::to_string(limit) + " in this process (its max_allowed_parallelism less one)";
+           std::to_string(limit) +
+           " in this process (its max_allowed_parallelism less one: the rank's core binding or "
+           "the host's tbb::global_control); pass 0 to use what it allows";
   }
   threads = wanted > 0 ? wanted : std::min(fallback, limit);
   return {};
 }
 
+const char* thread_level_name(int level) {
+  switch (level) {
+    case MPI_THREAD_SINGLE:
+      return "MPI_THREAD_SINGLE";
+    case MPI_THREAD_FUNNELED:
+      return "MPI_THREAD_FUNNELED";
+    case MPI_THREAD_SERIALIZED:
+      return "MPI_THREAD_SERIALIZED";
+    default:
+      return "MPI_THREAD_MULTIPLE";
+  }
+}
+
 }  // namespace
 
 Executor::Executor(const Comm& comm, ExecutorOptions options)
-    : comm_(comm.duplicate()), options_(std::move(options)), threads_(0) {
+    : comm_(comm.duplicate()), control_(comm.duplicate()), options_(std::move(options)) {
   // default_threads is collective: every rank asks, whatever its option.
   const int fallback = default_threads(comm_);
   std::string why = thread_problem(options_.threads, fallback, threads_);
   int mine = why.empty() ? comm_.size() : comm_.rank(), first = comm_.size();
-  check_mpi(MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, comm_.handle()), "MPI_Allreduce");
+  check_mpi(MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, control_.handle()), "MPI_Allreduce");
   if (first != comm_.size()) {
-    throw Error(first, "", broadcast_string(comm_, why, first), ErrorKind::bad_input);
+    throw Error(first, "", broadcast_string(control_, why, first), ErrorKind::bad_input);
   }
-  // No slot is reserved for a master thread: the calling thread is busy
-  // with collectives, and the workers alone must drain local tasks.
-  arena_ = std::make_unique<tbb::task_arena>(threads_, 0);
+  check_mpi(MPI_Query_thread(&thread_level_), "MPI_Query_thread");
+  if (threads_ > 0) {
+    // No slot is reserved for a master thread: the calling thread is busy
+    // with collectives, and the workers alone must drain local tasks.
+    arena_ = std::make_unique<tbb::task_arena>(threads_, 0);
+  } else {
+    // One slot, the calling thread's: nested loops inside tasks run there.
+    arena_ = std::make_unique<tbb::task_arena>(1, 1);
+    or_silent(options_.log)
+        ->info(
+            "rank {}: oneTBB allows this process no worker thread (the rank is bound to one core, "
+            "or the host limited oneTBB): every task and the communication run on the thread "
+            "that calls run()",
+            comm_.rank());
+  }
 }
 
 Executor::~Executor() = default;
@@ -352,23 +426,47 @@ Executor::~Executor() = default;
 tbb::task_arena& Executor::arena() { return *arena_; }
 
 RunReport Executor::run(const Plan& plan, const TaskBodies& bodies) {
+  // Below MPI_THREAD_SERIALIZED only the thread that initialised MPI may
+  // call it, and every MPI call of a run is made by the thread that calls
+  // run(). Nothing can be agreed with the other ranks from the wrong thread.
+  if (thread_level_ < MPI_THREAD_SERIALIZED) {
+    int is_main = 0;
+    MPI_Is_thread_main(&is_main);
+    if (!is_main) {
+      throw Error(comm_.rank(), "",
+                  std::string("MPI was initialised with ") + thread_level_name(thread_level_) +
+                      ": call from the thread that initialised MPI (or initialise it with "
+                      "MPI_THREAD_SERIALIZED or above)",
+                  ErrorKind::bad_input);
+    }
+  }
   // Ranks must agree that the plan is runnable before any of them starts:
   // a rank that refused it would otherwise leave the others waiting in its
-  // first collective forever.
+  // first collective forever. The first refusing rank's reason is every
+  // rank's, with its type (a budget that cannot fit is the caller's input).
   std::unique_ptr<Run> run;
   int refused = 0;
-  std::exception_ptr why;
+  std::string why;
   try {
-    run = std::make_unique<Run>(plan, bodies, comm_, options_, *arena_, threads_);
-  } catch (const std::exception&) {
+    run = std::make_unique<Run>(plan, bodies, comm_, control_, options_, *arena_, threads_);
+  } catch (const BudgetError& e) {
+    refused = 2;
+    why = e.what();
+  } catch (const std::exception& e) {
     refused = 1;
-    why = std::current_exception();
+    why = e.what();
   }
-  int any_refused = 0;
-  check_mpi(MPI_Allreduce(&refused, &any_refused, 1, MPI_INT, MPI_MAX, comm_.handle()),
+  int mine[2] = {refused ? comm_.rank() : comm_.size(), refused}, first[2] = {0, 0};
+  check_mpi(MPI_Allreduce(&mine[0], &first[0], 1, MPI_INT, MPI_MIN, control_.handle()),
             "MPI_Allreduce");
-  if (why) std::rethrow_exception(why);
-  if (any_refused) throw PlanError("the plan was refused on another rank (see its message)");
+  if (first[0] != comm_.size()) {
+    first[1] = refused;
+    check_mpi(MPI_Bcast(&first[1], 1, MPI_INT, first[0], control_.handle()), "MPI_Bcast");
+    why = broadcast_string(control_, why, first[0]);
+    if (first[0] != comm_.rank()) why = "rank " + std::to_string(first[0]) + ": " + why;
+    if (first[1] == 2) throw BudgetError(why);
+    throw PlanError(why);
+  }
   RunReport report = run->execute();
   report.threads = threads_;
   return report;

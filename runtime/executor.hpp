@@ -9,19 +9,25 @@
 ///
 /// Failures are values: a local task that throws marks the run failed on
 /// its rank, which then skips every body still to come; the ranks agree on
-/// it before each collective (a one-integer allreduce) and at the end, and
-/// `run` throws the same cinesched::Error on every rank. The Executor stays
-/// usable. The one exception is a collective body that throws: its peers may
-/// be inside the same collective and cannot be reached, so the job is
-/// aborted (MPI_Abort) after logging rank, task and message.
+/// it before each collective (a one-integer allreduce on a communicator of
+/// the executor's own, which no task's message can match) and at the end,
+/// and `run` throws the same cinesched::Error on every rank. Whether a
+/// collective runs is decided by that agreement alone, so every rank runs it
+/// or none does. The Executor stays usable. A collective body that throws a
+/// CollectiveError (runtime/error.hpp: no peer is left inside its messages)
+/// fails the run the same way; any other exception from a collective may
+/// have left its peers inside it, so the job is aborted (MPI_Abort) after
+/// logging rank, task and message.
 ///
 /// Threads: workers come from oneTBB, whose process-wide limit belongs to
-/// the host; the Executor never raises it. A rank bound to one core gets no
-/// worker from oneTBB: the constructor then throws, saying so.
+/// the host; the Executor never raises it. A rank that oneTBB allows no
+/// worker (bound to one core) runs every task on the calling thread, the
+/// next collective first whenever it is ready; `threads()` is then 0.
 ///
-/// MPI thread level: MPI_THREAD_MULTIPLE (the abort above may happen while
-/// the communication thread is inside a collective); the constructor throws
-/// if the host initialised MPI with less.
+/// MPI thread level: any. Every MPI call of a run is made by the thread
+/// that calls run(), so MPI_THREAD_FUNNELED (and SINGLE: the workers make no
+/// MPI call) need run() on the thread that initialised MPI, SERIALIZED
+/// needs the host to make no MPI call meanwhile; MULTIPLE needs nothing.
 ///
 /// Example:
 ///   TaskBodies bodies{{"render", [&](TaskContext& ctx) { ... }}};
@@ -52,7 +58,7 @@ using TaskBodies = std::map<std::string, TaskBody, std::less<>>;
 
 struct ExecutorOptions {
   /// Worker threads per rank; 0 = the node's cores divided among its ranks,
-  /// within what oneTBB allows this process.
+  /// within what oneTBB allows this process (none: tasks on the calling thread).
   int threads = 0;
   std::uint64_t memory_budget = kUnlimitedBytes;
   std::vector<Observer*> observers;
@@ -63,7 +69,7 @@ struct RunReport {
   double seconds = 0;
   std::uint64_t peak_reserved_bytes = 0;
   std::uint64_t peak_live_bytes = 0;  // bytes actually held by data values at most
-  int threads = 0;
+  int threads = 0;                    // workers; 0: every task ran on the calling thread
 };
 
 class Executor {
@@ -79,13 +85,19 @@ class Executor {
 
   /// The arena the workers run in: build what tasks use (BVHs) inside it.
   tbb::task_arena& arena();
+  /// Worker threads; 0 when every task runs on the calling thread.
   int threads() const { return threads_; }
+  /// The MPI thread level the host initialised MPI with.
+  int mpi_thread_level() const { return thread_level_; }
+  /// The tasks' communicator (a duplicate of the caller's).
   const Comm& comm() const { return comm_; }
 
  private:
   Comm comm_;
+  Comm control_;  // the failure agreements' own
   ExecutorOptions options_;
-  int threads_;
+  int threads_ = 0;
+  int thread_level_ = MPI_THREAD_SINGLE;
   std::unique_ptr<tbb::task_arena> arena_;
 };
 

@@ -289,6 +289,10 @@ cinesched_mpi_test(policies_test SOURCES policies_test.cpp DEPS cinesched::polic
                    NP 1 2 3 4 8)
 cinesched_mpi_test(session_test SOURCES session_test.cpp DEPS cinesched::policies
                    NP 1 2 3 4 8)
+# A failure at every task of every policy's plan, with every compositor:
+# the same Error on every rank, never a hang (the TIMEOUT).
+cinesched_mpi_test(failure_injection_test SOURCES failure_injection_test.cpp
+                   DEPS cinesched::policies NP 2 3)
 
 # --- synth-trace: render costs of P-rank runs measured in one process ---
 cinesched_unit_test(synth_trace_test SOURCES synth_trace_test.cpp

@@ -13,6 +13,8 @@
 #include <set>
 #include <thread>
 
+#include <tbb/global_control.h>
+
 #include "runtime/error.hpp"
 #include "runtime/executor.hpp"
 #include "runtime/trace.hpp"
@@ -273,12 +275,116 @@ TEST(Executor, RejectsAPlanThatCannotFitBeforeRunningAnything) {
   std::atomic<int> ran{0};
   TaskBodies bodies{{"make", [&](TaskContext&) { ++ran; }}};
   Executor exec(comm, {.threads = 1, .memory_budget = 1000});
-  if (comm.rank() == 0) {
-    EXPECT_THROW(exec.run(plan, bodies), BudgetError);
-  } else {
-    EXPECT_THROW(exec.run(plan, bodies), PlanError);  // refused everywhere, nobody waits
+  // Refused everywhere, nobody waits, and every rank says why.
+  try {
+    exec.run(plan, bodies);
+    ADD_FAILURE() << "a plan over its budget ran";
+  } catch (const BudgetError& e) {
+    const std::string why = e.what();
+    EXPECT_NE(why.find("1000"), std::string::npos) << why;
+    if (comm.rank() != 0) {
+      EXPECT_TRUE(why.starts_with("rank 0: ")) << why;
+    }
   }
   EXPECT_EQ(ran.load(), 0);
+}
+
+// A rank that oneTBB allows no worker (a host limit here, a core binding
+// under mpiexec) runs every task on the calling thread, collectives still
+// in plan order on every rank, and a failure is still one Error everywhere.
+TEST(Executor, WithoutWorkersTheCallingThreadRunsEveryTask) {
+  Comm comm(MPI_COMM_WORLD);
+  const int P = comm.size(), steps = 6;
+  tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+  Executor exec(comm, {});
+  EXPECT_EQ(exec.threads(), 0);
+  Plan plan(P);
+  std::vector<DataId> last(P, DataId(-1));
+  for (int s = 0; s < steps; ++s) {
+    std::vector<DataId> values;
+    for (int r = 0; r < P; ++r) {
+      values.push_back(plan.add_data("v" + std::to_string(s), r, 8));
+      Task t{.kind = "produce",
+             .name = "L" + std::to_string(s) + "@" + std::to_string(r),
+             .rank = r,
+             .outputs = {values.back()},
+             .args = {s}};
+      plan.add_task(std::move(t));
+    }
+    plan.add_task({.kind = "sum", .name = "S" + std::to_string(s), .inputs = values, .args = {s}});
+  }
+  const std::thread::id caller = std::this_thread::get_id();
+  std::atomic<int> elsewhere{0}, sums{0};
+  TaskBodies bodies{{"produce",
+                     [&](TaskContext& ctx) {
+                       if (std::this_thread::get_id() != caller) ++elsewhere;
+                       ctx.put(ctx.local_outputs().at(0), std::make_shared<long>(1), 8);
+                     }},
+                    {"sum", [&](TaskContext& ctx) {
+                       if (std::this_thread::get_id() != caller) ++elsewhere;
+                       long step = ctx.task().args[0], top = -1;
+                       MPI_Allreduce(&step, &top, 1, MPI_LONG, MPI_MAX, ctx.comm().handle());
+                       if (top != step) throw std::runtime_error("collectives out of order");
+                       ++sums;
+                     }}};
+  EXPECT_NO_THROW(exec.run(plan, bodies));
+  EXPECT_EQ(sums.load(), steps);
+  EXPECT_EQ(elsewhere.load(), 0);
+
+  TaskBodies failing = bodies;
+  failing["produce"] = [&](TaskContext& ctx) {
+    if (ctx.rank() == P - 1 && ctx.task().args[0] == 2) throw std::runtime_error("deliberate");
+    bodies.at("produce")(ctx);
+  };
+  try {
+    exec.run(plan, failing);
+    ADD_FAILURE() << "run returned although a task threw";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.rank(), P - 1);
+    EXPECT_EQ(e.task(), "L2@" + std::to_string(P - 1));
+  }
+}
+
+// A local failure racing with the collectives: the victim's task fails at
+// a random moment while the others keep entering collectives. Every rank
+// must end with the same Error (a rank that skipped a collective its peers
+// entered would hang here, caught by ctest's timeout).
+TEST(Executor, AFailureRacingTheCollectivesNeverHangs) {
+  Comm comm(MPI_COMM_WORLD);
+  const int P = comm.size(), steps = 8;
+  Plan plan(P);
+  for (int s = 0; s < steps; ++s) {
+    for (int r = 0; r < P; ++r)
+      plan.add_task({.kind = "work",
+                     .name = "L" + std::to_string(s) + "@" + std::to_string(r),
+                     .rank = r,
+                     .args = {s}});
+    plan.add_task({.kind = "sum", .name = "S" + std::to_string(s), .args = {s}});
+  }
+  std::mt19937 rng(comm.rank() + 5);
+  Executor exec(comm, {.threads = 2});
+  for (int round = 0; round < 40; ++round) {
+    const int fail_step = int(rng() % steps);
+    const int delay_us = int(rng() % 300);
+    TaskBodies bodies{{"work",
+                       [&](TaskContext& ctx) {
+                         if (ctx.rank() == P - 1 && ctx.task().args[0] == fail_step) {
+                           std::this_thread::sleep_for(std::chrono::microseconds(delay_us));
+                           throw std::runtime_error("raced");
+                         }
+                       }},
+                      {"sum", [](TaskContext& ctx) {
+                         long one = 1, all = 0;
+                         MPI_Allreduce(&one, &all, 1, MPI_LONG, MPI_SUM, ctx.comm().handle());
+                       }}};
+    try {
+      exec.run(plan, bodies);
+      ADD_FAILURE() << "round " << round << " returned";
+    } catch (const Error& e) {
+      EXPECT_EQ(e.rank(), P - 1);
+      EXPECT_EQ(e.message(), "raced");
+    }
+  }
 }
 
 TEST(Executor, RefusesAnOutputLargerThanItsReservation) {
