@@ -1,14 +1,22 @@
 #pragma once
 /// @brief ImageSink: where a Session's final images go.
 ///
+/// A step's protocol, on every rank: begin_step, then consume() for each
+/// image this rank owns, then end_step (commit, or abort when the step
+/// failed), then step_outcome, once the step's outcome is the same on every
+/// rank. Images a sink consumed are final only when step_outcome says the
+/// step succeeded: a step can still fail after them (another rank's task,
+/// another sink's commit).
+///
 /// Threading: consume() runs on the rank that owns the image (one rank per
 /// image; which one is the policy's choice), on one of the Session's worker
-/// threads, and may run concurrently for different images of a step. The
-/// Image is valid only during the call. begin_step() and end_step() run on
-/// the calling thread of every rank, in step order, and may be collective
-/// over the Session's communicator. Any of them may throw: the step then
-/// fails with a cinesched::Error on every rank, and the sink must stay
-/// usable for the next step.
+/// threads (or the calling thread, when a rank has no worker), and may run
+/// concurrently for different images of a step. The Image is valid only
+/// during the call. begin_step(), end_step() and step_outcome() run on the
+/// calling thread of every rank, in step order; begin_step() and end_step()
+/// may be collective over the Session's communicator. Any of them may throw:
+/// the step then fails with a cinesched::Error on every rank, and the sink
+/// must stay usable for the next step.
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -41,6 +49,12 @@ class ImageSink {
   /// `succeeded` is false when the step failed and its images are incomplete.
   virtual void end_step(const StepInfo& step, bool succeeded, const Comm& comm,
                         const Logger& log) = 0;
+  /// The step's outcome, the same on every rank: true once every sink
+  /// committed it everywhere, false if it failed anywhere (not collective).
+  virtual void step_outcome(const StepInfo& step, bool succeeded) {
+    (void)step;
+    (void)succeeded;
+  }
 };
 
 /// What an in-memory sink receives for each image.
@@ -51,8 +65,12 @@ struct ImageEvent {
   const Image& image;  // valid during the call only
 };
 
-/// Calls `fn` for every image on its owner rank (threading as above: make
-/// `fn` safe to call concurrently).
-std::shared_ptr<ImageSink> callback_sink(std::function<void(const ImageEvent&)> fn);
+/// Calls `fn` for every image on its owner rank as soon as it is composited
+/// (threading as above: make `fn` safe to call concurrently), and
+/// `on_outcome(step, succeeded)` on every rank once the step's outcome is
+/// known: images of a step that then failed are to be dropped.
+std::shared_ptr<ImageSink> callback_sink(
+    std::function<void(const ImageEvent&)> fn,
+    std::function<void(const StepInfo&, bool succeeded)> on_outcome = {});
 
 }  // namespace cinesched

@@ -1,8 +1,11 @@
 #include "tasks/session.hpp"
 
+#include <algorithm>
 #include <array>
 #include <chrono>
+#include <iomanip>
 #include <optional>
+#include <sstream>
 #include <stdexcept>
 #include <thread>
 
@@ -61,6 +64,34 @@ void agree_on_shape(const Comm& comm, const Shape& shape) {
               ErrorKind::bad_input);
 }
 
+// "writing the images of views 1-9 of step 4 (cycle 40, time 0.5)".
+std::string describe_task(const Task& task, const StepInfo& info) {
+  std::vector<std::int64_t> views = task.args;
+  if (task.kind == kinds::composite) views.resize(std::min<std::size_t>(views.size(), 1));
+  std::string which;
+  if (!views.empty()) {
+    const auto [lo, hi] = std::minmax_element(views.begin(), views.end());
+    which = views.size() == 1 ? "view " + std::to_string(*lo)
+                              : "views " + std::to_string(*lo) + "-" + std::to_string(*hi);
+  }
+  std::string doing;
+  if (task.kind == kinds::render) {
+    doing = "rendering " + which;
+  } else if (task.kind == kinds::composite || task.kind == kinds::multi_composite) {
+    doing = "compositing " + which;
+  } else if (task.kind == kinds::gather) {
+    doing = "gathering " + which;
+  } else if (task.kind == kinds::write) {
+    doing = "delivering the images of " + which + " to the sinks";
+  } else {
+    doing = task.kind + " " + which;
+  }
+  std::ostringstream when;
+  when << doing << " of step " << info.index << " (cycle " << info.cycle << ", time "
+       << std::setprecision(17) << info.time << ")";
+  return when.str();
+}
+
 }  // namespace
 
 struct Session::Impl {
@@ -88,6 +119,7 @@ struct Session::Impl {
   std::optional<StepCosts> last_costs;
   std::shared_ptr<const MeasuredRun> last_run;  // last_costs->run, shared with learning plans
   bool costs_changed = false;                   // since the plan was made
+  int ranks_on_node = 1;
   double cores_per_rank = 0;
 
   // What prepare() found, for the render() that follows.
@@ -109,8 +141,8 @@ struct Session::Impl {
         compositing(executor.comm(), options.budget_bytes == kUnlimitedBytes
                                          ? CompositeContext::kDefaultCacheBytes
                                          : 0),
-        cores_per_rank(double(std::max(1u, std::thread::hardware_concurrency())) /
-                       comm.ranks_on_node()) {
+        ranks_on_node(comm.ranks_on_node()),
+        cores_per_rank(double(std::max(1u, std::thread::hardware_concurrency())) / ranks_on_node) {
     compositing.new_image = [this](ImageType t, int w, int h) { return images.take(t, w, h); };
   }
 
@@ -119,7 +151,7 @@ struct Session::Impl {
   }
 
   SimulatedMachine machine() const {
-    return {.threads = executor.threads(),
+    return {.threads = std::max(1, executor.threads()),
             .memory_budget = options.budget_bytes,
             .cores_per_rank = cores_per_rank,
             .collective_threads = kCollectiveCoreShare};
@@ -234,7 +266,7 @@ struct Session::Impl {
     run.job = job_for(step);
     run.job.measured.reset();
     run.policy = std::string(options.policy.name);
-    run.threads = executor.threads();
+    run.threads = std::max(1, executor.threads());
     run.cores_per_rank = cores_per_rank;
     run.images_written = true;
     run.rank_counts = {P};
@@ -256,6 +288,68 @@ struct Session::Impl {
     costs_changed = true;
   }
 
+  // The step failed on every rank: the first `begun` sinks drop what it
+  // left, then every sink hears the outcome.
+  void abandon_sinks(const StepInfo& info, std::size_t begun) {
+    std::optional<Error> first;
+    for (std::size_t k = 0; k < begun; ++k) {
+      try {
+        all_or_none(comm, "abandoning the step",
+                    [&] { sinks[k]->end_step(info, false, comm, log); });
+      } catch (const Error& e) {
+        if (!first) first = e;
+      }
+    }
+    tell_outcome(info, false);
+    if (first)
+      log->warn("rank {}: a sink failed to drop a failed step: {}", comm.rank(), first->what());
+  }
+
+  // Commits the step in every sink, each agreed on every rank; a sink that
+  // fails makes the later ones abort instead, and the step an Error.
+  void commit_sinks(const StepInfo& info) {
+    std::optional<Error> failure;
+    for (auto& sink : sinks) {
+      const bool commit = !failure;
+      try {
+        all_or_none(comm, commit ? "finishing the sinks" : "abandoning the step",
+                    [&] { sink->end_step(info, commit, comm, log); });
+      } catch (const Error& e) {
+        if (!failure) failure = e;
+      }
+    }
+    tell_outcome(info, !failure);
+    if (failure) throw *failure;
+  }
+
+  // step_outcome of every sink, on every rank; the first that throws is the
+  // step's Error once every sink has heard it.
+  void tell_outcome(const StepInfo& info, bool succeeded) {
+    std::string failure;
+    for (auto& sink : sinks) {
+      try {
+        sink->step_outcome(info, succeeded);
+      } catch (const std::exception& e) {
+        if (failure.empty()) failure = e.what();
+      } catch (...) {
+        if (failure.empty()) failure = "unknown exception";
+      }
+    }
+    all_or_none(comm, "telling the sinks the step's outcome", [&] {
+      if (!failure.empty()) throw std::runtime_error(failure);
+    });
+  }
+
+  // The executor's Error in the host's words: which views of which step a
+  // failed task was working on, not the plan's task name.
+  static Error described(const Error& e, const Plan& plan, const StepInfo& info) {
+    const Task* task = nullptr;
+    for (const Task& t : plan.tasks())
+      if (t.name == e.task()) task = &t;
+    if (!task) return e;
+    return Error(e.rank(), describe_task(*task, info), e.message(), e.kind());
+  }
+
   StepReport render(const StepInput& requested, const Plan* given) {
     const double start = now_seconds();
     StepReport report;
@@ -272,9 +366,14 @@ struct Session::Impl {
     const Prepared prepared = prepare(step, given);
 
     StepInfo info{step.time, step.cycle, report.index, &step.views, step.type};
-    all_or_none(comm, "starting the sinks", [&] {
-      for (auto& sink : sinks) sink->begin_step(info, comm, log);
-    });
+    std::size_t begun = 0;  // sinks whose begin_step succeeded everywhere
+    try {
+      for (; begun < sinks.size(); ++begun)
+        all_or_none(comm, "starting the sinks", [&] { sinks[begun]->begin_step(info, comm, log); });
+    } catch (const Error&) {
+      abandon_sinks(info, begun);
+      throw;
+    }
 
     ScalarColouring colouring = step.colouring;
     colouring.enabled = colouring.enabled && has_scalars;
@@ -298,19 +397,19 @@ struct Session::Impl {
     RunReport run;
     try {
       run = executor.run(*prepared.plan, bodies);
-    } catch (...) {
+    } catch (const Error& e) {
       // Every rank is here together (the executor agrees on failures and
       // refuses plans everywhere alike): the sinks drop what the step left.
-      const std::exception_ptr failure = std::current_exception();
-      all_or_none(comm, "abandoning the step", [&] {
-        for (auto& sink : sinks) sink->end_step(info, false, comm, log);
-      });
-      all_or_none(comm, "running the plan", [&] { std::rethrow_exception(failure); });
+      abandon_sinks(info, sinks.size());
+      throw described(e, *prepared.plan, info);
+    } catch (const std::exception&) {
+      // A plan refused on every rank alike (PlanError, BudgetError).
+      const std::exception_ptr refusal = std::current_exception();
+      abandon_sinks(info, sinks.size());
+      all_or_none(comm, "running the plan", [&] { std::rethrow_exception(refusal); });
       throw;  // not reached: every rank threw above
     }
-    all_or_none(comm, "finishing the sinks", [&] {
-      for (auto& sink : sinks) sink->end_step(info, true, comm, log);
-    });
+    commit_sinks(info);
 
     RankStepFigures& local = report.local;
     local.run_seconds = run.seconds;
@@ -332,14 +431,17 @@ struct Session::Impl {
     if (measures(step) && !given) measure(step, *prepared.plan, counters, now_seconds() - start);
 
     // One reduction for the report: every rank returns the slowest's figures.
-    std::array<double, 7> mine{
-        now_seconds() - start,          local.run_seconds,   local.render_seconds,
-        local.composite_seconds,        local.write_seconds, local.bvh_seconds,
-        double(run.peak_reserved_bytes)};
-    std::array<double, 7> worst{};
-    check_mpi(MPI_Allreduce(mine.data(), worst.data(), 7, MPI_DOUBLE, MPI_MAX, comm.handle()),
+    std::array<double, 8> mine{
+        now_seconds() - start,           local.run_seconds,    local.render_seconds,
+        local.composite_seconds,         local.write_seconds,  local.bvh_seconds,
+        double(run.peak_reserved_bytes), double(ranks_on_node)};
+    std::array<double, 8> worst{};
+    check_mpi(MPI_Allreduce(mine.data(), worst.data(), int(worst.size()), MPI_DOUBLE, MPI_MAX,
+                            comm.handle()),
               "MPI_Allreduce");
     report.images = int(step.views.size());
+    report.threads = std::max(1, executor.threads());
+    report.tasks_on_calling_thread = executor.threads() == 0;
     report.batch_size = prepared.batch_size;
     report.plan_reused = prepared.plan_reused;
     report.seconds = worst[0];
@@ -349,6 +451,7 @@ struct Session::Impl {
     report.write_seconds = worst[4];
     report.bvh_seconds = worst[5];
     report.peak_reserved_bytes = std::uint64_t(worst[6]);
+    report.ranks_on_node = int(worst[7]);
     return report;
   }
 };

@@ -19,8 +19,11 @@
 /// the Session and its sinks stay usable for the next step. Only a failure
 /// inside a collective in flight aborts the job (runtime/executor.hpp).
 ///
-/// Needs MPI_THREAD_MULTIPLE, and oneTBB workers: a rank bound to a single
-/// core gets none, and the constructor says so.
+/// Launch: any MPI thread level and any core binding. Every MPI call of a
+/// step is made by the thread that calls render(); below
+/// MPI_THREAD_SERIALIZED that must be the thread that initialised MPI. A
+/// rank that oneTBB allows no worker (bound to one core) runs its tasks on
+/// that thread too (StepReport::tasks_on_calling_thread).
 #include <mpi.h>
 
 #include <cstdint>
@@ -40,8 +43,10 @@
 namespace cinesched {
 
 struct SessionOptions {
-  Policy policy;    // required: find_policy(name) (policies/policy.hpp)
-  int threads = 0;  // workers per rank; 0 = the node's cores divided among its ranks
+  Policy policy;  // required: find_policy(name) (policies/policy.hpp)
+  /// Workers per rank; 0 = the node's cores divided among its ranks, within
+  /// what oneTBB allows the process (none: the calling thread runs the tasks).
+  int threads = 0;
   std::uint64_t budget_bytes = kUnlimitedBytes;  // per rank, images and compositor buffers
   CompositeOptions compositor;
   Logger log;  // null: silent
@@ -73,9 +78,12 @@ struct StepReport {
   int views_requested = 0;
   double predicted_seconds = 0;  // time-budget mode: what the model expected of `images`
   int batch_size = 0;
-  double seconds = 0;         // render(): the whole step
-  double run_seconds = 0;     // of which the plan's tasks
-  double render_seconds = 0;  // busy time summed over a rank's tasks
+  int threads = 0;  // per rank that ran tasks: the workers, or 1 (the calling thread)
+  bool tasks_on_calling_thread = false;  // no worker: every task ran on the caller's thread
+  int ranks_on_node = 0;                 // of the Session's ranks, on this rank's node (max)
+  double seconds = 0;                    // render(): the whole step
+  double run_seconds = 0;                // of which the plan's tasks
+  double render_seconds = 0;             // busy time summed over a rank's tasks
   double composite_seconds = 0;
   double write_seconds = 0;  // inside the sinks' consume()
   double bvh_seconds = 0;    // 0 when the geometry was unchanged
@@ -107,6 +115,7 @@ class Session {
   const Plan& prepare(const StepInput& step);
   const Plan& prepare(const StepInput& step, const Plan& plan);
 
+  /// Worker threads per rank; 0 when the calling thread runs the tasks.
   int threads() const;
 
  private:

@@ -289,6 +289,21 @@ cinesched_mpi_test(policies_test SOURCES policies_test.cpp DEPS cinesched::polic
                    NP 1 2 3 4 8)
 cinesched_mpi_test(session_test SOURCES session_test.cpp DEPS cinesched::policies
                    NP 1 2 3 4 8)
+# The Session at every MPI thread level, unbound and bound as Open MPI binds
+# by default (a core per rank: no oneTBB worker, tasks on the calling
+# thread): images equal to a single-rank render, every MPI call within the
+# level's rule (checked through the MPI profiling interface).
+add_executable(thread_level_test thread_level_test.cpp)
+target_link_libraries(thread_level_test PRIVATE cinesched::policies GTest::gtest MPI::MPI_CXX)
+foreach(level single funneled serialized multiple)
+  foreach(np 2 3)
+    add_mpi_test(thread_level_${level} NP ${np} TARGET thread_level_test ARGS ${level})
+  endforeach()
+endforeach()
+add_mpi_test(thread_level_funneled_bound NP 2 TARGET thread_level_test ARGS funneled bound
+             MPIEXEC_FLAGS --bind-to core)
+add_mpi_test(thread_level_multiple_bound NP 3 TARGET thread_level_test ARGS multiple bound
+             MPIEXEC_FLAGS --bind-to core:overload-allowed)
 # A failure at every task of every policy's plan, with every compositor:
 # the same Error on every rank, never a hang (the TIMEOUT).
 cinesched_mpi_test(failure_injection_test SOURCES failure_injection_test.cpp

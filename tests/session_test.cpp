@@ -224,10 +224,14 @@ TEST(Session, AThrowingCallbackIsOneErrorEverywhereAndTheNextStepWorks) {
   // The highest rank that owns an image (no-gather: image i on rank i mod P).
   const int victim = std::min(comm.size(), kViews) - 1;
   std::atomic<int> delivered{0};
-  session.add_sink(callback_sink([&](const ImageEvent& e) {
-    if (e.step.index == 1 && comm.rank() == victim) throw std::runtime_error("host callback threw");
-    ++delivered;
-  }));
+  std::vector<std::pair<std::int64_t, bool>> outcomes;  // (step, succeeded), calling thread only
+  session.add_sink(callback_sink(
+      [&](const ImageEvent& e) {
+        if (e.step.index == 1 && comm.rank() == victim)
+          throw std::runtime_error("host callback threw");
+        ++delivered;
+      },
+      [&](const StepInfo& step, bool succeeded) { outcomes.emplace_back(step.index, succeeded); }));
   session.render(step_of(mine, 0.0, ImageType::static_color));
   try {
     session.render(step_of(mine, 1.0, ImageType::static_color));
@@ -235,8 +239,13 @@ TEST(Session, AThrowingCallbackIsOneErrorEverywhereAndTheNextStepWorks) {
   } catch (const Error& e) {
     EXPECT_EQ(e.rank(), victim);
     EXPECT_EQ(e.message(), "host callback threw");
-    EXPECT_TRUE(e.task().starts_with("W")) << e.task();
+    // The host's words: the views and the step, not the plan's task name.
+    EXPECT_TRUE(e.task().starts_with("delivering the images of view")) << e.task();
+    EXPECT_NE(e.task().find("of step 1 (cycle 10, time 1)"), std::string::npos) << e.task();
   }
+  // Every rank heard that step 0 succeeded and step 1 failed, the victim's
+  // peers although their own callbacks had taken step 1's images.
+  EXPECT_EQ(outcomes, (std::vector<std::pair<std::int64_t, bool>>{{0, true}, {1, false}}));
   if (comm.rank() == 0) {
     EXPECT_EQ(read_cinema_csv(db / "data.csv").rows.size(), std::size_t(kViews));
     for (const auto& entry : fs::directory_iterator(db.parent_path())) {
