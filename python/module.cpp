@@ -122,6 +122,9 @@ py::dict report_dict(const StepReport& r) {
   d["bvh_seconds"] = r.bvh_seconds;
   d["plan_reused"] = r.plan_reused;
   d["peak_reserved_bytes"] = r.peak_reserved_bytes;
+  d["threads"] = r.threads;
+  d["tasks_on_calling_thread"] = r.tasks_on_calling_thread;
+  d["ranks_on_node"] = r.ranks_on_node;
   return d;
 }
 
@@ -141,15 +144,42 @@ class PySession {
     MPI_Comm* host = PyMPIComm_Get(comm.ptr());  // a TypeError unless an mpi4py Comm
     if (host == nullptr) throw py::error_already_set();
     if (*host == MPI_COMM_NULL) throw py::value_error("comm is MPI.COMM_NULL");
-    SessionOptions options{.policy = find_policy(policy), .threads = threads};
-    if (!budget_bytes.is_none())
-      options.budget_bytes = argument<std::uint64_t>(budget_bytes, "budget_bytes",
-                                                     "a number of bytes or None (unlimited)");
-    options.compositor.algorithm = parse_compositor(compositor);
-    py::gil_scoped_release nogil;  // collective: other Python threads may run meanwhile
-    comm_ = std::make_unique<Comm>(Comm(*host).duplicate());
-    if (log) options.log = stderr_logger(comm_->rank());
-    session_ = std::make_unique<Session>(*host, std::move(options));
+    // Checked on every rank and agreed on before the Session's collectives:
+    // a rank that raised here alone would leave the others waiting in them.
+    SessionOptions options{.threads = threads};
+    std::string problem;
+    try {
+      options.policy = find_policy(policy);
+      if (!budget_bytes.is_none())
+        options.budget_bytes = argument<std::uint64_t>(budget_bytes, "budget_bytes",
+                                                       "a number of bytes or None (unlimited)");
+      options.compositor.algorithm = parse_compositor(compositor);
+    } catch (const std::exception& e) {
+      problem = e.what();
+    }
+    std::optional<Error> refused;
+    {
+      py::gil_scoped_release nogil;  // collective: other Python threads may run meanwhile
+      comm_ = std::make_unique<Comm>(Comm(*host).duplicate());
+      try {
+        all_or_none(*comm_, "checking the Session's arguments", [&] {
+          if (!problem.empty()) throw std::invalid_argument(problem);
+        });
+      } catch (const Error& e) {
+        refused = e;
+      }
+      if (!refused) {
+        if (log) options.log = stderr_logger(comm_->rank());
+        try {
+          session_ = std::make_unique<Session>(*host, std::move(options));
+        } catch (const Error& e) {
+          refused = e;
+        }
+      }
+    }
+    if (refused)
+      raise_error(*refused,
+                  refused->kind() == ErrorKind::bad_input ? argument_error_type : error_type);
   }
 
   // The Session owns the sinks, and with them the Python callables: it is
@@ -160,9 +190,31 @@ class PySession {
     session().add_sink(std::make_shared<CinemaSink>(path));
   }
 
-  void add_callback(py::function fn) {
-    session().add_sink(
-        callback_sink([fn = std::move(fn), failures = failures_](const ImageEvent& event) {
+  void add_callback(py::function fn, py::object on_outcome) {
+    std::function<void(const StepInfo&, bool)> outcome;
+    if (!on_outcome.is_none()) {
+      outcome = [on_outcome = py::function(on_outcome), failures = failures_](const StepInfo& step,
+                                                                              bool succeeded) {
+        std::string failure;
+        {
+          py::gil_scoped_acquire gil;
+          try {
+            on_outcome(step.index, succeeded);
+            return;
+          } catch (py::error_already_set& e) {
+            if (!failures->first) {
+              if (e.trace()) PyException_SetTraceback(e.value().ptr(), e.trace().ptr());
+              failures->first = e.value();
+            }
+            failure = std::string(py::str(e.type().attr("__name__"))) + ": " +
+                      std::string(py::str(e.value()));
+          }
+        }
+        throw std::runtime_error(failure);
+      };
+    }
+    session().add_sink(callback_sink(
+        [fn = std::move(fn), failures = failures_](const ImageEvent& event) {
           std::string failure;
           {
             py::gil_scoped_acquire gil;
@@ -181,7 +233,8 @@ class PySession {
           }
           // Thrown without the GIL: the Session makes it the step's Error.
           throw std::runtime_error(failure);
-        }));
+        },
+        std::move(outcome)));
   }
 
   py::dict render(py::object time, py::object cycle, py::object positions, py::object indices,
@@ -409,20 +462,25 @@ PYBIND11_MODULE(cinesched, m) {
            py::arg("comm"), py::kw_only(), py::arg("policy") = "no-gather", py::arg("threads") = 0,
            py::arg("budget_bytes") = py::none(), py::arg("compositor") = "direct-send",
            py::arg("log") = false,
-           "Collective over comm (an mpi4py communicator, initialised with "
-           "MPI_THREAD_MULTIPLE: mpi4py's default). policy: one of policies(); threads: "
+           "Collective over comm (an mpi4py communicator; any MPI thread level: below "
+           "MPI_THREAD_SERIALIZED call from the thread that initialised MPI). policy: one of "
+           "policies(); threads: "
            "workers per rank, 0 = the node's cores divided among its ranks; budget_bytes: per "
            "rank for the images in flight, None = unlimited; compositor: 'direct-send', "
            "'binary-swap' or 'radix-k'; log: progress on stderr.")
       .def("add_cinema_sink", &PySession::add_cinema_sink, py::arg("path"),
            "One Cinema database at path across the steps (data.csv with a time column).")
       .def("add_callback", &PySession::add_callback, py::arg("fn"),
+           py::arg("on_outcome") = py::none(),
            "fn(image: dict) for every final image, on the rank that owns it and on a worker "
            "thread of the Session, possibly several at once (each takes the GIL). The dict "
            "holds time, cycle, step, view, phi, theta, type and the pixels as new numpy "
            "arrays: depth (H, W) float32, and rgba (H, W, 4) uint8 for static images, scalar "
            "(H, W) and normal (H, W, 3) float32 for explorable ones. An exception in fn fails "
-           "the step on every rank with a cinesched.Error whose __cause__ it is.")
+           "the step on every rank with a cinesched.Error whose __cause__ it is. "
+           "on_outcome(step: int, succeeded: bool), if given, is called on every rank on the "
+           "thread that called render() once the step's outcome is known: images of a step "
+           "that then failed (succeeded False) are to be dropped.")
       .def("render", &PySession::render, py::arg("time"), py::arg("cycle"), py::arg("positions"),
            py::arg("indices"), py::kw_only(), py::arg("scalars") = py::none(),
            py::arg("bounds") = py::make_tuple(py::make_tuple(-1, -1, -1), py::make_tuple(1, 1, 1)),

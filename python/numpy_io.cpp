@@ -70,13 +70,9 @@ py::dict image_event(const ImageEvent& event) {
   d["depth"] = depth;
 
   if (image.type() == ImageType::static_color) {
-    // RGBA8 with R in the low byte, spelt out so the order is the same on
-    // any machine.
-    const auto colour = image.plane(0);
+    const std::vector<std::uint8_t> bytes = image.rgba();
     py::array_t<std::uint8_t> rgba({h, w, py::ssize_t(4)});
-    std::uint8_t* out = rgba.mutable_data();
-    for (std::size_t i = 0; i < n; ++i)
-      for (int c = 0; c < 4; ++c) out[4 * i + c] = std::uint8_t(colour[i] >> (8 * c));
+    std::copy(bytes.begin(), bytes.end(), rgba.mutable_data());
     d["rgba"] = rgba;
     return d;
   }

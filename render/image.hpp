@@ -12,6 +12,8 @@
 ///               encoding of the unit normal, see render/normal_encoding.hpp)
 ///               -> with depth, 128 bits per pixel
 #include <algorithm>
+#include <array>
+#include <bit>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
@@ -132,6 +134,26 @@ class Image {
   }
   std::span<const std::uint32_t> plane(int k) const {
     return std::span(payload_).subspan(std::size_t(k) * pixels(), pixels());
+  }
+
+  /// Pixel (x, y) of a static image, row 0 at the top: its colour as
+  /// {R, G, B, A} bytes (plane 0 holds them packed, R in the low byte).
+  std::array<std::uint8_t, 4> rgba(int x, int y) const {
+    const std::uint32_t c = plane(0)[std::size_t(y) * width_ + x];
+    return {std::uint8_t(c), std::uint8_t(c >> 8), std::uint8_t(c >> 16), std::uint8_t(c >> 24)};
+  }
+  /// A static image's colours, 4 bytes per pixel (R, G, B, A) row after row
+  /// from the top: what PNG writers and image viewers take.
+  std::vector<std::uint8_t> rgba() const {
+    const std::span<const std::uint32_t> colour = plane(0);
+    std::vector<std::uint8_t> bytes(4 * colour.size());
+    for (std::size_t i = 0; i < colour.size(); ++i)
+      for (int c = 0; c < 4; ++c) bytes[4 * i + c] = std::uint8_t(colour[i] >> (8 * c));
+    return bytes;
+  }
+  /// Pixel (x, y) of an explorable image: its scalar (0 on background).
+  float scalar(int x, int y) const {
+    return std::bit_cast<float>(plane(0)[std::size_t(y) * width_ + x]);
   }
 
   /// Same type, size and pixels (written() is a bound, not content).

@@ -362,20 +362,15 @@ int tbb_worker_limit() {
 
 namespace {
 
-// What stops this rank from running an executor with `wanted` workers
-// (0 = the default), or "", and the worker count otherwise: 0 when oneTBB
-// allows none (the tasks then run on the calling thread).
-std::string thread_problem(int wanted, int fallback, int& threads) {
+// Why `wanted` workers (0 = the default) cannot be, or "", and the worker
+// count otherwise: at most what oneTBB allows, 0 when it allows none (the
+// tasks then run on the calling thread). `capped` says the request was cut.
+std::string thread_problem(int wanted, int fallback, int& threads, bool& capped) {
   if (wanted < 0)
     return "the thread count must be 0 (the default) or more, not " + std::to_string(wanted);
   const int limit = std::max(0, tbb_worker_limit());
-  if (wanted > limit) {
-    return "asked for " + std::to_string(wanted) + " worker threads but oneTBB allows " +
-           std::to_string(limit) +
-           " in this process (its max_allowed_parallelism less one: the rank's core binding or "
-           "the host's tbb::global_control); pass 0 to use what it allows";
-  }
-  threads = wanted > 0 ? wanted : std::min(fallback, limit);
+  capped = wanted > limit;
+  threads = wanted > 0 ? std::min(wanted, limit) : std::min(fallback, limit);
   return {};
 }
 
@@ -398,13 +393,24 @@ Executor::Executor(const Comm& comm, ExecutorOptions options)
     : comm_(comm.duplicate()), control_(comm.duplicate()), options_(std::move(options)) {
   // default_threads is collective: every rank asks, whatever its option.
   const int fallback = default_threads(comm_);
-  std::string why = thread_problem(options_.threads, fallback, threads_);
+  bool capped = false;
+  std::string why = thread_problem(options_.threads, fallback, threads_, capped);
   int mine = why.empty() ? comm_.size() : comm_.rank(), first = comm_.size();
   check_mpi(MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, control_.handle()), "MPI_Allreduce");
   if (first != comm_.size()) {
     throw Error(first, "", broadcast_string(control_, why, first), ErrorKind::bad_input);
   }
   check_mpi(MPI_Query_thread(&thread_level_), "MPI_Query_thread");
+  if (capped) {
+    // The launch's binding or the host's limit decides, not the option: a
+    // job that runs for days should not fail for a thread count.
+    or_silent(options_.log)
+        ->warn(
+            "rank {}: asked for {} worker threads but oneTBB allows {} in this process (its "
+            "max_allowed_parallelism less one: the rank's core binding or the host's "
+            "tbb::global_control); using {}",
+            comm_.rank(), options_.threads, std::max(0, tbb_worker_limit()), threads_);
+  }
   if (threads_ > 0) {
     // No slot is reserved for a master thread: the calling thread is busy
     // with collectives, and the workers alone must drain local tasks.

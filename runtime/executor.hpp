@@ -57,8 +57,9 @@ using TaskBody = std::function<void(TaskContext&)>;
 using TaskBodies = std::map<std::string, TaskBody, std::less<>>;
 
 struct ExecutorOptions {
-  /// Worker threads per rank; 0 = the node's cores divided among its ranks,
-  /// within what oneTBB allows this process (none: tasks on the calling thread).
+  /// Worker threads per rank; 0 = the node's cores divided among its ranks.
+  /// Never more than oneTBB allows this process (a request above it is cut,
+  /// with a warning); none: the tasks run on the calling thread.
   int threads = 0;
   std::uint64_t memory_budget = kUnlimitedBytes;
   std::vector<Observer*> observers;

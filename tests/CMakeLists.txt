@@ -407,6 +407,14 @@ if(CINESCHED_BUILD_PYTHON)
             ${CMAKE_CURRENT_BINARY_DIR}/python_session)
   set_tests_properties(python_session_np2 PROPERTIES
     ENVIRONMENT "${python_env}" RESOURCE_LOCK mpi TIMEOUT 300 LABELS mpi)
+  # The same under MPI_THREAD_FUNNELED with Open MPI's default binding (a
+  # core per rank: the tasks run on the thread that calls render()).
+  add_test(NAME python_session_funneled_bound_np2
+    COMMAND ${CINESCHED_MPIEXEC} ${MPIEXEC_NUMPROC_FLAG} 2 --bind-to core ${Python_EXECUTABLE}
+            ${CMAKE_CURRENT_SOURCE_DIR}/python_session_test.py
+            ${CMAKE_CURRENT_BINARY_DIR}/python_session_funneled funneled)
+  set_tests_properties(python_session_funneled_bound_np2 PROPERTIES
+    ENVIRONMENT "${python_env}" RESOURCE_LOCK mpi TIMEOUT 300 LABELS mpi)
 
   # The Python twin of the in situ example: 3 rendered steps of 4 views, as
   # above, and the same database as the C++ example's, image for image.

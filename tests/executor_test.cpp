@@ -254,17 +254,17 @@ TEST(Executor, AFailureAfterTheLastCollectiveReachesEveryRank) {
   }
 }
 
-// More workers than oneTBB allows is refused on every rank, naming the limit.
-TEST(Executor, RefusesMoreThreadsThanOneTbbAllows) {
+// More workers than oneTBB allows are cut to what it allows (a launch's
+// binding decides, not a thread option written for another machine).
+TEST(Executor, CutsAThreadCountAboveWhatOneTbbAllows) {
   Comm comm(MPI_COMM_WORLD);
   const int limit = tbb_worker_limit();
-  try {
-    Executor exec(comm, {.threads = limit + 1});
-    ADD_FAILURE() << "accepted " << limit + 1 << " threads";
-  } catch (const Error& e) {
-    EXPECT_NE(e.message().find("oneTBB allows " + std::to_string(limit)), std::string::npos)
-        << e.message();
-  }
+  Executor exec(comm, {.threads = limit + 1});
+  EXPECT_EQ(exec.threads(), limit);
+  tbb::global_control two(tbb::global_control::max_allowed_parallelism, 2);
+  Executor capped(comm, {.threads = 5});
+  EXPECT_EQ(capped.threads(), 1);
+  EXPECT_THROW(Executor(comm, {.threads = -1}), Error);
 }
 
 TEST(Executor, RejectsAPlanThatCannotFitBeforeRunningAnything) {

@@ -2,9 +2,11 @@
 host's numpy triangles over time steps, a Cinema sink and callbacks, errors
 that reach every rank alike.
 
-    mpiexec -n 2 /usr/bin/python3 tests/python_session_test.py SCRATCH_DIR
+    mpiexec -n 2 /usr/bin/python3 tests/python_session_test.py SCRATCH_DIR [LEVEL]
 
-with PYTHONPATH naming the directory of the built module. Every rank runs
+with PYTHONPATH naming the directory of the built module; LEVEL is the MPI
+thread level mpi4py initialises MPI with (mpi4py.rc.thread_level:
+'multiple', its default, 'serialized', 'funneled' or 'single'). Every rank runs
 every check; the exit code is 1 if any check failed on any rank. An
 unexpected exception aborts the job rather than leave peers waiting.
 """
@@ -15,8 +17,12 @@ import sys
 import threading
 import traceback
 
+import mpi4py
 import numpy as np
-from mpi4py import MPI
+
+if len(sys.argv) > 2:
+    mpi4py.rc.thread_level = sys.argv[2]
+from mpi4py import MPI  # noqa: E402  (after the thread level is chosen)
 
 import cinesched
 
@@ -75,10 +81,12 @@ def test_time_steps_sink_and_failing_callback(out):
         if image["cycle"] == 3 and rank == victim:
             raise HostFailure("the host's callback failed")
 
+    outcomes = []  # (step, succeeded), from the thread that calls render()
+
     positions, indices, scalars = my_square()
-    with cinesched.Session(comm, policy="no-gather", threads=1) as session:
+    with cinesched.Session(comm, policy="no-gather") as session:
         session.add_cinema_sink(db)
-        session.add_callback(collect)
+        session.add_callback(collect, on_outcome=lambda step, ok: outcomes.append((step, ok)))
         session.add_callback(fail_in_cycle_3)
 
         def step(time, cycle, changed):
@@ -140,8 +148,14 @@ def test_time_steps_sink_and_failing_callback(out):
             else:
                 check(e.__cause__ is None, f"__cause__ {e.__cause__!r} on a rank that did not fail")
 
+        # Every rank heard which steps succeeded, the failed one included.
+        check(outcomes == [(0, True), (1, True), (2, True), (3, False)], f"outcomes {outcomes}")
+
         # ... and the next step works.
         report = step(0.4, 4, False)
+        check(outcomes[-1] == (4, True), f"outcome of the step after the failure {outcomes[-1]}")
+        check(report["threads"] >= 1 and report["ranks_on_node"] == size,
+              f"threads {report['threads']}, ranks_on_node {report['ranks_on_node']}")
         check(report["images"] == VIEWS, f"after the failure: {report['images']} images")
         good = comm.allreduce(sum(1 for e in events if e["cycle"] != 3), op=MPI.SUM)
         check(good == 4 * VIEWS, f"{good} images of the good steps delivered, not {4 * VIEWS}")
@@ -180,6 +194,13 @@ def test_bad_argument_on_one_rank():
         check(False, "Session(None) was accepted")
     except TypeError:
         pass
+    # A bad option on one rank is the same ArgumentError on every rank, not
+    # a rank raising alone while the others wait in the Session's collectives.
+    try:
+        cinesched.Session(comm, policy="nope" if rank == size - 1 else "no-gather")
+        check(False, "an unknown policy on one rank was accepted")
+    except cinesched.ArgumentError as e:
+        check(e.rank == size - 1 and "no-gather" in e.message, f"ArgumentError {e}")
 
 
 def test_explorable_image_of_a_host_camera():

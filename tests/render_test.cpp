@@ -1126,3 +1126,26 @@ TEST(Renderer, RenderSampleTracesAShareOfRendersOwnTiles) {
 
 }  // namespace
 }  // namespace cinesched
+
+namespace cinesched {
+namespace {
+
+// The accessors a host reads callback images with: bytes in R, G, B, A
+// order whatever the machine's byte order, rows from the top.
+TEST(Image, RgbaAccessorsSpellOutThePackedColour) {
+  Image image(ImageType::static_color, 3, 2);
+  image.plane(0)[1 * 3 + 2] = 0x80402010u;  // (x 2, y 1)
+  EXPECT_EQ(image.rgba(2, 1), (std::array<std::uint8_t, 4>{0x10, 0x20, 0x40, 0x80}));
+  EXPECT_EQ(image.rgba(0, 0), (std::array<std::uint8_t, 4>{0, 0, 0, 0}));
+  const std::vector<std::uint8_t> all = image.rgba();
+  ASSERT_EQ(all.size(), std::size_t(4 * 6));
+  EXPECT_EQ(std::vector<std::uint8_t>(all.begin() + 20, all.end()),
+            (std::vector<std::uint8_t>{0x10, 0x20, 0x40, 0x80}));
+  Image explorable(ImageType::explorable, 2, 2);
+  explorable.plane(0)[3] = std::bit_cast<std::uint32_t>(0.25f);
+  EXPECT_EQ(explorable.scalar(1, 1), 0.25f);
+  EXPECT_EQ(explorable.scalar(0, 0), 0.0f);
+}
+
+}  // namespace
+}  // namespace cinesched
