@@ -5,6 +5,7 @@
 #include <chrono>
 #include <iomanip>
 #include <optional>
+#include <span>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
@@ -66,8 +67,9 @@ void agree_on_shape(const Comm& comm, const Shape& shape) {
 
 // "writing the images of views 1-9 of step 4 (cycle 40, time 0.5)".
 std::string describe_task(const Task& task, const StepInfo& info) {
-  std::vector<std::int64_t> views = task.args;
-  if (task.kind == kinds::composite) views.resize(std::min<std::size_t>(views.size(), 1));
+  // C(i)'s args are {i, root}; every other kind's are its views.
+  std::span<const std::int64_t> views = task.args;
+  if (task.kind == kinds::composite) views = views.first(std::min<std::size_t>(views.size(), 1));
   std::string which;
   if (!views.empty()) {
     const auto [lo, hi] = std::minmax_element(views.begin(), views.end());
@@ -126,6 +128,7 @@ struct Session::Impl {
   struct Prepared {
     const Plan* plan = nullptr;
     int batch_size = 0;
+    std::string policy, plan_costs;  // the plan's policy (adaptive: its choice), and costs
     bool plan_reused = false;
     double bvh_seconds = 0;
   };
@@ -214,6 +217,10 @@ struct Session::Impl {
     }
     p.plan = &planned->plan;
     p.batch_size = planned->batch_size;
+    const nlohmann::ordered_json& details = planned->details;
+    p.policy = details.contains("chosen_policy") ? details["chosen_policy"].get<std::string>()
+                                                 : std::string(options.policy.name);
+    if (details.contains("costs")) p.plan_costs = details["costs"].get<std::string>();
     return p;
   }
 
@@ -443,6 +450,8 @@ struct Session::Impl {
     report.threads = std::max(1, executor.threads());
     report.tasks_on_calling_thread = executor.threads() == 0;
     report.batch_size = prepared.batch_size;
+    report.policy = prepared.policy;
+    report.plan_costs = prepared.plan_costs;
     report.plan_reused = prepared.plan_reused;
     report.seconds = worst[0];
     report.run_seconds = worst[1];

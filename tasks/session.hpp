@@ -29,6 +29,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "composite/compositor.hpp"
@@ -78,7 +79,9 @@ struct StepReport {
   int views_requested = 0;
   double predicted_seconds = 0;  // time-budget mode: what the model expected of `images`
   int batch_size = 0;
-  int threads = 0;  // per rank that ran tasks: the workers, or 1 (the calling thread)
+  std::string policy;      // whose plan ran: the Session's, or the one adaptive chose
+  std::string plan_costs;  // learning policies: "estimated" or "measured"; else ""
+  int threads = 0;         // per rank that ran tasks: the workers, or 1 (the calling thread)
   bool tasks_on_calling_thread = false;  // no worker: every task ran on the caller's thread
   int ranks_on_node = 0;                 // of the Session's ranks, on this rank's node (max)
   double seconds = 0;                    // render(): the whole step

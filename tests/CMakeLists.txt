@@ -95,9 +95,19 @@ function(cli_test name)
   string(REPLACE ";" "|" cmd_list "${cmd};${ARG_ARGS}")
   string(REPLACE "@OUT@" "${out}" cmd_list "${cmd_list}")
   string(REPLACE ";" "|" regex_list "${ARG_REGEX}")
+  # A failing command's own --out (not @OUT@) must be left as it was.
+  set(keep "")
+  list(FIND ARG_ARGS "--out" at)
+  if(NOT ARG_RC EQUAL 0 AND at GREATER -1)
+    math(EXPR at "${at} + 1")
+    list(GET ARG_ARGS ${at} given)
+    if(NOT given STREQUAL "@OUT@")
+      set(keep "-DKEEP_PATH=${given}")
+    endif()
+  endif()
   add_test(NAME cli_${name}
     COMMAND ${CMAKE_COMMAND} "-DCMD=${cmd_list}" -DEXPECT_RC=${ARG_RC}
-            "-DEXPECT_REGEX=${regex_list}" -DNO_PATH=${out}
+            "-DEXPECT_REGEX=${regex_list}" -DNO_PATH=${out} ${keep}
             -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.cmake)
   set_tests_properties(cli_${name} PROPERTIES ENVIRONMENT "${CINESCHED_MPI_ENV}"
                        RESOURCE_LOCK mpi TIMEOUT 120)

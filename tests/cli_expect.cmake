@@ -3,11 +3,46 @@
 #   EXPECT_REGEX  regular expressions (;-list) the combined output must match
 #   NO_PATH       a path that must not exist afterwards (nothing written), nor
 #                 its staging directories (NO_PATH.partial-*) or lock file
+#   KEEP_PATH     a path the command failed to write (a --out of the test's
+#                 own): afterwards as it was before, file for file, and
+#                 nothing beside it (KEEP_PATH.partial-*, KEEP_PATH.lock)
 #   EXPECT_CSV, EXPECT_ROWS  a data.csv the command wrote and its row count
 string(REPLACE "|" ";" CMD "${CMD}")
 if(NO_PATH)  # what an earlier run of this test left would be mistaken for this run's
   file(GLOB stale "${NO_PATH}.partial-*" "${NO_PATH}.lock")
   file(REMOVE_RECURSE "${NO_PATH}" ${stale})
+endif()
+# What KEEP_PATH holds: each file's path and hash, or ABSENT.
+function(snapshot path result)
+  if(NOT EXISTS "${path}")
+    set(${result} "ABSENT" PARENT_SCOPE)
+    return()
+  endif()
+  if(NOT IS_DIRECTORY "${path}")
+    file(SHA1 "${path}" hash)
+    set(${result} "${hash}" PARENT_SCOPE)
+    return()
+  endif()
+  # Two levels deep: a database (a directory of files) in full, and a
+  # system directory such as /etc without walking all of it.
+  file(GLOB files LIST_DIRECTORIES true "${path}/*" "${path}/.*" "${path}/*/*" "${path}/*/.*")
+  list(SORT files)
+  set(listing "")
+  foreach(f IN LISTS files)
+    if(IS_SYMLINK "${f}")
+      list(APPEND listing "${f}@")
+    elseif(IS_DIRECTORY "${f}")
+      list(APPEND listing "${f}/")
+    else()
+      file(SHA1 "${f}" hash)
+      list(APPEND listing "${f}=${hash}")
+    endif()
+  endforeach()
+  set(${result} "${listing}" PARENT_SCOPE)
+endfunction()
+if(KEEP_PATH)
+  snapshot("${KEEP_PATH}" kept_before)
+  file(GLOB beside_before "${KEEP_PATH}.partial-*" "${KEEP_PATH}.lock")
 endif()
 string(REPLACE "|" ";" EXPECT_REGEX "${EXPECT_REGEX}")
 execute_process(COMMAND ${CMD} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err
@@ -28,6 +63,17 @@ if(NO_PATH)
   file(GLOB left "${NO_PATH}.partial-*" "${NO_PATH}.lock")
   if(left)
     message(FATAL_ERROR "left behind after the command: ${left}")
+  endif()
+endif()
+if(KEEP_PATH)
+  snapshot("${KEEP_PATH}" kept_after)
+  if(NOT kept_after STREQUAL kept_before)
+    message(FATAL_ERROR "the failed command changed '${KEEP_PATH}':\nbefore: ${kept_before}\n"
+                        "after: ${kept_after}")
+  endif()
+  file(GLOB beside_after "${KEEP_PATH}.partial-*" "${KEEP_PATH}.lock")
+  if(NOT beside_after STREQUAL beside_before)
+    message(FATAL_ERROR "left beside '${KEEP_PATH}': ${beside_after}")
   endif()
 endif()
 include(${CMAKE_CURRENT_LIST_DIR}/expect_csv_rows.cmake)

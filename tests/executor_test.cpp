@@ -432,3 +432,25 @@ TEST(AllOrNone, EveryRankThrowsTheFirstFailingRanksReason) {
 
 }  // namespace
 }  // namespace cinesched
+
+namespace cinesched {
+namespace {
+
+// An MPI error on a communicator of ours is returned, and check_mpi names
+// the call, instead of the host's default handler ending the job.
+TEST(Comm, ADuplicateReturnsMpiErrorsToCheckMpi) {
+  Comm comm(MPI_COMM_WORLD);
+  const Comm ours = comm.duplicate();
+  int value = 0;
+  const int rc = MPI_Send(&value, 1, MPI_INT, comm.size() + 5, 0, ours.handle());  // no such rank
+  EXPECT_NE(rc, MPI_SUCCESS);
+  try {
+    check_mpi(rc, "MPI_Send");
+    ADD_FAILURE() << "check_mpi accepted an error code";
+  } catch (const std::runtime_error& e) {
+    EXPECT_TRUE(std::string(e.what()).starts_with("MPI_Send failed: ")) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace cinesched

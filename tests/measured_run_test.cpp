@@ -254,8 +254,10 @@ TEST(MeasuredRun, RefusesNegativeNonFiniteAndDuplicateEntries) {
   EXPECT_NE(error_of(s).find("per_rank[1].rank: rank 0 appears twice"), std::string::npos);
 }
 
-// Whether `parse` runs with at most `headroom` bytes of address space more
-// than this process has now: in a child, whose limit ends with it.
+// Whether `parse` ends without running out of `headroom` bytes of address
+// space more than this process has now (in a child, whose limit ends with
+// it): true if it returned or refused the file (MeasuredRunError), false if
+// it ran out of memory; anything else ends the child with 2, also false.
 template <class Parse>
 bool fits_in(std::size_t headroom, const Parse& parse) {
   const pid_t child = fork();
@@ -269,7 +271,10 @@ bool fits_in(std::size_t headroom, const Parse& parse) {
       parse();
     } catch (const std::bad_alloc&) {
       _exit(1);
+    } catch (const MeasuredRunError&) {
+      _exit(0);
     } catch (...) {
+      _exit(2);
     }
     _exit(0);
   }

@@ -166,15 +166,26 @@ TEST(Budget, IsNeverExceededAndBatchesShrinkWithIt) {
   Job job = small_job(ImageType::static_color);
   auto refs = reference_images(job);
   const std::uint64_t image = job.image_bytes();
+  int batched = 0;  // plans of fewer images per batch than the job has
   for (const Policy& policy : policies()) {
-    for (std::uint64_t images_worth : {6u, 10u, 24u}) {
+    int last_batch = 0;  // at the previous, larger budget
+    for (std::uint64_t images_worth : {24u, 10u, 6u}) {
       job.budget_bytes = images_worth * image;
       std::optional<PolicyPlan> p;
       try {
         p = policy.make_plan(job, comm.size());
       } catch (const BudgetError&) {
-        continue;  // too small for this policy's shape: refused up front, fine
+        // Too small for this policy's shape, refused up front: fine below
+        // the largest budget, which holds the whole job several times.
+        EXPECT_NE(images_worth, 24u) << policy.name << " refused 24 images' worth";
+        continue;
       }
+      EXPECT_GE(p->batch_size, 1) << policy.name;
+      if (last_batch > 0) {
+        EXPECT_LE(p->batch_size, last_batch) << policy.name << " batches grew as the budget shrank";
+      }
+      last_batch = p->batch_size;
+      if (p->batch_size < job.images) ++batched;
       PlanLiveBytes watched(p->plan, comm.rank());
       Outcome o = run_plan(job, policy, p->plan, comm, {&watched});
       for (auto& [i, img] : o.images) EXPECT_TRUE(img == refs[i]) << policy.name << " image " << i;
@@ -193,6 +204,7 @@ TEST(Budget, IsNeverExceededAndBatchesShrinkWithIt) {
       }
     }
   }
+  EXPECT_GT(batched, 0) << "no budget made any policy batch: the test checked no batching";
 }
 
 TEST(Budget, BelowOneImageIsRefusedWithBothNumbers) {
@@ -303,7 +315,10 @@ TEST(CinemaDatabase, IsSpecDWithEveryImageOnDisk) {
     Outcome o = run_policy(job, find_policy(name), comm);
     if (comm.rank() != 0) continue;
     ASSERT_TRUE(std::filesystem::exists(job.out / "run.json"));
-    ASSERT_FALSE(std::filesystem::exists(dir / "db.cdb.partial"));
+    // Staging (db.cdb.partial-<pid>-XXXXXX) and the lock go with the run.
+    for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+      EXPECT_EQ(entry.path().filename(), "db.cdb") << "the run left " << entry.path();
+    }
     CinemaTable t = read_cinema_csv(job.out / "data.csv");
     ASSERT_EQ(t.columns, (std::vector<std::string>{"image", "phi", "theta", "FILE"}));
     ASSERT_EQ(t.rows.size(), std::size_t(job.images));

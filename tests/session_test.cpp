@@ -374,7 +374,7 @@ TEST(Session, ATimeBudgetRendersThePrefixOfViewsThatFits) {
   const StepReport all = session.render(step);  // also measures every view
   EXPECT_EQ(all.images, 24);
   EXPECT_EQ(all.views_requested, 24);
-  EXPECT_LE(all.predicted_seconds, 1e6);
+  EXPECT_GT(all.predicted_seconds, 0.0) << "no prediction was made for the budgeted step";
 
   // The model, scaled to that step, predicts 24 views to take what it took.
   step.geometry_changed = false;
@@ -404,7 +404,11 @@ TEST(Session, AdaptiveLearnsFromThePreviousStep) {
   step.geometry_changed = false;
   const StepReport second = session.render(step);
   EXPECT_FALSE(first.plan_reused);
+  EXPECT_EQ(first.plan_costs, "estimated");
   EXPECT_FALSE(second.plan_reused) << "adaptive did not replan from the measured step";
+  EXPECT_EQ(second.plan_costs, "measured") << "adaptive's second plan ignored the first step";
+  EXPECT_NE(second.policy, "adaptive");
+  EXPECT_NO_THROW(find_policy(second.policy));
   EXPECT_EQ(second.images, kViews);
 }
 
