@@ -6,11 +6,15 @@
 //
 //   mpiexec -n 2 bench/session_bench [--steps 12] [--views 20] [--size 512]
 //       [--segments 256] [--policy no-gather] [--threads 0]
+//       [--thread-level multiple|serialized|funneled|single]
+// Launch modes: the Session takes what oneTBB allows the rank, so
+// `mpiexec --bind-to core` (Open MPI's default binding) measures a rank
+// whose tasks all run on the calling thread, `--bind-to none` one with
+// workers; --thread-level is what the host initialises MPI with.
 // No timing here is asserted: see docs/PERFORMANCE.md for the figures.
 #include <malloc.h>
 #include <mpi.h>
 #include <sys/resource.h>
-#include <tbb/global_control.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -74,12 +78,25 @@ double max_over_ranks(double x) {
 
 }  // namespace
 
+// The thread level named on the command line, read before MPI_Init_thread
+// (CLI11 parses after it, when MPI may have changed argv).
+int requested_level(int argc, char** argv) {
+  const std::pair<const char*, int> levels[] = {{"single", MPI_THREAD_SINGLE},
+                                                {"funneled", MPI_THREAD_FUNNELED},
+                                                {"serialized", MPI_THREAD_SERIALIZED},
+                                                {"multiple", MPI_THREAD_MULTIPLE}};
+  for (int i = 1; i + 1 < argc; ++i)
+    if (std::string(argv[i]) == "--thread-level")
+      for (const auto& [name, level] : levels)
+        if (std::string(argv[i + 1]) == name) return level;
+  return MPI_THREAD_MULTIPLE;
+}
+
 int main(int argc, char** argv) {
   int provided = 0;
-  MPI_Init_thread(&argc, &argv, MPI_THREAD_MULTIPLE, &provided);
-  // This host, like the CLI, lets oneTBB run the workers asked for.
-  tbb::global_control workers(tbb::global_control::max_allowed_parallelism, 256);
+  MPI_Init_thread(&argc, &argv, requested_level(argc, argv), &provided);
   int steps = 12, views = 20, size = 512, segments = 256, threads = 0;
+  std::string thread_level = "multiple";
   std::string policy = "no-gather";
   CLI::App app{"Session per-step overhead"};
   app.add_option("--steps", steps)->check(CLI::Range(3, 10000));
@@ -88,6 +105,8 @@ int main(int argc, char** argv) {
   app.add_option("--segments", segments)->check(CLI::Range(4, 4096));
   app.add_option("--policy", policy);
   app.add_option("--threads", threads);
+  app.add_option("--thread-level", thread_level, "the level the host initialises MPI with")
+      ->check(CLI::IsMember({"single", "funneled", "serialized", "multiple"}));
   bool host_mallopt = false;
   app.add_flag("--host-mallopt", host_mallopt,
                "the host keeps freed memory in its heap, as the CLI does (tools/main.cpp)");
@@ -113,8 +132,9 @@ int main(int argc, char** argv) {
   if (rank == 0) {
     std::printf("%d ranks, %zu triangles per rank, %d views at %dx%d, %s, %d steps (median)\n",
                 ranks, mesh.triangle_count(), views, size, size, policy.c_str(), steps);
-    std::printf("%-22s %9s %9s %10s %8s %9s %12s\n", "mode", "step s", "run s", "overhead s",
-                "overhd%", "BVH s", "faults/step");
+    std::printf("MPI thread level %s (provided %d)\n", thread_level.c_str(), provided);
+    std::printf("%-22s %9s %9s %9s %10s %8s %9s %12s %8s\n", "mode", "first s", "step s", "run s",
+                "overhead s", "overhd%", "BVH s", "faults/step", "threads");
   }
   StepInput step;
   step.bounds = box;
@@ -127,13 +147,18 @@ int main(int argc, char** argv) {
     Session session(MPI_COMM_WORLD, {.policy = find_policy(policy), .threads = threads});
     session.add_sink(callback_sink([&](const ImageEvent&) { ++delivered; }));
     std::vector<double> total, run, over, bvh, faults;
+    double first = 0;
+    StepReport r;
     for (int s = 0; s < steps; ++s) {
       step.time = s;
       step.geometry_changed = changing || s == 0;
       const long f0 = minor_faults();
-      const StepReport r = session.render(step);
+      r = session.render(step);
       const double f = max_over_ranks(double(minor_faults() - f0));
-      if (s == 0) continue;  // the first step builds everything
+      if (s == 0) {  // the first step builds everything: cold
+        first = r.seconds;
+        continue;
+      }
       total.push_back(r.seconds);
       run.push_back(r.run_seconds);
       over.push_back(r.seconds - r.run_seconds);
@@ -141,10 +166,11 @@ int main(int argc, char** argv) {
       faults.push_back(f);
     }
     if (rank == 0) {
-      std::printf("%-22s %9.4f %9.4f %10.4f %7.1f%% %9.4f %12.0f\n",
-                  changing ? "session, new geometry" : "session, same geometry", median(total),
-                  median(run), median(over), 100 * median(over) / median(total), median(bvh),
-                  median(faults));
+      std::printf("%-22s %9.4f %9.4f %9.4f %10.4f %7.1f%% %9.4f %12.0f %5d%s\n",
+                  changing ? "session, new geometry" : "session, same geometry", first,
+                  median(total), median(run), median(over), 100 * median(over) / median(total),
+                  median(bvh), median(faults), r.threads,
+                  r.tasks_on_calling_thread ? " (caller)" : "");
     }
   }
 
@@ -208,8 +234,8 @@ int main(int argc, char** argv) {
       faults.push_back(f);
     }
     if (rank == 0) {
-      std::printf("%-22s %9.4f %9.4f %10s %8s %9s %12.0f\n", "bare Executor::run", median(run),
-                  median(run), "-", "-", "-", median(faults));
+      std::printf("%-22s %9s %9.4f %9.4f %10s %8s %9s %12.0f\n", "bare Executor::run", "-",
+                  median(run), median(run), "-", "-", "-", median(faults));
     }
   }
   MPI_Finalize();
