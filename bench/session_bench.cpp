@@ -24,8 +24,9 @@
 
 #include "policies/policy.hpp"
 #include "runtime/executor.hpp"
+#include "session/session.hpp"
 #include "tasks/image_tasks.hpp"
-#include "tasks/session.hpp"
+#include "tasks/policy_plan.hpp"
 
 namespace {
 

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "policies/policy.hpp"
+#include "tasks/policy_plan.hpp"
 
 namespace cinesched {
 

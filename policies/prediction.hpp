@@ -23,7 +23,7 @@
 #include "runtime/simulator.hpp"
 #include "tasks/image_cost_model.hpp"
 #include "tasks/measured_run.hpp"
-#include "tasks/policy.hpp"
+#include "tasks/policy_plan.hpp"
 
 namespace cinesched {
 

@@ -1,4 +1,4 @@
-// The `cinesched` Python module: the Session (tasks/session.hpp) for
+// The `cinesched` Python module: the Session (session/session.hpp) for
 // workflow engines and Python simulations, on an mpi4py communicator, with
 // numpy arrays in and images out as numpy arrays (docs/API.md, "Python").
 //
@@ -13,6 +13,7 @@
 #include <mpi.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
+#include <spdlog/logger.h>
 #include <spdlog/sinks/stdout_sinks.h>
 
 #include <cinesched/cinesched.hpp>
@@ -22,7 +23,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "python/numpy_io.hpp"
+#include "numpy_io.hpp"
 // After Python.h (pybind11): mpi4py's C API.
 #include <mpi4py/mpi4py.h>
 

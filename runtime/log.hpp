@@ -5,11 +5,9 @@
 /// silent: the host's default logger, its pattern and its sinks are the host's.
 #include <spdlog/logger.h>
 
-#include <memory>
+#include "runtime/logger.hpp"
 
 namespace cinesched {
-
-using Logger = std::shared_ptr<spdlog::logger>;
 
 /// `log`, or a logger without sinks (not registered with spdlog) when null.
 Logger or_silent(Logger log);

@@ -1,5 +1,7 @@
 #include "runtime/progress.hpp"
 
+#include "runtime/log.hpp"
+
 namespace cinesched {
 
 ProgressLogger::ProgressLogger(std::size_t total, std::string what, Logger log,

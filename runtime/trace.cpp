@@ -42,12 +42,13 @@ nlohmann::json process_name(int rank) {
           {"args", {{"name", "rank " + std::to_string(rank)}}}};
 }
 
+// `metadata_json` is parsed before the file is opened: a bad one leaves no file.
 void write_trace_file(const std::string& path, const nlohmann::json& events,
-                      const nlohmann::json& metadata) {
+                      const std::string& metadata_json) {
+  nlohmann::json file{{"traceEvents", events}, {"displayTimeUnit", "ms"}};
+  if (!metadata_json.empty()) file["cinesched"] = nlohmann::json::parse(metadata_json);
   std::ofstream out(path);
   if (!out) throw std::runtime_error("cannot write trace file '" + path + "'");
-  nlohmann::json file{{"traceEvents", events}, {"displayTimeUnit", "ms"}};
-  if (!metadata.is_null()) file["cinesched"] = metadata;
   out << file.dump() << '\n';
   if (!out.flush()) throw std::runtime_error("cannot write trace file '" + path + "'");
 }
@@ -91,7 +92,7 @@ double TraceRecorder::seconds_of(const std::string& kind) const {
 }
 
 void TraceRecorder::write_chrome_trace(const Comm& comm, const std::string& path,
-                                       const nlohmann::json& metadata) const {
+                                       const std::string& metadata_json) const {
   std::string mine = chrome_events(records(), reservations()).dump();
   // MPI counts are int: refuse a trace too large to gather, on every rank.
   long long total_length = 0, my_length = (long long)mine.size();
@@ -125,11 +126,11 @@ void TraceRecorder::write_chrome_trace(const Comm& comm, const std::string& path
       merged.push_back(std::move(e));
     merged.push_back(process_name(r));
   }
-  write_trace_file(path, merged, metadata);
+  write_trace_file(path, merged, metadata_json);
 }
 
 void TraceRecorder::write_chrome_trace(const std::string& path,
-                                       const nlohmann::json& metadata) const {
+                                       const std::string& metadata_json) const {
   const std::vector<TaskRecord> tasks = records();
   const std::vector<ReservationSample> samples = reservations();
   nlohmann::json events = chrome_events(tasks, samples);
@@ -137,7 +138,7 @@ void TraceRecorder::write_chrome_trace(const std::string& path,
   for (const TaskRecord& r : tasks) ranks.insert(r.rank);
   for (const ReservationSample& s : samples) ranks.insert(s.rank);
   for (int r : ranks) events.push_back(process_name(r));
-  write_trace_file(path, events, metadata);
+  write_trace_file(path, events, metadata_json);
 }
 
 }  // namespace cinesched

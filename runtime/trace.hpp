@@ -8,12 +8,11 @@
 /// chrome://tracing open.
 #include <cstdint>
 #include <mutex>
-#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
-#include "runtime/comm.hpp"
-#include "runtime/observer.hpp"
+#include <cinesched/runtime/comm.hpp>
+#include <cinesched/runtime/observer.hpp>
 
 namespace cinesched {
 
@@ -49,14 +48,15 @@ class TraceRecorder : public Observer {
   double seconds_of(const std::string& kind) const;
 
   /// Gathers every rank's records to rank 0 of `comm` and writes the Chrome
-  /// trace there (collective: every rank calls it). `metadata`, if not null,
-  /// goes under the file's top-level "cinesched" key (rank 0's is written):
-  /// what the run was, so that the trace alone can be replayed.
+  /// trace there (collective: every rank calls it). `metadata_json`, if not
+  /// empty, is a JSON text that goes under the file's top-level "cinesched"
+  /// key (rank 0's is written): what the run was, so that the trace alone can
+  /// be replayed.
   void write_chrome_trace(const Comm& comm, const std::string& path,
-                          const nlohmann::json& metadata = nullptr) const;
+                          const std::string& metadata_json = {}) const;
   /// Writes the records of every rank this recorder saw, no MPI: for a
   /// simulated run, whose one recorder observes all ranks.
-  void write_chrome_trace(const std::string& path, const nlohmann::json& metadata = nullptr) const;
+  void write_chrome_trace(const std::string& path, const std::string& metadata_json = {}) const;
 
  private:
   mutable std::mutex mutex_;

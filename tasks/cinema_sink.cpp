@@ -5,6 +5,7 @@
 #include <fstream>
 #include <stdexcept>
 
+#include "runtime/log.hpp"
 #include "tasks/cinema_database.hpp"
 #include "tasks/database_directory.hpp"
 #include "tasks/image_files.hpp"

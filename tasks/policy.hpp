@@ -4,22 +4,15 @@
 /// Policies are pure: no MPI, no rendering; the executor never learns which
 /// policy made a plan. Every policy honours the job's memory budget by
 /// choosing a batch size whose plan fits (Plan::sequential_peak). The
-/// policies themselves and their registry are in policies/policy.hpp; what a
-/// policy is lives here, so that the Session (tasks/session.hpp) takes one
-/// as a value.
-#include <nlohmann/json.hpp>
+/// policies themselves and their registry are in policies/policy.hpp, what
+/// a policy returns in tasks/policy_plan.hpp; what a policy is lives here,
+/// so that the Session (session/session.hpp) takes one as a value.
 #include <string_view>
-
-#include "runtime/plan.hpp"
-#include "tasks/job.hpp"
 
 namespace cinesched {
 
-struct PolicyPlan {
-  Plan plan;
-  int batch_size = 0;              // images per batch (n when unbatched)
-  nlohmann::ordered_json details;  // why the policy chose what it chose (run.json)
-};
+struct Job;
+struct PolicyPlan;
 
 struct Policy {
   std::string_view name;        // the --policy spelling

@@ -10,7 +10,7 @@
 /// scaled by how far that model missed the previous step's real time.
 #include "runtime/simulator.hpp"
 #include "tasks/measured_run.hpp"
-#include "tasks/policy.hpp"
+#include "tasks/policy_plan.hpp"
 
 namespace cinesched {
 

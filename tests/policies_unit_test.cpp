@@ -5,6 +5,7 @@
 #include "policies/policy.hpp"
 #include "tasks/image_cost_model.hpp"
 #include "tasks/measured_run.hpp"
+#include "tasks/policy_plan.hpp"
 #include "tasks/task_kinds.hpp"
 
 namespace cinesched {

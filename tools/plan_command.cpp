@@ -1,6 +1,7 @@
 #include <iostream>
 
 #include "policies/policy.hpp"
+#include "tasks/policy_plan.hpp"
 #include "tools/commands.hpp"
 #include "tools/job_options.hpp"
 

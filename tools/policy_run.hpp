@@ -3,8 +3,8 @@
 #include <nlohmann/json.hpp>
 
 #include "runtime/comm.hpp"
-#include "tasks/policy.hpp"
-#include "tasks/run_job.hpp"
+#include "session/run_job.hpp"
+#include "tasks/policy_plan.hpp"
 
 namespace cinesched {
 

@@ -186,7 +186,7 @@ CommandRunner add_replay_command(CLI::App& app) {
           trace.write_chrome_trace(state->policy == "all"
                                        ? state->trace_out + "." + std::string(p->name) + ".json"
                                        : state->trace_out,
-                                   nlohmann::json(results.back()));
+                                   results.back().dump());
         }
       }
     } catch (const BudgetError& e) {

@@ -14,6 +14,7 @@
 #include "runtime/simulator.hpp"
 #include "tasks/image_cost_model.hpp"
 #include "tasks/measured_run.hpp"
+#include "tasks/policy_plan.hpp"
 #include "tests/fuzz/fuzz_check.hpp"
 #include "tests/fuzz/measured_run_checks.hpp"
 
