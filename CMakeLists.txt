@@ -71,28 +71,44 @@ add_subdirectory(render)
 add_subdirectory(composite)
 add_subdirectory(tasks)
 add_subdirectory(policies)
+add_subdirectory(session)
+
+# What a host links: one shared library, libcinesched.so, made of the objects
+# of every folder library. Its dependencies (oneTBB, Embree, Assimp, spdlog,
+# fmt, nlohmann_json; OpenImageIO in the codec module) are private: its
+# public headers (cinesched_public_headers) include none of them, so a host
+# needs only MPI and the C++ standard library to compile, and the package
+# asks CMake for nothing else. A static archive could not hide them: its
+# users must link every dependency themselves. In the build tree it is the
+# same target, for the programs that use only the public surface (docs/API.md's
+# minimal program, the Python module).
+cinesched_public_headers("" cinesched.hpp)
+add_library(cinesched_cinesched SHARED)
+add_library(cinesched::cinesched ALIAS cinesched_cinesched)
+foreach(folder runtime render composite tasks policies session)
+  target_sources(cinesched_cinesched PRIVATE $<TARGET_OBJECTS:cinesched_${folder}>)
+  # For their dependencies; their archives add nothing the objects lack.
+  target_link_libraries(cinesched_cinesched PRIVATE cinesched_${folder})
+endforeach()
+target_link_libraries(cinesched_cinesched PUBLIC MPI::MPI_CXX)
+target_compile_features(cinesched_cinesched INTERFACE cxx_std_20)
+target_include_directories(cinesched_cinesched INTERFACE
+  $<BUILD_INTERFACE:${CINESCHED_PUBLIC_INCLUDE_DIR}> $<INSTALL_INTERFACE:include>)
+set_target_properties(cinesched_cinesched PROPERTIES OUTPUT_NAME cinesched EXPORT_NAME cinesched
+  LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib VERSION ${PROJECT_VERSION}
+  SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
+add_dependencies(cinesched_cinesched cinesched_codecs)
+install(TARGETS cinesched_cinesched EXPORT cineschedTargets LIBRARY DESTINATION lib)
+
 add_subdirectory(tools)
 if(CINESCHED_BUILD_PYTHON)
   add_subdirectory(python)
 endif()
 
-# The umbrella: <cinesched/cinesched.hpp> and everything behind it. Headers
-# install under include/cinesched/<folder>/; the build tree gets a copy of the
-# umbrella under the same name, so in-tree users spell it alike.
-configure_file(cinesched.hpp ${PROJECT_BINARY_DIR}/include/cinesched/cinesched.hpp COPYONLY)
-add_library(cinesched_cinesched INTERFACE)
-add_library(cinesched::cinesched ALIAS cinesched_cinesched)
-target_link_libraries(cinesched_cinesched INTERFACE cinesched::policies)
-target_include_directories(cinesched_cinesched INTERFACE
-  $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include> $<INSTALL_INTERFACE:include>)
-set_target_properties(cinesched_cinesched PROPERTIES EXPORT_NAME cinesched)
-install(TARGETS cinesched_cinesched EXPORT cineschedTargets)
-
-# find_package(cinesched) after cmake --install: cinesched::cinesched, and
-# the per-folder targets cinesched::runtime, ::render, ::composite, ::tasks,
-# ::policies.
+# find_package(cinesched) after cmake --install: the target
+# cinesched::cinesched. The package is relocatable (paths relative to its
+# config file; the codec module is found beside the library).
 include(CMakePackageConfigHelpers)
-install(FILES cinesched.hpp DESTINATION include/cinesched)
 install(EXPORT cineschedTargets NAMESPACE cinesched:: DESTINATION lib/cmake/cinesched)
 configure_package_config_file(cmake/cineschedConfig.cmake.in
   ${PROJECT_BINARY_DIR}/cineschedConfig.cmake INSTALL_DESTINATION lib/cmake/cinesched)

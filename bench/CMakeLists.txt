@@ -29,7 +29,7 @@ target_link_libraries(render_bench PRIVATE cinesched::render benchmark::benchmar
 # A Session step's overhead beyond its tasks, against a bare Executor::run:
 #   mpiexec -n 2 bench/session_bench [--steps 12] [--views 20] [--size 512]
 add_executable(session_bench session_bench.cpp)
-target_link_libraries(session_bench PRIVATE cinesched::policies CLI11::CLI11)
+target_link_libraries(session_bench PRIVATE cinesched::session CLI11::CLI11)
 
 # What embedding costs a host at start-up (shared objects, resident memory):
 #   mpiexec -n 2 bench/footprint_mpi; ... footprint_callback; ... footprint_cinema

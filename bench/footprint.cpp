@@ -15,11 +15,11 @@
 #include <string>
 
 #if FOOTPRINT_LEVEL >= 1
-#include "policies/policy.hpp"
-#include "tasks/session.hpp"
+#include <cinesched/policies/policy.hpp>
+#include <cinesched/session/session.hpp>
 #endif
 #if FOOTPRINT_LEVEL >= 2
-#include "tasks/cinema_sink.hpp"
+#include <cinesched/tasks/cinema_sink.hpp>
 #endif
 
 namespace {

@@ -20,8 +20,8 @@
 #include <string_view>
 #include <vector>
 
-#include "render/image.hpp"
-#include "runtime/comm.hpp"
+#include <cinesched/render/image.hpp>
+#include <cinesched/runtime/comm.hpp>
 
 namespace cinesched {
 

@@ -4,7 +4,7 @@
 #include <string_view>
 #include <vector>
 
-#include "tasks/policy.hpp"
+#include <cinesched/tasks/policy.hpp>
 
 namespace cinesched {
 

@@ -9,7 +9,8 @@ set(CMAKE_INTERPROCEDURAL_OPTIMIZATION OFF)
 pybind11_add_module(cinesched_python MODULE module.cpp numpy_io.cpp)
 set_target_properties(cinesched_python PROPERTIES OUTPUT_NAME cinesched
                       LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
-target_link_libraries(cinesched_python PRIVATE cinesched::cinesched)
+# A host like any other: the shared library and its public headers only.
+target_link_libraries(cinesched_python PRIVATE cinesched::cinesched spdlog::spdlog)
 # SYSTEM: mpi4py's header is Cython-generated and not -Wextra clean.
 target_include_directories(cinesched_python SYSTEM PRIVATE ${CINESCHED_MPI4PY_INCLUDE})
 
@@ -18,4 +19,8 @@ target_include_directories(cinesched_python SYSTEM PRIVATE ${CINESCHED_MPI4PY_IN
 set(CINESCHED_PYTHON_INSTALL_DIR
     lib/python${Python_VERSION_MAJOR}.${Python_VERSION_MINOR}/dist-packages
     CACHE STRING "Where cmake --install puts the Python module, relative to the prefix")
+# libcinesched.so is in the prefix's lib/, wherever the prefix has moved.
+set(_to_lib lib)
+cmake_path(RELATIVE_PATH _to_lib BASE_DIRECTORY ${CINESCHED_PYTHON_INSTALL_DIR})
+set_target_properties(cinesched_python PROPERTIES INSTALL_RPATH "$ORIGIN/${_to_lib}")
 install(TARGETS cinesched_python LIBRARY DESTINATION ${CINESCHED_PYTHON_INSTALL_DIR})

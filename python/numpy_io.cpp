@@ -1,4 +1,4 @@
-#include "python/numpy_io.hpp"
+#include "numpy_io.hpp"
 
 #include <bit>
 #include <memory>
@@ -6,7 +6,7 @@
 #include <string>
 #include <type_traits>
 
-#include "render/normal_encoding.hpp"
+#include <cinesched/render/normal_encoding.hpp>
 
 namespace cinesched::python {
 namespace {

@@ -10,8 +10,8 @@
 #include <span>
 #include <string_view>
 
-#include "render/geometry.hpp"
-#include "tasks/image_sink.hpp"
+#include <cinesched/render/geometry.hpp>
+#include <cinesched/tasks/image_sink.hpp>
 
 namespace cinesched::python {
 

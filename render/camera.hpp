@@ -3,7 +3,7 @@
 #include <string_view>
 #include <vector>
 
-#include "render/geometry.hpp"
+#include <cinesched/render/geometry.hpp>
 
 namespace cinesched {
 

@@ -6,7 +6,7 @@
 /// isosurface, mesh) are the same scene at every rank count.
 #include <array>
 
-#include "render/geometry.hpp"
+#include <cinesched/render/geometry.hpp>
 
 namespace cinesched {
 

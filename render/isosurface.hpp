@@ -2,8 +2,8 @@
 /// @brief Marching cubes of the synthetic field over one rank's cells of the global grid.
 #include <functional>
 
-#include "render/decomposition.hpp"
-#include "render/geometry.hpp"
+#include <cinesched/render/decomposition.hpp>
+#include <cinesched/render/geometry.hpp>
 
 namespace cinesched {
 

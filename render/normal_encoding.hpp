@@ -7,7 +7,7 @@
 /// and 2; background pixels hold (0, 0) and are told apart by depth = +inf.
 #include <cmath>
 
-#include "render/geometry.hpp"
+#include <cinesched/render/geometry.hpp>
 
 namespace cinesched {
 

@@ -5,7 +5,7 @@
 /// observer from the thread that ran the task, so implementations lock.
 #include <cstdint>
 
-#include "runtime/plan.hpp"
+#include <cinesched/runtime/plan.hpp>
 
 namespace cinesched {
 

@@ -6,8 +6,8 @@
 #include <mutex>
 #include <string>
 
-#include "runtime/log.hpp"
-#include "runtime/observer.hpp"
+#include <cinesched/runtime/logger.hpp>
+#include <cinesched/runtime/observer.hpp>
 
 namespace cinesched {
 

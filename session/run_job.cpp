@@ -1,4 +1,4 @@
-#include "tasks/run_job.hpp"
+#include "session/run_job.hpp"
 
 #include <sys/resource.h>
 #include <unistd.h>
@@ -14,12 +14,12 @@
 #include "runtime/first_touch.hpp"
 #include "runtime/progress.hpp"
 #include "runtime/trace.hpp"
+#include "session/session.hpp"
 #include "tasks/cinema_database.hpp"
 #include "tasks/cinema_sink.hpp"
 #include "tasks/database_directory.hpp"
 #include "tasks/image_codecs.hpp"
 #include "tasks/resume.hpp"
-#include "tasks/session.hpp"
 #include "tasks/subimage_dump.hpp"
 #include "tasks/task_kinds.hpp"
 #include "tasks/workload_step.hpp"
@@ -361,7 +361,7 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   // The trace carries the run's summary, so that it can be replayed alone.
   if (!options.trace_path.empty()) {
     all_or_none(comm, "writing the trace",
-                [&] { trace.write_chrome_trace(comm, options.trace_path, nlohmann::json(run)); });
+                [&] { trace.write_chrome_trace(comm, options.trace_path, run.dump()); });
   }
   // The database is sealed with run.json in it; if that fails, every rank hears of it.
   if (database) database->seal(comm, {{"run.json", run.dump(2) + "\n"}}, log);

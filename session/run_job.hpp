@@ -1,7 +1,7 @@
 #pragma once
 /// @brief run_job: one batch run of a Job's plan, as the CLI makes it.
 ///
-/// A host of the Session like any other (tasks/session.hpp): the job's
+/// A host of the Session like any other (session/session.hpp): the job's
 /// workload is the step input (tasks/workload_step.hpp), the database at
 /// `job.out` a CinemaSink (one image set, data.csv `image,phi,theta,FILE`),
 /// sealed with run.json only after every rank succeeded, so a failed run

@@ -1,4 +1,4 @@
-#include "tasks/session.hpp"
+#include "session/session.hpp"
 
 #include <array>
 #include <chrono>

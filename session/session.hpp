@@ -28,19 +28,22 @@
 #include <memory>
 #include <vector>
 
-#include "composite/compositor.hpp"
-#include "runtime/error.hpp"
-#include "runtime/log.hpp"
-#include "runtime/memory_budget.hpp"
-#include "runtime/observer.hpp"
-#include "tasks/image_sink.hpp"
-#include "tasks/policy.hpp"
-#include "tasks/step_input.hpp"
+#include <cinesched/composite/compositor.hpp>
+#include <cinesched/policies/policy.hpp>
+#include <cinesched/runtime/error.hpp>
+#include <cinesched/runtime/logger.hpp>
+#include <cinesched/runtime/memory_budget.hpp>
+#include <cinesched/runtime/observer.hpp>
+#include <cinesched/tasks/image_sink.hpp>
+#include <cinesched/tasks/policy.hpp>
+#include <cinesched/tasks/step_input.hpp>
 
 namespace cinesched {
 
 struct SessionOptions {
-  Policy policy;    // required: find_policy(name) (policies/policy.hpp)
+  /// Any of policies() (policies/policy.hpp), by find_policy(name); by
+  /// default no-gather, as in Python.
+  Policy policy = find_policy("no-gather");
   int threads = 0;  // workers per rank; 0 = the node's cores divided among its ranks
   std::uint64_t budget_bytes = kUnlimitedBytes;  // per rank, images and compositor buffers
   CompositeOptions compositor;
@@ -88,7 +91,7 @@ class Session {
  public:
   /// Collective over `comm`. Throws cinesched::Error on every rank if MPI
   /// or oneTBB cannot give what the options ask for.
-  Session(MPI_Comm comm, SessionOptions options);
+  Session(MPI_Comm comm, SessionOptions options = {});
   ~Session();
   Session(const Session&) = delete;
   Session& operator=(const Session&) = delete;

@@ -20,7 +20,7 @@
 #include <utility>
 #include <vector>
 
-#include "tasks/image_sink.hpp"
+#include <cinesched/tasks/image_sink.hpp>
 
 namespace cinesched {
 

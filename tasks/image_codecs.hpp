@@ -7,9 +7,11 @@
 /// but the root under the gathering policies; every rank of a host that
 /// only takes images in memory). So every use of it lives in the module
 /// libcinesched_codecs.so, which the first image read or write on a rank
-/// loads (dlopen), looked for in this order: the path in the environment
-/// variable CINESCHED_CODECS, the library search path (hosts linking
-/// cinesched get the install prefix's lib/ as RUNPATH), then the build tree.
+/// loads (dlopen) from the path in the environment variable CINESCHED_CODECS
+/// if set, else from beside the file that holds this code (libcinesched.so in
+/// prefix/lib or build/lib), or for a program that links the library
+/// statically, from its ../lib (prefix/bin -> prefix/lib, build/tools ->
+/// build/lib). No path of the build is compiled in: a prefix can move.
 #include <filesystem>
 
 #include "render/image.hpp"

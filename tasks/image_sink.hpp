@@ -14,10 +14,10 @@
 #include <memory>
 #include <vector>
 
-#include "render/camera.hpp"
-#include "render/image.hpp"
-#include "runtime/comm.hpp"
-#include "runtime/log.hpp"
+#include <cinesched/render/camera.hpp>
+#include <cinesched/render/image.hpp>
+#include <cinesched/runtime/comm.hpp>
+#include <cinesched/runtime/logger.hpp>
 
 namespace cinesched {
 

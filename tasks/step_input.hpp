@@ -6,10 +6,10 @@
 #include <cstdint>
 #include <vector>
 
-#include "render/camera.hpp"
-#include "render/colour_map.hpp"
-#include "render/geometry.hpp"
-#include "render/image.hpp"
+#include <cinesched/render/camera.hpp>
+#include <cinesched/render/colour_map.hpp>
+#include <cinesched/render/geometry.hpp>
+#include <cinesched/render/image.hpp>
 
 namespace cinesched {
 

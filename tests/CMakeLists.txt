@@ -285,9 +285,9 @@ foreach(t IN ITEMS
   set_tests_properties(cli_replay_${name} PROPERTIES FIXTURES_REQUIRED replay_trace)
 endforeach()
 cinesched_unit_test(policies_unit_test SOURCES policies_unit_test.cpp DEPS cinesched::policies)
-cinesched_mpi_test(policies_test SOURCES policies_test.cpp DEPS cinesched::policies
+cinesched_mpi_test(policies_test SOURCES policies_test.cpp DEPS cinesched::session
                    NP 1 2 3 4 8)
-cinesched_mpi_test(session_test SOURCES session_test.cpp DEPS cinesched::policies
+cinesched_mpi_test(session_test SOURCES session_test.cpp DEPS cinesched::session
                    NP 1 2 3 4 8)
 
 # --- synth-trace: render costs of P-rank runs measured in one process ---
@@ -333,13 +333,6 @@ add_test(NAME synth_trace_schema
          COMMAND synth_trace_check ${synth_tiny} 3 8 27 --expect-empty)
 set_tests_properties(synth_trace_schema PROPERTIES FIXTURES_REQUIRED synth_tiny TIMEOUT 60)
 
-# find_package(cinesched) works for a downstream project after cmake --install.
-add_test(NAME install_and_consume
-  COMMAND ${CMAKE_COMMAND} -DBUILD=${PROJECT_BINARY_DIR}
-          -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR}/consumer -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer
-          -DEXE=consumer -P ${CMAKE_CURRENT_SOURCE_DIR}/install_test.cmake)
-set_tests_properties(install_and_consume PROPERTIES TIMEOUT 300)
-
 # The in situ example, as its own project against the installed library, on
 # 2 ranks: 21 steps rendered every 10 (3 steps) of 4 views into one database.
 set(heat_work ${CMAKE_CURRENT_BINARY_DIR}/heat_insitu)
@@ -372,6 +365,27 @@ function(docs_code_block lang out)
   set(${out} "${code}" PARENT_SCOPE)
 endfunction()
 docs_code_block(cpp api_code)
+
+# find_package(cinesched) works for a downstream project after cmake --install
+# and a move of the prefix: a host with headers of the library's names on its
+# include path renders on 2 ranks, loading the library and its codec module
+# from the moved prefix; the prefix holds only the public headers, and the
+# host meets none of the library's private dependencies.
+# The public set is docs/API.md's list (its first ```text block).
+docs_code_block(text public_headers)
+string(STRIP "${public_headers}" public_headers)
+string(REPLACE "\n" "|" public_headers "${public_headers}")
+set(consumer_work ${CMAKE_CURRENT_BINARY_DIR}/consumer)
+add_test(NAME install_and_consume
+  COMMAND ${CMAKE_COMMAND} -DBUILD=${PROJECT_BINARY_DIR}
+          -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR}/consumer -DWORK=${consumer_work}
+          -DEXE=consumer "-DRUN=${mpiexec_list}|${MPIEXEC_NUMPROC_FLAG}|2"
+          "-DARGS=${consumer_work}/out.cdb|@PREFIX@" "-DPUBLIC_HEADERS=${public_headers}"
+          -DEXPECT_CSV=${consumer_work}/out.cdb/data.csv -DEXPECT_ROWS=3
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/install_test.cmake)
+set_tests_properties(install_and_consume PROPERTIES
+  ENVIRONMENT "${CINESCHED_MPI_ENV}" RESOURCE_LOCK mpi TIMEOUT 300 LABELS mpi)
+
 file(GENERATE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/api_minimal.cpp CONTENT "${api_code}\n")
 add_executable(api_minimal ${CMAKE_CURRENT_BINARY_DIR}/api_minimal.cpp)
 target_link_libraries(api_minimal PRIVATE cinesched::cinesched)
@@ -435,7 +449,7 @@ cinesched_unit_test(study_test SOURCES study_test.cpp
   ${PROJECT_SOURCE_DIR}/tools/job_options.cpp ${PROJECT_SOURCE_DIR}/tools/rank_counts.cpp
   ${PROJECT_SOURCE_DIR}/tools/synth_trace.cpp ${PROJECT_SOURCE_DIR}/tools/synth_trace_file.cpp
   ${CMAKE_BINARY_DIR}/tools/paper_reference.cpp
-  DEPS cinesched::policies CLI11::CLI11)
+  DEPS cinesched::session CLI11::CLI11)
 add_test(NAME study_end_to_end
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/study_cli_test.sh $<TARGET_FILE:cinesched>
           ${CMAKE_CURRENT_BINARY_DIR}/study_end_to_end ${CINESCHED_MPIEXEC} ${MPIEXEC_NUMPROC_FLAG})

@@ -17,9 +17,10 @@
 
 #include "composite/pixel_kernels.hpp"
 #include "policies/policy.hpp"
+#include "session/run_job.hpp"
 #include "tasks/cinema_database.hpp"
 #include "tasks/image_files.hpp"
-#include "tasks/run_job.hpp"
+#include "tasks/policy_plan.hpp"
 #include "tasks/subimage_dump.hpp"
 #include "tasks/workload_step.hpp"
 

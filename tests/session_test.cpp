@@ -22,11 +22,11 @@
 #include "render/mesh_file.hpp"
 #include "render/renderer.hpp"
 #include "render/workload.hpp"
+#include "session/session.hpp"
 #include "tasks/cinema_database.hpp"
 #include "tasks/cinema_sink.hpp"
 #include "tasks/image_files.hpp"
 #include "tasks/image_pool.hpp"
-#include "tasks/session.hpp"
 
 namespace cinesched {
 namespace {

@@ -5,7 +5,7 @@ target_sources(cinesched PRIVATE synth_trace_command.cpp synth_trace.cpp synth_t
                                  rank_counts.cpp progress_line.cpp)
 target_include_directories(cinesched PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(cinesched PRIVATE CINESCHED_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-target_link_libraries(cinesched PRIVATE cinesched::policies cinesched::tasks CLI11::CLI11)
+target_link_libraries(cinesched PRIVATE cinesched::session CLI11::CLI11)
 install(TARGETS cinesched RUNTIME DESTINATION bin)
 # The paper's figures (docs/paper/*.csv) built in, for the study's tables.
 set(paper_dir ${PROJECT_SOURCE_DIR}/docs/paper)

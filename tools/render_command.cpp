@@ -10,10 +10,10 @@
 #include <optional>
 
 #include "policies/policy.hpp"
+#include "session/run_job.hpp"
 #include "tasks/database_directory.hpp"
 #include "tasks/measured_run.hpp"
 #include "tasks/resume.hpp"
-#include "tasks/run_job.hpp"
 #include "tools/commands.hpp"
 #include "tools/job_options.hpp"
 #include "tools/policy_run.hpp"

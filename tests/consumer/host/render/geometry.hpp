@@ -1,0 +1,10 @@
+#pragma once
+// The host's own render/geometry.hpp: the name of a cinesched header, other content.
+// consumer.cpp defines CONSUMER_IN_CINESCHED while it includes cinesched:
+// a cinesched header that reached this file instead of its own stops the build.
+#ifdef CONSUMER_IN_CINESCHED
+#error "a cinesched header included the host's render/geometry.hpp"
+#endif
+namespace host {
+inline const char* render_geometry_hpp() { return "host render/geometry.hpp"; }
+}  // namespace host
