@@ -18,6 +18,7 @@
 
 #include "composite/compositor.hpp"
 #include "policies/policy.hpp"
+#include "tasks/policy_plan.hpp"
 #include "render/camera.hpp"
 #include "render/decomposition.hpp"
 #include "render/renderer.hpp"

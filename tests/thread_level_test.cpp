@@ -21,7 +21,7 @@
 #include "render/mesh_file.hpp"
 #include "render/renderer.hpp"
 #include "render/workload.hpp"
-#include "tasks/session.hpp"
+#include "session/session.hpp"
 
 namespace {
 
