@@ -1,4 +1,4 @@
-#include "tools/policy_run.hpp"
+#include "study/policy_run.hpp"
 
 #include <memory>
 

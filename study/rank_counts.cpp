@@ -1,4 +1,4 @@
-#include "tools/rank_counts.hpp"
+#include "study/rank_counts.hpp"
 
 #include <algorithm>
 #include <charconv>

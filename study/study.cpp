@@ -1,4 +1,4 @@
-#include "tools/study.hpp"
+#include "study/study.hpp"
 
 #include <fmt/format.h>
 #include <mpi.h>
@@ -15,13 +15,12 @@
 #include "policies/policy.hpp"
 #include "policies/prediction.hpp"
 #include "runtime/error.hpp"
+#include "study/policy_run.hpp"
+#include "study/synth_trace.hpp"
+#include "study/synth_trace_file.hpp"
 #include "tasks/database_directory.hpp"
 #include "tasks/job.hpp"
 #include "tasks/measured_run.hpp"
-#include "tools/job_options.hpp"
-#include "tools/policy_run.hpp"
-#include "tools/synth_trace.hpp"
-#include "tools/synth_trace_file.hpp"
 
 namespace cinesched {
 namespace {
@@ -155,16 +154,18 @@ std::vector<StudyRow> rows_of(const StudyConfiguration& c, const std::string& mo
 }
 
 Job job_of(const StudyConfiguration& c, const StudyConfig& config) {
-  JobOptions o;
-  o.compositor = config.compositor;
-  o.workload = c.workload;
-  o.camera = c.camera;
-  o.images = c.images;
-  o.type = c.image_type;
-  o.resolution = c.resolution;
-  o.cells = c.phase->cells;
-  o.budget = c.budget;
-  return to_job(o);
+  Job job;
+  job.workload = parse_workload(c.workload);
+  job.camera = parse_camera_set(c.camera);
+  job.images = c.images;
+  job.type = c.image_type == "explorable" ? ImageType::explorable : ImageType::static_color;
+  if (!parse_resolution(c.resolution, job.width, job.height)) {
+    throw std::invalid_argument("resolution: expected WxH, got '" + c.resolution + "'");
+  }
+  job.cells = c.phase->cells;
+  job.compositor.algorithm = parse_compositor(config.compositor);
+  job.budget_bytes = parse_bytes(c.budget);
+  return job;
 }
 
 // The synth-trace file a simulated configuration's costs come from: one per

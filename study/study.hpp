@@ -18,7 +18,7 @@
 #include <vector>
 
 #include "runtime/comm.hpp"
-#include "tools/study_config.hpp"
+#include "study/study_config.hpp"
 
 namespace cinesched {
 

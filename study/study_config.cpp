@@ -1,4 +1,4 @@
-#include "tools/study_config.hpp"
+#include "study/study_config.hpp"
 
 #include <fmt/format.h>
 
@@ -14,8 +14,8 @@
 #include "render/camera.hpp"
 #include "render/workload.hpp"
 #include "runtime/memory_budget.hpp"
-#include "tools/job_options.hpp"
-#include "tools/rank_counts.hpp"
+#include "study/rank_counts.hpp"
+#include "tasks/job.hpp"
 
 namespace cinesched {
 namespace {

@@ -21,7 +21,7 @@
 #include <vector>
 
 #include "composite/composite_cost.hpp"
-#include "tools/synth_trace.hpp"
+#include "study/synth_trace.hpp"
 
 namespace cinesched {
 

@@ -1,4 +1,4 @@
-#include "tools/study_tables.hpp"
+#include "study/study_tables.hpp"
 
 #include <fmt/format.h>
 
@@ -8,7 +8,7 @@
 #include <numeric>
 #include <sstream>
 
-#include "tools/paper_reference.hpp"
+#include "study/paper_reference.hpp"
 
 namespace cinesched {
 namespace {

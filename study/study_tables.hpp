@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "tools/study.hpp"
+#include "study/study.hpp"
 
 namespace cinesched {
 

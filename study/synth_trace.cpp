@@ -1,4 +1,4 @@
-#include "tools/synth_trace.hpp"
+#include "study/synth_trace.hpp"
 
 #include <tbb/task_arena.h>
 #include <time.h>

@@ -1,4 +1,4 @@
-#include "tools/synth_trace_file.hpp"
+#include "study/synth_trace_file.hpp"
 
 #include <fcntl.h>
 #include <unistd.h>

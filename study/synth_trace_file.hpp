@@ -17,7 +17,7 @@
 #include <filesystem>
 #include <string>
 
-#include "tools/synth_trace.hpp"
+#include "study/synth_trace.hpp"
 
 namespace cinesched {
 

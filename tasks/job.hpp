@@ -52,4 +52,19 @@ struct Job {
 /// The whole-domain box every workload and camera set is defined over.
 Box job_domain();
 
+/// The longest side --resolution allows.
+inline constexpr int kMaxImageSide = 16384;
+
+/// "WxH" with both sides in 1..kMaxImageSide: true with `width` and `height` set,
+/// or false (and either may have been written).
+bool parse_resolution(const std::string& text, int& width, int& height);
+
+/// The most --cells there are: more would not fit a block of one rank.
+inline constexpr int kMaxCells = 4096;
+
+/// Why `cells` per axis cannot be split over `ranks` ranks (every block needs
+/// a cell per axis), naming --cells and the range allowed, or "". The one
+/// check of every subcommand that decomposes for a rank count.
+std::string cells_problem(int cells, int ranks);
+
 }  // namespace cinesched

@@ -291,9 +291,7 @@ cinesched_mpi_test(session_test SOURCES session_test.cpp DEPS cinesched::policie
                    NP 1 2 3 4 8)
 
 # --- synth-trace: render costs of P-rank runs measured in one process ---
-cinesched_unit_test(synth_trace_test SOURCES synth_trace_test.cpp
-  ${PROJECT_SOURCE_DIR}/tools/rank_counts.cpp ${PROJECT_SOURCE_DIR}/tools/synth_trace.cpp
-  ${PROJECT_SOURCE_DIR}/tools/synth_trace_file.cpp DEPS cinesched::tasks)
+cinesched_unit_test(synth_trace_test SOURCES synth_trace_test.cpp DEPS cinesched::study)
 cli_test(synth_ranks_no_cube RC 2 REGEX "--ranks: range '130..200' contains no perfect cube"
          "A..B" ARGS synth-trace --ranks 130..200 --out @OUT@)
 cli_test(synth_ranks_malformed RC 2 REGEX "--ranks: 'x' in '8,x' is not a rank count"
@@ -429,13 +427,7 @@ endif()
 add_subdirectory(fuzz)
 
 # --- study: the factor matrix, its results and the paper's tables ---
-cinesched_unit_test(study_test SOURCES study_test.cpp
-  ${PROJECT_SOURCE_DIR}/tools/study.cpp ${PROJECT_SOURCE_DIR}/tools/study_config.cpp
-  ${PROJECT_SOURCE_DIR}/tools/study_tables.cpp ${PROJECT_SOURCE_DIR}/tools/policy_run.cpp
-  ${PROJECT_SOURCE_DIR}/tools/job_options.cpp ${PROJECT_SOURCE_DIR}/tools/rank_counts.cpp
-  ${PROJECT_SOURCE_DIR}/tools/synth_trace.cpp ${PROJECT_SOURCE_DIR}/tools/synth_trace_file.cpp
-  ${CMAKE_BINARY_DIR}/tools/paper_reference.cpp
-  DEPS cinesched::policies CLI11::CLI11)
+cinesched_unit_test(study_test SOURCES study_test.cpp DEPS cinesched::study)
 add_test(NAME study_end_to_end
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/study_cli_test.sh $<TARGET_FILE:cinesched>
           ${CMAKE_CURRENT_BINARY_DIR}/study_end_to_end ${CINESCHED_MPIEXEC} ${MPIEXEC_NUMPROC_FLAG})

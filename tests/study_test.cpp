@@ -4,9 +4,9 @@
 
 #include <cmath>
 
-#include "tools/study.hpp"
-#include "tools/study_config.hpp"
-#include "tools/study_tables.hpp"
+#include "study/study.hpp"
+#include "study/study_config.hpp"
+#include "study/study_tables.hpp"
 
 namespace cinesched {
 namespace {

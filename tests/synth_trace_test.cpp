@@ -11,9 +11,9 @@
 #include <string>
 #include <vector>
 
-#include "tools/rank_counts.hpp"
-#include "tools/synth_trace.hpp"
-#include "tools/synth_trace_file.hpp"
+#include "study/rank_counts.hpp"
+#include "study/synth_trace.hpp"
+#include "study/synth_trace_file.hpp"
 
 namespace cinesched {
 namespace {

@@ -31,21 +31,6 @@ void add_job_options(CLI::App& app, JobOptions& options, bool allow_all);
 /// Throws std::invalid_argument naming the field if a value is malformed.
 Job to_job(const JobOptions& options);
 
-/// The longest side --resolution allows.
-inline constexpr int kMaxImageSide = 16384;
-
-/// "WxH" with both sides in 1..kMaxImageSide: true with `width` and `height` set,
-/// or false (and either may have been written).
-bool parse_resolution(const std::string& text, int& width, int& height);
-
-/// The most --cells there are: more would not fit a block of one rank.
-inline constexpr int kMaxCells = 4096;
-
-/// Why `cells` per axis cannot be split over `ranks` ranks (every block needs
-/// a cell per axis), naming --cells and the range allowed, or "". The one
-/// check of every subcommand that decomposes for a rank count.
-std::string cells_problem(int cells, int ranks);
-
 /// Why `job`'s geometry on `ranks` ranks would not fit `memory_per_rank`
 /// bytes in its largest block (workload_bytes), naming --cells and the most
 /// cells that fit, or "".

@@ -16,7 +16,7 @@
 #include "tasks/run_job.hpp"
 #include "tools/commands.hpp"
 #include "tools/job_options.hpp"
-#include "tools/policy_run.hpp"
+#include "study/policy_run.hpp"
 #include "tools/speedup_table.hpp"
 
 namespace cinesched {

@@ -13,8 +13,8 @@
 #include "tasks/database_directory.hpp"
 #include "tools/commands.hpp"
 #include "tools/progress_line.hpp"
-#include "tools/study.hpp"
-#include "tools/study_tables.hpp"
+#include "study/study.hpp"
+#include "study/study_tables.hpp"
 
 extern char** environ;
 

@@ -14,9 +14,9 @@
 #include "tools/commands.hpp"
 #include "tools/job_options.hpp"
 #include "tools/progress_line.hpp"
-#include "tools/rank_counts.hpp"
-#include "tools/synth_trace.hpp"
-#include "tools/synth_trace_file.hpp"
+#include "study/rank_counts.hpp"
+#include "study/synth_trace.hpp"
+#include "study/synth_trace_file.hpp"
 
 namespace cinesched {
 namespace {

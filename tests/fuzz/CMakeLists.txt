@@ -34,8 +34,7 @@ cinesched_fuzz_target(measured_run DEPS cinesched::tasks nlohmann_json::nlohmann
 cinesched_fuzz_target(replay DEPS cinesched::policies)
 cinesched_fuzz_target(database_manifest DEPS cinesched::tasks nlohmann_json::nlohmann_json)
 cinesched_fuzz_target(value_parsers
-  SOURCES ${PROJECT_SOURCE_DIR}/tools/job_options.cpp ${PROJECT_SOURCE_DIR}/tools/rank_counts.cpp
-  DEPS cinesched::policies CLI11::CLI11)
+  SOURCES ${PROJECT_SOURCE_DIR}/tools/job_options.cpp DEPS cinesched::study CLI11::CLI11)
 
 if(CINESCHED_FUZZ)
   # `cmake --build build-fuzz --target fuzz_targets` builds these and only

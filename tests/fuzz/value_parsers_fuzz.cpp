@@ -24,7 +24,7 @@
 #include "policies/policy.hpp"
 #include "tests/fuzz/fuzz_check.hpp"
 #include "tools/job_options.hpp"
-#include "tools/rank_counts.hpp"
+#include "study/rank_counts.hpp"
 
 namespace cinesched {
 namespace {
