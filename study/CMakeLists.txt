@@ -14,6 +14,6 @@ foreach(pair "FIG1;paper_fig1_average_speedup" "FIG2;paper_fig2_overall_speedup_
 endforeach()
 configure_file(paper_reference.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/paper_reference.cpp @ONLY)
 cinesched_library(study
-  SOURCES synth_trace.cpp synth_trace_file.cpp rank_counts.cpp policy_run.cpp study.cpp
+  SOURCES replay.cpp synth_trace.cpp synth_trace_file.cpp rank_counts.cpp policy_run.cpp study.cpp
           study_config.cpp study_tables.cpp ${CMAKE_CURRENT_BINARY_DIR}/paper_reference.cpp
   DEPS cinesched::policies cinesched::tasks cinesched::runtime)

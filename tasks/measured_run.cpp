@@ -238,6 +238,9 @@ void read_summary(const Reader& in, const json& s, const std::string& p, Measure
   if (s.contains("threads_per_rank")) {
     run.threads = int(in.integer(s["threads_per_rank"], at(p, "threads_per_rank"), 1, 1024));
   }
+  if (s.contains("total_seconds")) {
+    run.recorded_total_seconds = in.non_negative(s["total_seconds"], at(p, "total_seconds"));
+  }
   if (s.contains("images_written") && s["images_written"].is_boolean()) {
     run.images_written = s["images_written"].get<bool>();
   }

@@ -60,6 +60,9 @@ struct MeasuredRun {
   double write_seconds_per_image = 0;
   std::vector<MeasuredCollective> collectives;  // trace only
   double composite_busy_seconds = 0;  // run.json: least composite+gather busy time of any rank
+  /// What the recorded run took (its summary's total_seconds; 0 for a
+  /// synth-trace file, which ran no plan): replay checks itself against it.
+  double recorded_total_seconds = 0;
 
   double r(int p, int i) const { return render[std::size_t(p) * job.images + i]; }
 };

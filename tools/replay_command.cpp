@@ -6,11 +6,14 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 
+#include "composite/compositor.hpp"
 #include "policies/policy.hpp"
 #include "policies/prediction.hpp"
 #include "runtime/simulator.hpp"
 #include "runtime/trace.hpp"
+#include "study/replay.hpp"
 #include "tasks/image_cost_model.hpp"
 #include "tasks/measured_run.hpp"
 #include "tasks/task_kinds.hpp"
@@ -22,33 +25,15 @@ namespace {
 
 struct ReplayState {
   std::string input;
-  std::string policy = "all";
+  ReplayOptions options;
   int ranks = 0;
   std::string budget;
   int threads = 0;
   double cores = -1;
-  std::string network;
   bool json = false;
   std::string trace_out;
   std::string render_profile;
 };
-
-// --network NAME or FILE; "" = this machine's model fitted to the run.
-NetworkModel chosen_network(const std::string& spec) {
-  if (std::filesystem::exists(spec)) {
-    std::ifstream in(spec);
-    try {
-      return network_from_json(nlohmann::json::parse(in));
-    } catch (const std::exception& e) {
-      throw std::invalid_argument("--network: '" + spec + "': " + e.what());
-    }
-  }
-  try {
-    return network_preset(spec);
-  } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(std::string("--network: ") + e.what());
-  }
-}
 
 // A trace file of ours may be replaced; anything else at that path stays.
 std::string trace_out_problem(const std::filesystem::path& path) {
@@ -66,6 +51,108 @@ std::string trace_out_problem(const std::filesystem::path& path) {
   return {};
 }
 
+// Where --trace-out puts `policy`'s simulated run, or "" for none.
+std::string trace_path(const ReplayState& state, const Policy& policy) {
+  if (state.trace_out.empty()) return {};
+  if (state.options.policy == "all") {
+    return state.trace_out + "." + std::string(policy.name) + ".json";
+  }
+  return policy.name == state.options.policy ? state.trace_out : std::string();
+}
+
+// The options as typed, checked against the input: exit code 2 material.
+ReplaySetup setup_of(ReplayState& state) {
+  ReplayOptions& o = state.options;
+  if (state.ranks > 0) o.ranks = state.ranks;
+  if (!state.budget.empty()) o.budget_bytes = parse_bytes(state.budget);
+  if (state.threads > 0) o.threads = state.threads;
+  if (state.cores >= 0) o.cores_per_rank = state.cores;
+  ReplaySetup setup = replay_setup(state.input, o);
+  for (const Policy* p : setup.policies) {
+    const std::string path = trace_path(state, *p);
+    if (std::string why = path.empty() ? "" : trace_out_problem(path); !why.empty()) {
+      throw std::invalid_argument("--trace-out: " + why);
+    }
+  }
+  return setup;
+}
+
+void print_text(const ReplayResult& r, std::ostream& out) {
+  const MeasuredRun& run = r.setup.run;
+  out << "replaying " << run.source << " " << r.setup.input.string() << " on " << run.ranks
+      << " ranks, " << run.threads << " thread" << (run.threads == 1 ? "" : "s") << " per rank"
+      << (run.cores_per_rank > 0 ? fmt::format(" sharing {:g} core{}", run.cores_per_rank,
+                                               run.cores_per_rank == 1 ? "" : "s")
+                                 : std::string())
+      << "; network: " << r.setup.network_note << "\n"
+      << replay_assumptions_text(r.assumptions);
+  if (r.check) {
+    out << fmt::format("check: {} recorded {:.4g} s, replayed {:.4g} s ({:+.1f} %)\n",
+                       r.check->policy, r.check->recorded_seconds, r.check->replayed_seconds,
+                       r.check->error() * 100);
+  }
+  out << "\n" << speedup_table(r.predictions);
+}
+
+// Writes the simulated runs --trace-out asked for, each with its summary.
+void write_traces(const ReplayState& state, const ReplayResult& result,
+                  std::map<std::string, TraceRecorder>& traces) {
+  for (const nlohmann::ordered_json& s : result.predictions) {
+    const std::string name = s["policy"].get<std::string>();
+    if (traces.contains(name)) {
+      traces[name].write_chrome_trace(trace_path(state, find_policy(name)), nlohmann::json(s));
+    }
+  }
+}
+
+// Rank 0's whole replay; returns the exit code.
+int run_replay(ReplayState& state) {
+  ReplaySetup setup;
+  try {
+    setup = setup_of(state);
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "cinesched replay: " << e.what() << '\n';
+    return kUsageError;
+  }
+  std::map<std::string, TraceRecorder> traces;
+  ReplayResult result;
+  try {
+    result = replay(setup, [&](const Policy& p) {
+      return trace_path(state, p).empty() ? std::vector<Observer*>{}
+                                          : std::vector<Observer*>{&traces[std::string(p.name)]};
+    });
+    write_traces(state, result, traces);
+  } catch (const BudgetError& e) {
+    std::cerr << "cinesched replay: --budget: " << e.what() << '\n';
+    return kUsageError;
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "cinesched replay: " << e.what() << '\n';
+    return kUsageError;
+  } catch (const std::exception& e) {  // PlanError, a file that cannot be written
+    std::cerr << "cinesched replay: " << e.what() << '\n';
+    return kRunFailed;
+  }
+  if (!state.render_profile.empty()) {
+    try {
+      std::ofstream out(state.render_profile);
+      out << render_profile_csv(setup.run);
+      if (!out.flush()) throw std::runtime_error("cannot write '" + state.render_profile + "'");
+    } catch (const std::exception& e) {
+      std::cerr << "cinesched replay: --render-profile: " << e.what() << '\n';
+      return kUsageError;
+    }
+  }
+  if (result.check && !result.check->within_tolerance()) {
+    std::cerr << "cinesched replay: warning: " << result.check->warning() << '\n';
+  }
+  if (state.json) {
+    std::cout << nlohmann::ordered_json(result.predictions).dump(2) << '\n';
+  } else {
+    print_text(result, std::cout);
+  }
+  return 0;
+}
+
 }  // namespace
 
 CommandRunner add_replay_command(CLI::App& app) {
@@ -78,7 +165,7 @@ CommandRunner add_replay_command(CLI::App& app) {
                   "TRACE_OR_RUNJSON: a `render --trace` file, a run.json or a synth-trace file")
       ->required()
       ->check(CLI::ExistingFile);
-  cmd->add_option("--policy", state->policy, policy_names() + ", or all")
+  cmd->add_option("--policy", state->options.policy, policy_names() + ", or all")
       ->capture_default_str()
       ->check(CLI::Validator(
           [](std::string& v) -> std::string {
@@ -114,12 +201,27 @@ CommandRunner add_replay_command(CLI::App& app) {
                   "cores a rank's threads share, 0 = a core each (default: the recorded run's; "
                   "1 for a synth-trace file)")
       ->check(CLI::Range(0.0, 1024.0));
-  cmd->add_option("--network", state->network,
-                  "compositing network: " + network_preset_names() +
-                      ", or a JSON file {latency_seconds, message_seconds, "
-                      "bandwidth_bytes_per_second, composite_bytes_per_second} (default: "
-                      "shared-memory with its rates fitted to the run's measured composites; " +
+  cmd->add_option("--network", state->options.network,
+                  "compositing network: " + network_preset_names() + ", or a JSON file of {" +
+                      network_keys() +
+                      "} (name optional, the others numbers > 0; any other key is refused) "
+                      "(default: shared-memory with its rates fitted to the run's measured "
+                      "composites; " +
                       std::string(kPaperMachineNetwork) + " for a synth-trace file)");
+  cmd->add_option("--compositor", state->options.compositor,
+                  "compositing schedule: direct-send | binary-swap | radix-k (default: the "
+                  "recorded run's; direct-send for a synth-trace file, which records none; the "
+                  "paper and the study use radix-k)")
+      ->check(CLI::Validator(
+          [](std::string& v) -> std::string {
+            try {
+              parse_compositor(v);
+            } catch (const std::invalid_argument& e) {
+              return e.what();
+            }
+            return {};
+          },
+          "COMPOSITOR"));
   cmd->add_flag("--json", state->json,
                 "print a JSON array, one object per policy, instead of the table");
   cmd->add_option("--trace-out", state->trace_out,
@@ -131,100 +233,11 @@ CommandRunner add_replay_command(CLI::App& app) {
                   "images (what bounds A2-A4)");
 
   return [state](const Comm& comm) {
-    // Replay is serial; every rank computes the same and rank 0 speaks.
-    const bool speak = comm.rank() == 0;
-    MeasuredRun run;
-    NetworkModel network;
-    std::vector<const Policy*> chosen;
-    std::string network_note;
-    try {
-      run = read_measured_run(state->input,
-                              state->ranks > 0 ? std::optional<int>(state->ranks) : std::nullopt);
-      if (!state->budget.empty()) run.job.budget_bytes = parse_bytes(state->budget);
-      if (state->threads > 0) run.threads = state->threads;
-      if (state->cores >= 0) run.cores_per_rank = state->cores;
-      if (!state->network.empty()) {
-        network = chosen_network(state->network);
-        network_note = network.name;
-      } else {
-        network = default_network(run, &network_note);
-      }
-      if (state->policy == "all") {
-        for (const Policy& p : policies()) chosen.push_back(&p);
-      } else {
-        chosen.push_back(&find_policy("traditional"));  // the baseline of the speed-up
-        if (state->policy != "traditional") chosen.push_back(&find_policy(state->policy));
-      }
-      if (!state->trace_out.empty()) {
-        for (const Policy* p : chosen) {
-          if (state->policy != "all" && p->name != state->policy) continue;
-          const std::string path = state->policy == "all"
-                                       ? state->trace_out + "." + std::string(p->name) + ".json"
-                                       : state->trace_out;
-          if (std::string why = trace_out_problem(path); !why.empty()) {
-            throw std::invalid_argument("--trace-out: " + why);
-          }
-        }
-      }
-    } catch (const std::invalid_argument& e) {
-      if (speak) std::cerr << "cinesched replay: " << e.what() << '\n';
-      return kUsageError;
-    }
-
-    // adaptive chooses on the replayed costs, as with --costs.
-    const ImageCostModel costs(run, network);
-    std::vector<nlohmann::ordered_json> results;
-    try {
-      for (const Policy* p : chosen) {
-        TraceRecorder trace;
-        const bool traced =
-            !state->trace_out.empty() && (state->policy == "all" || p->name == state->policy);
-        std::vector<Observer*> observers;
-        if (traced) observers.push_back(&trace);
-        results.push_back(prediction_summary(*p, run, predict(*p, run, costs, observers), network));
-        if (traced && speak) {
-          trace.write_chrome_trace(state->policy == "all"
-                                       ? state->trace_out + "." + std::string(p->name) + ".json"
-                                       : state->trace_out,
-                                   nlohmann::json(results.back()));
-        }
-      }
-    } catch (const BudgetError& e) {
-      if (speak) std::cerr << "cinesched replay: --budget: " << e.what() << '\n';
-      return kUsageError;
-    } catch (const std::invalid_argument& e) {
-      if (speak) std::cerr << "cinesched replay: " << e.what() << '\n';
-      return kUsageError;
-    } catch (const std::exception& e) {  // PlanError, a file that cannot be written
-      if (speak) std::cerr << "cinesched replay: " << e.what() << '\n';
-      return kRunFailed;
-    }
-    add_speedups(results);
-    if (state->policy != "all" && state->policy != "traditional") results.erase(results.begin());
-    if (!speak) return 0;
-    if (!state->render_profile.empty()) {
-      try {
-        std::ofstream out(state->render_profile);
-        out << render_profile_csv(run);
-        if (!out.flush()) throw std::runtime_error("cannot write '" + state->render_profile + "'");
-      } catch (const std::exception& e) {
-        std::cerr << "cinesched replay: --render-profile: " << e.what() << '\n';
-        return kUsageError;
-      }
-    }
-    if (state->json) {
-      std::cout << nlohmann::ordered_json(results).dump(2) << '\n';
-    } else {
-      std::cout << "replaying " << run.source << " " << state->input << " on " << run.ranks
-                << " ranks, " << run.threads << " thread" << (run.threads == 1 ? "" : "s")
-                << " per rank"
-                << (run.cores_per_rank > 0 ? fmt::format(" sharing {:g} core{}", run.cores_per_rank,
-                                                         run.cores_per_rank == 1 ? "" : "s")
-                                           : std::string())
-                << "; network: " << network_note << "\n\n"
-                << speedup_table(results);
-    }
-    return 0;
+    // Replay is serial: rank 0 alone reads the files and computes, and every
+    // rank ends with its exit code, so that ranks that see the files
+    // differently cannot disagree.
+    const int code = comm.rank() == 0 ? run_replay(*state) : 0;
+    return std::stoi(broadcast_string(comm, std::to_string(code)));
   };
 }
 

@@ -1,0 +1,227 @@
+#include "study/replay.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+
+#include "composite/compositor.hpp"
+#include "policies/policy.hpp"
+#include "policies/prediction.hpp"
+#include "runtime/memory_budget.hpp"
+
+namespace cinesched {
+namespace {
+
+constexpr const char* kNetworkKeys[] = {"name",
+                                        "latency_seconds",
+                                        "message_seconds",
+                                        "bandwidth_bytes_per_second",
+                                        "composite_bytes_per_second",
+                                        "scan_pixels_per_second",
+                                        "node_bandwidth_bytes_per_second"};
+
+std::vector<const Policy*> chosen_policies(const std::string& policy) {
+  std::vector<const Policy*> chosen;
+  if (policy == "all") {
+    for (const Policy& p : policies()) chosen.push_back(&p);
+    return chosen;
+  }
+  const Policy& asked = find_policy(policy);  // throws naming the allowed names
+  chosen.push_back(&find_policy("traditional"));
+  if (asked.name != "traditional") chosen.push_back(&asked);
+  return chosen;
+}
+
+nlohmann::ordered_json network_json(const NetworkModel& n, const std::string& note) {
+  return {{"name", n.name},
+          {"note", note},
+          {"latency_seconds", n.latency_seconds},
+          {"message_seconds", n.message_seconds},
+          {"bandwidth_bytes_per_second", n.bandwidth_bytes_per_second},
+          {"node_bandwidth_bytes_per_second", n.node_bandwidth_bytes_per_second > 0
+                                                  ? n.node_bandwidth_bytes_per_second
+                                                  : n.bandwidth_bytes_per_second},
+          {"composite_bytes_per_second", n.composite_bytes_per_second},
+          {"scan_pixels_per_second", n.scan_pixels_per_second}};
+}
+
+// The recorded policy on the recorded settings, when the input is a run of
+// a plan that can be rebuilt.
+std::optional<ReplayCheck> check_recorded(const ReplaySetup& s) {
+  const MeasuredRun& run = s.recorded;
+  if (run.source == "synth-trace" || run.policy.empty() || run.recorded_total_seconds <= 0) {
+    return std::nullopt;
+  }
+  const Policy* policy = nullptr;
+  for (const Policy& p : policies()) {
+    if (p.name == run.policy && !p.learns) policy = &p;
+  }
+  if (!policy) return std::nullopt;
+  const ImageCostModel costs(run, s.network);
+  return ReplayCheck{.policy = run.policy,
+                     .recorded_seconds = run.recorded_total_seconds,
+                     .replayed_seconds = predict(*policy, run, costs).result.seconds};
+}
+
+}  // namespace
+
+double ReplayCheck::error() const {
+  return recorded_seconds > 0 ? (replayed_seconds - recorded_seconds) / recorded_seconds : 0;
+}
+
+bool ReplayCheck::within_tolerance() const { return std::abs(error()) <= kReplayCheckTolerance; }
+
+nlohmann::ordered_json ReplayCheck::json() const {
+  return {{"policy", policy},
+          {"recorded_seconds", recorded_seconds},
+          {"replayed_seconds", replayed_seconds},
+          {"error", error()},
+          {"tolerance", kReplayCheckTolerance},
+          {"within_tolerance", within_tolerance()}};
+}
+
+std::string ReplayCheck::warning() const {
+  if (within_tolerance()) return {};
+  return fmt::format(
+      "the recorded run ({}) took {:.4g} s and its replay {:.4g} s ({:+.0f} %, more than "
+      "{:.0f} %): the model does not describe this run (a busy machine while it was recorded? "
+      "another machine's --network?), and every prediction below carries that error",
+      policy, recorded_seconds, replayed_seconds, error() * 100, kReplayCheckTolerance * 100);
+}
+
+std::string network_keys() {
+  std::string list;
+  for (const char* k : kNetworkKeys) list += (list.empty() ? "" : ", ") + std::string(k);
+  return list;
+}
+
+std::string network_keys_problem(const nlohmann::json& network) {
+  if (!network.is_object()) return {};  // network_from_json says so
+  for (const auto& [key, value] : network.items()) {
+    if (std::find(std::begin(kNetworkKeys), std::end(kNetworkKeys), key) ==
+        std::end(kNetworkKeys)) {
+      return "unknown key '" + key + "' (allowed: " + network_keys() + ")";
+    }
+  }
+  return {};
+}
+
+NetworkModel network_from_spec(const std::string& spec) {
+  std::error_code ec;
+  if (std::filesystem::exists(spec, ec)) {
+    std::ifstream in(spec);
+    try {
+      const nlohmann::json j = nlohmann::json::parse(in);
+      if (std::string why = network_keys_problem(j); !why.empty()) {
+        throw std::invalid_argument(why);
+      }
+      return network_from_json(j);
+    } catch (const std::exception& e) {
+      throw std::invalid_argument("--network: '" + spec + "': " + e.what());
+    }
+  }
+  try {
+    return network_preset(spec);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("--network: ") + e.what());
+  }
+}
+
+ReplaySetup replay_setup(const std::filesystem::path& input, const ReplayOptions& o) {
+  ReplaySetup s;
+  s.input = input;
+  s.policy = o.policy;
+  s.run = read_measured_run(input, o.ranks);
+  s.recorded = s.run;
+  if (o.budget_bytes) s.run.job.budget_bytes = *o.budget_bytes;
+  if (o.threads) s.run.threads = *o.threads;
+  if (o.cores_per_rank) s.run.cores_per_rank = *o.cores_per_rank;
+  if (!o.compositor.empty()) {
+    try {
+      s.run.job.compositor.algorithm = parse_compositor(o.compositor);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(std::string("--compositor: ") + e.what());
+    }
+  }
+  if (!o.network.empty()) {
+    s.network = network_from_spec(o.network);
+    s.network_note = s.network.name;
+  } else {
+    s.network = default_network(s.run, &s.network_note);
+  }
+  try {
+    s.policies = chosen_policies(o.policy);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("--policy: ") + e.what() + ", or all");
+  }
+  return s;
+}
+
+nlohmann::ordered_json replay_assumptions(const ReplaySetup& s) {
+  const MeasuredRun& run = s.run;
+  nlohmann::ordered_json a;
+  a["format"] = kReplayFormat;
+  a["input"] = s.input.string();
+  a["source"] = run.source;
+  a["ranks"] = run.ranks;
+  a["threads_per_rank"] = run.threads;
+  a["cores_per_rank"] = run.cores_per_rank;  // 0: a core per thread
+  a["budget_bytes"] = run.job.budget_bytes == kUnlimitedBytes
+                          ? nlohmann::ordered_json(nullptr)
+                          : nlohmann::ordered_json(run.job.budget_bytes);
+  a["budget"] = run.job.budget_bytes == kUnlimitedBytes ? std::string("unlimited")
+                                                        : format_bytes(run.job.budget_bytes);
+  a["compositor"] = {{"algorithm", std::string(to_string(run.job.compositor.algorithm))},
+                     {"radix_k", run.job.compositor.radix_k}};
+  a["collective_core_share"] = kCollectiveCoreShare;
+  a["network"] = network_json(s.network, s.network_note);
+  return a;
+}
+
+std::string replay_assumptions_text(const nlohmann::ordered_json& a) {
+  const auto& n = a["network"];
+  const double cores = a["cores_per_rank"].get<double>();
+  const int threads = a["threads_per_rank"].get<int>();
+  std::string radix;
+  if (!a["compositor"]["radix_k"].empty()) radix = " " + a["compositor"]["radix_k"].dump();
+  return fmt::format(
+      "assumes: {} ranks, {} thread{} per rank {}, budget {}, compositor {}{}, a running "
+      "collective takes {:g} of a core\n"
+      "network {}: latency {:.3g} us per round, {:.3g} us per message, bandwidth {:.3g} GB/s "
+      "per rank ({:.3g} GB/s alone on its node), compositing {:.3g} GB/s, scanning {:.3g} "
+      "Gpixel/s\n",
+      a["ranks"].get<int>(), threads, threads == 1 ? "" : "s",
+      cores > 0 ? fmt::format("sharing {:g} core{}", cores, cores == 1 ? "" : "s")
+                : std::string("on a core each"),
+      a["budget"].get<std::string>(), a["compositor"]["algorithm"].get<std::string>(), radix,
+      a["collective_core_share"].get<double>(), n["name"].get<std::string>(),
+      n["latency_seconds"].get<double>() * 1e6, n["message_seconds"].get<double>() * 1e6,
+      n["bandwidth_bytes_per_second"].get<double>() * 1e-9,
+      n["node_bandwidth_bytes_per_second"].get<double>() * 1e-9,
+      n["composite_bytes_per_second"].get<double>() * 1e-9,
+      n["scan_pixels_per_second"].get<double>() * 1e-9);
+}
+
+ReplayResult replay(const ReplaySetup& setup, const ReplayObserversFn& observers) {
+  ReplayResult r{.setup = setup, .assumptions = replay_assumptions(setup)};
+  // adaptive chooses on the replayed costs, as with --costs.
+  const ImageCostModel costs(setup.run, setup.network);
+  for (const Policy* p : setup.policies) {
+    std::vector<Observer*> watching = observers ? observers(*p) : std::vector<Observer*>{};
+    r.predictions.push_back(
+        prediction_summary(*p, setup.run, predict(*p, setup.run, costs, watching), setup.network));
+  }
+  add_speedups(r.predictions);
+  if (setup.policy != "all" && setup.policy != "traditional")
+    r.predictions.erase(r.predictions.begin());
+  r.check = check_recorded(setup);
+  for (auto& p : r.predictions) {
+    p["assumptions"] = r.assumptions;
+    if (r.check) p["recorded_check"] = r.check->json();
+  }
+  return r;
+}
+
+}  // namespace cinesched
