@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -15,6 +16,7 @@
 #include "render/workload.hpp"
 #include "runtime/memory_budget.hpp"
 #include "study/rank_counts.hpp"
+#include "study/replay.hpp"
 #include "tasks/job.hpp"
 
 namespace cinesched {
@@ -216,6 +218,7 @@ StudyConfig parse_study_config(const nlohmann::json& config, const std::string& 
         if (!name.empty()) network_preset(name);
       });
     } else if (v.is_object()) {
+      if (std::string why = network_keys_problem(v); !why.empty()) in.fail("network", why);
       try {
         network_from_json(v);
       } catch (const std::invalid_argument& e) {
@@ -298,6 +301,8 @@ StudyConfig parse_study_config(const nlohmann::json& config, const std::string& 
   return c;
 }
 
+bool is_builtin_study_config(const std::string& name) { return name == "quick" || name == "paper"; }
+
 StudyConfig builtin_study_config(const std::string& name) {
   const std::vector<std::string> paper_algorithms = {"traditional", "render-then-composite",
                                                      "multi-composite", "no-gather"};
@@ -363,8 +368,18 @@ StudyConfig builtin_study_config(const std::string& name) {
 }
 
 StudyConfig load_study_config(const std::string& spec) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  // A regular file is a config; otherwise a built-in's name wins over
+  // whatever else has that name (a directory `quick` left by `--out quick`).
+  if (!fs::is_regular_file(spec, ec)) {
+    if (!fs::exists(spec, ec) || is_builtin_study_config(spec)) return builtin_study_config(spec);
+    throw StudyConfigError(fmt::format(
+        "--config: '{}' is not a regular file (a directory?) nor a built-in config ({})", spec,
+        kBuiltinStudyConfigs));
+  }
   std::ifstream in(spec);
-  if (!in) return builtin_study_config(spec);
+  if (!in) throw StudyConfigError(fmt::format("'{}': cannot read it", spec));
   std::stringstream text;
   text << in.rdbuf();
   nlohmann::json config;
@@ -374,6 +389,23 @@ StudyConfig load_study_config(const std::string& spec) {
     throw StudyConfigError(fmt::format("{}: byte {}: not JSON ({})", spec, e.byte, e.what()));
   }
   return parse_study_config(config, spec);
+}
+
+StudyConfig load_study_config(const Comm& comm, const std::string& spec) {
+  // Rank 0 alone looks at the file system; the others get its answer, so
+  // that a file seen differently by a late rank cannot split them.
+  std::string resolved, why;
+  if (comm.rank() == 0) {
+    try {
+      resolved = study_config_json(load_study_config(spec)).dump();
+    } catch (const StudyConfigError& e) {
+      why = e.what();
+    }
+  }
+  why = broadcast_string(comm, why);
+  if (!why.empty()) throw StudyConfigError(why);
+  resolved = broadcast_string(comm, resolved);
+  return parse_study_config(nlohmann::json::parse(resolved), spec);
 }
 
 NetworkModel study_network(const StudyConfig& config) {

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "composite/composite_cost.hpp"
+#include "runtime/comm.hpp"
 #include "study/synth_trace.hpp"
 
 namespace cinesched {
@@ -75,9 +76,16 @@ StudyConfig parse_study_config(const nlohmann::json& config, const std::string& 
 /// throws StudyConfigError for another name.
 StudyConfig builtin_study_config(const std::string& name);
 inline constexpr const char* kBuiltinStudyConfigs = "quick, paper";
+bool is_builtin_study_config(const std::string& name);
 
-/// A built-in name, or a JSON file; throws StudyConfigError (also for a
-/// file that cannot be read or parsed, with the byte of the syntax error).
+/// A JSON file (a regular file of that name), else a built-in name; throws
+/// StudyConfigError (also for a file that cannot be read or parsed, with
+/// the byte of the syntax error, and for a directory of a name not built in).
 StudyConfig load_study_config(const std::string& spec);
+
+/// The same, collective: rank 0 alone reads `spec` and every rank gets its
+/// config or its error, so that ranks that see the file system differently
+/// (one started late, after `--out` made a directory of that name) agree.
+StudyConfig load_study_config(const Comm& comm, const std::string& spec);
 
 }  // namespace cinesched

@@ -433,6 +433,13 @@ add_test(NAME study_end_to_end
           ${CMAKE_CURRENT_BINARY_DIR}/study_end_to_end ${CINESCHED_MPIEXEC} ${MPIEXEC_NUMPROC_FLAG})
 set_tests_properties(study_end_to_end PROPERTIES ENVIRONMENT "${CINESCHED_MPI_ENV}"
                      RESOURCE_LOCK mpi TIMEOUT 300)
+# A rank that starts late and finds the file system changed must not split
+# the ranks: every command resolves its inputs on one rank (issue 30.1).
+add_test(NAME delayed_rank
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/delayed_rank_test.sh $<TARGET_FILE:cinesched>
+          ${CMAKE_CURRENT_BINARY_DIR}/delayed_rank ${CINESCHED_MPIEXEC} ${MPIEXEC_NUMPROC_FLAG})
+set_tests_properties(delayed_rank PROPERTIES ENVIRONMENT "${CINESCHED_MPI_ENV}"
+                     RESOURCE_LOCK mpi TIMEOUT 300 LABELS mpi)
 cli_test(study_unknown_key RC 2 REGEX "phases\\[0\\]\\.camera: unknown key \\(allowed: "
          ARGS study --config ${CMAKE_CURRENT_SOURCE_DIR}/data/study_bad_key.json --out @OUT@)
 cli_test(study_unknown_builtin RC 2 REGEX "--config: 'huge' is neither a file nor a built-in config \\(quick, paper\\)"

@@ -1,6 +1,6 @@
 # The `cinesched` CLI: flags, calls into the library (study/ for replay,
 # synth-trace and the study), output.
-add_executable(cinesched main.cpp job_options.cpp render_command.cpp plan_command.cpp
+add_executable(cinesched main.cpp commands.cpp job_options.cpp render_command.cpp plan_command.cpp
                          speedup_table.cpp replay_command.cpp synth_trace_command.cpp
                          study_command.cpp progress_line.cpp)
 target_include_directories(cinesched PRIVATE ${PROJECT_SOURCE_DIR})

@@ -2,6 +2,7 @@
 /// @brief The `cinesched` subcommands; each returns the process exit code.
 #include <CLI/CLI.hpp>
 #include <functional>
+#include <string>
 
 #include "runtime/comm.hpp"
 
@@ -15,6 +16,11 @@ CommandRunner add_plan_command(CLI::App& app);
 CommandRunner add_replay_command(CLI::App& app);
 CommandRunner add_synth_trace_command(CLI::App& app);
 CommandRunner add_study_command(CLI::App& app);
+
+/// The problem the lowest rank that has one found with its input, on every
+/// rank ("rank K: " before it when K is not 0), or "" (collective): checks
+/// that read files may see them differently on a rank that started late.
+std::string agreed_problem(const Comm& comm, const std::string& problem);
 
 /// Exit codes, the same for every subcommand (docs/RELIABILITY.md):
 /// 0 done; 2 bad input (usage, values, files, budgets that cannot fit),

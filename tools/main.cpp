@@ -5,10 +5,30 @@
 
 #include <malloc.h>
 #include <CLI/CLI.hpp>
+#include <chrono>
 #include <climits>
+#include <cstdio>
 #include <cstdlib>
+#include <exception>
+#include <string>
+#include <thread>
 
 #include "tools/commands.hpp"
+
+namespace {
+
+// CINESCHED_TEST_DELAY=RANK:SECONDS holds that rank back before it parses
+// its arguments: tests/delayed_rank_test.sh changes the file system
+// meanwhile, as a rank that starts late would find it changed.
+void delay_for_tests(int rank) {
+  const char* spec = std::getenv("CINESCHED_TEST_DELAY");
+  int who = -1;
+  double seconds = 0;
+  if (!spec || std::sscanf(spec, "%d:%lf", &who, &seconds) != 2 || who != rank) return;
+  std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   // MPI_THREAD_MULTIPLE: see runtime/executor.hpp for why.
@@ -49,21 +69,40 @@ int main(int argc, char** argv) {
   auto synth_trace = cinesched::add_synth_trace_command(app);
   auto study = cinesched::add_study_command(app);
 
+  delay_for_tests(world.rank());
   int code = 0;
+  // Every rank parses the same arguments, but a check that looks at the file
+  // system (an existing file, a directory) may see it otherwise on a rank
+  // that started late: the ranks agree on the lowest one that stopped, and
+  // that one speaks, so that none goes on alone into a collective.
+  std::exception_ptr stop;  // kept whole: app.exit tells --help from errors by its type
+  int stop_code = 0;
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    // Every rank parsed the same arguments, so every rank stops here alike;
-    // only rank 0 speaks.
-    if (world.rank() == 0) {
-      if (e.get_exit_code() == 0) {
-        app.exit(e);
-      } else {
-        std::fprintf(stderr, "cinesched: %s\nRun with --help for the allowed values.\n", e.what());
+    stop = std::current_exception();
+    stop_code = e.get_exit_code();
+  }
+  int first_stopped = stop ? world.rank() : INT_MAX;
+  MPI_Allreduce(MPI_IN_PLACE, &first_stopped, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
+  if (first_stopped != INT_MAX) {
+    MPI_Bcast(&stop_code, 1, MPI_INT, first_stopped, MPI_COMM_WORLD);
+    if (world.rank() == first_stopped) {
+      try {
+        std::rethrow_exception(stop);
+      } catch (const CLI::ParseError& e) {
+        if (stop_code == 0) {
+          app.exit(e);
+        } else {
+          const std::string who =
+              first_stopped == 0 ? std::string() : fmt::format("rank {}: ", first_stopped);
+          std::fprintf(stderr, "cinesched: %s%s\nRun with --help for the allowed values.\n",
+                       who.c_str(), e.what());
+        }
       }
     }
     MPI_Finalize();
-    return e.get_exit_code() == 0 ? 0 : cinesched::kUsageError;
+    return stop_code == 0 ? 0 : cinesched::kUsageError;
   }
   spdlog::set_level(spdlog::level::from_str(log_level));
   try {

@@ -10,13 +10,13 @@
 #include <optional>
 
 #include "policies/policy.hpp"
+#include "study/policy_run.hpp"
 #include "tasks/database_directory.hpp"
 #include "tasks/measured_run.hpp"
 #include "tasks/resume.hpp"
 #include "tasks/run_job.hpp"
 #include "tools/commands.hpp"
 #include "tools/job_options.hpp"
-#include "study/policy_run.hpp"
 #include "tools/speedup_table.hpp"
 
 namespace cinesched {
@@ -122,6 +122,7 @@ CommandRunner add_render_command(CLI::App& app) {
     Job job;
     // Everything that can be wrong with the input is found here, the same
     // way on every rank, before any file is touched.
+    std::string input_problem;
     try {
       job = to_job(state->job);
       if (std::string why = cells_problem(job.cells, comm.size()); !why.empty()) {
@@ -155,10 +156,13 @@ CommandRunner add_render_command(CLI::App& app) {
         plans.back().plan.validate();
       }
     } catch (const BudgetError& e) {
-      if (comm.rank() == 0) std::cerr << "cinesched render: --budget: " << e.what() << '\n';
-      return kUsageError;
+      input_problem = std::string("--budget: ") + e.what();
     } catch (const std::exception& e) {
-      if (comm.rank() == 0) std::cerr << "cinesched render: " << e.what() << '\n';
+      input_problem = e.what();
+    }
+    // --costs and mesh files are read on every rank: the ranks agree.
+    if (input_problem = agreed_problem(comm, input_problem); !input_problem.empty()) {
+      if (comm.rank() == 0) std::cerr << "cinesched render: " << input_problem << '\n';
       return kUsageError;
     }
     auto db_path = [&](const Policy& p) {

@@ -10,11 +10,11 @@
 #include <iostream>
 
 #include "runtime/error.hpp"
+#include "study/study.hpp"
+#include "study/study_tables.hpp"
 #include "tasks/database_directory.hpp"
 #include "tools/commands.hpp"
 #include "tools/progress_line.hpp"
-#include "study/study.hpp"
-#include "study/study_tables.hpp"
 
 extern char** environ;
 
@@ -104,7 +104,7 @@ CommandRunner add_study_command(CLI::App& app) {
                          .resume = state->resume,
                          .reuse_costs = state->reuse_costs};
     try {
-      config = load_study_config(state->config);
+      config = load_study_config(comm, state->config);
       if (std::string why = study_config_problem(config, comm.size()); !why.empty()) {
         throw StudyConfigError("--config: " + why);
       }

@@ -11,12 +11,12 @@
 
 #include "render/decomposition.hpp"
 #include "render/mesh_file.hpp"
-#include "tools/commands.hpp"
-#include "tools/job_options.hpp"
-#include "tools/progress_line.hpp"
 #include "study/rank_counts.hpp"
 #include "study/synth_trace.hpp"
 #include "study/synth_trace_file.hpp"
+#include "tools/commands.hpp"
+#include "tools/job_options.hpp"
+#include "tools/progress_line.hpp"
 
 namespace cinesched {
 namespace {
