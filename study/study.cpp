@@ -688,6 +688,22 @@ std::string study_out_problem(const Comm& comm, const StudyConfig& config,
   return broadcast_string(comm, why);
 }
 
+std::unique_ptr<OutputLock> claim_study_out(const Comm& comm, const StudyConfig& config,
+                                            const StudyOptions& options) {
+  std::string why = study_out_problem(comm, config, options);
+  std::unique_ptr<OutputLock> lock;
+  if (why.empty() && comm.rank() == 0) {
+    try {
+      lock = std::make_unique<OutputLock>(options.out);
+    } catch (const std::exception& e) {
+      why = e.what();
+    }
+  }
+  why = broadcast_string(comm, why);
+  if (!why.empty()) throw std::invalid_argument(why);
+  return lock;
+}
+
 std::vector<StudyRow> run_study(const Comm& comm, const StudyConfig& config,
                                 const StudyOptions& options,
                                 const std::function<void(const StudyProgress&)>& progress) {

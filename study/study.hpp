@@ -14,11 +14,13 @@
 /// Tables and plots are made from results.csv (tools/study_tables.hpp).
 #include <filesystem>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "runtime/comm.hpp"
 #include "study/study_config.hpp"
+#include "tasks/database_directory.hpp"
 
 namespace cinesched {
 
@@ -87,6 +89,12 @@ struct StudyOptions {
 /// with --resume and the same config.
 std::string study_out_problem(const Comm& comm, const StudyConfig& config,
                               const StudyOptions& options);
+
+/// study_out_problem, then rank 0 takes the OutputLock of `options.out`
+/// (collective): the lock on rank 0, null elsewhere. Throws
+/// std::invalid_argument with the problem on every rank.
+std::unique_ptr<OutputLock> claim_study_out(const Comm& comm, const StudyConfig& config,
+                                            const StudyOptions& options);
 
 /// What run_study reports before and after each configuration (rank 0).
 struct StudyProgress {

@@ -6,6 +6,7 @@
 /// rank count (phase 2). The paper's values are docs/paper/*.csv (see its
 /// README: the figures of "Optimizing Multi-Image Sort-Last Parallel
 /// Rendering"), built into the program (tools/paper_reference.hpp).
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -35,6 +36,15 @@ struct StudyTables {
 };
 
 StudyTables study_tables(const std::vector<StudyRow>& rows, const StudyConfig& config);
+
+/// Every table as markdown, then Spearman's rho and the most different cells:
+/// what `cinesched study` prints and tables/summary.md holds.
+std::string study_summary(const StudyTables& tables);
+
+/// Writes DIR/tables/: NAME.csv and NAME.md per table, figure2_differences.csv
+/// and summary.md (each as this program's file, tasks/database_directory.hpp);
+/// returns the summary. Throws what writing throws.
+std::string write_study_tables(const std::filesystem::path& out, const StudyTables& tables);
 
 /// Spearman's rho of two equally long series (ties get their mean rank).
 double spearman_rho(const std::vector<double>& a, const std::vector<double>& b);

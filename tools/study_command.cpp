@@ -68,6 +68,23 @@ std::string describe(const StudyConfiguration& c) {
                      c.budget == "unlimited" ? std::string() : " budget " + c.budget);
 }
 
+// The study's progress on one status line.
+std::function<void(const StudyProgress&)> progress_printer(ProgressLine& line) {
+  return [&line](const StudyProgress& p) {
+    if (!p.current) {
+      line.finish(fmt::format("study: {} of {} configurations done ({} kept from before) in {}",
+                              p.done, p.total, p.skipped, format_duration(p.elapsed_seconds)));
+      return;
+    }
+    line.update([&] {
+      return fmt::format("study: {}/{} · {}{} · {} elapsed, ~{} left", p.done + 1, p.total,
+                         describe(*p.current),
+                         p.activity.empty() ? std::string() : " (" + p.activity + ")",
+                         format_duration(p.elapsed_seconds), format_duration(p.left_seconds));
+    });
+  };
+}
+
 }  // namespace
 
 CommandRunner add_study_command(CLI::App& app) {
@@ -112,35 +129,16 @@ CommandRunner add_study_command(CLI::App& app) {
       if (speak) std::cerr << "cinesched study: " << e.what() << '\n';
       return kUsageError;
     }
-    std::string why = study_out_problem(comm, config, options);
-    std::optional<OutputLock> lock;
-    if (why.empty() && speak) {
-      try {
-        lock.emplace(options.out);
-      } catch (const std::exception& e) {
-        why = e.what();
-      }
-    }
-    why = broadcast_string(comm, why);
-    if (!why.empty()) {
-      if (speak) std::cerr << "cinesched study: --out: " << why << '\n';
+    std::unique_ptr<OutputLock> lock;
+    try {
+      lock = claim_study_out(comm, config, options);
+    } catch (const std::invalid_argument& e) {
+      if (speak) std::cerr << "cinesched study: --out: " << e.what() << '\n';
       return kUsageError;
     }
 
     ProgressLine line(stderr, speak && spdlog::get_level() <= spdlog::level::info);
-    auto on_progress = [&](const StudyProgress& p) {
-      if (!p.current) {
-        line.finish(fmt::format("study: {} of {} configurations done ({} kept from before) in {}",
-                                p.done, p.total, p.skipped, format_duration(p.elapsed_seconds)));
-        return;
-      }
-      line.update([&] {
-        return fmt::format("study: {}/{} · {}{} · {} elapsed, ~{} left", p.done + 1, p.total,
-                           describe(*p.current),
-                           p.activity.empty() ? std::string() : " (" + p.activity + ")",
-                           format_duration(p.elapsed_seconds), format_duration(p.left_seconds));
-      });
-    };
+    const auto on_progress = progress_printer(line);
     std::vector<StudyRow> rows;
     try {
       rows = run_study(comm, config, options, on_progress);
@@ -154,32 +152,7 @@ CommandRunner add_study_command(CLI::App& app) {
     }
     if (!speak) return 0;
     try {
-      const StudyTables tables = study_tables(rows, config);
-      fs::create_directories(options.out / "tables");
-      std::string all;
-      for (const StudyTable& t : tables.tables) {
-        write_owned_file(options.out / "tables" / (t.name + ".csv"), t.csv());
-        write_owned_file(options.out / "tables" / (t.name + ".md"), t.markdown());
-        all += t.markdown() + "\n";
-      }
-      const std::string rho =
-          tables.spearman_cells >= 3
-              ? fmt::format(
-                    "Spearman rank correlation of our Figure 2 cells and the paper's: {:.2f} "
-                    "over {} cells",
-                    tables.spearman, tables.spearman_cells)
-              : fmt::format(
-                    "Spearman rank correlation: not enough Figure 2 cells with a paper "
-                    "value ({})",
-                    tables.spearman_cells);
-      all += rho + "\n\n";
-      if (!tables.most_different.rows.empty()) {
-        write_owned_file(options.out / "tables" / "figure2_differences.csv",
-                         tables.most_different.csv());
-        all += tables.most_different.markdown() + "\n";
-      }
-      write_owned_file(options.out / "tables" / "summary.md", all);
-      std::cout << all;
+      std::cout << write_study_tables(options.out, study_tables(rows, config));
     } catch (const std::exception& e) {
       std::cerr << "cinesched study: writing the tables: " << e.what() << '\n';
       return kRunFailed;
