@@ -284,6 +284,27 @@ foreach(t IN ITEMS
   cli_test(replay_${name} RC ${rc} REGEX ${regex} ARGS ${args})
   set_tests_properties(cli_replay_${name} PROPERTIES FIXTURES_REQUIRED replay_trace)
 endforeach()
+# replay's self-check against the recorded run, and what it assumes.
+add_test(NAME replay_check
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/replay_check_test.sh $<TARGET_FILE:cinesched>
+          ${CMAKE_CURRENT_BINARY_DIR}/replay_check ${CMAKE_CURRENT_BINARY_DIR}/replay_recorded.cdb/run.json)
+set_tests_properties(replay_check PROPERTIES FIXTURES_REQUIRED replay_trace TIMEOUT 60)
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/replay_network_typo.json
+     "{\"latency_seconds\": 1e-6, \"message_seconds\": 1e-6, \"bandwidth_bytes_per_second\": 1e9,
+       \"composite_bytes_per_second\": 1e9, \"scan_pixel_per_second\": 1e9}\n")
+foreach(t IN ITEMS
+    "compositor|0|assumes: 2 ranks, [0-9]+ threads? per rank[^,]*, budget unlimited, compositor radix-k|network shared-memory: latency .* us per round, .* us per message, bandwidth .* GB/s per rank .*compositing .* GB/s, scanning|replay|${replay_trace}|--compositor|radix-k"
+    "bad_compositor|2|--compositor: .*direct-send|replay|${replay_trace}|--compositor|tree"
+    "network_unknown_key|2|--network: '.*replay_network_typo.json': unknown key 'scan_pixel_per_second' \\(allowed: name, latency_seconds|replay|${replay_trace}|--network|${CMAKE_CURRENT_BINARY_DIR}/replay_network_typo.json"
+    "help_network_keys|0|latency_seconds, message_seconds, bandwidth_bytes_per_second, composite_bytes_per_second, scan_pixels_per_second, node_bandwidth_bytes_per_second|--compositor|replay|--help")
+  string(REPLACE "|" ";" parts "${t}")
+  list(POP_FRONT parts name rc)
+  list(FIND parts "replay" at)
+  list(SUBLIST parts 0 ${at} regex)
+  list(SUBLIST parts ${at} -1 args)
+  cli_test(replay_${name} RC ${rc} REGEX ${regex} ARGS ${args})
+  set_tests_properties(cli_replay_${name} PROPERTIES FIXTURES_REQUIRED replay_trace)
+endforeach()
 cinesched_unit_test(policies_unit_test SOURCES policies_unit_test.cpp DEPS cinesched::policies)
 cinesched_mpi_test(policies_test SOURCES policies_test.cpp DEPS cinesched::policies
                    NP 1 2 3 4 8)
@@ -440,6 +461,15 @@ add_test(NAME delayed_rank
           ${CMAKE_CURRENT_BINARY_DIR}/delayed_rank ${CINESCHED_MPIEXEC} ${MPIEXEC_NUMPROC_FLAG})
 set_tests_properties(delayed_rank PROPERTIES ENVIRONMENT "${CINESCHED_MPI_ENV}"
                      RESOURCE_LOCK mpi TIMEOUT 300 LABELS mpi)
+# replay's, run.json's and results.json's JSON against docs/schema/ (python3-jsonschema).
+set_tests_properties(study_end_to_end PROPERTIES FIXTURES_SETUP study_results)
+add_test(NAME json_schemas
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/schema_test.sh $<TARGET_FILE:cinesched>
+          ${PROJECT_SOURCE_DIR}/docs/schema ${CMAKE_CURRENT_BINARY_DIR}/json_schemas
+          ${replay_trace} ${CMAKE_CURRENT_BINARY_DIR}/replay_recorded.cdb/run.json ${synth_tiny}
+          ${CMAKE_CURRENT_BINARY_DIR}/study_end_to_end/s/results.json)
+set_tests_properties(json_schemas PROPERTIES
+  FIXTURES_REQUIRED "replay_trace;synth_tiny;study_results" TIMEOUT 120)
 cli_test(study_unknown_key RC 2 REGEX "phases\\[0\\]\\.camera: unknown key \\(allowed: "
          ARGS study --config ${CMAKE_CURRENT_SOURCE_DIR}/data/study_bad_key.json --out @OUT@)
 cli_test(study_unknown_builtin RC 2 REGEX "--config: 'huge' is neither a file nor a built-in config \\(quick, paper\\)"

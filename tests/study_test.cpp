@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
 
 #include "study/study.hpp"
 #include "study/study_config.hpp"
@@ -123,6 +124,40 @@ TEST(StudyConfig, TheNetworkIsAPresetOrAMachineOfTheUsersOwn) {
   EXPECT_EQ(n.name, "mine");
   EXPECT_DOUBLE_EQ(n.message_seconds, 2e-6);
   EXPECT_DOUBLE_EQ(n.scan_pixels_per_second, 4e8);
+  // A misspelt rate is refused, naming it, rather than left at a default.
+  nlohmann::json typo = mine;
+  typo.erase("scan_pixels_per_second");
+  typo["scan_pixel_per_second"] = 4e8;
+  try {
+    parse_study_config({{"network", typo}}, "c.json");
+    FAIL() << "a network with an unknown key was accepted";
+  } catch (const StudyConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("c.json: network: unknown key 'scan_pixel_per_second'"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+// --config: a regular file is a config; a built-in name is never hidden by
+// a directory of that name (an --out of the same name), and any other
+// directory is refused by name.
+TEST(StudyConfig, ABuiltInNameIsNotHiddenByADirectory) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "study_test_cwd";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir / "quick");
+  std::filesystem::create_directories(dir / "mine");
+  const std::filesystem::path before = std::filesystem::current_path();
+  std::filesystem::current_path(dir);
+  EXPECT_EQ(load_study_config("quick").name, "quick");
+  try {
+    load_study_config("mine");
+    ADD_FAILURE() << "a directory was taken for a config";
+  } catch (const StudyConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("'mine' is not a regular file"), std::string::npos)
+        << e.what();
+  }
+  std::filesystem::current_path(before);
+  std::filesystem::remove_all(dir);
 }
 
 StudyRow row(const std::string& policy, const std::string& alg, double total) {

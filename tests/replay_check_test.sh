@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# replay checks itself against the recorded run (issue 30.3): the recorded policy replayed on
+# the recorded settings, beside the time the run took, in the text and the JSON; more than
+# 10 % apart, a warning. A run.json whose total_seconds is made 3x what it was (a run on a
+# machine busy with something else) must warn; replay's own figure must not move.
+#   replay_check_test.sh CINESCHED WORKDIR RUN_JSON
+set -euo pipefail
+exe=$1 dir=$2 run_json=$3
+py=/usr/bin/python3
+rm -rf "$dir"
+mkdir -p "$dir"
+fail() {
+  echo "FAIL: $*" >&2
+  exit 1
+}
+"$exe" replay "$run_json" >"$dir/text.txt" 2>"$dir/err.txt"
+grep -Eq "^check: traditional recorded [0-9.e-]+ s, replayed [0-9.e-]+ s \([+-][0-9.]+ %\)" \
+  "$dir/text.txt" || fail "no check line: $(cat "$dir/text.txt")"
+"$py" - "$run_json" "$dir/slow.json" <<'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))
+r["total_seconds"] *= 3
+json.dump(r, open(sys.argv[2], "w"))
+PY
+"$exe" replay "$dir/slow.json" --policy no-gather --json >"$dir/slow_out.json" 2>"$dir/slow_err.txt"
+grep -q "warning: the recorded run (traditional) took .* more than 10 %" "$dir/slow_err.txt" ||
+  fail "no warning for a run 3x its replay: $(cat "$dir/slow_err.txt")"
+"$exe" replay "$run_json" --policy no-gather --json >"$dir/out.json" 2>/dev/null
+"$py" - "$dir/out.json" "$dir/slow_out.json" <<'PY'
+import json, sys
+good, slow = (json.load(open(f))[0]["recorded_check"] for f in sys.argv[1:])
+assert good["policy"] == "traditional" and good["tolerance"] == 0.1, good
+assert slow["within_tolerance"] is False, slow
+assert abs(slow["recorded_seconds"] - 3 * good["recorded_seconds"]) < 1e-9 * slow["recorded_seconds"], (good, slow)
+assert slow["replayed_seconds"] == good["replayed_seconds"], (good, slow)
+assert abs(slow["error"] - (slow["replayed_seconds"] / slow["recorded_seconds"] - 1)) < 1e-12, slow
+PY
+echo "replay check: stated, and a warning beyond 10 %"
