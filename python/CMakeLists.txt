@@ -6,10 +6,10 @@
 # Defined, pybind11 adds no -flto of its own: the hot code is in the static
 # libraries, built without LTO, and GCC's serial LTO link warned and cost time.
 set(CMAKE_INTERPROCEDURAL_OPTIMIZATION OFF)
-pybind11_add_module(cinesched_python MODULE module.cpp numpy_io.cpp)
+pybind11_add_module(cinesched_python MODULE module.cpp numpy_io.cpp study_module.cpp)
 set_target_properties(cinesched_python PROPERTIES OUTPUT_NAME cinesched
                       LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
-target_link_libraries(cinesched_python PRIVATE cinesched::cinesched)
+target_link_libraries(cinesched_python PRIVATE cinesched::cinesched cinesched::study)
 # SYSTEM: mpi4py's header is Cython-generated and not -Wextra clean.
 target_include_directories(cinesched_python SYSTEM PRIVATE ${CINESCHED_MPI4PY_INCLUDE})
 

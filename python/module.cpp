@@ -23,6 +23,7 @@
 #include <string>
 
 #include "python/numpy_io.hpp"
+#include "python/study_module.hpp"
 // After Python.h (pybind11): mpi4py's C API.
 #include <mpi4py/mpi4py.h>
 
@@ -317,6 +318,8 @@ PYBIND11_MODULE(cinesched, m) {
       set_python_error(e, error_type);
     }
   });
+
+  add_study_functions(m);
 
   m.def(
       "policies",

@@ -408,6 +408,15 @@ if(CINESCHED_BUILD_PYTHON)
   set_tests_properties(python_session_np2 PROPERTIES
     ENVIRONMENT "${python_env}" RESOURCE_LOCK mpi TIMEOUT 300 LABELS mpi)
 
+  # cinesched.replay() and cinesched.study(): the CLI's figures, rows as dicts.
+  add_test(NAME python_study_np2
+    COMMAND ${CINESCHED_MPIEXEC} ${MPIEXEC_NUMPROC_FLAG} 2 ${Python_EXECUTABLE}
+            ${CMAKE_CURRENT_SOURCE_DIR}/python_study_test.py $<TARGET_FILE:cinesched>
+            ${replay_trace} ${synth_tiny} ${CMAKE_CURRENT_BINARY_DIR}/python_study)
+  set_tests_properties(python_study_np2 PROPERTIES
+    ENVIRONMENT "${python_env}" RESOURCE_LOCK mpi TIMEOUT 300 LABELS mpi
+    FIXTURES_REQUIRED "replay_trace;synth_tiny")
+
   # The Python twin of the in situ example: 3 rendered steps of 4 views, as
   # above, and the same database as the C++ example's, image for image.
   set(py_heat ${CMAKE_CURRENT_BINARY_DIR}/python_heat_insitu.cdb)

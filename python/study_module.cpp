@@ -1,0 +1,179 @@
+// cinesched.replay() and cinesched.study(): the study library (study/) for
+// a performance engineer's notebook, with results as dicts and lists.
+#include "python/study_module.hpp"
+
+#include <mpi.h>
+#include <pybind11/stl.h>
+
+// After Python.h (pybind11): mpi4py's C API.
+#include <mpi4py/mpi4py.h>
+
+#include <filesystem>
+#include <optional>
+#include <string>
+
+#include "runtime/memory_budget.hpp"
+#include "study/replay.hpp"
+#include "study/study.hpp"
+#include "study/study_config.hpp"
+#include "study/study_tables.hpp"
+
+namespace cinesched::python {
+namespace {
+
+namespace py = pybind11;
+
+// nlohmann's JSON as Python's (dicts, lists, floats, ints, str, None), by
+// way of Python's own json module: the one parser of the two sides' rules.
+py::object to_python(const nlohmann::ordered_json& j) {
+  return py::module_::import("json").attr("loads")(j.dump());
+}
+
+std::optional<std::uint64_t> budget_argument(const py::object& budget) {
+  if (budget.is_none()) return std::nullopt;
+  if (py::isinstance<py::str>(budget)) return parse_bytes(budget.cast<std::string>());
+  if (py::isinstance<py::int_>(budget) && budget.cast<long long>() > 0) {
+    return budget.cast<std::uint64_t>();
+  }
+  throw std::invalid_argument(
+      "budget must be a number of bytes > 0, a string such as '64MiB' "
+      "or 'unlimited', or None (the recorded one), not " +
+      std::string(py::str(py::repr(budget))));
+}
+
+py::dict replay_dict(const ReplayResult& r) {
+  py::dict d;
+  d["input"] = r.setup.input.string();
+  d["assumptions"] = to_python(r.assumptions);
+  d["check"] = r.check ? to_python(r.check->json()) : py::none();
+  py::list predictions;
+  for (const auto& p : r.predictions) predictions.append(to_python(p));
+  d["predictions"] = predictions;
+  return d;
+}
+
+StudyConfig config_argument(const Comm& comm, const py::object& config) {
+  if (py::isinstance<py::str>(config)) return load_study_config(comm, config.cast<std::string>());
+  if (py::isinstance<py::dict>(config)) {
+    const std::string text = py::module_::import("json").attr("dumps")(config).cast<std::string>();
+    return parse_study_config(nlohmann::json::parse(text), "config");
+  }
+  throw std::invalid_argument(
+      "config must be a built-in name ('quick', 'paper'), a JSON file's path or a dict, not " +
+      std::string(py::str(py::repr(config))));
+}
+
+nlohmann::ordered_json row_json(const StudyRow& r) {
+  return {{"phase", r.phase},
+          {"mode", r.mode},
+          {"policy", r.policy},
+          {"paper_algorithm", r.paper_algorithm},
+          {"workload", r.workload},
+          {"camera", r.camera},
+          {"image_type", r.image_type},
+          {"images", r.images},
+          {"resolution", r.resolution},
+          {"ranks", r.ranks},
+          {"budget", r.budget},
+          {"cells", r.cells},
+          {"batch_size", r.batch_size},
+          {"total_seconds", r.total_seconds},
+          {"render_seconds", r.render_seconds},
+          {"composite_seconds", r.composite_seconds},
+          {"gather_seconds", r.gather_seconds},
+          {"write_seconds", r.write_seconds},
+          {"render_sum_of_max_seconds", r.render_sum_of_max_seconds},
+          {"render_max_of_sum_seconds", r.render_max_of_sum_seconds},
+          {"speedup_over_traditional", r.speedup_over_traditional},
+          {"max_over_mean_triangles", r.max_over_mean_triangles},
+          {"share_of_ranks_with_geometry", r.share_of_ranks_with_geometry},
+          {"peak_reserved_bytes", r.peak_reserved_bytes},
+          {"network", r.network}};
+}
+
+}  // namespace
+
+void add_study_functions(py::module_& m) {
+  m.def(
+      "replay",
+      [](const std::string& input, const std::string& policy, std::optional<int> ranks,
+         py::object budget, std::optional<int> threads, std::optional<double> cores_per_rank,
+         const std::string& network, const std::string& compositor) {
+        ReplayOptions o{.policy = policy,
+                        .ranks = ranks,
+                        .budget_bytes = budget_argument(budget),
+                        .threads = threads,
+                        .cores_per_rank = cores_per_rank,
+                        .network = network,
+                        .compositor = compositor};
+        ReplaySetup setup = replay_setup(input, o);
+        ReplayResult result;
+        {
+          py::gil_scoped_release nogil;  // serial, but long at thousands of ranks
+          result = replay(setup);
+        }
+        return replay_dict(result);
+      },
+      py::arg("input"), py::kw_only(), py::arg("policy") = "all", py::arg("ranks") = py::none(),
+      py::arg("budget") = py::none(), py::arg("threads") = py::none(),
+      py::arg("cores_per_rank") = py::none(), py::arg("network") = "", py::arg("compositor") = "",
+      "Predicts policies from a recorded run (a `render --trace` file, a run.json or a "
+      "synth-trace file), as `cinesched replay --json` does, on this process alone.\n"
+      "Returns {'input', 'assumptions', 'check', 'predictions'}: the assumptions every "
+      "prediction rests on (compositor, network and its rates, ranks, threads, cores per rank, "
+      "budget), the recorded policy's replay beside the recorded time (None for a synth-trace "
+      "file), and one dict per policy (docs/schema/replay.schema.json). Options left None or "
+      "'' are the recorded run's. Raises ValueError for bad input, naming the field.");
+
+  m.def(
+      "study",
+      [](py::object comm, py::object config, const std::string& out, bool resume,
+         const std::string& reuse_costs) {
+        // mpi4py's C API is bound per translation unit.
+        if (import_mpi4py() < 0) throw py::error_already_set();
+        MPI_Comm* host = PyMPIComm_Get(comm.ptr());  // a TypeError unless an mpi4py Comm
+        if (host == nullptr) throw py::error_already_set();
+        if (*host == MPI_COMM_NULL) throw py::value_error("comm is MPI.COMM_NULL");
+        const Comm c = Comm(*host).duplicate();
+        const StudyConfig cfg = config_argument(c, config);
+        if (std::string why = study_config_problem(cfg, c.size()); !why.empty()) {
+          throw StudyConfigError("config: " + why);
+        }
+        const StudyOptions options{.out = std::filesystem::absolute(out).lexically_normal(),
+                                   .resume = resume,
+                                   .reuse_costs = reuse_costs};
+        std::vector<StudyRow> rows;
+        std::string summary;
+        StudyTables tables;
+        {
+          py::gil_scoped_release nogil;  // collective, minutes long
+          const std::unique_ptr<OutputLock> lock = claim_study_out(c, cfg, options);
+          rows = run_study(c, cfg, options, {});
+          if (c.rank() == 0) {
+            tables = study_tables(rows, cfg);
+            summary = write_study_tables(options.out, tables);
+          }
+        }
+        py::list row_list;
+        for (const StudyRow& r : rows) row_list.append(to_python(row_json(r)));
+        py::dict d;
+        d["out"] = options.out.string();
+        d["rows"] = row_list;
+        d["summary"] = summary;
+        d["spearman"] = tables.spearman;
+        d["spearman_cells"] = tables.spearman_cells;
+        return d;
+      },
+      py::arg("comm"), py::arg("config"), py::arg("out"), py::kw_only(), py::arg("resume") = false,
+      py::arg("reuse_costs") = "",
+      "Runs a study (collective on the mpi4py communicator `comm`), as `cinesched study` does "
+      "without its plots: cells at comm's size measured, the others simulated on synth-trace "
+      "costs. `config` is 'quick', 'paper', a JSON file's path or a dict of the same keys "
+      "(docs/STUDY.md). Writes results.csv/json and tables/ in `out`. Returns {'out', 'rows', "
+      "'summary', 'spearman', 'spearman_cells'}: the rows (results.json's, "
+      "docs/schema/results.schema.json) and the tables' text on rank 0, [] and '' elsewhere. "
+      "Raises ValueError for a bad config or out on every rank, cinesched.Error if a run "
+      "failed.");
+}
+
+}  // namespace cinesched::python
