@@ -366,19 +366,10 @@ class Study {
       }
       return synth_text_[key] = text;
     }
-    SynthTraceConfig s{.workload = job.workload,
-                       .camera = job.camera,
-                       .images = job.images,
-                       .type = job.type,
-                       .width = job.width,
-                       .height = job.height,
-                       .measured_width = measured_width,
-                       .measured_height = measured_height,
-                       .ray_sample = config_.ray_sample,
-                       .cells = job.cells,
-                       .rank_counts = ranks,
-                       .threads = int(std::max(1u, std::thread::hardware_concurrency())),
-                       .repeat = config_.synth_repeat};
+    SynthTraceConfig s = synth_trace_config(job, measured_width, measured_height, ranks);
+    s.ray_sample = config_.ray_sample;
+    s.threads = int(std::max(1u, std::thread::hardware_concurrency()));
+    s.repeat = config_.synth_repeat;
     std::size_t blocks = 0;
     for (int r : ranks) blocks += std::size_t(r);
     std::size_t before = 0, phase = 0;

@@ -306,6 +306,20 @@ std::int64_t SampleScaling::written_pixels(const RenderSample& s) const {
                   std::llround(double(measured_pixels) * pixel_scale));
 }
 
+SynthTraceConfig synth_trace_config(const Job& job, int measured_width, int measured_height,
+                                    std::vector<int> rank_counts) {
+  return {.workload = job.workload,
+          .camera = job.camera,
+          .images = job.images,
+          .type = job.type,
+          .width = job.width,
+          .height = job.height,
+          .measured_width = measured_width,
+          .measured_height = measured_height,
+          .cells = job.cells,
+          .rank_counts = std::move(rank_counts)};
+}
+
 SynthTrace measure_synth_trace(const SynthTraceConfig& c, const SynthTraceProgressFn& progress) {
   SynthTrace trace;
   trace.config = c;

@@ -36,6 +36,7 @@
 #include "render/image.hpp"
 #include "render/renderer.hpp"
 #include "render/workload.hpp"
+#include "tasks/job.hpp"
 
 namespace cinesched {
 
@@ -133,6 +134,12 @@ struct SynthTraceProgress {
   std::size_t done = 0, total = 0;
 };
 using SynthTraceProgressFn = std::function<void(const SynthTraceProgress&)>;
+
+/// The config measuring `job`'s render costs (its workload, camera set,
+/// images, type, size and cells) at `rank_counts`, rendered at
+/// measured_width x measured_height; the other settings keep their defaults.
+SynthTraceConfig synth_trace_config(const Job& job, int measured_width, int measured_height,
+                                    std::vector<int> rank_counts);
 
 /// Measures every rank count of `config` (validated by the caller: rank counts
 /// the cells can be split into, a measured size no larger than the full one).

@@ -117,22 +117,144 @@ void print_summary(const SynthTrace& t, double wall_seconds, const std::string& 
   std::cout << fmt::format("wall time {:.1f} s; wrote {}\n", wall_seconds, out);
 }
 
+struct SynthTraceState {
+  JobOptions job;
+  std::string ranks = "512..4096";
+  std::string measure_resolution;
+  int ray_sample = SynthTraceConfig{}.ray_sample;
+  int threads = int(std::max(1u, std::thread::hardware_concurrency()));
+  int repeat = 3;
+  std::string out;
+};
+
+// The reduced size --measure-resolution asks for, checked against `job`'s.
+void measured_size(const SynthTraceState& state, const Job& job, SynthTraceConfig& config) {
+  if (state.measure_resolution.empty()) return;
+  JobOptions measured = state.job;
+  measured.resolution = state.measure_resolution;
+  const Job m = to_job(measured);
+  if (m.width > job.width || m.height > job.height) {
+    throw std::invalid_argument(fmt::format(
+        "--measure-resolution: {}x{} is larger than --resolution {}x{}; it is the reduced "
+        "size to render",
+        m.width, m.height, job.width, job.height));
+  }
+  if (!same_aspect(job.width, job.height, m.width, m.height)) {
+    throw std::invalid_argument(fmt::format(
+        "--measure-resolution: {}x{} does not have the aspect of --resolution {}x{} (to "
+        "one pixel), which the views are made for",
+        m.width, m.height, job.width, job.height));
+  }
+  config.measured_width = m.width;
+  config.measured_height = m.height;
+}
+
+// The config the flags describe; throws std::invalid_argument naming the
+// flag for anything wrong, before any output.
+SynthTraceConfig config_of(const SynthTraceState& state, const Comm& comm) {
+  if (comm.size() != 1) {
+    throw std::invalid_argument(
+        fmt::format("synth-trace measures all ranks of a P-rank run in one process; run it without "
+                    "mpiexec (or with -n 1), not on {} ranks",
+                    comm.size()));
+  }
+  const Job job = to_job(state.job);
+  SynthTraceConfig config =
+      synth_trace_config(job, job.width, job.height, parse_rank_counts(state.ranks));
+  config.threads = state.threads;
+  config.repeat = state.repeat;
+  config.ray_sample = state.ray_sample;
+  measured_size(state, job, config);
+  double entries = 0;
+  for (int p : config.rank_counts) entries += double(p) * config.images;
+  if (entries > kMaxEntries) {
+    throw std::invalid_argument(fmt::format(
+        "--ranks x --images: {:g} costs to hold, more than {:g}; measure fewer rank counts "
+        "or images per run",
+        entries, kMaxEntries));
+  }
+  if (job.workload.kind == WorkloadKind::mesh) {
+    try {
+      read_mesh(job.workload.mesh_path);  // checked before hours of measuring
+    } catch (const std::exception& e) {
+      throw std::invalid_argument(std::string("--workload: ") + e.what());
+    }
+  }
+  if (std::string why = problem_cells(config.rank_counts, config.cells); !why.empty()) {
+    throw std::invalid_argument(why);
+  }
+  if (std::string why = synth_trace_out_problem(state.out); !why.empty()) {
+    throw std::invalid_argument("--out: " + why);
+  }
+  return config;
+}
+
+// The measurement's progress on one status line: per rank count, its
+// blocks and what is left of them and of all rank counts.
+class SynthTraceProgressLine {
+ public:
+  SynthTraceProgressLine(const SynthTraceConfig& config, bool enabled, Clock::time_point started)
+      : config_(config),
+        line_(stderr, enabled && spdlog::get_level() <= spdlog::level::info),
+        phase_start_(started) {
+    for (int p : config.rank_counts) total_blocks_ += std::size_t(p);
+  }
+
+  void operator()(const SynthTraceProgress& p) {
+    const std::size_t counts = config_.rank_counts.size();
+    const auto now = Clock::now();
+    const double in_phase = std::chrono::duration<double>(now - phase_start_).count();
+    if (p.done == p.total) {
+      line_.finish(p.phase == counts
+                       ? fmt::format("synth-trace: scaling check: {} blocks at {}x{} in {}",
+                                     p.total, config_.width, config_.height,
+                                     format_duration(in_phase))
+                       : fmt::format("synth-trace: {} ranks ({}/{}): {} blocks in {}", p.ranks,
+                                     p.phase + 1, counts, p.total, format_duration(in_phase)));
+      if (p.phase < counts) {
+        block_seconds_ += in_phase;
+        blocks_before_ += p.total;
+      }
+      phase_start_ = now;  // the next phase starts as this one ends
+      return;
+    }
+    const double left = in_phase / double(p.done) * double(p.total - p.done);
+    if (p.phase == counts) {
+      line_.update([&] {
+        return fmt::format("synth-trace: scaling check at {}x{}: {}/{} blocks, {} left",
+                           config_.width, config_.height, p.done, p.total, format_duration(left));
+      });
+      return;
+    }
+    // All rank counts: at the mean seconds per block so far (a block with
+    // geometry traces w*h rays per view whatever P is).
+    const std::size_t done_all = blocks_before_ + p.done;
+    const double all_left =
+        (block_seconds_ + in_phase) / double(done_all) * double(total_blocks_ - done_all);
+    line_.update([&] {
+      return fmt::format("synth-trace: {} ranks ({}/{}): {}/{} blocks, {} left ({} for all)",
+                         p.ranks, p.phase + 1, counts, p.done, p.total, format_duration(left),
+                         format_duration(all_left));
+    });
+  }
+
+ private:
+  // Phases run one after the other (rank count 0, the scaling check, rank
+  // counts 1, 2, ...) and report in order.
+  const SynthTraceConfig& config_;
+  ProgressLine line_;
+  Clock::time_point phase_start_;
+  std::size_t total_blocks_ = 0, blocks_before_ = 0;
+  double block_seconds_ = 0;  // time spent in rank-count phases that ended
+};
+
 }  // namespace
 
 CommandRunner add_synth_trace_command(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "synth-trace",
       "measure every rank's render cost R(p,i) of P-rank runs in one process (for replay)");
-  struct State {
-    JobOptions job;
-    std::string ranks = "512..4096";
-    std::string measure_resolution;
-    int ray_sample = SynthTraceConfig{}.ray_sample;
-    int threads = int(std::max(1u, std::thread::hardware_concurrency()));
-    int repeat = 3;
-    std::string out;
-  };
-  auto state = std::make_shared<State>();
+  auto state = std::make_shared<SynthTraceState>();
   // The paper's phase 2: imbalanced, cinema, 40 images of 1024^2.
   state->job.images = 40;
   state->job.resolution = "1024x1024";
@@ -184,120 +306,16 @@ CommandRunner add_synth_trace_command(CLI::App& app) {
   return [state](const Comm& comm) {
     const auto started = Clock::now();
     SynthTraceConfig config;
-    // Everything wrong with the input is found here, before any output.
     try {
-      if (comm.size() != 1) {
-        throw std::invalid_argument(fmt::format(
-            "synth-trace measures all ranks of a P-rank run in one process; run it without "
-            "mpiexec (or with -n 1), not on {} ranks",
-            comm.size()));
-      }
-      const Job job = to_job(state->job);
-      config.workload = job.workload;
-      config.camera = job.camera;
-      config.images = job.images;
-      config.type = job.type;
-      config.width = job.width;
-      config.height = job.height;
-      config.cells = job.cells;
-      config.threads = state->threads;
-      config.repeat = state->repeat;
-      config.rank_counts = parse_rank_counts(state->ranks);
-      config.ray_sample = state->ray_sample;
-      config.measured_width = job.width;
-      config.measured_height = job.height;
-      if (!state->measure_resolution.empty()) {
-        JobOptions measured = state->job;
-        measured.resolution = state->measure_resolution;
-        const Job m = to_job(measured);
-        config.measured_width = m.width;
-        config.measured_height = m.height;
-        if (m.width > job.width || m.height > job.height) {
-          throw std::invalid_argument(fmt::format(
-              "--measure-resolution: {}x{} is larger than --resolution {}x{}; it is the reduced "
-              "size to render",
-              m.width, m.height, job.width, job.height));
-        }
-        if (!same_aspect(job.width, job.height, m.width, m.height)) {
-          throw std::invalid_argument(fmt::format(
-              "--measure-resolution: {}x{} does not have the aspect of --resolution {}x{} (to "
-              "one pixel), which the views are made for",
-              m.width, m.height, job.width, job.height));
-        }
-      }
-      double entries = 0;
-      for (int p : config.rank_counts) entries += double(p) * config.images;
-      if (entries > kMaxEntries) {
-        throw std::invalid_argument(fmt::format(
-            "--ranks x --images: {:g} costs to hold, more than {:g}; measure fewer rank counts "
-            "or images per run",
-            entries, kMaxEntries));
-      }
-      if (job.workload.kind == WorkloadKind::mesh) {
-        try {
-          read_mesh(job.workload.mesh_path);  // checked before hours of measuring
-        } catch (const std::exception& e) {
-          throw std::invalid_argument(std::string("--workload: ") + e.what());
-        }
-      }
-      if (std::string why = problem_cells(config.rank_counts, config.cells); !why.empty()) {
-        throw std::invalid_argument(why);
-      }
-      if (std::string why = synth_trace_out_problem(state->out); !why.empty()) {
-        throw std::invalid_argument("--out: " + why);
-      }
+      config = config_of(*state, comm);
     } catch (const std::exception& e) {
       if (comm.rank() == 0) std::cerr << "cinesched synth-trace: " << e.what() << '\n';
       return kUsageError;
     }
-
     try {
-      const std::size_t counts = config.rank_counts.size();
-      std::size_t total_blocks = 0;
-      for (int p : config.rank_counts) total_blocks += std::size_t(p);
-      ProgressLine line(stderr, comm.rank() == 0 && spdlog::get_level() <= spdlog::level::info);
-      // Progress bookkeeping: phases run one after the other (rank count 0,
-      // the scaling check, rank counts 1, 2, ...) and report in order.
-      std::size_t blocks_before = 0;
-      Clock::time_point phase_start = started;
-      double block_seconds = 0;  // time spent in rank-count phases that ended
-      auto on_progress = [&](const SynthTraceProgress& p) {
-        const auto now = Clock::now();
-        const double in_phase = std::chrono::duration<double>(now - phase_start).count();
-        if (p.done == p.total) {
-          line.finish(p.phase == counts
-                          ? fmt::format("synth-trace: scaling check: {} blocks at {}x{} in {}",
-                                        p.total, config.width, config.height,
-                                        format_duration(in_phase))
-                          : fmt::format("synth-trace: {} ranks ({}/{}): {} blocks in {}", p.ranks,
-                                        p.phase + 1, counts, p.total, format_duration(in_phase)));
-          if (p.phase < counts) {
-            block_seconds += in_phase;
-            blocks_before += p.total;
-          }
-          phase_start = now;  // the next phase starts as this one ends
-          return;
-        }
-        const double left = in_phase / double(p.done) * double(p.total - p.done);
-        if (p.phase == counts) {
-          line.update([&] {
-            return fmt::format("synth-trace: scaling check at {}x{}: {}/{} blocks, {} left",
-                               config.width, config.height, p.done, p.total, format_duration(left));
-          });
-        } else {
-          // All rank counts: at the mean seconds per block so far (a block
-          // with geometry traces w*h rays per view whatever P is).
-          const std::size_t done_all = blocks_before + p.done;
-          const double all_left =
-              (block_seconds + in_phase) / double(done_all) * double(total_blocks - done_all);
-          line.update([&] {
-            return fmt::format("synth-trace: {} ranks ({}/{}): {}/{} blocks, {} left ({} for all)",
-                               p.ranks, p.phase + 1, counts, p.done, p.total, format_duration(left),
-                               format_duration(all_left));
-          });
-        }
-      };
-      const SynthTrace trace = measure_synth_trace(config, on_progress);
+      SynthTraceProgressLine progress(config, comm.rank() == 0, started);
+      const SynthTrace trace =
+          measure_synth_trace(config, [&](const SynthTraceProgress& p) { progress(p); });
       write_synth_trace(state->out, synth_trace_json(trace));
       print_summary(trace, std::chrono::duration<double>(Clock::now() - started).count(),
                     state->out);
