@@ -63,34 +63,6 @@ StudyConfig config_argument(const Comm& comm, const py::object& config) {
       std::string(py::str(py::repr(config))));
 }
 
-nlohmann::ordered_json row_json(const StudyRow& r) {
-  return {{"phase", r.phase},
-          {"mode", r.mode},
-          {"policy", r.policy},
-          {"paper_algorithm", r.paper_algorithm},
-          {"workload", r.workload},
-          {"camera", r.camera},
-          {"image_type", r.image_type},
-          {"images", r.images},
-          {"resolution", r.resolution},
-          {"ranks", r.ranks},
-          {"budget", r.budget},
-          {"cells", r.cells},
-          {"batch_size", r.batch_size},
-          {"total_seconds", r.total_seconds},
-          {"render_seconds", r.render_seconds},
-          {"composite_seconds", r.composite_seconds},
-          {"gather_seconds", r.gather_seconds},
-          {"write_seconds", r.write_seconds},
-          {"render_sum_of_max_seconds", r.render_sum_of_max_seconds},
-          {"render_max_of_sum_seconds", r.render_max_of_sum_seconds},
-          {"speedup_over_traditional", r.speedup_over_traditional},
-          {"max_over_mean_triangles", r.max_over_mean_triangles},
-          {"share_of_ranks_with_geometry", r.share_of_ranks_with_geometry},
-          {"peak_reserved_bytes", r.peak_reserved_bytes},
-          {"network", r.network}};
-}
-
 }  // namespace
 
 void add_study_functions(py::module_& m) {
@@ -155,7 +127,7 @@ void add_study_functions(py::module_& m) {
           }
         }
         py::list row_list;
-        for (const StudyRow& r : rows) row_list.append(to_python(row_json(r)));
+        for (const StudyRow& r : rows) row_list.append(to_python(study_row_json(r)));
         py::dict d;
         d["out"] = options.out.string();
         d["rows"] = row_list;

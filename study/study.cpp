@@ -72,34 +72,6 @@ std::string file_text(const fs::path& path) {
   return text.str();
 }
 
-nlohmann::ordered_json row_json(const StudyRow& r) {
-  return {{"phase", r.phase},
-          {"mode", r.mode},
-          {"policy", r.policy},
-          {"paper_algorithm", r.paper_algorithm},
-          {"workload", r.workload},
-          {"camera", r.camera},
-          {"image_type", r.image_type},
-          {"images", r.images},
-          {"resolution", r.resolution},
-          {"ranks", r.ranks},
-          {"budget", r.budget},
-          {"cells", r.cells},
-          {"batch_size", r.batch_size},
-          {"total_seconds", r.total_seconds},
-          {"render_seconds", r.render_seconds},
-          {"composite_seconds", r.composite_seconds},
-          {"gather_seconds", r.gather_seconds},
-          {"write_seconds", r.write_seconds},
-          {"render_sum_of_max_seconds", r.render_sum_of_max_seconds},
-          {"render_max_of_sum_seconds", r.render_max_of_sum_seconds},
-          {"speedup_over_traditional", r.speedup_over_traditional},
-          {"max_over_mean_triangles", r.max_over_mean_triangles},
-          {"share_of_ranks_with_geometry", r.share_of_ranks_with_geometry},
-          {"peak_reserved_bytes", r.peak_reserved_bytes},
-          {"network", r.network}};
-}
-
 // A row of `policy` on `c` with its factors only.
 StudyRow factors_of(const StudyConfiguration& c, const std::string& policy) {
   return {.phase = c.phase->name,
@@ -154,18 +126,14 @@ std::vector<StudyRow> rows_of(const StudyConfiguration& c, const std::string& mo
 }
 
 Job job_of(const StudyConfiguration& c, const StudyConfig& config) {
-  Job job;
-  job.workload = parse_workload(c.workload);
-  job.camera = parse_camera_set(c.camera);
-  job.images = c.images;
-  job.type = c.image_type == "explorable" ? ImageType::explorable : ImageType::static_color;
-  if (!parse_resolution(c.resolution, job.width, job.height)) {
-    throw std::invalid_argument("resolution: expected WxH, got '" + c.resolution + "'");
-  }
-  job.cells = c.phase->cells;
-  job.compositor.algorithm = parse_compositor(config.compositor);
-  job.budget_bytes = parse_bytes(c.budget);
-  return job;
+  return job_from_factors({.workload = c.workload,
+                           .camera = c.camera,
+                           .images = c.images,
+                           .type = c.image_type,
+                           .resolution = c.resolution,
+                           .cells = c.phase->cells,
+                           .compositor = config.compositor,
+                           .budget = c.budget});
 }
 
 // The synth-trace file a simulated configuration's costs come from: one per
@@ -416,7 +384,7 @@ class Study {
     nlohmann::ordered_json json = nlohmann::ordered_json::array();
     for (const StudyRow& r : rows_) {
       csv += study_csv_line(r) + "\n";
-      json.push_back(row_json(r));
+      json.push_back(study_row_json(r));
     }
     write_owned_file(options_.out / "results.csv", csv);
     write_owned_file(options_.out / "results.json", json.dump(1) + "\n");
@@ -494,6 +462,34 @@ class Study {
 };
 
 }  // namespace
+
+nlohmann::ordered_json study_row_json(const StudyRow& r) {
+  return {{"phase", r.phase},
+          {"mode", r.mode},
+          {"policy", r.policy},
+          {"paper_algorithm", r.paper_algorithm},
+          {"workload", r.workload},
+          {"camera", r.camera},
+          {"image_type", r.image_type},
+          {"images", r.images},
+          {"resolution", r.resolution},
+          {"ranks", r.ranks},
+          {"budget", r.budget},
+          {"cells", r.cells},
+          {"batch_size", r.batch_size},
+          {"total_seconds", r.total_seconds},
+          {"render_seconds", r.render_seconds},
+          {"composite_seconds", r.composite_seconds},
+          {"gather_seconds", r.gather_seconds},
+          {"write_seconds", r.write_seconds},
+          {"render_sum_of_max_seconds", r.render_sum_of_max_seconds},
+          {"render_max_of_sum_seconds", r.render_max_of_sum_seconds},
+          {"speedup_over_traditional", r.speedup_over_traditional},
+          {"max_over_mean_triangles", r.max_over_mean_triangles},
+          {"share_of_ranks_with_geometry", r.share_of_ranks_with_geometry},
+          {"peak_reserved_bytes", r.peak_reserved_bytes},
+          {"network", r.network}};
+}
 
 std::string StudyRow::key() const {
   return fmt::format("{},{},{},{},{},{},{},{},{},{}", phase, policy, workload, camera, image_type,

@@ -15,6 +15,7 @@
 #include <filesystem>
 #include <functional>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -47,6 +48,9 @@ struct StudyRow {
   /// Its factors: what --resume matches.
   std::string key() const;
 };
+
+/// A row as results.json holds it (docs/schema/results.schema.json).
+nlohmann::ordered_json study_row_json(const StudyRow& row);
 
 /// results.csv's header line (no newline) and rows.
 std::string study_csv_header();

@@ -4,12 +4,28 @@
 
 #include <array>
 #include <charconv>
+#include <stdexcept>
 
 #include "render/decomposition.hpp"
 
 namespace cinesched {
 
 Box job_domain() { return Box{{-1.0f, -1.0f, -1.0f}, {1.0f, 1.0f, 1.0f}}; }
+
+Job job_from_factors(const JobFactors& f) {
+  Job job;
+  job.workload = parse_workload(f.workload);
+  job.camera = parse_camera_set(f.camera);
+  job.images = f.images;
+  job.type = f.type == "explorable" ? ImageType::explorable : ImageType::static_color;
+  if (!parse_resolution(f.resolution, job.width, job.height)) {
+    throw std::invalid_argument("--resolution: expected WxH, got '" + f.resolution + "'");
+  }
+  job.cells = f.cells;
+  job.compositor.algorithm = parse_compositor(f.compositor);
+  job.budget_bytes = parse_bytes(f.budget);
+  return job;
+}
 
 bool parse_resolution(const std::string& text, int& w, int& h) {
   auto x = text.find('x');

@@ -52,6 +52,22 @@ struct Job {
 /// The whole-domain box every workload and camera set is defined over.
 Box job_domain();
 
+/// A job's factors as the CLI's flags and a study's config spell them.
+struct JobFactors {
+  std::string workload = "imbalanced";  // balanced | imbalanced | slice | isosurface | mesh:PATH
+  std::string camera = "cinema";        // cinema | inverse-cinema | surface
+  int images = 20;
+  std::string type = "static";  // static | explorable
+  std::string resolution = "256x256";
+  int cells = 64;
+  std::string compositor = "direct-send";
+  std::string budget = "unlimited";  // parse_bytes forms
+};
+
+/// The Job of `factors` (no costs, no output). Throws std::invalid_argument
+/// naming the field if a value is malformed.
+Job job_from_factors(const JobFactors& factors);
+
 /// The longest side --resolution allows.
 inline constexpr int kMaxImageSide = 16384;
 

@@ -83,17 +83,14 @@ void add_job_options(CLI::App& app, JobOptions& o, bool allow_all) {
 }
 
 Job to_job(const JobOptions& o) {
-  Job job;
-  job.workload = parse_workload(o.workload);
-  job.camera = parse_camera_set(o.camera);
-  job.images = o.images;
-  job.type = o.type == "explorable" ? ImageType::explorable : ImageType::static_color;
-  if (!parse_resolution(o.resolution, job.width, job.height)) {
-    throw std::invalid_argument("--resolution: expected WxH, got '" + o.resolution + "'");
-  }
-  job.cells = o.cells;
-  job.compositor.algorithm = parse_compositor(o.compositor);
-  job.budget_bytes = parse_bytes(o.budget);
+  Job job = job_from_factors({.workload = o.workload,
+                              .camera = o.camera,
+                              .images = o.images,
+                              .type = o.type,
+                              .resolution = o.resolution,
+                              .cells = o.cells,
+                              .compositor = o.compositor,
+                              .budget = o.budget});
   if (!o.costs.empty()) {
     try {
       job.measured = std::make_shared<MeasuredRun>(read_measured_run(o.costs, std::nullopt));
