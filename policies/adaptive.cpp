@@ -6,6 +6,8 @@
 #include <fmt/format.h>
 
 #include <limits>
+#include <utility>
+#include <vector>
 
 #include "policies/paper_policies.hpp"
 #include "policies/prediction.hpp"
@@ -36,16 +38,24 @@ PolicyPlan plan_adaptive(const Job& job, int ranks) {
   double best = std::numeric_limits<double>::infinity();
   std::optional<PolicyPlan> chosen;
   std::string chosen_name;
+  // Every candidate's plan first, so that their collectives are costed
+  // together, in parallel (most of the time at thousands of ranks).
+  std::vector<std::pair<const Policy*, PolicyPlan>> candidates;
   for (const Policy& candidate : policies()) {
     if (candidate.learns) continue;  // the candidates are the policies that do not choose
-    PolicyPlan p = candidate.make_plan(job, ranks);
+    candidates.emplace_back(&candidate, candidate.make_plan(job, ranks));
+  }
+  std::vector<const Plan*> plans;
+  for (const auto& [policy, p] : candidates) plans.push_back(&p.plan);
+  costs.precompute(plans);
+  for (auto& [candidate, p] : candidates) {
     const double seconds = simulate(p.plan, costs, machine).seconds;
-    predictions[std::string(candidate.name)] = {{"batch_size", p.batch_size},
-                                                {"predicted_seconds", seconds}};
+    predictions[std::string(candidate->name)] = {{"batch_size", p.batch_size},
+                                                 {"predicted_seconds", seconds}};
     if (!chosen || seconds < best) {
       best = seconds;
       chosen = std::move(p);
-      chosen_name = candidate.name;
+      chosen_name = candidate->name;
     }
   }
   const std::string from = run.source == "estimate" ? "estimated" : "measured";

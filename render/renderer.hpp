@@ -41,7 +41,7 @@ class Renderer {
   void render(const View& view, Image& out, const ScalarColouring& colouring = {}) const;
 
   /// For estimating what render() costs where rendering whole would take
-  /// too long (tools/synth_trace): render()'s work for one tile in `stride`
+  /// too long (study/synth_trace): render()'s work for one tile in `stride`
   /// (1, 2, 4, 8 or 16; a staggered lattice) of the tiles render() would
   /// trace, all of them where there are fewer than 4 x stride, and nothing
   /// else. Each sampled tile is traced as render() traces it (same rays,

@@ -10,6 +10,7 @@
 #include "policies/policy.hpp"
 #include "policies/prediction.hpp"
 #include "runtime/memory_budget.hpp"
+#include "runtime/simulator.hpp"
 
 namespace cinesched {
 namespace {
@@ -208,10 +209,29 @@ ReplayResult replay(const ReplaySetup& setup, const ReplayObserversFn& observers
   ReplayResult r{.setup = setup, .assumptions = replay_assumptions(setup)};
   // adaptive chooses on the replayed costs, as with --costs.
   const ImageCostModel costs(setup.run, setup.network);
-  for (const Policy* p : setup.policies) {
-    std::vector<Observer*> watching = observers ? observers(*p) : std::vector<Observer*>{};
-    r.predictions.push_back(
-        prediction_summary(*p, setup.run, predict(*p, setup.run, costs, watching), setup.network));
+  // The plans that do not learn, made first so that their collectives are
+  // costed together, in parallel (most of the time at thousands of ranks);
+  // then each simulated as predict() would.
+  std::vector<std::optional<PolicyPlan>> plans(setup.policies.size());
+  std::vector<const Plan*> made;
+  for (std::size_t k = 0; k < plans.size(); ++k) {
+    if (setup.policies[k]->learns) continue;
+    plans[k] = setup.policies[k]->make_plan(setup.run.job, setup.run.ranks);
+    made.push_back(&plans[k]->plan);
+  }
+  costs.precompute(made);
+  for (std::size_t k = 0; k < plans.size(); ++k) {
+    const Policy& p = *setup.policies[k];
+    std::vector<Observer*> watching = observers ? observers(p) : std::vector<Observer*>{};
+    if (!plans[k]) {
+      r.predictions.push_back(prediction_summary(
+          p, setup.run, predict(p, setup.run, costs, std::move(watching)), setup.network));
+      continue;
+    }
+    Prediction prediction{std::move(*plans[k]), {}};
+    prediction.result =
+        simulate(prediction.plan.plan, costs, machine_of(setup.run), std::move(watching));
+    r.predictions.push_back(prediction_summary(p, setup.run, prediction, setup.network));
   }
   add_speedups(r.predictions);
   if (setup.policy != "all" && setup.policy != "traditional")

@@ -11,7 +11,7 @@
 ///   costs/<...>.json          synth-trace files of the simulated cells (reused by --resume,
 ///                             and by other studies with --reuse-costs)
 ///   figure3/<workload>-<camera>.csv   the paper's Figure 3 input (see render_profile_csv)
-/// Tables and plots are made from results.csv (tools/study_tables.hpp).
+/// Tables and plots are made from results.csv (study/study_tables.hpp).
 #include <filesystem>
 #include <functional>
 #include <memory>

@@ -5,7 +5,7 @@
 /// phase (the paper's phase 1), Table 2 of its last phase if that varies the
 /// rank count (phase 2). The paper's values are docs/paper/*.csv (see its
 /// README: the figures of "Optimizing Multi-Image Sort-Last Parallel
-/// Rendering"), built into the program (tools/paper_reference.hpp).
+/// Rendering"), built into the program (study/paper_reference.hpp).
 #include <filesystem>
 #include <string>
 #include <vector>

@@ -1,5 +1,7 @@
 #include "tasks/image_cost_model.hpp"
 
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <stdexcept>
 
@@ -89,6 +91,31 @@ ImageCostModel::ImageCostModel(const MeasuredRun& run, NetworkModel network)
 
 CompositeWork ImageCostModel::collective_work(const Plan& plan, TaskId id) const {
   return work_of(run_, network_, shape_of(plan, id));
+}
+
+void ImageCostModel::precompute(const std::vector<const Plan*>& plans) const {
+  std::vector<std::pair<std::string, CollectiveShape>> todo;
+  std::unordered_map<std::string, std::size_t> seen;
+  for (const Plan* plan : plans) {
+    for (TaskId id : plan->collectives()) {
+      CollectiveShape shape = shape_of(*plan, id);
+      std::string key = key_of(shape);
+      if (collective_seconds_.contains(key) || seen.contains(key)) continue;
+      seen.emplace(key, todo.size());
+      todo.emplace_back(std::move(key), std::move(shape));
+    }
+  }
+  // The largest batches first, so that no worker starts one last.
+  std::stable_sort(todo.begin(), todo.end(), [](const auto& a, const auto& b) {
+    return a.second.images.size() > b.second.images.size();
+  });
+  std::vector<double> seconds(todo.size());
+  tbb::parallel_for(std::size_t(0), todo.size(), [&](std::size_t k) {
+    seconds[k] = work_seconds(work_of(run_, network_, todo[k].second), network_);
+  });
+  for (std::size_t k = 0; k < todo.size(); ++k) {
+    collective_seconds_.emplace(std::move(todo[k].first), seconds[k]);
+  }
 }
 
 double ImageCostModel::seconds(const Plan& plan, TaskId id, int rank) const {

@@ -15,6 +15,7 @@
 ///   SimulationResult r = simulate(plan, costs, {.threads = run.threads});
 #include <string>
 #include <unordered_map>
+#include <vector>
 
 #include "composite/composite_cost.hpp"
 #include "runtime/cost_source.hpp"
@@ -29,6 +30,11 @@ class ImageCostModel : public CostSource {
 
   double seconds(const Plan& plan, TaskId id, int rank) const override;
 
+  /// Costs every collective of `plans` now, those of distinct shapes side by
+  /// side on oneTBB workers, so that simulating the plans afterwards finds
+  /// them known: adaptive's candidates at thousands of ranks spend nearly all
+  /// their time here. The same figures as costing them one by one.
+  void precompute(const std::vector<const Plan*>& plans) const;
   /// What the busiest rank of collective `id` does (for calibration).
   CompositeWork collective_work(const Plan& plan, TaskId id) const;
   const NetworkModel& network() const { return network_; }

@@ -1,4 +1,4 @@
-// The study's config, its results file and its tables (tools/study*.hpp);
+// The study's config, its results file and its tables (study/study*.hpp);
 // the end-to-end runs are tests/study_cli_test.sh.
 #include <gtest/gtest.h>
 

@@ -1,5 +1,5 @@
 // synth_trace_check FILE IMAGES RANKS... [--expect-empty]: checks a `cinesched synth-trace`
-// file against its schema (tools/synth_trace_file.hpp) and the invariants a
+// file against its schema (study/synth_trace_file.hpp) and the invariants a
 // replay relies on; prints every violation and exits 1 if there is one.
 // --expect-empty: some rank must have no triangles (and so cost 0).
 // A C++ checker rather than a script: the CI machine may have no python.

@@ -1,6 +1,6 @@
 // Fuzz target: `cinesched replay` on the file it is given (a `render --trace`
 // Chrome trace, a run.json or a synth-trace file): parse_measured_run, then
-// the steps tools/replay_command.cpp takes with what it read (the recorded
+// the steps study/replay.cpp takes with what it read (the recorded
 // plan and the network fitted to it, the cost model, every policy's plan
 // simulated on it). Bad input must end where replay reports exit 2
 // (std::invalid_argument, which MeasuredRunError is, or BudgetError); the
