@@ -399,6 +399,15 @@ class Study {
       fs::create_directories(options_.out / "figure3");
       write_owned_file(options_.out / "figure3" / (file_safe(profile) + ".csv"),
                        render_profile_csv(costs));
+      // What the profile is of, for the plot's panel title.
+      const nlohmann::ordered_json about = {{"phase", p.name},
+                                            {"mode", c.measured ? "measured" : "simulated"},
+                                            {"ranks", c.ranks},
+                                            {"images", c.images},
+                                            {"resolution", c.resolution},
+                                            {"image_type", c.image_type}};
+      write_owned_file(options_.out / "figure3" / (file_safe(profile) + ".json"),
+                       about.dump() + "\n");
     }
   }
 

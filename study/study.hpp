@@ -10,7 +10,8 @@
 ///   runs/<configuration>/<policy>.cdb/run.json   measured cells
 ///   costs/<...>.json          synth-trace files of the simulated cells (reused by --resume,
 ///                             and by other studies with --reuse-costs)
-///   figure3/<workload>-<camera>.csv   the paper's Figure 3 input (see render_profile_csv)
+///   figure3/<workload>-<camera>.csv   the paper's Figure 3 input (see render_profile_csv),
+///                             and .json beside it: its phase, mode, ranks, images, resolution
 /// Tables and plots are made from results.csv (study/study_tables.hpp).
 #include <filesystem>
 #include <functional>

@@ -479,6 +479,10 @@ add_test(NAME json_schemas
           ${CMAKE_CURRENT_BINARY_DIR}/study_end_to_end/s/results.json)
 set_tests_properties(json_schemas PROPERTIES
   FIXTURES_REQUIRED "replay_trace;synth_tiny;study_results" TIMEOUT 120)
+add_test(NAME study_plots_labelled
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/study_plots_test.py
+          ${CMAKE_CURRENT_BINARY_DIR}/study_end_to_end/s)
+set_tests_properties(study_plots_labelled PROPERTIES FIXTURES_REQUIRED study_results TIMEOUT 120)
 cli_test(study_unknown_key RC 2 REGEX "phases\\[0\\]\\.camera: unknown key \\(allowed: "
          ARGS study --config ${CMAKE_CURRENT_SOURCE_DIR}/data/study_bad_key.json --out @OUT@)
 cli_test(study_unknown_builtin RC 2 REGEX "--config: 'huge' is neither a file nor a built-in config \\(quick, paper\\)"

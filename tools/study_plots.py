@@ -22,6 +22,7 @@ or lacking a required column), 2 when DIR is not a directory.
 
 import csv
 import glob
+import json
 import math
 import os
 import sys
@@ -161,12 +162,52 @@ def milliseconds(seconds):
     return np.nan if seconds is None else seconds * 1e3
 
 
+def read_about(path, images):
+    """A Figure 3 panel's ranks, mode and image count, as a title's second line,
+    from the .json the study writes beside its CSV (its image count alone
+    without one)."""
+    try:
+        with open(path, encoding="utf-8") as f:
+            a = json.load(f)
+        return f"\n{a['ranks']} ranks ({a['mode']}), {a['images']} images {a['resolution']}"
+    except (OSError, ValueError, KeyError, TypeError):
+        return f"\n{images} images"
+
+
+def first_phase_scale(study_dir):
+    """'ours: R ranks, N images (mode)' of the rows of results.csv's first
+    phase (the one Figures 1 and 2 are made of), `most` images for Figure 2;
+    '' when results.csv is not there."""
+    path = os.path.join(study_dir, "results.csv")
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            rows = list(csv.DictReader(f))
+    except (OSError, csv.Error, UnicodeDecodeError):
+        return "", ""
+    if not rows or "phase" not in rows[0]:
+        return "", ""
+    phase = [r for r in rows if r.get("phase") == rows[0]["phase"]]
+
+    def listed(values):
+        values = sorted({int(v) for v in values if (v or "").isdigit()})
+        return ", ".join(str(v) for v in values) or "?"
+
+    ranks = listed(r.get("ranks") for r in phase)
+    modes = " and ".join(sorted({r.get("mode", "") for r in phase}))
+    images = [int(r["images"]) for r in phase if (r.get("images") or "").isdigit()]
+    most = max(images) if images else "?"
+    all_images = listed(r.get("images") for r in phase)
+    return (f"ours: {ranks} ranks, {all_images} images ({modes})",
+            f"ours: {ranks} ranks, {most} images ({modes})")
+
+
 def plot_figure3(study_dir, out_dir):
     paths = sorted(glob.glob(os.path.join(study_dir, "figure3", "*.csv")))
     if not paths:
         warn(f"no {os.path.join(study_dir, 'figure3', '*.csv')}: skipping figure3.png")
         return None
     series = {}  # (workload, camera) -> (images, slowest ms, limiting ms)
+    about = {}  # (workload, camera) -> what the panel is of, for its title
     for path in paths:
         stem = os.path.splitext(os.path.basename(path))[0]
         # Workload names have no '-', camera names may (inverse-cinema).
@@ -180,6 +221,7 @@ def plot_figure3(study_dir, out_dir):
         points = sorted((number(r["image"]), number(r["slowest_rank_seconds"]),
                          number(r["limiting_rank_seconds"])) for r in rows
                         if number(r["image"]) is not None)
+        about[(workload, camera)] = read_about(os.path.splitext(path)[0] + ".json", len(points))
         series[(workload, camera)] = ([p[0] for p in points],
                                       [milliseconds(p[1]) for p in points],
                                       [milliseconds(p[2]) for p in points])
@@ -196,7 +238,8 @@ def plot_figure3(study_dir, out_dir):
     for i, workload in enumerate(workloads):
         for j, camera in enumerate(cameras):
             ax = axes[i][j]
-            ax.set_title(f"{workload}, {camera}", fontsize=10)
+            ax.set_title(f"{workload}, {camera}" + about.get((workload, camera), ""),
+                         fontsize=9)
             if (workload, camera) not in series:
                 ax.text(0.5, 0.5, "no data", ha="center", va="center",
                         transform=ax.transAxes, color="grey")
@@ -282,10 +325,12 @@ def plot_figure2(study_dir, out_dir):
     width = min(24.0, max(7.0, 0.25 * 2 * len(algorithms) * most + 1.5))
     fig, axes = plt.subplots(len(per_type), 1, squeeze=False,
                              figsize=(width, 3.6 * len(per_type) + 0.8))
+    _, ours = first_phase_scale(study_dir)
     for ax, (image_type, groups, values) in zip(axes[:, 0], per_type):
         ours_vs_paper_bars(ax, groups, algorithms, values, colors)
         label_groups(ax, [f"{w}\n{c}" for w, c in groups])
-        ax.set_title(f"{image_type} images", fontsize=10)
+        ax.set_title(f"{image_type} images; {ours or 'ours'}; paper: 512 ranks, 100 images",
+                     fontsize=10)
     legend_on_top(fig, ours_vs_paper_handles(algorithms, colors),
                   ncol=2 * len(algorithms))
     return save(fig, out_dir, "figure2.png")
@@ -308,7 +353,9 @@ def plot_figure1(study_dir, out_dir):
     fig, ax = plt.subplots(figsize=(min(24.0, width), 4.4))
     ours_vs_paper_bars(ax, image_types, algorithms, values, colors)
     label_groups(ax, image_types)
-    ax.set_title("speed-up over A1 per image type", fontsize=10)
+    ours, _ = first_phase_scale(study_dir)
+    ax.set_title("speed-up over A1 per image type, averaged over the cells of each;\n"
+                 f"{ours or 'ours'}; paper: 512 ranks, 20-100 images", fontsize=10)
     legend_on_top(fig, ours_vs_paper_handles(algorithms, colors),
                   ncol=2 * len(algorithms))
     return save(fig, out_dir, "figure1.png")
@@ -354,7 +401,11 @@ def plot_speedups(study_dir, out_dir):
                                            r["mode"] == "simulated")
         labels = [", ".join(fmt.format(v) for (_, fmt), v in zip(varying, g)) or phase
                   for g in groups]
-        panels.append((phase, image_type, groups, labels, bars))
+        # What every bar of the panel shares, said once in its title.
+        constant = [fmt.format(subset[0][name]) for name, fmt in FACTORS
+                    if name in ("ranks", "images") and (name, fmt) not in varying]
+        panels.append((phase + (": " + ", ".join(constant) if constant else ""), image_type,
+                       groups, labels, bars))
     if duplicates:
         warn(f"results.csv: {duplicates} row(s) repeat a configuration and policy; "
              "the first of each is plotted")
