@@ -72,9 +72,10 @@ add_subdirectory(composite)
 add_subdirectory(tasks)
 add_subdirectory(policies)
 add_subdirectory(session)
+add_subdirectory(study)
 
 # What a host links: one shared library, libcinesched.so, made of the objects
-# of every folder library. Its dependencies (oneTBB, Embree, Assimp, spdlog,
+# of every folder library (study/ too: Python reaches replay and the study). Its dependencies (oneTBB, Embree, Assimp, spdlog,
 # fmt, nlohmann_json; OpenImageIO in the codec module) are private: its
 # public headers (cinesched_public_headers) include none of them, so a host
 # needs only MPI and the C++ standard library to compile, and the package
@@ -85,7 +86,7 @@ add_subdirectory(session)
 cinesched_public_headers("" cinesched.hpp)
 add_library(cinesched_cinesched SHARED)
 add_library(cinesched::cinesched ALIAS cinesched_cinesched)
-foreach(folder runtime render composite tasks policies session)
+foreach(folder runtime render composite tasks policies session study)
   target_sources(cinesched_cinesched PRIVATE $<TARGET_OBJECTS:cinesched_${folder}>)
   # For their dependencies; their archives add nothing the objects lack.
   target_link_libraries(cinesched_cinesched PRIVATE cinesched_${folder})

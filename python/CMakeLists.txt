@@ -6,11 +6,15 @@
 # Defined, pybind11 adds no -flto of its own: the hot code is in the static
 # libraries, built without LTO, and GCC's serial LTO link warned and cost time.
 set(CMAKE_INTERPROCEDURAL_OPTIMIZATION OFF)
-pybind11_add_module(cinesched_python MODULE module.cpp numpy_io.cpp)
+pybind11_add_module(cinesched_python MODULE module.cpp numpy_io.cpp study_module.cpp)
 set_target_properties(cinesched_python PROPERTIES OUTPUT_NAME cinesched
                       LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
-# A host like any other: the shared library and its public headers only.
-target_link_libraries(cinesched_python PRIVATE cinesched::cinesched spdlog::spdlog)
+# A host like any other: the shared library (study/ included) and its public
+# headers; study_module.cpp also reads the study's own headers in the tree.
+target_link_libraries(cinesched_python PRIVATE cinesched::cinesched spdlog::spdlog
+                                               nlohmann_json::nlohmann_json)
+set_source_files_properties(study_module.cpp PROPERTIES INCLUDE_DIRECTORIES
+                            "${PROJECT_SOURCE_DIR};${PROJECT_BINARY_DIR}/study")
 # SYSTEM: mpi4py's header is Cython-generated and not -Wextra clean.
 target_include_directories(cinesched_python SYSTEM PRIVATE ${CINESCHED_MPI4PY_INCLUDE})
 

@@ -52,4 +52,35 @@ struct Job {
 /// The whole-domain box every workload and camera set is defined over.
 Box job_domain();
 
+/// A job's factors as the CLI's flags and a study's config spell them.
+struct JobFactors {
+  std::string workload = "imbalanced";  // balanced | imbalanced | slice | isosurface | mesh:PATH
+  std::string camera = "cinema";        // cinema | inverse-cinema | surface
+  int images = 20;
+  std::string type = "static";  // static | explorable
+  std::string resolution = "256x256";
+  int cells = 64;
+  std::string compositor = "direct-send";
+  std::string budget = "unlimited";  // parse_bytes forms
+};
+
+/// The Job of `factors` (no costs, no output). Throws std::invalid_argument
+/// naming the field if a value is malformed.
+Job job_from_factors(const JobFactors& factors);
+
+/// The longest side --resolution allows.
+inline constexpr int kMaxImageSide = 16384;
+
+/// "WxH" with both sides in 1..kMaxImageSide: true with `width` and `height` set,
+/// or false (and either may have been written).
+bool parse_resolution(const std::string& text, int& width, int& height);
+
+/// The most --cells there are: more would not fit a block of one rank.
+inline constexpr int kMaxCells = 4096;
+
+/// Why `cells` per axis cannot be split over `ranks` ranks (every block needs
+/// a cell per axis), naming --cells and the range allowed, or "". The one
+/// check of every subcommand that decomposes for a rank count.
+std::string cells_problem(int cells, int ranks);
+
 }  // namespace cinesched

@@ -294,6 +294,27 @@ foreach(t IN ITEMS
   cli_test(replay_${name} RC ${rc} REGEX ${regex} ARGS ${args})
   set_tests_properties(cli_replay_${name} PROPERTIES FIXTURES_REQUIRED replay_trace)
 endforeach()
+# replay's self-check against the recorded run, and what it assumes.
+add_test(NAME replay_check
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/replay_check_test.sh $<TARGET_FILE:cinesched>
+          ${CMAKE_CURRENT_BINARY_DIR}/replay_check ${CMAKE_CURRENT_BINARY_DIR}/replay_recorded.cdb/run.json)
+set_tests_properties(replay_check PROPERTIES FIXTURES_REQUIRED replay_trace TIMEOUT 60)
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/replay_network_typo.json
+     "{\"latency_seconds\": 1e-6, \"message_seconds\": 1e-6, \"bandwidth_bytes_per_second\": 1e9,
+       \"composite_bytes_per_second\": 1e9, \"scan_pixel_per_second\": 1e9}\n")
+foreach(t IN ITEMS
+    "compositor|0|assumes: 2 ranks, [0-9]+ threads? per rank[^,]*, budget unlimited, compositor radix-k|network shared-memory: latency .* us per round, .* us per message, bandwidth .* GB/s per rank .*compositing .* GB/s, scanning|replay|${replay_trace}|--compositor|radix-k"
+    "bad_compositor|2|--compositor: .*direct-send|replay|${replay_trace}|--compositor|tree"
+    "network_unknown_key|2|--network: '.*replay_network_typo.json': unknown key 'scan_pixel_per_second' \\(allowed: name, latency_seconds|replay|${replay_trace}|--network|${CMAKE_CURRENT_BINARY_DIR}/replay_network_typo.json"
+    "help_network_keys|0|latency_seconds, message_seconds, bandwidth_bytes_per_second, composite_bytes_per_second, scan_pixels_per_second, node_bandwidth_bytes_per_second|--compositor|replay|--help")
+  string(REPLACE "|" ";" parts "${t}")
+  list(POP_FRONT parts name rc)
+  list(FIND parts "replay" at)
+  list(SUBLIST parts 0 ${at} regex)
+  list(SUBLIST parts ${at} -1 args)
+  cli_test(replay_${name} RC ${rc} REGEX ${regex} ARGS ${args})
+  set_tests_properties(cli_replay_${name} PROPERTIES FIXTURES_REQUIRED replay_trace)
+endforeach()
 cinesched_unit_test(policies_unit_test SOURCES policies_unit_test.cpp DEPS cinesched::policies)
 cinesched_mpi_test(policies_test SOURCES policies_test.cpp DEPS cinesched::session
                    NP 1 2 3 4 8)
@@ -320,9 +341,7 @@ cinesched_mpi_test(failure_injection_test SOURCES failure_injection_test.cpp
                    DEPS cinesched::policies NP 2 3)
 
 # --- synth-trace: render costs of P-rank runs measured in one process ---
-cinesched_unit_test(synth_trace_test SOURCES synth_trace_test.cpp
-  ${PROJECT_SOURCE_DIR}/tools/rank_counts.cpp ${PROJECT_SOURCE_DIR}/tools/synth_trace.cpp
-  ${PROJECT_SOURCE_DIR}/tools/synth_trace_file.cpp DEPS cinesched::tasks)
+cinesched_unit_test(synth_trace_test SOURCES synth_trace_test.cpp DEPS cinesched::study)
 cli_test(synth_ranks_no_cube RC 2 REGEX "--ranks: range '130..200' contains no perfect cube"
          "A..B" ARGS synth-trace --ranks 130..200 --out @OUT@)
 cli_test(synth_ranks_malformed RC 2 REGEX "--ranks: 'x' in '8,x' is not a rank count"
@@ -440,6 +459,15 @@ if(CINESCHED_BUILD_PYTHON)
   set_tests_properties(python_session_funneled_bound_np2 PROPERTIES
     ENVIRONMENT "${python_env}" RESOURCE_LOCK mpi TIMEOUT 300 LABELS mpi)
 
+  # cinesched.replay() and cinesched.study(): the CLI's figures, rows as dicts.
+  add_test(NAME python_study_np2
+    COMMAND ${CINESCHED_MPIEXEC} ${MPIEXEC_NUMPROC_FLAG} 2 ${Python_EXECUTABLE}
+            ${CMAKE_CURRENT_SOURCE_DIR}/python_study_test.py $<TARGET_FILE:cinesched>
+            ${replay_trace} ${synth_tiny} ${CMAKE_CURRENT_BINARY_DIR}/python_study)
+  set_tests_properties(python_study_np2 PROPERTIES
+    ENVIRONMENT "${python_env}" RESOURCE_LOCK mpi TIMEOUT 300 LABELS mpi
+    FIXTURES_REQUIRED "replay_trace;synth_tiny")
+
   # The Python twin of the in situ example: 3 rendered steps of 4 views, as
   # above, and the same database as the C++ example's, image for image.
   set(py_heat ${CMAKE_CURRENT_BINARY_DIR}/python_heat_insitu.cdb)
@@ -480,18 +508,32 @@ endif()
 add_subdirectory(fuzz)
 
 # --- study: the factor matrix, its results and the paper's tables ---
-cinesched_unit_test(study_test SOURCES study_test.cpp
-  ${PROJECT_SOURCE_DIR}/tools/study.cpp ${PROJECT_SOURCE_DIR}/tools/study_config.cpp
-  ${PROJECT_SOURCE_DIR}/tools/study_tables.cpp ${PROJECT_SOURCE_DIR}/tools/policy_run.cpp
-  ${PROJECT_SOURCE_DIR}/tools/job_options.cpp ${PROJECT_SOURCE_DIR}/tools/rank_counts.cpp
-  ${PROJECT_SOURCE_DIR}/tools/synth_trace.cpp ${PROJECT_SOURCE_DIR}/tools/synth_trace_file.cpp
-  ${CMAKE_BINARY_DIR}/tools/paper_reference.cpp
-  DEPS cinesched::session CLI11::CLI11)
+cinesched_unit_test(study_test SOURCES study_test.cpp DEPS cinesched::study)
 add_test(NAME study_end_to_end
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/study_cli_test.sh $<TARGET_FILE:cinesched>
           ${CMAKE_CURRENT_BINARY_DIR}/study_end_to_end ${CINESCHED_MPIEXEC} ${MPIEXEC_NUMPROC_FLAG})
 set_tests_properties(study_end_to_end PROPERTIES ENVIRONMENT "${CINESCHED_MPI_ENV}"
                      RESOURCE_LOCK mpi TIMEOUT 300)
+# A rank that starts late and finds the file system changed must not split
+# the ranks: every command resolves its inputs on one rank (issue 30.1).
+add_test(NAME delayed_rank
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/delayed_rank_test.sh $<TARGET_FILE:cinesched>
+          ${CMAKE_CURRENT_BINARY_DIR}/delayed_rank ${CINESCHED_MPIEXEC} ${MPIEXEC_NUMPROC_FLAG})
+set_tests_properties(delayed_rank PROPERTIES ENVIRONMENT "${CINESCHED_MPI_ENV}"
+                     RESOURCE_LOCK mpi TIMEOUT 300 LABELS mpi)
+# replay's, run.json's and results.json's JSON against docs/schema/ (python3-jsonschema).
+set_tests_properties(study_end_to_end PROPERTIES FIXTURES_SETUP study_results)
+add_test(NAME json_schemas
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/schema_test.sh $<TARGET_FILE:cinesched>
+          ${PROJECT_SOURCE_DIR}/docs/schema ${CMAKE_CURRENT_BINARY_DIR}/json_schemas
+          ${replay_trace} ${CMAKE_CURRENT_BINARY_DIR}/replay_recorded.cdb/run.json ${synth_tiny}
+          ${CMAKE_CURRENT_BINARY_DIR}/study_end_to_end/s/results.json)
+set_tests_properties(json_schemas PROPERTIES
+  FIXTURES_REQUIRED "replay_trace;synth_tiny;study_results" TIMEOUT 120)
+add_test(NAME study_plots_labelled
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/study_plots_test.py
+          ${CMAKE_CURRENT_BINARY_DIR}/study_end_to_end/s)
+set_tests_properties(study_plots_labelled PROPERTIES FIXTURES_REQUIRED study_results TIMEOUT 120)
 cli_test(study_unknown_key RC 2 REGEX "phases\\[0\\]\\.camera: unknown key \\(allowed: "
          ARGS study --config ${CMAKE_CURRENT_SOURCE_DIR}/data/study_bad_key.json --out @OUT@)
 cli_test(study_unknown_builtin RC 2 REGEX "--config: 'huge' is neither a file nor a built-in config \\(quick, paper\\)"

@@ -1,4 +1,4 @@
-#include "tools/study.hpp"
+#include "study/study.hpp"
 
 #include <fmt/format.h>
 #include <mpi.h>
@@ -15,13 +15,12 @@
 #include "policies/policy.hpp"
 #include "policies/prediction.hpp"
 #include "runtime/error.hpp"
+#include "study/policy_run.hpp"
+#include "study/synth_trace.hpp"
+#include "study/synth_trace_file.hpp"
 #include "tasks/database_directory.hpp"
 #include "tasks/job.hpp"
 #include "tasks/measured_run.hpp"
-#include "tools/job_options.hpp"
-#include "tools/policy_run.hpp"
-#include "tools/synth_trace.hpp"
-#include "tools/synth_trace_file.hpp"
 
 namespace cinesched {
 namespace {
@@ -71,34 +70,6 @@ std::string file_text(const fs::path& path) {
   std::stringstream text;
   text << in.rdbuf();
   return text.str();
-}
-
-nlohmann::ordered_json row_json(const StudyRow& r) {
-  return {{"phase", r.phase},
-          {"mode", r.mode},
-          {"policy", r.policy},
-          {"paper_algorithm", r.paper_algorithm},
-          {"workload", r.workload},
-          {"camera", r.camera},
-          {"image_type", r.image_type},
-          {"images", r.images},
-          {"resolution", r.resolution},
-          {"ranks", r.ranks},
-          {"budget", r.budget},
-          {"cells", r.cells},
-          {"batch_size", r.batch_size},
-          {"total_seconds", r.total_seconds},
-          {"render_seconds", r.render_seconds},
-          {"composite_seconds", r.composite_seconds},
-          {"gather_seconds", r.gather_seconds},
-          {"write_seconds", r.write_seconds},
-          {"render_sum_of_max_seconds", r.render_sum_of_max_seconds},
-          {"render_max_of_sum_seconds", r.render_max_of_sum_seconds},
-          {"speedup_over_traditional", r.speedup_over_traditional},
-          {"max_over_mean_triangles", r.max_over_mean_triangles},
-          {"share_of_ranks_with_geometry", r.share_of_ranks_with_geometry},
-          {"peak_reserved_bytes", r.peak_reserved_bytes},
-          {"network", r.network}};
 }
 
 // A row of `policy` on `c` with its factors only.
@@ -155,16 +126,14 @@ std::vector<StudyRow> rows_of(const StudyConfiguration& c, const std::string& mo
 }
 
 Job job_of(const StudyConfiguration& c, const StudyConfig& config) {
-  JobOptions o;
-  o.compositor = config.compositor;
-  o.workload = c.workload;
-  o.camera = c.camera;
-  o.images = c.images;
-  o.type = c.image_type;
-  o.resolution = c.resolution;
-  o.cells = c.phase->cells;
-  o.budget = c.budget;
-  return to_job(o);
+  return job_from_factors({.workload = c.workload,
+                           .camera = c.camera,
+                           .images = c.images,
+                           .type = c.image_type,
+                           .resolution = c.resolution,
+                           .cells = c.phase->cells,
+                           .compositor = config.compositor,
+                           .budget = c.budget});
 }
 
 // The synth-trace file a simulated configuration's costs come from: one per
@@ -365,19 +334,10 @@ class Study {
       }
       return synth_text_[key] = text;
     }
-    SynthTraceConfig s{.workload = job.workload,
-                       .camera = job.camera,
-                       .images = job.images,
-                       .type = job.type,
-                       .width = job.width,
-                       .height = job.height,
-                       .measured_width = measured_width,
-                       .measured_height = measured_height,
-                       .ray_sample = config_.ray_sample,
-                       .cells = job.cells,
-                       .rank_counts = ranks,
-                       .threads = int(std::max(1u, std::thread::hardware_concurrency())),
-                       .repeat = config_.synth_repeat};
+    SynthTraceConfig s = synth_trace_config(job, measured_width, measured_height, ranks);
+    s.ray_sample = config_.ray_sample;
+    s.threads = int(std::max(1u, std::thread::hardware_concurrency()));
+    s.repeat = config_.synth_repeat;
     std::size_t blocks = 0;
     for (int r : ranks) blocks += std::size_t(r);
     std::size_t before = 0, phase = 0;
@@ -424,7 +384,7 @@ class Study {
     nlohmann::ordered_json json = nlohmann::ordered_json::array();
     for (const StudyRow& r : rows_) {
       csv += study_csv_line(r) + "\n";
-      json.push_back(row_json(r));
+      json.push_back(study_row_json(r));
     }
     write_owned_file(options_.out / "results.csv", csv);
     write_owned_file(options_.out / "results.json", json.dump(1) + "\n");
@@ -439,6 +399,15 @@ class Study {
       fs::create_directories(options_.out / "figure3");
       write_owned_file(options_.out / "figure3" / (file_safe(profile) + ".csv"),
                        render_profile_csv(costs));
+      // What the profile is of, for the plot's panel title.
+      const nlohmann::ordered_json about = {{"phase", p.name},
+                                            {"mode", c.measured ? "measured" : "simulated"},
+                                            {"ranks", c.ranks},
+                                            {"images", c.images},
+                                            {"resolution", c.resolution},
+                                            {"image_type", c.image_type}};
+      write_owned_file(options_.out / "figure3" / (file_safe(profile) + ".json"),
+                       about.dump() + "\n");
     }
   }
 
@@ -502,6 +471,34 @@ class Study {
 };
 
 }  // namespace
+
+nlohmann::ordered_json study_row_json(const StudyRow& r) {
+  return {{"phase", r.phase},
+          {"mode", r.mode},
+          {"policy", r.policy},
+          {"paper_algorithm", r.paper_algorithm},
+          {"workload", r.workload},
+          {"camera", r.camera},
+          {"image_type", r.image_type},
+          {"images", r.images},
+          {"resolution", r.resolution},
+          {"ranks", r.ranks},
+          {"budget", r.budget},
+          {"cells", r.cells},
+          {"batch_size", r.batch_size},
+          {"total_seconds", r.total_seconds},
+          {"render_seconds", r.render_seconds},
+          {"composite_seconds", r.composite_seconds},
+          {"gather_seconds", r.gather_seconds},
+          {"write_seconds", r.write_seconds},
+          {"render_sum_of_max_seconds", r.render_sum_of_max_seconds},
+          {"render_max_of_sum_seconds", r.render_max_of_sum_seconds},
+          {"speedup_over_traditional", r.speedup_over_traditional},
+          {"max_over_mean_triangles", r.max_over_mean_triangles},
+          {"share_of_ranks_with_geometry", r.share_of_ranks_with_geometry},
+          {"peak_reserved_bytes", r.peak_reserved_bytes},
+          {"network", r.network}};
+}
 
 std::string StudyRow::key() const {
   return fmt::format("{},{},{},{},{},{},{},{},{},{}", phase, policy, workload, camera, image_type,
@@ -685,6 +682,22 @@ std::string study_out_problem(const Comm& comm, const StudyConfig& config,
     }
   }
   return broadcast_string(comm, why);
+}
+
+std::unique_ptr<OutputLock> claim_study_out(const Comm& comm, const StudyConfig& config,
+                                            const StudyOptions& options) {
+  std::string why = study_out_problem(comm, config, options);
+  std::unique_ptr<OutputLock> lock;
+  if (why.empty() && comm.rank() == 0) {
+    try {
+      lock = std::make_unique<OutputLock>(options.out);
+    } catch (const std::exception& e) {
+      why = e.what();
+    }
+  }
+  why = broadcast_string(comm, why);
+  if (!why.empty()) throw std::invalid_argument(why);
+  return lock;
 }
 
 std::vector<StudyRow> run_study(const Comm& comm, const StudyConfig& config,

@@ -10,15 +10,19 @@
 ///   runs/<configuration>/<policy>.cdb/run.json   measured cells
 ///   costs/<...>.json          synth-trace files of the simulated cells (reused by --resume,
 ///                             and by other studies with --reuse-costs)
-///   figure3/<workload>-<camera>.csv   the paper's Figure 3 input (see render_profile_csv)
-/// Tables and plots are made from results.csv (tools/study_tables.hpp).
+///   figure3/<workload>-<camera>.csv   the paper's Figure 3 input (see render_profile_csv),
+///                             and .json beside it: its phase, mode, ranks, images, resolution
+/// Tables and plots are made from results.csv (study/study_tables.hpp).
 #include <filesystem>
 #include <functional>
+#include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 #include "runtime/comm.hpp"
-#include "tools/study_config.hpp"
+#include "study/study_config.hpp"
+#include "tasks/database_directory.hpp"
 
 namespace cinesched {
 
@@ -45,6 +49,9 @@ struct StudyRow {
   /// Its factors: what --resume matches.
   std::string key() const;
 };
+
+/// A row as results.json holds it (docs/schema/results.schema.json).
+nlohmann::ordered_json study_row_json(const StudyRow& row);
 
 /// results.csv's header line (no newline) and rows.
 std::string study_csv_header();
@@ -87,6 +94,12 @@ struct StudyOptions {
 /// with --resume and the same config.
 std::string study_out_problem(const Comm& comm, const StudyConfig& config,
                               const StudyOptions& options);
+
+/// study_out_problem, then rank 0 takes the OutputLock of `options.out`
+/// (collective): the lock on rank 0, null elsewhere. Throws
+/// std::invalid_argument with the problem on every rank.
+std::unique_ptr<OutputLock> claim_study_out(const Comm& comm, const StudyConfig& config,
+                                            const StudyOptions& options);
 
 /// What run_study reports before and after each configuration (rank 0).
 struct StudyProgress {
