@@ -1,28 +1,48 @@
 #include "render/colour_map.hpp"
 
-#include <algorithm>
-#include <cmath>
+#include <stdexcept>
 
 namespace cinesched {
 namespace {
 
-// At t = 0, 1/8, ..., 1.
-constexpr float kRamp[9][3] = {
-    {0.267f, 0.005f, 0.329f}, {0.283f, 0.141f, 0.458f}, {0.254f, 0.265f, 0.530f},
-    {0.207f, 0.372f, 0.553f}, {0.164f, 0.471f, 0.558f}, {0.128f, 0.567f, 0.551f},
-    {0.208f, 0.718f, 0.473f}, {0.565f, 0.843f, 0.263f}, {0.993f, 0.906f, 0.144f}};
+#include "render/colour_maps/tables.inc"
+
+struct Named {
+  ColourMap map;
+  std::string_view name;
+  const std::array<float, 3>* table;
+};
+constexpr Named kMaps[] = {{ColourMap::viridis, "viridis", kViridis},
+                           {ColourMap::inferno, "inferno", kInferno},
+                           {ColourMap::cividis, "cividis", kCividis},
+                           {ColourMap::cool_warm, "cool-warm", kCoolWarm},
+                           {ColourMap::greyscale, "greyscale", kGreyscale}};
 
 }  // namespace
 
-std::array<float, 3> colour_ramp(float t) {
-  // NaN goes to the first colour rather than into an index.
-  t = std::isnan(t) ? 0.0f : std::clamp(t, 0.0f, 1.0f);
-  const float x = t * 8.0f;
-  const int k = std::min(int(x), 7);
-  const float f = x - float(k);
-  std::array<float, 3> c;
-  for (int i = 0; i < 3; ++i) c[i] = kRamp[k][i] + f * (kRamp[k + 1][i] - kRamp[k][i]);
-  return c;
+ColourMap parse_colour_map(std::string_view text) {
+  for (const Named& m : kMaps)
+    if (m.name == text) return m.map;
+  throw std::invalid_argument("unknown colour map '" + std::string(text) +
+                              "'; allowed: " + colour_map_names());
+}
+
+std::string_view to_string(ColourMap map) {
+  for (const Named& m : kMaps)
+    if (m.map == map) return m.name;
+  return "unknown";
+}
+
+std::string colour_map_names() {
+  std::string names;
+  for (const Named& m : kMaps) names += (names.empty() ? "" : ", ") + std::string(m.name);
+  return names;
+}
+
+const std::array<float, 3>* colour_table(ColourMap map) {
+  for (const Named& m : kMaps)
+    if (m.map == map) return m.table;
+  return kViridis;
 }
 
 }  // namespace cinesched

@@ -19,7 +19,6 @@
 #include <unordered_map>
 #include <utility>
 
-#include "render/field.hpp"
 #include "render/ply_check.hpp"
 
 namespace cinesched {
@@ -137,14 +136,11 @@ TriangleMesh read_mesh(const std::string& path) {
                   std::to_string(bounds.lo.*axis) + " to " + std::to_string(bounds.hi.*axis) + ")");
     }
   }
-  // Over the domain, not the bounds: along a flat axis (a planar mesh) the
-  // bounds have no extent, and the scalar would be 0/0 at every vertex.
-  const Box domain = mesh_domain(mesh);
+  // A mesh file's scalar is its height: what a terrain, a bunny or a part
+  // reads by at a glance, and in the file's own units.
   mesh.scalars.reserve(mesh.vertex_count());
-  for (std::size_t v = 0; v < mesh.vertex_count(); ++v) {
-    const float* p = &mesh.positions[3 * v];
-    mesh.scalars.push_back(synthetic_scalar({p[0], p[1], p[2]}, domain));
-  }
+  for (std::size_t v = 0; v < mesh.vertex_count(); ++v)
+    mesh.scalars.push_back(mesh.positions[3 * v + 2]);
   return mesh;
 }
 

@@ -15,8 +15,8 @@ class MeshFileError : public std::runtime_error {
 };
 
 /// Every triangle of every mesh in the file (Assimp, triangulated, identical
-/// vertices joined; points and lines dropped), with synthetic_scalar over its
-/// mesh_domain as the scalar. Throws MeshFileError unless the file can be
+/// vertices joined; points and lines dropped), with the height (z) of each
+/// vertex as its scalar. Throws MeshFileError unless the file can be
 /// read, holds at least one triangle, every coordinate and the extent along
 /// every axis are finite and every index names a vertex; a PLY file must also
 /// hold every element its header declares (render/ply_check.hpp), which

@@ -7,6 +7,7 @@
 #include <xmmintrin.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <bit>
 #include <cmath>
@@ -179,6 +180,7 @@ RenderSample Renderer::Impl::trace(const View& view, Image& out, const ScalarCol
   const bool explorable = out.type() == ImageType::explorable;
   const bool by_scalar = !explorable && colouring.enabled;
   const float scale = colouring.hi > colouring.lo ? 1.0f / (colouring.hi - colouring.lo) : 0.0f;
+  const std::array<float, 3>* table = colour_table(colouring.map);
   const PixelRect before = out.written();  // taking the planes below widens it
   float* depth = out.depth().data();
   std::uint32_t* plane0 = out.plane(0).data();
@@ -294,7 +296,7 @@ RenderSample Renderer::Impl::trace(const View& view, Image& out, const ScalarCol
                 const float* cs = corners + 3 * std::size_t(rh.hit.primID[l]);
                 const float u = rh.hit.u[l], v = rh.hit.v[l];
                 const float s = (1.0f - u - v) * cs[0] + u * cs[1] + v * cs[2];
-                const auto c = colour_ramp((s - colouring.lo) * scale);
+                const std::array<float, 3>& c = table[colour_index((s - colouring.lo) * scale)];
                 lane0[l] =
                     pack_rgba(c[0] * lane_shade[l], c[1] * lane_shade[l], c[2] * lane_shade[l]);
               }

@@ -1,5 +1,6 @@
 #pragma once
 /// @brief Job: everything a run needs to know, before any policy looks at it.
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <memory>
@@ -9,6 +10,7 @@
 
 #include "composite/compositor.hpp"
 #include "render/camera.hpp"
+#include "render/colour_map.hpp"
 #include "render/image.hpp"
 #include "render/workload.hpp"
 #include "runtime/memory_budget.hpp"
@@ -24,6 +26,16 @@ struct ViewSubset {
   std::vector<int> numbers;  // ascending, each in [0, of)
 };
 
+/// How a job's static images are coloured (explorable images record the
+/// scalar itself, to be coloured later).
+struct JobColouring {
+  bool by_scalar = true;  // false: one base colour
+  ColourMap map = ColourMap::viridis;
+  /// The scalar range the map spans; unset: the scalar's range over every
+  /// rank's triangles (job_colouring in tasks/workload_step.hpp).
+  std::optional<std::array<float, 2>> range;
+};
+
 struct Job {
   WorkloadSpec workload;
   int cells = 64;  // per axis of the whole domain
@@ -35,6 +47,7 @@ struct Job {
   int width = 256;
   int height = 256;
   ImageType type = ImageType::static_color;
+  JobColouring colouring;
   CompositeOptions compositor;
   std::uint64_t budget_bytes = kUnlimitedBytes;  // per rank
   /// An earlier run of this job (--costs: a trace, run.json or synth-trace),

@@ -19,6 +19,14 @@ std::string resume_job(const Job& job) {
                         {"type", std::string(to_string(job.type))},
                         {"width", job.width},
                         {"height", job.height}};
+  if (job.type == ImageType::static_color) {
+    // Kept images must be coloured as the ones still to render.
+    const JobColouring& c = job.colouring;
+    key["colouring"] = !c.by_scalar ? nlohmann::json("flat")
+                                    : nlohmann::json{{"map", std::string(to_string(c.map))},
+                                                     {"range", c.range ? nlohmann::json(*c.range)
+                                                                       : nlohmann::json("auto")}};
+  }
   if (job.workload.kind == WorkloadKind::mesh) {
     // The same path may name a different mesh by the time a run resumes.
     std::error_code ec;

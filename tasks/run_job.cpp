@@ -165,6 +165,10 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   std::optional<WorkloadStep> input;
   all_or_none(comm, "building the workload",
               [&] { input.emplace(job, rank, comm.size(), options.geometry); });
+  // Every image over one range, reduced once before anything renders.
+  if (job.type == ImageType::static_color)
+    input->set_colouring(job_colouring(job.colouring, input->step().mesh, comm));
+  const ScalarColouring colouring = input->step().colouring;
   std::shared_ptr<CinemaSink> database;
   if (!job.out.empty()) {
     CinemaSinkOptions sink{.layout = CinemaSinkOptions::Layout::one_image_set,
@@ -277,6 +281,10 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
     run["width"] = job.width;
     run["height"] = job.height;
     run["workload"] = to_string(job.workload);
+    if (job.type == ImageType::static_color) {
+      run["colour_map"] = colouring.enabled ? std::string(to_string(colouring.map)) : "flat";
+      if (colouring.enabled) run["scalar_range"] = {colouring.lo, colouring.hi};
+    }
     run["camera"] = std::string(to_string(job.camera));
     run["cells"] = job.cells;
     run["compositor"] = std::string(to_string(job.compositor.algorithm));

@@ -1,5 +1,8 @@
 #include "tasks/workload_step.hpp"
 
+#include <algorithm>
+#include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace cinesched {
@@ -19,11 +22,43 @@ WorkloadStep::WorkloadStep(const Job& job, int rank, int ranks,
   const Box& domain = d.domain();
   step_.mesh = geometry_->triangles.view();
   step_.bounds = domain;
-  camera_set_ = make_views(job.camera, job.camera_set_size(), domain, job.width, job.height);
+  camera_set_ = make_views(job.camera, job.camera_set_size(), domain);
   for (int i = 0; i < job.images; ++i) step_.views.push_back(camera_set_.at(job.view_number(i)));
   step_.type = job.type;
   step_.width = job.width;
   step_.height = job.height;
+}
+
+ScalarColouring job_colouring(const JobColouring& colouring, const MeshView& mine,
+                              const Comm& comm) {
+  ScalarColouring out{.enabled = colouring.by_scalar, .lo = 0, .hi = 1, .map = colouring.map};
+  if (!out.enabled) return out;
+  if (colouring.range) {
+    out.lo = (*colouring.range)[0];
+    out.hi = (*colouring.range)[1];
+    return out;
+  }
+  // Over the vertices triangles use: those are what any decomposition of
+  // the scene holds, where a block's unused vertices need not be.
+  float range[2] = {std::numeric_limits<float>::infinity(),
+                    std::numeric_limits<float>::infinity()};  // {min, -max}
+  if (!mine.scalars.empty()) {
+    for (std::uint32_t v : mine.indices) {
+      range[0] = std::min(range[0], mine.scalars[v]);
+      range[1] = std::min(range[1], -mine.scalars[v]);
+    }
+  }
+  float global[2];
+  check_mpi(MPI_Allreduce(range, global, 2, MPI_FLOAT, MPI_MIN, comm.handle()), "MPI_Allreduce");
+  const float lo = global[0], hi = -global[1];
+  if (!(lo <= hi) || !std::isfinite(lo) || !std::isfinite(hi)) {
+    out.enabled = false;  // no triangle anywhere (or no finite scalar): nothing to colour
+  } else if (lo < hi) {
+    out.lo = lo, out.hi = hi;
+  } else {
+    out.lo = lo - 0.5f, out.hi = lo + 0.5f;
+  }
+  return out;
 }
 
 }  // namespace cinesched

@@ -7,6 +7,7 @@
 #include <memory>
 
 #include "render/workload.hpp"
+#include "runtime/comm.hpp"
 #include "tasks/job.hpp"
 #include "tasks/step_input.hpp"
 
@@ -24,6 +25,8 @@ class WorkloadStep {
   WorkloadStep& operator=(const WorkloadStep&) = delete;
 
   const StepInput& step() const { return step_; }
+  /// Sets step().colouring (see job_colouring).
+  void set_colouring(const ScalarColouring& colouring) { step_.colouring = colouring; }
   /// The job's whole camera set: step().views, or a superset of them for a
   /// job of some views (Job::subset).
   const std::vector<View>& camera_set() const { return camera_set_; }
@@ -33,5 +36,14 @@ class WorkloadStep {
   StepInput step_;
   std::vector<View> camera_set_;
 };
+
+/// The colouring of `job`'s static images for a step whose triangles on this
+/// rank are `mine`: its map over its range, or without one over the least and
+/// greatest scalar of any rank's triangles (one reduction, collective), so
+/// every image of the job spans the same range whatever the rank count. A
+/// scalar that is the same everywhere is centred in a range of width 1.
+/// Disabled for a flat job and where no rank has a triangle.
+ScalarColouring job_colouring(const JobColouring& colouring, const MeshView& mine,
+                              const Comm& comm);
 
 }  // namespace cinesched

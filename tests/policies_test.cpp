@@ -44,10 +44,15 @@ std::vector<Image> reference_images(const Job& job) {
   const WorkloadStep whole(job, 0, 1);
   std::unique_ptr<Renderer> renderer;
   arena.execute([&] { renderer = std::make_unique<Renderer>(whole.step().mesh); });
+  // The colouring as run_job makes it, from the whole scene on one rank.
+  const ScalarColouring colouring =
+      job.type == ImageType::static_color
+          ? job_colouring(job.colouring, whole.step().mesh, Comm(MPI_COMM_SELF))
+          : ScalarColouring{};
   std::vector<Image> refs;
   for (int i = 0; i < job.images; ++i) {
     Image img(job.type, job.width, job.height);
-    arena.execute([&] { renderer->render(whole.step().views[i], img); });
+    arena.execute([&] { renderer->render(whole.step().views[i], img, colouring); });
     refs.push_back(std::move(img));
   }
   return refs;
@@ -131,15 +136,29 @@ TEST_P(EveryPolicy, MatchesTheSingleRankRenderPixelForPixel) {
   Comm comm(MPI_COMM_WORLD);
   auto [name, type] = GetParam();
   Job job = small_job(type);
-  auto refs = reference_images(job);
-  for (CompositorKind algorithm :
-       {CompositorKind::direct_send, CompositorKind::binary_swap, CompositorKind::radix_k}) {
-    job.compositor.algorithm = algorithm;
-    Outcome o = run_policy(job, find_policy(name), comm);
-    EXPECT_EQ(count_over_ranks(comm, int(o.images.size())), job.images);
-    for (auto& [i, img] : o.images) {
-      EXPECT_TRUE(img == refs[i]) << name << " " << to_string(algorithm) << " image " << i
-                                  << " differs from the single-rank render on rank " << comm.rank();
+  // Static images: coloured by the scalar over its global range (the
+  // default), over a range given, and flat.
+  std::vector<JobColouring> colourings{JobColouring{}};
+  if (type == ImageType::static_color) {
+    colourings.push_back({.by_scalar = true,
+                          .map = ColourMap::cool_warm,
+                          .range = std::array<float, 2>{0.1f, 0.4f}});
+    colourings.push_back({.by_scalar = false});
+  }
+  for (const JobColouring& colouring : colourings) {
+    job.colouring = colouring;
+    auto refs = reference_images(job);
+    for (CompositorKind algorithm :
+         {CompositorKind::direct_send, CompositorKind::binary_swap, CompositorKind::radix_k}) {
+      job.compositor.algorithm = algorithm;
+      Outcome o = run_policy(job, find_policy(name), comm);
+      EXPECT_EQ(count_over_ranks(comm, int(o.images.size())), job.images);
+      for (auto& [i, img] : o.images) {
+        EXPECT_TRUE(img == refs[i])
+            << name << " " << to_string(algorithm) << " colour map "
+            << (colouring.by_scalar ? to_string(colouring.map) : "flat") << " image " << i
+            << " differs from the single-rank render on rank " << comm.rank();
+      }
     }
   }
 }

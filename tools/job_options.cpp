@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <array>
 #include <charconv>
+#include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
@@ -39,6 +40,27 @@ bool parse_resolution(const std::string& text, int& w, int& h) {
   return a.ec == std::errc() && a.ptr == text.data() + x && b.ec == std::errc() &&
          b.ptr == text.data() + text.size() && w >= 1 && h >= 1 && w <= kMaxImageSide &&
          h <= kMaxImageSide;
+}
+
+std::optional<std::array<float, 2>> parse_scalar_range(const std::string& text) {
+  if (text == "auto") return std::nullopt;
+  const auto fail = [&] {
+    return std::invalid_argument(
+        "--scalar-range: expected auto or LO,HI with finite numbers LO < HI (for example 0,1), "
+        "got '" +
+        text + "'");
+  };
+  const auto comma = text.find(',');
+  if (comma == std::string::npos) throw fail();
+  std::array<float, 2> range{};
+  const char* end = text.data() + text.size();
+  const auto a = std::from_chars(text.data(), text.data() + comma, range[0]);
+  const auto b = std::from_chars(text.data() + comma + 1, end, range[1]);
+  if (a.ec != std::errc() || a.ptr != text.data() + comma || b.ec != std::errc() || b.ptr != end ||
+      !std::isfinite(range[0]) || !std::isfinite(range[1]) || !(range[0] < range[1])) {
+    throw fail();
+  }
+  return range;
 }
 
 void add_job_options(CLI::App& app, JobOptions& o, bool allow_all) {
@@ -80,6 +102,17 @@ void add_job_options(CLI::App& app, JobOptions& o, bool allow_all) {
   app.add_option("--budget", o.budget, "memory budget per rank: 256MiB, 1GiB, ... or unlimited")
       ->capture_default_str()
       ->check(from_parser("BYTES", [](const std::string& v) { parse_bytes(v); }));
+  app.add_option("--colour-map", o.colour_map,
+                 "static images: the colour map of the scalar, " + colour_map_names())
+      ->capture_default_str()
+      ->check(from_parser("MAP", [](const std::string& v) { parse_colour_map(v); }));
+  app.add_option("--scalar-range", o.scalar_range,
+                 "static images: the scalar values at the colour map's ends, LO,HI; auto: the "
+                 "scalar's least and greatest over the whole scene, the same in every image")
+      ->capture_default_str()
+      ->check(from_parser("auto|LO,HI", [](const std::string& v) { parse_scalar_range(v); }));
+  app.add_flag("--flat", o.flat,
+               "static images in one base colour, shaded, instead of coloured by the scalar");
   app.add_option("--policy", o.policy, policy_names() + (allow_all ? ", or all" : ""))
       ->capture_default_str()
       ->check(from_parser("POLICY", [allow_all](const std::string& v) {
@@ -102,6 +135,9 @@ Job to_job(const JobOptions& o) {
     throw std::invalid_argument("--resolution: expected WxH, got '" + o.resolution + "'");
   }
   job.cells = o.cells;
+  job.colouring = {.by_scalar = !o.flat,
+                   .map = parse_colour_map(o.colour_map),
+                   .range = parse_scalar_range(o.scalar_range)};
   job.compositor.algorithm = parse_compositor(o.compositor);
   job.budget_bytes = parse_bytes(o.budget);
   if (!o.costs.empty()) {

@@ -1,7 +1,9 @@
 #pragma once
 /// @brief The Job-describing flags shared by the `render` and `plan` subcommands.
 #include <CLI/CLI.hpp>
+#include <array>
 #include <cstdint>
+#include <optional>
 #include <string>
 
 #include "tasks/job.hpp"
@@ -20,16 +22,22 @@ struct JobOptions {
   std::string budget = "unlimited";
   std::string policy = "traditional";
   std::string costs;  // run.json of an earlier run, for the adaptive policy
+  std::string colour_map = "viridis";
+  std::string scalar_range = "auto";
+  bool flat = false;
 };
 
 /// Registers --workload --camera --images --type --resolution --cells
-/// --compositor --budget --policy, each validated so a bad value is a parse
-/// error that names the flag and the allowed values. `allow_all` adds
-/// "all" to --policy.
+/// --compositor --budget --policy --colour-map --scalar-range --flat, each validated so a bad value
+/// is a parse error that names the flag and the allowed values. `allow_all` adds "all" to --policy.
 void add_job_options(CLI::App& app, JobOptions& options, bool allow_all);
 
 /// Throws std::invalid_argument naming the field if a value is malformed.
 Job to_job(const JobOptions& options);
+
+/// "auto" (unset) or "LO,HI" with finite LO < HI; throws std::invalid_argument
+/// naming --scalar-range otherwise.
+std::optional<std::array<float, 2>> parse_scalar_range(const std::string& text);
 
 /// The longest side --resolution allows.
 inline constexpr int kMaxImageSide = 16384;
