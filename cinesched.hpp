@@ -9,8 +9,7 @@
 ///   step.time = t;
 ///   step.mesh = {positions, indices, scalars};  // this rank's triangles
 ///   step.bounds = global_box;                   // fixed across steps
-///   step.views = cinesched::make_views(cinesched::CameraSetKind::cinema, 20, global_box,
-///                                      512, 512);
+///   step.views = cinesched::make_views(cinesched::CameraSetKind::cinema, 20, global_box);
 ///   session.render(step);  // throws cinesched::Error on every rank if it failed anywhere
 ///
 /// The engine under the Session (Plan, Executor, the policies, run_job for

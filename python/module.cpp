@@ -214,8 +214,7 @@ class PySession {
         if (count.is_none()) throw std::invalid_argument("pass views=[...] or count=N");
         const auto kind = parse_camera_set(
             argument<std::string>(camera, "camera", "'cinema', 'inverse-cinema' or 'surface'"));
-        step.views = make_views(kind, argument<int>(count, "count", "an integer"), step.bounds,
-                                step.width, step.height);
+        step.views = make_views(kind, argument<int>(count, "count", "an integer"), step.bounds);
       }
       if (step.geometry_changed || !positions.is_none() || !indices.is_none()) {
         step.mesh.positions = rows_of<float>(positions, "positions", 3);
@@ -344,12 +343,20 @@ PYBIND11_MODULE(cinesched, m) {
 
   m.def(
       "make_views",
-      [](const std::string& camera, int count, py::handle bounds, int width, int height) {
-        return make_views(parse_camera_set(camera), count, box_argument(bounds, "bounds"), width,
-                          height);
+      [](const std::string& camera, int count, py::handle bounds, py::object width,
+         py::object height) {
+        const CameraSetKind kind = parse_camera_set(camera);
+        const Box box = box_argument(bounds, "bounds");
+        if (width.is_none() && height.is_none()) return make_views(kind, count, box);
+        if (width.is_none() || height.is_none())
+          throw std::invalid_argument("make_views: give both width and height, or neither");
+        return make_views(kind, count, box, argument<int>(width, "width", "an integer"),
+                          argument<int>(height, "height", "an integer"));
       },
-      py::arg("camera"), py::arg("count"), py::arg("bounds"), py::arg("width"), py::arg("height"),
-      "count views of bounds from a camera set: 'cinema', 'inverse-cinema' or 'surface'.");
+      py::arg("camera"), py::arg("count"), py::arg("bounds"), py::arg("width") = py::none(),
+      py::arg("height") = py::none(),
+      "count views of bounds from a camera set: 'cinema', 'inverse-cinema' or 'surface'. "
+      "Without width and height the views frame images of any size.");
 
   py::class_<Decomposition>(
       m, "Decomposition", "The global grid of `cells` per axis over `bounds`, one block per rank.")

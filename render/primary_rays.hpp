@@ -22,7 +22,8 @@ class PrimaryRays {
     fwd_ = normalize({camera.direction.x, camera.direction.y, camera.direction.z});
     right_ = normalize(cross(fwd_, {camera.up.x, camera.up.y, camera.up.z}));
     up_ = cross(right_, fwd_);
-    const float tan_half = std::tan(camera.fov_y_degrees * 0.5f * 3.14159265358979f / 180.0f);
+    const float tan_half =
+        std::tan(field_of_view_y(camera, width, height) * 0.5f * 3.14159265358979f / 180.0f);
     const float aspect = float(width) / float(height);
     half_w_ = double(tan_half) * aspect;
     half_h_ = tan_half;

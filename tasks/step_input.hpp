@@ -28,7 +28,8 @@ struct StepInput {
   /// views do not drift as the geometry moves.
   Box bounds{{-1, -1, -1}, {1, 1, 1}};
   /// The images to make, in priority order: a camera set of `bounds`
-  /// (make_views in render/camera.hpp) or the host's own cameras.
+  /// (make_views in render/camera.hpp, which frames them for `width` x
+  /// `height` at render time) or the host's own cameras.
   std::vector<View> views;
 
   ImageType type = ImageType::static_color;

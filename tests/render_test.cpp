@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "render/camera.hpp"
+#include "render/colour_map.hpp"
 #include "render/decomposition.hpp"
 #include "render/image.hpp"
 #include "render/isosurface.hpp"
@@ -761,22 +762,193 @@ TEST(CameraSets, SpiralFramesAndAngles) {
   }
 }
 
-TEST(CameraSets, CinemaFitsTheDomainTightly) {
+// Where `p` lands in a `w` x `h` image of `camera`, in [-1, 1] on both
+// axes inside the frame (y up), as PrimaryRays makes the rays; false if
+// behind the eye.
+bool project(const Camera& camera, int w, int h, const Vec3& p, double& x, double& y) {
+  const double fx = camera.direction.x, fy = camera.direction.y, fz = camera.direction.z;
+  const double ux0 = camera.up.x, uy0 = camera.up.y, uz0 = camera.up.z;
+  double rx = fy * uz0 - fz * uy0, ry = fz * ux0 - fx * uz0, rz = fx * uy0 - fy * ux0;
+  const double rn = std::sqrt(rx * rx + ry * ry + rz * rz);
+  rx /= rn, ry /= rn, rz /= rn;
+  const double ux = ry * fz - rz * fy, uy = rz * fx - rx * fz, uz = rx * fy - ry * fx;
+  const double dx = p.x - camera.position.x, dy = p.y - camera.position.y,
+               dz = p.z - camera.position.z;
+  const double depth = dx * fx + dy * fy + dz * fz;
+  if (depth <= 0) return false;
+  const double t = std::tan(field_of_view_y(camera, w, h) * 0.5 * 3.14159265358979 / 180.0);
+  x = (dx * rx + dy * ry + dz * rz) / depth / (t * double(w) / h);
+  y = (dx * ux + dy * uy + dz * uz) / depth / t;
+  return true;
+}
+
+TEST(CameraSets, CinemaAndSurfaceFrameTheWholeDomainAtAnyAspect) {
+  const Box boxes[] = {kUnit, {{-2, -1, 0}, {2, 1, 1}}, {{0, 0, -5}, {0.1f, 0.1f, 5}}};
+  for (const Box& box : boxes) {
+    for (auto [w, h] : {std::pair{256, 256}, {320, 180}, {180, 320}}) {
+      for (CameraSetKind kind : {CameraSetKind::cinema, CameraSetKind::surface}) {
+        // Beyond 10 views the surface set narrows its field of view to
+        // look at patches of the surface (paper §4.2.2): framing whole is
+        // the promise up to 10.
+        const std::vector<int> counts = kind == CameraSetKind::cinema
+                                            ? std::vector<int>{1, 2, 7, 20, 100}
+                                            : std::vector<int>{1, 3, 10};
+        for (int count : counts) {
+          // The views for any size, and those made for this size.
+          for (const auto& views :
+               {make_views(kind, count, box), make_views(kind, count, box, w, h)}) {
+            for (const View& v : views) {
+              for (int c = 0; c < 8; ++c) {
+                const Vec3 p{(c & 1) ? box.hi.x : box.lo.x, (c & 2) ? box.hi.y : box.lo.y,
+                             (c & 4) ? box.hi.z : box.lo.z};
+                double x = 0, y = 0;
+                ASSERT_TRUE(project(v.camera, w, h, p, x, y));
+                // Inside with a margin: not touching the frame either.
+                EXPECT_LT(std::abs(x), 0.97) << to_string(kind) << " " << count << " " << w << "x"
+                                             << h << " theta " << v.theta << " phi " << v.phi;
+                EXPECT_LT(std::abs(y), 0.97) << to_string(kind) << " " << count << " " << w << "x"
+                                             << h << " theta " << v.theta << " phi " << v.phi;
+              }
+            }
+          }
+        }
+      }
+    }
+  }
+}
+
+TEST(CameraSets, RenderedDomainNeverTouchesTheFrame) {
   const Decomposition d(1, 4, kUnit);
   const Renderer renderer(build_workload(parse_workload("balanced"), d, 0));
-  for (const View& view : make_views(CameraSetKind::cinema, 12, kUnit, 128, 96)) {
-    Image image(ImageType::static_color, 128, 96);
-    renderer.render(view, image);
-    int x0 = 128, x1 = -1, y0 = 96, y1 = -1;
-    for (int y = 0; y < 96; ++y)
-      for (int x = 0; x < 128; ++x)
-        if (image.depth()[y * 128 + x] != kBackgroundDepth) {
-          x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
-        }
-    // The box touches both image borders on at least one axis: no wasted margin.
-    EXPECT_TRUE((x0 <= 1 && x1 >= 126) || (y0 <= 1 && y1 >= 94))
-        << "x " << x0 << ".." << x1 << " y " << y0 << ".." << y1;
-    EXPECT_GT(hit_pixels(image), std::size_t(128 * 96 / 3));
+  for (auto [w, h] : {std::pair{96, 96}, {160, 90}, {90, 160}}) {
+    for (const View& view : make_views(CameraSetKind::cinema, 12, kUnit)) {
+      Image image(ImageType::static_color, w, h);
+      renderer.render(view, image);
+      int x0 = w, x1 = -1, y0 = h, y1 = -1;
+      for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+          if (image.depth()[y * w + x] != kBackgroundDepth) {
+            x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
+          }
+      EXPECT_TRUE(x0 > 0 && x1 < w - 1 && y0 > 0 && y1 < h - 1)
+          << w << "x" << h << ": x " << x0 << ".." << x1 << " y " << y0 << ".." << y1;
+      // ... and still fills a fair part of the shorter side.
+      EXPECT_GT(
+          std::max(double(x1 - x0 + 1) / std::min(w, h), double(y1 - y0 + 1) / std::min(w, h)),
+          0.5);
+    }
+  }
+}
+
+TEST(CameraSets, ViewsForAnySizeRenderAsThoseMadeForTheSize) {
+  const Decomposition d(1, 8, kUnit);
+  const Renderer renderer(build_workload(parse_workload("isosurface"), d, 0));
+  for (auto [w, h] : {std::pair{64, 64}, {96, 54}, {54, 96}}) {
+    for (CameraSetKind kind :
+         {CameraSetKind::cinema, CameraSetKind::inverse_cinema, CameraSetKind::surface}) {
+      const auto any = make_views(kind, 4, kUnit), sized = make_views(kind, 4, kUnit, w, h);
+      for (std::size_t i = 0; i < any.size(); ++i) {
+        Image a(ImageType::static_color, w, h), b(ImageType::static_color, w, h);
+        renderer.render(any[i], a);
+        renderer.render(sized[i], b);
+        EXPECT_TRUE(std::equal(a.plane(0).begin(), a.plane(0).end(), b.plane(0).begin()));
+        EXPECT_TRUE(std::equal(a.depth().begin(), a.depth().end(), b.depth().begin()));
+      }
+    }
+  }
+}
+
+TEST(CameraSets, UpStaysUprightNearThePoles) {
+  // Many views: the first and last lie within a degree of the poles.
+  const auto views = make_views(CameraSetKind::cinema, 20000, kUnit);
+  for (const View& v : views) {
+    const Camera& c = v.camera;
+    ASSERT_NEAR(length(c.up), 1.0f, 1e-5f);
+    ASSERT_NEAR(dot(c.up, c.direction), 0.0f, 1e-5f);
+    // Image up is the view sphere's north along the meridian: world +z
+    // is never below the image's horizon, at the poles as at the equator.
+    const float th = v.theta * 3.14159265f / 180, ph = v.phi * 3.14159265f / 180;
+    const Vec3 north{-std::cos(th) * std::cos(ph), -std::cos(th) * std::sin(ph), std::sin(th)};
+    EXPECT_GT(dot(c.up, north), 0.9999f) << "theta " << v.theta;
+    EXPECT_GE(c.up.z, 0.0f);
+  }
+  EXPECT_LT(views.front().theta, 1.0f);
+  EXPECT_GT(views.back().theta, 179.0f);
+}
+
+TEST(ColourMap, NamesTablesAndIndexing) {
+  for (const char* name : {"viridis", "inferno", "cividis", "cool-warm", "greyscale"})
+    EXPECT_EQ(to_string(parse_colour_map(name)), name);
+  try {
+    parse_colour_map("jet");
+    ADD_FAILURE();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("viridis, inferno, cividis, cool-warm, greyscale"),
+              std::string::npos);
+  }
+  // The published end points (matplotlib's tables).
+  EXPECT_NEAR(colour_at(ColourMap::viridis, 0)[0], 0.267004f, 1e-6f);
+  EXPECT_NEAR(colour_at(ColourMap::viridis, 1)[1], 0.906157f, 1e-6f);
+  EXPECT_NEAR(colour_at(ColourMap::greyscale, 1)[2], 1.0f, 1e-6f);
+  EXPECT_EQ(colour_index(-1.0f), 0);
+  EXPECT_EQ(colour_index(std::numeric_limits<float>::quiet_NaN()), 0);
+  EXPECT_EQ(colour_index(0.5f), 128);
+  EXPECT_EQ(colour_index(2.0f), 255);
+  // Sequential maps get lighter all the way (Rec. 709 luma of the sRGB values).
+  for (ColourMap m :
+       {ColourMap::viridis, ColourMap::inferno, ColourMap::cividis, ColourMap::greyscale}) {
+    const auto* t = colour_table(m);
+    for (int i = 1; i < kColourMapEntries; ++i) {
+      const auto luma = [](const std::array<float, 3>& c) {
+        return 0.2126f * c[0] + 0.7152f * c[1] + 0.0722f * c[2];
+      };
+      EXPECT_GE(luma(t[i]), luma(t[i - 1]) - 1e-3f) << to_string(m) << " " << i;
+    }
+  }
+}
+
+TEST(Renderer, ScalarColouringFollowsTheMapAndRange) {
+  // One quad facing the camera, scalar 0 on the left and 1 on the right.
+  TriangleMesh quad;
+  quad.positions = {-1, -1, 0, 1, -1, 0, 1, 1, 0, -1, 1, 0};
+  quad.indices = {0, 1, 2, 0, 2, 3};
+  quad.scalars = {0, 1, 1, 0};
+  const Renderer renderer(quad);
+  View view;
+  view.camera = {{0, 0, 3}, {0, 0, -1}, {0, 1, 0}, 60.0f};
+  const int w = 64, h = 64;
+  for (ColourMap map : {ColourMap::viridis, ColourMap::cool_warm}) {
+    Image flat(ImageType::static_color, w, h), coloured(ImageType::static_color, w, h),
+        narrow(ImageType::static_color, w, h);
+    renderer.render(view, flat);
+    renderer.render(view, coloured, {.enabled = true, .lo = 0, .hi = 1, .map = map});
+    renderer.render(view, narrow, {.enabled = true, .lo = 0.4f, .hi = 0.6f, .map = map});
+    const auto channel = [](std::uint32_t rgba, int k) { return int((rgba >> (8 * k)) & 0xFF); };
+    const std::size_t row = std::size_t(h / 2) * w;
+    // The flat image is the base colour, the coloured one the map, shaded alike.
+    for (int x : {16, 24, 32, 40, 48}) {
+      const std::uint32_t rgba = coloured.plane(0)[row + x];
+      ASSERT_NE(coloured.depth()[row + x], kBackgroundDepth);
+      // The scalar under the pixel centre, from the ray's hit on the plane,
+      // and the Lambert shade of that ray (ambient 0.15, diffuse 0.85).
+      const double tan_half = std::tan(30.0 * 3.14159265358979 / 180.0);
+      const double a = (2.0 * (x + 0.5) / w - 1.0) * tan_half;
+      const double b = (1.0 - 2.0 * (h / 2 + 0.5) / h) * tan_half;
+      const double s = 0.5 * (a * 3.0 + 1.0);
+      const double shade = 0.15 + 0.85 / std::sqrt(1.0 + a * a + b * b);
+      const auto expected = colour_at(map, float(s));
+      const float base[3] = {0.90f, 0.72f, 0.45f};  // the renderer's one colour
+      for (int k = 0; k < 3; ++k) {
+        EXPECT_NEAR(channel(rgba, k), expected[k] * shade * 255.0, 1.5) << x << " " << k;
+        EXPECT_NEAR(channel(flat.plane(0)[row + x], k), base[k] * shade * 255.0, 1.5);
+      }
+    }
+    // A narrower range saturates: both ends take the map's end colours.
+    const auto first = colour_at(map, 0.0f), last = colour_at(map, 1.0f);
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_NEAR(channel(narrow.plane(0)[row + 16], k), first[k] * 255.0f, 10.0f);
+      EXPECT_NEAR(channel(narrow.plane(0)[row + 48], k), last[k] * 255.0f, 10.0f);
+    }
   }
 }
 
