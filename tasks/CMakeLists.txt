@@ -1,9 +1,16 @@
+# The Cinema viewer's page and script, as data the library writes
+# (tasks/cinema_viewer.hpp): kept as plain files under viewer/, embedded here.
+file(READ viewer/index.html CINESCHED_VIEWER_INDEX_HTML)
+file(READ viewer/cinema_viewer.js CINESCHED_VIEWER_JS)
+configure_file(viewer/viewer_files.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/cinema_viewer_files.cpp @ONLY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS viewer/index.html
+             viewer/cinema_viewer.js)
 cinesched_library(tasks
   SOURCES job.cpp plan_builder.cpp image_files.cpp cinema_database.cpp image_tasks.cpp
           run_job.cpp database_directory.cpp measured_run.cpp image_cost_model.cpp
           estimated_run.cpp cinema_sink.cpp callback_sink.cpp session.cpp
           workload_step.cpp time_budget.cpp subimage_dump.cpp image_codecs.cpp image_pool.cpp
-          resume.cpp
+          resume.cpp cinema_viewer.cpp ${CMAKE_CURRENT_BINARY_DIR}/cinema_viewer_files.cpp
   DEPS cinesched::runtime cinesched::render cinesched::composite nlohmann_json::nlohmann_json
        ${CMAKE_DL_LIBS})
 

@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "tasks/cinema_database.hpp"
+#include "tasks/cinema_viewer.hpp"
 #include "tasks/database_directory.hpp"
 #include "tasks/image_files.hpp"
 
@@ -71,7 +72,10 @@ void CinemaSink::end_step(const StepInfo& step, bool succeeded, const Comm& comm
       staged_.reset();  // removes the staging directory: `dir_` stays as it was
       return;
     }
-    if (options_.write_images) write_data_csv(step);
+    if (options_.write_images) {
+      write_data_csv(step);
+      write_cinema_viewer(staged_->dir());
+    }
     if (options_.seal_at_end_of_step) seal_locked(&step, {}, log);
   });
 }

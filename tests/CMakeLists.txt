@@ -447,3 +447,29 @@ cli_test(study_unknown_builtin RC 2 REGEX "--config: 'huge' is neither a file no
          ARGS study --config huge --out @OUT@)
 cli_test(study_out_not_ours RC 2 REGEX "--out: '/etc' holds files this program did not write"
          ARGS study --config quick --out /etc)
+
+# --- the viewer every database gets (tasks/cinema_viewer.hpp), driven in a
+# real browser: Debian's chromium, headless, from file:// ---
+find_program(CINESCHED_CHROMIUM chromium)
+find_program(CINESCHED_SYSTEM_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(CINESCHED_CHROMIUM AND CINESCHED_SYSTEM_PYTHON)
+  set(viewer_db ${CMAKE_CURRENT_BINARY_DIR}/viewer_cli.cdb)
+  cli_test(viewer_db RC 0 NP 2 REGEX "Cinema database: "
+           ARGS render --workload isosurface --images 12 --resolution 96x64 --cells 16
+                --colour-map inferno --policy no-gather --out ${viewer_db})
+  set_tests_properties(cli_viewer_db PROPERTIES FIXTURES_SETUP viewer_cli_db)
+  add_test(NAME viewer_browser_cli
+    COMMAND ${CINESCHED_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/viewer_browser_test.py
+            ${CINESCHED_CHROMIUM} ${viewer_db})
+  set_tests_properties(viewer_browser_cli PROPERTIES FIXTURES_REQUIRED viewer_cli_db TIMEOUT 120
+                       PASS_REGULAR_EXPRESSION "every image shown is the one its parameters name"
+                       FAIL_REGULAR_EXPRESSION "FAIL ")
+  # A Session's database of several time steps: the in situ example's.
+  set_tests_properties(example_heat_insitu PROPERTIES FIXTURES_SETUP heat_db)
+  add_test(NAME viewer_browser_session
+    COMMAND ${CINESCHED_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/viewer_browser_test.py
+            ${CINESCHED_CHROMIUM} ${heat_work}/out.cdb --expect-time)
+  set_tests_properties(viewer_browser_session PROPERTIES FIXTURES_REQUIRED heat_db TIMEOUT 120
+                       PASS_REGULAR_EXPRESSION "every image shown is the one its parameters name"
+                       FAIL_REGULAR_EXPRESSION "FAIL ")
+endif()

@@ -1,0 +1,46 @@
+#include "tasks/cinema_viewer.hpp"
+
+#include <fstream>
+#include <iterator>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+#include <string_view>
+
+namespace cinesched {
+
+namespace viewer_files {
+extern const std::string_view kIndexHtml;
+extern const std::string_view kViewerJs;
+}  // namespace viewer_files
+
+namespace {
+
+namespace fs = std::filesystem;
+
+void replace_file(const fs::path& path, std::string_view text) {
+  const fs::path tmp = path.parent_path() / ("." + path.filename().string() + ".tmp");
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out.write(text.data(), std::streamsize(text.size()));
+    if (!out.flush()) throw std::runtime_error("cannot write " + tmp.string());
+  }
+  fs::rename(tmp, path);
+}
+
+}  // namespace
+
+std::vector<std::string> cinema_viewer_files() {
+  return {"index.html", "cinema_viewer.js", "data.csv.js"};
+}
+
+void write_cinema_viewer(const fs::path& dir) {
+  std::ifstream in(dir / "data.csv", std::ios::binary);
+  if (!in) throw std::runtime_error("cannot read " + (dir / "data.csv").string());
+  const std::string csv{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+  replace_file(dir / "index.html", viewer_files::kIndexHtml);
+  replace_file(dir / "cinema_viewer.js", viewer_files::kViewerJs);
+  // A JSON string is a JavaScript string literal.
+  replace_file(dir / "data.csv.js", "window.cinemaDataCsv = " + nlohmann::json(csv).dump() + ";\n");
+}
+
+}  // namespace cinesched
