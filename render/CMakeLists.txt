@@ -1,6 +1,6 @@
 cinesched_library(render
   SOURCES decomposition.cpp workload.cpp camera.cpp renderer.cpp field.cpp ply_check.cpp
-          isosurface.cpp mesh_file.cpp colour_map.cpp
+          isosurface.cpp mesh_file.cpp colour_map.cpp recolour.cpp
   DEPS embree TBB::tbb assimp::assimp)
 # Let `#pragma omp simd` vectorise the pixel loops: GCC otherwise keeps a
 # scalar sqrt call for errno and will not if-convert a select over an

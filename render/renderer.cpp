@@ -19,6 +19,7 @@
 
 #include "render/normal_encoding.hpp"
 #include "render/primary_rays.hpp"
+#include "render/shading.hpp"
 
 namespace cinesched {
 
@@ -26,9 +27,8 @@ namespace {
 
 constexpr int kTile = 16;   // tile edge in pixels: one parallel_for item
 constexpr int kPacket = 4;  // 4x4 pixels per rtcIntersect16 packet
-constexpr float kAmbient = 0.15f;
-constexpr float kDiffuse = 0.85f;
-constexpr float kBase[3] = {0.90f, 0.72f, 0.45f};
+using shading::kBase;
+using shading::pack_rgba;
 
 /// One device for the process: creating a device spins up Embree's state and
 /// costs milliseconds, while scenes are cheap. It lives until exit on purpose;
@@ -69,15 +69,6 @@ class FlushDenormals {
  private:
   unsigned saved_;
 };
-
-/// Colour channels in [0, 1] to RGBA8, R in the low byte, opaque.
-inline std::uint32_t pack_rgba(float r, float g, float b) {
-  // Through int32: the conversion SSE2 vectorises (unsigned has none).
-  auto byte = [](float c) {
-    return std::uint32_t(std::int32_t(std::min(std::max(c, 0.0f), 1.0f) * 255.0f + 0.5f));
-  };
-  return byte(r) | (byte(g) << 8) | (byte(b) << 16) | (0xFFu << 24);
-}
 
 }  // namespace
 
@@ -282,7 +273,7 @@ RenderSample Renderer::Impl::trace(const View& view, Image& out, const ScalarCol
               const float inv = 1.0f / std::sqrt(nx * nx + ny * ny + nz * nz);
               const float facing =
                   (nx * rh.ray.dir_x[l] + ny * rh.ray.dir_y[l] + nz * rh.ray.dir_z[l]) * inv;
-              const float shade = kAmbient + kDiffuse * std::abs(facing);
+              const float shade = shading::shade(facing);
               const std::uint32_t rgba =
                   pack_rgba(kBase[0] * shade, kBase[1] * shade, kBase[2] * shade);
               lane_depth[l] = hit ? rh.ray.tfar[l] : kBackgroundDepth;

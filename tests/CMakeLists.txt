@@ -448,6 +448,16 @@ cli_test(study_unknown_builtin RC 2 REGEX "--config: 'huge' is neither a file no
 cli_test(study_out_not_ours RC 2 REGEX "--out: '/etc' holds files this program did not write"
          ARGS study --config quick --out /etc)
 
+# cinesched recolour: an explorable database made static and browsable.
+find_program(CINESCHED_IDIFF_RECOLOUR idiff REQUIRED)  # openimageio-tools
+add_test(NAME recolour
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/recolour_test.sh $<TARGET_FILE:cinesched>
+          ${CINESCHED_IDIFF_RECOLOUR} ${CMAKE_CURRENT_BINARY_DIR}/recolour ${CINESCHED_MPIEXEC}
+          ${MPIEXEC_NUMPROC_FLAG})
+set_tests_properties(recolour PROPERTIES ENVIRONMENT "${CINESCHED_MPI_ENV}" RESOURCE_LOCK mpi
+                     TIMEOUT 120 FIXTURES_SETUP recoloured_db
+                     PASS_REGULAR_EXPRESSION "6 images alike, a wrong map caught")
+
 # --- the viewer every database gets (tasks/cinema_viewer.hpp), driven in a
 # real browser: Debian's chromium, headless, from file:// ---
 find_program(CINESCHED_CHROMIUM chromium)
@@ -462,6 +472,13 @@ if(CINESCHED_CHROMIUM AND CINESCHED_SYSTEM_PYTHON)
     COMMAND ${CINESCHED_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/viewer_browser_test.py
             ${CINESCHED_CHROMIUM} ${viewer_db})
   set_tests_properties(viewer_browser_cli PROPERTIES FIXTURES_REQUIRED viewer_cli_db TIMEOUT 120
+                       PASS_REGULAR_EXPRESSION "every image shown is the one its parameters name"
+                       FAIL_REGULAR_EXPRESSION "FAIL ")
+  add_test(NAME viewer_browser_recoloured
+    COMMAND ${CINESCHED_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/viewer_browser_test.py
+            ${CINESCHED_CHROMIUM} ${CMAKE_CURRENT_BINARY_DIR}/recolour/recoloured.cdb)
+  set_tests_properties(viewer_browser_recoloured PROPERTIES FIXTURES_REQUIRED recoloured_db
+                       TIMEOUT 120
                        PASS_REGULAR_EXPRESSION "every image shown is the one its parameters name"
                        FAIL_REGULAR_EXPRESSION "FAIL ")
   # A Session's database of several time steps: the in situ example's.

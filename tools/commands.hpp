@@ -15,6 +15,7 @@ CommandRunner add_plan_command(CLI::App& app);
 CommandRunner add_replay_command(CLI::App& app);
 CommandRunner add_synth_trace_command(CLI::App& app);
 CommandRunner add_study_command(CLI::App& app);
+CommandRunner add_recolour_command(CLI::App& app);
 
 /// Exit codes, the same for every subcommand (docs/RELIABILITY.md):
 /// 0 done; 2 bad input (usage, values, files, budgets that cannot fit),

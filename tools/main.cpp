@@ -48,6 +48,7 @@ int main(int argc, char** argv) {
   auto replay = cinesched::add_replay_command(app);
   auto synth_trace = cinesched::add_synth_trace_command(app);
   auto study = cinesched::add_study_command(app);
+  auto recolour = cinesched::add_recolour_command(app);
 
   int code = 0;
   try {
@@ -72,6 +73,7 @@ int main(int argc, char** argv) {
     if (app.got_subcommand("replay")) code = replay(world);
     if (app.got_subcommand("synth-trace")) code = synth_trace(world);
     if (app.got_subcommand("study")) code = study(world);
+    if (app.got_subcommand("recolour")) code = recolour(world);
   } catch (const std::exception& e) {
     // A command lets nothing out on purpose; if something does, end every
     // rank with the failed-run code, not std::terminate's 134.

@@ -1,0 +1,84 @@
+#include <iostream>
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+#include "tasks/database_directory.hpp"
+#include "tasks/recolour_database.hpp"
+#include "tools/commands.hpp"
+#include "tools/job_options.hpp"
+
+namespace cinesched {
+
+CommandRunner add_recolour_command(CLI::App& app) {
+  auto* cmd = app.add_subcommand(
+      "recolour",
+      "write a static, browsable copy of an explorable database (--type explorable), its "
+      "images coloured by the scalar");
+  struct State {
+    std::string db, out, colour_map = "viridis", scalar_range = "auto";
+    bool flat = false;
+  };
+  auto state = std::make_shared<State>();
+  cmd->add_option("DB", state->db, "the explorable Cinema database")
+      ->required()
+      ->check(CLI::ExistingDirectory);
+  cmd->add_option("--out", state->out, "the new database's directory")->required();
+  cmd->add_option("--colour-map", state->colour_map, colour_map_names())
+      ->capture_default_str()
+      ->check(CLI::Validator(
+          [](std::string& v) -> std::string {
+            try {
+              parse_colour_map(v);
+              return {};
+            } catch (const std::invalid_argument& e) {
+              return e.what();
+            }
+          },
+          "MAP"));
+  cmd->add_option("--scalar-range", state->scalar_range,
+                  "LO,HI: the scalar values at the colour map's ends; auto: the least and "
+                  "greatest scalar of all the database's images")
+      ->capture_default_str()
+      ->check(CLI::Validator(
+          [](std::string& v) -> std::string {
+            try {
+              parse_scalar_range(v);
+              return {};
+            } catch (const std::invalid_argument& e) {
+              return e.what();
+            }
+          },
+          "auto|LO,HI"));
+  cmd->add_flag("--flat", state->flat, "the base colour, shaded, instead of the scalar's");
+
+  return [state](const Comm& comm) {
+    // File work on one process: the other ranks of an mpiexec wait for its answer.
+    int code = 0;
+    if (comm.rank() == 0) {
+      try {
+        const RecolourReport r =
+            recolour_database(state->db, state->out,
+                              {.flat = state->flat,
+                               .map = parse_colour_map(state->colour_map),
+                               .range = parse_scalar_range(state->scalar_range)});
+        std::cout << "Cinema database: " << state->out << "  (" << r.images
+                  << " images recoloured, scalar range " << r.range[0] << " to " << r.range[1]
+                  << ")\n";
+      } catch (const std::invalid_argument& e) {
+        std::cerr << "cinesched recolour: " << e.what() << '\n';
+        code = kUsageError;
+      } catch (const OutputBusy& e) {
+        std::cerr << "cinesched recolour: --out: " << e.what() << '\n';
+        code = kUsageError;
+      } catch (const std::exception& e) {
+        std::cerr << "cinesched recolour: " << e.what() << '\n';
+        code = kRunFailed;
+      }
+    }
+    check_mpi(MPI_Bcast(&code, 1, MPI_INT, 0, comm.handle()), "MPI_Bcast");
+    return code;
+  };
+}
+
+}  // namespace cinesched
