@@ -42,6 +42,7 @@ for f in figure1 figure2 figure4 table1 table2 summary; do
   [ -s "s/tables/$f.$([ $f = summary ] && echo md || echo csv)" ] || fail "tables/$f missing"
 done
 grep -q "Spearman" out1.txt || fail "no Spearman line"
+grep -q "<table>" s/report.html && grep -q "Spearman" s/report.html || fail "report.html"
 [ -s s/costs/imbalanced-cinema-static-64x64-6-c16.json ] || fail "no synth-trace costs"
 [ -s s/runs/here-imbalanced-cinema-static-6-64x64-p2-unlimited/traditional.cdb/run.json ] ||
   fail "no run.json of a measured cell"

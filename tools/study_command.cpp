@@ -23,6 +23,77 @@ namespace {
 
 namespace fs = std::filesystem;
 
+std::string spearman_note(const StudyTables& tables) {
+  return tables.spearman_cells >= 3
+             ? fmt::format(
+                   "Spearman rank correlation of our Figure 2 cells and the paper's: {:.2f} "
+                   "over {} cells",
+                   tables.spearman, tables.spearman_cells)
+             : fmt::format(
+                   "Spearman rank correlation: not enough Figure 2 cells with a paper value ({})",
+                   tables.spearman_cells);
+}
+
+std::string html_escaped(const std::string& text) {
+  std::string out;
+  for (char c : text) {
+    switch (c) {
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        out += c;
+    }
+  }
+  return out;
+}
+
+// report.html: the tables and the plots of `dir` on one page, for a browser
+// (no script, no network; the plots are the PNGs beside it).
+std::string study_report_html(const fs::path& dir, const StudyTables& tables,
+                              const std::string& note) {
+  std::string html =
+      "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
+      "<title>cinesched study</title>\n<style>\nbody { font: 14px system-ui, sans-serif; "
+      "margin: 24px; max-width: 1100px; }\ntable { border-collapse: collapse; margin: 8px 0 "
+      "24px; }\nth, td { border: 1px solid #ccc; padding: 3px 8px; text-align: right; }\n"
+      "th { background: #f3f3f3; }\nimg { max-width: 100%; margin: 8px 0 24px; }\n"
+      "</style>\n</head>\n<body>\n<h1>cinesched study: " +
+      html_escaped(dir.filename().string()) +
+      "</h1>\n<p>Results in <code>results.csv</code>, the tables as CSV and markdown in "
+      "<code>tables/</code>.</p>\n";
+  auto table_html = [&](const StudyTable& t) {
+    html += "<h2>" + html_escaped(t.title) + "</h2>\n<table>\n<tr>";
+    for (const std::string& c : t.columns) html += "<th>" + html_escaped(c) + "</th>";
+    html += "</tr>\n";
+    for (const auto& row : t.rows) {
+      html += "<tr>";
+      for (const std::string& cell : row) html += "<td>" + html_escaped(cell) + "</td>";
+      html += "</tr>\n";
+    }
+    html += "</table>\n";
+  };
+  for (const StudyTable& t : tables.tables) table_html(t);
+  html += "<p>" + html_escaped(note) + "</p>\n";
+  if (!tables.most_different.rows.empty()) table_html(tables.most_different);
+  for (const char* plot : {"speedups", "figure1", "figure2", "figure3"}) {
+    const std::string file = std::string("plots/") + plot + ".png";
+    if (fs::exists(dir / file))
+      html +=
+          "<h2>" + std::string(plot) + "</h2>\n<img src=\"" + file + "\" alt=\"" + plot + "\">\n";
+  }
+  return html + "</body>\n</html>\n";
+}
+
 struct StudyState {
   std::string config;
   std::string out;
@@ -162,16 +233,7 @@ CommandRunner add_study_command(CLI::App& app) {
         write_owned_file(options.out / "tables" / (t.name + ".md"), t.markdown());
         all += t.markdown() + "\n";
       }
-      const std::string rho =
-          tables.spearman_cells >= 3
-              ? fmt::format(
-                    "Spearman rank correlation of our Figure 2 cells and the paper's: {:.2f} "
-                    "over {} cells",
-                    tables.spearman, tables.spearman_cells)
-              : fmt::format(
-                    "Spearman rank correlation: not enough Figure 2 cells with a paper "
-                    "value ({})",
-                    tables.spearman_cells);
+      const std::string rho = spearman_note(tables);
       all += rho + "\n\n";
       if (!tables.most_different.rows.empty()) {
         write_owned_file(options.out / "tables" / "figure2_differences.csv",
@@ -189,8 +251,16 @@ CommandRunner add_study_command(CLI::App& app) {
         spdlog::warn("rank 0: plots not made: {}", problem);
       }
     }
+    try {
+      const StudyTables tables = study_tables(rows, config);
+      write_owned_file(options.out / "report.html",
+                       study_report_html(options.out, tables, spearman_note(tables)));
+    } catch (const std::exception& e) {
+      std::cerr << "cinesched study: writing report.html: " << e.what() << '\n';
+      return kRunFailed;
+    }
     std::cout << "study: " << options.out.string() << "/results.csv (" << rows.size()
-              << " cells)\n";
+              << " cells); open " << (options.out / "report.html").string() << "\n";
     return 0;
   };
 }
