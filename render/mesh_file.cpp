@@ -8,11 +8,14 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <assimp/Importer.hpp>
+#include <bit>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <map>
 #include <optional>
 #include <stdexcept>
 #include <string_view>
@@ -96,7 +99,7 @@ std::string take_triangles(const aiScene& scene, TriangleMesh& mesh) {
 
 }  // namespace
 
-TriangleMesh read_mesh(const std::string& path) {
+TriangleMesh read_mesh(const std::string& path, const std::string& colour_by) {
   auto error = [&](const std::string& why) {
     return MeshFileError("mesh file '" + path + "': " + why);
   };
@@ -104,6 +107,7 @@ TriangleMesh read_mesh(const std::string& path) {
   const unsigned steps = aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
                          aiProcess_SortByPType | aiProcess_PreTransformVertices;
   const aiScene* scene = nullptr;
+  std::optional<PlyVertexProperty> property;  // the file's, in its vertex order
   {
     std::optional<MappedFile> file;
     try {
@@ -115,9 +119,18 @@ TriangleMesh read_mesh(const std::string& path) {
       std::string copy;  // only where Assimp would misread the file itself
       const std::string_view bytes = ply_for_assimp(file->bytes(), copy);
       if (std::string why = ply_problem(bytes); !why.empty()) throw error(why);
+      if (!colour_by.empty()) {
+        try {
+          property = ply_vertex_property(bytes, colour_by);
+        } catch (const std::runtime_error& e) {
+          throw error(e.what());
+        }
+      }
       // From the bytes just checked: the file is read once, and is the one checked.
       scene = importer.ReadFileFromMemory(bytes.data(), bytes.size(), steps, "ply");
     } else {
+      if (!colour_by.empty())
+        throw error("only PLY files carry per-vertex properties to colour by; this is no PLY file");
       file.reset();
       scene = importer.ReadFile(path, steps);
     }
@@ -136,11 +149,31 @@ TriangleMesh read_mesh(const std::string& path) {
                   std::to_string(bounds.lo.*axis) + " to " + std::to_string(bounds.hi.*axis) + ")");
     }
   }
-  // A mesh file's scalar is its height: what a terrain, a bunny or a part
-  // reads by at a glance, and in the file's own units.
   mesh.scalars.reserve(mesh.vertex_count());
-  for (std::size_t v = 0; v < mesh.vertex_count(); ++v)
-    mesh.scalars.push_back(mesh.positions[3 * v + 2]);
+  if (!property) {
+    // A mesh file's scalar is its height: what a terrain, a bunny or a part
+    // reads by at a glance, and in the file's own units.
+    for (std::size_t v = 0; v < mesh.vertex_count(); ++v)
+      mesh.scalars.push_back(mesh.positions[3 * v + 2]);
+    return mesh;
+  }
+  // Assimp joins and reorders vertices: find each one's value by its
+  // position among the file's vertices (the first of equal positions).
+  using Key = std::array<std::uint32_t, 3>;
+  const auto key = [](const float* p) {
+    return Key{std::bit_cast<std::uint32_t>(p[0]), std::bit_cast<std::uint32_t>(p[1]),
+               std::bit_cast<std::uint32_t>(p[2])};
+  };
+  std::map<Key, float> by_position;
+  for (std::size_t v = 0; v < property->values.size(); ++v)
+    by_position.emplace(key(&property->xyz[3 * v]), property->values[v]);
+  for (std::size_t v = 0; v < mesh.vertex_count(); ++v) {
+    const auto it = by_position.find(key(&mesh.positions[3 * v]));
+    if (it == by_position.end())
+      throw error("a vertex Assimp read is none of the file's vertices; cannot colour by '" +
+                  colour_by + "'");
+    mesh.scalars.push_back(it->second);
+  }
   return mesh;
 }
 

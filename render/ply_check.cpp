@@ -42,7 +42,7 @@ std::optional<ScalarType> scalar_type(std::string_view name) {
 }
 
 // What a property's values are checked for.
-enum class Role : std::uint8_t { none, coordinate, vertex_index };
+enum class Role : std::uint8_t { none, coordinate, vertex_index, gathered };
 
 struct Property {
   std::string name;
@@ -67,6 +67,13 @@ struct Header {
 };
 
 [[noreturn]] void fail(const std::string& why) { throw std::runtime_error(why); }
+
+// Where ply_vertex_property gathers each vertex's coordinates and its
+// wanted property while the body is checked.
+struct VertexValues {
+  std::string wanted;
+  PlyVertexProperty out;
+};
 
 std::vector<std::string_view> words(std::string_view line) {
   std::vector<std::string_view> out;
@@ -99,7 +106,7 @@ std::string element_at(const Element& e, std::uint64_t i) {
   return e.name + " " + std::to_string(i) + " of " + std::to_string(e.count);
 }
 
-Header read_header(std::string_view bytes) {
+Header read_header(std::string_view bytes, const std::string& wanted = {}) {
   Header h;
   std::size_t at = 0;
   int line_number = 0;
@@ -160,6 +167,10 @@ Header read_header(std::string_view bytes) {
       // What Assimp uses: vertex x/y/z, and the index lists of faces.
       if (e.name == "vertex" && !p.list_count && (p.name == "x" || p.name == "y" || p.name == "z"))
         p.role = Role::coordinate;
+      // Read, not skipped, so that ply_vertex_property can gather it.
+      if (e.name == "vertex" && !p.list_count && !wanted.empty() && p.name == wanted &&
+          p.role == Role::none)
+        p.role = Role::gathered;
       if (e.name == "face" && p.list_count &&
           (p.name == "vertex_indices" || p.name == "vertex_index"))
         p.role = Role::vertex_index;
@@ -212,7 +223,11 @@ Header read_header(std::string_view bytes) {
 
 // Checks one value of property `p` of element `e`'s instance `i`.
 void check_value(const Header& h, const Element& e, std::uint64_t i, const Property& p,
-                 double value) {
+                 double value, VertexValues* gather = nullptr) {
+  if (gather && e.name == "vertex" && !p.list_count) {
+    if (p.role == Role::coordinate) gather->out.xyz[3 * i + (p.name[0] - 'x')] = float(value);
+    if (p.name == gather->wanted) gather->out.values[i] = float(value);
+  }
   if (p.role == Role::coordinate && !std::isfinite(value)) {
     fail(element_at(e, i) + ": coordinate " + p.name + " is not finite");
   }
@@ -277,7 +292,7 @@ class BinaryBody {
   bool swap_;
 };
 
-void check_binary(std::string_view bytes, const Header& h) {
+void check_binary(std::string_view bytes, const Header& h, VertexValues* gather = nullptr) {
   BinaryBody body(bytes, h.body, h.big_endian);
   for (const Element& e : h.elements) {
     std::uint64_t fixed = 0, least = 0;
@@ -311,7 +326,7 @@ void check_binary(std::string_view bytes, const Header& h) {
             if (!body.skip(std::uint64_t(p.value.bytes))) truncated(i);
           } else {
             if (!body.read(p.value, value)) truncated(i);
-            check_value(h, e, i, p, value);
+            check_value(h, e, i, p, value, gather);
           }
           continue;
         }
@@ -325,14 +340,14 @@ void check_binary(std::string_view bytes, const Header& h) {
         check_list_size(e, i, n);
         for (std::uint64_t k = 0; k < std::uint64_t(n); ++k) {
           if (!body.read(p.value, value)) truncated(i);
-          check_value(h, e, i, p, value);
+          check_value(h, e, i, p, value, gather);
         }
       }
     }
   }
 }
 
-void check_ascii(std::string_view bytes, const Header& h) {
+void check_ascii(std::string_view bytes, const Header& h, VertexValues* gather = nullptr) {
   std::size_t at = h.body;
   int line_number = h.body_line - 1;
   for (const Element& e : h.elements) {
@@ -364,7 +379,7 @@ void check_ascii(std::string_view bytes, const Header& h) {
       };
       for (const Property& p : e.properties) {
         if (!p.list_count) {
-          check_value(h, e, i, p, value(p));
+          check_value(h, e, i, p, value(p), gather);
           continue;
         }
         const double n = value(Property{p.name, *p.list_count, std::nullopt, Role::none});
@@ -373,7 +388,8 @@ void check_ascii(std::string_view bytes, const Header& h) {
                std::string(w[next - 1]) + " items");
         }
         if (p.role != Role::none) check_list_size(e, i, n);
-        for (std::uint64_t k = 0; k < std::uint64_t(n); ++k) check_value(h, e, i, p, value(p));
+        for (std::uint64_t k = 0; k < std::uint64_t(n); ++k)
+          check_value(h, e, i, p, value(p), gather);
       }
     }
   }
@@ -431,6 +447,32 @@ std::string ply_problem(std::string_view bytes) {
     return e.what();
   }
   return {};
+}
+
+PlyVertexProperty ply_vertex_property(std::string_view bytes, const std::string& name) {
+  const Header h = read_header(bytes, name);
+  std::string names;
+  bool found = false;
+  for (const Element& e : h.elements) {
+    if (e.name != "vertex") continue;
+    for (const Property& p : e.properties) {
+      if (p.list_count) continue;
+      names += (names.empty() ? "" : ", ") + p.name;
+      found = found || p.name == name;
+    }
+  }
+  if (!found) {
+    fail("its vertices have no property '" + name + "' (they have: " + names + ")");
+  }
+  VertexValues gather{name, {}};
+  gather.out.xyz.assign(3 * h.vertices, 0.0f);
+  gather.out.values.assign(h.vertices, 0.0f);
+  if (h.ascii) {
+    check_ascii(bytes, h, &gather);
+  } else {
+    check_binary(bytes, h, &gather);
+  }
+  return std::move(gather.out);
 }
 
 }  // namespace cinesched

@@ -11,6 +11,7 @@
 /// pass over the bytes, nothing kept.
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace cinesched {
 
@@ -31,5 +32,18 @@ std::string_view ply_for_assimp(std::string_view bytes, std::string& storage);
 /// declares no faces, or "": the first problem found, with its element and
 /// index ("face 3 of 5").
 std::string ply_problem(std::string_view bytes);
+
+/// A PLY file's vertices in file order: their coordinates and one scalar
+/// property of each.
+struct PlyVertexProperty {
+  std::vector<float> xyz;     // 3 per vertex
+  std::vector<float> values;  // 1 per vertex
+};
+
+/// The vertices of the PLY file `bytes` with the values of their scalar
+/// property `name` (a coordinate too), read as ply_problem checks them.
+/// Throws std::runtime_error if the file has a problem or its vertices have no
+/// scalar property `name` (the message lists those they have).
+PlyVertexProperty ply_vertex_property(std::string_view bytes, const std::string& name);
 
 }  // namespace cinesched

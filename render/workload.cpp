@@ -107,7 +107,7 @@ std::string to_string(const WorkloadSpec& spec) {
 
 Box workload_domain(const WorkloadSpec& spec, const Box& default_domain) {
   if (spec.kind != WorkloadKind::mesh) return default_domain;
-  return mesh_domain(read_mesh(spec.mesh_path));
+  return mesh_domain(read_mesh(spec.mesh_path, spec.colour_by));
 }
 
 namespace {
@@ -183,7 +183,7 @@ RankGeometry workload_geometry(const WorkloadSpec& spec, const Box& default_doma
     return {std::move(d), rank, std::move(mine)};
   }
   // One read gives both: the bounds every rank decomposes and this rank's part.
-  const TriangleMesh whole = read_mesh(spec.mesh_path);
+  const TriangleMesh whole = read_mesh(spec.mesh_path, spec.colour_by);
   Decomposition d(ranks, cells, mesh_domain(whole));
   if (rank < 0 || rank >= ranks) {
     throw std::out_of_range("rank " + std::to_string(rank) + " outside [0, " +
@@ -209,7 +209,7 @@ TriangleMesh build_workload(const WorkloadSpec& spec, const Decomposition& decom
     case WorkloadKind::isosurface:
       return isosurface(decomposition, rank);
     case WorkloadKind::mesh:
-      return partition_mesh(read_mesh(spec.mesh_path), decomposition, rank);
+      return partition_mesh(read_mesh(spec.mesh_path, spec.colour_by), decomposition, rank);
   }
   throw std::invalid_argument("unknown workload kind");
 }

@@ -14,6 +14,8 @@ enum class WorkloadKind { balanced, imbalanced, slice, isosurface, mesh };
 struct WorkloadSpec {
   WorkloadKind kind = WorkloadKind::imbalanced;
   std::string mesh_path;  // for WorkloadKind::mesh only
+  /// A mesh file's vertex property that is its scalar (read_mesh); empty: its height.
+  std::string colour_by;
 };
 
 /// Parses "balanced", "imbalanced", "slice", "isosurface" or "mesh:PATH";

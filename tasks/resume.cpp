@@ -32,6 +32,7 @@ std::string resume_job(const Job& job) {
     std::error_code ec;
     const fs::path mesh = fs::absolute(job.workload.mesh_path, ec);
     key["mesh_path"] = mesh.string();
+    if (!job.workload.colour_by.empty()) key["colour_by"] = job.workload.colour_by;
     key["mesh_bytes"] = fs::file_size(mesh, ec);
     key["mesh_mtime_ns"] = fs::last_write_time(mesh, ec).time_since_epoch().count();
   }

@@ -180,6 +180,18 @@ endforeach()
 cli_test(mesh_good RC 0 NP 2 REGEX "Cinema database: "
          ARGS render --workload mesh:${mesh_dir}/good.ply --images 2 --resolution 32x32 --cells 8
               --out ${CMAKE_CURRENT_BINARY_DIR}/cli_mesh_good.cdb)
+# --colour-by names a vertex property the file must have; only mesh files have them.
+cli_test(mesh_colour_by_missing RC 2 NP 2
+         REGEX "mesh file '${mesh_dir}/good.ply': its vertices have no property 'heat'"
+         ARGS render --workload mesh:${mesh_dir}/good.ply --colour-by heat --images 2
+              --resolution 32x32 --cells 8 --out @OUT@)
+set_tests_properties(cli_mesh_colour_by_missing PROPERTIES FIXTURES_REQUIRED mesh_files)
+cli_test(colour_by_not_a_mesh RC 2 REGEX "--colour-by: only a mesh:PATH workload"
+         ARGS render --workload isosurface --colour-by heat --out @OUT@)
+cli_test(colour_map_unknown RC 2 REGEX "--colour-map" "viridis, inferno, cividis, cool-warm"
+         ARGS render --colour-map jet --out @OUT@)
+cli_test(scalar_range_bad RC 2 REGEX "--scalar-range" "LO < HI"
+         ARGS render --scalar-range 1,1 --out @OUT@)
 cli_test(synth_mesh_truncated RC 2
          REGEX "cinesched synth-trace: --workload: mesh file '${mesh_dir}/truncated.ply'"
          ARGS synth-trace --workload mesh:${mesh_dir}/truncated.ply --ranks 8 --cells 8 --out @OUT@)

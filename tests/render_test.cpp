@@ -447,6 +447,56 @@ TEST_F(MeshFile, ReadsPlyAsciiAndBinaryOfEitherByteOrder) {
   }
 }
 
+TEST_F(MeshFile, ScalarIsHeightOrTheNamedVertexProperty) {
+  // Two triangles sharing an edge; a vertex property "temperature" (ASCII)
+  // and, little-endian binary, the same as a float beside a uchar.
+  const std::string ascii =
+      "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+      "property float z\nproperty float temperature\nelement face 2\n"
+      "property list uchar int vertex_indices\nend_header\n"
+      "0 0 0 10\n1 0 0.5 20\n1 1 1 30\n0 1 2 40\n3 0 1 2\n3 0 2 3\n";
+  std::string binary =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 4\nproperty uchar label\n"
+      "property float x\nproperty float y\nproperty float z\nproperty float temperature\n"
+      "element face 2\nproperty list uchar int vertex_indices\nend_header\n";
+  const float vertices[4][4] = {{0, 0, 0, 10}, {1, 0, 0.5f, 20}, {1, 1, 1, 30}, {0, 1, 2, 40}};
+  for (const auto& v : vertices) {
+    binary += char(7);
+    binary.append(reinterpret_cast<const char*>(v), sizeof v);
+  }
+  const std::int32_t faces[2][3] = {{0, 1, 2}, {0, 2, 3}};
+  for (const auto& face : faces) {
+    binary += char(3);
+    binary.append(reinterpret_cast<const char*>(face), sizeof face);
+  }
+  for (const auto& [name, content] : {std::pair{"t_ascii.ply", ascii}, {"t_binary.ply", binary}}) {
+    std::ofstream(dir_ / name, std::ios::binary) << content;
+    for (const std::string property : {"", "temperature"}) {
+      const TriangleMesh m = read_mesh((dir_ / name).string(), property);
+      ASSERT_EQ(m.vertex_count(), 4u) << name;
+      for (std::size_t v = 0; v < 4; ++v) {
+        const float z = m.positions[3 * v + 2];
+        // z names the file's vertex: 0, 0.5, 1, 2 hold 10, 20, 30, 40.
+        const float expected = property.empty() ? z
+                               : z == 0.0f      ? 10.0f
+                               : z == 0.5f      ? 20.0f
+                               : z == 1.0f      ? 30.0f
+                                                : 40.0f;
+        EXPECT_EQ(m.scalars[v], expected) << name << " " << property << " vertex " << v;
+      }
+    }
+    try {
+      read_mesh((dir_ / name).string(), "pressure");
+      ADD_FAILURE();
+    } catch (const MeshFileError& e) {
+      EXPECT_NE(std::string(e.what()).find("no property 'pressure'"), std::string::npos);
+      EXPECT_NE(std::string(e.what()).find("temperature"), std::string::npos) << e.what();
+    }
+  }
+  write_obj(dir_ / "t.obj", wavy_sheet(4));
+  EXPECT_THROW(read_mesh((dir_ / "t.obj").string(), "temperature"), MeshFileError);
+}
+
 // Each used to crash (SIGSEGV in Assimp, SIGABRT in Embree), be cut short
 // silently, or end in Assimp's words only: now the file is refused, named,
 // with what is wrong.

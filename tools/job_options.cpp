@@ -111,6 +111,9 @@ void add_job_options(CLI::App& app, JobOptions& o, bool allow_all) {
                  "scalar's least and greatest over the whole scene, the same in every image")
       ->capture_default_str()
       ->check(from_parser("auto|LO,HI", [](const std::string& v) { parse_scalar_range(v); }));
+  app.add_option("--colour-by", o.colour_by,
+                 "a mesh:PATH workload's scalar: the PLY file's vertex property of this name "
+                 "(default: the vertices' height, z)");
   app.add_flag("--flat", o.flat,
                "static images in one base colour, shaded, instead of coloured by the scalar");
   app.add_option("--policy", o.policy, policy_names() + (allow_all ? ", or all" : ""))
@@ -135,6 +138,11 @@ Job to_job(const JobOptions& o) {
     throw std::invalid_argument("--resolution: expected WxH, got '" + o.resolution + "'");
   }
   job.cells = o.cells;
+  if (!o.colour_by.empty()) {
+    if (job.workload.kind != WorkloadKind::mesh)
+      throw std::invalid_argument("--colour-by: only a mesh:PATH workload has vertex properties");
+    job.workload.colour_by = o.colour_by;
+  }
   job.colouring = {.by_scalar = !o.flat,
                    .map = parse_colour_map(o.colour_map),
                    .range = parse_scalar_range(o.scalar_range)};

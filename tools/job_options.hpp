@@ -25,6 +25,7 @@ struct JobOptions {
   std::string colour_map = "viridis";
   std::string scalar_range = "auto";
   bool flat = false;
+  std::string colour_by;
 };
 
 /// Registers --workload --camera --images --type --resolution --cells
