@@ -12,25 +12,6 @@
 #include "tasks/measured_run.hpp"
 
 namespace cinesched {
-namespace {
-
-// Wraps a parser that throws std::invalid_argument as a CLI11 validator, so
-// that its message reaches the user next to the flag's name.
-template <class Parse>
-CLI::Validator from_parser(std::string description, Parse parse) {
-  return CLI::Validator(
-      [parse](std::string& value) -> std::string {
-        try {
-          parse(value);
-          return {};
-        } catch (const std::invalid_argument& e) {
-          return e.what();
-        }
-      },
-      std::move(description));
-}
-
-}  // namespace
 
 bool parse_resolution(const std::string& text, int& w, int& h) {
   auto x = text.find('x');

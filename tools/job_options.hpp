@@ -4,7 +4,9 @@
 #include <array>
 #include <cstdint>
 #include <optional>
+#include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "tasks/job.hpp"
 
@@ -27,6 +29,22 @@ struct JobOptions {
   bool flat = false;
   std::string colour_by;
 };
+
+/// Wraps a parser that throws std::invalid_argument as a CLI11 validator, so
+/// that its message reaches the user next to the flag's name.
+template <class Parse>
+CLI::Validator from_parser(std::string description, Parse parse) {
+  return CLI::Validator(
+      [parse](std::string& value) -> std::string {
+        try {
+          parse(value);
+          return {};
+        } catch (const std::invalid_argument& e) {
+          return e.what();
+        }
+      },
+      std::move(description));
+}
 
 /// Registers --workload --camera --images --type --resolution --cells
 /// --compositor --budget --policy --colour-map --scalar-range --flat, each validated so a bad value

@@ -26,30 +26,12 @@ CommandRunner add_recolour_command(CLI::App& app) {
   cmd->add_option("--out", state->out, "the new database's directory")->required();
   cmd->add_option("--colour-map", state->colour_map, colour_map_names())
       ->capture_default_str()
-      ->check(CLI::Validator(
-          [](std::string& v) -> std::string {
-            try {
-              parse_colour_map(v);
-              return {};
-            } catch (const std::invalid_argument& e) {
-              return e.what();
-            }
-          },
-          "MAP"));
+      ->check(from_parser("MAP", [](const std::string& v) { parse_colour_map(v); }));
   cmd->add_option("--scalar-range", state->scalar_range,
                   "LO,HI: the scalar values at the colour map's ends; auto: the least and "
                   "greatest scalar of all the database's images")
       ->capture_default_str()
-      ->check(CLI::Validator(
-          [](std::string& v) -> std::string {
-            try {
-              parse_scalar_range(v);
-              return {};
-            } catch (const std::invalid_argument& e) {
-              return e.what();
-            }
-          },
-          "auto|LO,HI"));
+      ->check(from_parser("auto|LO,HI", [](const std::string& v) { parse_scalar_range(v); }));
   cmd->add_flag("--flat", state->flat, "the base colour, shaded, instead of the scalar's");
 
   return [state](const Comm& comm) {
