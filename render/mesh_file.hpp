@@ -17,11 +17,11 @@ class MeshFileError : public std::runtime_error {
 /// Every triangle of every mesh in the file (Assimp, triangulated, identical
 /// vertices joined; points and lines dropped), with the height (z) of each
 /// vertex as its scalar, or with `colour_by` the PLY file's vertex property of
-/// that name (MeshFileError naming the properties there are if none is). Throws MeshFileError unless the file can be
-/// read, holds at least one triangle, every coordinate and the extent along
-/// every axis are finite and every index names a vertex; a PLY file must also
-/// hold every element its header declares (render/ply_check.hpp), which
-/// Assimp does not check.
+/// that name (MeshFileError naming the properties there are if none is).
+/// Throws MeshFileError unless the file can be read, holds at least one
+/// triangle, every coordinate and the extent along every axis are finite and
+/// every index names a vertex; a PLY file must also hold every element its
+/// header declares (render/ply_check.hpp), which Assimp does not check.
 TriangleMesh read_mesh(const std::string& path, const std::string& colour_by = {});
 
 /// Axis-aligned bounds of the mesh's vertices.
