@@ -1,5 +1,6 @@
 #include "tasks/cinema_viewer.hpp"
 
+#include <algorithm>
 #include <fstream>
 #include <iterator>
 #include <nlohmann/json.hpp>
@@ -39,8 +40,18 @@ void write_cinema_viewer(const fs::path& dir) {
   const std::string csv{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
   replace_file(dir / "index.html", viewer_files::kIndexHtml);
   replace_file(dir / "cinema_viewer.js", viewer_files::kViewerJs);
+  std::string js = "window.cinemaDataCsv = \"\";\n";
+  for (std::size_t at = 0; at < csv.size();) {
+    const std::size_t end = std::min(csv.find('\n', at), csv.size());
+    js += data_csv_js_line(std::string_view(csv).substr(at, end - at));
+    at = end + 1;
+  }
+  replace_file(dir / "data.csv.js", js);
+}
+
+std::string data_csv_js_line(std::string_view line) {
   // A JSON string is a JavaScript string literal.
-  replace_file(dir / "data.csv.js", "window.cinemaDataCsv = " + nlohmann::json(csv).dump() + ";\n");
+  return "window.cinemaDataCsv += " + nlohmann::json(std::string(line) + "\n").dump() + ";\n";
 }
 
 }  // namespace cinesched

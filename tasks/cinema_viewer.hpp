@@ -10,6 +10,7 @@
 /// which holds data.csv's text.
 #include <filesystem>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace cinesched {
@@ -22,5 +23,10 @@ std::vector<std::string> cinema_viewer_files();
 /// through: an earlier step's file hard-linked into `dir` stays as it was.
 /// Throws std::runtime_error naming the file that cannot be written.
 void write_cinema_viewer(const std::filesystem::path& dir);
+
+/// data.csv.js holds one statement per line of data.csv, so a writer that
+/// appends rows to data.csv can append the same rows here instead of
+/// rewriting it: this is the statement for `line` (without its newline).
+std::string data_csv_js_line(std::string_view line);
 
 }  // namespace cinesched
