@@ -1,6 +1,6 @@
 cinesched_library(render
   SOURCES decomposition.cpp workload.cpp camera.cpp renderer.cpp field.cpp ply_check.cpp
-          isosurface.cpp mesh_file.cpp colour_map.cpp
+          isosurface.cpp mesh_file.cpp colour_map.cpp recolour.cpp
   PUBLIC_HEADERS camera.hpp colour_map.hpp decomposition.hpp geometry.hpp image.hpp
                  isosurface.hpp normal_encoding.hpp
   DEPS embree TBB::tbb assimp::assimp)

@@ -7,6 +7,7 @@
 #include <xmmintrin.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <bit>
 #include <cmath>
@@ -18,6 +19,7 @@
 
 #include "render/normal_encoding.hpp"
 #include "render/primary_rays.hpp"
+#include "render/shading.hpp"
 
 namespace cinesched {
 
@@ -25,9 +27,8 @@ namespace {
 
 constexpr int kTile = 16;   // tile edge in pixels: one parallel_for item
 constexpr int kPacket = 4;  // 4x4 pixels per rtcIntersect16 packet
-constexpr float kAmbient = 0.15f;
-constexpr float kDiffuse = 0.85f;
-constexpr float kBase[3] = {0.90f, 0.72f, 0.45f};
+using shading::kBase;
+using shading::pack_rgba;
 
 /// One device for the process: creating a device spins up Embree's state and
 /// costs milliseconds, while scenes are cheap. It lives until exit on purpose;
@@ -68,15 +69,6 @@ class FlushDenormals {
  private:
   unsigned saved_;
 };
-
-/// Colour channels in [0, 1] to RGBA8, R in the low byte, opaque.
-inline std::uint32_t pack_rgba(float r, float g, float b) {
-  // Through int32: the conversion SSE2 vectorises (unsigned has none).
-  auto byte = [](float c) {
-    return std::uint32_t(std::int32_t(std::min(std::max(c, 0.0f), 1.0f) * 255.0f + 0.5f));
-  };
-  return byte(r) | (byte(g) << 8) | (byte(b) << 16) | (0xFFu << 24);
-}
 
 }  // namespace
 
@@ -179,6 +171,7 @@ RenderSample Renderer::Impl::trace(const View& view, Image& out, const ScalarCol
   const bool explorable = out.type() == ImageType::explorable;
   const bool by_scalar = !explorable && colouring.enabled;
   const float scale = colouring.hi > colouring.lo ? 1.0f / (colouring.hi - colouring.lo) : 0.0f;
+  const std::array<float, 3>* table = colour_table(colouring.map);
   const PixelRect before = out.written();  // taking the planes below widens it
   float* depth = out.depth().data();
   std::uint32_t* plane0 = out.plane(0).data();
@@ -280,7 +273,7 @@ RenderSample Renderer::Impl::trace(const View& view, Image& out, const ScalarCol
               const float inv = 1.0f / std::sqrt(nx * nx + ny * ny + nz * nz);
               const float facing =
                   (nx * rh.ray.dir_x[l] + ny * rh.ray.dir_y[l] + nz * rh.ray.dir_z[l]) * inv;
-              const float shade = kAmbient + kDiffuse * std::abs(facing);
+              const float shade = shading::shade(facing);
               const std::uint32_t rgba =
                   pack_rgba(kBase[0] * shade, kBase[1] * shade, kBase[2] * shade);
               lane_depth[l] = hit ? rh.ray.tfar[l] : kBackgroundDepth;
@@ -294,7 +287,7 @@ RenderSample Renderer::Impl::trace(const View& view, Image& out, const ScalarCol
                 const float* cs = corners + 3 * std::size_t(rh.hit.primID[l]);
                 const float u = rh.hit.u[l], v = rh.hit.v[l];
                 const float s = (1.0f - u - v) * cs[0] + u * cs[1] + v * cs[2];
-                const auto c = colour_ramp((s - colouring.lo) * scale);
+                const std::array<float, 3>& c = table[colour_index((s - colouring.lo) * scale)];
                 lane0[l] =
                     pack_rgba(c[0] * lane_shade[l], c[1] * lane_shade[l], c[2] * lane_shade[l]);
               }

@@ -423,10 +423,8 @@ StudyTables study_tables(const std::vector<StudyRow>& rows, const StudyConfig& c
   return out;
 }
 
-std::string study_summary(const StudyTables& tables) {
-  std::string all;
-  for (const StudyTable& t : tables.tables) all += t.markdown() + "\n";
-  all += tables.spearman_cells >= 3
+std::string spearman_note(const StudyTables& tables) {
+  return tables.spearman_cells >= 3
              ? fmt::format(
                    "Spearman rank correlation of our Figure 2 cells and the paper's: {:.2f} "
                    "over {} cells",
@@ -434,7 +432,12 @@ std::string study_summary(const StudyTables& tables) {
              : fmt::format(
                    "Spearman rank correlation: not enough Figure 2 cells with a paper value ({})",
                    tables.spearman_cells);
-  all += "\n\n";
+}
+
+std::string study_summary(const StudyTables& tables) {
+  std::string all;
+  for (const StudyTable& t : tables.tables) all += t.markdown() + "\n";
+  all += spearman_note(tables) + "\n\n";
   if (!tables.most_different.rows.empty()) all += tables.most_different.markdown() + "\n";
   return all;
 }

@@ -37,6 +37,9 @@ struct StudyTables {
 
 StudyTables study_tables(const std::vector<StudyRow>& rows, const StudyConfig& config);
 
+/// The line that says Spearman's rho of our Figure 2 cells and the paper's.
+std::string spearman_note(const StudyTables& tables);
+
 /// Every table as markdown, then Spearman's rho and the most different cells:
 /// what `cinesched study` prints and tables/summary.md holds.
 std::string study_summary(const StudyTables& tables);

@@ -190,6 +190,18 @@ endforeach()
 cli_test(mesh_good RC 0 NP 2 REGEX "Cinema database: "
          ARGS render --workload mesh:${mesh_dir}/good.ply --images 2 --resolution 32x32 --cells 8
               --out ${CMAKE_CURRENT_BINARY_DIR}/cli_mesh_good.cdb)
+# --colour-by names a vertex property the file must have; only mesh files have them.
+cli_test(mesh_colour_by_missing RC 2 NP 2
+         REGEX "mesh file '${mesh_dir}/good.ply': its vertices have no property 'heat'"
+         ARGS render --workload mesh:${mesh_dir}/good.ply --colour-by heat --images 2
+              --resolution 32x32 --cells 8 --out @OUT@)
+set_tests_properties(cli_mesh_colour_by_missing PROPERTIES FIXTURES_REQUIRED mesh_files)
+cli_test(colour_by_not_a_mesh RC 2 REGEX "--colour-by: only a mesh:PATH workload"
+         ARGS render --workload isosurface --colour-by heat --out @OUT@)
+cli_test(colour_map_unknown RC 2 REGEX "--colour-map" "viridis, inferno, cividis, cool-warm"
+         ARGS render --colour-map jet --out @OUT@)
+cli_test(scalar_range_bad RC 2 REGEX "--scalar-range" "LO < HI"
+         ARGS render --scalar-range 1,1 --out @OUT@)
 cli_test(synth_mesh_truncated RC 2
          REGEX "cinesched synth-trace: --workload: mesh file '${mesh_dir}/truncated.ply'"
          ARGS synth-trace --workload mesh:${mesh_dir}/truncated.ply --ranks 8 --cells 8 --out @OUT@)
@@ -540,3 +552,46 @@ cli_test(study_unknown_builtin RC 2 REGEX "--config: 'huge' is neither a file no
          ARGS study --config huge --out @OUT@)
 cli_test(study_out_not_ours RC 2 REGEX "--out: '/etc' holds files this program did not write"
          ARGS study --config quick --out /etc)
+
+# cinesched recolour: an explorable database made static and browsable.
+find_program(CINESCHED_IDIFF_RECOLOUR idiff REQUIRED)  # openimageio-tools
+add_test(NAME recolour
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/recolour_test.sh $<TARGET_FILE:cinesched>
+          ${CINESCHED_IDIFF_RECOLOUR} ${CMAKE_CURRENT_BINARY_DIR}/recolour ${CINESCHED_MPIEXEC}
+          ${MPIEXEC_NUMPROC_FLAG})
+set_tests_properties(recolour PROPERTIES ENVIRONMENT "${CINESCHED_MPI_ENV}" RESOURCE_LOCK mpi
+                     TIMEOUT 120 FIXTURES_SETUP recoloured_db
+                     PASS_REGULAR_EXPRESSION "6 images alike, a wrong map caught")
+
+# --- the viewer every database gets (tasks/cinema_viewer.hpp), driven in a
+# real browser: Debian's chromium, headless, from file:// ---
+find_program(CINESCHED_CHROMIUM chromium)
+find_program(CINESCHED_SYSTEM_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(CINESCHED_CHROMIUM AND CINESCHED_SYSTEM_PYTHON)
+  set(viewer_db ${CMAKE_CURRENT_BINARY_DIR}/viewer_cli.cdb)
+  cli_test(viewer_db RC 0 NP 2 REGEX "Cinema database: "
+           ARGS render --workload isosurface --images 12 --resolution 96x64 --cells 16
+                --colour-map inferno --policy no-gather --out ${viewer_db})
+  set_tests_properties(cli_viewer_db PROPERTIES FIXTURES_SETUP viewer_cli_db)
+  add_test(NAME viewer_browser_cli
+    COMMAND ${CINESCHED_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/viewer_browser_test.py
+            ${CINESCHED_CHROMIUM} ${viewer_db})
+  set_tests_properties(viewer_browser_cli PROPERTIES FIXTURES_REQUIRED viewer_cli_db TIMEOUT 120
+                       PASS_REGULAR_EXPRESSION "every image shown is the one its parameters name"
+                       FAIL_REGULAR_EXPRESSION "FAIL ")
+  add_test(NAME viewer_browser_recoloured
+    COMMAND ${CINESCHED_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/viewer_browser_test.py
+            ${CINESCHED_CHROMIUM} ${CMAKE_CURRENT_BINARY_DIR}/recolour/recoloured.cdb)
+  set_tests_properties(viewer_browser_recoloured PROPERTIES FIXTURES_REQUIRED recoloured_db
+                       TIMEOUT 120
+                       PASS_REGULAR_EXPRESSION "every image shown is the one its parameters name"
+                       FAIL_REGULAR_EXPRESSION "FAIL ")
+  # A Session's database of several time steps: the in situ example's.
+  set_tests_properties(example_heat_insitu PROPERTIES FIXTURES_SETUP heat_db)
+  add_test(NAME viewer_browser_session
+    COMMAND ${CINESCHED_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/viewer_browser_test.py
+            ${CINESCHED_CHROMIUM} ${heat_work}/out.cdb --expect-time)
+  set_tests_properties(viewer_browser_session PROPERTIES FIXTURES_REQUIRED heat_db TIMEOUT 120
+                       PASS_REGULAR_EXPRESSION "every image shown is the one its parameters name"
+                       FAIL_REGULAR_EXPRESSION "FAIL ")
+endif()

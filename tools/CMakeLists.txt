@@ -2,7 +2,7 @@
 # synth-trace and the study), output.
 add_executable(cinesched main.cpp commands.cpp job_options.cpp render_command.cpp plan_command.cpp
                          speedup_table.cpp replay_command.cpp synth_trace_command.cpp
-                         study_command.cpp progress_line.cpp)
+                         study_command.cpp progress_line.cpp recolour_command.cpp)
 target_include_directories(cinesched PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(cinesched PRIVATE CINESCHED_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(cinesched PRIVATE cinesched::study cinesched::session CLI11::CLI11)

@@ -16,6 +16,7 @@ CommandRunner add_plan_command(CLI::App& app);
 CommandRunner add_replay_command(CLI::App& app);
 CommandRunner add_synth_trace_command(CLI::App& app);
 CommandRunner add_study_command(CLI::App& app);
+CommandRunner add_recolour_command(CLI::App& app);
 
 /// The problem the lowest rank that has one found with its input, on every
 /// rank ("rank K: " before it when K is not 0), or "" (collective): checks

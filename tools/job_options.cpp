@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <array>
 #include <charconv>
+#include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
@@ -11,25 +12,27 @@
 #include "tasks/measured_run.hpp"
 
 namespace cinesched {
-namespace {
 
-// Wraps a parser that throws std::invalid_argument as a CLI11 validator, so
-// that its message reaches the user next to the flag's name.
-template <class Parse>
-CLI::Validator from_parser(std::string description, Parse parse) {
-  return CLI::Validator(
-      [parse](std::string& value) -> std::string {
-        try {
-          parse(value);
-          return {};
-        } catch (const std::invalid_argument& e) {
-          return e.what();
-        }
-      },
-      std::move(description));
+std::optional<std::array<float, 2>> parse_scalar_range(const std::string& text) {
+  if (text == "auto") return std::nullopt;
+  const auto fail = [&] {
+    return std::invalid_argument(
+        "--scalar-range: expected auto or LO,HI with finite numbers LO < HI (for example 0,1), "
+        "got '" +
+        text + "'");
+  };
+  const auto comma = text.find(',');
+  if (comma == std::string::npos) throw fail();
+  std::array<float, 2> range{};
+  const char* end = text.data() + text.size();
+  const auto a = std::from_chars(text.data(), text.data() + comma, range[0]);
+  const auto b = std::from_chars(text.data() + comma + 1, end, range[1]);
+  if (a.ec != std::errc() || a.ptr != text.data() + comma || b.ec != std::errc() || b.ptr != end ||
+      !std::isfinite(range[0]) || !std::isfinite(range[1]) || !(range[0] < range[1])) {
+    throw fail();
+  }
+  return range;
 }
-
-}  // namespace
 
 void add_job_options(CLI::App& app, JobOptions& o, bool allow_all) {
   app.add_option("--costs", o.costs,
@@ -70,6 +73,20 @@ void add_job_options(CLI::App& app, JobOptions& o, bool allow_all) {
   app.add_option("--budget", o.budget, "memory budget per rank: 256MiB, 1GiB, ... or unlimited")
       ->capture_default_str()
       ->check(from_parser("BYTES", [](const std::string& v) { parse_bytes(v); }));
+  app.add_option("--colour-map", o.colour_map,
+                 "static images: the colour map of the scalar, " + colour_map_names())
+      ->capture_default_str()
+      ->check(from_parser("MAP", [](const std::string& v) { parse_colour_map(v); }));
+  app.add_option("--scalar-range", o.scalar_range,
+                 "static images: the scalar values at the colour map's ends, LO,HI; auto: the "
+                 "scalar's least and greatest over the whole scene, the same in every image")
+      ->capture_default_str()
+      ->check(from_parser("auto|LO,HI", [](const std::string& v) { parse_scalar_range(v); }));
+  app.add_option("--colour-by", o.colour_by,
+                 "a mesh:PATH workload's scalar: the PLY file's vertex property of this name "
+                 "(default: the vertices' height, z)");
+  app.add_flag("--flat", o.flat,
+               "static images in one base colour, shaded, instead of coloured by the scalar");
   app.add_option("--policy", o.policy, policy_names() + (allow_all ? ", or all" : ""))
       ->capture_default_str()
       ->check(from_parser("POLICY", [allow_all](const std::string& v) {
@@ -91,6 +108,14 @@ Job to_job(const JobOptions& o) {
                               .cells = o.cells,
                               .compositor = o.compositor,
                               .budget = o.budget});
+  if (!o.colour_by.empty()) {
+    if (job.workload.kind != WorkloadKind::mesh)
+      throw std::invalid_argument("--colour-by: only a mesh:PATH workload has vertex properties");
+    job.workload.colour_by = o.colour_by;
+  }
+  job.colouring = {.by_scalar = !o.flat,
+                   .map = parse_colour_map(o.colour_map),
+                   .range = parse_scalar_range(o.scalar_range)};
   if (!o.costs.empty()) {
     try {
       job.measured = std::make_shared<MeasuredRun>(read_measured_run(o.costs, std::nullopt));

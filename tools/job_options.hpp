@@ -1,8 +1,12 @@
 #pragma once
 /// @brief The Job-describing flags shared by the `render` and `plan` subcommands.
 #include <CLI/CLI.hpp>
+#include <array>
 #include <cstdint>
+#include <optional>
+#include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "tasks/job.hpp"
 
@@ -20,16 +24,39 @@ struct JobOptions {
   std::string budget = "unlimited";
   std::string policy = "traditional";
   std::string costs;  // run.json of an earlier run, for the adaptive policy
+  std::string colour_map = "viridis";
+  std::string scalar_range = "auto";
+  bool flat = false;
+  std::string colour_by;
 };
 
+/// Wraps a parser that throws std::invalid_argument as a CLI11 validator, so
+/// that its message reaches the user next to the flag's name.
+template <class Parse>
+CLI::Validator from_parser(std::string description, Parse parse) {
+  return CLI::Validator(
+      [parse](std::string& value) -> std::string {
+        try {
+          parse(value);
+          return {};
+        } catch (const std::invalid_argument& e) {
+          return e.what();
+        }
+      },
+      std::move(description));
+}
+
 /// Registers --workload --camera --images --type --resolution --cells
-/// --compositor --budget --policy, each validated so a bad value is a parse
-/// error that names the flag and the allowed values. `allow_all` adds
-/// "all" to --policy.
+/// --compositor --budget --policy --colour-map --scalar-range --flat, each validated so a bad value
+/// is a parse error that names the flag and the allowed values. `allow_all` adds "all" to --policy.
 void add_job_options(CLI::App& app, JobOptions& options, bool allow_all);
 
 /// Throws std::invalid_argument naming the field if a value is malformed.
 Job to_job(const JobOptions& options);
+
+/// "auto" (unset) or "LO,HI" with finite LO < HI; throws std::invalid_argument
+/// naming --scalar-range otherwise.
+std::optional<std::array<float, 2>> parse_scalar_range(const std::string& text);
 
 /// Why `job`'s geometry on `ranks` ranks would not fit `memory_per_rank`
 /// bytes in its largest block (workload_bytes), naming --cells and the most
