@@ -8,105 +8,186 @@
 #include "tasks/cinema_database.hpp"
 #include "tasks/database_directory.hpp"
 #include "tasks/image_files.hpp"
+#include "tasks/time_step_database.hpp"
 
 namespace cinesched {
 namespace fs = std::filesystem;
 
-std::string cinema_image_name(double time, int view, ImageType type) {
-  return fmt::format("time_{:.6f}_view_{:04d}.{}", time, view, image_file_extension(type));
-}
-
-CinemaSink::CinemaSink(fs::path dir, CinemaSinkOptions options) : options_(options) {
+CinemaSink::CinemaSink(fs::path dir, CinemaSinkOptions options) : options_(std::move(options)) {
   if (dir.empty()) throw std::invalid_argument("CinemaSink: the database path is empty");
   dir_ = fs::absolute(dir).lexically_normal();
   if (!dir_.has_filename()) dir_ = dir_.parent_path();  // "db.cdb/" is db.cdb
+  if (time_steps() &&
+      (!options_.write_images || !options_.seal_at_end_of_step || options_.resume)) {
+    throw std::invalid_argument(
+        "CinemaSink: write_images = false, seal_at_end_of_step = false and resume are options "
+        "of the one_image_set layout");
+  }
+  if (!time_steps() && options_.restart_cycle) {
+    throw std::invalid_argument("CinemaSink: restart_cycle is an option of the time_steps layout");
+  }
 }
 
-CinemaSink::~CinemaSink() = default;
+CinemaSink::~CinemaSink() {
+  if (series_ && sealed_once_) {
+    try {
+      series_->abort_step();  // a step begun and never ended leaves no files
+    } catch (const std::exception&) {
+      // Named by no row: removed when the database is next continued.
+    }
+  }
+}
 
-void CinemaSink::begin_step(const StepInfo&, const Comm& comm, const Logger& log) {
-  std::string staging;
+// Rank 0, at the first step: what `dir_` holds checked, the lock taken,
+// what a killed run left put right.
+void CinemaSink::open(const Logger& log) {
+  // Checked before the lock makes any directory, and again under it.
+  for (int pass = 0; pass < 2; ++pass) {
+    if (std::string why = database_replace_problem(dir_); !why.empty())
+      throw std::invalid_argument(why);
+    if (options_.restart_cycle && sealed_layout(dir_) == SealedLayout::listed_files) {
+      throw std::invalid_argument("'" + dir_.string() +
+                                  "' is a database of one image set (the CLI's), not of time "
+                                  "steps: a restart continues only a time_steps database");
+    }
+    if (pass == 1) break;
+    try {
+      if (!lock_) lock_ = std::make_unique<OutputLock>(dir_);
+    } catch (const OutputBusy& e) {
+      throw std::invalid_argument(e.what());  // another run's output: the caller's to fix
+    }
+  }
+  const fs::path resumed = options_.resume ? options_.resume->staged : fs::path();
+  for (const std::string& action : recover_interrupted(dir_, resumed)) log->info("{}", action);
+}
+
+void CinemaSink::begin_step(const StepInfo& step, const Comm& comm, const Logger& log) {
+  std::string step_dir;
   all_or_none(comm, "opening the Cinema database", [&] {
     if (comm.rank() != 0) return;
-    if (!sealed_once_) {
-      // Checked before the lock makes any directory, and again under it.
-      if (std::string why = database_replace_problem(dir_); !why.empty())
-        throw std::invalid_argument(why);
-      try {
-        if (!lock_) lock_ = std::make_unique<OutputLock>(dir_);
-      } catch (const OutputBusy& e) {
-        throw std::invalid_argument(e.what());  // another run's output: the caller's to fix
-      }
-      if (std::string why = database_replace_problem(dir_); !why.empty())
-        throw std::invalid_argument(why);
-      const fs::path resumed = options_.resume ? options_.resume->staged : fs::path();
-      for (const std::string& action : recover_interrupted(dir_, resumed)) log->info("{}", action);
-      staged_ = std::make_unique<StagedDatabase>(dir_, options_.job, resumed);
+    if (time_steps()) {
+      begin_time_step(step, log);
+      step_dir = series_->begin_step(step.cycle, step.time).string();
     } else {
-      staged_ = std::make_unique<StagedDatabase>(dir_, options_.job);
+      if (!sealed_once_) open(log);
+      begin_one_image_set();
+      step_dir = staged_->dir().string();
     }
-    if (sealed_once_ && options_.layout == CinemaSinkOptions::Layout::time_steps)
-      staged_->carry_over(dir_);
-    staging = staged_->dir().string();
   });
-  staging_ = broadcast_string(comm, staging);
+  step_dir_ = broadcast_string(comm, step_dir);
+}
+
+void CinemaSink::begin_one_image_set() {
+  if (!sealed_once_) {
+    const fs::path resumed = options_.resume ? options_.resume->staged : fs::path();
+    staged_ = std::make_unique<StagedDatabase>(dir_, options_.job, resumed);
+  } else {
+    staged_ = std::make_unique<StagedDatabase>(dir_, options_.job);
+  }
+}
+
+void CinemaSink::begin_time_step(const StepInfo&, const Logger& log) {
+  if (series_) return;  // continued in place, or staged by a step that failed
+  if (!lock_) {
+    open(log);
+    if (options_.restart_cycle) {
+      if (sealed_layout(dir_) == SealedLayout::time_steps) {
+        std::vector<std::string> actions;
+        series_ = std::make_unique<TimeStepDatabase>(
+            TimeStepDatabase::reopen(dir_, *options_.restart_cycle, actions));
+        for (const std::string& action : actions) log->info("{}", action);
+        log->info("Cinema database {}: continued at cycle {} with {} images", dir_.string(),
+                  *options_.restart_cycle, series_->rows());
+        sealed_once_ = true;
+        return;
+      }
+      log->info("Cinema database {}: nothing to continue at cycle {}, a new database",
+                dir_.string(), *options_.restart_cycle);
+    }
+  }
+  staged_ = std::make_unique<StagedDatabase>(dir_, options_.job);
+  series_ = std::make_unique<TimeStepDatabase>(TimeStepDatabase::create(staged_->dir()));
 }
 
 std::string CinemaSink::file_name(const StepInfo& step, int view) const {
-  return options_.layout == CinemaSinkOptions::Layout::time_steps
-             ? cinema_image_name(step.time, view, step.type)
+  return time_steps()
+             ? time_step_image_name(step.cycle, view, step.type)
              : image_file_name(options_.resume ? options_.resume->view_numbers.at(view) : view,
                                step.type);
 }
 
 void CinemaSink::consume(const StepInfo& step, int view, const Image& image) {
-  if (options_.write_images) write_image_file(image, staging_ / file_name(step, view));
+  if (!options_.write_images) return;
+  const fs::path path = step_dir_ / file_name(step, view);
+  write_image_file(image, path);
+  // Durable before data.csv names it; one_image_set syncs when it seals.
+  if (time_steps()) sync_path(path);
 }
 
 void CinemaSink::end_step(const StepInfo& step, bool succeeded, const Comm& comm,
                           const Logger& log) {
   all_or_none(comm, "sealing the Cinema database", [&] {
     if (comm.rank() != 0) return;
+    if (time_steps()) {
+      end_time_step(step, succeeded, log);
+      return;
+    }
     if (!succeeded) {
       staged_.reset();  // removes the staging directory: `dir_` stays as it was
       return;
     }
-    if (options_.write_images) write_data_csv(step);
+    if (options_.write_images) {
+      write_cinema_csv(staged_->dir(), options_.resume ? options_.resume->all_views : *step.views,
+                       step.type);
+    }
     if (options_.seal_at_end_of_step) seal_locked(&step, {}, log);
   });
+}
+
+void CinemaSink::end_time_step(const StepInfo& step, bool succeeded, const Logger& log) {
+  if (!series_) return;  // begin_step failed before the database was there
+  if (sealed_once_) {
+    try {
+      if (!succeeded) {
+        series_->abort_step();
+        return;
+      }
+      series_->commit_step(*step.views, step.type);
+    } catch (...) {
+      series_->abort_step();
+      throw;
+    }
+  } else {
+    if (!succeeded) {
+      // The staging directory goes with everything in it: `dir_` stays as
+      // it was, and the next step stages anew.
+      series_.reset();
+      staged_.reset();
+      return;
+    }
+    try {
+      series_->commit_step(*step.views, step.type);
+      staged_->seal(SealedLayout::time_steps);
+    } catch (...) {
+      series_.reset();
+      staged_.reset();
+      throw;
+    }
+    staged_.reset();
+    series_->moved_to(dir_);
+    sealed_once_ = true;
+  }
+  log->info("Cinema database {}: {} images after step {} (cycle {}, time {})", dir_.string(),
+            series_->rows(), step.index, step.cycle, csv_time(step.time));
 }
 
 void CinemaSink::seal(const Comm& comm, const std::map<std::string, std::string>& files,
                       const Logger& log) {
   all_or_none(comm, "sealing the Cinema database", [&] {
     if (comm.rank() != 0) return;
-    if (!staged_) throw std::logic_error("CinemaSink::seal: no step is staged");
+    if (time_steps() || !staged_) throw std::logic_error("CinemaSink::seal: no step is staged");
     seal_locked(nullptr, files, log);
   });
-}
-
-void CinemaSink::write_data_csv(const StepInfo& step) {
-  if (options_.layout == CinemaSinkOptions::Layout::one_image_set) {
-    write_cinema_csv(staged_->dir(), options_.resume ? options_.resume->all_views : *step.views,
-                     step.type);
-    return;
-  }
-  staged_rows_ = rows_;
-  for (std::size_t v = 0; v < step.views->size(); ++v) {
-    const View& view = (*step.views)[v];
-    staged_rows_[{step.time, int(v)}] = {step.cycle, view.phi, view.theta, file_name(step, int(v))};
-  }
-  const fs::path csv = staged_->dir() / "data.csv", tmp = staged_->dir() / ".data.csv.tmp";
-  {
-    std::ofstream out(tmp);
-    out << "time,cycle,view,phi,theta,FILE\n";
-    // {:.6f} always prints a decimal point, which keeps the float columns float.
-    for (const auto& [key, row] : staged_rows_)
-      out << fmt::format("{:.6f},{},{},{:.6f},{:.6f},{}\n", key.first, row.cycle, key.second,
-                         row.phi, row.theta, row.file);
-    if (!out.flush()) throw std::runtime_error("cannot write " + csv.string());
-  }
-  fs::rename(tmp, csv);  // replaces the link to the last step's, never writes through it
 }
 
 void CinemaSink::seal_locked(const StepInfo* step, const std::map<std::string, std::string>& files,
@@ -122,12 +203,10 @@ void CinemaSink::seal_locked(const StepInfo* step, const std::map<std::string, s
   }
   staged_->seal();
   staged_.reset();
-  rows_ = std::move(staged_rows_);
-  staged_rows_.clear();
   sealed_once_ = true;
   if (step) {
-    log->info("Cinema database {}: {} images after step {} (time {})", dir_.string(), rows_.size(),
-              step->index, step->time);
+    log->info("Cinema database {}: {} images (step {})", dir_.string(), step->views->size(),
+              step->index);
   } else {
     log->info("Cinema database written to {}", dir_.string());
   }

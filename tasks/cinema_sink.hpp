@@ -1,17 +1,25 @@
 #pragma once
 /// @brief CinemaSink: one Cinema Spec D database across a Session's time steps.
 ///
-/// data.csv has the columns `time,view,phi,theta,FILE` and one row per image
-/// of every step so far; images are named by time and view
-/// (`time_0.500000_view_0003.png`). After each step the database at `dir`
-/// is replaced atomically by one that holds every step so far (earlier
-/// images are hard-linked, not copied): at every instant `dir` holds the
-/// database of the last completed step, and a failed or killed step leaves
-/// it as it was (tasks/database_directory.hpp). The first step refuses a
-/// `dir` that is neither absent, empty, nor a database this program wrote,
-/// and replaces such a database. Rank 0 holds `<dir>.lock` while the sink
-/// lives; every rank writes the images it owns, so `dir` must be on a file
-/// system every rank sees.
+/// The time_steps layout (tasks/time_step_database.hpp) grows by one step
+/// at the cost of that step's images alone: images go to
+/// `images/000000/cycle_000000000012_view_0003.png` (a new directory every
+/// kImagesPerDirectory images), data.csv has the columns
+/// `time,cycle,view,phi,theta,FILE` with `time` at full precision, and each
+/// step is published by one rename of data.csv. At every instant data.csv
+/// is the database of the last completed step; a failed step's files are
+/// removed, and a killed step's files (named by no row) when the database
+/// is next continued. A step whose cycle or time the database holds
+/// already is refused (std::invalid_argument, a bad_input Error in the
+/// Session), never written over.
+///
+/// The first step refuses a `dir` that is neither absent, empty, nor a
+/// database this program wrote, and replaces such a database whole (it
+/// writes into a staging directory, swapped in atomically when the step
+/// completes), unless `restart_cycle` asks to continue it. Rank 0 holds
+/// `<dir>.lock` while the sink lives; every rank writes the images it
+/// owns, so `dir` must be on a file system every rank sees.
+#include <cstdint>
 #include <filesystem>
 #include <map>
 #include <memory>
@@ -26,6 +34,7 @@ namespace cinesched {
 
 class OutputLock;
 class StagedDatabase;
+class TimeStepDatabase;
 
 struct CinemaSinkOptions {
   /// time_steps: the layout above. one_image_set: one step's images named
@@ -33,9 +42,18 @@ struct CinemaSinkOptions {
   /// databases); each step replaces the database instead of growing it.
   enum class Layout { time_steps, one_image_set };
   Layout layout = Layout::time_steps;
-  bool write_images = true;  // false: no image files and no data.csv (measuring runs)
-  /// false: end_step stages but does not seal; the caller seals with
-  /// seal(), adding files of its own (the CLI's run.json).
+  /// time_steps: continue the database at `dir` (one this program wrote in
+  /// the time_steps layout) as a simulation restarted from a checkpoint at
+  /// this cycle does: the first step drops its rows of this cycle and later
+  /// with their files (data.csv replaced in one rename) and keeps the rest.
+  /// An absent or empty `dir` starts a new database. Unset: the default
+  /// above, which replaces the database whole.
+  std::optional<std::int64_t> restart_cycle;
+  /// one_image_set only: false writes no image files and no data.csv
+  /// (measuring runs).
+  bool write_images = true;
+  /// one_image_set only: false: end_step stages but does not seal; the
+  /// caller seals with seal(), adding files of its own (the CLI's run.json).
   bool seal_at_end_of_step = true;
   /// What the images depend on (tasks/resume.hpp resume_job), recorded
   /// with the staged database and in its manifest; may be empty.
@@ -53,6 +71,7 @@ struct CinemaSinkOptions {
 
 class CinemaSink : public ImageSink {
  public:
+  /// Throws std::invalid_argument for options that do not go together.
   explicit CinemaSink(std::filesystem::path dir, CinemaSinkOptions options = {});
   ~CinemaSink() override;
 
@@ -69,29 +88,25 @@ class CinemaSink : public ImageSink {
   const std::filesystem::path& dir() const { return dir_; }
 
  private:
-  struct Row {
-    std::int64_t cycle;
-    float phi, theta;
-    std::string file;
-  };
-
+  void open(const Logger& log);
+  void begin_one_image_set();
+  void begin_time_step(const StepInfo& step, const Logger& log);
+  void end_time_step(const StepInfo& step, bool succeeded, const Logger& log);
   void seal_locked(const StepInfo* step, const std::map<std::string, std::string>& files,
                    const Logger& log);
   std::string file_name(const StepInfo& step, int view) const;
-  void write_data_csv(const StepInfo& step);
+  bool time_steps() const { return options_.layout == CinemaSinkOptions::Layout::time_steps; }
 
   std::filesystem::path dir_;
   CinemaSinkOptions options_;
-  std::filesystem::path staging_;  // this step's, on every rank
+  std::filesystem::path step_dir_;  // where this step's images go, on every rank
   // Rank 0 only:
   std::unique_ptr<OutputLock> lock_;
   std::unique_ptr<StagedDatabase> staged_;
   bool sealed_once_ = false;
-  std::map<std::pair<double, int>, Row> rows_;         // by (time, view): every sealed image
-  std::map<std::pair<double, int>, Row> staged_rows_;  // the same with the staged step
+  // time_steps: the database, in staged_ until its first step is sealed,
+  // then at dir_.
+  std::unique_ptr<TimeStepDatabase> series_;
 };
-
-/// File name of `view`'s image at `time` in a CinemaSink database.
-std::string cinema_image_name(double time, int view, ImageType type);
 
 }  // namespace cinesched

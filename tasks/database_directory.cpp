@@ -13,13 +13,20 @@
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <random>
 #include <set>
+
+#include "tasks/time_step_database.hpp"
 
 namespace cinesched {
 namespace fs = std::filesystem;
 namespace {
 
+// Format 1 lists every file of the database (one image set, rewritten
+// whole); format 2 names a layout whose files follow from its rules
+// (time_step_database.hpp), so the manifest stays the same as it grows.
 constexpr int kFormatVersion = 1;
+constexpr int kTimeStepsFormat = 2;
 constexpr const char* kProgram = "cinesched";
 
 std::string quoted(const fs::path& p) { return "'" + p.string() + "'"; }
@@ -58,10 +65,17 @@ std::string not_a_sealed_database(const fs::path& dir) {
   const nlohmann::json* program = field("program");
   const nlohmann::json* format = field("format");
   const nlohmann::json* files = field("files");
+  const nlohmann::json* layout = field("layout");
+  if (program && program->is_string() && *program == kProgram && format &&
+      format->is_number_integer() && *format == kTimeStepsFormat && layout && layout->is_string() &&
+      *layout == kTimeStepsLayout) {
+    return time_steps_layout_problem(dir);
+  }
   if (!program || !program->is_string() || *program != kProgram || !format ||
       !format->is_number_integer() || *format != kFormatVersion || !files || !files->is_array()) {
-    return "its " + std::string(kDatabaseManifest) + " is not a cinesched format " +
-           std::to_string(kFormatVersion) + " manifest";
+    return "its " + std::string(kDatabaseManifest) + " is not a cinesched manifest (format " +
+           std::to_string(kFormatVersion) + ", or " + std::to_string(kTimeStepsFormat) + " with " +
+           "layout " + kTimeStepsLayout + ")";
   }
   std::set<std::string> listed{kDatabaseManifest};
   for (const auto& f : *files) {
@@ -96,17 +110,6 @@ void write_file(const fs::path& path, const std::string& text) {
   if (!out.flush()) throw std::runtime_error("cannot write " + quoted(path));
 }
 
-// Makes a file's contents and its name durable before the rename that
-// publishes them: a crash must not leave a manifest that says more than the
-// disk holds.
-void sync_path(const fs::path& path) {
-  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) throw std::runtime_error("cannot open " + quoted(path) + ": " + errno_text());
-  const int rc = ::fsync(fd);
-  ::close(fd);
-  if (rc != 0) throw std::runtime_error("cannot sync " + quoted(path) + ": " + errno_text());
-}
-
 // One flock per path and process: flock belongs to an open file, so a second
 // lock of the same path in this process would refuse its own holder.
 struct HeldLock {
@@ -124,7 +127,34 @@ std::string lock_owner_line() {
   return std::string(kProgram) + " " + std::to_string(::getpid()) + "\n";
 }
 
+// `<target>.partial-<pid>-XXXXXX`, new, made by mkdir as any directory of
+// the user's would be (not mkdtemp, whose 0700 the sealed database would
+// keep): the umask and the parent's default ACL decide who may read it.
+fs::path make_staging_directory(const fs::path& target) {
+  static constexpr char kChars[] = "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789";
+  std::random_device random;
+  std::uniform_int_distribution<int> pick(0, int(sizeof kChars) - 2);
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    std::string suffix(6, ' ');
+    for (char& c : suffix) c = kChars[pick(random)];
+    const fs::path dir = target.parent_path() / (target.filename().string() + ".partial-" +
+                                                 std::to_string(::getpid()) + "-" + suffix);
+    if (::mkdir(dir.c_str(), 0777) == 0) return dir;
+    if (errno != EEXIST) break;
+  }
+  throw std::runtime_error("cannot create a staging directory beside " + quoted(target) + ": " +
+                           errno_text());
+}
+
 }  // namespace
+
+void sync_path(const fs::path& path) {
+  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw std::runtime_error("cannot open " + quoted(path) + ": " + errno_text());
+  const int rc = ::fsync(fd);
+  ::close(fd);
+  if (rc != 0) throw std::runtime_error("cannot sync " + quoted(path) + ": " + errno_text());
+}
 
 std::string database_replace_problem(const fs::path& target) {
   std::error_code ec;
@@ -273,6 +303,18 @@ fs::path find_interrupted(const fs::path& target, const std::string& job) {
   return best;
 }
 
+std::optional<SealedLayout> sealed_layout(const fs::path& dir) {
+  std::error_code ec;
+  if (!fs::is_directory(fs::symlink_status(dir, ec)) || fs::is_empty(dir, ec) ||
+      !not_a_sealed_database(dir).empty()) {
+    return std::nullopt;
+  }
+  std::ifstream in(dir / kDatabaseManifest);
+  const nlohmann::json manifest = nlohmann::json::parse(in, nullptr, false);
+  return manifest.value("format", 0) == kTimeStepsFormat ? SealedLayout::time_steps
+                                                         : SealedLayout::listed_files;
+}
+
 std::string sealed_job(const fs::path& dir) {
   if (!not_a_sealed_database(dir).empty()) return {};
   std::ifstream in(dir / kDatabaseManifest);
@@ -287,14 +329,7 @@ StagedDatabase::StagedDatabase(const fs::path& target, const std::string& job,
                                const fs::path& adopt)
     : target_(target), job_(job) {
   fs::create_directories(target.parent_path());
-  std::string pattern = (target.parent_path() / (target.filename().string() + ".partial-" +
-                                                 std::to_string(::getpid()) + "-XXXXXX"))
-                            .string();
-  if (::mkdtemp(pattern.data()) == nullptr) {
-    throw std::runtime_error("cannot create a staging directory beside " + quoted(target) + ": " +
-                             errno_text());
-  }
-  dir_ = pattern;
+  dir_ = make_staging_directory(target);
   if (!adopt.empty()) {
     // One rename onto the empty directory: a kill leaves the files under
     // one name or the other, never split between them.
@@ -323,27 +358,28 @@ StagedDatabase::~StagedDatabase() {
   fs::remove_all(dir_, ec);  // a failed run leaves nothing behind
 }
 
-void StagedDatabase::carry_over(const fs::path& sealed) {
-  for (const std::string& name : file_names(sealed)) {
-    if (name == kDatabaseManifest) continue;
-    const fs::path from = sealed / name, to = dir_ / name;
-    if (::link(from.c_str(), to.c_str()) == 0) continue;
-    if (errno != EXDEV && errno != EPERM && errno != EMLINK) {
-      throw std::runtime_error("cannot link " + quoted(from) + " into " + quoted(dir_) + ": " +
-                               errno_text());
-    }
-    fs::copy_file(from, to);
+void StagedDatabase::seal(SealedLayout layout) {
+  nlohmann::ordered_json manifest = {{"program", kProgram}};
+  if (layout == SealedLayout::listed_files) {
+    manifest["format"] = kFormatVersion;
+  } else {
+    manifest["format"] = kTimeStepsFormat;
+    manifest["layout"] = kTimeStepsLayout;
   }
-}
-
-void StagedDatabase::seal() {
-  nlohmann::ordered_json manifest = {{"program", kProgram}, {"format", kFormatVersion}};
   if (!job_.empty()) manifest["job"] = nlohmann::ordered_json::parse(job_);
-  std::set<std::string> names = file_names(dir_);
-  names.erase(kStagingMarker);
-  names.erase(kStagingJob);
-  manifest["files"] = std::vector<std::string>(names.begin(), names.end());
-  for (const std::string& name : names) sync_path(dir_ / name);
+  if (layout == SealedLayout::listed_files) {
+    std::set<std::string> names = file_names(dir_);
+    names.erase(kStagingMarker);
+    names.erase(kStagingJob);
+    manifest["files"] = std::vector<std::string>(names.begin(), names.end());
+    for (const std::string& name : names) sync_path(dir_ / name);
+  } else {
+    // The layout's files beside data.csv; its images were synced by their
+    // writers, their directories by the step that published them.
+    for (const fs::directory_entry& e : fs::directory_iterator(dir_)) {
+      if (e.symlink_status().type() == fs::file_type::regular) sync_path(e.path());
+    }
+  }
   const fs::path tmp = dir_ / (std::string(kDatabaseManifest) + ".tmp");
   write_file(tmp, manifest.dump(1) + "\n");
   sync_path(tmp);

@@ -3,12 +3,15 @@
 ///
 /// Rules, for a database directory `target`:
 /// - Only what this program wrote is ever replaced: `target` must be absent,
-///   an empty directory, or a sealed database (a `.cinesched-database`
-///   manifest naming this program, its format version and exactly the files
-///   present). Anything else is refused.
+///   an empty directory, or a sealed database: a `.cinesched-database`
+///   manifest naming this program and either format 1 and exactly the files
+///   present, or format 2 and the time_steps layout, whose every file and
+///   directory present has a name of that layout (tasks/time_step_database.hpp).
+///   Anything else is refused.
 /// - One run per `target` at a time: an exclusive flock on `<target>.lock`.
 /// - A run writes into its own staging directory `<target>.partial-<pid>-XXXXXX`
-///   (mkdtemp), marked as ours, and only such directories are ever removed.
+///   (made as mkdir makes any directory: the umask decides who may read the
+///   sealed database), marked as ours, and only such directories are ever removed.
 /// - Sealing writes the manifest last, then swaps the staging directory and
 ///   `target` in one rename (RENAME_EXCHANGE), then removes the old one: at
 ///   every instant `target` holds a complete database. Where the file system
@@ -17,6 +20,8 @@
 ///
 /// These are local file operations: callers run them on one rank.
 #include <filesystem>
+#include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -29,6 +34,10 @@ inline constexpr const char* kStagingMarker = ".cinesched-staging";
 /// tasks/resume.hpp), which a resumed run matches. Sealing moves it into
 /// the manifest's "job".
 inline constexpr const char* kStagingJob = ".cinesched-job";
+
+/// What a sealed database's manifest describes: a list of its files, or
+/// the time_steps layout.
+enum class SealedLayout { listed_files, time_steps };
 
 /// Why `target` may not receive a database, or "" (see the rules above).
 std::string database_replace_problem(const std::filesystem::path& target);
@@ -66,6 +75,10 @@ std::vector<std::string> recover_interrupted(const std::filesystem::path& target
 /// several, or "" if there is none. Call with the OutputLock held.
 std::filesystem::path find_interrupted(const std::filesystem::path& target, const std::string& job);
 
+/// The layout of the sealed database of ours at `dir`, or none if `dir` is
+/// not one (absent, empty, or refused by database_replace_problem).
+std::optional<SealedLayout> sealed_layout(const std::filesystem::path& dir);
+
 /// The job recorded in the manifest of the sealed database `dir`, "" if it
 /// has none (a database written without one, or before version 0.3).
 std::string sealed_job(const std::filesystem::path& dir);
@@ -85,13 +98,10 @@ class StagedDatabase {
   StagedDatabase& operator=(const StagedDatabase&) = delete;
 
   const std::filesystem::path& dir() const { return dir_; }
-  /// Brings every file of the sealed database `sealed` but its manifest
-  /// into this one, as hard links (copies where the file system has none):
-  /// how a database grows by one time step without copying its images.
-  void carry_over(const std::filesystem::path& sealed);
-  /// Writes the manifest of the files present and moves the database to
-  /// `target`, replacing the one there (checked again) atomically.
-  void seal();
+  /// Writes the manifest (listed_files: of the files present; time_steps:
+  /// of that layout) and moves the database to `target`, replacing the one
+  /// there (checked again) atomically.
+  void seal(SealedLayout layout = SealedLayout::listed_files);
 
  private:
   std::filesystem::path target_;
@@ -109,6 +119,10 @@ inline constexpr const char* kOwnedFilesList = ".cinesched-files";
 std::string owned_file_problem(const std::filesystem::path& file);
 /// Writes `file` atomically (temporary file, rename) and lists it as ours.
 void write_owned_file(const std::filesystem::path& file, const std::string& text);
+
+/// fsync of a file or directory: its contents or its names made durable
+/// before the rename that publishes them. Throws std::runtime_error.
+void sync_path(const std::filesystem::path& path);
 
 /// True if `path` is `dir` or lies inside it (both made absolute and normal).
 bool path_within(const std::filesystem::path& path, const std::filesystem::path& dir);

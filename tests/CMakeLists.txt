@@ -289,6 +289,8 @@ cinesched_mpi_test(policies_test SOURCES policies_test.cpp DEPS cinesched::polic
                    NP 1 2 3 4 8)
 cinesched_mpi_test(session_test SOURCES session_test.cpp DEPS cinesched::policies
                    NP 1 2 3 4 8)
+cinesched_mpi_test(cinema_sink_test SOURCES cinema_sink_test.cpp DEPS cinesched::policies
+                   NP 1 2 3)
 
 # --- synth-trace: render costs of P-rank runs measured in one process ---
 cinesched_unit_test(synth_trace_test SOURCES synth_trace_test.cpp

@@ -3,6 +3,8 @@
 // per output at a time.
 #include "tasks/database_directory.hpp"
 
+#include "tasks/time_step_database.hpp"
+
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -101,6 +103,57 @@ TEST_F(DatabaseDirectory, AManifestOfTheWrongShapeIsRefusedNeverThrown) {
   write(target_ / kDatabaseManifest,
         R"({"program": "cinesched", "format": 1, "files": ["data.csv"]})");
   EXPECT_EQ(database_replace_problem(target_), "");
+}
+
+// A time_steps database lists no files (its manifest would grow every
+// step): it is ours when everything in it has a name of its layout.
+TEST_F(DatabaseDirectory, ATimeStepsDatabaseIsOursOnlyWithTheNamesOfItsLayout) {
+  {
+    OutputLock lock(target_);
+    StagedDatabase staged(target_);
+    TimeStepDatabase db = TimeStepDatabase::create(staged.dir());
+    const fs::path images = db.begin_step(12, 0.5);
+    write(images / time_step_image_name(12, 0, ImageType::static_color), "px");
+    db.commit_step({View{}}, ImageType::static_color);
+    staged.seal(SealedLayout::time_steps);
+  }
+  EXPECT_EQ(database_replace_problem(target_), "");
+  EXPECT_EQ(sealed_layout(target_), SealedLayout::time_steps);
+  EXPECT_EQ(read(target_ / "data.csv"),
+            "time,cycle,view,phi,theta,FILE\n"
+            "0.5,12,0,0.000000,0.000000,images/000000/cycle_000000000012_view_0000.png\n");
+  const fs::path image_dir = target_ / "images" / "000000";
+  const std::pair<fs::path, std::string> foreign[] = {
+      {target_ / "notes.txt", "'notes.txt'"},
+      {image_dir / "mine.png", "'images/000000/mine.png'"},
+      {target_ / "images" / "old", "'images/old'"}};
+  for (const auto& [path, named] : foreign) {
+    write(path, "mine");
+    const std::string why = database_replace_problem(target_);
+    EXPECT_NE(why.find("not a database this program wrote"), std::string::npos) << why;
+    EXPECT_NE(why.find(named), std::string::npos) << why;
+    fs::remove(path);
+  }
+  fs::create_symlink(root_, image_dir / "cycle_000000000013_view_0000.png");
+  EXPECT_NE(database_replace_problem(target_), "");
+  fs::remove(image_dir / "cycle_000000000013_view_0000.png");
+  fs::remove(target_ / "data.csv");
+  EXPECT_NE(database_replace_problem(target_).find("data.csv is missing"), std::string::npos);
+  write(target_ / "data.csv", "");
+  write(target_ / kDatabaseManifest, R"({"program": "cinesched", "format": 2, "layout": "x"})");
+  EXPECT_NE(database_replace_problem(target_).find("not a cinesched manifest"), std::string::npos);
+}
+
+// Spec D readers type a column from its text: every time has a decimal
+// point, and reads back as the same double.
+TEST(TimeStepDatabase, TimesKeepEveryDigitAndADecimalPoint) {
+  for (const double t : {0.0, 1.0, -3.0, 0.1, 1e-7, 1e-12, 1.0 + 1e-12, 1e16, 1.0 / 3.0, 1e300}) {
+    const std::string text = csv_time(t);
+    EXPECT_NE(text.find('.'), std::string::npos) << text;
+    EXPECT_EQ(std::strtod(text.c_str(), nullptr), t) << text;
+  }
+  EXPECT_EQ(csv_time(2.0), "2.0");
+  EXPECT_EQ(csv_time(1e-7), "1.0e-07");
 }
 
 TEST_F(DatabaseDirectory, SealReplacesTheOldDatabaseAndLeavesNothingBeside) {

@@ -143,7 +143,7 @@ TEST_P(EveryPolicy, HostGeometryOverThreeStepsMatchesTheSingleRankRender) {
     EXPECT_EQ(table.columns,
               (std::vector<std::string>{"time", "cycle", "view", "phi", "theta", "FILE"}));
     ASSERT_EQ(table.rows.size(), std::size_t(3 * kViews));
-    EXPECT_EQ(table.rows.back()[0], "1.000000");
+    EXPECT_EQ(table.rows.back()[0], "1.0");
     const Image last = read_image_file(db / table.rows.back()[5], type);
     if (type == ImageType::static_color) {  // a PNG holds the colour plane only
       EXPECT_TRUE(std::ranges::equal(last.plane(0), ref.back().plane(0)));
@@ -250,8 +250,8 @@ TEST(Session, AThrowingCallbackIsOneErrorEverywhereAndTheNextStepWorks) {
   if (comm.rank() == 0) {
     const CinemaTable table = read_cinema_csv(db / "data.csv");
     ASSERT_EQ(table.rows.size(), std::size_t(2 * kViews));
-    EXPECT_EQ(table.rows.front()[0], "0.000000");
-    EXPECT_EQ(table.rows.back()[0], "2.000000");
+    EXPECT_EQ(table.rows.front()[0], "0.0");
+    EXPECT_EQ(table.rows.back()[0], "2.0");
   }
 }
 

@@ -175,7 +175,7 @@ int main(int argc, char** argv) {
           for (std::size_t v = 0; v < surface.vertex_count(); ++v)
             surface.scalars[v] = surface.positions[3 * v + 2];
           cinesched::StepInput step;
-          step.time = n * (1.0 / 12.0);
+          step.time = n / 12.0;  // as the Python example: data.csv keeps every digit
           step.cycle = n;
           step.mesh = surface.view();
           step.bounds = box;
