@@ -156,8 +156,12 @@ class PySession {
   // destroyed here or in close(), both with the GIL held.
   ~PySession() = default;
 
-  void add_cinema_sink(const std::string& path) {
-    session().add_sink(std::make_shared<CinemaSink>(path));
+  void add_cinema_sink(const std::string& path, py::object restart_cycle) {
+    CinemaSinkOptions options;
+    if (!restart_cycle.is_none())
+      options.restart_cycle =
+          argument<std::int64_t>(restart_cycle, "restart_cycle", "an integer or None");
+    session().add_sink(std::make_shared<CinemaSink>(path, std::move(options)));
   }
 
   void add_callback(py::function fn) {
@@ -414,8 +418,11 @@ PYBIND11_MODULE(cinesched, m) {
            "workers per rank, 0 = the node's cores divided among its ranks; budget_bytes: per "
            "rank for the images in flight, None = unlimited; compositor: 'direct-send', "
            "'binary-swap' or 'radix-k'; log: progress on stderr.")
-      .def("add_cinema_sink", &PySession::add_cinema_sink, py::arg("path"),
-           "One Cinema database at path across the steps (data.csv with a time column).")
+      .def("add_cinema_sink", &PySession::add_cinema_sink, py::arg("path"), py::kw_only(),
+           py::arg("restart_cycle") = py::none(),
+           "One Cinema database at path across the steps (data.csv with a time column). "
+           "restart_cycle=c continues the database at path, as a run restarted from a "
+           "checkpoint at cycle c does: its rows of cycle c and later are dropped, the rest kept.")
       .def("add_callback", &PySession::add_callback, py::arg("fn"),
            "fn(image: dict) for every final image, on the rank that owns it and on a worker "
            "thread of the Session, possibly several at once (each takes the GIL). The dict "

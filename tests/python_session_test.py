@@ -152,6 +152,39 @@ def test_time_steps_sink_and_failing_callback(out):
                   f"after the failed step data.csv has {len(rows)} rows, times {times}")
 
 
+def test_restart_continues_the_database(out):
+    """5 cycles, then a run restarted at cycle 3 for 4 cycles: data.csv holds
+    cycles 1-2 of the first run and 3-6 of the second, every row's file
+    exists and every image file has its row."""
+    db = scratch(out, "restart.cdb")
+    positions, indices, scalars = my_square()
+
+    def run(cycles, **sink):
+        with cinesched.Session(comm, policy="no-gather", threads=1) as session:
+            session.add_cinema_sink(db, **sink)
+            for c in cycles:
+                session.render(0.1 * c, c, positions, indices, scalars=scalars, bounds=BOX,
+                               camera="cinema", count=VIEWS, width=16, height=16,
+                               geometry_changed=c == cycles[0])
+
+    run(range(1, 6))
+    run(range(3, 7), restart_cycle=3)
+    if rank == 0:
+        _, rows = read_csv(os.path.join(db, "data.csv"))
+        cycles = [int(r[1]) for r in rows]
+        check(cycles == [c for c in range(1, 7) for _ in range(VIEWS)], f"cycles {cycles}")
+        named = {r[-1] for r in rows}
+        files = {os.path.relpath(os.path.join(d, f), db)
+                 for d, _, fs in os.walk(os.path.join(db, "images")) for f in fs}
+        check(named == files, f"files without rows {files - named}, rows without files {named - files}")
+        check([float(r[0]) for r in rows] == [0.1 * c for c in cycles], "times not exact")
+    try:
+        run([2], restart_cycle="3")
+        check(False, "restart_cycle='3' was accepted")
+    except ValueError as e:
+        check("restart_cycle must be an integer" in str(e), f"message {e!r}")
+
+
 def test_bad_argument_on_one_rank():
     positions, indices, _ = my_square()
     with cinesched.Session(comm, policy="traditional", threads=1) as session:
@@ -237,7 +270,8 @@ def main():
     if rank == 0:
         os.makedirs(out, exist_ok=True)
     comm.Barrier()
-    tests = [lambda: test_time_steps_sink_and_failing_callback(out), test_bad_argument_on_one_rank,
+    tests = [lambda: test_time_steps_sink_and_failing_callback(out),
+             lambda: test_restart_continues_the_database(out), test_bad_argument_on_one_rank,
              test_explorable_image_of_a_host_camera, test_marching_cubes_of_a_grid]
     for test in tests:
         test()
