@@ -31,6 +31,11 @@ target_link_libraries(render_bench PRIVATE cinesched::render benchmark::benchmar
 add_executable(session_bench session_bench.cpp)
 target_link_libraries(session_bench PRIVATE cinesched::policies CLI11::CLI11)
 
+# A CinemaSink's per-step cost as its database grows (docs/PERFORMANCE.md):
+#   mpiexec -n 2 bench/sink_bench --out DIR [--steps 10000] [--views 10] [--size 64]
+add_executable(sink_bench sink_bench.cpp)
+target_link_libraries(sink_bench PRIVATE cinesched::policies CLI11::CLI11)
+
 # What embedding costs a host at start-up (shared objects, resident memory):
 #   mpiexec -n 2 bench/footprint_mpi; ... footprint_callback; ... footprint_cinema
 add_executable(footprint_mpi footprint.cpp)

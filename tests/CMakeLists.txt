@@ -249,6 +249,14 @@ add_test(NAME resume_after_kill
           ${CMAKE_CURRENT_BINARY_DIR}/resume_after_kill ${CINESCHED_MPIEXEC} ${MPIEXEC_NUMPROC_FLAG})
 set_tests_properties(resume_after_kill PROPERTIES ENVIRONMENT "${CINESCHED_MPI_ENV}"
                      RESOURCE_LOCK mpi TIMEOUT 300 LABELS mpi)
+# A Session host killed within a step, then restarted from its checkpoint.
+if(CINESCHED_BUILD_BENCH)
+  add_test(NAME sink_killed_step
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sink_killed_step.sh $<TARGET_FILE:sink_bench>
+            ${CMAKE_CURRENT_BINARY_DIR}/sink_killed_step ${CINESCHED_MPIEXEC} ${MPIEXEC_NUMPROC_FLAG})
+  set_tests_properties(sink_killed_step PROPERTIES ENVIRONMENT "${CINESCHED_MPI_ENV}"
+                       RESOURCE_LOCK mpi TIMEOUT 120 LABELS mpi)
+endif()
 # replay: one small trace recorded, then replayed every way; bad input exits 2.
 set(replay_trace ${CMAKE_CURRENT_BINARY_DIR}/replay_trace.json)
 cli_test(replay_record RC 0 NP 2 REGEX "Cinema database: "
