@@ -3,7 +3,7 @@ cinesched_library(tasks
           run_job.cpp database_directory.cpp measured_run.cpp image_cost_model.cpp
           estimated_run.cpp cinema_sink.cpp callback_sink.cpp session.cpp
           workload_step.cpp time_budget.cpp subimage_dump.cpp image_codecs.cpp image_pool.cpp
-          resume.cpp time_step_database.cpp
+          resume.cpp time_step_database.cpp shared_directory.cpp
   DEPS cinesched::runtime cinesched::render cinesched::composite nlohmann_json::nlohmann_json
        ${CMAKE_DL_LIBS})
 

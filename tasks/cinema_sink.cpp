@@ -8,6 +8,7 @@
 #include "tasks/cinema_database.hpp"
 #include "tasks/database_directory.hpp"
 #include "tasks/image_files.hpp"
+#include "tasks/shared_directory.hpp"
 #include "tasks/time_step_database.hpp"
 
 namespace cinesched {
@@ -75,6 +76,11 @@ void CinemaSink::begin_step(const StepInfo& step, const Comm& comm, const Logger
     }
   });
   step_dir_ = broadcast_string(comm, step_dir);
+  if (!probed_ && options_.write_images) {
+    // Before anything is rendered: rank 0 publishes files every rank writes.
+    check_shared_directory(comm, step_dir_);
+    probed_ = true;
+  }
 }
 
 void CinemaSink::begin_one_image_set() {

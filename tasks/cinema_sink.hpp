@@ -18,7 +18,9 @@
 /// writes into a staging directory, swapped in atomically when the step
 /// completes), unless `restart_cycle` asks to continue it. Rank 0 holds
 /// `<dir>.lock` while the sink lives; every rank writes the images it
-/// owns, so `dir` must be on a file system every rank sees.
+/// owns, so `dir` must be on a file system every rank sees: the first step
+/// proves it before anything renders (tasks/shared_directory.hpp) and is
+/// refused as bad input if not.
 #include <cstdint>
 #include <filesystem>
 #include <map>
@@ -100,6 +102,7 @@ class CinemaSink : public ImageSink {
   std::filesystem::path dir_;
   CinemaSinkOptions options_;
   std::filesystem::path step_dir_;  // where this step's images go, on every rank
+  bool probed_ = false;             // every rank proved it sees step_dir_ (shared_directory.hpp)
   // Rank 0 only:
   std::unique_ptr<OutputLock> lock_;
   std::unique_ptr<StagedDatabase> staged_;

@@ -14,6 +14,7 @@
 
 #include "tasks/database_directory.hpp"
 #include "tasks/image_files.hpp"
+#include "tasks/shared_directory.hpp"
 
 namespace cinesched {
 namespace fs = std::filesystem;
@@ -205,7 +206,8 @@ std::string time_steps_layout_problem(const fs::path& dir) {
         return "it holds 'images/" + name + "', which a time_steps database does not have";
       for (const fs::directory_entry& e : fs::directory_iterator(sub.path())) {
         const std::string file = e.path().filename().string();
-        if (!is_regular(e) || !is_image_file_name(file)) {
+        // A probe a kill left (shared_directory.hpp) is removed with the orphans.
+        if (!is_regular(e) || !(is_image_file_name(file) || file.starts_with(kSharedProbePrefix))) {
           return "it holds 'images/" + name + "/" + file +
                  "', which a time_steps database does not have";
         }

@@ -249,6 +249,12 @@ add_test(NAME resume_after_kill
           ${CMAKE_CURRENT_BINARY_DIR}/resume_after_kill ${CINESCHED_MPIEXEC} ${MPIEXEC_NUMPROC_FLAG})
 set_tests_properties(resume_after_kill PROPERTIES ENVIRONMENT "${CINESCHED_MPI_ENV}"
                      RESOURCE_LOCK mpi TIMEOUT 300 LABELS mpi)
+# Output the ranks do not share is refused (exit 2); a hostfile launch works.
+add_test(NAME shared_output
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/shared_output.sh $<TARGET_FILE:cinesched>
+          ${CMAKE_CURRENT_BINARY_DIR}/shared_output ${CINESCHED_MPIEXEC})
+set_tests_properties(shared_output PROPERTIES ENVIRONMENT "${CINESCHED_MPI_ENV}"
+                     RESOURCE_LOCK mpi TIMEOUT 120 LABELS mpi)
 # A Session host killed within a step, then restarted from its checkpoint.
 if(CINESCHED_BUILD_BENCH)
   add_test(NAME sink_killed_step

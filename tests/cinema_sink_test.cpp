@@ -330,6 +330,52 @@ TEST(CinemaSink, ARestartContinuesOnlyATimeStepsDatabaseOfOurs) {
   }
 }
 
+// Ranks that do not see one directory at the output path (node-local
+// storage; here /proc/self/cwd, which each rank resolves in a directory of
+// its own) are refused before anything renders, as bad input on every
+// rank that names the path: whether the directory is missing on the other
+// ranks (a new database) or is another one there (a database continued).
+TEST(CinemaSink, AnOutputRanksDoNotShareIsRefusedBeforeRendering) {
+  Comm comm(MPI_COMM_WORLD);
+  const TriangleMesh mine = my_square(comm);
+  const fs::path base = scratch(comm, "not_shared");
+  const fs::path own = base / ("rank" + std::to_string(comm.rank()));
+  fs::create_directories(own / "continued.cdb" / "images" / "000000");
+  if (comm.rank() == 0) {  // a database to continue, in rank 0's directory only
+    fs::remove_all(own / "continued.cdb");
+    OutputLock lock(own / "continued.cdb");
+    StagedDatabase staged(own / "continued.cdb");
+    TimeStepDatabase::create(staged.dir());
+    staged.seal(SealedLayout::time_steps);
+  }
+  MPI_Barrier(comm.handle());
+  const fs::path before = fs::current_path();
+  fs::current_path(own);
+  for (const auto& [name, options] :
+       {std::pair{std::string("new.cdb"), CinemaSinkOptions{}},
+        std::pair{std::string("continued.cdb"), CinemaSinkOptions{.restart_cycle = 0}}}) {
+    const fs::path db = "/proc/self/cwd/" + name;
+    Session session = make_session();
+    session.add_sink(std::make_shared<CinemaSink>(db, options));
+    int delivered = 0;
+    session.add_sink(callback_sink([&](const ImageEvent&) { ++delivered; }));
+    try {
+      session.render(step_at(mine, 1, 0.1));
+      EXPECT_EQ(comm.size(), 1) << "ranks that see different directories at " << db;
+    } catch (const Error& e) {
+      EXPECT_GT(comm.size(), 1) << e.what();
+      EXPECT_EQ(e.kind(), ErrorKind::bad_input) << e.what();
+      EXPECT_NE(e.message().find("'" + db.string()), std::string::npos) << e.message();
+      EXPECT_NE(e.message().find("a file system all ranks see"), std::string::npos) << e.message();
+      EXPECT_EQ(delivered, 0) << "images were rendered before the check";
+      if (comm.rank() == 0 && options.restart_cycle) {
+        EXPECT_TRUE(fs::is_empty(own / name / "images" / "000000")) << "a probe was left";
+      }
+    }
+  }
+  fs::current_path(before);
+}
+
 // The sealed database is readable as the umask allows, like any directory
 // the host makes (a staging directory is made by mkdir, not mkdtemp's 0700).
 class Umask : public testing::TestWithParam<mode_t> {};
