@@ -1,6 +1,6 @@
 // What a CinemaSink costs per step as its database grows: a Session of
 // --steps steps (--views cinema views at --size^2, no-gather, the same
-// small sphere per rank every step) writing one time_steps database. Prints
+// small geometry per rank every step) writing one time_steps database. Prints
 // the per-step wall time of render() (slowest rank), its part beyond the
 // plan's tasks (the sinks' begin and end, where data.csv is published), and
 // the image writes (inside the tasks), as medians over windows of steps,
@@ -22,39 +22,17 @@
 #include <cstdio>
 #include <filesystem>
 #include <map>
-#include <numbers>
 #include <vector>
 
 #include "policies/policy.hpp"
+#include "render/decomposition.hpp"
+#include "render/workload.hpp"
 #include "tasks/cinema_sink.hpp"
 #include "tasks/session.hpp"
 
 namespace {
 
 using namespace cinesched;
-
-// A UV sphere of 2 * segments^2 triangles in this rank's slab of the box.
-TriangleMesh sphere(int rank, int ranks, int segments) {
-  TriangleMesh m;
-  const float cx = -1.0f + (2.0f * rank + 1.0f) / ranks, r = 0.8f / ranks;
-  for (int i = 0; i <= segments; ++i) {
-    const double theta = std::numbers::pi * i / segments;
-    for (int j = 0; j <= segments; ++j) {
-      const double phi = 2 * std::numbers::pi * j / segments;
-      m.positions.insert(m.positions.end(),
-                         {cx + float(r * std::sin(theta) * std::cos(phi)),
-                          float(r * std::sin(theta) * std::sin(phi)), float(r * std::cos(theta))});
-      m.scalars.push_back(float(std::cos(theta)));
-    }
-  }
-  const auto at = [&](int i, int j) { return std::uint32_t(i * (segments + 1) + j); };
-  for (int i = 0; i < segments; ++i)
-    for (int j = 0; j < segments; ++j) {
-      m.indices.insert(m.indices.end(), {at(i, j), at(i + 1, j), at(i + 1, j + 1)});
-      m.indices.insert(m.indices.end(), {at(i, j), at(i + 1, j + 1), at(i, j + 1)});
-    }
-  return m;
-}
 
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
@@ -91,7 +69,9 @@ int main(int argc, char** argv) {
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);
   MPI_Comm_size(MPI_COMM_WORLD, &ranks);
   const Box box{{-1, -1, -1}, {1, 1, 1}};
-  const TriangleMesh mesh = sphere(rank, ranks, 16);
+  // The CLI's balanced workload, small: the sink's cost is what is measured.
+  const TriangleMesh mesh =
+      build_workload(parse_workload("balanced"), Decomposition(ranks, 8, box), rank);
   StepInput step;
   step.bounds = box;
   step.views = make_views(CameraSetKind::cinema, views, box, size, size);
@@ -129,7 +109,9 @@ int main(int argc, char** argv) {
                   1e3 * write[s]);
     }
     const int last = steps - 100, middle = steps / 2;
-    std::vector<std::pair<int, int>> windows{{10, 100}, {middle, middle + 100}, {last, steps}};
+    std::vector<std::pair<int, int>> windows{{10, 100}, {last, steps}};
+    if (middle > 100 && middle + 100 < last)
+      windows.insert(windows.begin() + 1, {middle, middle + 100});
     for (const auto& [from, to] : windows) {
       auto of = [&](const std::vector<double>& v) {
         return 1e3 * median({v.begin() + from, v.begin() + to});

@@ -66,6 +66,20 @@ Session make_session() {
   return Session(MPI_COMM_WORLD, {.policy = find_policy("no-gather"), .threads = 1});
 }
 
+// A host writing one CinemaSink database at `db`: this rank's square, a Session.
+struct Host {
+  explicit Host(const fs::path& db, CinemaSinkOptions options = {}) : db(db) {
+    session.add_sink(std::make_shared<CinemaSink>(db, std::move(options)));
+  }
+  StepReport render(std::int64_t cycle, double time, int views = 4) {
+    return session.render(step_at(mine, cycle, time, views));
+  }
+  Comm comm{MPI_COMM_WORLD};
+  TriangleMesh mine = my_square(comm);
+  fs::path db;
+  Session session = make_session();
+};
+
 // Every file under images/, relative to the database.
 std::set<std::string> image_files(const fs::path& db) {
   std::set<std::string> files;
@@ -127,18 +141,14 @@ void expect_bad_input(Fn&& fn, const std::string& words) {
 // manifest stay those of the first step, and image 1000 on goes to a second
 // image directory.
 TEST(CinemaSink, StepsAppendInPlaceWithAThousandImagesPerDirectory) {
-  Comm comm(MPI_COMM_WORLD);
-  const TriangleMesh mine = my_square(comm);
-  const fs::path db = scratch(comm, "append");
-  Session session = make_session();
-  session.add_sink(std::make_shared<CinemaSink>(db));
+  Host host(scratch(Comm(MPI_COMM_WORLD), "append"));
+  const Comm& comm = host.comm;
+  const fs::path& db = host.db;
   constexpr int kViews = 10, kSteps = kImagesPerDirectory / kViews + 1;
   ino_t db_inode = 0, images_inode = 0;
   std::string manifest;
   for (int s = 0; s < kSteps; ++s) {
-    StepInput step = step_at(mine, s, 0.25 * s, kViews);
-    step.geometry_changed = s == 0;
-    session.render(step);
+    host.render(s, 0.25 * s, kViews);
     if (s == 0 && comm.rank() == 0) {
       db_inode = inode(db);
       images_inode = inode(db / "images" / "000000");
@@ -163,24 +173,22 @@ TEST(CinemaSink, StepsAppendInPlaceWithAThousandImagesPerDirectory) {
 // A step that fails once the database is in place leaves no file of its
 // own, and its cycle can be rendered again.
 TEST(CinemaSink, AFailedStepLeavesNoFileAndItsCycleMayBeRenderedAgain) {
-  Comm comm(MPI_COMM_WORLD);
-  const TriangleMesh mine = my_square(comm);
-  const fs::path db = scratch(comm, "failed_step");
-  Session session = make_session();
-  session.add_sink(std::make_shared<CinemaSink>(db));
+  Host host(scratch(Comm(MPI_COMM_WORLD), "failed_step"));
+  const Comm& comm = host.comm;
+  const fs::path& db = host.db;
   const int victim = std::min(comm.size(), 4) - 1;  // owns view `victim` under no-gather
   bool fail = false;
-  session.add_sink(callback_sink([&](const ImageEvent&) {
+  host.session.add_sink(callback_sink([&](const ImageEvent&) {
     if (fail && comm.rank() == victim) throw std::runtime_error("the host's callback failed");
   }));
-  session.render(step_at(mine, 1, 0.1));
+  host.render(1, 0.1);
   fail = true;
-  EXPECT_THROW(session.render(step_at(mine, 2, 0.2)), Error);
+  EXPECT_THROW(host.render(2, 0.2), Error);
   if (comm.rank() == 0) {
     EXPECT_EQ(cycles_of(consistent_rows(db)), (std::vector<std::int64_t>{1}));
   }
   fail = false;
-  session.render(step_at(mine, 2, 0.2));
+  host.render(2, 0.2);
   if (comm.rank() == 0) {
     EXPECT_EQ(cycles_of(consistent_rows(db)), (std::vector<std::int64_t>{1, 2}));
   }
@@ -192,18 +200,15 @@ TEST(CinemaSink, AFailedStepLeavesNoFileAndItsCycleMayBeRenderedAgain) {
 class SmallTimeSteps : public testing::TestWithParam<std::pair<double, double>> {};
 
 TEST_P(SmallTimeSteps, KeepEveryImageAndTheExactTime) {
-  Comm comm(MPI_COMM_WORLD);
   const auto [start, dt] = GetParam();
-  const TriangleMesh mine = my_square(comm);
-  const fs::path db = scratch(comm, "dt_" + std::to_string(int(-std::log10(dt))));
-  Session session = make_session();
-  session.add_sink(std::make_shared<CinemaSink>(db));
+  Host host(scratch(Comm(MPI_COMM_WORLD), "dt_" + std::to_string(int(-std::log10(dt)))));
+  const fs::path& db = host.db;
   std::vector<double> times;
   for (int s = 0; s < 5; ++s) {
     times.push_back(start + s * dt);
-    session.render(step_at(mine, s, times.back()));
+    host.render(s, times.back());
   }
-  if (comm.rank() != 0) return;
+  if (host.comm.rank() != 0) return;
   const auto rows = consistent_rows(db);
   ASSERT_EQ(rows.size(), 5u * 4);
   EXPECT_EQ(image_files(db).size(), 5u * 4);
@@ -221,22 +226,19 @@ INSTANTIATE_TEST_SUITE_P(CinemaSink, SmallTimeSteps,
 // A step whose time or cycle the database holds is refused on every rank
 // as bad input, and nothing is written over.
 TEST(CinemaSink, ARepeatedTimeOrCycleIsBadInputOnEveryRank) {
-  Comm comm(MPI_COMM_WORLD);
-  const TriangleMesh mine = my_square(comm);
-  const fs::path db = scratch(comm, "repeated");
-  Session session = make_session();
-  session.add_sink(std::make_shared<CinemaSink>(db));
-  session.render(step_at(mine, 1, 0.5));
-  expect_bad_input([&] { session.render(step_at(mine, 2, 0.5)); }, "time 0.5 is in the database");
-  expect_bad_input([&] { session.render(step_at(mine, 1, 0.75)); }, "cycle 1 is in the database");
-  expect_bad_input([&] { session.render(step_at(mine, 3, std::nan(""))); }, "must be finite");
-  if (comm.rank() == 0) {
+  Host host(scratch(Comm(MPI_COMM_WORLD), "repeated"));
+  const fs::path& db = host.db;
+  host.render(1, 0.5);
+  expect_bad_input([&] { host.render(2, 0.5); }, "time 0.5 is in the database");
+  expect_bad_input([&] { host.render(1, 0.75); }, "cycle 1 is in the database");
+  expect_bad_input([&] { host.render(3, std::nan("")); }, "must be finite");
+  if (host.comm.rank() == 0) {
     const auto rows = consistent_rows(db);
     ASSERT_EQ(rows.size(), 4u);
     EXPECT_EQ(rows[0][0], "0.5");
   }
-  session.render(step_at(mine, 2, 0.75));
-  if (comm.rank() == 0) {
+  host.render(2, 0.75);
+  if (host.comm.rank() == 0) {
     EXPECT_EQ(cycles_of(consistent_rows(db)), (std::vector<std::int64_t>{1, 2}));
   }
 }
@@ -246,12 +248,10 @@ TEST(CinemaSink, ARepeatedTimeOrCycleIsBadInputOnEveryRank) {
 // written again, 6 added; what a killed step left is removed.
 TEST(CinemaSink, ARestartKeepsTheCyclesBeforeItAndRewritesTheRest) {
   Comm comm(MPI_COMM_WORLD);
-  const TriangleMesh mine = my_square(comm);
   const fs::path db = scratch(comm, "restart");
   {
-    Session session = make_session();
-    session.add_sink(std::make_shared<CinemaSink>(db));
-    for (int c = 1; c <= 5; ++c) session.render(step_at(mine, c, 0.1 * c));
+    Host host(db);
+    for (int c = 1; c <= 5; ++c) host.render(c, 0.1 * c);
   }
   const fs::path first = db / "images/000000/cycle_000000000001_view_0000.png";
   const fs::path third = db / "images/000000/cycle_000000000003_view_0000.png";
@@ -268,9 +268,8 @@ TEST(CinemaSink, ARestartKeepsTheCyclesBeforeItAndRewritesTheRest) {
     EXPECT_EQ(database_replace_problem(db), "") << "a killed step's files are ours";
   }
   {
-    Session session = make_session();
-    session.add_sink(std::make_shared<CinemaSink>(db, CinemaSinkOptions{.restart_cycle = 3}));
-    for (int c = 3; c <= 6; ++c) session.render(step_at(mine, c, 0.1 * c));
+    Host host(db, {.restart_cycle = 3});
+    for (int c = 3; c <= 6; ++c) host.render(c, 0.1 * c);
   }
   if (comm.rank() != 0) return;
   const auto rows = consistent_rows(db);  // the killed step's files are gone
@@ -285,34 +284,23 @@ TEST(CinemaSink, ARestartKeepsTheCyclesBeforeItAndRewritesTheRest) {
 // starts anew; without a restart an old database is replaced whole.
 TEST(CinemaSink, ARestartContinuesOnlyATimeStepsDatabaseOfOurs) {
   Comm comm(MPI_COMM_WORLD);
-  const TriangleMesh mine = my_square(comm);
   const CinemaSinkOptions restart{.restart_cycle = 2};
   const fs::path fresh = scratch(comm, "restart_fresh");
   {
-    Session session = make_session();
-    session.add_sink(std::make_shared<CinemaSink>(fresh, restart));
-    session.render(step_at(mine, 2, 0.2));
-    session.render(step_at(mine, 3, 0.3));
+    Host host(fresh, restart);
+    host.render(2, 0.2);
+    host.render(3, 0.3);
   }
   if (comm.rank() == 0) {
     EXPECT_EQ(cycles_of(consistent_rows(fresh)), (std::vector<std::int64_t>{2, 3}));
   }
-  {
-    Session session = make_session();
-    session.add_sink(std::make_shared<CinemaSink>(fresh));  // no restart: replaced whole
-    session.render(step_at(mine, 7, 0.7));
-  }
+  Host(fresh).render(7, 0.7);  // no restart: replaced whole
   if (comm.rank() == 0) {
     EXPECT_EQ(cycles_of(consistent_rows(fresh)), (std::vector<std::int64_t>{7}));
   }
 
   const fs::path one_set = scratch(comm, "restart_one_set");
-  {
-    Session session = make_session();
-    session.add_sink(std::make_shared<CinemaSink>(
-        one_set, CinemaSinkOptions{.layout = CinemaSinkOptions::Layout::one_image_set}));
-    session.render(step_at(mine, 1, 0.1));
-  }
+  Host(one_set, {.layout = CinemaSinkOptions::Layout::one_image_set}).render(1, 0.1);
   const fs::path users = scratch(comm, "restart_users");
   if (comm.rank() == 0) {
     fs::create_directory(users);
@@ -320,9 +308,8 @@ TEST(CinemaSink, ARestartContinuesOnlyATimeStepsDatabaseOfOurs) {
   }
   for (const auto& [dir, words] : {std::pair{one_set, std::string("one image set")},
                                    std::pair{users, std::string("not a database this program")}}) {
-    Session session = make_session();
-    session.add_sink(std::make_shared<CinemaSink>(dir, restart));
-    expect_bad_input([&] { session.render(step_at(mine, 2, 0.2)); }, words);
+    Host host(dir, restart);
+    expect_bad_input([&] { host.render(2, 0.2); }, words);
   }
   if (comm.rank() == 0) {
     EXPECT_TRUE(fs::exists(one_set / "image_0000.png"));
@@ -384,7 +371,6 @@ TEST_P(Umask, DecidesTheDatabasesPermissions) {
   Comm comm(MPI_COMM_WORLD);
   const mode_t mask = GetParam();
   const mode_t before = ::umask(mask);
-  const TriangleMesh mine = my_square(comm);
   auto mode = [](const fs::path& p) {
     struct stat st {};
     EXPECT_EQ(::stat(p.c_str(), &st), 0) << p;
@@ -396,10 +382,9 @@ TEST_P(Umask, DecidesTheDatabasesPermissions) {
     const fs::path db =
         scratch(comm, "umask_" + std::to_string(mask) + (steps ? "_steps" : "_one_set"));
     {
-      Session session = make_session();
-      session.add_sink(std::make_shared<CinemaSink>(db, CinemaSinkOptions{.layout = layout}));
-      session.render(step_at(mine, 1, 0.1));
-      session.render(step_at(mine, 2, 0.2));
+      Host host(db, {.layout = layout});
+      host.render(1, 0.1);
+      host.render(2, 0.2);
     }
     if (comm.rank() != 0) continue;
     EXPECT_EQ(mode(db), 0777 & ~mask) << db;
