@@ -47,9 +47,11 @@ void CinemaSink::open(const Logger& log) {
     if (std::string why = database_replace_problem(dir_); !why.empty())
       throw std::invalid_argument(why);
     if (options_.restart_cycle && sealed_layout(dir_) == SealedLayout::listed_files) {
-      throw std::invalid_argument("'" + dir_.string() +
-                                  "' is a database of one image set (the CLI's), not of time "
-                                  "steps: a restart continues only a time_steps database");
+      throw std::invalid_argument(
+          "'" + dir_.string() +
+          "' is a database whose manifest lists its files (one image set, as the CLI writes, or "
+          "time steps as a cinesched before the time_steps layout wrote them): a restart "
+          "continues only a time_steps database");
     }
     if (pass == 1) break;
     try {
