@@ -255,11 +255,12 @@ TEST(CinemaSink, ARestartKeepsTheCyclesBeforeItAndRewritesTheRest) {
   }
   const fs::path first = db / "images/000000/cycle_000000000001_view_0000.png";
   const fs::path third = db / "images/000000/cycle_000000000003_view_0000.png";
-  ino_t first_inode = 0, third_inode = 0;
   if (comm.rank() == 0) {
     EXPECT_EQ(cycles_of(consistent_rows(db)), (std::vector<std::int64_t>{1, 2, 3, 4, 5}));
-    first_inode = inode(first);
-    third_inode = inode(third);
+    // Marked (inode numbers are reused): a kept file keeps its mark, a
+    // rewritten one loses it.
+    std::ofstream(first) << "marked";
+    std::ofstream(third) << "marked";
     // What a run killed in its step at cycle 7 leaves: an image finished,
     // one half written, data.csv's second name.
     std::ofstream(db / "images/000000/cycle_000000000007_view_0000.png") << "killed";
@@ -275,8 +276,8 @@ TEST(CinemaSink, ARestartKeepsTheCyclesBeforeItAndRewritesTheRest) {
   const auto rows = consistent_rows(db);  // the killed step's files are gone
   EXPECT_EQ(cycles_of(rows), (std::vector<std::int64_t>{1, 2, 3, 4, 5, 6}));
   EXPECT_EQ(rows.size(), 6u * 4);
-  EXPECT_EQ(inode(first), first_inode) << "a kept image was written again";
-  EXPECT_NE(inode(third), third_inode) << "an image of the restarted cycles was kept";
+  EXPECT_EQ(read_text(first), "marked") << "a kept image was written again";
+  EXPECT_NE(read_text(third), "marked") << "an image of the restarted cycles was kept";
   EXPECT_FALSE(fs::exists(db / ".data.csv.swap"));
 }
 
