@@ -5,8 +5,9 @@
 # - killed (SIGKILL on rank 0 once its CinemaSink wrote an image of cycle
 #   4): data.csv is the database of cycle 3, every row's file exists, and
 #   the killed step's files are there, named by no row;
-# - restarted at cycle 4 for 4 steps: the killed step's files are gone,
-#   data.csv holds cycles 0-7, a file for every row and a row for every file.
+# - restarted at cycle 2 for 2 steps: the killed step's files are gone,
+#   data.csv holds cycles 0-3, a file for every row and a row for every file;
+# - restarted at cycle 4 for 4 steps: cycles 0-7, files and rows alike.
 set -u
 bench="$1"
 work="$2"
@@ -30,7 +31,14 @@ orphans=$(comm -13 <(named) <(present))
 echo "$orphans" | grep -q cycle_000000000004_ ||
   fail "the kill left no file of cycle 4 (the test did not kill within the step): '$orphans'"
 
-run --steps 4 --first-cycle 4 --restart-cycle 4 || fail "the restarted run failed"
+# From the checkpoint at cycle 2: cycles 2 and 3 written again, the killed
+# step's files (named by no row) removed.
+run --steps 2 --first-cycle 2 --restart-cycle 2 || fail "the run restarted at cycle 2 failed"
+[ "$(cycles)" = "0 1 2 3 " ] || fail "after the restart at 2 data.csv has cycles '$(cycles)'"
+[ "$(named)" = "$(present)" ] || fail "after the restart at 2 files and rows differ:
+$(diff <(named) <(present))"
+
+run --steps 4 --first-cycle 4 --restart-cycle 4 || fail "the run restarted at cycle 4 failed"
 [ "$(cycles)" = "0 1 2 3 4 5 6 7 " ] || fail "after the restart data.csv has cycles '$(cycles)'"
 [ "$(named)" = "$(present)" ] || fail "after the restart files and rows differ:
 $(diff <(named) <(present))"
