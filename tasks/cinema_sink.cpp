@@ -69,7 +69,7 @@ void CinemaSink::begin_step(const StepInfo& step, const Comm& comm, const Logger
   all_or_none(comm, "opening the Cinema database", [&] {
     if (comm.rank() != 0) return;
     if (time_steps()) {
-      begin_time_step(step, log);
+      begin_time_step(log);
       step_dir = series_->begin_step(step.cycle, step.time).string();
     } else {
       if (!sealed_once_) open(log);
@@ -94,24 +94,24 @@ void CinemaSink::begin_one_image_set() {
   }
 }
 
-void CinemaSink::begin_time_step(const StepInfo&, const Logger& log) {
+void CinemaSink::begin_time_step(const Logger& log) {
   if (series_) return;  // continued in place, or staged by a step that failed
-  if (!lock_) {
-    open(log);
-    if (options_.restart_cycle) {
-      if (sealed_layout(dir_) == SealedLayout::time_steps) {
-        std::vector<std::string> actions;
-        series_ = std::make_unique<TimeStepDatabase>(
-            TimeStepDatabase::reopen(dir_, *options_.restart_cycle, actions));
-        for (const std::string& action : actions) log->info("{}", action);
-        log->info("Cinema database {}: continued at cycle {} with {} images", dir_.string(),
-                  *options_.restart_cycle, series_->rows());
-        sealed_once_ = true;
-        return;
-      }
-      log->info("Cinema database {}: nothing to continue at cycle {}, a new database",
-                dir_.string(), *options_.restart_cycle);
-    }
+  if (!lock_) open(log);
+  // Asked again after a failure: a database that could not be continued
+  // is never replaced instead.
+  if (options_.restart_cycle && sealed_layout(dir_) == SealedLayout::time_steps) {
+    std::vector<std::string> actions;
+    series_ = std::make_unique<TimeStepDatabase>(
+        TimeStepDatabase::reopen(dir_, *options_.restart_cycle, actions));
+    for (const std::string& action : actions) log->info("{}", action);
+    log->info("Cinema database {}: continued at cycle {} with {} images", dir_.string(),
+              *options_.restart_cycle, series_->rows());
+    sealed_once_ = true;
+    return;
+  }
+  if (options_.restart_cycle) {
+    log->info("Cinema database {}: nothing to continue at cycle {}, a new database", dir_.string(),
+              *options_.restart_cycle);
   }
   staged_ = std::make_unique<StagedDatabase>(dir_, options_.job);
   series_ = std::make_unique<TimeStepDatabase>(TimeStepDatabase::create(staged_->dir()));

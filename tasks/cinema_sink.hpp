@@ -92,7 +92,7 @@ class CinemaSink : public ImageSink {
  private:
   void open(const Logger& log);
   void begin_one_image_set();
-  void begin_time_step(const StepInfo& step, const Logger& log);
+  void begin_time_step(const Logger& log);
   void end_time_step(const StepInfo& step, bool succeeded, const Logger& log);
   void seal_locked(const StepInfo* step, const std::map<std::string, std::string>& files,
                    const Logger& log);

@@ -315,6 +315,17 @@ TEST(CinemaSink, ARestartContinuesOnlyATimeStepsDatabaseOfOurs) {
   if (comm.rank() == 0) {
     EXPECT_TRUE(fs::exists(one_set / "image_0000.png"));
     EXPECT_EQ(read_text(users / "notes.txt"), "mine");
+    std::ofstream(fresh / "data.csv", std::ios::app) << "damaged\n";
+  }
+  {
+    // A database that cannot be continued is refused at every step, never
+    // replaced by a new one.
+    Host host(fresh, restart);
+    expect_bad_input([&] { host.render(2, 0.2); }, "line 6 (damaged)");
+    expect_bad_input([&] { host.render(3, 0.3); }, "line 6 (damaged)");
+  }
+  if (comm.rank() == 0) {
+    EXPECT_NE(read_text(fresh / "data.csv").find("damaged"), std::string::npos);
   }
 }
 
