@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <mpi.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdlib>
@@ -50,10 +51,30 @@ StepInput step_at(const TriangleMesh& mesh, std::int64_t cycle, double time, int
   return step;
 }
 
-// A scratch path every rank agrees on, absent, made so by rank 0.
+// Rank 0's scratch directory for this run, named by its pid (other
+// worktrees run this test at the same time on the same /tmp), removed at exit.
+struct ScratchRoot {
+  ScratchRoot() {
+    Comm comm(MPI_COMM_WORLD);
+    int pid = ::getpid();
+    MPI_Bcast(&pid, 1, MPI_INT, 0, comm.handle());
+    dir = fs::temp_directory_path() / ("cinesched_sink_test_" + std::to_string(pid));
+    owner = comm.rank() == 0;
+    if (owner) fs::create_directories(dir);
+    MPI_Barrier(comm.handle());
+  }
+  ~ScratchRoot() {
+    std::error_code ec;
+    if (owner) fs::remove_all(dir, ec);
+  }
+  fs::path dir;
+  bool owner = false;
+};
+
+// A path every rank agrees on, absent.
 fs::path scratch(const Comm& comm, const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() /
-                       ("cinesched_sink_test_" + std::to_string(comm.size()) + "_" + name);
+  static const ScratchRoot root;
+  const fs::path dir = root.dir / name;
   if (comm.rank() == 0) {
     fs::remove_all(dir);
     fs::remove_all(dir.string() + ".lock");
