@@ -10,8 +10,8 @@ cinesched_library(tasks
           database_directory.cpp measured_run.cpp image_cost_model.cpp
           estimated_run.cpp cinema_sink.cpp callback_sink.cpp
           workload_step.cpp time_budget.cpp subimage_dump.cpp image_codecs.cpp image_pool.cpp
-          resume.cpp cinema_viewer.cpp recolour_database.cpp
-          ${CMAKE_CURRENT_BINARY_DIR}/cinema_viewer_files.cpp
+          resume.cpp cinema_viewer.cpp recolour_database.cpp time_step_database.cpp
+          shared_directory.cpp ${CMAKE_CURRENT_BINARY_DIR}/cinema_viewer_files.cpp
   PUBLIC_HEADERS cinema_sink.hpp image_sink.hpp policy.hpp step_input.hpp
   DEPS cinesched::runtime cinesched::render cinesched::composite nlohmann_json::nlohmann_json
        ${CMAKE_DL_LIBS})

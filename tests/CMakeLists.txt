@@ -271,6 +271,20 @@ add_test(NAME resume_after_kill
           ${CMAKE_CURRENT_BINARY_DIR}/resume_after_kill ${CINESCHED_MPIEXEC} ${MPIEXEC_NUMPROC_FLAG})
 set_tests_properties(resume_after_kill PROPERTIES ENVIRONMENT "${CINESCHED_MPI_ENV}"
                      RESOURCE_LOCK mpi TIMEOUT 300 LABELS mpi)
+# Output the ranks do not share is refused (exit 2); a hostfile launch works.
+add_test(NAME shared_output
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/shared_output.sh $<TARGET_FILE:cinesched>
+          ${CMAKE_CURRENT_BINARY_DIR}/shared_output ${CINESCHED_MPIEXEC})
+set_tests_properties(shared_output PROPERTIES ENVIRONMENT "${CINESCHED_MPI_ENV}"
+                     RESOURCE_LOCK mpi TIMEOUT 120 LABELS mpi)
+# A Session host killed within a step, then restarted from its checkpoint.
+if(CINESCHED_BUILD_BENCH)
+  add_test(NAME sink_killed_step
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sink_killed_step.sh $<TARGET_FILE:sink_bench>
+            ${CMAKE_CURRENT_BINARY_DIR}/sink_killed_step ${CINESCHED_MPIEXEC} ${MPIEXEC_NUMPROC_FLAG})
+  set_tests_properties(sink_killed_step PROPERTIES ENVIRONMENT "${CINESCHED_MPI_ENV}"
+                       RESOURCE_LOCK mpi TIMEOUT 120 LABELS mpi)
+endif()
 # replay: one small trace recorded, then replayed every way; bad input exits 2.
 set(replay_trace ${CMAKE_CURRENT_BINARY_DIR}/replay_trace.json)
 cli_test(replay_record RC 0 NP 2 REGEX "Cinema database: "
@@ -351,6 +365,8 @@ add_mpi_test(thread_level_multiple_bound NP 3 TARGET thread_level_test ARGS mult
 # the same Error on every rank, never a hang (the TIMEOUT).
 cinesched_mpi_test(failure_injection_test SOURCES failure_injection_test.cpp
                    DEPS cinesched::policies NP 2 3)
+cinesched_mpi_test(cinema_sink_test SOURCES cinema_sink_test.cpp DEPS cinesched::session
+                   NP 1 2 3)
 
 # --- synth-trace: render costs of P-rank runs measured in one process ---
 cinesched_unit_test(synth_trace_test SOURCES synth_trace_test.cpp DEPS cinesched::study)
