@@ -48,12 +48,18 @@ target_link_libraries(footprint_cinema PRIVATE cinesched::cinesched)
 #   wavelet_mesh --out wavelet.ply           the mesh (Wavelet source, contour at 157)
 #   bare_rays --mesh wavelet.ply --rank R    bare Embree against the Renderer, one block
 #   encode_rate --db DIR.cdb                 the PNG / OpenEXR encoder's own rate
+#   codec_choices --db DIR.cdb               the encoders' settings against the others
 add_executable(wavelet_mesh wavelet_mesh.cpp)
 target_link_libraries(wavelet_mesh PRIVATE cinesched::render assimp::assimp CLI11::CLI11)
 add_executable(bare_rays bare_rays.cpp)
 target_link_libraries(bare_rays PRIVATE cinesched::render CLI11::CLI11)
 add_executable(encode_rate encode_rate.cpp)
 target_link_libraries(encode_rate PRIVATE cinesched::tasks CLI11::CLI11)
+# The codec module's encoders, compiled in: it exports only its entry point.
+add_executable(codec_choices codec_choices.cpp ${PROJECT_SOURCE_DIR}/tasks/png_encoder.cpp
+                             ${PROJECT_SOURCE_DIR}/tasks/exr_encoder.cpp)
+target_link_libraries(codec_choices PRIVATE cinesched::tasks CLI11::CLI11
+                      OpenImageIO::OpenImageIO PkgConfig::libdeflate)
 
 # They cannot rot: each runs at a tiny size in the test suite (about 5 s in
 # all here), on a 15-cell wavelet and 64x64 images.

@@ -10,6 +10,10 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(assimp REQUIRED)
 find_package(Threads REQUIRED)
+# libdeflate (the PNG encoder in the codec module, tasks/png_encoder.hpp)
+# ships a pkg-config file in Debian 12 and no CMake config.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(libdeflate REQUIRED IMPORTED_TARGET libdeflate)
 
 # Debian's OpenImageIO config lists /usr/include/opencv4 among the include
 # directories of its imported target although libopenimageio-dev does not
@@ -49,6 +53,8 @@ endif()
 
 if(CINESCHED_BUILD_TESTS)
   find_package(GTest REQUIRED)
+  # Every PNG the tests write is checked by Debian's pngcheck too.
+  find_program(CINESCHED_PNGCHECK pngcheck REQUIRED)
 endif()
 if(CINESCHED_BUILD_BENCH)
   find_package(benchmark REQUIRED)

@@ -9,9 +9,9 @@ cinesched_library(tasks
 
 # OpenImageIO only in a module loaded on a rank's first image file
 # (image_codecs.hpp): ranks that write none never map it.
-add_library(cinesched_codecs MODULE image_codecs_module.cpp)
+add_library(cinesched_codecs MODULE image_codecs_module.cpp png_encoder.cpp exr_encoder.cpp)
 target_include_directories(cinesched_codecs PRIVATE ${PROJECT_SOURCE_DIR})
-target_link_libraries(cinesched_codecs PRIVATE OpenImageIO::OpenImageIO)
+target_link_libraries(cinesched_codecs PRIVATE OpenImageIO::OpenImageIO PkgConfig::libdeflate)
 set_target_properties(cinesched_codecs PROPERTIES OUTPUT_NAME cinesched_codecs PREFIX lib)
 add_dependencies(cinesched_tasks cinesched_codecs)
 target_compile_definitions(cinesched_tasks PRIVATE

@@ -1,7 +1,6 @@
 // libcinesched_codecs: every use of OpenImageIO, in a module that a rank
 // loads on its first image file (tasks/image_codecs.hpp), so that ranks
 // that never write one never map OpenImageIO and its ~250 libraries.
-#include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
 #include <fcntl.h>
 #include <unistd.h>
@@ -16,7 +15,9 @@
 #include <vector>
 
 #include "render/normal_encoding.hpp"
+#include "tasks/exr_encoder.hpp"
 #include "tasks/image_codecs.hpp"
+#include "tasks/png_encoder.hpp"
 
 namespace cinesched {
 namespace {
@@ -36,26 +37,11 @@ bool write_all(int fd, const unsigned char* bytes, std::size_t size) {
   return true;
 }
 
-// Encodes in memory, then writes the file with every error checked:
-// OpenImageIO's own file output does not report a short write, so a full
-// disk left truncated images behind that looked written (PNG, 2026-12-12).
-// Atomic: a temporary name, renamed once complete.
-void write_pixels(const std::filesystem::path& path, const OIIO::ImageSpec& spec,
-                  const void* pixels) {
-  std::vector<unsigned char> encoded;
-  OIIO::Filesystem::IOVecOutput memory(encoded);
-  auto out = OIIO::ImageOutput::create(path.string());
-  if (!out || !out->supports("ioproxy")) {
-    throw std::runtime_error("cannot write image '" + path.string() + "': " +
-                             (out ? "its writer cannot encode to memory" : OIIO::geterror()));
-  }
-  // The write task's own thread does the work: what runs in parallel is the
-  // scheduler's choice, and a hidden pool would take cores from other ranks.
-  out->threads(1);
-  out->set_ioproxy(&memory);
-  if (!out->open(path.string(), spec) || !out->write_image(spec.format, pixels) || !out->close()) {
-    throw std::runtime_error("cannot write image '" + path.string() + "': " + out->geterror());
-  }
+// Writes an encoded file with every error checked: OpenImageIO's own file
+// output does not report a short write, so a full disk left truncated
+// images behind that looked written (PNG, 2026-12-12). Atomic: a temporary
+// name, renamed once complete.
+void write_file(const std::filesystem::path& path, const std::vector<unsigned char>& encoded) {
   auto tmp = path;
   tmp.replace_filename("." + path.stem().string() + ".partial" + path.extension().string());
   int error = 0;
@@ -84,45 +70,17 @@ std::vector<std::string> channel_names(ImageType type) {
 }
 
 void write_image(const Image& image, const std::filesystem::path& path) {
-  const int w = image.width(), h = image.height();
-  if (image.type() == ImageType::static_color) {
-    // Plane 0 is RGBA8 with R in the low byte: on a little-endian machine the
-    // words are already the RGBA byte sequence PNG wants.
-    static_assert(std::endian::native == std::endian::little);
-    OIIO::ImageSpec spec(w, h, 4, OIIO::TypeDesc::UINT8);
-    // In situ writing sits on the critical path of a run. zlib level 1 and
-    // the Up filter alone (libpng otherwise tries every filter on every
-    // row): 15 against 28 ms for a 1024x1024 image of ours, files within a
-    // few per cent of the size (docs/PERFORMANCE.md, "Writing images").
-    spec.attribute("png:compressionLevel", 1);
-    spec.attribute("png:filter", 0x20);  // PNG_FILTER_UP
-    write_pixels(path, spec, image.plane(0).data());
-    return;
+  std::vector<unsigned char> encoded;
+  try {
+    // PNG on libdeflate (3-4x zlib's fastest level for files about as
+    // large); explorable OpenEXR over the covered pixels only.
+    encoded = image.type() == ImageType::static_color
+                  ? encode_png_rgba8(image.plane(0), image.width(), image.height())
+                  : encode_explorable_exr(image);
+  } catch (const std::exception& e) {
+    throw std::runtime_error("cannot write image '" + path.string() + "': " + e.what());
   }
-  OIIO::ImageSpec spec(w, h, 5, OIIO::TypeDesc::FLOAT);
-  spec.channelnames = {"Z", "scalar", "N.X", "N.Y", "N.Z"};
-  spec.z_channel = 0;
-  spec.alpha_channel = -1;
-  // Run-length: lossless and 7x faster than zip on these images (37 against
-  // 274 ms at 1024x1024), for files 1.5x as large; the background is long runs.
-  spec.attribute("compression", "rle");
-  std::vector<float> pixels(std::size_t(w) * h * 5);
-  auto depth = image.depth();
-  auto scalar = image.plane(0), nu = image.plane(1), nv = image.plane(2);
-  for (std::size_t i = 0; i < image.pixels(); ++i) {
-    float* p = &pixels[i * 5];
-    p[0] = depth[i];
-    if (depth[i] == kBackgroundDepth) {
-      p[1] = p[2] = p[3] = p[4] = 0.0f;
-      continue;
-    }
-    p[1] = std::bit_cast<float>(scalar[i]);
-    Vec3 n = decode_octahedral({std::bit_cast<float>(nu[i]), std::bit_cast<float>(nv[i])});
-    p[2] = n.x;
-    p[3] = n.y;
-    p[4] = n.z;
-  }
-  write_pixels(path, spec, pixels.data());
+  write_file(path, encoded);
 }
 
 Image read_image(const std::filesystem::path& path, ImageType type) {
@@ -130,8 +88,9 @@ Image read_image(const std::filesystem::path& path, ImageType type) {
   if (!in)
     throw std::runtime_error("cannot read image '" + path.string() + "': " + OIIO::geterror());
   const OIIO::ImageSpec& spec = in->spec();
-  Image image(type, spec.width, spec.height);
+  Image image;
   if (type == ImageType::static_color) {
+    image = Image(type, spec.width, spec.height);
     if (spec.nchannels != 4) throw std::runtime_error(path.string() + ": expected 4 channels");
     // A truncated file opens and fails only here.
     if (!in->read_image(0, 0, 0, 4, OIIO::TypeDesc::UINT8, image.plane(0).data()))
@@ -143,19 +102,29 @@ Image read_image(const std::filesystem::path& path, ImageType type) {
     return image;
   }
   if (spec.nchannels != 5) throw std::runtime_error(path.string() + ": expected 5 channels");
-  std::vector<float> pixels(image.pixels() * 5);
+  // The data window holds the covered pixels; the rest of the display window
+  // is background (tasks/exr_encoder.hpp).
+  const PixelRect box{spec.x - spec.full_x, spec.y - spec.full_y, spec.x - spec.full_x + spec.width,
+                      spec.y - spec.full_y + spec.height};
+  image = Image(type, spec.full_width, spec.full_height);
+  if (!PixelRect{0, 0, spec.full_width, spec.full_height}.contains(box))
+    throw std::runtime_error(path.string() + ": data window outside the display window");
+  std::vector<float> pixels(std::size_t(spec.width) * spec.height * 5);
   if (!in->read_image(0, 0, 0, 5, OIIO::TypeDesc::FLOAT, pixels.data()))
     throw std::runtime_error("cannot read image '" + path.string() + "': " + in->geterror());
   auto depth = image.depth();
   auto scalar = image.plane(0), nu = image.plane(1), nv = image.plane(2);
-  for (std::size_t i = 0; i < image.pixels(); ++i) {
-    const float* p = &pixels[i * 5];
-    depth[i] = p[0];
-    if (p[0] == kBackgroundDepth) continue;
-    scalar[i] = std::bit_cast<std::uint32_t>(p[1]);
-    Octahedral e = encode_octahedral(Vec3{p[2], p[3], p[4]});
-    nu[i] = std::bit_cast<std::uint32_t>(e.u);
-    nv[i] = std::bit_cast<std::uint32_t>(e.v);
+  const float* p = pixels.data();
+  for (int y = box.y0; y < box.y1; ++y) {
+    for (int x = box.x0; x < box.x1; ++x, p += 5) {
+      const std::size_t i = std::size_t(y) * image.width() + x;
+      depth[i] = p[0];
+      if (p[0] == kBackgroundDepth) continue;
+      scalar[i] = std::bit_cast<std::uint32_t>(p[1]);
+      Octahedral e = encode_octahedral(Vec3{p[2], p[3], p[4]});
+      nu[i] = std::bit_cast<std::uint32_t>(e.u);
+      nv[i] = std::bit_cast<std::uint32_t>(e.v);
+    }
   }
   return image;
 }
@@ -183,7 +152,7 @@ void write_subimage_exr(const fs::path& file, const Image& image) {
       for (int k = 0; k < 3; ++k) px[1 + k] = std::bit_cast<float>(image.plane(k)[p]);
     }
   }
-  write_pixels(file, spec, data.data());
+  write_file(file, encode_with_oiio(file.string(), spec, OIIO::TypeDesc::FLOAT, data.data()));
 }
 
 Image read_subimage_exr(const fs::path& file) {

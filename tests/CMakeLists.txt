@@ -81,6 +81,11 @@ endif()
 cinesched_unit_test(database_directory_test SOURCES database_directory_test.cpp
   DEPS cinesched::tasks)
 cinesched_unit_test(measured_run_test SOURCES measured_run_test.cpp DEPS cinesched::tasks)
+# The PNG encoder is compiled in (the codec module exports its entry point only).
+cinesched_unit_test(image_files_test
+  SOURCES image_files_test.cpp ${PROJECT_SOURCE_DIR}/tasks/png_encoder.cpp
+  DEPS cinesched::tasks OpenImageIO::OpenImageIO PkgConfig::libdeflate)
+target_compile_definitions(image_files_test PRIVATE CINESCHED_PNGCHECK="${CINESCHED_PNGCHECK}")
 # cli_test(name RC rc REGEX re... [NP n] ARGS args...): one command line of
 # the cinesched executable, optionally under mpiexec, with its expected exit
 # code and output; bad input must leave no output directory behind.

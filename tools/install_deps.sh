@@ -10,9 +10,10 @@ root="$(cd "$(dirname "$0")/.." && pwd)"
 # -DCINESCHED_BUILD_PYTHON=OFF) and the study's plots (tools/study_plots.py,
 # matplotlib), for Debian's /usr/bin/python3. dpkg-dev:
 # tools/sanitizers/tsan_tbb.sh unpacks oneTBB's Debian source with it.
+# libdeflate-dev: the PNG encoder; pngcheck: the tests check every PNG with it.
 packages=(cmake ninja-build g++ dpkg-dev libopenmpi-dev openmpi-bin libtbb-dev libembree-dev
           libopenimageio-dev openimageio-tools libspdlog-dev libfmt-dev libgtest-dev
-          libbenchmark-dev libcli11-dev nlohmann-json3-dev libassimp-dev
+          libbenchmark-dev libcli11-dev nlohmann-json3-dev libassimp-dev libdeflate-dev pngcheck
           python3-dev pybind11-dev python3-numpy python3-mpi4py python3-matplotlib)
 say() { echo "install_deps: $*"; }
 

@@ -1,0 +1,189 @@
+// The encoder settings the codec module chose, measured against the others
+// on a database's images, encoding into memory on one thread (what a write
+// task does before its one write(2)):
+//   PNG (the .png files): libpng through OpenImageIO at zlib level 1 with
+//     the Up filter (the writer before libdeflate) beside our encoder on
+//     libdeflate, every row filter at several levels.
+//   OpenEXR (the .exr files): the whole frame in float (the writer before
+//     data windows) beside the covered data window in float and with half
+//     normals, every lossless compression, OpenEXR's threads off (1) and on
+//     (as many as the hardware has); and the error of half normals.
+//
+//   codec_choices --db out/.../no-gather.cdb [--repeat 3] [--every 1]
+//
+// Per setting: ms/image = the sum over images of each image's median of
+// --repeat encodes, over the images; KiB/image of the encoded files.
+#include <Imath/half.h>
+#include <OpenImageIO/imageio.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "render/normal_encoding.hpp"
+#include "tasks/exr_encoder.hpp"
+#include "tasks/image_codecs.hpp"
+#include "tasks/png_encoder.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace cinesched;
+using Clock = std::chrono::steady_clock;
+using Encoder = std::function<std::vector<unsigned char>(const Image&)>;
+
+struct Result {
+  double ms = 0, kib = 0;
+};
+
+Result measure(const std::vector<Image>& images, int repeat, const Encoder& encode) {
+  Result r;
+  for (const Image& image : images) {
+    std::vector<double> times;
+    std::size_t bytes = 0;
+    for (int k = 0; k < repeat; ++k) {
+      const auto t0 = Clock::now();
+      bytes = encode(image).size();
+      times.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+    }
+    std::sort(times.begin(), times.end());
+    r.ms += times[times.size() / 2];
+    r.kib += double(bytes) / 1024;
+  }
+  r.ms /= double(images.size());
+  r.kib /= double(images.size());
+  return r;
+}
+
+void png_table(const std::vector<Image>& images, int repeat) {
+  OIIO::ImageSpec spec(images[0].width(), images[0].height(), 4, OIIO::TypeDesc::UINT8);
+  spec.attribute("png:compressionLevel", 1);
+  spec.attribute("png:filter", 0x20);  // PNG_FILTER_UP
+  const Result base = measure(images, repeat, [&](const Image& im) {
+    return encode_with_oiio("image.png", spec, OIIO::TypeDesc::UINT8, im.plane(0).data());
+  });
+  std::printf("| encoder | filter | level | ms/image | KiB/image | speed-up | size ratio |\n");
+  std::printf("|---|---|---|---|---|---|---|\n");
+  std::printf("| libpng (zlib) | up | 1 | %.2f | %.0f | 1.00 | 1.000 |\n", base.ms, base.kib);
+  const std::pair<PngFilter, const char*> filters[] = {
+      {PngFilter::none, "none"},   {PngFilter::sub, "sub"},     {PngFilter::up, "up"},
+      {PngFilter::average, "avg"}, {PngFilter::paeth, "paeth"}, {PngFilter::adaptive, "adaptive"}};
+  for (const auto& [filter, name] : filters) {
+    for (int level : {1, 2, 3, 6}) {
+      const Result r = measure(images, repeat, [&](const Image& im) {
+        return encode_png_rgba8(im.plane(0), im.width(), im.height(), {filter, level});
+      });
+      std::printf("| libdeflate | %s | %d | %.2f | %.0f | %.2f | %.3f |\n", name, level, r.ms,
+                  r.kib, base.ms / r.ms, r.kib / base.kib);
+    }
+  }
+}
+
+void exr_table(const std::vector<Image>& images, int repeat) {
+  // The error half floats make in the normals, over every covered pixel.
+  double worst_deg = 0, sum_deg = 0, worst_component = 0;
+  std::size_t covered = 0;
+  for (const Image& im : images) {
+    for (std::size_t i = 0; i < im.pixels(); ++i) {
+      if (im.depth()[i] == kBackgroundDepth) continue;
+      const Vec3 n = decode_octahedral(
+          {std::bit_cast<float>(im.plane(1)[i]), std::bit_cast<float>(im.plane(2)[i])});
+      const Vec3 h{float(Imath::half(n.x)), float(Imath::half(n.y)), float(Imath::half(n.z))};
+      const double len = std::sqrt(double(h.x) * h.x + double(h.y) * h.y + double(h.z) * h.z);
+      const double dot = (double(n.x) * h.x + double(n.y) * h.y + double(n.z) * h.z) / len;
+      const double deg = std::acos(std::min(1.0, dot)) * 180.0 / M_PI;
+      worst_deg = std::max(worst_deg, deg);
+      sum_deg += deg;
+      worst_component = std::max({worst_component, std::abs(double(h.x) - n.x),
+                                  std::abs(double(h.y) - n.y), std::abs(double(h.z) - n.z)});
+      ++covered;
+    }
+  }
+  std::printf(
+      "half normals over %zu covered pixels: angle error max %.4f deg, mean %.4f deg; "
+      "largest component error %.2e\n\n",
+      covered, worst_deg, covered ? sum_deg / double(covered) : 0.0, worst_component);
+
+  int default_threads = 0;
+  OIIO::getattribute("exr_threads", default_threads);
+  std::printf("| pixels | normals | compression | OpenEXR threads | ms/image | KiB/image |\n");
+  std::printf("|---|---|---|---|---|---|\n");
+  struct Layout {
+    bool window, half;
+  };
+  for (const Layout layout : {Layout{false, false}, Layout{true, false}, Layout{true, true}}) {
+    for (const char* compression : {"none", "rle", "zips", "zip", "piz"}) {
+      for (int threads : {1, 0}) {
+        // A global of OpenImageIO: set here in the benchmark only, never by the library.
+        OIIO::attribute("exr_threads", threads);
+        const ExrOptions options{compression, layout.half, layout.window};
+        const Result r = measure(
+            images, repeat, [&](const Image& im) { return encode_explorable_exr(im, options); });
+        std::printf("| %s | %s | %s | %s | %.2f | %.0f |\n",
+                    layout.window ? "data window" : "whole frame", layout.half ? "half" : "float",
+                    compression, threads == 1 ? "off (1)" : "on (hardware)", r.ms, r.kib);
+      }
+    }
+  }
+  OIIO::attribute("exr_threads", default_threads);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string db;
+  int repeat = 3, every = 1;
+  CLI::App app{"PNG / OpenEXR encoder settings compared on a Cinema database's images"};
+  app.add_option("--db", db, "Cinema database directory (its .png or .exr files)")->required();
+  app.add_option("--repeat", repeat, "encodes per image and setting (the median is taken)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000));
+  app.add_option("--every", every, "take every n-th image only")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000000));
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  try {
+    std::vector<fs::path> files;
+    for (const auto& entry : fs::directory_iterator(db)) {
+      const std::string ext = entry.path().extension().string();
+      if (entry.is_regular_file() && (ext == ".png" || ext == ".exr") &&
+          entry.path().filename().string()[0] != '.') {
+        files.push_back(entry.path());
+      }
+    }
+    std::sort(files.begin(), files.end());
+    if (files.empty()) {
+      std::fprintf(stderr, "codec_choices: no .png or .exr files in '%s'\n", db.c_str());
+      return 1;
+    }
+    const bool png = files[0].extension() == ".png";
+    std::vector<Image> images;
+    for (std::size_t n = 0; n < files.size(); n += std::size_t(every)) {
+      if ((files[n].extension() == ".png") != png) continue;
+      images.push_back(image_codecs().read_image(
+          files[n], png ? ImageType::static_color : ImageType::explorable));
+    }
+    std::printf("%zu %s images of %s, %dx%d, median of %d encodes into memory, 1 thread\n\n",
+                images.size(), png ? "PNG" : "OpenEXR", db.c_str(), images[0].width(),
+                images[0].height(), repeat);
+    if (png) {
+      png_table(images, repeat);
+    } else {
+      exr_table(images, repeat);
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "codec_choices: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,93 @@
+#include "tasks/exr_encoder.hpp"
+
+#include <OpenImageIO/filesystem.h>
+
+#include <algorithm>
+#include <bit>
+#include <stdexcept>
+
+#include "render/normal_encoding.hpp"
+
+namespace cinesched {
+
+PixelRect covered_rect(const Image& image) {
+  const PixelRect w = image.written();
+  const int width = image.width();
+  const auto depth = image.depth();
+  PixelRect box{width, image.height(), 0, 0};
+  for (int y = std::max(w.y0, 0); y < std::min(w.y1, image.height()); ++y) {
+    const float* row = depth.data() + std::size_t(y) * width;
+    int x0 = std::max(w.x0, 0), x1 = std::min(w.x1, width);
+    while (x0 < x1 && row[x0] == kBackgroundDepth) ++x0;
+    if (x0 == x1) continue;
+    while (row[x1 - 1] == kBackgroundDepth) --x1;
+    box = {std::min(box.x0, x0), std::min(box.y0, y), std::max(box.x1, x1), y + 1};
+  }
+  return box.empty() ? PixelRect{} : box;
+}
+
+std::vector<unsigned char> encode_with_oiio(const std::string& name, const OIIO::ImageSpec& spec,
+                                            OIIO::TypeDesc format, const void* pixels) {
+  std::vector<unsigned char> encoded;
+  OIIO::Filesystem::IOVecOutput memory(encoded);
+  auto out = OIIO::ImageOutput::create(name);
+  if (!out || !out->supports("ioproxy")) {
+    throw std::runtime_error("OpenImageIO cannot encode '" + name + "': " +
+                             (out ? "its writer cannot encode to memory" : OIIO::geterror()));
+  }
+  // The write task's own thread does the work: what runs in parallel is the
+  // scheduler's choice, and a hidden pool would take cores from other ranks.
+  out->threads(1);
+  out->set_ioproxy(&memory);
+  if (!out->open(name, spec) || !out->write_image(format, pixels) || !out->close()) {
+    throw std::runtime_error("OpenImageIO cannot encode '" + name + "': " + out->geterror());
+  }
+  return encoded;
+}
+
+std::vector<unsigned char> encode_explorable_exr(const Image& image, const ExrOptions& options) {
+  if (image.type() != ImageType::explorable)
+    throw std::invalid_argument("encode_explorable_exr: not an explorable image");
+  PixelRect box =
+      options.data_window ? covered_rect(image) : PixelRect{0, 0, image.width(), image.height()};
+  // OpenEXR has no empty data window: one background pixel stands for none.
+  if (box.empty()) box = {0, 0, 1, 1};
+  const int bw = box.x1 - box.x0, bh = box.y1 - box.y0;
+  OIIO::ImageSpec spec(bw, bh, 5, OIIO::TypeDesc::FLOAT);
+  spec.x = box.x0;
+  spec.y = box.y0;
+  spec.full_x = 0;
+  spec.full_y = 0;
+  spec.full_width = image.width();
+  spec.full_height = image.height();
+  spec.channelnames = {"Z", "scalar", "N.X", "N.Y", "N.Z"};
+  if (options.half_normals) {
+    spec.channelformats = {OIIO::TypeDesc::FLOAT, OIIO::TypeDesc::FLOAT, OIIO::TypeDesc::HALF,
+                           OIIO::TypeDesc::HALF, OIIO::TypeDesc::HALF};
+  }
+  spec.z_channel = 0;
+  spec.alpha_channel = -1;
+  spec.attribute("compression", options.compression);
+  std::vector<float> pixels(std::size_t(bw) * bh * 5);
+  const auto depth = image.depth();
+  const auto scalar = image.plane(0), nu = image.plane(1), nv = image.plane(2);
+  float* p = pixels.data();
+  for (int y = box.y0; y < box.y1; ++y) {
+    for (int x = box.x0; x < box.x1; ++x, p += 5) {
+      const std::size_t i = std::size_t(y) * image.width() + x;
+      p[0] = depth[i];
+      if (depth[i] == kBackgroundDepth) {
+        p[1] = p[2] = p[3] = p[4] = 0.0f;
+        continue;
+      }
+      p[1] = std::bit_cast<float>(scalar[i]);
+      const Vec3 n = decode_octahedral({std::bit_cast<float>(nu[i]), std::bit_cast<float>(nv[i])});
+      p[2] = n.x;
+      p[3] = n.y;
+      p[4] = n.z;
+    }
+  }
+  return encode_with_oiio("image.exr", spec, OIIO::TypeDesc::FLOAT, pixels.data());
+}
+
+}  // namespace cinesched

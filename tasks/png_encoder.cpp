@@ -1,0 +1,181 @@
+#include "tasks/png_encoder.hpp"
+
+#include <libdeflate.h>
+
+#include <algorithm>
+#include <array>
+#include <bit>
+#include <cstdlib>
+#include <cstring>
+#include <new>
+#include <stdexcept>
+#include <string>
+
+namespace cinesched {
+namespace {
+
+static_assert(std::endian::native == std::endian::little,
+              "the RGBA words are read as their byte sequence");
+
+constexpr int kBytesPerPixel = 4;
+constexpr std::size_t kMaxChunk = 0x7fffffff;  // PNG chunk lengths are 31-bit
+
+// One compressor per thread and level, kept: allocating one costs more than
+// compressing a small image, and write tasks run on the executor's threads.
+class Compressor {
+ public:
+  ~Compressor() { libdeflate_free_compressor(c_); }
+  libdeflate_compressor* get(int level) {
+    if (c_ == nullptr || level != level_) {
+      libdeflate_free_compressor(c_);
+      c_ = libdeflate_alloc_compressor(level);
+      level_ = level;
+      if (c_ == nullptr) throw std::bad_alloc();
+    }
+    return c_;
+  }
+
+ private:
+  libdeflate_compressor* c_ = nullptr;
+  int level_ = -1;
+};
+
+// Filters one row of n bytes; `up` is the raw row above (zeros for the first
+// row). The encoder's filters read only raw bytes, so every byte is
+// independent and the loops vectorise.
+void filter_row(PngFilter f, const unsigned char* cur, const unsigned char* up, unsigned char* out,
+                std::size_t n) {
+  constexpr std::size_t b = kBytesPerPixel;
+  switch (f) {
+    case PngFilter::none:
+      std::memcpy(out, cur, n);
+      return;
+    case PngFilter::sub:
+      std::memcpy(out, cur, b);
+#pragma omp simd
+      for (std::size_t i = b; i < n; ++i) out[i] = (unsigned char)(cur[i] - cur[i - b]);
+      return;
+    case PngFilter::up:
+#pragma omp simd
+      for (std::size_t i = 0; i < n; ++i) out[i] = (unsigned char)(cur[i] - up[i]);
+      return;
+    case PngFilter::average:
+      for (std::size_t i = 0; i < b; ++i) out[i] = (unsigned char)(cur[i] - (up[i] >> 1));
+#pragma omp simd
+      for (std::size_t i = b; i < n; ++i)
+        out[i] = (unsigned char)(cur[i] - ((unsigned(cur[i - b]) + up[i]) >> 1));
+      return;
+    case PngFilter::paeth:
+      // With a = c = 0 the predictor is b (the byte above).
+      for (std::size_t i = 0; i < b; ++i) out[i] = (unsigned char)(cur[i] - up[i]);
+#pragma omp simd
+      for (std::size_t i = b; i < n; ++i) {
+        const int a = cur[i - b], u = up[i], c = up[i - b];
+        const int pa = std::abs(u - c), pb = std::abs(a - c), pc = std::abs(a + u - 2 * c);
+        const int pred = (pa <= pb && pa <= pc) ? a : (pb <= pc ? u : c);
+        out[i] = (unsigned char)(cur[i] - pred);
+      }
+      return;
+    case PngFilter::adaptive:
+      break;
+  }
+  throw std::logic_error("filter_row: adaptive is not a filter of its own");
+}
+
+// libpng's heuristic: the sum of the bytes as signed values' magnitudes.
+std::size_t row_cost(const unsigned char* row, std::size_t n) {
+  std::size_t sum = 0;
+#pragma omp simd reduction(+ : sum)
+  for (std::size_t i = 0; i < n; ++i) sum += std::size_t(row[i] < 128 ? row[i] : 256 - row[i]);
+  return sum;
+}
+
+void store_u32(unsigned char* at, std::uint32_t v) {
+  for (int k = 0; k < 4; ++k) at[k] = (unsigned char)(v >> (24 - 8 * k));
+}
+
+// Appends a chunk: length, type, data, and the CRC-32 of type and data.
+void put_chunk(std::vector<unsigned char>& out, const char (&type)[5], const unsigned char* data,
+               std::size_t size) {
+  const std::size_t start = out.size();
+  out.resize(start + 12 + size);
+  unsigned char* chunk = out.data() + start;
+  store_u32(chunk, std::uint32_t(size));
+  for (int k = 0; k < 4; ++k) chunk[4 + k] = (unsigned char)type[k];
+  if (size > 0) std::memcpy(chunk + 8, data, size);
+  store_u32(chunk + 8 + size, libdeflate_crc32(0, chunk + 4, size + 4));
+}
+
+}  // namespace
+
+std::vector<unsigned char> encode_png_rgba8(std::span<const std::uint32_t> rgba, int width,
+                                            int height, PngOptions options) {
+  if (width <= 0 || height <= 0 || rgba.size() != std::size_t(width) * std::size_t(height)) {
+    throw std::invalid_argument("encode_png_rgba8: " + std::to_string(rgba.size()) +
+                                " pixels for a " + std::to_string(width) + "x" +
+                                std::to_string(height) + " image");
+  }
+  if (options.level < 0 || options.level > 12) {
+    throw std::invalid_argument("encode_png_rgba8: level " + std::to_string(options.level) +
+                                ": allowed are 0 to 12");
+  }
+  const int filter = int(options.filter);
+  if (filter < 0 || filter > int(PngFilter::adaptive)) {
+    throw std::invalid_argument("encode_png_rgba8: filter " + std::to_string(filter) +
+                                ": allowed are none, sub, up, average, paeth, adaptive");
+  }
+  const std::size_t row = std::size_t(width) * kBytesPerPixel;
+  const auto* pixels = reinterpret_cast<const unsigned char*>(rgba.data());
+  std::vector<unsigned char> filtered((row + 1) * std::size_t(height));
+  const std::vector<unsigned char> zeros(row, 0);
+  std::vector<unsigned char> trial;
+  if (options.filter == PngFilter::adaptive) trial.resize(row);
+  for (int y = 0; y < height; ++y) {
+    const unsigned char* cur = pixels + std::size_t(y) * row;
+    const unsigned char* up = y > 0 ? cur - row : zeros.data();
+    unsigned char* out = filtered.data() + std::size_t(y) * (row + 1);
+    PngFilter f = options.filter;
+    if (f == PngFilter::adaptive) {
+      std::size_t best = SIZE_MAX;
+      for (PngFilter candidate :
+           {PngFilter::none, PngFilter::sub, PngFilter::up, PngFilter::average, PngFilter::paeth}) {
+        filter_row(candidate, cur, up, trial.data(), row);
+        const std::size_t cost = row_cost(trial.data(), row);
+        if (cost < best) {
+          best = cost;
+          f = candidate;
+          std::memcpy(out + 1, trial.data(), row);
+        }
+      }
+    } else {
+      filter_row(f, cur, up, out + 1, row);
+    }
+    out[0] = (unsigned char)f;
+  }
+
+  static thread_local Compressor compressor;
+  libdeflate_compressor* c = compressor.get(options.level);
+  std::vector<unsigned char> idat(libdeflate_zlib_compress_bound(c, filtered.size()));
+  const std::size_t deflated =
+      libdeflate_zlib_compress(c, filtered.data(), filtered.size(), idat.data(), idat.size());
+  if (deflated == 0) throw std::logic_error("libdeflate: output larger than its own bound");
+
+  std::vector<unsigned char> png;
+  png.reserve(deflated + 64 + 12 * (deflated / kMaxChunk));
+  static constexpr unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  png.resize(sizeof kSignature);
+  std::memcpy(png.data(), kSignature, sizeof kSignature);
+  std::array<unsigned char, 13> ihdr{};
+  store_u32(ihdr.data(), std::uint32_t(width));
+  store_u32(ihdr.data() + 4, std::uint32_t(height));
+  ihdr[8] = 8;  // bits per sample
+  ihdr[9] = 6;  // colour type: RGBA
+  // compression 0 (deflate), filter method 0, interlace 0 (none)
+  put_chunk(png, "IHDR", ihdr.data(), ihdr.size());
+  for (std::size_t at = 0; at < deflated; at += kMaxChunk)
+    put_chunk(png, "IDAT", idat.data() + at, std::min(kMaxChunk, deflated - at));
+  put_chunk(png, "IEND", nullptr, 0);
+  return png;
+}
+
+}  // namespace cinesched

@@ -1,0 +1,33 @@
+#pragma once
+/// @brief PNG encoding of RGBA8 pixels on libdeflate, in memory.
+///
+/// libpng compresses only through zlib, whose fastest level costs 15-23 ms
+/// for a 1024x1024 image of ours; libdeflate's is several times faster for
+/// files of about the same size (docs/PERFORMANCE.md, "Encoders"). So the
+/// PNG container is written here: signature, IHDR (8-bit RGBA, no
+/// interlace), the filtered rows deflated into IDAT chunks in zlib format,
+/// IEND, each chunk with its CRC-32. Decoders read it as any other PNG
+/// (tests: libpng through OpenImageIO, pixel for pixel; pngcheck).
+#include <cstdint>
+#include <span>
+#include <vector>
+
+namespace cinesched {
+
+/// The PNG row filter (PNG spec 9.2) applied to every row, or `adaptive`:
+/// per row the one whose bytes have the smallest sum of absolute values as
+/// signed bytes (libpng's heuristic).
+enum class PngFilter { none = 0, sub = 1, up = 2, average = 3, paeth = 4, adaptive = 5 };
+
+struct PngOptions {
+  PngFilter filter = PngFilter::up;
+  int level = 1;  ///< libdeflate's compression level, 0 (stored) to 12
+};
+
+/// The PNG file of a `width` x `height` image, `rgba` row after row, one
+/// word per pixel with R in the low byte (render/image.hpp). Throws
+/// std::invalid_argument if the sizes do not match or an option is out of range.
+std::vector<unsigned char> encode_png_rgba8(std::span<const std::uint32_t> rgba, int width,
+                                            int height, PngOptions options = {});
+
+}  // namespace cinesched
