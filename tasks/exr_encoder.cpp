@@ -2,8 +2,11 @@
 
 #include <OpenImageIO/filesystem.h>
 
+#include <Imath/half.h>
+
 #include <algorithm>
 #include <bit>
+#include <cstring>
 #include <stdexcept>
 
 #include "render/normal_encoding.hpp"
@@ -68,26 +71,34 @@ std::vector<unsigned char> encode_explorable_exr(const Image& image, const ExrOp
   spec.z_channel = 0;
   spec.alpha_channel = -1;
   spec.attribute("compression", options.compression);
-  std::vector<float> pixels(std::size_t(bw) * bh * 5);
+  // The pixels in the file's own layout, converted here: OpenImageIO's
+  // per-channel conversion of float to half cost more than the encoding.
+  const std::size_t pixel_bytes = options.half_normals ? 2 * 4 + 3 * 2 : 5 * 4;
+  std::vector<unsigned char> pixels(std::size_t(bw) * bh * pixel_bytes);
   const auto depth = image.depth();
   const auto scalar = image.plane(0), nu = image.plane(1), nv = image.plane(2);
-  float* p = pixels.data();
+  unsigned char* p = pixels.data();
   for (int y = box.y0; y < box.y1; ++y) {
-    for (int x = box.x0; x < box.x1; ++x, p += 5) {
+    for (int x = box.x0; x < box.x1; ++x, p += pixel_bytes) {
       const std::size_t i = std::size_t(y) * image.width() + x;
-      p[0] = depth[i];
-      if (depth[i] == kBackgroundDepth) {
-        p[1] = p[2] = p[3] = p[4] = 0.0f;
-        continue;
+      float z = depth[i], s = 0;
+      Vec3 n{0, 0, 0};
+      if (z != kBackgroundDepth) {
+        s = std::bit_cast<float>(scalar[i]);
+        n = decode_octahedral({std::bit_cast<float>(nu[i]), std::bit_cast<float>(nv[i])});
       }
-      p[1] = std::bit_cast<float>(scalar[i]);
-      const Vec3 n = decode_octahedral({std::bit_cast<float>(nu[i]), std::bit_cast<float>(nv[i])});
-      p[2] = n.x;
-      p[3] = n.y;
-      p[4] = n.z;
+      std::memcpy(p, &z, 4);
+      std::memcpy(p + 4, &s, 4);
+      if (options.half_normals) {
+        const Imath::half h[3] = {Imath::half(n.x), Imath::half(n.y), Imath::half(n.z)};
+        std::memcpy(p + 8, h, 6);
+      } else {
+        const float f[3] = {n.x, n.y, n.z};
+        std::memcpy(p + 8, f, 12);
+      }
     }
   }
-  return encode_with_oiio("image.exr", spec, OIIO::TypeDesc::FLOAT, pixels.data());
+  return encode_with_oiio("image.exr", spec, OIIO::TypeUnknown, pixels.data());
 }
 
 }  // namespace cinesched

@@ -18,7 +18,7 @@
 namespace cinesched {
 
 struct ExrOptions {
-  std::string compression = "zips";  ///< OpenImageIO's "compression" attribute
+  std::string compression = "rle";  ///< OpenImageIO's "compression" attribute
   bool half_normals = true;          ///< N.X N.Y N.Z as half floats
   bool data_window = true;           ///< false: every pixel of the image
 };

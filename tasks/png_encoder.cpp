@@ -7,6 +7,7 @@
 #include <bit>
 #include <cstdlib>
 #include <cstring>
+#include <memory>
 #include <new>
 #include <stdexcept>
 #include <string>
@@ -126,14 +127,19 @@ std::vector<unsigned char> encode_png_rgba8(std::span<const std::uint32_t> rgba,
   }
   const std::size_t row = std::size_t(width) * kBytesPerPixel;
   const auto* pixels = reinterpret_cast<const unsigned char*>(rgba.data());
-  std::vector<unsigned char> filtered((row + 1) * std::size_t(height));
+  // The filtered rows in a buffer the thread keeps: a fresh one costs a page
+  // fault per 4 KiB each time (3 ms for 1024x1024, more than filtering).
+  static thread_local std::vector<unsigned char> scratch;
+  const std::size_t filtered_size = (row + 1) * std::size_t(height);
+  if (scratch.size() < filtered_size) scratch.resize(filtered_size);
+  unsigned char* const filtered = scratch.data();
   const std::vector<unsigned char> zeros(row, 0);
   std::vector<unsigned char> trial;
   if (options.filter == PngFilter::adaptive) trial.resize(row);
   for (int y = 0; y < height; ++y) {
     const unsigned char* cur = pixels + std::size_t(y) * row;
     const unsigned char* up = y > 0 ? cur - row : zeros.data();
-    unsigned char* out = filtered.data() + std::size_t(y) * (row + 1);
+    unsigned char* out = filtered + std::size_t(y) * (row + 1);
     PngFilter f = options.filter;
     if (f == PngFilter::adaptive) {
       std::size_t best = SIZE_MAX;
@@ -155,9 +161,11 @@ std::vector<unsigned char> encode_png_rgba8(std::span<const std::uint32_t> rgba,
 
   static thread_local Compressor compressor;
   libdeflate_compressor* c = compressor.get(options.level);
-  std::vector<unsigned char> idat(libdeflate_zlib_compress_bound(c, filtered.size()));
+  // Not value-initialised: of its pages only those deflate writes are touched.
+  const std::size_t bound = libdeflate_zlib_compress_bound(c, filtered_size);
+  const std::unique_ptr<unsigned char[]> idat(new unsigned char[bound]);
   const std::size_t deflated =
-      libdeflate_zlib_compress(c, filtered.data(), filtered.size(), idat.data(), idat.size());
+      libdeflate_zlib_compress(c, filtered, filtered_size, idat.get(), bound);
   if (deflated == 0) throw std::logic_error("libdeflate: output larger than its own bound");
 
   std::vector<unsigned char> png;
@@ -173,7 +181,7 @@ std::vector<unsigned char> encode_png_rgba8(std::span<const std::uint32_t> rgba,
   // compression 0 (deflate), filter method 0, interlace 0 (none)
   put_chunk(png, "IHDR", ihdr.data(), ihdr.size());
   for (std::size_t at = 0; at < deflated; at += kMaxChunk)
-    put_chunk(png, "IDAT", idat.data() + at, std::min(kMaxChunk, deflated - at));
+    put_chunk(png, "IDAT", idat.get() + at, std::min(kMaxChunk, deflated - at));
   put_chunk(png, "IEND", nullptr, 0);
   return png;
 }

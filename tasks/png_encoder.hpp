@@ -21,7 +21,7 @@ enum class PngFilter { none = 0, sub = 1, up = 2, average = 3, paeth = 4, adapti
 
 struct PngOptions {
   PngFilter filter = PngFilter::up;
-  int level = 1;  ///< libdeflate's compression level, 0 (stored) to 12
+  int level = 2;  ///< libdeflate's compression level, 0 (stored) to 12
 };
 
 /// The PNG file of a `width` x `height` image, `rgba` row after row, one
