@@ -3,7 +3,8 @@
 // task does before its one write(2)):
 //   PNG (the .png files): libpng through OpenImageIO at zlib level 1 with
 //     the Up filter (the writer before libdeflate) beside our encoder on
-//     libdeflate, every row filter at several levels.
+//     libdeflate, every row filter at several levels, and the floor:
+//     libdeflate alone on the filtered rows, of the image and of its covered box.
 //   OpenEXR (the .exr files): the whole frame in float (the writer before
 //     data windows) beside the covered data window in float and with half
 //     normals, every lossless compression, OpenEXR's threads off (1) and on
@@ -15,6 +16,7 @@
 // --repeat encodes, over the images; KiB/image of the encoded files.
 #include <Imath/half.h>
 #include <OpenImageIO/imageio.h>
+#include <libdeflate.h>
 
 #include <CLI/CLI.hpp>
 #include <algorithm>
@@ -61,6 +63,34 @@ Result measure(const std::vector<Image>& images, int repeat, const Encoder& enco
   return r;
 }
 
+// The image's rows (or those of its covered box) with the Up filter, as
+// the encoder hands them to deflate.
+std::vector<unsigned char> up_filtered(const Image& im, bool box_only) {
+  PixelRect box{0, 0, im.width(), im.height()};
+  if (box_only) {
+    box = {im.width(), im.height(), 0, 0};
+    for (int y = 0; y < im.height(); ++y) {
+      for (int x = 0; x < im.width(); ++x) {
+        if (im.plane(0)[std::size_t(y) * im.width() + x] == 0) continue;
+        box = {std::min(box.x0, x), std::min(box.y0, y), std::max(box.x1, x + 1),
+               std::max(box.y1, y + 1)};
+      }
+    }
+    if (box.empty()) box = {0, 0, 1, 1};
+  }
+  const auto* px = reinterpret_cast<const unsigned char*>(im.plane(0).data());
+  const std::size_t stride = std::size_t(im.width()) * 4;
+  std::vector<unsigned char> raw;
+  for (int y = box.y0; y < box.y1; ++y) {
+    raw.push_back(2);
+    for (std::size_t b = std::size_t(box.x0) * 4; b < std::size_t(box.x1) * 4; ++b) {
+      const unsigned char above = y > box.y0 ? px[(y - 1) * stride + b] : 0;
+      raw.push_back((unsigned char)(px[y * stride + b] - above));
+    }
+  }
+  return raw;
+}
+
 void png_table(const std::vector<Image>& images, int repeat) {
   OIIO::ImageSpec spec(images[0].width(), images[0].height(), 4, OIIO::TypeDesc::UINT8);
   spec.attribute("png:compressionLevel", 1);
@@ -82,6 +112,32 @@ void png_table(const std::vector<Image>& images, int repeat) {
       std::printf("| libdeflate | %s | %d | %.2f | %.0f | %.2f | %.3f |\n", name, level, r.ms,
                   r.kib, base.ms / r.ms, r.kib / base.kib);
     }
+  }
+  // The floor: libdeflate alone on rows already Up-filtered (no filtering,
+  // no container), of the whole image and of the covered box only.
+  for (const bool box_only : {false, true}) {
+    std::vector<std::vector<unsigned char>> rows;
+    for (const Image& im : images) rows.push_back(up_filtered(im, box_only));
+    libdeflate_compressor* c = libdeflate_alloc_compressor(2);
+    double ms = 0, kib = 0;
+    for (const auto& raw : rows) {
+      std::vector<unsigned char> out(libdeflate_zlib_compress_bound(c, raw.size()));
+      std::vector<double> times;
+      std::size_t n = 0;
+      for (int k = 0; k < repeat; ++k) {
+        const auto t0 = Clock::now();
+        n = libdeflate_zlib_compress(c, raw.data(), raw.size(), out.data(), out.size());
+        times.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+      }
+      std::sort(times.begin(), times.end());
+      ms += times[times.size() / 2];
+      kib += double(n) / 1024;
+    }
+    libdeflate_free_compressor(c);
+    ms /= double(rows.size());
+    kib /= double(rows.size());
+    std::printf("| deflate only, %s | up | 2 | %.2f | %.0f | %.2f | %.3f |\n",
+                box_only ? "covered box" : "whole image", ms, kib, base.ms / ms, kib / base.kib);
   }
 }
 

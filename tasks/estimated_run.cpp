@@ -6,7 +6,9 @@ namespace cinesched {
 
 MeasuredRun estimated_run(const Job& job, int ranks) {
   constexpr double kSecondsPerRay = 1.0 / 30e6;
-  constexpr double kWriteBytesPerSecond = 100e6;
+  // bench/encode_rate on the wavelet job's 1024^2 images (docs/PERFORMANCE.md,
+  // "Encoders"): 8.4 ms per PNG, 28 ms per explorable OpenEXR.
+  const double write_seconds_per_pixel = job.type == ImageType::static_color ? 8.0e-9 : 2.7e-8;
   MeasuredRun run;
   run.source = "estimate";
   run.job = job;
@@ -17,7 +19,7 @@ MeasuredRun estimated_run(const Job& job, int ranks) {
   const std::size_t n = std::size_t(ranks) * job.images;
   run.render.assign(n, pixels * kSecondsPerRay);
   run.active_pixels.assign(n, pixels * std::min(1.0, std::pow(double(ranks), -2.0 / 3.0)));
-  run.write_seconds_per_image = double(job.image_bytes()) / kWriteBytesPerSecond;
+  run.write_seconds_per_image = pixels * write_seconds_per_pixel;
   return run;
 }
 
