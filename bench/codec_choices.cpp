@@ -28,6 +28,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/database_images.hpp"
 #include "render/normal_encoding.hpp"
 #include "tasks/exr_encoder.hpp"
 #include "tasks/image_codecs.hpp"
@@ -209,15 +210,7 @@ int main(int argc, char** argv) {
     return app.exit(e);
   }
   try {
-    std::vector<fs::path> files;
-    for (const auto& entry : fs::directory_iterator(db)) {
-      const std::string ext = entry.path().extension().string();
-      if (entry.is_regular_file() && (ext == ".png" || ext == ".exr") &&
-          entry.path().filename().string()[0] != '.') {
-        files.push_back(entry.path());
-      }
-    }
-    std::sort(files.begin(), files.end());
+    const std::vector<fs::path> files = bench::database_images(db);
     if (files.empty()) {
       std::fprintf(stderr, "codec_choices: no .png or .exr files in '%s'\n", db.c_str());
       return 1;

@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/database_images.hpp"
 #include "tasks/image_codecs.hpp"
 
 namespace {
@@ -77,16 +78,7 @@ int main(int argc, char** argv) {
     return app.exit(e);
   }
   try {
-    std::vector<fs::path> files;
-    for (const auto& entry : fs::directory_iterator(db)) {
-      const std::string ext = entry.path().extension().string();
-      // Not the dotted names: a write in progress (.name.partial.png).
-      if (entry.is_regular_file() && (ext == ".png" || ext == ".exr") &&
-          entry.path().filename().string()[0] != '.') {
-        files.push_back(entry.path());
-      }
-    }
-    std::sort(files.begin(), files.end());
+    const std::vector<fs::path> files = bench::database_images(db);
     if (files.empty()) {
       std::fprintf(stderr, "encode_rate: no .png or .exr files in '%s'\n", db.c_str());
       return 1;
