@@ -19,8 +19,8 @@ namespace cinesched {
 
 struct ExrOptions {
   std::string compression = "rle";  ///< OpenImageIO's "compression" attribute
-  bool half_normals = true;          ///< N.X N.Y N.Z as half floats
-  bool data_window = true;           ///< false: every pixel of the image
+  bool half_normals = true;         ///< N.X N.Y N.Z as half floats
+  bool data_window = true;          ///< false: every pixel of the image
 };
 
 /// The smallest rectangle inside image.written() that holds every pixel
