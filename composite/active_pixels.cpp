@@ -55,20 +55,52 @@ class DstCursor {
 
   // Composites `n` pixels of src (plane stride `stride`) at the cursor.
   void composite(PixelsCRef src, std::size_t n, int planes, bool ties) {
+    apply(n, [&](PixelsRef d, std::size_t step) {
+      composite_into(d, src, step, planes, ties);
+      src.depth += step;
+      src.payload += step;
+    });
+  }
+
+  // Copies `n` pixels of src to the cursor.
+  void copy(PixelsCRef src, std::size_t n, int planes) {
+    apply(n, [&](PixelsRef d, std::size_t step) {
+      copy_pixels(d, src, step, planes);
+      src.depth += step;
+      src.payload += step;
+    });
+  }
+
+  // Composites `n` pixels of src over those of under to the cursor.
+  void composite_over(PixelsCRef under, PixelsCRef src, std::size_t n, int planes, bool ties) {
+    apply(n, [&](PixelsRef d, std::size_t step) {
+      cinesched::composite_over(d, under, src, step, planes, ties);
+      under.depth += step;
+      under.payload += step;
+      src.depth += step;
+      src.payload += step;
+    });
+  }
+
+  // Makes `n` pixels at the cursor background.
+  void fill(std::size_t n, int planes) {
+    apply(n, [&](PixelsRef d, std::size_t step) { fill_background(d, step, planes); });
+  }
+
+ private:
+  // Calls fn(destination pixels, count) over the next `n` pixels.
+  template <class Fn>
+  void apply(std::size_t n, Fn fn) {
     while (n > 0) {
       settle();
       const PixelSegmentRef& s = dst_[seg_];
       const std::size_t step = std::min(n, s.count - off_);
-      PixelsRef d{s.pixels.depth + off_, s.pixels.payload + off_, s.pixels.plane_stride};
-      composite_into(d, src, step, planes, ties);
-      src.depth += step;
-      src.payload += step;
+      fn(PixelsRef{s.pixels.depth + off_, s.pixels.payload + off_, s.pixels.plane_stride}, step);
       off_ += step;
       n -= step;
     }
   }
 
- private:
   void settle() {
     while (seg_ < dst_.size() && off_ == dst_[seg_].count) {
       ++seg_;
@@ -78,6 +110,38 @@ class DstCursor {
   }
 
   std::span<const PixelSegmentRef> dst_;
+  std::size_t seg_ = 0;
+  std::size_t off_ = 0;
+};
+
+// Walks the concatenation of read-only segments in increasing position.
+class SrcCursor {
+ public:
+  explicit SrcCursor(std::span<const PixelSegment> src) : src_(src) {}
+
+  // Calls fn(pixels, count) over the next `n` pixels, pixels.depth null
+  // where a segment has none (background).
+  template <class Fn>
+  void take(std::size_t n, Fn fn) {
+    while (n > 0) {
+      while (seg_ < src_.size() && off_ == src_[seg_].count) {
+        ++seg_;
+        off_ = 0;
+      }
+      if (seg_ == src_.size()) throw std::runtime_error("active-pixel message longer than under");
+      const PixelSegment& s = src_[seg_];
+      const std::size_t step = std::min(n, s.count - off_);
+      fn(s.pixels.depth == nullptr
+             ? PixelsCRef{}
+             : PixelsCRef{s.pixels.depth + off_, s.pixels.payload + off_, s.pixels.plane_stride},
+         step);
+      off_ += step;
+      n -= step;
+    }
+  }
+
+ private:
+  std::span<const PixelSegment> src_;
   std::size_t seg_ = 0;
   std::size_t off_ = 0;
 };
@@ -194,8 +258,14 @@ void encode_active_pixels(std::span<const PixelSegment> src, int planes, WordBuf
   }
 }
 
-void composite_active_pixels(std::span<const std::uint32_t> message,
-                             std::span<const PixelSegmentRef> dst, int planes, bool src_wins_ties) {
+namespace {
+
+// Walks a message over `dst`: background(cursor, n) for each background run,
+// active(cursor, pixels, n) for each run of active pixels (and the whole of
+// a raw message); throws on a malformed one.
+template <class Background, class Active>
+void walk_message(std::span<const std::uint32_t> message, std::span<const PixelSegmentRef> dst,
+                  int planes, Background background, Active active_run) {
   if (message.size() < kHeaderWords) malformed("shorter than its header");
   const std::size_t expected = total_count(dst);
   DstCursor cursor(dst);
@@ -204,8 +274,8 @@ void composite_active_pixels(std::span<const std::uint32_t> message,
     if (count != expected) malformed("raw pixel count differs from the target's");
     if (message.size() != max_encoded_words(count, planes)) malformed("raw size");
     const std::uint32_t* base = message.data() + kHeaderWords;
-    cursor.composite({reinterpret_cast<const float*>(base), base + count, count}, count, planes,
-                     src_wins_ties);
+    active_run(cursor, PixelsCRef{reinterpret_cast<const float*>(base), base + count, count},
+               count);
     return;
   }
   const std::size_t pairs = message[0];
@@ -222,13 +292,62 @@ void composite_active_pixels(std::span<const std::uint32_t> message,
     const std::size_t act = runs[2 * r + 1];
     covered += bg + act;
     if (covered > expected || taken + act > active) malformed("runs exceed the target");
-    cursor.skip(bg);
+    background(cursor, bg);
     // Payload planes of the active pixels are `active` words apart.
-    PixelsCRef src{reinterpret_cast<const float*>(base) + taken, base + active + taken, active};
-    cursor.composite(src, act, planes, src_wins_ties);
+    active_run(
+        cursor,
+        PixelsCRef{reinterpret_cast<const float*>(base) + taken, base + active + taken, active},
+        act);
     taken += act;
   }
   if (covered != expected || taken != active) malformed("runs do not cover the target");
+}
+
+}  // namespace
+
+void composite_active_pixels(std::span<const std::uint32_t> message,
+                             std::span<const PixelSegmentRef> dst, int planes, bool src_wins_ties) {
+  walk_message(
+      message, dst, planes, [](DstCursor& c, std::size_t n) { c.skip(n); },
+      [&](DstCursor& c, PixelsCRef src, std::size_t n) {
+        c.composite(src, n, planes, src_wins_ties);
+      });
+}
+
+void composite_active_pixels_over(std::span<const std::uint32_t> message,
+                                  std::span<const PixelSegment> under,
+                                  std::span<const PixelSegmentRef> dst, int planes,
+                                  bool src_wins_ties) {
+  SrcCursor below(under);
+  walk_message(
+      message, dst, planes,
+      [&](DstCursor& c, std::size_t n) {
+        below.take(n, [&](PixelsCRef u, std::size_t step) {
+          if (u.depth == nullptr) {
+            c.fill(step, planes);
+          } else {
+            c.copy(u, step, planes);
+          }
+        });
+      },
+      [&](DstCursor& c, PixelsCRef src, std::size_t n) {
+        below.take(n, [&](PixelsCRef u, std::size_t step) {
+          if (u.depth == nullptr) {
+            c.copy(src, step, planes);
+          } else {
+            c.composite_over(u, src, step, planes, src_wins_ties);
+          }
+          src.depth += step;
+          src.payload += step;
+        });
+      });
+}
+
+void decode_active_pixels(std::span<const std::uint32_t> message,
+                          std::span<const PixelSegmentRef> dst, int planes) {
+  walk_message(
+      message, dst, planes, [&](DstCursor& c, std::size_t n) { c.fill(n, planes); },
+      [&](DstCursor& c, PixelsCRef src, std::size_t n) { c.copy(src, n, planes); });
 }
 
 }  // namespace cinesched

@@ -11,7 +11,6 @@
 /// Image(type, w, h) creates them.
 #include <cstddef>
 #include <cstdint>
-#include <memory>
 #include <span>
 #include <utility>
 #include <vector>
@@ -19,28 +18,6 @@
 #include "composite/pixel_kernels.hpp"
 
 namespace cinesched {
-
-/// Allocator whose resize() leaves new elements uninitialised: message and
-/// strip buffers are always overwritten, and zeroing them first would cost
-/// one more pass over memory than the composite itself needs.
-template <class T>
-struct UninitAllocator : std::allocator<T> {
-  template <class U>
-  struct rebind {
-    using other = UninitAllocator<U>;
-  };
-  UninitAllocator() = default;
-  template <class U>
-  UninitAllocator(const UninitAllocator<U>&) noexcept {}
-  template <class U>
-  void construct(U* p) noexcept {
-    ::new (static_cast<void*>(p)) U;
-  }
-  template <class U, class... Args>
-  void construct(U* p, Args&&... args) {
-    ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
-  }
-};
 
 /// An encoded message, in 32-bit words.
 using WordBuffer = std::vector<std::uint32_t, UninitAllocator<std::uint32_t>>;
@@ -70,5 +47,21 @@ void encode_active_pixels(std::span<const PixelSegment> src, int planes, WordBuf
 /// malformed message. `src_wins_ties` as in composite_into.
 void composite_active_pixels(std::span<const std::uint32_t> message,
                              std::span<const PixelSegmentRef> dst, int planes, bool src_wins_ties);
+
+/// composite_active_pixels onto a copy of `under` (same pixel count as
+/// `dst`, segments without pixels background) in `dst`, in one pass that
+/// never reads `dst`: a part's first arriving message merges with the pixels
+/// this rank keeps instead of their being copied first.
+void composite_active_pixels_over(std::span<const std::uint32_t> message,
+                                  std::span<const PixelSegment> under,
+                                  std::span<const PixelSegmentRef> dst, int planes,
+                                  bool src_wins_ties);
+
+/// Writes the pixels of an encoded message into the concatenation of `dst`,
+/// every one of them (background runs as background), whatever `dst` held:
+/// a decode onto memory that need not be cleared first. Throws as
+/// composite_active_pixels.
+void decode_active_pixels(std::span<const std::uint32_t> message,
+                          std::span<const PixelSegmentRef> dst, int planes);
 
 }  // namespace cinesched

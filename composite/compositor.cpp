@@ -13,6 +13,15 @@
 #include "composite/swap_composite.hpp"
 
 namespace cinesched {
+namespace {
+
+// What a group of a batch composited at once may hold (see multi_composite):
+// a share of a last-level cache. On this VM's 32 MiB L3, dense 1024^2 static
+// images at 2 ranks composited 1.5 ms per image in groups of 32 MiB and
+// 1.0 ms in groups of 16 MiB (one image per rank).
+constexpr std::size_t kGroupBytes = std::size_t(16) << 20;
+
+}  // namespace
 
 CompositorKind parse_compositor(std::string_view text) {
   for (const CompositorEntry& entry : compositors()) {
@@ -91,7 +100,28 @@ std::vector<Image> multi_composite(CompositeContext& context, std::span<const Im
     }
   }
   agree(own, error, signature, "multi_composite");
-  return swap_composite(context, *schedule, locals, owners, stats);
+  // A batch goes as groups of a multiple of P consecutive images (one per
+  // owner under default_owners) of about kGroupBytes, each group one
+  // swap_composite: every message of a group is posted at once, and a whole
+  // batch in flight streams every buffer, sub-image and output through
+  // memory, where a group's stay in the cache between encoding, sending and
+  // compositing them (docs/PERFORMANCE.md, "Compositing what was drawn").
+  // Images composite independently, so the result is the same.
+  const std::size_t n = locals.size();
+  std::size_t bytes = 0;
+  for (const Image* image : locals) bytes = std::max(bytes, image->bytes());
+  const std::size_t per_owner =
+      std::max<std::size_t>(1, kGroupBytes / std::max<std::size_t>(1, bytes * std::size_t(ranks)));
+  const std::size_t group = per_owner * std::size_t(ranks);
+  if (n <= group) return swap_composite(context, *schedule, locals, owners, stats);
+  std::vector<Image> owned;
+  for (std::size_t first = 0; first < n; first += group) {
+    const std::size_t count = std::min(group, n - first);
+    std::vector<Image> part = swap_composite(context, *schedule, locals.subspan(first, count),
+                                             owners.subspan(first, count), stats);
+    for (Image& image : part) owned.push_back(std::move(image));
+  }
+  return owned;
 }
 
 }  // namespace cinesched

@@ -74,10 +74,14 @@ class CompositeContext {
   BufferPool& pool() { return *pool_; }
   std::size_t chunk_words() const { return chunk_words_; }
 
-  /// Where the images a composite returns come from: new ones by default; a
-  /// Session hands out recycled ones (tasks/image_pool.hpp).
+  /// Where the images a composite returns come from: an image of that
+  /// shape whatever its pixels hold, since a composite writes every pixel of
+  /// what it returns. By default new memory nobody wrote
+  /// (Image::for_overwrite: clearing it first would be one more pass over
+  /// every output pixel); a Session hands out recycled ones
+  /// (tasks/image_pool.hpp).
   std::function<Image(ImageType, int, int)> new_image = [](ImageType t, int w, int h) {
-    return Image(t, w, h);
+    return Image::for_overwrite(t, w, h);
   };
 
  private:

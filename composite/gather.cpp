@@ -85,7 +85,7 @@ std::vector<Image> gather_root(Exchange& ex, std::span<const Image* const> owned
     Image& image = result[c.image];
     ex.arrived(inbox[slot], status);
     const PixelSegmentRef dst{pixels_of(image, c.first), c.last - c.first};
-    composite_active_pixels(inbox[slot].words(), {&dst, 1}, image.planes(), true);
+    decode_active_pixels(inbox[slot].words(), {&dst, 1}, image.planes());
     inbox[slot] = PooledBuffer();  // back to the pool, for the next chunk
     if (next < chunks.size()) post(std::size_t(slot));
   }

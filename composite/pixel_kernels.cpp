@@ -8,9 +8,12 @@ namespace {
 
 // The plane count is a template argument for the two image types so that the
 // whole pixel loop becomes one masked-blend vector loop; GCC 12 leaves it
-// scalar without `omp simd` and __restrict.
-template <int Planes, bool SrcWinsTies>
+// scalar without `omp simd` and __restrict. With Over, dst becomes the nearer
+// of src and under (ud, up); without, of src and dst itself (ud, up unused:
+// restrict forbids passing dst twice).
+template <int Planes, bool SrcWinsTies, bool Over>
 void composite_fixed(float* __restrict dd, std::uint32_t* __restrict dp, std::size_t ds,
+                     const float* __restrict ud, const std::uint32_t* __restrict up, std::size_t us,
                      const float* __restrict sd, const std::uint32_t* __restrict sp, std::size_t ss,
                      std::size_t count) {
   static_assert(Planes == 1 || Planes == 3);
@@ -19,20 +22,23 @@ void composite_fixed(float* __restrict dd, std::uint32_t* __restrict dp, std::si
   std::uint32_t* __restrict d0 = dp;
   std::uint32_t* __restrict d1 = dp + ds;
   std::uint32_t* __restrict d2 = dp + 2 * ds;
+  const std::uint32_t* __restrict u0 = Over ? up : nullptr;
+  const std::uint32_t* __restrict u1 = Over ? up + us : nullptr;
+  const std::uint32_t* __restrict u2 = Over ? up + 2 * us : nullptr;
   const std::uint32_t* __restrict s0 = sp;
   const std::uint32_t* __restrict s1 = sp + ss;
   const std::uint32_t* __restrict s2 = sp + 2 * ss;
 #pragma omp simd
   for (std::size_t i = 0; i < count; ++i) {
     const float s = sd[i];
-    const float d = dd[i];
+    const float d = Over ? ud[i] : dd[i];
     // An all-ones/all-zeros word mask instead of `take ? a : b`: GCC 12
     // if-converts the ternary on loaded words poorly ("control flow in loop").
     const std::uint32_t m = -std::uint32_t(SrcWinsTies ? s <= d : s < d);
-    d0[i] = (s0[i] & m) | (d0[i] & ~m);
+    d0[i] = (s0[i] & m) | ((Over ? u0[i] : d0[i]) & ~m);
     if constexpr (Planes == 3) {
-      d1[i] = (s1[i] & m) | (d1[i] & ~m);
-      d2[i] = (s2[i] & m) | (d2[i] & ~m);
+      d1[i] = (s1[i] & m) | ((Over ? u1[i] : d1[i]) & ~m);
+      d2[i] = (s2[i] & m) | ((Over ? u2[i] : d2[i]) & ~m);
     }
     dd[i] = (m != 0u) ? s : d;
   }
@@ -65,14 +71,37 @@ template <bool SrcWinsTies>
 void composite_dispatch(PixelsRef dst, PixelsCRef src, std::size_t count, int planes) {
   switch (planes) {
     case 1:
-      composite_fixed<1, SrcWinsTies>(dst.depth, dst.payload, dst.plane_stride, src.depth,
-                                      src.payload, src.plane_stride, count);
+      composite_fixed<1, SrcWinsTies, false>(dst.depth, dst.payload, dst.plane_stride, nullptr,
+                                             nullptr, 0, src.depth, src.payload, src.plane_stride,
+                                             count);
       break;
     case 3:
-      composite_fixed<3, SrcWinsTies>(dst.depth, dst.payload, dst.plane_stride, src.depth,
-                                      src.payload, src.plane_stride, count);
+      composite_fixed<3, SrcWinsTies, false>(dst.depth, dst.payload, dst.plane_stride, nullptr,
+                                             nullptr, 0, src.depth, src.payload, src.plane_stride,
+                                             count);
       break;
     default:
+      composite_generic<SrcWinsTies>(dst.depth, dst.payload, dst.plane_stride, src.depth,
+                                     src.payload, src.plane_stride, count, planes);
+  }
+}
+
+template <bool SrcWinsTies>
+void composite_over_dispatch(PixelsRef dst, PixelsCRef under, PixelsCRef src, std::size_t count,
+                             int planes) {
+  switch (planes) {
+    case 1:
+      composite_fixed<1, SrcWinsTies, true>(dst.depth, dst.payload, dst.plane_stride, under.depth,
+                                            under.payload, under.plane_stride, src.depth,
+                                            src.payload, src.plane_stride, count);
+      break;
+    case 3:
+      composite_fixed<3, SrcWinsTies, true>(dst.depth, dst.payload, dst.plane_stride, under.depth,
+                                            under.payload, under.plane_stride, src.depth,
+                                            src.payload, src.plane_stride, count);
+      break;
+    default:
+      copy_pixels(dst, under, count, planes);
       composite_generic<SrcWinsTies>(dst.depth, dst.payload, dst.plane_stride, src.depth,
                                      src.payload, src.plane_stride, count, planes);
   }
@@ -87,6 +116,16 @@ void composite_into(PixelsRef dst, PixelsCRef src, std::size_t count, int planes
     composite_dispatch<true>(dst, src, count, planes);
   } else {
     composite_dispatch<false>(dst, src, count, planes);
+  }
+}
+
+void composite_over(PixelsRef dst, PixelsCRef under, PixelsCRef src, std::size_t count, int planes,
+                    bool src_wins_ties) {
+  if (count == 0) return;
+  if (src_wins_ties) {
+    composite_over_dispatch<true>(dst, under, src, count, planes);
+  } else {
+    composite_over_dispatch<false>(dst, under, src, count, planes);
   }
 }
 

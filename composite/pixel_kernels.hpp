@@ -42,6 +42,11 @@ inline PixelsRef pixels_of(Image& image, std::size_t offset = 0) {
 void composite_into(PixelsRef dst, PixelsCRef src, std::size_t count, int planes,
                     bool src_wins_ties);
 
+/// composite_into(dst, src) onto a copy of `under` in dst, in one pass:
+/// dst's pixels are not read, and dst must not overlap under or src.
+void composite_over(PixelsRef dst, PixelsCRef under, PixelsCRef src, std::size_t count, int planes,
+                    bool src_wins_ties);
+
 /// Copies `count` pixels (depth and `planes` payload planes) from src to dst.
 void copy_pixels(PixelsRef dst, PixelsCRef src, std::size_t count, int planes);
 

@@ -172,18 +172,41 @@ struct Batch {
   }
 };
 
-// Pixels [first, first + count) of a sub-image, those outside its written
-// span as background segments: a rank's block covers a part of the frame,
-// and scanning the rest for active pixels read memory for nothing.
+// Pixels [first, first + count) of a sub-image, those outside the bands it
+// was drawn in (Image::drawn()) as background segments that are never read:
+// a rank's block covers a part of the frame, its silhouette a part of each
+// row of it, and scanning the rest for active pixels read memory for nothing.
 void append_local(std::vector<PixelSegment>& out, const Image& image, std::size_t first,
                   std::size_t count) {
-  const auto [written_first, written_last] = image.written_span();
   const std::size_t last = first + count;
-  const std::size_t a = std::clamp(written_first, first, last);
-  const std::size_t b = std::clamp(written_last, a, last);
-  if (a > first) out.push_back({{}, a - first});
-  if (b > a) out.push_back({pixels_of(image, a), b - a});
-  if (last > b) out.push_back({{}, last - b});
+  const std::size_t width = std::size_t(image.width());
+  std::size_t at = first;              // pixels before it are appended
+  const std::size_t own = out.size();  // segments before it are another image's
+  auto pixels_to = [&](std::size_t a, std::size_t b) {
+    a = std::clamp(a, at, last);
+    b = std::clamp(b, a, last);
+    if (b == a) return;
+    if (a > at) out.push_back({{}, a - at});
+    if (out.size() > own && out.back().pixels.depth != nullptr &&
+        out.back().pixels.depth + out.back().count == image.depth().data() + a) {
+      out.back().count += b - a;  // rows of a band as wide as the image
+    } else {
+      out.push_back({pixels_of(image, a), b - a});
+    }
+    at = b;
+  };
+  for (const PixelRect& band : image.drawn()) {
+    const auto [band_first, band_last] = band.span(image.width());
+    if (band_last <= first) continue;
+    if (band_first >= last) break;
+    // Only the band's rows that meet [first, last).
+    const int y_first = std::max<int>(band.y0, int(first / width));
+    const int y_last = std::min<int>(band.y1, int((last + width - 1) / width));
+    for (int y = y_first; y < y_last; ++y) {
+      pixels_to(std::size_t(y) * width + band.x0, std::size_t(y) * width + band.x1);
+    }
+  }
+  if (last > at) out.push_back({{}, last - at});
 }
 
 // What this rank currently holds: its own sub-images (before any merge), a
@@ -338,7 +361,18 @@ void swap_round(Exchange& ex, const SwapSchedule& schedule, int member, int roun
   Strip strip;
   if (!in_place) strip = Strip(ex, mine, planes);
   auto dst = [&](Range r) { return in_place ? batch.output_segments(r) : strip.write(r); };
-  copy_into(holding.segments(mine), dst(mine), planes);
+  // The first chunk to arrive for a piece of `mine` (every member's chunks
+  // cut it alike) composites over the pixels this rank holds there, so they
+  // are read once instead of being copied first; a piece no chunk reached
+  // is copied at the end.
+  std::vector<Range> pieces;
+  if (length(mine) > 0) {
+    for_each_chunk(ex.chunk_words(), mine.first, mine.second, planes,
+                   [&](std::size_t a, std::size_t b) {
+                     pieces.push_back({a, b});
+                   });
+  }
+  std::vector<bool> filled(pieces.size(), false);
   // Chunks of the two members at the ends of the run merge in any order
   // (they cover different pixels, or lie on opposite sides of the run); a
   // member joins the run once all its chunks are in.
@@ -365,7 +399,14 @@ void swap_round(Exchange& ex, const SwapSchedule& schedule, int member, int roun
     in.requests[c] = MPI_REQUEST_NULL;
     ChunkArrival& chunk = in.chunks[c];
     ex.arrived(chunk.buffer, status);
-    composite_active_pixels(chunk.buffer.words(), dst({chunk.first, chunk.last}), planes, j < d);
+    const Range piece{chunk.first, chunk.last};
+    if (filled[c]) {
+      composite_active_pixels(chunk.buffer.words(), dst(piece), planes, j < d);
+    } else {
+      composite_active_pixels_over(chunk.buffer.words(), holding.segments(piece), dst(piece),
+                                   planes, j < d);
+      filled[c] = true;
+    }
     chunk.buffer = PooledBuffer();  // back to the pool for the next chunk or round
     if (--in.left == 0) {
       if (j < d) {
@@ -374,6 +415,9 @@ void swap_round(Exchange& ex, const SwapSchedule& schedule, int member, int roun
         ++hi;
       }
     }
+  }
+  for (std::size_t c = 0; c < pieces.size(); ++c) {
+    if (!filled[c]) copy_into(holding.segments(pieces[c]), dst(pieces[c]), planes);
   }
   ex.wait_sends();
   if (in_place) {
@@ -422,8 +466,8 @@ std::vector<Image> redistribute(Exchange& ex, const SwapSchedule& schedule, Batc
     const int i = image_of[index];
     const PixelSegmentRef dst{pixels_of(batch.outputs[i], in.first - batch.image_range(i).first),
                               in.last - in.first};
-    // The owner's image is background there, so every active pixel lands.
-    composite_active_pixels(in.buffer.words(), {&dst, 1}, planes, true);
+    // Only this part reaches the owner there: a decode, whatever the image held.
+    decode_active_pixels(in.buffer.words(), {&dst, 1}, planes);
     in.buffer = PooledBuffer();
   }
   ex.wait_sends();

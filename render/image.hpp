@@ -12,15 +12,41 @@
 ///               encoding of the unit normal, see render/normal_encoding.hpp)
 ///               -> with depth, 128 bits per pixel
 #include <algorithm>
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <span>
+#include <stdexcept>
 #include <string_view>
 #include <utility>
 #include <vector>
 
 namespace cinesched {
+
+/// Allocator whose resize() leaves new elements uninitialised: message and
+/// strip buffers, and images a composite overwrites (Image::for_overwrite()),
+/// are always overwritten, and zeroing them first would cost one more pass
+/// over memory than the composite itself needs.
+template <class T>
+struct UninitAllocator : std::allocator<T> {
+  template <class U>
+  struct rebind {
+    using other = UninitAllocator<U>;
+  };
+  UninitAllocator() = default;
+  template <class U>
+  UninitAllocator(const UninitAllocator<U>&) noexcept {}
+  template <class U>
+  void construct(U* p) noexcept {
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <class U, class... Args>
+  void construct(U* p, Args&&... args) {
+    ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
+  }
+};
 
 enum class ImageType { static_color, explorable };
 
@@ -53,13 +79,51 @@ struct PixelRect {
   friend bool operator==(const PixelRect&, const PixelRect&) = default;
 };
 
+/// Most bands Image::drawn() holds: a fixed array, so that knowing where an
+/// image was drawn costs no memory beyond its planes (which the budget counts).
+inline constexpr int kMaxDrawnBands = 64;
+
+/// The bands (at most kMaxDrawnBands, in row order) that hold every pixel
+/// of rows [0, x0.size()) whose row y has columns [x0[y], x1[y]) (empty
+/// where x1[y] <= x0[y]): consecutive rows in groups of
+/// ceil(rows / kMaxDrawnBands), each group one band over the union of its
+/// rows' columns and the rows from its first to its last non-empty one.
+/// Groups with the same columns that touch are one band.
+inline std::vector<PixelRect> bands_of_rows(std::span<const int> x0, std::span<const int> x1) {
+  std::vector<PixelRect> bands;
+  const int rows = int(std::min(x0.size(), x1.size()));
+  const int group = std::max(1, (rows + kMaxDrawnBands - 1) / kMaxDrawnBands);
+  for (int g = 0; g < rows; g += group) {
+    PixelRect band{std::numeric_limits<int>::max(), -1, std::numeric_limits<int>::min(), -1};
+    for (int y = g; y < std::min(rows, g + group); ++y) {
+      if (x1[y] <= x0[y]) continue;
+      if (band.y0 < 0) band.y0 = y;
+      band.y1 = y + 1;
+      band.x0 = std::min(band.x0, x0[y]);
+      band.x1 = std::max(band.x1, x1[y]);
+    }
+    if (band.y0 < 0) continue;
+    if (!bands.empty() && bands.back().y1 == band.y0 && bands.back().x0 == band.x0 &&
+        bands.back().x1 == band.x1) {
+      bands.back().y1 = band.y1;
+    } else {
+      bands.push_back(band);
+    }
+  }
+  return bands;
+}
+
 /// An image also knows a rectangle outside which every pixel is background
 /// (written()), so that reset() clears only what was written: a rank renders
 /// its block's footprint, often a small part of the frame or none of it, and
 /// clearing the whole frame again for every image cost more than tracing a
-/// footprint (1.4 ms for a static 1024^2 image). Writing through depth() or
-/// plane() widens the rectangle to the whole image; only a writer that knows
-/// where it wrote narrows it (background_outside()).
+/// footprint (1.4 ms for a static 1024^2 image). Within it, drawn() is a
+/// finer bound: bands of rows, each with the columns where its rows'
+/// non-background pixels lie, which is what compositing reads and sends (a
+/// footprint's rectangle spans whole rows of the frame where the silhouette
+/// covers a part of each). Writing through depth() or plane() widens both to
+/// the whole image; only a writer that knows where it wrote narrows them
+/// (background_outside()).
 class Image {
  public:
   Image() = default;
@@ -70,6 +134,20 @@ class Image {
         height_(height),
         depth_(std::size_t(width) * height, kBackgroundDepth),
         payload_(std::size_t(width) * height * payload_planes(type), 0u) {}
+
+  /// An image of this shape whose pixels are unspecified (its memory is not
+  /// written, so not even mapped yet), for a writer that overwrites every
+  /// pixel: written() and drawn() are the whole image.
+  static Image for_overwrite(ImageType type, int width, int height) {
+    Image out;
+    out.type_ = type;
+    out.width_ = width;
+    out.height_ = height;
+    out.depth_.resize(std::size_t(width) * height);
+    out.payload_.resize(std::size_t(width) * height * payload_planes(type));
+    out.background_outside(out.whole());
+    return out;
+  }
 
   ImageType type() const { return type_; }
   int width() const { return width_; }
@@ -82,7 +160,7 @@ class Image {
   /// of the same shape has only its written() rectangle cleared.
   void reset(ImageType type, int width, int height) {
     if (type == type_ && width == width_ && height == height_) {
-      clear(written_);
+      for (const PixelRect& band : drawn()) clear(band);
     } else {
       type_ = type;
       width_ = width;
@@ -91,6 +169,7 @@ class Image {
       payload_.assign(std::size_t(width) * height * payload_planes(type), 0u);
     }
     written_ = {};
+    drawn_count_ = 0;
   }
   /// Makes the pixels of `r` (clipped to the image) background. written() is
   /// unchanged: it is a bound, not the exact set.
@@ -113,21 +192,56 @@ class Image {
   /// For a writer that knows it wrote only inside `r` since the image was
   /// last background outside it, e.g. after reset() or clear(written()).
   /// Narrowing it wrongly leaves stale pixels in the next reset() image.
-  void background_outside(PixelRect r) { written_ = r; }
+  void background_outside(PixelRect r) {
+    written_ = r;
+    drawn_count_ = 0;
+    if (!r.empty()) drawn_[drawn_count_++] = r;
+  }
+  /// The same, and every pixel inside `r` but outside `bands` is background
+  /// too. Bands lie inside `r`, in row order without sharing a row, at most
+  /// kMaxDrawnBands of them (bands_of_rows() makes such); empty ones are
+  /// dropped. Throws std::invalid_argument otherwise.
+  void background_outside(PixelRect r, std::span<const PixelRect> bands) {
+    std::array<PixelRect, kMaxDrawnBands> kept;
+    std::size_t n = 0;
+    int below = std::numeric_limits<int>::min();
+    for (const PixelRect& band : bands) {
+      if (band.empty()) continue;
+      if (n == kept.size() || !r.contains(band) || band.y0 < below) {
+        throw std::invalid_argument(
+            "Image::background_outside: bands must lie inside the rectangle, in row order "
+            "without sharing a row, at most kMaxDrawnBands");
+      }
+      below = band.y1;
+      kept[n++] = band;
+    }
+    written_ = r;
+    drawn_ = kept;
+    drawn_count_ = n;
+  }
+  /// Bands of rows in row order, not sharing a row, inside written(): every
+  /// pixel outside them is background. Empty if all is background.
+  std::span<const PixelRect> drawn() const { return {drawn_.data(), drawn_count_}; }
+  /// Pixels inside drawn().
+  std::size_t drawn_pixels() const {
+    std::size_t n = 0;
+    for (const PixelRect& b : drawn()) n += std::size_t(b.x1 - b.x0) * std::size_t(b.y1 - b.y0);
+    return n;
+  }
   /// Bytes its planes have room for.
   std::size_t capacity_bytes() const {
     return depth_.capacity() * sizeof(float) + payload_.capacity() * sizeof(std::uint32_t);
   }
 
-  /// Writable planes: written() becomes the whole image.
+  /// Writable planes: written() and drawn() become the whole image.
   std::span<float> depth() {
-    written_ = whole();
+    background_outside(whole());
     return depth_;
   }
   std::span<const float> depth() const { return depth_; }
   /// Payload plane k (0-based, after depth).
   std::span<std::uint32_t> plane(int k) {
-    written_ = whole();
+    background_outside(whole());
     return std::span(payload_).subspan(std::size_t(k) * pixels(), pixels());
   }
   std::span<const std::uint32_t> plane(int k) const {
@@ -146,9 +260,11 @@ class Image {
   ImageType type_ = ImageType::static_color;
   int width_ = 0;
   int height_ = 0;
-  std::vector<float> depth_;
-  std::vector<std::uint32_t> payload_;  // planes() * pixels() words
-  PixelRect written_;                   // empty: all background
+  std::vector<float, UninitAllocator<float>> depth_;
+  std::vector<std::uint32_t, UninitAllocator<std::uint32_t>> payload_;  // planes() * pixels() words
+  PixelRect written_;                                                   // empty: all background
+  std::array<PixelRect, kMaxDrawnBands> drawn_{};
+  std::size_t drawn_count_ = 0;
 };
 
 }  // namespace cinesched

@@ -180,6 +180,10 @@ RenderSample Renderer::Impl::trace(const View& view, Image& out, const ScalarCol
   const bool by_scalar = !explorable && colouring.enabled;
   const float scale = colouring.hi > colouring.lo ? 1.0f / (colouring.hi - colouring.lo) : 0.0f;
   const PixelRect before = out.written();  // taking the planes below widens it
+  const std::vector<PixelRect> drawn_before(out.drawn().begin(), out.drawn().end());
+  const auto clear_before = [&] {
+    for (const PixelRect& band : drawn_before) out.clear(band);
+  };
   float* depth = out.depth().data();
   std::uint32_t* plane0 = out.plane(0).data();
   std::uint32_t* plane1 = explorable ? out.plane(1).data() : nullptr;
@@ -187,7 +191,7 @@ RenderSample Renderer::Impl::trace(const View& view, Image& out, const ScalarCol
 
   if (triangles == 0) {
     if constexpr (!kSample) {
-      out.clear(before);
+      clear_before();
       out.background_outside({});
     }
     return {};
@@ -212,8 +216,13 @@ RenderSample Renderer::Impl::trace(const View& view, Image& out, const ScalarCol
                       std::min(width, (footprint.x1 + kTile - 1) / kTile * kTile),
                       std::min(height, (footprint.y1 + kTile - 1) / kTile * kTile)};
   if constexpr (!kSample) {
-    if (!traced.contains(before)) out.clear(before);
+    if (!traced.contains(before)) clear_before();
   }
+  // Per row, the columns [row_x0, row_x1) its hits span: what the image
+  // records as drawn (Image::drawn()), so that compositing reads the
+  // silhouette's rows, not the footprint's rectangle.
+  std::vector<std::atomic<int>> row_x0(kSample ? 0 : height), row_x1(kSample ? 0 : height);
+  for (auto& x : row_x0) x.store(width, std::memory_order_relaxed);
   const float* corners = corner_scalars.data();
   std::atomic<std::int64_t> tile_pixels{0}, sampled_pixels{0}, sampled_hits{0};
   // A sample traces whole tiles, one in `stride` on a staggered lattice:
@@ -241,6 +250,7 @@ RenderSample Renderer::Impl::trace(const View& view, Image& out, const ScalarCol
     alignas(64) std::uint32_t lane0[16], lane1[16], lane2[16];
     alignas(64) float lane_shade[16];
     std::int64_t range_tile_pixels = 0, range_sampled_pixels = 0, range_hits = 0;
+    int tile_x0[kTile], tile_x1[kTile];  // a tile's rows' hit columns, as row_x0/row_x1
     for (int tile = range.begin(); tile != range.end(); ++tile) {
       const int tx0 = (tile % tiles_x) * kTile, ty0 = (tile / tiles_x) * kTile;
       const int tx1 = std::min(tx0 + kTile, width), ty1 = std::min(ty0 + kTile, height);
@@ -263,6 +273,8 @@ RenderSample Renderer::Impl::trace(const View& view, Image& out, const ScalarCol
           __builtin_prefetch(static_cast<float*>(plane) + last, 1, 3);
         }
       }
+      std::fill_n(tile_x0, kTile, width);
+      std::fill_n(tile_x1, kTile, 0);
       for (int py = ty0; py < ty1; py += kPacket) {
         for (int px = tx0; px < tx1; px += kPacket) {
           rays.packet(px, py, tx1, ty1, rh, valid);
@@ -336,6 +348,15 @@ RenderSample Renderer::Impl::trace(const View& view, Image& out, const ScalarCol
             for (int l = 0; l < 16; ++l)
               range_hits += valid[l] != 0 && rh.hit.geomID[l] != RTC_INVALID_GEOMETRY_ID;
           }
+          if constexpr (!kSample) {
+            for (int row = 0; row < kPacket && py + row < ty1; ++row) {
+              for (int col = 0; col < kPacket && px + col < tx1; ++col) {
+                if (lane_depth[kPacket * row + col] == kBackgroundDepth) continue;
+                tile_x0[py + row - ty0] = std::min(tile_x0[py + row - ty0], px + col);
+                tile_x1[py + row - ty0] = std::max(tile_x1[py + row - ty0], px + col + 1);
+              }
+            }
+          }
           if (px + kPacket <= tx1 && py + kPacket <= ty1) {
             // Whole packet: constant-size copies the compiler turns into moves.
             for (int row = 0; row < kPacket; ++row) {
@@ -361,6 +382,21 @@ RenderSample Renderer::Impl::trace(const View& view, Image& out, const ScalarCol
           }
         }
       }
+      if constexpr (!kSample) {
+        for (int y = ty0; y < ty1; ++y) {
+          if (tile_x1[y - ty0] == 0) continue;
+          int seen = row_x0[y].load(std::memory_order_relaxed);
+          while (
+              tile_x0[y - ty0] < seen &&
+              !row_x0[y].compare_exchange_weak(seen, tile_x0[y - ty0], std::memory_order_relaxed)) {
+          }
+          seen = row_x1[y].load(std::memory_order_relaxed);
+          while (
+              tile_x1[y - ty0] > seen &&
+              !row_x1[y].compare_exchange_weak(seen, tile_x1[y - ty0], std::memory_order_relaxed)) {
+          }
+        }
+      }
     }
     if constexpr (kSample) {
       tile_pixels += range_tile_pixels;
@@ -368,7 +404,14 @@ RenderSample Renderer::Impl::trace(const View& view, Image& out, const ScalarCol
       sampled_hits += range_hits;
     }
   });
-  if constexpr (!kSample) out.background_outside(traced);
+  if constexpr (!kSample) {
+    std::vector<int> x0(height), x1(height);
+    for (int y = 0; y < height; ++y) {
+      x0[y] = row_x0[y].load(std::memory_order_relaxed);
+      x1[y] = row_x1[y].load(std::memory_order_relaxed);
+    }
+    out.background_outside(traced, bands_of_rows(x0, x1));
+  }
   const auto [first, last] = traced.span(width);
   return {tile_pixels, sampled_pixels, sampled_hits, std::int64_t(last - first),
           std::int64_t(first)};

@@ -62,17 +62,26 @@ Image make_subimage(ImageType type, Size size, int rank, int image, std::uint64_
       }
     }
   }
-  // As a render leaves it: written() bounds the active pixels, so that the
-  // compositor reads a part of each sub-image and takes the rest as background.
+  // As a render leaves it: written() bounds the active pixels and drawn()
+  // bands their rows' columns (on every other rank and image only the box,
+  // as a writer that knows no better leaves it), so that the compositor reads
+  // a part of each sub-image and takes the rest as background.
   PixelRect box{size.width, size.height, 0, 0};
+  std::vector<int> x0(size.height, size.width), x1(size.height, 0);
   for (int y = 0; y < size.height; ++y) {
     for (int x = 0; x < size.width; ++x) {
       if (std::as_const(out).depth()[std::size_t(y) * size.width + x] == kInf) continue;
       box = {std::min(box.x0, x), std::min(box.y0, y), std::max(box.x1, x + 1),
              std::max(box.y1, y + 1)};
+      x0[y] = std::min(x0[y], x);
+      x1[y] = std::max(x1[y], x + 1);
     }
   }
-  out.background_outside(box.empty() ? PixelRect{} : box);
+  if ((rank + image) % 2 == 0) {
+    out.background_outside(box.empty() ? PixelRect{} : box, bands_of_rows(x0, x1));
+  } else {
+    out.background_outside(box.empty() ? PixelRect{} : box);
+  }
   return out;
 }
 
@@ -206,6 +215,28 @@ TEST(ActivePixels, SegmentsWithoutPixelsAreBackground) {
   const PixelSegmentRef to{{out.depth().data(), out.plane(0).data(), out.pixels()}, 41};
   composite_active_pixels(message, {&to, 1}, 1, true);
   EXPECT_EQ(out, b);
+}
+
+// A decode writes every pixel, background runs too, whatever the target held;
+// a composite onto background gives the same.
+TEST(ActivePixels, DecodeOverwritesWhatTheTargetHeld) {
+  for (const bool sparse : {true, false}) {
+    Image a(ImageType::explorable, 61, 1);
+    for (std::size_t p = 0; p < a.pixels(); p += sparse ? 7 : 1) {
+      a.depth()[p] = 1.0f + float(p % 5);
+      for (int k = 0; k < 3; ++k) a.plane(k)[p] = std::uint32_t(3 * p + k);
+    }
+    const PixelSegment seg{pixels_of(std::as_const(a)), a.pixels()};
+    WordBuffer message;
+    encode_active_pixels({&seg, 1}, 3, message);
+    EXPECT_EQ(message[0] == 0xFFFFFFFFu, !sparse);
+    Image garbage(ImageType::explorable, 61, 1);
+    std::ranges::fill(garbage.depth(), 0.5f);
+    for (int k = 0; k < 3; ++k) std::ranges::fill(garbage.plane(k), 9u);
+    const PixelSegmentRef dst{pixels_of(garbage), garbage.pixels()};
+    decode_active_pixels(message, {&dst, 1}, 3);
+    EXPECT_EQ(garbage, a) << "sparse " << sparse;
+  }
 }
 
 TEST(ActivePixels, DenseFallsBackToRawAndEmptyIsTiny) {

@@ -1074,6 +1074,74 @@ TEST(Renderer, AReusedImageHoldsWhatAFreshOneWould) {
   }
 }
 
+// What compositing reads of a sub-image: the bands of rows it was drawn in,
+// each over its rows' hits' columns. They hold every hit, lie inside
+// written(), and on a silhouette that covers part of each row are fewer
+// pixels than the footprint's rectangle.
+TEST(Renderer, DrawnBandsHoldEveryHitInFewerPixelsThanTheRectangle) {
+  const int w = 160, h = 130;
+  const Decomposition d(8, 24, kUnit);
+  std::size_t drawn = 0, rectangles = 0;
+  for (int r : {0, 5}) {
+    const Renderer renderer(build_workload(parse_workload("isosurface"), d, r));
+    for (const View& view : make_views(CameraSetKind::cinema, 6, kUnit, w, h)) {
+      Image image(ImageType::static_color, w, h);
+      renderer.render(view, image);
+      const PixelRect box = image.written();
+      int below = 0;
+      for (const PixelRect& band : image.drawn()) {
+        EXPECT_TRUE(box.contains(band));
+        EXPECT_GE(band.y0, below);
+        below = band.y1;
+      }
+      EXPECT_LE(image.drawn().size(), std::size_t(kMaxDrawnBands));
+      for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+          if (std::as_const(image).depth()[std::size_t(y) * w + x] == kBackgroundDepth) continue;
+          const bool inside = std::ranges::any_of(image.drawn(), [&](const PixelRect& b) {
+            return b.contains({x, y, x + 1, y + 1});
+          });
+          EXPECT_TRUE(inside) << x << "," << y;
+        }
+      }
+      drawn += image.drawn_pixels();
+      rectangles += std::size_t(box.x1 - box.x0) * std::size_t(std::max(0, box.y1 - box.y0));
+      // reset() clears what drawn() bounds: the image is background again.
+      image.reset(ImageType::static_color, w, h);
+      EXPECT_TRUE(image == Image(ImageType::static_color, w, h));
+    }
+  }
+  EXPECT_GT(rectangles, 0u);
+  EXPECT_LT(drawn, rectangles);
+}
+
+TEST(Image, BandsOfRowsMergeGroupsAndBackgroundOutsideChecksThem) {
+  std::vector<int> x0(200, 10), x1(200, 20);
+  for (int y = 0; y < 50; ++y) x1[y] = 0;  // empty rows
+  x0[120] = 3;                             // one wider row
+  const std::vector<PixelRect> bands = bands_of_rows(x0, x1);
+  ASSERT_LE(bands.size(), std::size_t(kMaxDrawnBands));
+  EXPECT_EQ(bands.front().y0, 50);
+  EXPECT_EQ(bands.back().y1, 200);
+  for (int y = 50; y < 200; ++y) {
+    const bool inside = std::ranges::any_of(bands, [&](const PixelRect& b) {
+      return b.contains({x0[y], y, x1[y], y + 1});
+    });
+    EXPECT_TRUE(inside) << y;
+  }
+  EXPECT_LE(bands.size(), 3u);  // groups with the same columns merge
+  Image image(ImageType::static_color, 30, 200);
+  image.background_outside({0, 0, 30, 200}, bands);
+  EXPECT_EQ(image.drawn().size(), bands.size());
+  const PixelRect overlapping[] = {{0, 0, 5, 10}, {0, 5, 5, 12}};
+  EXPECT_THROW(image.background_outside({0, 0, 30, 200}, overlapping), std::invalid_argument);
+  const PixelRect outside[] = {{0, 0, 40, 10}};
+  EXPECT_THROW(image.background_outside({0, 0, 30, 200}, outside), std::invalid_argument);
+  const Image any = Image::for_overwrite(ImageType::explorable, 7, 5);
+  EXPECT_EQ(any.pixels(), 35u);
+  EXPECT_EQ(any.written(), (PixelRect{0, 0, 7, 5}));
+}
+
 // render_sample traces render()'s own packets: every one at stride 1 (the
 // same hits as the image has), otherwise whole tiles, about one in `stride`
 // of those render() traces (all of them when there are fewer than 4 x stride).
