@@ -22,7 +22,9 @@
 // the row. Last, the compositing and scan rates that fit every row
 // (fit_network): the model's rates for collectives that run alone, one rank
 // per core, where the preset's are fitted to traces whose collectives share
-// a core with renders and writes.
+// a core with renders and writes. The "silhouettes" rows composite a disc per
+// rank, the compositor reading the rows its square spans or only the bands
+// of its rows' columns (Image::drawn()).
 #include <malloc.h>
 #include <mpi.h>
 
@@ -87,6 +89,36 @@ Image footprint_subimage(ImageType type, int size, int rank, bool whole) {
     for (std::size_t p = std::size_t(y0) * size; p < std::size_t(y1) * size; ++p) w[p] = rng();
   }
   if (!whole) image.background_outside({0, y0, size, y1});
+  return image;
+}
+
+// A silhouette as a render leaves it: a disc of radius size/4 (centred
+// differently on each rank) active, written() its bounding square, and with
+// `bands` drawn() its rows' columns as the renderer records them; without,
+// the compositor reads the square's whole rows (its written span).
+Image disc_subimage(ImageType type, int size, int rank, bool bands) {
+  Image image(type, size, size);
+  const int r = size / 4, cx = size / 2 + (rank % 2 ? r / 2 : -r / 2), cy = size / 2;
+  std::mt19937 rng(7u + unsigned(rank));
+  std::uniform_real_distribution<float> depth(1.0f, 2.0f);
+  std::vector<int> x0(size, size), x1(size, 0);
+  auto d = image.depth();
+  for (int y = cy - r; y < cy + r; ++y) {
+    const int half = int(std::sqrt(double(r) * r - double(y - cy) * (y - cy)));
+    x0[y] = cx - half;
+    x1[y] = cx + half;
+    for (int x = x0[y]; x < x1[y]; ++x) {
+      const std::size_t p = std::size_t(y) * size + x;
+      d[p] = depth(rng);
+      for (int k = 0; k < image.planes(); ++k) image.plane(k)[p] = rng();
+    }
+  }
+  const cinesched::PixelRect square{cx - r, cy - r, cx + r, cy + r};
+  if (bands) {
+    image.background_outside(square, cinesched::bands_of_rows(x0, x1));
+  } else {
+    image.background_outside({0, square.y0, size, square.y1});
+  }
   return image;
 }
 
@@ -326,6 +358,24 @@ int main(int argc, char** argv) {
                       std::string(to_string(type)).c_str(), "radix-k",
                       whole ? "C(i), written: all" : "C(i), written: band", 1, 1e3 * row.seconds,
                       "", "", "", model_ms);
+          std::fflush(stdout);
+        }
+      }
+    }
+    // What reading only the drawn bands saves over the rows they span.
+    if (root) std::printf("silhouettes: a disc of radius size/4 per rank\n");
+    for (ImageType type : {ImageType::static_color, ImageType::explorable}) {
+      for (bool bands : {false, true}) {
+        const Image local = disc_subimage(type, size, comm.rank(), bands);
+        CompositeOptions options;
+        options.algorithm = cinesched::CompositorKind::radix_k;
+        const Row row = measure(comm, quick ? 3 : 10, [&](CompositeStats& stats) {
+          cinesched::composite_image(context, local, 0, options, stats);
+        });
+        if (root) {
+          std::printf("%-10s %-12s %-22s %4d %9.3f\n", std::string(to_string(type)).c_str(),
+                      "radix-k", bands ? "C(i), read: bands" : "C(i), read: rows", 1,
+                      1e3 * row.seconds);
           std::fflush(stdout);
         }
       }
