@@ -138,6 +138,30 @@ struct CallbackFailures {
   py::object first;
 };
 
+// Calls Python from a thread of the Session without the GIL: takes it, and
+// turns a Python exception into a C++ one thrown without it (the Session
+// makes that the step's Error), keeping the first for __cause__.
+template <class Call>
+void call_python(CallbackFailures& failures, const Call& call) {
+  std::string failure;
+  {
+    py::gil_scoped_acquire gil;
+    try {
+      call();
+      return;
+    } catch (py::error_already_set& e) {
+      if (!failures.first) {
+        // pybind11 keeps the traceback apart; put it back for __cause__.
+        if (e.trace()) PyException_SetTraceback(e.value().ptr(), e.trace().ptr());
+        failures.first = e.value();
+      }
+      failure =
+          std::string(py::str(e.type().attr("__name__"))) + ": " + std::string(py::str(e.value()));
+    }
+  }
+  throw std::runtime_error(failure);
+}
+
 class PySession {
  public:
   PySession(py::object comm, const std::string& policy, int threads, py::object budget_bytes,
@@ -201,44 +225,12 @@ class PySession {
     if (!on_outcome.is_none()) {
       outcome = [on_outcome = py::function(on_outcome), failures = failures_](const StepInfo& step,
                                                                               bool succeeded) {
-        std::string failure;
-        {
-          py::gil_scoped_acquire gil;
-          try {
-            on_outcome(step.index, succeeded);
-            return;
-          } catch (py::error_already_set& e) {
-            if (!failures->first) {
-              if (e.trace()) PyException_SetTraceback(e.value().ptr(), e.trace().ptr());
-              failures->first = e.value();
-            }
-            failure = std::string(py::str(e.type().attr("__name__"))) + ": " +
-                      std::string(py::str(e.value()));
-          }
-        }
-        throw std::runtime_error(failure);
+        call_python(*failures, [&] { on_outcome(step.index, succeeded); });
       };
     }
     session().add_sink(callback_sink(
         [fn = std::move(fn), failures = failures_](const ImageEvent& event) {
-          std::string failure;
-          {
-            py::gil_scoped_acquire gil;
-            try {
-              fn(image_event(event));
-              return;
-            } catch (py::error_already_set& e) {
-              if (!failures->first) {
-                // pybind11 keeps the traceback apart; put it back for __cause__.
-                if (e.trace()) PyException_SetTraceback(e.value().ptr(), e.trace().ptr());
-                failures->first = e.value();
-              }
-              failure = std::string(py::str(e.type().attr("__name__"))) + ": " +
-                        std::string(py::str(e.value()));
-            }
-          }
-          // Thrown without the GIL: the Session makes it the step's Error.
-          throw std::runtime_error(failure);
+          call_python(*failures, [&] { fn(image_event(event)); });
         },
         std::move(outcome)));
   }
