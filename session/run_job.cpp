@@ -157,8 +157,9 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
                                                      ? std::function<void(int, const Image&)>()
                                                      : dump_subimage});
   // What replay needs to tell a task's work from its time on a shared core.
+  const int ranks_on_node = comm.ranks_on_node();
   const double cores_per_rank =
-      double(std::max(1u, std::thread::hardware_concurrency())) / comm.ranks_on_node();
+      double(std::max(1u, std::thread::hardware_concurrency())) / ranks_on_node;
   const double bvh_start = MPI_Wtime();
   // Together: a rank that cannot build its part (memory, an unreadable mesh)
   // fails every rank here, before anything runs.
@@ -208,9 +209,20 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
       options.touch_memory_first ? touch_heap_pages(plan.sequential_peak(rank)) : FirstTouch{};
   const double setup = MPI_Wtime() - t0;
 
+  // Threads that run tasks: the workers, or the calling thread alone on a
+  // rank that oneTBB allows no worker (bound to one core).
+  const int task_threads = std::max(1, session.threads());
+  const int cores = int(std::max(1u, std::thread::hardware_concurrency()));
+  if (rank == 0 && ranks_on_node > cores) {
+    log->warn(
+        "{} ranks share this node's {} cores: waiting ranks spin, so the times measured "
+        "here overstate what the same job takes with a core per rank",
+        ranks_on_node, cores);
+  }
   if (rank == 0) {
-    log->info("running {} tasks ({} images, {} ranks, {} threads per rank)", plan.tasks().size(),
-              job.images, comm.size(), session.threads());
+    log->info("running {} tasks ({} images, {} ranks, {} threads per rank{})", plan.tasks().size(),
+              job.images, comm.size(), task_threads,
+              session.threads() == 0 ? ": the calling thread" : "");
   }
   StepInput step = input->step();
   step.geometry_changed = false;  // prepare() built this step's BVH
@@ -247,7 +259,7 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
                    double(local.peak_live_bytes),
                    double(local.bytes_sent),
                    double(local.bytes_received),
-                   double(session.threads()),
+                   double(task_threads),
                    double(faults)};
   std::vector<double> render_costs(job.images, 0.0);
   for (const TaskRecord& r : trace.records()) {
@@ -289,6 +301,8 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
     run["cells"] = job.cells;
     run["compositor"] = std::string(to_string(job.compositor.algorithm));
     run["threads_per_rank"] = int(figures[0].threads);
+    run["tasks_on_calling_thread"] = session.threads() == 0;
+    run["ranks_per_node"] = ranks_on_node;
     run["cores_per_rank"] = cores_per_rank;
     run["images_written"] = options.write_images;
     run["budget_bytes"] = job.budget_bytes == kUnlimitedBytes

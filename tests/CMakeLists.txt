@@ -90,11 +90,11 @@ target_compile_definitions(image_files_test PRIVATE CINESCHED_PNGCHECK="${CINESC
 # the cinesched executable, optionally under mpiexec, with its expected exit
 # code and output; bad input must leave no output directory behind.
 function(cli_test name)
-  cmake_parse_arguments(ARG "" "RC;NP" "REGEX;ARGS" ${ARGN})
+  cmake_parse_arguments(ARG "" "RC;NP" "REGEX;ARGS;MPIEXEC_FLAGS" ${ARGN})
   set(out ${CMAKE_CURRENT_BINARY_DIR}/cli_${name}.out)
   set(cmd $<TARGET_FILE:cinesched>)
   if(ARG_NP)
-    set(cmd ${CINESCHED_MPIEXEC} ${MPIEXEC_NUMPROC_FLAG} ${ARG_NP} ${cmd})
+    set(cmd ${CINESCHED_MPIEXEC} ${MPIEXEC_NUMPROC_FLAG} ${ARG_NP} ${ARG_MPIEXEC_FLAGS} ${cmd})
   endif()
   # Lists travel to the script joined by "|", which no argument here contains.
   string(REPLACE ";" "|" cmd_list "${cmd};${ARG_ARGS}")
@@ -248,6 +248,12 @@ cli_test(speedup_not_ours_np2 RC 2 NP 2
 cli_test(out_trailing_slash RC 0 NP 2 REGEX "Cinema database: .*cli_slash.cdb  "
          ARGS render --images 2 --resolution 32x32 --cells 8
               --out ${CMAKE_CURRENT_BINARY_DIR}/cli_slash.cdb/)
+# Open MPI's default binding, a core per rank: the tasks run on the calling
+# thread, and run.json says so in a form replay reads.
+cli_test(render_bound_to_a_core RC 0 NP 2 MPIEXEC_FLAGS --bind-to core
+         REGEX "1 threads per rank: the calling thread" "Cinema database: "
+         ARGS render --images 2 --resolution 32x32 --cells 8
+              --out ${CMAKE_CURRENT_BINARY_DIR}/cli_bound.cdb)
 cli_test(plan_json RC 0 REGEX "\"kind\": \"composite\"" "\"placement\": \"collective\""
          ARGS plan --policy traditional --images 3 --ranks 4 --format json)
 cli_test(plan_dot RC 0 REGEX "digraph plan" "R\\(3,2\\)" "C\\(2\\)"

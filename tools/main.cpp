@@ -1,7 +1,6 @@
 // cinesched: multi-image sort-last rendering from the command line.
 #include <mpi.h>
 #include <spdlog/spdlog.h>
-#include <tbb/global_control.h>
 
 #include <malloc.h>
 #include <CLI/CLI.hpp>
@@ -47,10 +46,6 @@ int main(int argc, char** argv) {
   // empty, whatever the trim threshold, so images made on workers would
   // fault in afresh every time.
   mallopt(M_ARENA_MAX, 1);
-  // mpiexec may bind a rank to one core, and oneTBB would then give the
-  // executor no worker at all; the user's --threads is the authority here.
-  // The library never raises this limit itself: this program is its host.
-  tbb::global_control workers(tbb::global_control::max_allowed_parallelism, 256);
   cinesched::Comm world(MPI_COMM_WORLD);
   spdlog::set_pattern(fmt::format("[%H:%M:%S.%e] [rank {}] [%l] %v", world.rank()));
   if (provided < MPI_THREAD_MULTIPLE && world.rank() == 0) {

@@ -9,6 +9,8 @@
 #include <iostream>
 #include <optional>
 
+#include <tbb/global_control.h>
+
 #include "policies/policy.hpp"
 #include "session/run_job.hpp"
 #include "study/policy_run.hpp"
@@ -251,6 +253,13 @@ CommandRunner add_render_command(CLI::App& app) {
             continue;
           }
         }
+        // An explicit --threads is the authority over the rank's binding (this
+        // program is the library's host, and may raise oneTBB's limit); by
+        // default the binding decides, as for any host: a rank bound to one
+        // core runs its tasks on the calling thread.
+        std::optional<tbb::global_control> asked;
+        if (state->threads > 0)
+          asked.emplace(tbb::global_control::max_allowed_parallelism, state->threads + 1);
         RunOptions options{
             .policy = std::string(chosen[k]->name),
             .threads = state->threads,
