@@ -254,6 +254,13 @@ cli_test(render_bound_to_a_core RC 0 NP 2 MPIEXEC_FLAGS --bind-to core
          REGEX "1 threads per rank: the calling thread" "Cinema database: "
          ARGS render --images 2 --resolution 32x32 --cells 8
               --out ${CMAKE_CURRENT_BINARY_DIR}/cli_bound.cdb)
+# docs/CLUSTER.md's recipes: the Slurm script parses; its srun options run
+# through mpiexec here.
+add_test(NAME cluster_recipes
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cluster_recipes.sh $<TARGET_FILE:cinesched>
+          ${CMAKE_CURRENT_BINARY_DIR}/cluster_recipes ${CINESCHED_MPIEXEC})
+set_tests_properties(cluster_recipes PROPERTIES ENVIRONMENT "${CINESCHED_MPI_ENV}"
+                     RESOURCE_LOCK mpi TIMEOUT 120)
 cli_test(plan_json RC 0 REGEX "\"kind\": \"composite\"" "\"placement\": \"collective\""
          ARGS plan --policy traditional --images 3 --ranks 4 --format json)
 cli_test(plan_dot RC 0 REGEX "digraph plan" "R\\(3,2\\)" "C\\(2\\)"
