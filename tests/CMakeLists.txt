@@ -261,6 +261,15 @@ add_test(NAME cluster_recipes
           ${CMAKE_CURRENT_BINARY_DIR}/cluster_recipes ${CINESCHED_MPIEXEC})
 set_tests_properties(cluster_recipes PROPERTIES ENVIRONMENT "${CINESCHED_MPI_ENV}"
                      RESOURCE_LOCK mpi TIMEOUT 120)
+# More ranks than the node has cores: one clear warning (where the machine
+# running the suite has fewer than 4 cores, as CI's 2).
+cmake_host_system_information(RESULT suite_cores QUERY NUMBER_OF_LOGICAL_CORES)
+if(suite_cores LESS 4)
+  cli_test(render_oversubscribed_warns RC 0 NP 4
+           REGEX "4 ranks share this node's ${suite_cores} cores: waiting ranks spin"
+           ARGS render --images 2 --resolution 32x32 --cells 8
+                --out ${CMAKE_CURRENT_BINARY_DIR}/cli_oversubscribed.cdb)
+endif()
 cli_test(plan_json RC 0 REGEX "\"kind\": \"composite\"" "\"placement\": \"collective\""
          ARGS plan --policy traditional --images 3 --ranks 4 --format json)
 cli_test(plan_dot RC 0 REGEX "digraph plan" "R\\(3,2\\)" "C\\(2\\)"

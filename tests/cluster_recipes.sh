@@ -14,7 +14,7 @@ rm -rf "$scratch" && mkdir -p "$scratch"
 # srun --ntasks-per-node=2 --cpus-per-task=1 --cpu-bind=cores, as mpiexec:
 "$@" -n 2 --map-by ppr:2:node:pe=1 --bind-to core "$exe" render --workload isosurface \
     --camera cinema --images 2 --resolution 32x32 --cells 8 --policy no-gather \
-    --compositor radix-k --out "$scratch/run.cdb" > "$scratch/log" 2>&1 ||
+    --compositor radix-k --threads 0 --out "$scratch/run.cdb" > "$scratch/log" 2>&1 ||
   { cat "$scratch/log"; exit 1; }
 /usr/bin/python3 - "$scratch/run.cdb/run.json" <<'PY'
 import json, sys

@@ -92,10 +92,10 @@ CommandRunner add_render_command(CLI::App& app) {
   cmd->add_option("--out", state->out,
                   "database directory (with --policy all: a directory of one database per policy)")
       ->capture_default_str();
-  cmd->add_option(
-         "--threads", state->threads,
-         "worker threads per rank, 1..1024 (default: the node's cores divided among its ranks)")
-      ->check(CLI::Range(1, 1024));
+  cmd->add_option("--threads", state->threads,
+                  "worker threads per rank, 1..1024, or 0 (the default): the node's cores "
+                  "divided among its ranks, within each rank's core binding")
+      ->check(CLI::Range(0, 1024));
   cmd->add_flag("--no-images", state->no_images,
                 "measure only: render and composite everything but write no image files and no "
                 "data.csv (run.json still goes to --out); the paper's timings exclude file output");

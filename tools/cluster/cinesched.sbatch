@@ -16,11 +16,11 @@ OUT=${OUT:-$SCRATCH/cinesched/run.cdb}
 CINESCHED=${CINESCHED:-cinesched}
 
 # One core per oneTBB worker: --cpus-per-task cores bound to each rank, and
-# without --threads the rank takes them (the node's cores divided among its
-# ranks, within the rank's binding). Without a binding of several cores, a rank bound to
+# --threads 0 (the default) takes them: the node's cores divided among its
+# ranks, within the rank's binding. Without a binding of several cores, a rank bound to
 # one core renders on its calling thread alone.
 srun --ntasks-per-node="$SLURM_NTASKS_PER_NODE" --cpus-per-task="$SLURM_CPUS_PER_TASK" \
      --cpu-bind=cores \
      "$CINESCHED" render --workload isosurface --camera cinema --images 100 \
          --resolution 1024x1024 --cells 256 --policy no-gather --compositor radix-k \
-         --budget 1GiB --out "$OUT"
+         --budget 1GiB --threads 0 --out "$OUT"
