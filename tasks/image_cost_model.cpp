@@ -94,27 +94,27 @@ CompositeWork ImageCostModel::collective_work(const Plan& plan, TaskId id) const
 }
 
 void ImageCostModel::precompute(const std::vector<const Plan*>& plans) const {
-  std::vector<std::pair<std::string, CollectiveShape>> todo;
+  std::vector<std::pair<std::string, CollectiveShape>> distinct;
   std::unordered_map<std::string, std::size_t> seen;
   for (const Plan* plan : plans) {
     for (TaskId id : plan->collectives()) {
       CollectiveShape shape = shape_of(*plan, id);
       std::string key = key_of(shape);
       if (collective_seconds_.contains(key) || seen.contains(key)) continue;
-      seen.emplace(key, todo.size());
-      todo.emplace_back(std::move(key), std::move(shape));
+      seen.emplace(key, distinct.size());
+      distinct.emplace_back(std::move(key), std::move(shape));
     }
   }
   // The largest batches first, so that no worker starts one last.
-  std::stable_sort(todo.begin(), todo.end(), [](const auto& a, const auto& b) {
+  std::stable_sort(distinct.begin(), distinct.end(), [](const auto& a, const auto& b) {
     return a.second.images.size() > b.second.images.size();
   });
-  std::vector<double> seconds(todo.size());
-  tbb::parallel_for(std::size_t(0), todo.size(), [&](std::size_t k) {
-    seconds[k] = work_seconds(work_of(run_, network_, todo[k].second), network_);
+  std::vector<double> seconds(distinct.size());
+  tbb::parallel_for(std::size_t(0), distinct.size(), [&](std::size_t k) {
+    seconds[k] = work_seconds(work_of(run_, network_, distinct[k].second), network_);
   });
-  for (std::size_t k = 0; k < todo.size(); ++k) {
-    collective_seconds_.emplace(std::move(todo[k].first), seconds[k]);
+  for (std::size_t k = 0; k < distinct.size(); ++k) {
+    collective_seconds_.emplace(std::move(distinct[k].first), seconds[k]);
   }
 }
 
