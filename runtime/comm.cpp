@@ -3,10 +3,16 @@
 #include "runtime/error.hpp"
 #include "runtime/memory_budget.hpp"
 
+#include <algorithm>
 #include <stdexcept>
 #include <string>
+#include <thread>
 
 namespace cinesched {
+
+int node_cores() { return int(std::max(1u, std::thread::hardware_concurrency())); }
+
+double cores_per_rank(int ranks_on_node) { return double(node_cores()) / ranks_on_node; }
 
 void check_mpi(int rc, const char* what) {
   if (rc == MPI_SUCCESS) return;

@@ -15,6 +15,13 @@
 
 namespace cinesched {
 
+/// This node's cores as the operating system counts them, at least 1.
+int node_cores();
+
+/// The cores of this node that each of its `ranks_on_node` ranks has: what
+/// replay needs to tell a task's work from its time on a shared core.
+double cores_per_rank(int ranks_on_node);
+
 class Comm {
  public:
   /// Views `comm` without taking ownership.

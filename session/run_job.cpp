@@ -8,7 +8,6 @@
 #include <functional>
 #include <mutex>
 #include <optional>
-#include <thread>
 #include <vector>
 
 #include "runtime/executor.hpp"
@@ -230,7 +229,7 @@ double load_codecs(const Comm& comm, const Plan& plan, bool writes_images) {
 void log_run_start(const Logger& log, const Comm& comm, const Plan& plan, const Job& job,
                    const Session& session, int task_threads, int ranks_on_node) {
   if (comm.rank() != 0) return;
-  const int cores = int(std::max(1u, std::thread::hardware_concurrency()));
+  const int cores = node_cores();
   if (ranks_on_node > cores) {
     log->warn(
         "{} ranks share this node's {} cores: waiting ranks spin, so the times measured "
@@ -442,8 +441,7 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
                                   .on_subimage = subimages.callback()});
   // What replay needs to tell a task's work from its time on a shared core.
   const int ranks_on_node = comm.ranks_on_node();
-  const double cores_per_rank =
-      double(std::max(1u, std::thread::hardware_concurrency())) / ranks_on_node;
+  const double cores_per_rank = cinesched::cores_per_rank(ranks_on_node);
 
   // Setup, outside the run's time: the workload, the sinks, the BVH, the
   // codecs and the first touch of the image memory.

@@ -145,9 +145,9 @@ struct Session::Impl {
                                          ? CompositeContext::kDefaultCacheBytes
                                          : 0),
         ranks_on_node(comm.ranks_on_node()),
-        cores_per_rank(double(std::max(1u, std::thread::hardware_concurrency())) / ranks_on_node) {
+        cores_per_rank(cinesched::cores_per_rank(ranks_on_node)) {
     compositing.new_image = [this](ImageType t, int w, int h) { return images.take(t, w, h); };
-    const int cores = int(std::max(1u, std::thread::hardware_concurrency()));
+    const int cores = node_cores();
     if (comm.rank() == 0 && ranks_on_node > cores)
       log->warn("{} ranks of the Session share a node of {} cores: they will wait for each other",
                 ranks_on_node, cores);
