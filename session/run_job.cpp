@@ -15,6 +15,7 @@
 #include "runtime/progress.hpp"
 #include "runtime/trace.hpp"
 #include "session/session.hpp"
+#include "session/view_figures.hpp"
 #include "tasks/cinema_database.hpp"
 #include "tasks/cinema_sink.hpp"
 #include "tasks/database_directory.hpp"
@@ -271,9 +272,7 @@ struct RunRecord {
   int ranks_on_node = 0;
   double cores_per_rank = 0;
   std::vector<RankFigures> figures;  // [rank]
-  // Per image, every rank's: [rank * images + image].
-  std::vector<double> render_costs;
-  std::vector<std::uint64_t> active_pixels, written_pixels, written_first;
+  ViewFigures views;                 // every rank's, rank-major
 
   double max_of(double RankFigures::*field) const {
     double m = 0;
@@ -357,7 +356,7 @@ double render_sum_of_max(const RunRecord& r) {
   for (int i = 0; i < r.job.images; ++i) {
     double m = 0;
     for (int p = 0; p < r.ranks; ++p)
-      m = std::max(m, r.render_costs[std::size_t(p) * r.job.images + i]);
+      m = std::max(m, r.views.render_seconds[std::size_t(p) * r.job.images + i]);
     sum_of_max += m;
   }
   return sum_of_max;
@@ -395,10 +394,10 @@ nlohmann::ordered_json per_rank(const RunRecord& r) {
                    {"bytes_sent", std::uint64_t(f.bytes_sent)},
                    {"bytes_received", std::uint64_t(f.bytes_received)},
                    {"minor_page_faults", std::uint64_t(f.page_faults)},
-                   {"render_costs", r.of_rank(r.render_costs, p)},
-                   {"active_pixels", r.of_rank(r.active_pixels, p)},
-                   {"written_pixels", r.of_rank(r.written_pixels, p)},
-                   {"written_first", r.of_rank(r.written_first, p)}});
+                   {"render_costs", r.of_rank(r.views.render_seconds, p)},
+                   {"active_pixels", r.of_rank(r.views.active_pixels, p)},
+                   {"written_pixels", r.of_rank(r.views.written_pixels, p)},
+                   {"written_first", r.of_rank(r.views.written_first, p)}});
   }
   return all;
 }
@@ -501,7 +500,7 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
                          double(local.bytes_received),
                          double(task_threads),
                          double(faults)};
-  const std::vector<double> render_costs = render_costs_of(trace, job.images);
+  // Every rank's figures on rank 0, its per-view ones on every rank.
   const RunRecord record{
       .job = job,
       .options = options,
@@ -511,10 +510,10 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
       .ranks_on_node = ranks_on_node,
       .cores_per_rank = cores_per_rank,
       .figures = gather_to_root(comm, &mine, 1),
-      .render_costs = gather_to_root(comm, render_costs.data(), job.images),
-      .active_pixels = gather_to_root(comm, local.active_pixels.data(), job.images),
-      .written_pixels = gather_to_root(comm, local.written_pixels.data(), job.images),
-      .written_first = gather_to_root(comm, local.written_first.data(), job.images)};
+      .views = allgather_view_figures(comm,
+                                      {render_costs_of(trace, job.images), local.active_pixels,
+                                       local.written_pixels, local.written_first},
+                                      job.images)};
   nlohmann::ordered_json run;
   all_or_none(comm, "summarising the run", [&] {
     if (rank == 0) run = run_summary(record);

@@ -13,6 +13,7 @@
 #include "composite/composite_cost.hpp"
 #include "runtime/executor.hpp"
 #include "runtime/kind_times.hpp"
+#include "session/view_figures.hpp"
 #include "tasks/estimated_run.hpp"
 #include "tasks/image_cost_model.hpp"
 #include "tasks/image_pool.hpp"
@@ -253,18 +254,11 @@ struct Session::Impl {
   void measure(const StepInput& step, const Plan& plan, const ImageTaskCounters& counters,
                double step_seconds) {
     const int n = int(step.views.size()), P = comm.size();
-    constexpr int kArrays = 4;  // render seconds, active, written pixels, written first
-    std::vector<double> mine(kArrays * std::size_t(n));
-    for (int i = 0; i < n; ++i) {
-      mine[i] = counters.render_seconds[i];
-      mine[n + i] = double(counters.active_pixels[i]);
-      mine[2 * n + i] = double(counters.written_pixels[i]);
-      mine[3 * n + i] = double(counters.written_first[i]);
-    }
-    std::vector<double> all(mine.size() * P);
-    check_mpi(MPI_Allgather(mine.data(), kArrays * n, MPI_DOUBLE, all.data(), kArrays * n,
-                            MPI_DOUBLE, comm.handle()),
-              "MPI_Allgather");
+    const ViewFigures all =
+        allgather_view_figures(comm,
+                               {counters.render_seconds, counters.active_pixels,
+                                counters.written_pixels, counters.written_first},
+                               n);
     double write = times.seconds_of(kinds::write), writes = 0, slowest = 0;
     check_mpi(MPI_Allreduce(&write, &writes, 1, MPI_DOUBLE, MPI_SUM, comm.handle()),
               "MPI_Allreduce");
@@ -282,14 +276,10 @@ struct Session::Impl {
     run.images_written = true;
     run.rank_counts = {P};
     run.ranks = P;
-    for (int p = 0; p < P; ++p)
-      for (int i = 0; i < n; ++i) {
-        const double* of_p = &all[std::size_t(p) * kArrays * n];
-        run.render.push_back(of_p[i]);
-        run.active_pixels.push_back(of_p[n + i]);
-        run.written_pixels.push_back(of_p[2 * n + i]);
-        run.written_first.push_back(of_p[3 * n + i]);
-      }
+    run.render = all.render_seconds;
+    run.active_pixels.assign(all.active_pixels.begin(), all.active_pixels.end());
+    run.written_pixels.assign(all.written_pixels.begin(), all.written_pixels.end());
+    run.written_first.assign(all.written_first.begin(), all.written_first.end());
     run.write_seconds_per_image = writes / n;
     const ImageCostModel model(run, network_preset("shared-memory"));
     const double simulated = simulate(plan, model, machine()).seconds;
