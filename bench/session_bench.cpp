@@ -215,14 +215,15 @@ int main(int argc, char** argv) {
     Job job;
     job.images = views;
     job.width = job.height = size;
-    const PolicyPlan planned = find_policy(policy).make_plan(job, ranks);
+    const PlanRequest request = job.plan_request(ranks);
+    const PolicyPlan planned = find_policy(policy).make_plan(request);
     ImageOutput output;
     output.on_image = [&](int, const Image&) { ++delivered; };
     std::vector<double> run, faults;
     for (int s = 0; s < steps; ++s) {
       ImageTaskCounters counters;
-      TaskBodies bodies = image_task_bodies(job, *renderer, step.views, step.colouring, compositing,
-                                            output, counters);
+      TaskBodies bodies = image_task_bodies(request, *renderer, step.views, step.colouring,
+                                            compositing, output, counters);
       MPI_Barrier(MPI_COMM_WORLD);
       const long f0 = minor_faults();
       const auto t0 = std::chrono::steady_clock::now();

@@ -19,19 +19,20 @@ namespace cinesched {
 namespace {
 
 // The earlier run when it is of this shape, the estimate otherwise.
-MeasuredRun costs_of(const Job& job, int ranks) {
-  if (job.measured && job.measured->ranks == ranks && job.measured->job.images == job.images) {
-    MeasuredRun run = *job.measured;
-    run.job.budget_bytes = job.budget_bytes;
+MeasuredRun costs_of(const PlanRequest& request) {
+  const MeasuredRun* measured = request.measured.get();
+  if (measured && measured->ranks == request.ranks && measured->job.images == request.images) {
+    MeasuredRun run = *measured;
+    run.job.budget_bytes = request.budget_bytes;
     return run;
   }
-  return estimated_run(job, ranks);
+  return estimated_run(request);
 }
 
 }  // namespace
 
-PolicyPlan plan_adaptive(const Job& job, int ranks) {
-  const MeasuredRun run = costs_of(job, ranks);
+PolicyPlan plan_adaptive(const PlanRequest& request) {
+  const MeasuredRun run = costs_of(request);
   const ImageCostModel costs(run, default_network(run));
   const SimulatedMachine machine = machine_of(run);
   nlohmann::ordered_json predictions;
@@ -43,7 +44,7 @@ PolicyPlan plan_adaptive(const Job& job, int ranks) {
   std::vector<std::pair<const Policy*, PolicyPlan>> candidates;
   for (const Policy& candidate : policies()) {
     if (candidate.learns) continue;  // the candidates are the policies that do not choose
-    candidates.emplace_back(&candidate, candidate.make_plan(job, ranks));
+    candidates.emplace_back(&candidate, candidate.make_plan(request));
   }
   std::vector<const Plan*> plans;
   for (const auto& [policy, p] : candidates) plans.push_back(&p.plan);

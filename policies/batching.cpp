@@ -21,36 +21,36 @@ std::vector<std::vector<int>> batches(int n, int k) {
   return out;
 }
 
-PolicyPlan plan_largest_batch(const Job& job, int ranks, int max_k, const BatchedPlanFn& make) {
-  max_k = std::clamp(max_k, 1, std::max(1, job.images));
+PolicyPlan plan_largest_batch(const PlanRequest& request, int max_k, const BatchedPlanFn& make) {
+  max_k = std::clamp(max_k, 1, std::max(1, request.images));
   auto chosen = [&](Plan plan, int k, std::uint64_t peak) {
     PolicyPlan out{std::move(plan), k, {}};
     out.details["batch_size"] = k;
-    out.details["batches"] = (job.images + k - 1) / k;
+    out.details["batches"] = (request.images + k - 1) / k;
     out.details["plan_peak_bytes"] = peak;
     return out;
   };
   // Without a binding budget the largest batch fits: one plan, not a search
   // (at 4096 ranks a plan takes a good part of a second to build).
-  Plan largest = make(job, ranks, max_k);
-  if (const std::uint64_t peak = plan_peak(largest); peak <= job.budget_bytes) {
+  Plan largest = make(request, max_k);
+  if (const std::uint64_t peak = plan_peak(largest); peak <= request.budget_bytes) {
     return chosen(std::move(largest), max_k, peak);
   }
-  Plan best = make(job, ranks, 1);
+  Plan best = make(request, 1);
   std::uint64_t one = plan_peak(best);
-  if (one > job.budget_bytes) {
+  if (one > request.budget_bytes) {
     throw BudgetError(
         fmt::format("the memory budget of {} per rank is below what one image needs in flight: {} "
                     "({}x{} {} image of {} plus compositing scratch)",
-                    format_bytes(job.budget_bytes), format_bytes(one), job.width, job.height,
-                    to_string(job.type), format_bytes(job.image_bytes())));
+                    format_bytes(request.budget_bytes), format_bytes(one), request.width,
+                    request.height, to_string(request.type), format_bytes(request.image_bytes())));
   }
   int lo = 1, hi = max_k - 1;
   std::uint64_t best_peak = one;
   while (lo < hi) {
     int mid = lo + (hi - lo + 1) / 2;
-    Plan candidate = make(job, ranks, mid);
-    if (const std::uint64_t peak = plan_peak(candidate); peak <= job.budget_bytes) {
+    Plan candidate = make(request, mid);
+    if (const std::uint64_t peak = plan_peak(candidate); peak <= request.budget_bytes) {
       lo = mid;
       best = std::move(candidate);
       best_peak = peak;
@@ -67,14 +67,14 @@ PolicyPlan plan_largest_batch(const Job& job, int ranks, int max_k, const Batche
 
 namespace cinesched {
 
-Plan batched_plan(const Job& job, int ranks, int k, bool barriers, const BatchTail& tail) {
-  PlanBuilder builder(job, ranks);
+Plan batched_plan(const PlanRequest& request, int k, bool barriers, const BatchTail& tail) {
+  PlanBuilder builder(request);
   std::optional<TaskId> previous;
-  for (const auto& batch : batches(job.images, k)) {
+  for (const auto& batch : batches(request.images, k)) {
     std::vector<TaskId> after;
     if (barriers && previous) after.push_back(*previous);
     for (int i : batch) {
-      for (int p = 0; p < ranks; ++p) builder.render(p, i, after);
+      for (int p = 0; p < request.ranks; ++p) builder.render(p, i, after);
     }
     previous = tail(builder, batch);
   }

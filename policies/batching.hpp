@@ -19,15 +19,15 @@ using BatchTail = std::function<TaskId(PlanBuilder& builder, const std::vector<i
 /// every image and rank, then `tail`. With `barriers`, a batch's renders
 /// wait for the previous batch's tail, the one barrier per batch that
 /// equations 1-4 assume; without, only the budget bounds the overlap.
-Plan batched_plan(const Job& job, int ranks, int k, bool barriers, const BatchTail& tail);
+Plan batched_plan(const PlanRequest& request, int k, bool barriers, const BatchTail& tail);
 
 /// Builds a plan for batches of k images.
-using BatchedPlanFn = std::function<Plan(const Job& job, int ranks, int k)>;
+using BatchedPlanFn = std::function<Plan(const PlanRequest& request, int k)>;
 
-/// The largest k in [1, max_k] whose plan fits the job's budget on every
+/// The largest k in [1, max_k] whose plan fits the request's budget on every
 /// rank, with that plan. Peak memory grows with k, so a binary search finds
 /// it. Throws BudgetError, with both numbers, if not even k = 1 fits.
-PolicyPlan plan_largest_batch(const Job& job, int ranks, int max_k, const BatchedPlanFn& make);
+PolicyPlan plan_largest_batch(const PlanRequest& request, int max_k, const BatchedPlanFn& make);
 
 /// The most bytes any rank holds when `plan` runs in its own order.
 std::uint64_t plan_peak(const Plan& plan);

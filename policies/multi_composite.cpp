@@ -15,19 +15,21 @@ namespace {
 // place and the gather moves each once; sending every part straight to rank
 // 0 instead makes the other ranks composite into scratch, which measured 25 %
 // slower at 2 ranks with 41 explorable images (docs/PERFORMANCE.md).
-int schedule_members(const Job& job, int ranks) {
-  return compositor(job.compositor.algorithm).schedule(ranks, job.compositor).members();
+int schedule_members(const PlanRequest& request) {
+  return compositor(request.compositor.algorithm)
+      .schedule(request.ranks, request.compositor)
+      .members();
 }
 
 }  // namespace
 
-PolicyPlan plan_multi_composite(const Job& job, int ranks) {
-  const std::size_t members = std::size_t(schedule_members(job, ranks));
-  return plan_largest_batch(job, ranks, job.images, [members](const Job& j, int r, int k) {
-    return batched_plan(j, r, k, true, [members, r](PlanBuilder& b, const std::vector<int>& batch) {
+PolicyPlan plan_multi_composite(const PlanRequest& request) {
+  const std::size_t members = std::size_t(schedule_members(request));
+  return plan_largest_batch(request, request.images, [members](const PlanRequest& q, int k) {
+    return batched_plan(q, k, true, [members](PlanBuilder& b, const std::vector<int>& batch) {
       const bool one_step = batch.size() < members;  // every part straight to rank 0
-      const TaskId mc = b.multi_composite(
-          batch, one_step ? std::vector<int>(batch.size(), 0) : round_robin_owners(batch, r));
+      const TaskId mc = b.multi_composite(batch, one_step ? std::vector<int>(batch.size(), 0)
+                                                          : round_robin_owners(batch, b.ranks()));
       // Equation 3 counts G_b before the next batch; in one step MC is the gather.
       const TaskId last = one_step ? mc : b.gather(batch);
       b.write(0, batch);

@@ -13,9 +13,9 @@ TaskId composite_and_write_on_owners(PlanBuilder& b, const std::vector<int>& bat
   return mc;
 }
 
-PolicyPlan plan_no_gather(const Job& job, int ranks) {
-  return plan_largest_batch(job, ranks, job.images, [](const Job& j, int r, int k) {
-    return batched_plan(j, r, k, true, composite_and_write_on_owners);
+PolicyPlan plan_no_gather(const PlanRequest& request) {
+  return plan_largest_batch(request, request.images, [](const PlanRequest& q, int k) {
+    return batched_plan(q, k, true, composite_and_write_on_owners);
   });
 }
 

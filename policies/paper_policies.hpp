@@ -7,13 +7,13 @@
 
 namespace cinesched {
 
-PolicyPlan plan_traditional(const Job& job, int ranks);            // A1
-PolicyPlan plan_render_then_composite(const Job& job, int ranks);  // A2
-PolicyPlan plan_multi_composite(const Job& job, int ranks);        // A3
-PolicyPlan plan_no_gather(const Job& job, int ranks);              // A4
-PolicyPlan plan_render_composite_overlap(const Job& job, int ranks);
-PolicyPlan plan_pipelined(const Job& job, int ranks);
-PolicyPlan plan_adaptive(const Job& job, int ranks);
+PolicyPlan plan_traditional(const PlanRequest& request);            // A1
+PolicyPlan plan_render_then_composite(const PlanRequest& request);  // A2
+PolicyPlan plan_multi_composite(const PlanRequest& request);        // A3
+PolicyPlan plan_no_gather(const PlanRequest& request);              // A4
+PolicyPlan plan_render_composite_overlap(const PlanRequest& request);
+PolicyPlan plan_pipelined(const PlanRequest& request);
+PolicyPlan plan_adaptive(const PlanRequest& request);
 
 class PlanBuilder;
 /// A4's batch tail: one multi-image composite onto the owners, who write.

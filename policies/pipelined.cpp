@@ -13,23 +13,23 @@ namespace cinesched {
 
 namespace {
 
-Plan pipelined_plan(const Job& j, int r, int k) {
-  return batched_plan(j, r, k, false, composite_and_write_on_owners);
+Plan pipelined_plan(const PlanRequest& request, int k) {
+  return batched_plan(request, k, false, composite_and_write_on_owners);
 }
 
 }  // namespace
 
-PolicyPlan plan_pipelined(const Job& job, int ranks) {
+PolicyPlan plan_pipelined(const PlanRequest& request) {
   // At least four batches, so there is something to overlap; and batches
   // small enough that two of them fit the budget at once.
-  int max_k = std::max(1, (job.images + 3) / 4);
-  Job half = job;
-  if (job.budget_bytes != kUnlimitedBytes) half.budget_bytes = job.budget_bytes / 2;
+  int max_k = std::max(1, (request.images + 3) / 4);
+  PlanRequest half = request;
+  if (request.budget_bytes != kUnlimitedBytes) half.budget_bytes = request.budget_bytes / 2;
   PolicyPlan out = [&] {
     try {
-      return plan_largest_batch(half, ranks, max_k, pipelined_plan);
+      return plan_largest_batch(half, max_k, pipelined_plan);
     } catch (const BudgetError&) {
-      return plan_largest_batch(job, ranks, 1, pipelined_plan);  // no room to overlap: k = 1
+      return plan_largest_batch(request, 1, pipelined_plan);  // no room to overlap: k = 1
     }
   }();
   out.details["overlap"] = "renders of batch b+1 may run during the composite of batch b";

@@ -39,10 +39,10 @@ NetworkModel default_network(const MeasuredRun& run, std::string* note) {
   for (const Policy& p : policies()) {
     // A learning policy's plan cannot be rebuilt from the run alone.
     if (p.name != run.policy || p.learns) continue;
-    Job recorded = run.job;
+    PlanRequest recorded = run.job.plan_request(run.ranks);
     recorded.budget_bytes = kUnlimitedBytes;
     int samples = 0;
-    network = calibrate(run, p.make_plan(recorded, run.ranks).plan, network, &samples);
+    network = calibrate(run, p.make_plan(recorded).plan, network, &samples);
     say(fmt::format(
         "shared-memory fitted to {} measured collective{} (latency per round {:.1f} us), "
         "compositing {:.2f} GB/s, scanning {:.2f} Gpixel/s",
@@ -61,9 +61,9 @@ SimulatedMachine machine_of(const MeasuredRun& run) {
 
 Prediction predict(const Policy& policy, const MeasuredRun& run, const ImageCostModel& costs,
                    std::vector<Observer*> observers) {
-  Job job = run.job;
-  if (policy.learns && !job.measured) job.measured = std::make_shared<MeasuredRun>(run);
-  Prediction p{policy.make_plan(job, run.ranks), {}};
+  PlanRequest request = run.job.plan_request(run.ranks);
+  if (policy.learns && !request.measured) request.measured = std::make_shared<MeasuredRun>(run);
+  Prediction p{policy.make_plan(request), {}};
   p.result = simulate(p.plan.plan, costs, machine_of(run), std::move(observers));
   return p;
 }

@@ -7,9 +7,9 @@
 
 namespace cinesched {
 
-PolicyPlan plan_render_composite_overlap(const Job& job, int ranks) {
-  return plan_largest_batch(job, ranks, job.images, [](const Job& j, int r, int k) {
-    return batched_plan(j, r, k, true, [](PlanBuilder& b, const std::vector<int>& batch) {
+PolicyPlan plan_render_composite_overlap(const PlanRequest& request) {
+  return plan_largest_batch(request, request.images, [](const PlanRequest& q, int k) {
+    return batched_plan(q, k, true, [](PlanBuilder& b, const std::vector<int>& batch) {
       TaskId last = 0;
       for (int i : batch) {
         last = b.composite(i);

@@ -8,9 +8,9 @@
 
 namespace cinesched {
 
-PolicyPlan plan_render_then_composite(const Job& job, int ranks) {
-  return plan_largest_batch(job, ranks, job.images, [](const Job& j, int r, int k) {
-    return batched_plan(j, r, k, true, [](PlanBuilder& b, const std::vector<int>& batch) {
+PolicyPlan plan_render_then_composite(const PlanRequest& request) {
+  return plan_largest_batch(request, request.images, [](const PlanRequest& q, int k) {
+    return batched_plan(q, k, true, [](PlanBuilder& b, const std::vector<int>& batch) {
       TaskId last = 0;
       for (std::size_t n = 0; n < batch.size(); ++n) {
         // Collectives run in plan order, so a barrier before the first is one before all.

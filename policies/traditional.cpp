@@ -6,9 +6,9 @@
 
 namespace cinesched {
 
-PolicyPlan plan_traditional(const Job& job, int ranks) {
-  return plan_largest_batch(job, ranks, 1, [](const Job& j, int r, int) {
-    return batched_plan(j, r, 1, true, [](PlanBuilder& b, const std::vector<int>& batch) {
+PolicyPlan plan_traditional(const PlanRequest& request) {
+  return plan_largest_batch(request, 1, [](const PlanRequest& q, int) {
+    return batched_plan(q, 1, true, [](PlanBuilder& b, const std::vector<int>& batch) {
       TaskId c = b.composite(batch[0]);
       b.write(0, batch);
       return c;

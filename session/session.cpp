@@ -170,16 +170,16 @@ struct Session::Impl {
     return v;
   }
 
-  Job job_for(const StepInput& step) const {
-    Job job;
-    job.images = int(step.views.size());
-    job.width = step.width;
-    job.height = step.height;
-    job.type = step.type;
-    job.compositor = options.compositor;
-    job.budget_bytes = options.budget_bytes;
-    if (options.policy.learns) job.measured = last_run;
-    return job;
+  // What the policy plans `step` from; a learning one, from the last step's costs.
+  PlanRequest request_for(const StepInput& step) const {
+    return {.ranks = comm.size(),
+            .images = int(step.views.size()),
+            .width = step.width,
+            .height = step.height,
+            .type = step.type,
+            .compositor = options.compositor,
+            .budget_bytes = options.budget_bytes,
+            .measured = options.policy.learns ? last_run : nullptr};
   }
 
   // Checks the step on every rank, then builds what changed: the BVH of
@@ -214,7 +214,7 @@ struct Session::Impl {
       all_or_none(comm, "planning the step", [&] {
         if (options.policy.make_plan == nullptr)
           throw std::invalid_argument("SessionOptions::policy is empty: pass find_policy(name)");
-        planned = options.policy.make_plan(job_for(step), comm.size());
+        planned = options.policy.make_plan(request_for(step));
         planned->plan.validate();
       });
       planned_shape = shape;
@@ -238,11 +238,10 @@ struct Session::Impl {
     all_or_none(comm, "choosing the views that fit the time budget", [&] {
       if (options.policy.make_plan == nullptr)
         throw std::invalid_argument("SessionOptions::policy is empty: pass find_policy(name)");
-      Job job = job_for(step);
-      const StepCosts costs =
-          last_costs ? *last_costs : StepCosts{estimated_run(job, comm.size()), 1.0};
-      const ViewChoice choice = choose_views(options.policy, job, comm.size(), costs, machine(),
-                                             step.time_budget_seconds);
+      const PlanRequest request = request_for(step);
+      const StepCosts costs = last_costs ? *last_costs : StepCosts{estimated_run(request), 1.0};
+      const ViewChoice choice =
+          choose_views(options.policy, request, costs, machine(), step.time_budget_seconds);
       views.resize(std::size_t(choice.views));
       report.predicted_seconds = choice.predicted_seconds;
     });
@@ -268,8 +267,7 @@ struct Session::Impl {
     StepCosts costs;
     MeasuredRun& run = costs.run;
     run.source = "session";
-    run.job = job_for(step);
-    run.job.measured.reset();
+    run.job = job_of_request(request_for(step));
     run.policy = std::string(options.policy.name);
     run.threads = std::max(1, executor.threads());
     run.cores_per_rank = cores_per_rank;
@@ -384,8 +382,8 @@ struct Session::Impl {
       for (auto& sink : sinks) sink->consume(info, view, image);
     };
     ImageTaskCounters counters;
-    const Job job = job_for(step);
-    TaskBodies bodies = image_task_bodies(job, *renderer, step.views, colouring, compositing,
+    const PlanRequest request = request_for(step);
+    TaskBodies bodies = image_task_bodies(request, *renderer, step.views, colouring, compositing,
                                           output, counters, &images);
     // Keep what this step will hold at once (what the last one held, at
     // least the plan's own order's peak); under a memory budget nothing, as

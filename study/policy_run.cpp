@@ -17,7 +17,7 @@ nlohmann::ordered_json run_policy(const Comm& comm, Job job, PolicyPlan& plan, c
         broadcast_string(comm, comm.rank() == 0 ? baseline->dump() : std::string());
     job.measured = std::make_shared<MeasuredRun>(
         parse_measured_run(first, "this job's earlier run", std::nullopt));
-    plan = policy.make_plan(job, comm.size());
+    plan = policy.make_plan(job.plan_request(comm.size()));
     plan.plan.validate();
   }
   if (comm.rank() == 0) {

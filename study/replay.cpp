@@ -216,7 +216,7 @@ ReplayResult replay(const ReplaySetup& setup, const ReplayObserversFn& observers
   std::vector<const Plan*> made;
   for (std::size_t k = 0; k < plans.size(); ++k) {
     if (setup.policies[k]->learns) continue;
-    plans[k] = setup.policies[k]->make_plan(setup.run.job, setup.run.ranks);
+    plans[k] = setup.policies[k]->make_plan(setup.run.job.plan_request(setup.run.ranks));
     made.push_back(&plans[k]->plan);
   }
   costs.precompute(made);

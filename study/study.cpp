@@ -233,7 +233,7 @@ class Study {
       const Policy& policy = find_policy(name);
       Job j = job;
       j.out = options_.out / "runs" / file_safe(c.name()) / (name + ".cdb");
-      PolicyPlan plan = policy.make_plan(j, comm_.size());
+      PolicyPlan plan = policy.make_plan(j.plan_request(comm_.size()));
       plan.plan.validate();
       RunOptions options{.policy = name,
                          .threads = config_.threads,

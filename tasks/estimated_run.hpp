@@ -11,6 +11,6 @@
 
 namespace cinesched {
 
-MeasuredRun estimated_run(const Job& job, int ranks);
+MeasuredRun estimated_run(const PlanRequest& request);
 
 }  // namespace cinesched

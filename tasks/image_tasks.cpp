@@ -34,20 +34,20 @@ void put_image(TaskContext& ctx, DataId id, Image image, ImagePool* pool) {
 
 }  // namespace
 
-TaskBodies image_task_bodies(const Job& job, const Renderer& renderer,
+TaskBodies image_task_bodies(const PlanRequest& request, const Renderer& renderer,
                              const std::vector<View>& views, const ScalarColouring& colouring,
                              CompositeContext& compositing, const ImageOutput& output,
                              ImageTaskCounters& counters, ImagePool* pool) {
   TaskBodies bodies;
-  counters.active_pixels.assign(std::size_t(job.images), 0);
-  counters.written_pixels.assign(std::size_t(job.images), 0);
-  counters.written_first.assign(std::size_t(job.images), 0);
-  counters.render_seconds.assign(std::size_t(job.images), 0.0);
-  bodies[kinds::render] = [&job, &renderer, &views, &colouring, &output, &counters,
+  counters.active_pixels.assign(std::size_t(request.images), 0);
+  counters.written_pixels.assign(std::size_t(request.images), 0);
+  counters.written_first.assign(std::size_t(request.images), 0);
+  counters.render_seconds.assign(std::size_t(request.images), 0.0);
+  bodies[kinds::render] = [&request, &renderer, &views, &colouring, &output, &counters,
                            pool](TaskContext& ctx) {
     int image = int(ctx.task().args.at(0));
-    Image out =
-        pool ? pool->take(job.type, job.width, job.height) : Image(job.type, job.width, job.height);
+    Image out = pool ? pool->take(request.type, request.width, request.height)
+                     : Image(request.type, request.width, request.height);
     const auto start = std::chrono::steady_clock::now();
     renderer.render(views.at(image), out, colouring);
     counters.render_seconds.at(image) =
@@ -60,23 +60,24 @@ TaskBodies image_task_bodies(const Job& job, const Renderer& renderer,
     put_image(ctx, ctx.local_outputs().at(0), std::move(out), pool);
   };
 
-  bodies[kinds::composite] = [&job, &compositing, &counters, pool](TaskContext& ctx) {
+  bodies[kinds::composite] = [&request, &compositing, &counters, pool](TaskContext& ctx) {
     const Image& local = ctx.get<Image>(ctx.local_inputs().at(0));
     int root = int(ctx.task().args.at(1));
     CompositeStats stats;
-    auto result = composite_image(compositing, local, root, job.compositor, stats);
+    auto result = composite_image(compositing, local, root, request.compositor, stats);
     count(counters, stats);
     if (result) put_image(ctx, ctx.local_outputs().at(0), std::move(*result), pool);
   };
 
-  bodies[kinds::multi_composite] = [&job, &compositing, &counters, pool](TaskContext& ctx) {
+  bodies[kinds::multi_composite] = [&request, &compositing, &counters, pool](TaskContext& ctx) {
     const Plan& plan = ctx.plan();
     std::vector<const Image*> locals;
     for (DataId in : ctx.local_inputs()) locals.push_back(&ctx.get<Image>(in));
     std::vector<int> owners;
     for (DataId out : ctx.task().outputs) owners.push_back(plan.data()[out].rank);
     CompositeStats stats;
-    std::vector<Image> owned = multi_composite(compositing, locals, owners, job.compositor, stats);
+    std::vector<Image> owned =
+        multi_composite(compositing, locals, owners, request.compositor, stats);
     count(counters, stats);
     auto outs = ctx.local_outputs();
     if (owned.size() != outs.size()) {

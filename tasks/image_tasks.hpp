@@ -9,10 +9,11 @@
 #include <vector>
 
 #include "composite/compositor.hpp"
+#include "render/camera.hpp"
 #include "render/renderer.hpp"
 #include "runtime/executor.hpp"
 #include "tasks/image_pool.hpp"
-#include "tasks/job.hpp"
+#include "tasks/plan_request.hpp"
 
 namespace cinesched {
 
@@ -44,13 +45,13 @@ struct ImageTaskCounters {
   std::vector<double> render_seconds;
 };
 
-/// The bodies for `job`'s plan, rendering `views` with `renderer` and
+/// The bodies for the plan of `request`, rendering `views` with `renderer` and
 /// compositing on `compositing` (built on the executor's communicator);
 /// `counters.active_pixels`, `written_pixels`, `written_first` and `render_seconds` are sized
-/// to `job.images` here.
+/// to `request.images` here.
 /// Everything passed is referenced, not copied, and must outlive the run. With `pool`, images are
 /// taken from it and return to it when released.
-TaskBodies image_task_bodies(const Job& job, const Renderer& renderer,
+TaskBodies image_task_bodies(const PlanRequest& request, const Renderer& renderer,
                              const std::vector<View>& views, const ScalarColouring& colouring,
                              CompositeContext& compositing, const ImageOutput& output,
                              ImageTaskCounters& counters, ImagePool* pool = nullptr);

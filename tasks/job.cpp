@@ -12,6 +12,28 @@ namespace cinesched {
 
 Box job_domain() { return Box{{-1.0f, -1.0f, -1.0f}, {1.0f, 1.0f, 1.0f}}; }
 
+PlanRequest Job::plan_request(int ranks) const {
+  return {.ranks = ranks,
+          .images = images,
+          .width = width,
+          .height = height,
+          .type = type,
+          .compositor = compositor,
+          .budget_bytes = budget_bytes,
+          .measured = measured};
+}
+
+Job job_of_request(const PlanRequest& request) {
+  Job job;
+  job.images = request.images;
+  job.width = request.width;
+  job.height = request.height;
+  job.type = request.type;
+  job.compositor = request.compositor;
+  job.budget_bytes = request.budget_bytes;
+  return job;
+}
+
 Job job_from_factors(const JobFactors& f) {
   Job job;
   job.workload = parse_workload(f.workload);

@@ -14,6 +14,7 @@
 #include "render/image.hpp"
 #include "render/workload.hpp"
 #include "runtime/memory_budget.hpp"
+#include "tasks/plan_request.hpp"
 
 namespace cinesched {
 
@@ -60,7 +61,13 @@ struct Job {
   int camera_set_size() const { return subset ? subset->of : images; }
   /// Which view of that set image `i` is.
   int view_number(int i) const { return subset ? subset->numbers.at(i) : i; }
+  /// What a policy plans this job from on `ranks` ranks.
+  PlanRequest plan_request(int ranks) const;
 };
+
+/// A Job of the request's images, compositor and budget, with no scene: what
+/// a MeasuredRun of a request records as its job (tasks/measured_run.hpp).
+Job job_of_request(const PlanRequest& request);
 
 /// The whole-domain box every workload and camera set is defined over.
 Box job_domain();

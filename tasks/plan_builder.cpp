@@ -18,23 +18,23 @@ constexpr int kWritePriority = 0;
 
 }  // namespace
 
-PlanBuilder::PlanBuilder(const Job& job, int ranks)
-    : job_(job),
-      ranks_(ranks),
-      plan_(ranks),
-      sub_images_(job.images, std::vector<std::optional<DataId>>(ranks)),
-      final_(job.images) {}
+PlanBuilder::PlanBuilder(const PlanRequest& request)
+    : request_(request),
+      ranks_(request.ranks),
+      plan_(request.ranks),
+      sub_images_(request.images, std::vector<std::optional<DataId>>(request.ranks)),
+      final_(request.images) {}
 
-std::uint64_t PlanBuilder::composite_scratch(const Job& job, int images) {
+std::uint64_t PlanBuilder::composite_scratch(const PlanRequest& request, int images) {
   // The compositors hold, per image, this rank's encoded outgoing pieces and
   // the incoming pieces of its own span (together at most two images' worth
   // when no pixel is background, run-length headers included), plus the
   // span being composited. Three images' worth bounds it for every algorithm.
-  return 3 * job.image_bytes() * std::uint64_t(images);
+  return 3 * request.image_bytes() * std::uint64_t(images);
 }
 
 TaskId PlanBuilder::render(int rank, int image, std::vector<TaskId> after) {
-  DataId out = plan_.add_data(fmt::format("sub{}@{}", image, rank), rank, job_.image_bytes());
+  DataId out = plan_.add_data(fmt::format("sub{}@{}", image, rank), rank, request_.image_bytes());
   sub_images_.at(image).at(rank) = out;
   return plan_.add_task({.kind = kinds::render,
                          .name = fmt::format("R({},{})", rank, image),
@@ -62,11 +62,11 @@ TaskId PlanBuilder::composite(int image, int root, std::vector<TaskId> after) {
     if (!sub) throw std::logic_error(fmt::format("C({}) before R({},{})", image, r, image));
     t.inputs.push_back(*sub);
   }
-  DataId out = plan_.add_data(fmt::format("img{}@{}", image, root), root, job_.image_bytes());
+  DataId out = plan_.add_data(fmt::format("img{}@{}", image, root), root, request_.image_bytes());
   final_.at(image) = out;
   t.outputs = {out};
   t.after = std::move(after);
-  t.scratch_bytes = composite_scratch(job_, 1);
+  t.scratch_bytes = composite_scratch(request_, 1);
   t.args = {image, root};
   return plan_.add_task(std::move(t));
 }
@@ -82,14 +82,14 @@ TaskId PlanBuilder::multi_composite(std::span<const int> images, std::span<const
       if (!sub) throw std::logic_error(fmt::format("MC of {} before R({},{})", image, r, image));
       t.inputs.push_back(*sub);
     }
-    DataId out =
-        plan_.add_data(fmt::format("img{}@{}", image, owners[k]), owners[k], job_.image_bytes());
+    DataId out = plan_.add_data(fmt::format("img{}@{}", image, owners[k]), owners[k],
+                                request_.image_bytes());
     final_.at(image) = out;
     t.outputs.push_back(out);
     t.args.push_back(image);
   }
   t.after = std::move(after);
-  t.scratch_bytes = composite_scratch(job_, int(images.size()));
+  t.scratch_bytes = composite_scratch(request_, int(images.size()));
   return plan_.add_task(std::move(t));
 }
 
@@ -103,8 +103,8 @@ TaskId PlanBuilder::gather(std::span<const int> images, int root, std::vector<Ta
     if (plan_.data()[*at].rank == root) continue;  // already there: nothing moves
     t.args.push_back(image);                       // one per input: which image it is
     t.inputs.push_back(*at);
-    sent[plan_.data()[*at].rank] += job_.image_bytes();
-    DataId out = plan_.add_data(fmt::format("img{}@{}", image, root), root, job_.image_bytes());
+    sent[plan_.data()[*at].rank] += request_.image_bytes();
+    DataId out = plan_.add_data(fmt::format("img{}@{}", image, root), root, request_.image_bytes());
     t.outputs.push_back(out);
     final_.at(image) = out;
   }
@@ -117,8 +117,8 @@ TaskId PlanBuilder::gather(std::span<const int> images, int root, std::vector<Ta
 TaskId PlanBuilder::write(int rank, std::span<const int> images, std::vector<TaskId> after) {
   Task t{.kind = kinds::write, .rank = rank, .priority = kWritePriority};
   // An explorable image goes to OpenEXR through a 5-float-per-pixel buffer.
-  if (job_.type == ImageType::explorable) {
-    t.scratch_bytes = std::uint64_t(job_.width) * job_.height * 5 * sizeof(float);
+  if (request_.type == ImageType::explorable) {
+    t.scratch_bytes = std::uint64_t(request_.width) * request_.height * 5 * sizeof(float);
   }
   t.name = images.size() == 1 ? fmt::format("W({})", images.front())
                               : fmt::format("W({}..{})@{}", images.front(), images.back(), rank);

@@ -9,15 +9,16 @@
 #include <vector>
 
 #include "runtime/plan.hpp"
-#include "tasks/job.hpp"
+#include "tasks/plan_request.hpp"
 
 namespace cinesched {
 
 class PlanBuilder {
  public:
-  PlanBuilder(const Job& job, int ranks);
+  /// A plan for `request`, which must outlive the builder.
+  explicit PlanBuilder(const PlanRequest& request);
 
-  const Job& job() const { return job_; }
+  const PlanRequest& request() const { return request_; }
   int ranks() const { return ranks_; }
 
   /// R(p,i). `after`: extra ordering edges (a policy's barriers).
@@ -42,10 +43,10 @@ class PlanBuilder {
   Plan take() { return std::move(plan_); }
 
   /// Transient bytes a composite of `images` images needs on one rank.
-  static std::uint64_t composite_scratch(const Job& job, int images);
+  static std::uint64_t composite_scratch(const PlanRequest& request, int images);
 
  private:
-  const Job& job_;
+  const PlanRequest& request_;
   int ranks_;
   Plan plan_;
   std::vector<std::vector<std::optional<DataId>>> sub_images_;  // [image][rank]

@@ -6,14 +6,14 @@
 namespace cinesched {
 namespace {
 
-// `costs` reshaped to `job`'s views: view i costs what view i mod measured cost.
-MeasuredRun for_job(const MeasuredRun& costs, const Job& job, int ranks) {
+// `costs` reshaped to `request`'s views: view i costs what view i mod measured cost.
+MeasuredRun for_request(const MeasuredRun& costs, const PlanRequest& request) {
+  const int ranks = request.ranks;
   MeasuredRun run = costs;
-  run.job = job;
-  run.job.measured.reset();
+  run.job = job_of_request(request);
   run.ranks = ranks;
   run.rank_counts = {ranks};
-  const int measured = costs.job.images, n = job.images;
+  const int measured = costs.job.images, n = request.images;
   // Image i costs what measured image i mod `measured` did, per rank (an
   // array the run did not record stays empty).
   auto for_images = [&](const std::vector<double>& per_image) {
@@ -33,22 +33,22 @@ MeasuredRun for_job(const MeasuredRun& costs, const Job& job, int ranks) {
 
 }  // namespace
 
-double simulated_seconds(const Policy& policy, const Job& job, int ranks, const MeasuredRun& costs,
+double simulated_seconds(const Policy& policy, const PlanRequest& request, const MeasuredRun& costs,
                          const SimulatedMachine& machine) {
-  const MeasuredRun run = for_job(costs, job, ranks);
+  const MeasuredRun run = for_request(costs, request);
   const ImageCostModel model(run, network_preset("shared-memory"));
-  return simulate(policy.make_plan(job, ranks).plan, model, machine).seconds;
+  return simulate(policy.make_plan(request).plan, model, machine).seconds;
 }
 
-ViewChoice choose_views(const Policy& policy, const Job& job, int ranks, const StepCosts& costs,
+ViewChoice choose_views(const Policy& policy, const PlanRequest& request, const StepCosts& costs,
                         const SimulatedMachine& machine, double seconds) {
   auto predicted = [&](int k) {
-    Job some = job;
+    PlanRequest some = request;
     some.images = k;
-    return costs.scale * simulated_seconds(policy, some, ranks, costs.run, machine);
+    return costs.scale * simulated_seconds(policy, some, costs.run, machine);
   };
   // More views never take less time: bisect for the last k that fits.
-  int lo = 1, hi = job.images;
+  int lo = 1, hi = request.images;
   double at_lo = predicted(1);
   if (at_lo > seconds) return {1, at_lo};
   const double at_hi = predicted(hi);

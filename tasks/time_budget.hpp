@@ -25,15 +25,15 @@ struct ViewChoice {
   double predicted_seconds = 0;  // for that many
 };
 
-/// Simulated run seconds of `policy`'s plan for `job` on `ranks` ranks, on
-/// `costs` (whose per-view figures are reused cyclically when `job` has more
+/// Simulated run seconds of `policy`'s plan for `request`, on `costs`
+/// (whose per-view figures are reused cyclically when `request` has more
 /// views than were measured).
-double simulated_seconds(const Policy& policy, const Job& job, int ranks, const MeasuredRun& costs,
+double simulated_seconds(const Policy& policy, const PlanRequest& request, const MeasuredRun& costs,
                          const SimulatedMachine& machine);
 
-/// The largest number of `job.images` views whose predicted step time fits
-/// `seconds` (at least one, even if that does not fit).
-ViewChoice choose_views(const Policy& policy, const Job& job, int ranks, const StepCosts& costs,
+/// The largest number of `request.images` views whose predicted step time
+/// fits `seconds` (at least one, even if that does not fit).
+ViewChoice choose_views(const Policy& policy, const PlanRequest& request, const StepCosts& costs,
                         const SimulatedMachine& machine, double seconds);
 
 }  // namespace cinesched

@@ -18,7 +18,6 @@
 
 #include "composite/compositor.hpp"
 #include "policies/policy.hpp"
-#include "tasks/policy_plan.hpp"
 #include "render/camera.hpp"
 #include "render/decomposition.hpp"
 #include "render/renderer.hpp"
@@ -26,6 +25,7 @@
 #include "runtime/error.hpp"
 #include "runtime/executor.hpp"
 #include "tasks/image_tasks.hpp"
+#include "tasks/policy_plan.hpp"
 
 namespace cinesched {
 namespace {
@@ -64,7 +64,8 @@ TEST_P(EveryTaskFails, OnOneRankIsTheSameErrorOnEveryRank) {
   job.width = job.height = kSize;
   job.cells = 8;
   job.compositor.algorithm = GetParam().compositor;
-  const PolicyPlan planned = find_policy(GetParam().policy).make_plan(job, P);
+  const PlanRequest request = job.plan_request(P);
+  const PolicyPlan planned = find_policy(GetParam().policy).make_plan(request);
   const Plan& plan = planned.plan;
 
   const Decomposition blocks(P, job.cells, kBounds);
@@ -83,7 +84,7 @@ TEST_P(EveryTaskFails, OnOneRankIsTheSameErrorOnEveryRank) {
     ++injected;
     ImageTaskCounters counters;
     const TaskBodies bodies =
-        image_task_bodies(job, *renderer, views, {}, compositing, output, counters);
+        image_task_bodies(request, *renderer, views, {}, compositing, output, counters);
     const auto start = std::chrono::steady_clock::now();
     try {
       exec.run(plan, failing_at(bodies, plan, t, victim_rank));
@@ -100,8 +101,8 @@ TEST_P(EveryTaskFails, OnOneRankIsTheSameErrorOnEveryRank) {
   EXPECT_GT(injected, 0);
   // The executor stays usable: the same plan without a failure.
   ImageTaskCounters counters;
-  EXPECT_NO_THROW(
-      exec.run(plan, image_task_bodies(job, *renderer, views, {}, compositing, output, counters)));
+  EXPECT_NO_THROW(exec.run(
+      plan, image_task_bodies(request, *renderer, views, {}, compositing, output, counters)));
 }
 
 std::vector<Case> every_case() {

@@ -79,7 +79,7 @@ Outcome run_plan(const Job& job, const Policy& policy, const Plan& plan, const C
 }
 
 Outcome run_policy(const Job& job, const Policy& policy, const Comm& comm) {
-  return run_plan(job, policy, policy.make_plan(job, comm.size()).plan, comm);
+  return run_plan(job, policy, policy.make_plan(job.plan_request(comm.size())).plan, comm);
 }
 
 // What one rank holds by the plan's own sizes, watched from outside the
@@ -193,7 +193,7 @@ TEST(Budget, IsNeverExceededAndBatchesShrinkWithIt) {
       job.budget_bytes = images_worth * image;
       std::optional<PolicyPlan> p;
       try {
-        p = policy.make_plan(job, comm.size());
+        p = policy.make_plan(job.plan_request(comm.size()));
       } catch (const BudgetError&) {
         // Too small for this policy's shape, refused up front: fine below
         // the largest budget, which holds the whole job several times.
@@ -232,7 +232,7 @@ TEST(Budget, BelowOneImageIsRefusedWithBothNumbers) {
   job.budget_bytes = job.image_bytes() / 2;
   for (const Policy& policy : policies()) {
     try {
-      policy.make_plan(job, 2);
+      policy.make_plan(job.plan_request(2));
       ADD_FAILURE() << policy.name << " accepted a budget below one image";
     } catch (const BudgetError& e) {
       std::string why = e.what();
@@ -255,7 +255,7 @@ TEST(RunJob, WarmStepsLeaveOnlyTheLastStepInTheTraceAndTheDump) {
     std::filesystem::create_directories(dir);
   }
   comm.barrier();
-  PolicyPlan p = find_policy("no-gather").make_plan(job, comm.size());
+  PolicyPlan p = find_policy("no-gather").make_plan(job.plan_request(comm.size()));
   std::mutex m;
   std::map<int, std::vector<Image>> seen;
   RunOptions options{.policy = "no-gather",
@@ -304,7 +304,7 @@ TEST(SubimageDump, FilesCompositeToTheFinalImages) {
              ("cinesched_dump_test_" + std::to_string(comm.size()));
   if (comm.rank() == 0) std::filesystem::remove_all(dir);
   comm.barrier();
-  PolicyPlan p = find_policy("traditional").make_plan(job, comm.size());
+  PolicyPlan p = find_policy("traditional").make_plan(job.plan_request(comm.size()));
   RunOptions options{.policy = "traditional", .threads = 1, .subimage_dir = dir.string()};
   run_job(job, p.plan, comm, options);
   comm.barrier();

@@ -29,7 +29,7 @@ TEST(Policies, EveryPlanValidatesForEveryRankCount) {
   for (const Policy& policy : policies()) {
     for (int ranks : {1, 2, 3, 4, 5, 8}) {
       for (int images : {1, 3, 7, 20}) {
-        PolicyPlan p = policy.make_plan(job_of(images), ranks);
+        PolicyPlan p = policy.make_plan(job_of(images).plan_request(ranks));
         EXPECT_NO_THROW(p.plan.validate()) << policy.name << " P=" << ranks << " n=" << images;
         EXPECT_EQ(count_kind(p.plan, kinds::render), ranks * images) << policy.name;
       }
@@ -38,7 +38,7 @@ TEST(Policies, EveryPlanValidatesForEveryRankCount) {
 }
 
 TEST(Policies, TraditionalRendersImageIPlusOneOnlyAfterCompositingImageI) {
-  PolicyPlan p = find_policy("traditional").make_plan(job_of(4), 3);
+  PolicyPlan p = find_policy("traditional").make_plan(job_of(4).plan_request(3));
   const Plan& plan = p.plan;
   for (TaskId id = 0; id < plan.tasks().size(); ++id) {
     const Task& t = plan.task(id);
@@ -53,7 +53,7 @@ TEST(Policies, TraditionalRendersImageIPlusOneOnlyAfterCompositingImageI) {
 
 TEST(Policies, UnbudgetedPaperPoliciesUseOneBatch) {
   for (const char* name : {"render-then-composite", "multi-composite", "no-gather"}) {
-    PolicyPlan p = find_policy(name).make_plan(job_of(10), 4);
+    PolicyPlan p = find_policy(name).make_plan(job_of(10).plan_request(4));
     EXPECT_EQ(p.batch_size, 10) << name;
     for (const Task& t : p.plan.tasks()) {
       if (t.kind == kinds::render) {
@@ -61,16 +61,20 @@ TEST(Policies, UnbudgetedPaperPoliciesUseOneBatch) {
       }
     }
   }
-  EXPECT_EQ(count_kind(find_policy("multi-composite").make_plan(job_of(10), 4).plan, kinds::gather),
+  EXPECT_EQ(count_kind(find_policy("multi-composite").make_plan(job_of(10).plan_request(4)).plan,
+                       kinds::gather),
             1);
-  EXPECT_EQ(count_kind(find_policy("no-gather").make_plan(job_of(10), 4).plan, kinds::gather), 0);
+  EXPECT_EQ(count_kind(find_policy("no-gather").make_plan(job_of(10).plan_request(4)).plan,
+                       kinds::gather),
+            0);
 }
 
 // The paper's A2 has one barrier between all renders and the first
 // composite; render-composite-overlap lets C(i) start once image i is rendered.
 TEST(Policies, RenderThenCompositeWaitsForEveryRenderBeforeItsFirstComposite) {
-  const Plan a2 = find_policy("render-then-composite").make_plan(job_of(5), 3).plan;
-  const Plan overlap = find_policy("render-composite-overlap").make_plan(job_of(5), 3).plan;
+  const Plan a2 = find_policy("render-then-composite").make_plan(job_of(5).plan_request(3)).plan;
+  const Plan overlap =
+      find_policy("render-composite-overlap").make_plan(job_of(5).plan_request(3)).plan;
   int composites = 0;
   for (const Task& t : a2.tasks()) {
     if (t.kind != kinds::composite) continue;
@@ -98,26 +102,28 @@ TEST(Policies, MultiCompositeMovesEachPartOnce) {
     }
     return owners;
   };
-  const Plan whole = find_policy("multi-composite").make_plan(job_of(7), 4).plan;
+  const Plan whole = find_policy("multi-composite").make_plan(job_of(7).plan_request(4)).plan;
   EXPECT_EQ(owners_of(whole), (std::vector<int>{0, 1, 2, 3, 0, 1, 2}));
   EXPECT_EQ(count_kind(whole, kinds::gather), 1);
 
-  const Plan straddling = find_policy("multi-composite").make_plan(job_of(3), 4).plan;
+  const Plan straddling = find_policy("multi-composite").make_plan(job_of(3).plan_request(4)).plan;
   EXPECT_EQ(owners_of(straddling), std::vector<int>(3, 0));
   EXPECT_EQ(count_kind(straddling, kinds::gather), 0);
   EXPECT_EQ(count_kind(straddling, kinds::write), 1);
 
   Job folding = job_of(4);  // binary swap folds 6 ranks into 4 members
   folding.compositor.algorithm = CompositorKind::binary_swap;
-  EXPECT_EQ(count_kind(find_policy("multi-composite").make_plan(folding, 6).plan, kinds::gather),
+  EXPECT_EQ(count_kind(find_policy("multi-composite").make_plan(folding.plan_request(6)).plan,
+                       kinds::gather),
             1);
   folding.images = 3;
-  EXPECT_EQ(count_kind(find_policy("multi-composite").make_plan(folding, 6).plan, kinds::gather),
+  EXPECT_EQ(count_kind(find_policy("multi-composite").make_plan(folding.plan_request(6)).plan,
+                       kinds::gather),
             0);
 }
 
 TEST(Policies, NoGatherWritesEachImageOnItsOwner) {
-  PolicyPlan p = find_policy("no-gather").make_plan(job_of(7), 3);
+  PolicyPlan p = find_policy("no-gather").make_plan(job_of(7).plan_request(3));
   for (const Task& t : p.plan.tasks()) {
     if (t.kind != kinds::write) continue;
     for (auto image : t.args) EXPECT_EQ(image % 3, t.rank) << t.name;
@@ -129,7 +135,7 @@ TEST(Policies, BatchShrinksWithTheBudgetAndThePlanFits) {
   int previous = 21;
   for (std::uint64_t worth : {200u, 40u, 16u, 8u}) {
     job.budget_bytes = worth * job.image_bytes();
-    PolicyPlan p = find_policy("no-gather").make_plan(job, 4);
+    PolicyPlan p = find_policy("no-gather").make_plan(job.plan_request(4));
     EXPECT_LE(p.batch_size, previous);
     previous = p.batch_size;
     for (int r = 0; r < 4; ++r) EXPECT_LE(p.plan.sequential_peak(r), job.budget_bytes);
@@ -138,7 +144,7 @@ TEST(Policies, BatchShrinksWithTheBudgetAndThePlanFits) {
 }
 
 TEST(Policies, PipelinedHasNoBarrierBetweenBatches) {
-  PolicyPlan p = find_policy("pipelined").make_plan(job_of(16), 2);
+  PolicyPlan p = find_policy("pipelined").make_plan(job_of(16).plan_request(2));
   EXPECT_EQ(p.batch_size, 4);
   for (const Task& t : p.plan.tasks()) {
     if (t.kind == kinds::render) {
@@ -150,7 +156,7 @@ TEST(Policies, PipelinedHasNoBarrierBetweenBatches) {
 
 TEST(Adaptive, ChoosesTheLeastSimulatedAndSaysWhy) {
   Job job = job_of(8);
-  PolicyPlan p = find_policy("adaptive").make_plan(job, 4);
+  PolicyPlan p = find_policy("adaptive").make_plan(job.plan_request(4));
   ASSERT_TRUE(p.details.contains("chosen_policy"));
   EXPECT_EQ(p.details["costs"], "estimated");
   std::string chosen = p.details["chosen_policy"];
@@ -175,7 +181,7 @@ TEST(Adaptive, ReplaysItsCandidatesOnMeasuredCosts) {
   run->render = {1.0, 0.0, 0.0, 1.0};
   run->active_pixels.assign(4, 0.0);  // nothing to composite
   job.measured = run;
-  PolicyPlan p = find_policy("adaptive").make_plan(job, 2);
+  PolicyPlan p = find_policy("adaptive").make_plan(job.plan_request(2));
   EXPECT_EQ(p.details["costs"], "measured");
   EXPECT_NE(p.details["chosen_policy"], "traditional");
   const double a1 = p.details["predictions"]["traditional"]["predicted_seconds"];
@@ -183,7 +189,7 @@ TEST(Adaptive, ReplaysItsCandidatesOnMeasuredCosts) {
   EXPECT_NEAR(a1, 2.0, 1e-3);  // collectives of empty images cost only latency
   EXPECT_NEAR(a4, 1.0, 1e-3);
   // Another rank count than measured: the estimate, not the measurement.
-  EXPECT_EQ(find_policy("adaptive").make_plan(job, 4).details["costs"], "estimated");
+  EXPECT_EQ(find_policy("adaptive").make_plan(job.plan_request(4)).details["costs"], "estimated");
 }
 
 // One model replays every candidate plan (adaptive, replay --policy all).
@@ -201,8 +207,8 @@ TEST(ImageCostModel, EveryPlansCollectivesCostTheirOwnBatch) {
   run.active_pixels.assign(16, double(job.width * job.height));
   const NetworkModel network = network_preset("shared-memory");
   const ImageCostModel shared(run, network);
-  const Plan a1 = find_policy("render-then-composite").make_plan(job, 2).plan;
-  const Plan a4 = find_policy("no-gather").make_plan(job, 2).plan;
+  const Plan a1 = find_policy("render-then-composite").make_plan(job.plan_request(2)).plan;
+  const Plan a4 = find_policy("no-gather").make_plan(job.plan_request(2)).plan;
   std::vector<bool> collective_in_a1(a1.tasks().size() + a4.tasks().size(), false);
   for (TaskId id : a1.collectives()) {
     shared.seconds(a1, id, 0);

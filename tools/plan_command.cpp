@@ -29,7 +29,7 @@ CommandRunner add_plan_command(CLI::App& app) {
       if (std::string why = cells_problem(job.cells, state->ranks); !why.empty()) {
         throw std::invalid_argument(why);
       }
-      PolicyPlan p = find_policy(state->job.policy).make_plan(job, state->ranks);
+      PolicyPlan p = find_policy(state->job.policy).make_plan(job.plan_request(state->ranks));
       p.plan.validate();
       if (comm.rank() == 0)
         std::cout << (state->format == "json" ? p.plan.to_json() : p.plan.to_dot()) << '\n';

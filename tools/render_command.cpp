@@ -65,7 +65,7 @@ bool resume_step(const Comm& comm, Job& job, PolicyPlan& plan, const Policy& pol
   if (part.subset) {
     Job planned = part;
     planned.out = job.out;
-    plan = policy.make_plan(planned, comm.size());
+    plan = policy.make_plan(planned.plan_request(comm.size()));
     plan.plan.validate();
     job = planned;
   }
@@ -154,7 +154,7 @@ CommandRunner add_render_command(CLI::App& app) {
         chosen.push_back(&find_policy(state->job.policy));
       }
       for (const Policy* p : chosen) {
-        plans.push_back(p->make_plan(job, comm.size()));
+        plans.push_back(p->make_plan(job.plan_request(comm.size())));
         plans.back().plan.validate();
       }
     } catch (const BudgetError& e) {

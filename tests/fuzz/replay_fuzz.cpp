@@ -28,7 +28,7 @@ void replay(const MeasuredRun& run) {
   } else {
     Job recorded = run.job;
     recorded.budget_bytes = kUnlimitedBytes;
-    const PolicyPlan plan = find_policy(run.policy).make_plan(recorded, run.ranks);
+    const PolicyPlan plan = find_policy(run.policy).make_plan(recorded.plan_request(run.ranks));
     network = calibrate(run, plan.plan, network_preset("shared-memory"));
   }
   FUZZ_CHECK(std::isfinite(network.latency_seconds) && network.latency_seconds > 0,
@@ -42,7 +42,7 @@ void replay(const MeasuredRun& run) {
   job.measured = std::make_shared<MeasuredRun>(run);
   const ImageCostModel costs(run, network);
   for (const Policy& p : policies()) {
-    const PolicyPlan plan = p.make_plan(job, run.ranks);
+    const PolicyPlan plan = p.make_plan(job.plan_request(run.ranks));
     const SimulationResult r = simulate(plan.plan, costs,
                                         {.threads = run.threads,
                                          .memory_budget = job.budget_bytes,
