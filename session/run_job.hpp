@@ -21,6 +21,7 @@
 #include "runtime/plan.hpp"
 #include "tasks/image_tasks.hpp"
 #include "tasks/job.hpp"
+#include "tasks/output_paths.hpp"
 
 namespace cinesched {
 
@@ -54,24 +55,6 @@ struct RunOptions {
   // step (the database keeps the last one's images). Not with resume_from.
   int warm_steps = 0;
 };
-
-/// Why rank 0 could not write each database directory of `dbs` (its parent
-/// cannot be made or written, or it holds something other than an empty
-/// directory or a database this program wrote), or "";
-/// the same answer on every rank (collective).
-std::string database_dir_problem(const Comm& comm, const std::vector<std::filesystem::path>& dbs);
-
-/// `dir` made absolute and normal, without a trailing separator: the path
-/// the database really takes (its staging directory is a sibling).
-std::filesystem::path database_path(const std::filesystem::path& dir);
-
-/// Why rank 0 could not create or write in `dir`, or "" (collective).
-std::string writable_dir_problem(const Comm& comm, const std::filesystem::path& dir);
-
-/// Why rank 0 could not write the file `file`, or "" (collective): an
-/// existing file need only be writable itself (a trace of an earlier run,
-/// /dev/null), a new one needs a directory it can be made in.
-std::string writable_file_problem(const Comm& comm, const std::filesystem::path& file);
 
 /// Runs `plan` for `job` on every rank of `comm` (collective). Returns the
 /// run summary (run.json's content) on rank 0, an empty object elsewhere.

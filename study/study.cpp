@@ -21,6 +21,7 @@
 #include "tasks/database_directory.hpp"
 #include "tasks/job.hpp"
 #include "tasks/measured_run.hpp"
+#include "tasks/output_paths.hpp"
 
 namespace cinesched {
 namespace {

@@ -11,6 +11,7 @@ cinesched_library(tasks
           estimated_run.cpp cinema_sink.cpp callback_sink.cpp
           workload_step.cpp time_budget.cpp subimage_dump.cpp image_codecs.cpp image_pool.cpp
           resume.cpp cinema_viewer.cpp recolour_database.cpp time_step_database.cpp
+          output_paths.cpp
           shared_directory.cpp ${CMAKE_CURRENT_BINARY_DIR}/cinema_viewer_files.cpp
   PUBLIC_HEADERS cinema_sink.hpp image_sink.hpp policy.hpp step_input.hpp
   DEPS cinesched::runtime cinesched::render cinesched::composite nlohmann_json::nlohmann_json
