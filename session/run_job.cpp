@@ -10,7 +10,6 @@
 #include <vector>
 
 #include "runtime/executor.hpp"
-#include "runtime/first_touch.hpp"
 #include "runtime/progress.hpp"
 #include "runtime/trace.hpp"
 #include "session/session.hpp"
@@ -401,7 +400,7 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   // order: what every run of this plan holds, and what admission may exceed
   // only when a budget or unlimited memory lets renders run ahead.
   const FirstTouch touched =
-      options.touch_memory_first ? touch_heap_pages(plan.sequential_peak(rank)) : FirstTouch{};
+      options.touch_memory ? options.touch_memory(plan.sequential_peak(rank)) : FirstTouch{};
   const double setup = MPI_Wtime() - t0;
 
   // Threads that run tasks: the workers, or the calling thread alone on a

@@ -1,15 +1,20 @@
 #pragma once
-/// @brief run_job: one batch run of a Job's plan, as the CLI makes it.
+/// @brief run_job: one measured batch run of a Job's plan, recorded as run.json.
 ///
-/// A host of the Session like any other (session/session.hpp): the job's
-/// workload is the step input (tasks/workload_step.hpp), the database at
-/// `job.out` a CinemaSink (one image set, data.csv `image,phi,theta,FILE`),
-/// sealed with run.json only after every rank succeeded, so a failed run
-/// leaves no partial database behind and the one at `job.out` is never lost
-/// (tasks/database_directory.hpp). Throws std::invalid_argument on every
-/// rank, before any work, if `job.out` fails database_dir_problem, and
+/// What the CLI's `render` and the study's measured cells run (the study's
+/// from C++ and from Python alike, so it is the library's). A host of the
+/// Session like any other (session/session.hpp): the job's workload is the
+/// step input (tasks/workload_step.hpp), the database at `job.out` a
+/// CinemaSink (one image set, data.csv `image,phi,theta,FILE`), sealed with
+/// run.json only after every rank succeeded, so a failed run leaves no
+/// partial database behind and the one at `job.out` is never lost
+/// (tasks/database_directory.hpp). run.json is what replay reads back
+/// (tasks/measured_run.hpp). Throws std::invalid_argument on every rank,
+/// before any work, if `job.out` fails database_dir_problem, and
 /// cinesched::Error on every rank if the run fails.
+#include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -25,6 +30,16 @@
 
 namespace cinesched {
 
+/// What RunOptions::touch_memory mapped before the run (run.json's first_touch_*).
+struct FirstTouch {
+  std::uint64_t bytes = 0;  // touched and freed again
+  double seconds = 0;
+};
+
+/// Maps `bytes` of this process's memory before a run (the CLI's:
+/// tools/first_touch.hpp).
+using TouchMemory = std::function<FirstTouch(std::uint64_t bytes)>;
+
 struct RunOptions {
   std::string policy;        // recorded in run.json
   int threads = 0;           // 0 = cores / ranks on the node
@@ -33,10 +48,11 @@ struct RunOptions {
   std::string subimage_dir;  // set: every rank dumps its sub-images before compositing
   bool write_images =
       true;  // false: measure only; `job.out` gets run.json but no images or data.csv
-  // Touch the plan's peak image bytes during setup (runtime/first_touch.hpp),
-  // so that a single run's task times are those of every later time step.
-  // Useful only where the heap keeps freed memory (tools/main.cpp).
-  bool touch_memory_first = false;
+  // Called during setup with the least bytes this rank's images and scratch
+  // take at once in the plan's own order (Plan::sequential_peak), so that a
+  // single run's task times are those of every later time step. Pays off
+  // only where the heap keeps freed memory (the CLI's process); null: none.
+  TouchMemory touch_memory;
   nlohmann::ordered_json extra;  // merged into run.json (policy details)
   Logger log;                    // null: silent
   // This rank's geometry, made once by a caller that checks it up front and

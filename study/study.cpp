@@ -239,8 +239,7 @@ class Study {
       RunOptions options{.policy = name,
                          .threads = config_.threads,
                          .write_images = config_.write_images,
-                         // tools/main.cpp keeps freed memory in the heap.
-                         .touch_memory_first = true};
+                         .touch_memory = options_.touch_memory};
       summaries.push_back(run_policy(comm_, j, plan, policy, options, config_.repeat,
                                      summaries.empty() ? nullptr : &summaries.front()));
     }

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "runtime/comm.hpp"
+#include "session/run_job.hpp"
 #include "study/study_config.hpp"
 #include "tasks/database_directory.hpp"
 
@@ -87,6 +88,8 @@ struct StudyOptions {
   /// Another study's directory whose costs/ files (synth-trace, of the same
   /// job, rank counts and measured size) are used instead of measuring.
   std::filesystem::path reuse_costs;
+  /// Maps each measured run's image memory in its setup (RunOptions::touch_memory).
+  TouchMemory touch_memory;
 };
 
 /// Why the study cannot write `options.out` (collective; "" if it can): it

@@ -36,7 +36,7 @@ cinesched_unit_test(composite_cost_test SOURCES composite_cost_test.cpp DEPS cin
 # --- runtime ---
 cinesched_unit_test(runtime_test SOURCES runtime_test.cpp DEPS cinesched::runtime)
 cinesched_unit_test(simulator_test SOURCES simulator_test.cpp DEPS cinesched::runtime)
-cinesched_unit_test(first_touch_test SOURCES first_touch_test.cpp DEPS cinesched::runtime)
+cinesched_unit_test(first_touch_test SOURCES first_touch_test.cpp DEPS cinesched_cli)
 cinesched_mpi_test(executor_test SOURCES executor_test.cpp DEPS cinesched::runtime NP 1 2 3 4)
 add_executable(executor_failure executor_failure.cpp)
 target_link_libraries(executor_failure PRIVATE cinesched::runtime)

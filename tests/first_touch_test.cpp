@@ -9,7 +9,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "runtime/first_touch.hpp"
+#include "tools/first_touch.hpp"
 
 namespace cinesched {
 namespace {

@@ -18,6 +18,7 @@
 #include "tasks/measured_run.hpp"
 #include "tasks/resume.hpp"
 #include "tools/commands.hpp"
+#include "tools/first_touch.hpp"
 #include "tools/job_options.hpp"
 #include "tools/speedup_table.hpp"
 
@@ -272,7 +273,7 @@ CommandRunner add_render_command(CLI::App& app) {
             .write_images = !state->no_images,
             // tools/main.cpp keeps freed memory in the heap, so pages
             // touched in setup serve the run's images.
-            .touch_memory_first = !state->no_first_touch,
+            .touch_memory = state->no_first_touch ? TouchMemory() : TouchMemory(touch_heap_pages),
             .extra = {},
             .log = spdlog::default_logger()};
         options.geometry = geometry;

@@ -14,6 +14,7 @@
 #include "study/study_tables.hpp"
 #include "tasks/database_directory.hpp"
 #include "tools/commands.hpp"
+#include "tools/first_touch.hpp"
 #include "tools/progress_line.hpp"
 
 extern char** environ;
@@ -179,7 +180,9 @@ CommandRunner add_study_command(CLI::App& app) {
     StudyConfig config;
     StudyOptions options{.out = fs::absolute(state->out).lexically_normal(),
                          .resume = state->resume,
-                         .reuse_costs = state->reuse_costs};
+                         .reuse_costs = state->reuse_costs,
+                         // tools/main.cpp keeps freed memory in the heap.
+                         .touch_memory = touch_heap_pages};
     try {
       config = load_study_config(comm, state->config);
       if (std::string why = study_config_problem(config, comm.size()); !why.empty()) {

@@ -1,4 +1,4 @@
-#include "runtime/first_touch.hpp"
+#include "tools/first_touch.hpp"
 
 #include <unistd.h>
 
@@ -10,7 +10,8 @@
 
 namespace cinesched {
 
-FirstTouch touch_heap_pages(std::uint64_t bytes, std::uint64_t chunk_bytes) {
+FirstTouch touch_heap_pages(std::uint64_t bytes) {
+  constexpr std::uint64_t chunk_bytes = 8u << 20;
   const auto start = std::chrono::steady_clock::now();
   const std::uint64_t page = std::uint64_t(sysconf(_SC_PAGESIZE));
   std::vector<void*> chunks;

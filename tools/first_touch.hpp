@@ -12,18 +12,16 @@
 /// This helps only in a process whose heap keeps freed memory for reuse
 /// (glibc: M_TRIM_THRESHOLD and M_MMAP_THRESHOLD raised, one arena, as
 /// tools/main.cpp sets them); otherwise the pages go back to the kernel when
-/// freed. The function itself changes no allocator setting.
+/// freed. So it is the CLI's, handed to run_job as RunOptions::touch_memory.
+/// The function itself changes no allocator setting.
 #include <cstdint>
+
+#include "session/run_job.hpp"
 
 namespace cinesched {
 
-struct FirstTouch {
-  std::uint64_t bytes = 0;  // touched and freed again
-  double seconds = 0;
-};
-
-/// Allocates `bytes` from the heap in chunks of `chunk_bytes`, writes one
-/// word per page, and frees it all again.
-FirstTouch touch_heap_pages(std::uint64_t bytes, std::uint64_t chunk_bytes = 8u << 20);
+/// Allocates `bytes` from the heap in chunks of 8 MiB, writes one word per
+/// page, and frees it all again: a TouchMemory.
+FirstTouch touch_heap_pages(std::uint64_t bytes);
 
 }  // namespace cinesched
