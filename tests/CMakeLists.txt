@@ -373,6 +373,8 @@ cinesched_mpi_test(policies_test SOURCES policies_test.cpp DEPS cinesched::sessi
                    NP 1 2 3 4 8)
 cinesched_mpi_test(session_test SOURCES session_test.cpp DEPS cinesched::session
                    NP 1 2 3 4 8)
+cinesched_mpi_test(view_figures_test SOURCES view_figures_test.cpp DEPS cinesched::session
+                   NP 1 3)
 # The Session at every MPI thread level, unbound and bound as Open MPI binds
 # by default (a core per rank: no oneTBB worker, tasks on the calling
 # thread): images equal to a single-rank render, every MPI call within the
