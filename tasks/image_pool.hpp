@@ -3,10 +3,10 @@
 ///
 /// Freed image memory goes back to the kernel (glibc maps large blocks
 /// afresh), and on virtual machines a first touch of a page costs 1-20 us:
-/// a step of 20 images at 512^2 faulted in ~53 MiB. The old answer, asking
-/// the host to mallopt its heap, changes the whole process. Instead the
-/// Session recycles its own images: a released sub-image or final image
-/// returns here and the next render or composite takes it, already mapped.
+/// a step of 20 images at 512^2 faults in ~53 MiB. Tuning the heap with
+/// mallopt would change the whole host process, so the Session recycles
+/// its own images instead: a released sub-image or final image returns
+/// here and the next render or composite takes it, already mapped.
 /// Thread-safe.
 #include <cstddef>
 #include <memory>

@@ -35,9 +35,10 @@ int main(int argc, char** argv) {
   MPI_Init_thread(&argc, &argv, MPI_THREAD_MULTIPLE, &provided);
   // Keep freed image memory in the heap for the next image instead of
   // returning it to the kernel: touching fresh pages costs ~10 us per 4 KiB
-  // on virtual machines like this one, more than compositing them. What the
-  // heap keeps never exceeds the run's peak of live images, which the budget
-  // bounds. An in situ application embedding the library would do the same.
+  // on virtual machines, more than compositing them. What the heap keeps
+  // never exceeds the run's peak of live images, which the budget bounds.
+  // The CLI owns its process, so it may set this; the library never does
+  // (a host's heap is the host's: the Session recycles its images instead).
   // glibc's maximum: image planes up to 32 MiB (explorable payload up to
   // about 1670^2 pixels) come from the heap; larger ones are still mapped.
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
