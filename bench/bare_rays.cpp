@@ -3,7 +3,7 @@
 // workload_geometry), rendered for the same camera set and resolution by a
 // bare Embree loop over the same culled rays (bench/bare_embree.hpp) and by
 // the Renderer, on one thread as each rank of a 2-rank run on 2 cores has.
-// The ratio bare / Renderer is issue 14's render ratio (at least 0.9).
+// The ratio bare / Renderer is the render ratio bench/throughput.sh reports.
 //
 //   bare_rays --mesh wavelet.ply --ranks 2 --rank 0 --views 40 --resolution 1024x1024
 //       [--type static|explorable] [--camera cinema] [--cells 64] [--passes 3] [--json]

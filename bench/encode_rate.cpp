@@ -2,8 +2,8 @@
 // OpenEXR (explorable) file is read back into an Image, then written again
 // with the codec module's own write_image (the same settings as a run:
 // tasks/image_codecs_module.cpp) into a fresh directory on a tmpfs, so that
-// what is timed is encoding, not the disk. The bound issue 14 compares the
-// measured write rate of `cinesched render` with.
+// what is timed is encoding, not the disk: the bound bench/throughput.sh
+// compares the measured write rate of `cinesched render` with.
 //
 //   encode_rate --db out/throughput/.../no-gather.cdb [--tmp /dev/shm] [--repeat 3] [--json]
 //

@@ -1,4 +1,4 @@
-// The mesh of issue 14's comparison with ParaView's pvbatch: the Wavelet
+// The mesh of the end-to-end comparison with ParaView's pvbatch: the Wavelet
 // source (vtkRTAnalyticSource) on extent [-63,64]^3, contoured at RTData
 // 157 by this project's marching cubes, written as binary PLY by Assimp's
 // exporter and read back through the CLI's own mesh loader as a check.

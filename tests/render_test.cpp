@@ -497,9 +497,9 @@ TEST_F(MeshFile, ScalarIsHeightOrTheNamedVertexProperty) {
   EXPECT_THROW(read_mesh((dir_ / "t.obj").string(), "temperature"), MeshFileError);
 }
 
-// Each used to crash (SIGSEGV in Assimp, SIGABRT in Embree), be cut short
-// silently, or end in Assimp's words only: now the file is refused, named,
-// with what is wrong.
+// Each of these files crashes Assimp or Embree (SIGSEGV, SIGABRT), is cut
+// short silently, or ends in Assimp's words only when read unchecked: the
+// loader refuses it, named, with what is wrong.
 TEST_F(MeshFile, RefusesWhatCannotBeRenderedAndSaysWhy) {
   const float nan = std::numeric_limits<float>::quiet_NaN();
   std::string truncated = binary_ply(kTriangle, {0, 1, 2, 0, 2, 1});
