@@ -4,13 +4,15 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 
 #include "composite/compositor.hpp"
+#include "policies/plan_size.hpp"
 #include "policies/policy.hpp"
 #include "policies/prediction.hpp"
 #include "runtime/memory_budget.hpp"
+#include "runtime/node_memory.hpp"
 #include "runtime/simulator.hpp"
+#include "tasks/input_file.hpp"
 
 namespace cinesched {
 namespace {
@@ -112,13 +114,14 @@ std::string network_keys_problem(const nlohmann::json& network) {
 NetworkModel network_from_spec(const std::string& spec) {
   std::error_code ec;
   if (std::filesystem::exists(spec, ec)) {
-    std::ifstream in(spec);
     try {
-      const nlohmann::json j = nlohmann::json::parse(in);
+      const nlohmann::json j = parse_json_input(read_input_file(spec, kMaxConfigFileBytes), spec);
       if (std::string why = network_keys_problem(j); !why.empty()) {
         throw std::invalid_argument(why);
       }
       return network_from_json(j);
+    } catch (const InputFileError& e) {  // it names the file
+      throw std::invalid_argument(std::string("--network: ") + e.what());
     } catch (const std::exception& e) {
       throw std::invalid_argument("--network: '" + spec + "': " + e.what());
     }
@@ -156,6 +159,12 @@ ReplaySetup replay_setup(const std::filesystem::path& input, const ReplayOptions
     s.policies = chosen_policies(o.policy);
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(std::string("--policy: ") + e.what() + ", or all");
+  }
+  // Rank 0 alone replays, holding the plans of every policy at once.
+  for (const Policy* p : s.policies) {
+    const std::uint64_t memory = node_memory_bytes() / s.policies.size();
+    if (std::string why = plan_size_problem(*p, s.run.job, s.run.ranks, memory); !why.empty())
+      throw std::invalid_argument("--ranks: " + why);
   }
   return s;
 }

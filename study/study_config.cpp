@@ -5,9 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <set>
-#include <sstream>
 
 #include "composite/composite_cost.hpp"
 #include "composite/compositor.hpp"
@@ -17,6 +15,7 @@
 #include "runtime/memory_budget.hpp"
 #include "study/rank_counts.hpp"
 #include "study/replay.hpp"
+#include "tasks/input_file.hpp"
 #include "tasks/job.hpp"
 
 namespace cinesched {
@@ -378,15 +377,15 @@ StudyConfig load_study_config(const std::string& spec) {
         "--config: '{}' is not a regular file (a directory?) nor a built-in config ({})", spec,
         kBuiltinStudyConfigs));
   }
-  std::ifstream in(spec);
-  if (!in) throw StudyConfigError(fmt::format("'{}': cannot read it", spec));
-  std::stringstream text;
-  text << in.rdbuf();
   nlohmann::json config;
   try {
-    config = nlohmann::json::parse(text.str());
+    config = parse_json_input(read_input_file(spec, kMaxConfigFileBytes), spec);
+  } catch (const InputFileError& e) {
+    throw StudyConfigError(std::string("--config: ") + e.what());
   } catch (const nlohmann::json::parse_error& e) {
     throw StudyConfigError(fmt::format("{}: byte {}: not JSON ({})", spec, e.byte, e.what()));
+  } catch (const nlohmann::json::exception& e) {  // a number beyond a double (1e400)
+    throw StudyConfigError(fmt::format("{}: not JSON ({})", spec, e.what()));
   }
   return parse_study_config(config, spec);
 }

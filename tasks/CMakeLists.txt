@@ -7,7 +7,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS viewer/index.html
              viewer/cinema_viewer.js)
 cinesched_library(tasks
   SOURCES job.cpp plan_builder.cpp image_files.cpp cinema_database.cpp image_tasks.cpp
-          database_directory.cpp measured_run.cpp image_cost_model.cpp
+          database_directory.cpp input_file.cpp measured_run.cpp image_cost_model.cpp
           estimated_run.cpp cinema_sink.cpp callback_sink.cpp
           workload_step.cpp time_budget.cpp subimage_dump.cpp image_codecs.cpp image_pool.cpp
           resume.cpp cinema_viewer.cpp recolour_database.cpp time_step_database.cpp

@@ -4,13 +4,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
-#include <sstream>
 
 #include "composite/compositor.hpp"
 #include "runtime/memory_budget.hpp"
+#include "tasks/input_file.hpp"
 #include "tasks/task_kinds.hpp"
 
 namespace cinesched {
@@ -407,7 +406,9 @@ MeasuredRun parse_measured_run(const std::string& text, const std::string& name,
                                std::optional<int> ranks) {
   json top;
   try {
-    top = json::parse(text);
+    top = parse_json_input(text, name);
+  } catch (const InputFileError& e) {  // a key given twice
+    throw MeasuredRunError(e.what());
   } catch (const json::parse_error& e) {
     throw MeasuredRunError(fmt::format("{}: byte {}: not valid JSON ({})", name, e.byte, e.what()));
   } catch (const json::exception& e) {  // a number beyond a double (1e400)
@@ -450,11 +451,13 @@ MeasuredRun read_any(const Reader& in, const json& top, std::optional<int> ranks
 }  // namespace
 
 MeasuredRun read_measured_run(const std::filesystem::path& file, std::optional<int> ranks) {
-  std::ifstream in(file);
-  if (!in) throw MeasuredRunError("cannot read '" + file.string() + "'");
-  std::stringstream text;
-  text << in.rdbuf();
-  return parse_measured_run(text.str(), file.string(), ranks);
+  std::string text;
+  try {
+    text = read_input_file(file, kMaxRecordedRunBytes);
+  } catch (const InputFileError& e) {
+    throw MeasuredRunError(e.what());
+  }
+  return parse_measured_run(text, file.string(), ranks);
 }
 
 std::string render_profile_csv(const MeasuredRun& run) {
