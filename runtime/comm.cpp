@@ -33,7 +33,7 @@ void all_or_none(const Comm& comm, std::string_view what, const std::function<vo
   } catch (const std::exception& e) {
     failed_rank = comm.rank();
     task = std::string(what);
-    message = e.what();
+    message = error_text(e);
     if (dynamic_cast<const std::invalid_argument*>(&e) || dynamic_cast<const BudgetError*>(&e))
       kind = int(ErrorKind::bad_input);
   }

@@ -11,6 +11,12 @@ std::string describe(int rank, const std::string& task, const std::string& messa
 
 }  // namespace
 
+std::string error_text(const std::exception& e) {
+  if (dynamic_cast<const std::bad_alloc*>(&e) && !dynamic_cast<const OutOfMemory*>(&e))
+    return std::string("out of memory (") + e.what() + ")";
+  return e.what();
+}
+
 Error::Error(int rank, std::string task, std::string message, ErrorKind kind)
     : std::runtime_error(describe(rank, task, message)),
       rank_(rank),

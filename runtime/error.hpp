@@ -3,6 +3,8 @@
 ///
 /// Thrown on every rank of the communicator together, with the same rank,
 /// task and message, so that each rank can catch it and carry on.
+#include <memory>
+#include <new>
 #include <stdexcept>
 #include <string>
 
@@ -21,6 +23,21 @@ enum class ErrorKind { bad_input, failed };
 class CollectiveError : public std::invalid_argument {
   using std::invalid_argument::invalid_argument;
 };
+
+/// A failed allocation that says what it was for ("out of memory allocating
+/// 2 GiB for a 16384x16384 static image"): still a std::bad_alloc.
+class OutOfMemory : public std::bad_alloc {
+ public:
+  explicit OutOfMemory(std::string what)
+      : what_(std::make_shared<const std::string>(std::move(what))) {}
+  const char* what() const noexcept override { return what_->c_str(); }
+
+ private:
+  std::shared_ptr<const std::string> what_;  // shared: copying an exception must not throw
+};
+
+/// `e`'s message for an Error: a bare std::bad_alloc as "out of memory".
+std::string error_text(const std::exception& e);
 
 class Error : public std::runtime_error {
  public:

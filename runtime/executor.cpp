@@ -220,7 +220,7 @@ class Run {
     } catch (const CollectiveError& e) {
       fail(task, e.what(), /*peers_left_waiting=*/false);
     } catch (const std::exception& e) {
-      fail(task, e.what(), task.collective());
+      fail(task, error_text(e).c_str(), task.collective());
     } catch (...) {
       fail(task, "unknown exception", task.collective());
     }
@@ -460,7 +460,7 @@ RunReport Executor::run(const Plan& plan, const TaskBodies& bodies) {
     why = e.what();
   } catch (const std::exception& e) {
     refused = 1;
-    why = e.what();
+    why = error_text(e);
   }
   int mine[2] = {refused ? comm_.rank() : comm_.size(), refused}, first[2] = {0, 0};
   check_mpi(MPI_Allreduce(&mine[0], &first[0], 1, MPI_INT, MPI_MIN, control_.handle()),

@@ -11,8 +11,10 @@
 #include <thread>
 
 #include "composite/composite_cost.hpp"
+#include "policies/plan_size.hpp"
 #include "runtime/executor.hpp"
 #include "runtime/kind_times.hpp"
+#include "runtime/node_memory.hpp"
 #include "tasks/estimated_run.hpp"
 #include "tasks/image_cost_model.hpp"
 #include "tasks/image_pool.hpp"
@@ -123,6 +125,7 @@ struct Session::Impl {
   bool costs_changed = false;                   // since the plan was made
   int ranks_on_node = 1;
   double cores_per_rank = 0;
+  std::uint64_t memory_per_rank = 0;  // this node's over its ranks of the Session
 
   // What prepare() found, for the render() that follows.
   struct Prepared {
@@ -145,7 +148,8 @@ struct Session::Impl {
                                          ? CompositeContext::kDefaultCacheBytes
                                          : 0),
         ranks_on_node(comm.ranks_on_node()),
-        cores_per_rank(double(std::max(1u, std::thread::hardware_concurrency())) / ranks_on_node) {
+        cores_per_rank(double(std::max(1u, std::thread::hardware_concurrency())) / ranks_on_node),
+        memory_per_rank(node_memory_bytes() / std::uint64_t(ranks_on_node)) {
     compositing.new_image = [this](ImageType t, int w, int h) { return images.take(t, w, h); };
     const int cores = int(std::max(1u, std::thread::hardware_concurrency()));
     if (comm.rank() == 0 && ranks_on_node > cores)
@@ -190,6 +194,7 @@ struct Session::Impl {
     });
     const Shape shape{int(step.views.size()), step.width, step.height, step.type};
     agree_on_shape(comm, shape);
+    if (given) check_memory(step, *given);  // before the BVH too
 
     Prepared p;
     all_or_none(comm, "building the BVH", [&] {
@@ -213,19 +218,29 @@ struct Session::Impl {
       all_or_none(comm, "planning the step", [&] {
         if (options.policy.make_plan == nullptr)
           throw std::invalid_argument("SessionOptions::policy is empty: pass find_policy(name)");
-        planned = options.policy.make_plan(job_for(step), comm.size());
-        planned->plan.validate();
+        planned = make_plan_within(options.policy, job_for(step), comm.size(), memory_per_rank);
       });
       planned_shape = shape;
       costs_changed = false;
     }
     p.plan = &planned->plan;
+    check_memory(step, *p.plan);
     p.batch_size = planned->batch_size;
     const nlohmann::ordered_json& details = planned->details;
     p.policy = details.contains("chosen_policy") ? details["chosen_policy"].get<std::string>()
                                                  : std::string(options.policy.name);
     if (details.contains("costs")) p.plan_costs = details["costs"].get<std::string>();
     return p;
+  }
+
+  // Every rank's images of the plan must fit its memory before anything is
+  // allocated for them (a step too large is the caller's input).
+  void check_memory(const StepInput& step, const Plan& plan) {
+    all_or_none(comm, "checking the step's memory", [&] {
+      if (std::string why = plan_memory_problem(job_for(step), plan, comm.rank(), memory_per_rank);
+          !why.empty())
+        throw std::invalid_argument(why);
+    });
   }
 
   // The views this step renders: all, or in time-budget mode the prefix

@@ -1,6 +1,11 @@
 #include "tasks/image_pool.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
+
+#include "runtime/error.hpp"
+#include "runtime/memory_budget.hpp"
 
 namespace cinesched {
 
@@ -23,7 +28,12 @@ Image ImagePool::take(ImageType type, int width, int height) {
       free_.erase(best);
     }
   }
-  image.reset(type, width, height);
+  try {
+    image.reset(type, width, height);
+  } catch (const std::bad_alloc&) {
+    throw OutOfMemory(fmt::format("out of memory allocating {} for a {}x{} {} image",
+                                  format_bytes(need), width, height, to_string(type)));
+  }
   return image;
 }
 

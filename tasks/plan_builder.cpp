@@ -16,11 +16,27 @@ namespace {
 constexpr int kRenderPriority = 1;
 constexpr int kWritePriority = 0;
 
+// Checked before the builder's own tables are sized by it.
+int checked_ranks(const Job& job, int ranks) {
+  if (std::string why = plan_renders_problem(job, ranks); !why.empty())
+    throw std::invalid_argument(why);
+  return ranks;
+}
+
 }  // namespace
+
+std::string plan_renders_problem(const Job& job, int ranks) {
+  const std::uint64_t renders =
+      std::uint64_t(std::max(ranks, 0)) * std::uint64_t(std::max(job.images, 0));
+  if (renders <= kMaxPlanRenders) return {};
+  return fmt::format(
+      "{} ranks x {} images make a plan of {} render tasks, more than the {} a plan may hold",
+      ranks, job.images, renders, kMaxPlanRenders);
+}
 
 PlanBuilder::PlanBuilder(const Job& job, int ranks)
     : job_(job),
-      ranks_(ranks),
+      ranks_(checked_ranks(job, ranks)),
       plan_(ranks),
       sub_images_(job.images, std::vector<std::optional<DataId>>(ranks)),
       final_(job.images) {}

@@ -4,8 +4,10 @@
 /// A policy decides the order; the builder knows the data each task makes
 /// and needs, its bytes, and where images are, so every policy's plan is
 /// consistent by construction.
+#include <cstdint>
 #include <optional>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "runtime/plan.hpp"
@@ -13,8 +15,18 @@
 
 namespace cinesched {
 
+/// The most render tasks R(p,i) (ranks x images) a plan may hold: 2^24, 40
+/// times the paper's largest run (4096 ranks x 100 images). PlanBuilder
+/// refuses more (std::invalid_argument); policies/plan_size.hpp also sizes
+/// a plan against a rank's memory before it is built.
+inline constexpr std::uint64_t kMaxPlanRenders = std::uint64_t(1) << 24;
+
+/// Why `job` on `ranks` ranks exceeds kMaxPlanRenders, naming both, or "".
+std::string plan_renders_problem(const Job& job, int ranks);
+
 class PlanBuilder {
  public:
+  /// Throws std::invalid_argument beyond kMaxPlanRenders.
   PlanBuilder(const Job& job, int ranks);
 
   const Job& job() const { return job_; }

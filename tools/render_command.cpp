@@ -2,8 +2,6 @@
 
 #include <fmt/format.h>
 
-#include <unistd.h>
-
 #include <algorithm>
 #include <fstream>
 #include <iostream>
@@ -11,7 +9,9 @@
 
 #include <tbb/global_control.h>
 
+#include "policies/plan_size.hpp"
 #include "policies/policy.hpp"
+#include "runtime/node_memory.hpp"
 #include "session/run_job.hpp"
 #include "study/policy_run.hpp"
 #include "tasks/database_directory.hpp"
@@ -23,19 +23,6 @@
 
 namespace cinesched {
 namespace {
-
-// The memory one rank of this node may use: the node's (or its cgroup's,
-// if lower) over the ranks on it, the least over every node (collective).
-std::uint64_t memory_per_rank(const Comm& comm) {
-  double bytes = double(sysconf(_SC_PHYS_PAGES)) * double(sysconf(_SC_PAGE_SIZE));
-  std::uint64_t limit = 0;
-  if (std::ifstream in("/sys/fs/cgroup/memory.max"); in >> limit && limit > 0) {
-    bytes = std::min(bytes, double(limit));
-  }
-  std::uint64_t mine = std::uint64_t(bytes / comm.ranks_on_node()), least = 0;
-  check_mpi(MPI_Allreduce(&mine, &least, 1, MPI_UINT64_T, MPI_MIN, comm.handle()), "MPI_Allreduce");
-  return least;
-}
 
 // --resume for one database: true if `job.out` is complete for this job
 // already (`kept` then holds its run.json on rank 0). Otherwise `job` and
@@ -70,6 +57,24 @@ bool resume_step(const Comm& comm, Job& job, PolicyPlan& plan, const Policy& pol
     job = planned;
   }
   return false;
+}
+
+// The plans of `chosen`, each sized against this rank's memory before it is
+// built (they are held together), and their images once built.
+std::vector<PolicyPlan> sized_plans(const std::vector<const Policy*>& chosen, const Job& job,
+                                    const Comm& comm, std::uint64_t memory) {
+  std::vector<PolicyPlan> plans;
+  for (const Policy* p : chosen) {
+    try {
+      plans.push_back(make_plan_within(*p, job, comm.size(), memory / chosen.size()));
+    } catch (const PlanSizeError& e) {
+      throw PlanSizeError(std::string("--images: ") + e.what());
+    }
+    if (std::string why = plan_memory_problem(job, plans.back().plan, comm.rank(), memory);
+        !why.empty())
+      throw std::invalid_argument("--resolution: " + why);
+  }
+  return plans;
 }
 
 }  // namespace
@@ -125,13 +130,13 @@ CommandRunner add_render_command(CLI::App& app) {
     // Everything that can be wrong with the input is found here, the same
     // way on every rank, before any file is touched.
     std::string input_problem;
+    const std::uint64_t memory = memory_per_rank(comm);
     try {
       job = to_job(state->job);
       if (std::string why = cells_problem(job.cells, comm.size()); !why.empty()) {
         throw std::invalid_argument(why);
       }
-      if (std::string why = cells_memory_problem(job, comm.size(), memory_per_rank(comm));
-          !why.empty()) {
+      if (std::string why = cells_memory_problem(job, comm.size(), memory); !why.empty()) {
         throw std::invalid_argument(why);
       }
       if (job.measured &&
@@ -153,10 +158,7 @@ CommandRunner add_render_command(CLI::App& app) {
       } else {
         chosen.push_back(&find_policy(state->job.policy));
       }
-      for (const Policy* p : chosen) {
-        plans.push_back(p->make_plan(job, comm.size()));
-        plans.back().plan.validate();
-      }
+      plans = sized_plans(chosen, job, comm, memory);
     } catch (const BudgetError& e) {
       input_problem = std::string("--budget: ") + e.what();
     } catch (const std::exception& e) {
@@ -305,7 +307,7 @@ CommandRunner add_render_command(CLI::App& app) {
       if (comm.rank() == 0) std::cerr << "cinesched render: the run failed: " << e.what() << '\n';
       return kRunFailed;
     } catch (const std::exception& e) {
-      spdlog::error("rank {}: {}", comm.rank(), e.what());
+      spdlog::error("rank {}: {}", comm.rank(), error_text(e));
       spdlog::default_logger()->flush();
       comm.abort(kRunFailed);
     }

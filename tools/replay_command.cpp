@@ -11,6 +11,7 @@
 #include "composite/compositor.hpp"
 #include "policies/policy.hpp"
 #include "policies/prediction.hpp"
+#include "runtime/error.hpp"
 #include "runtime/simulator.hpp"
 #include "runtime/trace.hpp"
 #include "study/replay.hpp"
@@ -100,7 +101,8 @@ void write_traces(const ReplayState& state, const ReplayResult& result,
   for (const nlohmann::ordered_json& s : result.predictions) {
     const std::string name = s["policy"].get<std::string>();
     if (traces.contains(name)) {
-      traces[name].write_chrome_trace(trace_path(state, find_policy(name)), nlohmann::json(s).dump());
+      traces[name].write_chrome_trace(trace_path(state, find_policy(name)),
+                                      nlohmann::json(s).dump());
     }
   }
 }
@@ -129,7 +131,7 @@ int run_replay(ReplayState& state) {
     std::cerr << "cinesched replay: " << e.what() << '\n';
     return kUsageError;
   } catch (const std::exception& e) {  // PlanError, a file that cannot be written
-    std::cerr << "cinesched replay: " << e.what() << '\n';
+    std::cerr << "cinesched replay: " << error_text(e) << '\n';
     return kRunFailed;
   }
   if (!state.render_profile.empty()) {
