@@ -15,5 +15,6 @@ endforeach()
 configure_file(paper_reference.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/paper_reference.cpp @ONLY)
 cinesched_library(study
   SOURCES replay.cpp synth_trace.cpp synth_trace_file.cpp rank_counts.cpp policy_run.cpp study.cpp
-          study_config.cpp study_tables.cpp ${CMAKE_CURRENT_BINARY_DIR}/paper_reference.cpp
+          study_config.cpp study_input.cpp study_tables.cpp
+          ${CMAKE_CURRENT_BINARY_DIR}/paper_reference.cpp
   DEPS cinesched::session cinesched::policies cinesched::tasks cinesched::runtime)

@@ -125,7 +125,9 @@ std::vector<StudyRow> rows_of(const StudyConfiguration& c, const std::string& mo
   return rows;
 }
 
-Job job_of(const StudyConfiguration& c, const StudyConfig& config) {
+}  // namespace
+
+Job study_job(const StudyConfiguration& c, const StudyConfig& config) {
   return job_from_factors({.workload = c.workload,
                            .camera = c.camera,
                            .images = c.images,
@@ -135,6 +137,8 @@ Job job_of(const StudyConfiguration& c, const StudyConfig& config) {
                            .compositor = config.compositor,
                            .budget = c.budget});
 }
+
+namespace {
 
 // The synth-trace file a simulated configuration's costs come from: one per
 // job but the rank count, holding every rank count the config simulates.
@@ -227,7 +231,7 @@ class Study {
   void run_measured(const StudyConfiguration& c) {
     report(&c);
     const auto start = Clock::now();
-    const Job job = job_of(c, config_);
+    const Job job = study_job(c, config_);
     std::vector<nlohmann::ordered_json> summaries;
     for (const std::string& name : c.phase->policies) {
       const Policy& policy = find_policy(name);
@@ -261,7 +265,7 @@ class Study {
     const std::string& text = synth_text(c);
     MeasuredRun run = parse_measured_run(text, synth_path(c).string(), c.ranks);
     run.job.budget_bytes = parse_bytes(c.budget);
-    run.job.compositor = job_of(c, config_).compositor;
+    run.job.compositor = study_job(c, config_).compositor;
     for (double& r : run.render) r *= config_.render_cost_scale;
     const NetworkModel network = study_network(config_);
     const ImageCostModel costs(run, network);
@@ -301,7 +305,7 @@ class Study {
       }
     }
     const fs::path path = synth_path(c);
-    const Job job = job_of(c, config_);
+    const Job job = study_job(c, config_);
     int measured_width = 0, measured_height = 0;
     measured_size(job, measured_width, measured_height);
     // A file of an earlier run of this study, or of the study --reuse-costs

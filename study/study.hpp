@@ -23,6 +23,7 @@
 #include "runtime/comm.hpp"
 #include "study/study_config.hpp"
 #include "tasks/database_directory.hpp"
+#include "tasks/job.hpp"
 
 namespace cinesched {
 
@@ -75,6 +76,16 @@ struct StudyConfiguration {
 /// Every configuration of `config`, phases in order, `launched_ranks`
 /// standing for 0; measured ones first within each phase.
 std::vector<StudyConfiguration> study_configurations(const StudyConfig& config, int launched_ranks);
+
+/// The Job of configuration `c` (no output path).
+Job study_job(const StudyConfiguration& c, const StudyConfig& config);
+
+/// Why the study's input is bad, naming the field, or "" (collective, the
+/// same on every rank): every mesh file (read on every rank, as the
+/// measured runs read it), every plan's size, and every plan a budget or
+/// this node's memory could refuse: the measured configurations' and those
+/// under a budget, each made once. Run before anything is written.
+std::string study_input_problem(const Comm& comm, const StudyConfig& config);
 
 /// Why `config` cannot run on `launched_ranks` ranks, naming the field, or
 /// "": the cells of phases at the launched rank count, a measure_resolution

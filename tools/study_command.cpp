@@ -185,6 +185,10 @@ CommandRunner add_study_command(CLI::App& app) {
       if (std::string why = study_config_problem(config, comm.size()); !why.empty()) {
         throw StudyConfigError("--config: " + why);
       }
+      // Meshes and plans, before anything is written (collective).
+      if (std::string why = study_input_problem(comm, config); !why.empty()) {
+        throw StudyConfigError("--config: " + why);
+      }
     } catch (const std::invalid_argument& e) {
       if (speak) std::cerr << "cinesched study: " << e.what() << '\n';
       return kUsageError;
