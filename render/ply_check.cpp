@@ -68,6 +68,18 @@ struct Header {
 
 [[noreturn]] void fail(const std::string& why) { throw std::runtime_error(why); }
 
+// Where a file that ends early ends: said first, as the likeliest reason
+// for what is missing.
+[[noreturn]] void truncated_at(std::string_view bytes, const std::string& where) {
+  fail("the file is truncated: it ends at byte " + std::to_string(bytes.size()) + ", " + where);
+}
+
+// The line just read (`at` past it) is the file's last and has no end: a
+// problem in it is that the file was cut there.
+bool cut_short(std::string_view bytes, std::size_t at) {
+  return at >= bytes.size() && !bytes.empty() && bytes.back() != '\n' && bytes.back() != '\r';
+}
+
 // Where ply_vertex_property gathers each vertex's coordinates and its
 // wanted property while the body is checked.
 struct VertexValues {
@@ -112,11 +124,16 @@ Header read_header(std::string_view bytes, const std::string& wanted = {}) {
   int line_number = 0;
   bool format_seen = false;
   while (true) {
-    if (at >= bytes.size()) fail("the header has no end_header line");
+    if (at >= bytes.size()) {
+      if (line_number > 1) truncated_at(bytes, "inside its header (no end_header line)");
+      fail("the header has no end_header line");
+    }
     const std::string_view line = next_line(bytes, at);
     ++line_number;
     const std::vector<std::string_view> w = words(line);
     auto problem = [&](const std::string& why) {
+      if (line_number > 1 && cut_short(bytes, at))
+        truncated_at(bytes, "inside header line " + std::to_string(line_number));
       fail("header line " + std::to_string(line_number) + ": " + why);
     };
     if (line_number == 1) {
@@ -307,17 +324,18 @@ void check_binary(std::string_view bytes, const Header& h, VertexValues* gather 
     // Before walking: a header that claims far more than the file holds is
     // refused at once, not after billions of steps.
     if (e.count > body.left() / least) {
-      fail("the header declares " + std::to_string(e.count) + " " + e.name +
-           " elements of at least " + std::to_string(least) + " bytes each, but only " +
-           std::to_string(body.left()) + " bytes are left for them (truncated?)");
+      fail(
+          "the file is truncated, or its header claims more than it holds: the header "
+          "declares " +
+          std::to_string(e.count) + " " + e.name + " elements of at least " +
+          std::to_string(least) + " bytes each, but only " + std::to_string(body.left()) +
+          " bytes are left for them before its end at byte " + std::to_string(bytes.size()));
     }
     if (!lists && !checked) {
       body.skip(e.count * fixed);
       continue;
     }
-    auto truncated = [&](std::uint64_t i) {
-      fail("the file ends inside " + element_at(e, i) + " (truncated?)");
-    };
+    auto truncated = [&](std::uint64_t i) { truncated_at(bytes, "inside " + element_at(e, i)); };
     double value = 0;
     for (std::uint64_t i = 0; i < e.count; ++i) {
       for (const Property& p : e.properties) {
@@ -355,25 +373,34 @@ void check_ascii(std::string_view bytes, const Header& h, VertexValues* gather =
       // One line per element, as Assimp reads them: a blank line it does not
       // fold into the line before is an element of no values.
       if (at >= bytes.size()) {
-        fail("the header declares " + std::to_string(e.count) + " " + e.name +
-             " elements but the file ends after " + std::to_string(i) + " (truncated?)");
+        fail(
+            "the file is truncated, or its header claims more than it holds: the header "
+            "declares " +
+            std::to_string(e.count) + " " + e.name + " elements but the file ends after " +
+            std::to_string(i) + ", at byte " + std::to_string(bytes.size()));
       }
       const std::vector<std::string_view> w = words(next_line(bytes, at));
       ++line_number;
+      const std::string where = element_at(e, i) + " (line " + std::to_string(line_number) + ")";
+      // A problem on the last line, cut off without its end, is the cut.
+      const bool cut = cut_short(bytes, at);
+      auto problem = [&](const std::string& why) {
+        if (cut) truncated_at(bytes, "inside " + where);
+        fail(where + ": " + why);
+      };
       std::size_t next = 0;
       auto value = [&](const Property& p) {
-        const std::string where = element_at(e, i) + " (line " + std::to_string(line_number) + ")";
-        if (next >= w.size()) fail(where + ": fewer values than its properties declare");
+        if (next >= w.size()) problem("fewer values than its properties declare");
         const std::string_view token = w[next++];
         double v = 0;
         auto [end, ec] = std::from_chars(token.data(), token.data() + token.size(), v);
         if (end != token.data() + token.size() ||
             (ec != std::errc() && ec != std::errc::result_out_of_range)) {
-          fail(where + ": '" + std::string(token) + "' is not a number");
+          problem("'" + std::string(token) + "' is not a number");
         }
         if (ec == std::errc::result_out_of_range) v = INFINITY;
         if (p.list_count && p.value.number != Number::floating && v != std::floor(v)) {
-          fail(where + ": '" + std::string(token) + "' is not an integer");
+          problem("'" + std::string(token) + "' is not an integer");
         }
         return v;
       };
@@ -384,8 +411,7 @@ void check_ascii(std::string_view bytes, const Header& h, VertexValues* gather =
         }
         const double n = value(Property{p.name, *p.list_count, std::nullopt, Role::none});
         if (!(n >= 0 && n == std::floor(n)) || n > double(w.size())) {
-          fail(element_at(e, i) + " (line " + std::to_string(line_number) + "): a list of " +
-               std::string(w[next - 1]) + " items");
+          problem("a list of " + std::string(w[next - 1]) + " items");
         }
         if (p.role != Role::none) check_list_size(e, i, n);
         for (std::uint64_t k = 0; k < std::uint64_t(n); ++k)

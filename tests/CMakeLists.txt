@@ -175,7 +175,7 @@ foreach(t IN ITEMS
     "index_obj|1|index.obj|vertex index out of range"
     "claims_faces|1|claims_faces.ply|declares 5 face elements but the file ends after 1"
     "claims_binary|2|claims_binary.ply|declares 200000000 face elements"
-    "truncated|2|truncated.ply|the file ends inside face 1 of 2"
+    "truncated|2|truncated.ply|the file is truncated: it ends at byte [0-9]+, inside face 1 of 2"
     "no_faces|1|no_faces.ply|it holds no triangles"
     "lines|1|lines.obj|it holds no triangles"
     "missing|2|missing.ply|cannot read it: No such file or directory"

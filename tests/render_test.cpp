@@ -528,20 +528,32 @@ TEST_F(MeshFile, RefusesWhatCannotBeRenderedAndSaysWhy) {
        "pLy\nformat ascii 1.0\nelement vertex 3\nproperty float x2property "
        "float y\n"},
       // Read as PLY by its content, whatever its name.
-      {"ply_inside.dat", ply_header("ascii", 3, 5) + kAsciiBody}};
-  const std::pair<const char*, const char*> expected[] = {
+      {"ply_inside.dat", ply_header("ascii", 3, 5) + kAsciiBody},
+      // Cut inside the header, and inside the last line of an ASCII body.
+      {"cut_header.ply", ply_header("ascii", 3, 1).substr(0, 40)},
+      {"cut_line.ply", ply_header("ascii", 3, 1) + "0 0 0\n1 0 0\n0 1 0\n3 0 1"}};
+  const std::string cut_header = ply_header("ascii", 3, 1).substr(0, 40);
+  const std::string cut_line = ply_header("ascii", 3, 1) + "0 0 0\n1 0 0\n0 1 0\n3 0 1";
+  const std::pair<const char*, std::string> expected[] = {
       {"nan.ply", "vertex 1 of 3: coordinate x is not finite"},
       {"nan_binary.ply", "vertex 1 of 3: coordinate x is not finite"},
       {"inf.obj", "vertex 2 of mesh 0 has a coordinate that is not finite"},
       {"index.ply", "face 0 of 1: vertex index 7 is outside 0..2 (3 vertices declared)"},
       {"index_binary.ply", "face 0 of 1: vertex index -3 is outside 0..2"},
       {"index.obj", "vertex index out of range"},
-      {"claims_faces.ply", "declares 5 face elements but the file ends after 1 (truncated?)"},
+      {"claims_faces.ply",
+       "the file is truncated, or its header claims more than it holds: the header declares 5 "
+       "face elements but the file ends after 1, at byte"},
       {"claims_vertices.ply", "declares 1000000 vertex elements but the file ends after 4"},
       {"claims_binary.ply",
        "declares 200000000 face elements of at least 1 bytes each, but "
        "only 13 bytes are left"},
-      {"truncated.ply", "the file ends inside face 1 of 2 (truncated?)"},
+      {"truncated.ply", "the file is truncated: it ends at byte " +
+                            std::to_string(truncated.size()) + ", inside face 1 of 2"},
+      {"cut_header.ply", "the file is truncated: it ends at byte " +
+                             std::to_string(cut_header.size()) + ", inside header line"},
+      {"cut_line.ply", "the file is truncated: it ends at byte " + std::to_string(cut_line.size()) +
+                           ", inside face 0 of 1 (line"},
       {"no_faces.ply", "the header declares no faces: it holds no triangles"},
       {"lines.obj", "it holds no triangles"},
       {"empty.obj", "cannot read it: it is empty"},
