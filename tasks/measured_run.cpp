@@ -52,6 +52,17 @@ class Reader {
     return x;
   }
 
+  // A recorded duration: at most kMaxRecordedSeconds, so that no sum or
+  // prediction made of it overflows into numbers of hundreds of digits.
+  double seconds(const json& v, const std::string& path, double unit = 1) const {
+    const double x = non_negative(v, path) * unit;
+    if (x > kMaxRecordedSeconds) {
+      fail(path, fmt::format("{:.4g} s is more than the {:g} s (11.6 days) a recorded time may be",
+                             x, kMaxRecordedSeconds));
+    }
+    return x;
+  }
+
   std::string string(const json& v, const std::string& path) const {
     if (!v.is_string()) fail(path, "expected a string");
     return v.get<std::string>();
@@ -163,7 +174,7 @@ void read_per_rank(const Reader& in, const json& per_rank, const std::string& p,
       const json& costs = in.array(in.field(entry, q, "render_costs"), at(q, "render_costs"), n);
       for (int i = 0; i < n; ++i) {
         run.render[std::size_t(rank) * n + i] =
-            in.non_negative(costs[i], at(at(q, "render_costs"), std::size_t(i)));
+            in.seconds(costs[i], at(at(q, "render_costs"), std::size_t(i)));
       }
     }
     if (!entry.contains("active_pixels")) {
@@ -202,15 +213,14 @@ void read_per_rank(const Reader& in, const json& per_rank, const std::string& p,
       }
     }
     if (entry.contains("composite_seconds")) {
-      double c = in.non_negative(entry["composite_seconds"], at(q, "composite_seconds"));
+      double c = in.seconds(entry["composite_seconds"], at(q, "composite_seconds"));
       if (entry.contains("gather_seconds")) {
-        c += in.non_negative(entry["gather_seconds"], at(q, "gather_seconds"));
+        c += in.seconds(entry["gather_seconds"], at(q, "gather_seconds"));
       }
       least_composite = std::min(least_composite, c);
     }
     if (entry.contains("write_seconds")) {
-      run.write_seconds_per_image +=
-          in.non_negative(entry["write_seconds"], at(q, "write_seconds")) / n;
+      run.write_seconds_per_image += in.seconds(entry["write_seconds"], at(q, "write_seconds")) / n;
     }
   }
   run.composite_busy_seconds = std::isfinite(least_composite) ? least_composite : 0;
@@ -238,7 +248,7 @@ void read_summary(const Reader& in, const json& s, const std::string& p, Measure
     run.threads = int(in.integer(s["threads_per_rank"], at(p, "threads_per_rank"), 1, 1024));
   }
   if (s.contains("total_seconds")) {
-    run.recorded_total_seconds = in.non_negative(s["total_seconds"], at(p, "total_seconds"));
+    run.recorded_total_seconds = in.seconds(s["total_seconds"], at(p, "total_seconds"));
   }
   if (s.contains("images_written") && s["images_written"].is_boolean()) {
     run.images_written = s["images_written"].get<bool>();
@@ -277,7 +287,7 @@ void read_trace_events(const Reader& in, const json& events, MeasuredRun& run) {
     if (!in.field(ev, q, "ts").is_number()) in.fail(at(q, "ts"), "expected a number");
     const double start = ev["ts"].get<double>() * 1e-6;
     if (!std::isfinite(start)) in.fail(at(q, "ts"), "not finite");
-    const double seconds = in.non_negative(in.field(ev, q, "dur"), at(q, "dur")) * 1e-6;
+    const double seconds = in.seconds(in.field(ev, q, "dur"), at(q, "dur"), 1e-6);
     const json& args = in.field(in.field(ev, q, "args"), at(q, "args"), "args");
     if (!args.is_array()) in.fail(at(q, "args.args"), "expected an array");
     if (kind == kinds::render) {

@@ -30,6 +30,10 @@ class MeasuredRunError : public std::invalid_argument {
 /// (1.0) would make 8.4 ms of work and half a core makes 9.5.
 inline constexpr double kCollectiveCoreShare = 0.5;
 
+/// The longest time a recorded run may give a task or a phase: a million
+/// seconds (11.6 days). Longer ones are refused as input, naming the field.
+inline constexpr double kMaxRecordedSeconds = 1e6;
+
 struct MeasuredCollective {
   std::string name;  // the task's name in the plan ("C(3)", "MC(0..39)")
   std::string kind;  // composite, multi_composite, gather

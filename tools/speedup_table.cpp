@@ -18,6 +18,12 @@ std::string policy_label(const nlohmann::ordered_json& run) {
   return name;
 }
 
+// A column's seconds: three decimals, or (from 100,000 seconds, which only
+// extreme costs give) three significant digits that fit the column.
+std::string seconds_text(double s) {
+  return s < 1e5 ? fmt::format("{:.3f}", s) : fmt::format("{:.2e}", s);
+}
+
 }  // namespace
 
 std::string speedup_table(const std::vector<nlohmann::ordered_json>& runs) {
@@ -39,15 +45,16 @@ std::string speedup_table(const std::vector<nlohmann::ordered_json>& runs) {
     const double speedup = run.contains("speedup_over_traditional")
                                ? run["speedup_over_traditional"].get<double>()
                                : base / seconds(run, "total_seconds");
-    out += fmt::format(
-        "{:<24}{:>5}{:>7}{:>10} |{:>9.3f}{:>10.3f}{:>10.3f}{:>10.3f}{:>9.3f}{:>7.2f}{:>9.2f}x\n",
-        policy_label(run), run.at("paper_algorithm").get<std::string>(),
-        run.at("batch_size").get<int>(),
-        run.contains("setup_seconds") ? fmt::format("{:.3f}", seconds(run, "setup_seconds"))
-                                      : std::string("-"),
-        seconds(run, "total_seconds"), render, seconds(run, "composite_seconds"),
-        seconds(run, "gather_seconds"), seconds(run, "write_seconds"),
-        render > 0 ? seconds(run, "composite_seconds") / render : 0.0, speedup);
+    out += fmt::format("{:<24}{:>5}{:>7}{:>10} |{:>9}{:>10}{:>10}{:>10}{:>9}{:>7.2f}{:>9.2f}x\n",
+                       policy_label(run), run.at("paper_algorithm").get<std::string>(),
+                       run.at("batch_size").get<int>(),
+                       run.contains("setup_seconds") ? seconds_text(seconds(run, "setup_seconds"))
+                                                     : std::string("-"),
+                       seconds_text(seconds(run, "total_seconds")), seconds_text(render),
+                       seconds_text(seconds(run, "composite_seconds")),
+                       seconds_text(seconds(run, "gather_seconds")),
+                       seconds_text(seconds(run, "write_seconds")),
+                       render > 0 ? seconds(run, "composite_seconds") / render : 0.0, speedup);
   }
   if (predicted) {
     out +=
