@@ -236,6 +236,40 @@ foreach(t IN ITEMS
            ARGS render --policy adaptive --costs ${CMAKE_CURRENT_BINARY_DIR}/costs_${name}.json
                 --images 2 --resolution 32x32 --cells 8 --out @OUT@)
 endforeach()
+# Impossible requests are refused before any work, with exit 2, naming the
+# field and the limit (docs/RELIABILITY.md, "Sized before any work"): a
+# device read as a file, a 1e308 cost, a key given twice, a plan beyond
+# 2^24 renders or beyond the node's memory (16384 x 1000 adaptive: about
+# 72 GB to build and print), images beyond a rank's memory (64 of 16384^2
+# held at once under render-then-composite: 128 GiB per rank).
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/costs_absurd.json
+     "${costs_head}, \"ranks\": 1, \"per_rank\": [{\"rank\": 0, \"render_costs\": [0.1, 1e308], \"active_pixels\": [1, 2]}]}")
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/costs_key_twice.json
+     "${costs_head}, \"cells\": 16, \"ranks\": 1, \"per_rank\": [{\"rank\": 0, \"render_costs\": [0.1, 0.2], \"active_pixels\": [1, 2]}]}")
+cli_test(costs_absurd RC 2
+         REGEX "--costs: .*costs_absurd.json: per_rank\\[0\\]\\.render_costs\\[1\\]: 1e\\+308 s is more than the 1e\\+06 s"
+         ARGS render --policy adaptive --costs ${CMAKE_CURRENT_BINARY_DIR}/costs_absurd.json
+              --images 2 --resolution 32x32 --cells 8 --out @OUT@)
+cli_test(costs_key_twice RC 2 REGEX "--costs: .*costs_key_twice.json: the top level: the key 'cells' is given twice"
+         ARGS render --policy adaptive --costs ${CMAKE_CURRENT_BINARY_DIR}/costs_key_twice.json
+              --images 2 --resolution 32x32 --cells 8 --out @OUT@)
+cli_test(costs_device RC 2 REGEX "--costs: '/dev/zero' is a device, not a file"
+         ARGS render --policy adaptive --costs /dev/zero --images 2 --cells 8 --out @OUT@)
+cli_test(replay_device RC 2 REGEX "cinesched replay: '/dev/zero' is a device, not a file"
+         ARGS replay /dev/zero)
+cli_test(plan_beyond_limit RC 2
+         REGEX "cinesched plan: --ranks, --images: 65536 ranks x 100000 images make a plan of 6553600000 render tasks, more than the 16777216 a plan may hold"
+         ARGS plan --ranks 65536 --images 100000)
+cli_test(plan_beyond_memory RC 2
+         REGEX "cinesched plan: --ranks, --images: 16384 ranks x 1000 images make a plan of 16384000 render tasks, which takes about .* to build and print under adaptive, more than the .* a plan may take of the .* of memory per rank here"
+         ARGS plan --policy adaptive --ranks 16384 --images 1000)
+cli_test(plan_mesh_missing RC 2
+         REGEX "cinesched plan: --workload: mesh file '/nonexistent/m.ply': cannot read it"
+         ARGS plan --workload mesh:/nonexistent/m.ply)
+cli_test(render_images_beyond_memory_np2 RC 2 NP 2
+         REGEX "cinesched render: --resolution: 16384x16384 static images: the plan holds .* at once on rank [01] .*more than the .* its images may take of the .* of memory per rank here"
+         ARGS render --policy render-then-composite --images 64 --resolution 16384x16384
+              --cells 8 --out @OUT@)
 # A user's speedup.csv with --trace on 2 ranks: rank 0 alone found the
 # problem and the ranks' checks went out of step (a hang); refused instead.
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/cli_users_suite/speedup.csv "mine\n")
@@ -595,6 +629,30 @@ cli_test(study_unknown_builtin RC 2 REGEX "--config: 'huge' is neither a file no
          ARGS study --config huge --out @OUT@)
 cli_test(study_out_not_ours RC 2 REGEX "--out: '/etc' holds files this program did not write"
          ARGS study --config quick --out /etc)
+# The whole config is checked, meshes and budgets included, before anything
+# is written: the cli_expect check that no --out is left makes a rerun possible.
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/study_budget_1.json
+     "{\"budgets\": [\"1\"], \"images\": [2], \"resolutions\": [\"32x32\"], \"cells\": 8}")
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/study_mesh_missing.json
+     "{\"workloads\": [\"mesh:/nonexistent/m.ply\"], \"images\": [2], \"cells\": 8}")
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/study_mesh_truncated.json
+     "{\"workloads\": [\"mesh:${mesh_dir}/truncated.ply\"], \"images\": [2], \"cells\": 8}")
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/study_key_twice.json
+     "{\"phases\": [{\"name\": \"a\", \"images\": [2], \"images\": [4]}]}")
+cli_test(study_budget_too_small_np2 RC 2 NP 2
+         REGEX "--config: phase 'main': traditional on 2 static images of 32x32 at 2 ranks, budget 1: budgets: the memory budget of 1 B per rank is below what one image needs"
+         ARGS study --config ${CMAKE_CURRENT_BINARY_DIR}/study_budget_1.json --out @OUT@)
+cli_test(study_mesh_missing_np2 RC 2 NP 2
+         REGEX "--config: phase 'main': workloads: 'mesh:/nonexistent/m.ply': mesh file '/nonexistent/m.ply': cannot read it"
+         ARGS study --config ${CMAKE_CURRENT_BINARY_DIR}/study_mesh_missing.json --out @OUT@)
+cli_test(study_mesh_truncated RC 2
+         REGEX "--config: phase 'main': workloads: .*truncated.ply': the file is truncated: it ends at byte [0-9]+, inside face 1 of 2"
+         ARGS study --config ${CMAKE_CURRENT_BINARY_DIR}/study_mesh_truncated.json --out @OUT@)
+set_tests_properties(cli_study_mesh_truncated PROPERTIES FIXTURES_REQUIRED mesh_files)
+cli_test(study_key_twice RC 2 REGEX "--config: .*study_key_twice.json: phases\\[0\\]: the key 'images' is given twice"
+         ARGS study --config ${CMAKE_CURRENT_BINARY_DIR}/study_key_twice.json --out @OUT@)
+cli_test(study_config_device RC 2 REGEX "--config: '/dev/zero' is not a regular file"
+         ARGS study --config /dev/zero --out @OUT@)
 
 # cinesched recolour: an explorable database made static and browsable.
 find_program(CINESCHED_IDIFF_RECOLOUR idiff REQUIRED)  # openimageio-tools

@@ -5,13 +5,18 @@
 #include <gtest/gtest.h>
 
 #include <sys/resource.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 #include <nlohmann/json.hpp>
 
+#include <filesystem>
 #include <fstream>
 #include <new>
 #include <random>
+#include <thread>
+
+#include "tasks/input_file.hpp"
 
 namespace cinesched {
 namespace {
@@ -62,6 +67,15 @@ json trace() {
                       event("write", "W(0)", 0, 4e5, 1e5, {0}),
                       {{"name", "reserved bytes"}, {"ph", "C"}, {"ts", 0}, {"pid", 0}}};
   return t;
+}
+
+std::string error_of_text(const std::string& text) {
+  try {
+    parse_measured_run(text, "f.json", std::nullopt);
+  } catch (const MeasuredRunError& e) {
+    return e.what();
+  }
+  return {};
 }
 
 std::string error_of(const json& j, std::optional<int> ranks = std::nullopt) {
@@ -299,6 +313,73 @@ TEST(MeasuredRun, ASmallFileCannotClaimItsWayIntoALargeAllocation) {
   EXPECT_TRUE(fits_in(256u << 20, [&] { parse_measured_run(text, "f.json", std::nullopt); }));
   // The check itself can fail: the claim, honoured, does not fit.
   EXPECT_FALSE(fits_in(256u << 20, [] { std::vector<double>(std::size_t(4000) * 100000, 0.0); }));
+}
+
+// Replay and --costs read a file only if it can be one: a device, a
+// directory or a file beyond the stated limit is refused before a byte is
+// read (replay /dev/zero read until the out-of-memory killer came).
+TEST(MeasuredRun, AFileThatCannotBeOneIsRefusedBeforeItIsRead) {
+  auto error_reading = [](const std::filesystem::path& path) -> std::string {
+    try {
+      read_measured_run(path, std::nullopt);
+    } catch (const MeasuredRunError& e) {
+      return e.what();
+    }
+    return {};
+  };
+  EXPECT_EQ(error_reading("/dev/zero"), "'/dev/zero' is a device, not a file");
+  const auto dir =
+      std::filesystem::temp_directory_path() / ("measured_run_test_" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  EXPECT_EQ(error_reading(dir), "'" + dir.string() + "' is a directory, not a file");
+  // Sparse: its size is the claim, and nothing may be read of it.
+  const auto large = dir / "large.json";
+  std::ofstream(large).close();
+  std::filesystem::resize_file(large, kMaxRecordedRunBytes + 1);
+  EXPECT_NE(error_reading(large).find("holds 1.0 GiB (1073741825 bytes), more than the 1.0 GiB "
+                                      "(1073741824 bytes) an input file of its kind may hold"),
+            std::string::npos)
+      << error_reading(large);
+  // A pipe is read up to the limit: a valid file through one is read.
+  const auto fifo = dir / "fifo.json";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  std::thread writer([&] { std::ofstream(fifo) << summary().dump(); });
+  EXPECT_EQ(read_measured_run(fifo, std::nullopt).ranks, 2);
+  writer.join();
+  std::filesystem::remove_all(dir);
+}
+
+// nlohmann keeps the last of two values of one key: a file that gives one
+// twice is refused, naming the key and where.
+TEST(MeasuredRun, AKeyGivenTwiceIsRefusedNamingIt) {
+  std::string text = summary().dump();
+  text.insert(text.find("\"cells\""), "\"cells\":64,");
+  EXPECT_EQ(error_of_text(text), "f.json: the top level: the key 'cells' is given twice");
+  std::string nested = summary().dump();
+  const auto at = nested.find("\"render_costs\"", nested.find("\"rank\":1"));
+  nested.insert(at, "\"render_costs\":[1,2],");
+  EXPECT_EQ(error_of_text(nested), "f.json: per_rank[1]: the key 'render_costs' is given twice");
+  // The same key in two objects is no duplicate.
+  EXPECT_EQ(error_of_text(summary().dump()), "");
+}
+
+// A recorded time beyond a million seconds is refused: 1e308 replayed into
+// totals of 310 digits.
+TEST(MeasuredRun, AbsurdTimesAreRefusedNamingTheField) {
+  json s = summary();
+  s["per_rank"][0]["render_costs"][1] = 1e308;
+  EXPECT_EQ(error_of(s),
+            "f.json: per_rank[0].render_costs[1]: 1e+308 s is more than the 1e+06 s (11.6 days) "
+            "a recorded time may be");
+  s = summary();
+  s["per_rank"][1]["write_seconds"] = 2e6;
+  EXPECT_NE(error_of(s).find("per_rank[1].write_seconds: 2e+06 s is more than"), std::string::npos);
+  json t = trace();
+  t["traceEvents"][0]["dur"] = 1e13;  // microseconds
+  EXPECT_NE(error_of(t).find("traceEvents[0].dur: 1e+07 s is more than"), std::string::npos);
+  s = summary();
+  s["per_rank"][0]["render_costs"][1] = kMaxRecordedSeconds;  // the limit itself is allowed
+  EXPECT_EQ(error_of(s), "");
 }
 
 // A brief fuzz: random truncations and byte flips of valid files are either

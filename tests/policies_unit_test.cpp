@@ -2,6 +2,7 @@
 // without MPI.
 #include <gtest/gtest.h>
 
+#include "policies/plan_size.hpp"
 #include "policies/policy.hpp"
 #include "tasks/image_cost_model.hpp"
 #include "tasks/measured_run.hpp"
@@ -217,6 +218,57 @@ TEST(ImageCostModel, EveryPlansCollectivesCostTheirOwnBatch) {
     EXPECT_GT(shared.seconds(a4, id, 0), 4 * one_image) << a4.task(id).name;
   }
   ASSERT_TRUE(same_id) << "the plans no longer share a collective's TaskId: the test shows nothing";
+}
+
+// A plan is sized before it is built: plan --ranks 65536 --images 100000 was
+// killed at 24 GB, --ranks 8192 --images 1000 ended in a bare bad_alloc.
+TEST(PlanSize, APlanBeyondTheLimitOrTheMemoryIsRefusedBeforeItIsBuilt) {
+  const Policy& traditional = find_policy("traditional");
+  const std::uint64_t lots = std::uint64_t(1) << 50;
+  EXPECT_EQ(plan_size_problem(traditional, job_of(100000), 65536, lots),
+            "65536 ranks x 100000 images make a plan of 6553600000 render tasks, more than the "
+            "16777216 a plan may hold");
+  // The builder itself refuses it, whoever calls a policy.
+  EXPECT_THROW(traditional.make_plan(job_of(100000), 65536), std::invalid_argument);
+  const std::uint64_t gib16 = std::uint64_t(16) << 30;
+  const std::string why = plan_size_problem(traditional, job_of(1000), 8192, gib16, true);
+  EXPECT_NE(why.find("8192 ranks x 1000 images make a plan of 8192000 render tasks, which takes "
+                     "about"),
+            std::string::npos)
+      << why;
+  EXPECT_NE(why.find("of the 16.0 GiB (17179869184 bytes) of memory per rank here"),
+            std::string::npos)
+      << why;
+  EXPECT_THROW(make_plan_within(traditional, job_of(1000), 8192, gib16 / 4), PlanSizeError);
+  // The adaptive policy holds its candidates' plans at once.
+  EXPECT_GT(plan_build_bytes(find_policy("adaptive"), job_of(100), 64),
+            2 * plan_build_bytes(traditional, job_of(100), 64));
+  // What fits is built, and its estimate bounds what it holds: the tasks
+  // and items alone (their strings and vectors on top) stay below it.
+  const PolicyPlan p = make_plan_within(traditional, job_of(100), 64, gib16);
+  EXPECT_EQ(count_kind(p.plan, kinds::render), 6400);
+  const std::uint64_t structs =
+      p.plan.tasks().size() * sizeof(Task) + p.plan.data().size() * sizeof(DataItem);
+  EXPECT_LT(structs, plan_build_bytes(traditional, job_of(100), 64));
+}
+
+// The images a plan holds at once in its own order must fit the share of a
+// rank's memory they may take: render --images 8 --resolution 16384x16384
+// ran 35 s before it ended in std::bad_alloc.
+TEST(PlanSize, ImagesThatCannotFitARanksMemoryAreRefusedNamingTheirSize) {
+  Job job = job_of(8);
+  job.width = job.height = 16384;
+  const PolicyPlan p = find_policy("traditional").make_plan(job, 2);
+  const std::uint64_t memory = std::uint64_t(11800) << 20;  // 23.5 GiB over 2 ranks
+  const std::string why = plan_memory_problem(job, p.plan, 0, memory);
+  EXPECT_NE(why.find("16384x16384 static images: the plan holds"), std::string::npos) << why;
+  EXPECT_NE(why.find("(2.0 GiB (2147483648 bytes) per image"), std::string::npos) << why;
+  // The bound is the plan's own least peak against kImageMemoryShare.
+  const std::uint64_t peak = p.plan.sequential_peak(0);
+  EXPECT_EQ(
+      plan_memory_problem(job, p.plan, 0, std::uint64_t(double(peak) / kImageMemoryShare) + 1), "");
+  EXPECT_NE(
+      plan_memory_problem(job, p.plan, 0, std::uint64_t(double(peak) / kImageMemoryShare) - 2), "");
 }
 
 }  // namespace

@@ -220,6 +220,15 @@ def test_bad_argument_on_one_rank():
             check(False, "type 'hdr' was accepted")
         except cinesched.ArgumentError as e:
             check("'static' or 'explorable'" in e.message, f"message {e.message!r}")
+        # Images beyond a rank's memory (64 of 16384^2 held at once): refused
+        # up front on every rank, before anything is allocated for them.
+        with cinesched.Session(comm, policy="render-then-composite", threads=1) as big:
+            try:
+                big.render(0.0, 0, positions, indices, count=64, width=16384, height=16384)
+                check(False, "64 images of 16384x16384 were accepted")
+            except cinesched.Error as e:
+                check("16384x16384 static images: the plan holds" in e.message
+                      and e.task == "checking the step's memory", f"Error {e}")
         report = session.render(0.0, 0, positions, indices, count=2, width=16, height=16)
         check(report["images"] == 2, "the session is unusable after bad arguments")
     try:

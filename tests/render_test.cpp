@@ -530,9 +530,9 @@ TEST_F(MeshFile, RefusesWhatCannotBeRenderedAndSaysWhy) {
       // Read as PLY by its content, whatever its name.
       {"ply_inside.dat", ply_header("ascii", 3, 5) + kAsciiBody},
       // Cut inside the header, and inside the last line of an ASCII body.
-      {"cut_header.ply", ply_header("ascii", 3, 1).substr(0, 40)},
+      {"cut_header.ply", ply_header("ascii", 3, 1).substr(0, 53)},
       {"cut_line.ply", ply_header("ascii", 3, 1) + "0 0 0\n1 0 0\n0 1 0\n3 0 1"}};
-  const std::string cut_header = ply_header("ascii", 3, 1).substr(0, 40);
+  const std::string cut_header = ply_header("ascii", 3, 1).substr(0, 53);
   const std::string cut_line = ply_header("ascii", 3, 1) + "0 0 0\n1 0 0\n0 1 0\n3 0 1";
   const std::pair<const char*, std::string> expected[] = {
       {"nan.ply", "vertex 1 of 3: coordinate x is not finite"},

@@ -358,6 +358,32 @@ TEST(Session, BadOrDisagreeingShapesAreRefusedOnEveryRank) {
   }
 }
 
+// A step whose images cannot fit a rank's memory is refused up front on
+// every rank, as bad input naming the size, before anything is allocated
+// for them (64 views of 16384^2 held at once: 128 GiB per rank); the
+// Session then renders the next step.
+TEST(Session, AStepBeyondTheNodesMemoryIsRefusedOnEveryRankBeforeItRenders) {
+  Comm comm(MPI_COMM_WORLD);
+  const TriangleMesh mine = my_part(whole_scene(), comm);
+  Session session(MPI_COMM_WORLD, {.policy = find_policy("render-then-composite"), .threads = 1});
+  StepInput huge = step_of(mine, 0.0, ImageType::static_color);
+  huge.width = huge.height = 16384;
+  huge.views = make_views(CameraSetKind::cinema, 64, kBounds, huge.width, huge.height);
+  try {
+    session.render(huge);
+    ADD_FAILURE() << "64 images of 16384x16384 were accepted";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::bad_input);
+    EXPECT_EQ(e.task(), "checking the step's memory");
+    EXPECT_NE(e.message().find("16384x16384 static images: the plan holds"), std::string::npos)
+        << e.what();
+    // The same Error on every rank.
+    EXPECT_EQ(broadcast_string(comm, e.what()), e.what());
+  }
+  const StepReport report = session.render(step_of(mine, 0.1, ImageType::static_color));
+  EXPECT_EQ(report.images, kViews);
+}
+
 // Time-budget mode: a budget every view fits renders them all; half of
 // what that step took renders fewer (at least one), the same number on
 // every rank, predicted within the budget; a budget nothing fits, one.
