@@ -87,88 +87,118 @@ std::string read_input_file(const std::filesystem::path& path, std::uint64_t max
 
 namespace {
 
-// The objects and arrays open while JSON is parsed, outermost first: each
-// object's keys so far, each array's count of elements so far. Frames are
-// kept and reused as the depth goes up and down.
-class KeyTracker {
+// nlohmann's DOM built through its SAX interface, with every object's keys
+// kept to find one given twice. (json::parse with a callback would do it,
+// but runs some 60 times slower than without: 50 s for a 40 MB trace.)
+class DomWithoutDuplicateKeys {
  public:
-  explicit KeyTracker(const std::string& name) : name_(name) {}
+  using json = nlohmann::json;
 
-  bool operator()(int, nlohmann::json::parse_event_t event, nlohmann::json& parsed) {
-    using E = nlohmann::json::parse_event_t;
-    switch (event) {
-      case E::object_start:
-      case E::array_start:
-        open(event == E::array_start);
-        break;
-      case E::key: {
-        Frame& f = frames_[depth_ - 1];
-        f.key = parsed.get_ref<const std::string&>();
-        if (!f.keys.insert(f.key).second) {
-          throw InputFileError(
-              fmt::format("{}: {}: the key '{}' is given twice", name_, where(depth_ - 1), f.key));
-        }
-        break;
-      }
-      case E::object_end:
-      case E::array_end:
-        --depth_;
-        element_done();
-        break;
-      case E::value:
-        element_done();
-        break;
+  DomWithoutDuplicateKeys(json& root, const std::string& name) : root_(root), name_(name) {}
+
+  bool null() { return put(nullptr); }
+  bool boolean(bool v) { return put(v); }
+  bool number_integer(json::number_integer_t v) { return put(v); }
+  bool number_unsigned(json::number_unsigned_t v) { return put(v); }
+  bool number_float(json::number_float_t v, const std::string&) { return put(v); }
+  bool string(std::string& v) { return put(std::move(v)); }
+  bool binary(json::binary_t& v) { return put(json::binary(std::move(v))); }
+  bool start_object(std::size_t) { return open(json::object(), false); }
+  bool start_array(std::size_t) { return open(json::array(), true); }
+  bool end_object() { return close(); }
+  bool end_array() { return close(); }
+
+  bool key(std::string& k) {
+    Frame& f = frames_[depth_ - 1];
+    if (!f.keys.insert(k).second) {
+      throw InputFileError(
+          fmt::format("{}: {}: the key '{}' is given twice", name_, where(depth_ - 1), k));
     }
+    f.key = k;
+    slot_ = &(*f.value)[k];
     return true;
+  }
+
+  template <class Exception>
+  bool parse_error(std::size_t, const std::string&, const Exception& e) {
+    throw e;  // as json::parse throws it
   }
 
  private:
   struct Frame {
+    json* value = nullptr;
     bool array = false;
     std::size_t index = 0;  // arrays: elements so far
     std::string key;        // objects: the key whose value is being read
     std::unordered_set<std::string> keys;
   };
 
-  void open(bool array) {
+  // Where the next value goes: the root, the key just read, or the array's end.
+  json* place(json&& v) {
+    if (depth_ == 0) {
+      root_ = std::move(v);
+      return &root_;
+    }
+    Frame& f = frames_[depth_ - 1];
+    if (!f.array) {
+      *slot_ = std::move(v);
+      return slot_;
+    }
+    ++f.index;
+    f.value->push_back(std::move(v));
+    return &f.value->back();
+  }
+
+  template <class V>
+  bool put(V&& v) {
+    place(json(std::forward<V>(v)));
+    return true;
+  }
+
+  bool open(json&& empty, bool array) {
+    json* value = place(std::move(empty));
     if (frames_.size() == depth_) frames_.emplace_back();
     Frame& f = frames_[depth_++];
+    f.value = value;
     f.array = array;
     f.index = 0;
     f.keys.clear();
+    return true;
   }
 
-  void element_done() {
-    if (depth_ > 0 && frames_[depth_ - 1].array) ++frames_[depth_ - 1].index;
+  bool close() {
+    --depth_;
+    return true;
   }
 
-  // "phases[1]" for the object at frames_[last]: the path to it, or "the top level".
+  // "phases[1]" for the object at frames_[last]: the path to it, or "the
+  // top level". An array's index counts the element being read.
   std::string where(std::size_t last) const {
     std::string path;
     for (std::size_t d = 0; d < last; ++d) {
       const Frame& f = frames_[d];
       if (f.array)
-        path += "[" + std::to_string(f.index) + "]";
+        path += "[" + std::to_string(f.index - 1) + "]";
       else
         path += (path.empty() ? "" : ".") + f.key;
     }
     return path.empty() ? "the top level" : path;
   }
 
+  json& root_;
   const std::string& name_;
-  std::vector<Frame> frames_;
+  std::vector<Frame> frames_;  // kept and reused as the depth goes up and down
   std::size_t depth_ = 0;
+  json* slot_ = nullptr;
 };
 
 }  // namespace
 
 nlohmann::json parse_json_input(std::string_view text, const std::string& name) {
-  KeyTracker tracker(name);
-  return nlohmann::json::parse(
-      text.begin(), text.end(),
-      [&tracker](int depth, nlohmann::json::parse_event_t event, nlohmann::json& parsed) {
-        return tracker(depth, event, parsed);
-      });
+  nlohmann::json root;
+  DomWithoutDuplicateKeys dom(root, name);
+  nlohmann::json::sax_parse(text.begin(), text.end(), &dom);
+  return root;
 }
 
 }  // namespace cinesched
