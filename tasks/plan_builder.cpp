@@ -16,10 +16,26 @@ namespace {
 constexpr int kRenderPriority = 1;
 constexpr int kWritePriority = 0;
 
+// Checked before the builder's own tables are sized by it.
+const PlanRequest& checked(const PlanRequest& request) {
+  if (std::string why = plan_renders_problem(request); !why.empty())
+    throw std::invalid_argument(why);
+  return request;
+}
+
 }  // namespace
 
+std::string plan_renders_problem(const PlanRequest& request) {
+  const std::uint64_t renders =
+      std::uint64_t(std::max(request.ranks, 0)) * std::uint64_t(std::max(request.images, 0));
+  if (renders <= kMaxPlanRenders) return {};
+  return fmt::format(
+      "{} ranks x {} images make a plan of {} render tasks, more than the {} a plan may hold",
+      request.ranks, request.images, renders, kMaxPlanRenders);
+}
+
 PlanBuilder::PlanBuilder(const PlanRequest& request)
-    : request_(request),
+    : request_(checked(request)),
       ranks_(request.ranks),
       plan_(request.ranks),
       sub_images_(request.images, std::vector<std::optional<DataId>>(request.ranks)),
