@@ -55,7 +55,8 @@ target_link_libraries(footprint_cinema PRIVATE cinesched::cinesched)
 #   encode_rate --db DIR.cdb                 the PNG / OpenEXR encoder's own rate
 #   codec_choices --db DIR.cdb               the encoders' settings against the others
 add_executable(wavelet_mesh wavelet_mesh.cpp)
-target_link_libraries(wavelet_mesh PRIVATE cinesched::render assimp::assimp CLI11::CLI11)
+target_link_libraries(wavelet_mesh PRIVATE cinesched::render cinesched::runtime assimp::assimp
+                      CLI11::CLI11)
 add_executable(bare_rays bare_rays.cpp)
 target_link_libraries(bare_rays PRIVATE cinesched::render CLI11::CLI11)
 add_executable(encode_rate encode_rate.cpp)

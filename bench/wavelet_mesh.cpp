@@ -12,7 +12,6 @@
 // (272,634) nor dividing by the 128 points instead of the width 127
 // (271,126; both: 273,298) gives that count either.
 #include <assimp/scene.h>
-#include <unistd.h>
 
 #include <CLI/CLI.hpp>
 #include <assimp/Exporter.hpp>
@@ -27,6 +26,7 @@
 #include "render/decomposition.hpp"
 #include "render/isosurface.hpp"
 #include "render/mesh_file.hpp"
+#include "runtime/atomic_file.hpp"
 
 namespace {
 
@@ -82,15 +82,15 @@ void write_ply(const TriangleMesh& mesh, const std::filesystem::path& path) {
     out.mFaces[f].mIndices =
         new unsigned[3]{mesh.indices[3 * f], mesh.indices[3 * f + 1], mesh.indices[3 * f + 2]};
   }
-  std::filesystem::path tmp = path;
-  tmp += ".partial-" + std::to_string(::getpid());
-  Assimp::Exporter exporter;
-  if (exporter.Export(&scene, "plyb", tmp.string()) != AI_SUCCESS) {
-    std::error_code ignored;
-    std::filesystem::remove(tmp, ignored);
-    throw std::runtime_error("cannot write '" + path.string() + "': " + exporter.GetErrorString());
-  }
-  std::filesystem::rename(tmp, path);
+  write_file_atomically(path,
+                        [&](const std::filesystem::path& tmp) {
+                          Assimp::Exporter exporter;
+                          if (exporter.Export(&scene, "plyb", tmp.string()) != AI_SUCCESS) {
+                            throw std::runtime_error("cannot write '" + path.string() +
+                                                     "': " + exporter.GetErrorString());
+                          }
+                        },
+                        {.sync = Sync::contents});
 }
 
 }  // namespace

@@ -102,7 +102,8 @@ std::string writable_file_problem(const Comm& comm, const std::filesystem::path&
   return broadcast_string(comm, why);
 }
 
-std::string database_dir_problem(const Comm& comm, const std::vector<std::filesystem::path>& dbs) {
+std::string database_dir_problem(const Comm& comm, const std::vector<std::filesystem::path>& dbs,
+                                 SealedLayout layout) {
   namespace fs = std::filesystem;
   std::string why;
   for (const fs::path& db : dbs) {
@@ -112,7 +113,7 @@ std::string database_dir_problem(const Comm& comm, const std::vector<std::filesy
       break;
     }
     why = local_dir_problem(fs::absolute(db).parent_path());
-    if (why.empty()) why = database_replace_problem(fs::absolute(db));
+    if (why.empty()) why = database_replace_problem(fs::absolute(db), layout);
   }
   return broadcast_string(comm, why);
 }
@@ -175,7 +176,8 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
     CinemaSinkOptions sink{.layout = CinemaSinkOptions::Layout::one_image_set,
                            .write_images = options.write_images,
                            .seal_at_end_of_step = false,
-                           .job = resume_job(job)};
+                           // Rank 0 stages the database (and hashes a mesh file once).
+                           .job = rank == 0 ? resume_job(job) : std::string()};
     if (job.subset || !options.resume_from.empty()) {
       sink.resume = {.staged = options.resume_from, .all_views = input->camera_set()};
       for (int i = 0; i < job.images; ++i) sink.resume->view_numbers.push_back(job.view_number(i));

@@ -19,6 +19,7 @@
 #include "runtime/log.hpp"
 #include "runtime/observer.hpp"
 #include "runtime/plan.hpp"
+#include "tasks/database_directory.hpp"
 #include "tasks/image_tasks.hpp"
 #include "tasks/job.hpp"
 
@@ -57,9 +58,10 @@ struct RunOptions {
 
 /// Why rank 0 could not write each database directory of `dbs` (its parent
 /// cannot be made or written, or it holds something other than an empty
-/// directory or a database this program wrote), or "";
-/// the same answer on every rank (collective).
-std::string database_dir_problem(const Comm& comm, const std::vector<std::filesystem::path>& dbs);
+/// directory or a database of `layout` this program wrote:
+/// database_replace_problem), or ""; the same answer on every rank (collective).
+std::string database_dir_problem(const Comm& comm, const std::vector<std::filesystem::path>& dbs,
+                                 SealedLayout layout = SealedLayout::listed_files);
 
 /// `dir` made absolute and normal, without a trailing separator: the path
 /// the database really takes (its staging directory is a sibling).

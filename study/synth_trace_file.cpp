@@ -1,6 +1,5 @@
 #include "study/synth_trace_file.hpp"
 
-#include <fcntl.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -10,6 +9,8 @@
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <system_error>
+
+#include "runtime/atomic_file.hpp"
 
 namespace cinesched {
 namespace fs = std::filesystem;
@@ -28,11 +29,6 @@ Json rank_json(int rank, const RankCosts& r) {
               {"active_pixels", r.active_pixels},
               {"written_pixels", r.written_pixels},
               {"written_first", r.written_first}};
-}
-
-void sync_fd(int fd, const fs::path& what) {
-  if (::fsync(fd) != 0)
-    throw std::runtime_error("cannot sync " + quoted(what) + ": " + errno_text());
 }
 
 }  // namespace
@@ -122,49 +118,15 @@ std::string synth_trace_out_problem(const fs::path& out) {
 }
 
 void write_synth_trace(const fs::path& out, const std::string& text) {
-  const fs::path dir = fs::absolute(out).parent_path();
-  // A name of our own beside `out` (same file system, so the rename is
-  // atomic), made with mode 0666 so the umask applies as to any output.
-  fs::path tmp;
-  int fd = -1;
-  for (unsigned attempt = 0; fd < 0; ++attempt) {
-    tmp = dir / ("." + out.filename().string() + ".tmp-" + std::to_string(::getpid()) + "-" +
-                 std::to_string(attempt));
-    fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
-    if (fd < 0 && (errno != EEXIST || attempt == 100)) {
-      throw std::runtime_error("cannot create a file in " + quoted(dir) + ": " + errno_text());
-    }
-  }
-  bool fd_open = true;
-  try {
-    for (std::size_t written = 0; written < text.size();) {
-      const ssize_t n = ::write(fd, text.data() + written, text.size() - written);
-      if (n < 0 && errno == EINTR) continue;
-      if (n < 0) throw std::runtime_error("cannot write " + quoted(tmp) + ": " + errno_text());
-      written += std::size_t(n);
-    }
-    // The contents reach the disk before the name does: a crash leaves the
-    // old file or the whole new one, never a short one under `out`.
-    sync_fd(fd, tmp);
-    fd_open = false;
-    if (::close(fd) != 0)
-      throw std::runtime_error("cannot write " + quoted(tmp) + ": " + errno_text());
-    // Someone may have put a file there while we measured.
-    if (std::string why = synth_trace_out_problem(out); !why.empty()) {
-      throw std::runtime_error(why);
-    }
-    fs::rename(tmp, out);
-  } catch (...) {
-    if (fd_open) ::close(fd);
-    std::error_code ec;
-    fs::remove(tmp, ec);
-    throw;
-  }
-  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (dfd >= 0) {
-    ::fsync(dfd);
-    ::close(dfd);
-  }
+  // Nothing locks `out`: each writer its own temporary, and `out` checked
+  // again just before the rename, as someone may have put a file there
+  // while we measured.
+  write_file_atomically(
+      fs::absolute(out), text,
+      {.sync = Sync::contents_and_name, .unique_temporary = true, .before_rename = [&] {
+         if (std::string why = synth_trace_out_problem(out); !why.empty())
+           throw std::runtime_error(why);
+       }});
 }
 
 }  // namespace cinesched

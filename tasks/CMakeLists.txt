@@ -20,7 +20,9 @@ cinesched_library(tasks
 # (image_codecs.hpp): ranks that write none never map it. It sits beside the
 # shared library in lib/, in the build tree as in an installed prefix, which
 # is where the loader looks (image_codecs.cpp).
-add_library(cinesched_codecs MODULE image_codecs_module.cpp png_encoder.cpp exr_encoder.cpp)
+# The module links none of our libraries: it compiles the one helper it uses.
+add_library(cinesched_codecs MODULE image_codecs_module.cpp png_encoder.cpp exr_encoder.cpp
+            ${PROJECT_SOURCE_DIR}/runtime/atomic_file.cpp)
 target_include_directories(cinesched_codecs PRIVATE ${PROJECT_SOURCE_DIR} ${CINESCHED_PUBLIC_INCLUDE_DIR})
 target_link_libraries(cinesched_codecs PRIVATE OpenImageIO::OpenImageIO PkgConfig::libdeflate)
 set_target_properties(cinesched_codecs PROPERTIES OUTPUT_NAME cinesched_codecs PREFIX lib

@@ -6,6 +6,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "runtime/atomic_file.hpp"
 #include "tasks/image_files.hpp"
 
 namespace cinesched {
@@ -16,20 +17,14 @@ std::string image_file_name(int image, ImageType type) {
 
 void write_cinema_csv(const std::filesystem::path& dir, const std::vector<View>& views,
                       ImageType type) {
-  auto path = dir / "data.csv";
-  auto tmp = dir / ".data.csv.partial";
-  {
-    std::ofstream out(tmp);
-    if (!out) throw std::runtime_error("cannot write '" + path.string() + "'");
-    out << "image,phi,theta,FILE\n";
-    for (std::size_t i = 0; i < views.size(); ++i) {
-      // {:.6f} always prints a decimal point, which keeps phi/theta float columns.
-      out << fmt::format("{},{:.6f},{:.6f},{}\n", i, views[i].phi, views[i].theta,
-                         image_file_name(int(i), type));
-    }
-    if (!out.flush()) throw std::runtime_error("cannot write '" + path.string() + "'");
+  std::string text = "image,phi,theta,FILE\n";
+  for (std::size_t i = 0; i < views.size(); ++i) {
+    // {:.6f} always prints a decimal point, which keeps phi/theta float columns.
+    text += fmt::format("{},{:.6f},{:.6f},{}\n", i, views[i].phi, views[i].theta,
+                        image_file_name(int(i), type));
   }
-  std::filesystem::rename(tmp, path);
+  // In a staging directory, whose seal syncs it.
+  write_file_atomically(dir / "data.csv", text, {.sync = Sync::later});
 }
 
 namespace {

@@ -2,7 +2,6 @@
 
 #include <fmt/format.h>
 
-#include <fstream>
 #include <stdexcept>
 
 #include "runtime/log.hpp"
@@ -203,15 +202,9 @@ void CinemaSink::seal(const Comm& comm, const std::map<std::string, std::string>
 
 void CinemaSink::seal_locked(const StepInfo* step, const std::map<std::string, std::string>& files,
                              const Logger& log) {
-  for (const auto& [name, text] : files) {
-    const fs::path path = staged_->dir() / name, tmp = staged_->dir() / ("." + name + ".tmp");
-    {
-      std::ofstream out(tmp);
-      out << text;
-      if (!out.flush()) throw std::runtime_error("cannot write " + path.string());
-    }
-    fs::rename(tmp, path);
-  }
+  // Synced by the seal, with every file it lists.
+  for (const auto& [name, text] : files)
+    write_file_atomically(staged_->dir() / name, text, {.sync = Sync::later});
   staged_->seal();
   staged_.reset();
   sealed_once_ = true;

@@ -7,6 +7,8 @@
 #include <stdexcept>
 #include <string_view>
 
+#include "runtime/atomic_file.hpp"
+
 namespace cinesched {
 
 namespace viewer_files {
@@ -18,14 +20,10 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// For browsing only: synced with the staging directory it is sealed in, or
+// not at all in a time_steps database, whose next step writes it again.
 void replace_file(const fs::path& path, std::string_view text) {
-  const fs::path tmp = path.parent_path() / ("." + path.filename().string() + ".tmp");
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out.write(text.data(), std::streamsize(text.size()));
-    if (!out.flush()) throw std::runtime_error("cannot write " + tmp.string());
-  }
-  fs::rename(tmp, path);
+  write_file_atomically(path, text, {.sync = Sync::later});
 }
 
 }  // namespace

@@ -6,6 +6,8 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cstring>
 #include <fstream>
@@ -15,6 +17,7 @@
 #include <nlohmann/json.hpp>
 #include <random>
 #include <set>
+#include <string_view>
 
 #include "tasks/time_step_database.hpp"
 
@@ -25,8 +28,12 @@ namespace {
 // Format 1 lists every file of the database (one image set, rewritten
 // whole); format 2 names a layout whose files follow from its rules
 // (time_step_database.hpp), so the manifest stays the same as it grows.
+// Format 3 is a directory of such databases, one per policy, with files
+// beside them (render --policy all).
 constexpr int kFormatVersion = 1;
 constexpr int kTimeStepsFormat = 2;
+constexpr int kPoliciesFormat = 3;
+constexpr const char* kPoliciesLayout = "policies";
 constexpr const char* kProgram = "cinesched";
 
 std::string quoted(const fs::path& p) { return "'" + p.string() + "'"; }
@@ -43,6 +50,45 @@ std::set<std::string> file_names(const fs::path& dir) {
     names.insert(e.path().filename().string());
   }
   return names;
+}
+
+std::string not_a_sealed_database(const fs::path& dir);
+
+// Why `dir`, whose manifest names the policies layout with `databases`
+// and `files`, does not hold exactly those, or "".
+std::string policies_layout_problem(const fs::path& dir, const nlohmann::json& databases,
+                                    const nlohmann::json& files) {
+  std::set<std::string> listed_dbs, listed_files{kDatabaseManifest};
+  for (const auto* list : {&databases, &files}) {
+    for (const auto& f : *list) {
+      if (!f.is_string()) return "its manifest lists a name that is not a string";
+      (list == &databases ? listed_dbs : listed_files).insert(f.get<std::string>());
+    }
+  }
+  std::set<std::string> present;
+  std::error_code ec;
+  for (const fs::directory_entry& e : fs::directory_iterator(dir, ec)) {
+    const std::string name = e.path().filename().string();
+    present.insert(name);
+    const fs::file_type type = e.symlink_status(ec).type();
+    if (listed_dbs.contains(name)) {
+      if (type != fs::file_type::directory) return "'" + name + "' is not a directory";
+      if (std::string why = not_a_sealed_database(e.path()); !why.empty()) {
+        return "its database '" + name + "' is not whole: " + why;
+      }
+    } else if (listed_files.contains(name)) {
+      if (type != fs::file_type::regular) return "'" + name + "' is not a regular file";
+    } else {
+      return "it holds '" + name + "', which its manifest does not list";
+    }
+  }
+  if (ec) return "it cannot be listed: " + ec.message();
+  for (const auto* names : {&listed_dbs, &listed_files}) {
+    for (const std::string& name : *names) {
+      if (!present.contains(name)) return "its manifest lists '" + name + "', which is missing";
+    }
+  }
+  return {};
 }
 
 // Why `dir` is not a sealed database of ours, or "".
@@ -71,11 +117,19 @@ std::string not_a_sealed_database(const fs::path& dir) {
       *layout == kTimeStepsLayout) {
     return time_steps_layout_problem(dir);
   }
+  const nlohmann::json* databases = field("databases");
+  if (program && program->is_string() && *program == kProgram && format &&
+      format->is_number_integer() && *format == kPoliciesFormat && layout && layout->is_string() &&
+      *layout == kPoliciesLayout && databases && databases->is_array() && files &&
+      files->is_array()) {
+    return policies_layout_problem(dir, *databases, *files);
+  }
   if (!program || !program->is_string() || *program != kProgram || !format ||
       !format->is_number_integer() || *format != kFormatVersion || !files || !files->is_array()) {
     return "its " + std::string(kDatabaseManifest) + " is not a cinesched manifest (format " +
-           std::to_string(kFormatVersion) + ", or " + std::to_string(kTimeStepsFormat) + " with " +
-           "layout " + kTimeStepsLayout + ")";
+           std::to_string(kFormatVersion) + ", " + std::to_string(kTimeStepsFormat) +
+           " with layout " + kTimeStepsLayout + ", or " + std::to_string(kPoliciesFormat) +
+           " with layout " + kPoliciesLayout + ")";
   }
   std::set<std::string> listed{kDatabaseManifest};
   for (const auto& f : *files) {
@@ -97,18 +151,76 @@ std::string not_a_sealed_database(const fs::path& dir) {
   return {};
 }
 
-bool is_ours(const fs::path& dir) {
+// `<target>.partial-<pid>-XXXXXX`, or that with ".old": the names
+// make_staging_directory and seal give.
+bool is_staging_name(const std::string& name, const std::string& prefix) {
+  if (!name.starts_with(prefix)) return false;
+  std::string_view rest = std::string_view(name).substr(prefix.size());
+  if (rest.ends_with(".old")) rest.remove_suffix(4);
+  const std::size_t dash = rest.find('-');
+  if (dash == 0 || dash == std::string_view::npos || rest.size() - dash - 1 != 6) return false;
+  for (char c : rest.substr(0, dash))
+    if (c < '0' || c > '9') return false;
+  for (char c : rest.substr(dash + 1))
+    if (!std::isalnum(static_cast<unsigned char>(c))) return false;
+  return true;
+}
+
+// A staging directory of ours beside `target`: named so, and marked (an
+// empty one is what a kill right after its mkdir leaves).
+bool is_ours(const fs::path& dir, const fs::path& target) {
   std::error_code ec;
   if (!fs::is_directory(fs::symlink_status(dir, ec))) return false;
+  if (!is_staging_name(dir.filename().string(), target.filename().string() + ".partial-")) {
+    return false;
+  }
   return fs::is_empty(dir, ec) || fs::exists(dir / kStagingMarker, ec) ||
          not_a_sealed_database(dir).empty();
 }
 
-void write_file(const fs::path& path, const std::string& text) {
-  std::ofstream out(path, std::ios::trunc);
-  out << text;
-  if (!out.flush()) throw std::runtime_error("cannot write " + quoted(path));
+// Why something named like our staging beside `target` is in the way, or "":
+// a user's `<target>.partial...` is never taken for ours, nor removed.
+std::string staging_names_problem(const fs::path& target) {
+  const std::string prefix = target.filename().string() + ".partial";
+  std::error_code ec;
+  for (const fs::directory_entry& e : fs::directory_iterator(target.parent_path(), ec)) {
+    const std::string name = e.path().filename().string();
+    if ((name == prefix || name.starts_with(prefix + "-")) && !is_ours(e.path(), target)) {
+      return quoted(e.path()) + " is in the way: this program stages " + quoted(target) +
+             " beside it under names starting '" + target.filename().string() +
+             ".partial-', and this one was not made by it; move it elsewhere";
+    }
+  }
+  return {};
 }
+
+// The kind of database a layout is, as a refusal names it.
+std::string kind_of(SealedLayout layout) {
+  return layout == SealedLayout::policies
+             ? "a directory of one database per policy (as render --policy all writes it)"
+             : "a database of one image set (as render --policy NAME or a Session writes it)";
+}
+
+// A directory a cinesched before the policies layout wrote with --policy
+// all: the databases, and the files `.cinesched-files` lists beside them.
+bool is_legacy_policies_directory(const fs::path& dir) {
+  std::error_code ec;
+  if (!fs::is_regular_file(fs::symlink_status(dir / kOwnedFilesList, ec))) return false;
+  std::set<std::string> owned{kOwnedFilesList};
+  std::ifstream in(dir / kOwnedFilesList);
+  for (std::string line; std::getline(in, line);) owned.insert(line);
+  bool any_database = false;
+  for (const fs::directory_entry& e : fs::directory_iterator(dir, ec)) {
+    const fs::file_type type = e.symlink_status(ec).type();
+    if (type == fs::file_type::regular && owned.contains(e.path().filename().string())) continue;
+    if (type != fs::file_type::directory || !not_a_sealed_database(e.path()).empty()) return false;
+    any_database = true;
+  }
+  return !ec && any_database;
+}
+
+// database_replace_problem without the look at the names beside `target`.
+std::string replace_problem(const fs::path& target, SealedLayout layout);
 
 // One flock per path and process: flock belongs to an open file, so a second
 // lock of the same path in this process would refuse its own holder.
@@ -148,26 +260,37 @@ fs::path make_staging_directory(const fs::path& target) {
 
 }  // namespace
 
-void sync_path(const fs::path& path) {
-  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) throw std::runtime_error("cannot open " + quoted(path) + ": " + errno_text());
-  const int rc = ::fsync(fd);
-  ::close(fd);
-  if (rc != 0) throw std::runtime_error("cannot sync " + quoted(path) + ": " + errno_text());
-}
+namespace {
 
-std::string database_replace_problem(const fs::path& target) {
+std::string replace_problem(const fs::path& target, SealedLayout layout) {
   std::error_code ec;
   const fs::file_status status = fs::symlink_status(target, ec);
   if (!fs::exists(status)) return {};
   if (fs::is_symlink(status)) return quoted(target) + " is a symbolic link; refusing to replace it";
   if (!fs::is_directory(status)) return quoted(target) + " exists and is not a directory";
   if (fs::is_empty(target, ec)) return {};
+  if (layout == SealedLayout::policies && is_legacy_policies_directory(target)) return {};
   if (std::string why = not_a_sealed_database(target); !why.empty()) {
     return quoted(target) + " is not a database this program wrote (" + why +
            "); refusing to replace it";
   }
+  // Each kind replaces only its own kind: one image set and time steps are
+  // the same kind (a Session's database may be rendered again by the CLI).
+  const bool policies_there = sealed_layout(target) == SealedLayout::policies;
+  if (policies_there != (layout == SealedLayout::policies)) {
+    return quoted(target) + " is " +
+           kind_of(policies_there ? SealedLayout::policies : SealedLayout::listed_files) +
+           ", and this run writes " + kind_of(layout) +
+           "; refusing to replace it: choose another path, or remove it yourself";
+  }
   return {};
+}
+
+}  // namespace
+
+std::string database_replace_problem(const fs::path& target, SealedLayout layout) {
+  if (std::string why = replace_problem(target, layout); !why.empty()) return why;
+  return staging_names_problem(target);
 }
 
 OutputLock::OutputLock(const fs::path& target) : path_(target.string() + ".lock") {
@@ -217,8 +340,12 @@ OutputLock::OutputLock(const fs::path& target) : path_(target.string() + ".lock"
     const std::string line = lock_owner_line();
     if (::ftruncate(fd, 0) != 0 ||
         ::pwrite(fd, line.data(), line.size(), 0) != ssize_t(line.size())) {
+      const std::string why = errno == 0 ? "a short write" : errno_text();
+      // A full disk: the lock file made here goes again (still locked, so
+      // no other run holds it meanwhile).
+      if (!existed) ::unlink(path_.c_str());
       ::close(fd);
-      throw std::runtime_error("cannot write the lock file " + quoted(path_) + ": " + errno_text());
+      throw std::runtime_error("cannot write the lock file " + quoted(path_) + ": " + why);
     }
     fd_ = fd;
     locks[path_.string()] = {fd, 1, ::getpid()};
@@ -240,12 +367,11 @@ OutputLock::~OutputLock() {
 
 std::vector<std::string> recover_interrupted(const fs::path& target, const fs::path& spare) {
   std::vector<std::string> actions;
-  const std::string prefix = target.filename().string() + ".partial-";
   std::vector<fs::path> sealed_new, sealed_old, leftovers;
   std::error_code ec;
   for (const fs::directory_entry& e : fs::directory_iterator(target.parent_path(), ec)) {
     const std::string name = e.path().filename().string();
-    if (!name.starts_with(prefix) || !is_ours(e.path())) continue;
+    if (!is_ours(e.path(), target)) continue;
     if (!spare.empty() && e.path() == spare) continue;
     const bool complete = not_a_sealed_database(e.path()).empty();
     if (complete && name.ends_with(".old")) {
@@ -283,7 +409,8 @@ fs::path find_interrupted(const fs::path& target, const std::string& job) {
   std::error_code ec;
   for (const fs::directory_entry& e : fs::directory_iterator(target.parent_path(), ec)) {
     const fs::path& dir = e.path();
-    if (!dir.filename().string().starts_with(prefix) || dir.filename().string().ends_with(".old") ||
+    if (!is_staging_name(dir.filename().string(), prefix) ||
+        dir.filename().string().ends_with(".old") ||
         !fs::is_directory(fs::symlink_status(dir, ec)) || !fs::exists(dir / kStagingMarker, ec)) {
       continue;
     }
@@ -311,8 +438,10 @@ std::optional<SealedLayout> sealed_layout(const fs::path& dir) {
   }
   std::ifstream in(dir / kDatabaseManifest);
   const nlohmann::json manifest = nlohmann::json::parse(in, nullptr, false);
-  return manifest.value("format", 0) == kTimeStepsFormat ? SealedLayout::time_steps
-                                                         : SealedLayout::listed_files;
+  const int format = manifest.value("format", 0);
+  return format == kTimeStepsFormat  ? SealedLayout::time_steps
+         : format == kPoliciesFormat ? SealedLayout::policies
+                                     : SealedLayout::listed_files;
 }
 
 std::string sealed_job(const fs::path& dir) {
@@ -339,15 +468,30 @@ StagedDatabase::StagedDatabase(const fs::path& target, const std::string& job,
       throw std::runtime_error("cannot take over " + quoted(adopt) + ": " + why);
     }
     adopted_ = true;
-    // What a killed write or seal left half done (".image_0003.partial.png",
-    // ".data.csv.tmp", a manifest's ".tmp") is not part of the database.
-    for (const std::string& name : file_names(dir_)) {
-      if (name.starts_with(".") && name != kStagingMarker && name != kStagingJob)
-        fs::remove(dir_ / name);
-    }
   }
-  write_file(dir_ / kStagingMarker, lock_owner_line());
-  if (!job.empty()) write_file(dir_ / kStagingJob, job + "\n");
+  // A full disk fails these writes: the directory made above goes with the
+  // exception (a destructor does not run for a constructor that throws),
+  // an adopted one stays whole for the next --resume.
+  try {
+    if (adopted_) {
+      // What a killed write or seal left half done (".image_0003.png.tmp",
+      // ".data.csv.tmp", a manifest's ".tmp") is not part of the database.
+      for (const fs::directory_entry& e : fs::directory_iterator(dir_)) {
+        const std::string name = e.path().filename().string();
+        if (name.starts_with(".") && name != kStagingMarker && name != kStagingJob &&
+            e.symlink_status().type() == fs::file_type::regular)
+          fs::remove(e.path());
+      }
+    }
+    // Written whole or not at all: an adopted staging keeps the marker and
+    // job it had until the new ones are complete.
+    write_file_atomically(dir_ / kStagingMarker, lock_owner_line(), {.sync = Sync::later});
+    if (!job.empty()) write_file_atomically(dir_ / kStagingJob, job + "\n", {.sync = Sync::later});
+  } catch (...) {
+    std::error_code ec;
+    if (!adopted_) fs::remove_all(dir_, ec);
+    throw;
+  }
 }
 
 StagedDatabase::~StagedDatabase() {
@@ -362,6 +506,9 @@ void StagedDatabase::seal(SealedLayout layout) {
   nlohmann::ordered_json manifest = {{"program", kProgram}};
   if (layout == SealedLayout::listed_files) {
     manifest["format"] = kFormatVersion;
+  } else if (layout == SealedLayout::policies) {
+    manifest["format"] = kPoliciesFormat;
+    manifest["layout"] = kPoliciesLayout;
   } else {
     manifest["format"] = kTimeStepsFormat;
     manifest["layout"] = kTimeStepsLayout;
@@ -373,6 +520,29 @@ void StagedDatabase::seal(SealedLayout layout) {
     names.erase(kStagingJob);
     manifest["files"] = std::vector<std::string>(names.begin(), names.end());
     for (const std::string& name : names) sync_path(dir_ / name);
+  } else if (layout == SealedLayout::policies) {
+    // Each database was sealed (and synced) in here; the files beside them
+    // are synced now.
+    std::vector<std::string> databases, files;
+    for (const fs::directory_entry& e : fs::directory_iterator(dir_)) {
+      const std::string name = e.path().filename().string();
+      if (name == kStagingMarker || name == kStagingJob) continue;
+      const fs::file_type type = e.symlink_status().type();
+      if (type == fs::file_type::directory && not_a_sealed_database(e.path()).empty()) {
+        databases.push_back(name);
+      } else if (type == fs::file_type::regular && !name.starts_with(".")) {
+        files.push_back(name);
+        sync_path(e.path());
+      } else {
+        throw std::runtime_error(quoted(e.path()) +
+                                 " is neither a sealed database nor a file; not sealing " +
+                                 quoted(target_));
+      }
+    }
+    std::sort(databases.begin(), databases.end());
+    std::sort(files.begin(), files.end());
+    manifest["databases"] = databases;
+    manifest["files"] = files;
   } else {
     // The layout's files beside data.csv; its images were synced by their
     // writers, their directories by the step that published them.
@@ -380,17 +550,16 @@ void StagedDatabase::seal(SealedLayout layout) {
       if (e.symlink_status().type() == fs::file_type::regular) sync_path(e.path());
     }
   }
-  const fs::path tmp = dir_ / (std::string(kDatabaseManifest) + ".tmp");
-  write_file(tmp, manifest.dump(1) + "\n");
-  sync_path(tmp);
-  fs::rename(tmp, dir_ / kDatabaseManifest);
+  // Its directory is synced below, before the swap that publishes it.
+  write_file_atomically(dir_ / kDatabaseManifest, manifest.dump(1) + "\n",
+                        {.sync = Sync::contents});
   // The marker goes only now: at every instant the directory carries the
   // marker or a manifest, so recover_interrupted knows it for ours.
   fs::remove(dir_ / kStagingJob);
   fs::remove(dir_ / kStagingMarker);
   sync_path(dir_);
 
-  if (std::string why = database_replace_problem(target_); !why.empty()) {
+  if (std::string why = replace_problem(target_, layout); !why.empty()) {
     throw std::runtime_error(why);
   }
   if (!fs::exists(fs::symlink_status(target_))) {
@@ -448,12 +617,9 @@ void write_owned_file(const fs::path& file, const std::string& text) {
     // file is absent, which owned_file_problem accepts.
     std::string list;
     for (const std::string& n : names) list += n + "\n";
-    write_file(dir / (std::string(kOwnedFilesList) + ".tmp"), list);
-    fs::rename(dir / (std::string(kOwnedFilesList) + ".tmp"), dir / kOwnedFilesList);
+    write_file_atomically(dir / kOwnedFilesList, list);
   }
-  const fs::path tmp = dir / ("." + file.filename().string() + ".tmp");
-  write_file(tmp, text);
-  fs::rename(tmp, file);
+  write_file_atomically(file, text);
 }
 
 bool path_within(const fs::path& path, const fs::path& dir) {

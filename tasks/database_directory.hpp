@@ -25,6 +25,8 @@
 #include <string>
 #include <vector>
 
+#include "runtime/atomic_file.hpp"
+
 namespace cinesched {
 
 /// File names inside a database that mark it as this program's.
@@ -35,12 +37,18 @@ inline constexpr const char* kStagingMarker = ".cinesched-staging";
 /// the manifest's "job".
 inline constexpr const char* kStagingJob = ".cinesched-job";
 
-/// What a sealed database's manifest describes: a list of its files, or
-/// the time_steps layout.
-enum class SealedLayout { listed_files, time_steps };
+/// What a sealed database's manifest describes: a list of its files, the
+/// time_steps layout, or a directory of databases (one per policy, each
+/// listed_files) and files beside them (`render --policy all`).
+enum class SealedLayout { listed_files, time_steps, policies };
 
-/// Why `target` may not receive a database, or "" (see the rules above).
-std::string database_replace_problem(const std::filesystem::path& target);
+/// Why `target` may not receive a database of `layout`, or "" (see the rules
+/// above). A policies database and the other two are different kinds, and
+/// neither replaces the other; listed_files and time_steps replace each
+/// other. Something beside `target` named `<target>.partial...` that is not
+/// a staging directory of ours is refused too, never taken for one.
+std::string database_replace_problem(const std::filesystem::path& target,
+                                     SealedLayout layout = SealedLayout::listed_files);
 
 /// Thrown when another process holds the lock of the same output.
 class OutputBusy : public std::runtime_error {
@@ -99,8 +107,9 @@ class StagedDatabase {
 
   const std::filesystem::path& dir() const { return dir_; }
   /// Writes the manifest (listed_files: of the files present; time_steps:
-  /// of that layout) and moves the database to `target`, replacing the one
-  /// there (checked again) atomically.
+  /// of that layout; policies: of the sealed databases and the files
+  /// present) and moves the database to `target`, replacing the one there
+  /// (checked again) atomically.
   void seal(SealedLayout layout = SealedLayout::listed_files);
 
  private:
@@ -117,12 +126,8 @@ inline constexpr const char* kOwnedFilesList = ".cinesched-files";
 
 /// Why `file` may not be written, or "": it must be absent or listed as ours.
 std::string owned_file_problem(const std::filesystem::path& file);
-/// Writes `file` atomically (temporary file, rename) and lists it as ours.
+/// Writes `file` atomically (runtime/atomic_file.hpp, synced) and lists it as ours.
 void write_owned_file(const std::filesystem::path& file, const std::string& text);
-
-/// fsync of a file or directory: its contents or its names made durable
-/// before the rename that publishes them. Throws std::runtime_error.
-void sync_path(const std::filesystem::path& path);
 
 /// True if `path` is `dir` or lies inside it (both made absolute and normal).
 bool path_within(const std::filesystem::path& path, const std::filesystem::path& dir);

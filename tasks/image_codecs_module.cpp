@@ -2,11 +2,8 @@
 // loads on its first image file (tasks/image_codecs.hpp), so that ranks
 // that never write one never map OpenImageIO and its ~250 libraries.
 #include <OpenImageIO/imageio.h>
-#include <fcntl.h>
-#include <unistd.h>
 
 #include <bit>
-#include <cerrno>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -15,6 +12,7 @@
 #include <vector>
 
 #include "render/normal_encoding.hpp"
+#include "runtime/atomic_file.hpp"
 #include "tasks/exr_encoder.hpp"
 #include "tasks/image_codecs.hpp"
 #include "tasks/png_encoder.hpp"
@@ -24,40 +22,14 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Writes all of `bytes` to `fd`; false with errno set if the system refused
-// any of them (a full disk: ENOSPC; a file size limit: EFBIG).
-bool write_all(int fd, const unsigned char* bytes, std::size_t size) {
-  while (size > 0) {
-    const ssize_t n = ::write(fd, bytes, size);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) return false;
-    bytes += n;
-    size -= std::size_t(n);
-  }
-  return true;
-}
-
-// Writes an encoded file with every error checked: OpenImageIO's own file
-// output does not report a short write, so a full disk left truncated
-// images behind that looked written (PNG, 2026-12-12). Atomic: a temporary
-// name, renamed once complete.
+// Every write checked (OpenImageIO's own file output does not report a
+// short write, so a full disk left truncated images behind that looked
+// written) and atomic (runtime/atomic_file.hpp); synced by the database's
+// seal, or by the time_steps step that publishes it.
 void write_file(const std::filesystem::path& path, const std::vector<unsigned char>& encoded) {
-  auto tmp = path;
-  tmp.replace_filename("." + path.stem().string() + ".partial" + path.extension().string());
-  int error = 0;
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) {
-    error = errno;
-  } else {
-    if (!write_all(fd, encoded.data(), encoded.size())) error = errno;
-    if (::close(fd) != 0 && error == 0) error = errno;
-  }
-  if (error != 0) {
-    std::error_code ignored;
-    std::filesystem::remove(tmp, ignored);
-    throw std::runtime_error("cannot write image '" + path.string() + "': " + std::strerror(error));
-  }
-  std::filesystem::rename(tmp, path);
+  write_file_atomically(
+      path, std::string_view(reinterpret_cast<const char*>(encoded.data()), encoded.size()),
+      {.sync = Sync::later});
 }
 
 std::vector<std::string> channel_names(ImageType type) {

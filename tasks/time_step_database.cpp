@@ -46,12 +46,17 @@ bool is_image_dir_name(std::string_view name) { return name.size() >= 6 && all_d
 std::string image_dir_name(int index) { return fmt::format("{:06d}", index); }
 
 // `cycle_<integer>_view_<digits>.<png|exr>`, or the temporary name a write
-// of one uses until it completes (`.cycle_..._view_....partial.png`).
+// of one uses until it completes (`.cycle_..._view_....png.tmp`,
+// runtime/atomic_file.hpp; `.cycle_..._view_....partial.png` before).
 bool is_image_file_name(std::string_view name) {
   bool partial = false;
   if (name.starts_with(".")) {
     partial = true;
     name.remove_prefix(1);
+    if (name.ends_with(".tmp")) {
+      name.remove_suffix(4);
+      partial = false;
+    }
   }
   if (!name.starts_with("cycle_")) return false;
   name.remove_prefix(6);
@@ -300,10 +305,8 @@ TimeStepDatabase TimeStepDatabase::reopen(const fs::path& dir, std::int64_t rest
     }
   }
   if (kept.size() < all.size()) {
-    write_whole(dir / kRebuilt, text);
-    sync_path(dir / kRebuilt);
-    fs::rename(dir / kRebuilt, dir / kCsv);
-    sync_path(dir);
+    // Under kRebuilt, the temporary_name of data.csv.
+    write_file_atomically(dir / kCsv, text);
     actions.push_back(fmt::format("dropped the {} rows of cycle {} and later from {}",
                                   all.size() - kept.size(), restart_cycle, quoted(dir / kCsv)));
   }

@@ -240,7 +240,7 @@ endforeach()
 # problem and the ranks' checks went out of step (a hang); refused instead.
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/cli_users_suite/speedup.csv "mine\n")
 cli_test(speedup_not_ours_np2 RC 2 NP 2
-         REGEX "--out: '.*speedup.csv' exists and was not written by cinesched"
+         REGEX "--out: '.*cli_users_suite' is not a database this program wrote"
          ARGS render --policy all --images 2 --cells 8
               --trace ${CMAKE_CURRENT_BINARY_DIR}/cli_users_suite_trace.json
               --out ${CMAKE_CURRENT_BINARY_DIR}/cli_users_suite)
@@ -291,6 +291,13 @@ add_test(NAME output_safety
           ${CMAKE_CURRENT_BINARY_DIR}/output_safety)
 set_tests_properties(output_safety PROPERTIES ENVIRONMENT "${CINESCHED_MPI_ENV}"
                      RESOURCE_LOCK mpi TIMEOUT 300)
+# A full disk before and during a run, one policy and --policy all, on a
+# small tmpfs (root only; skipped elsewhere).
+add_test(NAME disk_full
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/disk_full.sh $<TARGET_FILE:cinesched>
+          ${CMAKE_CURRENT_BINARY_DIR}/disk_full ${CINESCHED_MPIEXEC} ${MPIEXEC_NUMPROC_FLAG})
+set_tests_properties(disk_full PROPERTIES ENVIRONMENT "${CINESCHED_MPI_ENV}"
+                     RESOURCE_LOCK mpi TIMEOUT 400 LABELS mpi SKIP_RETURN_CODE 77)
 # --resume after kill -9: the images a killed run wrote are kept, and the
 # database sealed is an uninterrupted run's, file for file.
 add_test(NAME resume_after_kill

@@ -6,11 +6,14 @@
 #include "tasks/time_step_database.hpp"
 
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <csignal>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <set>
 
 namespace cinesched {
@@ -102,6 +105,10 @@ TEST_F(DatabaseDirectory, AManifestOfTheWrongShapeIsRefusedNeverThrown) {
   }
   write(target_ / kDatabaseManifest,
         R"({"program": "cinesched", "format": 1, "files": ["data.csv"]})");
+  // The damaged staging-named directory beside it is not ours: in the way.
+  EXPECT_NE(database_replace_problem(target_).find("db.cdb.partial-1-XXXXXX' is in the way"),
+            std::string::npos);
+  fs::remove_all(staging);
   EXPECT_EQ(database_replace_problem(target_), "");
 }
 
@@ -316,6 +323,137 @@ TEST_F(DatabaseDirectory, OwnedFilesAreOverwrittenOnlyIfOurs) {
   EXPECT_EQ(owned_file_problem(csv), "");
   write_owned_file(csv, "ours 2");
   EXPECT_EQ(read(csv), "ours 2");
+}
+
+// A database of policies (render --policy all): sealed databases and files,
+// all listed; a different kind from one image set, and never replaced by it
+// nor replacing it.
+TEST_F(DatabaseDirectory, APoliciesDatabaseAndOneImageSetNeverReplaceEachOther) {
+  auto make_policies = [&](const fs::path& target) {
+    OutputLock lock(target);
+    StagedDatabase staged(target, R"({"images": 2})");
+    for (const char* name : {"traditional.cdb", "no-gather.cdb"}) {
+      const fs::path db = staged.dir() / name;
+      OutputLock inner(db);
+      StagedDatabase sub(db);
+      write(sub.dir() / "data.csv", "image,FILE\n");
+      sub.seal();
+    }
+    write(staged.dir() / "speedup.csv", "policy\n");
+    staged.seal(SealedLayout::policies);
+  };
+  make_policies(target_);
+  EXPECT_EQ(names_in(root_), std::set<std::string>{"db.cdb"});
+  EXPECT_EQ(names_in(target_), (std::set<std::string>{kDatabaseManifest, "traditional.cdb",
+                                                      "no-gather.cdb", "speedup.csv"}));
+  EXPECT_EQ(sealed_layout(target_), SealedLayout::policies);
+  EXPECT_EQ(sealed_job(target_), R"({"images":2})");
+  EXPECT_EQ(database_replace_problem(target_, SealedLayout::policies), "");
+  make_policies(target_);  // replaced whole, nothing left beside
+  EXPECT_EQ(names_in(root_), std::set<std::string>{"db.cdb"});
+  for (SealedLayout other : {SealedLayout::listed_files, SealedLayout::time_steps}) {
+    const std::string why = database_replace_problem(target_, other);
+    EXPECT_NE(why.find("is a directory of one database per policy"), std::string::npos) << why;
+  }
+  // Anything unlisted, or a database in it that is not whole, makes it not ours.
+  write(target_ / "notes.txt", "mine");
+  EXPECT_NE(database_replace_problem(target_, SealedLayout::policies)
+                .find("'notes.txt', which its manifest does not list"),
+            std::string::npos);
+  fs::remove(target_ / "notes.txt");
+  write(target_ / "traditional.cdb" / "notes.txt", "mine");
+  EXPECT_NE(database_replace_problem(target_, SealedLayout::policies)
+                .find("its database 'traditional.cdb' is not whole"),
+            std::string::npos);
+  fs::remove(target_ / "traditional.cdb" / "notes.txt");
+  fs::remove(target_ / "speedup.csv");
+  EXPECT_NE(database_replace_problem(target_, SealedLayout::policies)
+                .find("lists 'speedup.csv', which is missing"),
+            std::string::npos);
+  fs::remove_all(target_);
+  make_database("one image set");
+  const std::string why = database_replace_problem(target_, SealedLayout::policies);
+  EXPECT_NE(why.find("is a database of one image set"), std::string::npos) << why;
+  EXPECT_EQ(database_replace_problem(target_, SealedLayout::time_steps), "");
+  // A directory an older cinesched wrote with --policy all (sealed databases
+  // and the files .cinesched-files lists) is replaced by the new kind.
+  fs::remove_all(target_);
+  fs::create_directory(target_);
+  make_database("a");
+  fs::rename(target_, root_ / "traditional.cdb");
+  fs::create_directory(target_);
+  fs::rename(root_ / "traditional.cdb", target_ / "traditional.cdb");
+  write_owned_file(target_ / "speedup.csv", "policy\n");
+  EXPECT_EQ(database_replace_problem(target_, SealedLayout::policies), "");
+  EXPECT_NE(database_replace_problem(target_), "");
+  write(target_ / "notes.txt", "mine");
+  EXPECT_NE(database_replace_problem(target_, SealedLayout::policies), "");
+}
+
+// Our staging directories are `<out>.partial-<pid>-XXXXXX`; anything else
+// of a name near them is the user's: refused up front, and never removed.
+TEST_F(DatabaseDirectory, AUsersPartialBesideTheOutputIsRefusedAndKept) {
+  make_database("old");
+  const fs::path users = root_ / "db.cdb.partial";
+  fs::create_directory(users);
+  write(users / "thesis.tex", "keep me");
+  std::string why = database_replace_problem(target_);
+  EXPECT_NE(why.find("db.cdb.partial' is in the way"), std::string::npos) << why;
+  const fs::path empty = root_ / "db.cdb.partial-mine";  // empty, but not named as ours
+  fs::create_directory(empty);
+  fs::remove_all(users);
+  why = database_replace_problem(target_);
+  EXPECT_NE(why.find("db.cdb.partial-mine' is in the way"), std::string::npos) << why;
+  {
+    OutputLock lock(target_);
+    EXPECT_TRUE(recover_interrupted(target_).empty());
+  }
+  EXPECT_TRUE(fs::is_directory(empty));
+  fs::remove(empty);
+  write(root_ / "db.cdb.partially.txt", "another name");  // not in our namespace
+  EXPECT_EQ(database_replace_problem(target_), "");
+}
+
+// A full disk while the staging directory or the lock is being made: the
+// writes fail (here: a file size limit of 0 bytes, EFBIG as ENOSPC would),
+// the error says so, and nothing is left beside the output.
+TEST_F(DatabaseDirectory, StagingThatCannotBeWrittenLeavesNothing) {
+  make_database("old");
+  rlimit saved{};
+  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &saved), 0);
+  auto old_handler = std::signal(SIGXFSZ, SIG_IGN);
+  rlimit none = saved;
+  none.rlim_cur = 0;
+  std::string lock_error, staging_error;
+  {
+    std::optional<OutputLock> lock;
+    ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &none), 0);
+    try {
+      OutputLock refused(target_);
+    } catch (const std::runtime_error& e) {
+      lock_error = e.what();
+    }
+    setrlimit(RLIMIT_FSIZE, &saved);
+    EXPECT_EQ(names_in(root_), std::set<std::string>{"db.cdb"}) << "the lock file stays";
+    lock.emplace(target_);
+    ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &none), 0);
+    for (const std::string job : {"", R"({"images": 1})"}) {
+      try {
+        StagedDatabase staged(target_, job);
+        ADD_FAILURE() << "staged with no room";
+      } catch (const std::runtime_error& e) {
+        staging_error = e.what();
+      }
+      EXPECT_EQ(names_in(root_), (std::set<std::string>{"db.cdb", "db.cdb.lock"}));
+    }
+    setrlimit(RLIMIT_FSIZE, &saved);
+  }
+  std::signal(SIGXFSZ, old_handler);
+  EXPECT_NE(lock_error.find("cannot write the lock file"), std::string::npos) << lock_error;
+  EXPECT_NE(staging_error.find("cannot write"), std::string::npos) << staging_error;
+  EXPECT_NE(staging_error.find(kStagingMarker), std::string::npos) << staging_error;
+  EXPECT_EQ(names_in(root_), std::set<std::string>{"db.cdb"});
+  EXPECT_EQ(read(target_ / "image_0000.png"), "old");
 }
 
 TEST(PathWithin, ComparesNormalisedPaths) {

@@ -1,11 +1,15 @@
 #!/usr/bin/env bash
 # The output path end to end (issue: no data loss). Usage: output_safety.sh CINESCHED WORKDIR
-# - a user's folder (with a run.json) is never replaced; a user's <out>.partial stays;
+# - a user's folder (with a run.json) is never replaced; a user's <out>.partial is refused
+#   and stays;
 # - kill -9 at any moment leaves --out holding a complete database (the old or the new),
 #   and the next run clears what the killed one left;
 # - a run whose task fails exits 3 and the next run clears its staging directory;
 # - a second run on the same --out is refused with exit 2 while the first runs;
-# - a user's speedup.csv, and --trace/--dump-subimages inside --out, are refused up front.
+# - a user's speedup.csv, and --trace/--dump-subimages inside --out, are refused up front;
+# - --policy all is one database: a kill at any moment leaves the old set or the new one,
+#   whole; a failure leaves the old one and nothing beside; it never mixes with a database
+#   of one policy, in either direction.
 set -u
 exe="$1"
 work="$2"
@@ -40,10 +44,31 @@ grep -q "not a database this program wrote" out.txt || fail "user folder: messag
 [ "$(cat project/notes.txt)" = notes ] && [ "$(cat project/run.json)" = '{"mine": 1}' ] ||
   fail "user folder: content changed"
 
+# A database of policies (--policy all): the manifest's layout, exactly the seven
+# databases and speedup.csv, each database complete with the same image count.
+policies="adaptive.cdb multi-composite.cdb no-gather.cdb pipelined.cdb render-composite-overlap.cdb render-then-composite.cdb speedup.csv traditional.cdb"
+complete_set() {
+  local set="$1" rows="" r db
+  grep -q '"layout": "policies"' "$set/.cinesched-database" 2>/dev/null || return 1
+  [ "$(ls -A "$set" | grep -vx .cinesched-database | sort | tr '\n' ' ')" = "$policies " ] || return 1
+  for db in "$set"/*.cdb; do
+    r=$(complete_database "$db") || return 1
+    [ -z "$rows" ] || [ "$r" = "$rows" ] || return 1
+    rows=$r
+  done
+  [ "$(tail -n +2 "$set/speedup.csv" | wc -l)" -eq 7 ] || return 1
+  echo "$rows"
+}
+
 echo "== a user's db.cdb.partial"
 mkdir db.cdb.partial && echo keep >db.cdb.partial/thesis.tex
-run --images 4 --out db.cdb >/dev/null 2>&1 || fail "first run failed"
+run --images 4 --out db.cdb >out.txt 2>&1
+rc=$?
+[ $rc -eq 2 ] && grep -q "db.cdb.partial' is in the way" out.txt || fail "db.cdb.partial: exit $rc: $(cat out.txt)"
+[ -e db.cdb ] && fail "db.cdb.partial: --out was written"
 [ "$(cat db.cdb.partial/thesis.tex 2>/dev/null)" = keep ] || fail "db.cdb.partial was touched"
+mv db.cdb.partial users-partial
+run --images 4 --out db.cdb >/dev/null 2>&1 || fail "first run failed"
 [ "$(complete_database db.cdb)" = 4 ] || fail "first database incomplete"
 
 echo "== kill -9 at any moment of a run that replaces a database"
@@ -61,7 +86,6 @@ for delay in 0.05 0.1 0.15 0.2 0.25 0.3 0.4 0.5 0.7 1.0; do
   leftovers=$(ls -d db.cdb.partial-* db.cdb.lock 2>/dev/null)
   [ -z "$leftovers" ] || fail "left after the kill at ${delay}s and a new run: $leftovers"
 done
-[ "$(cat db.cdb.partial/thesis.tex 2>/dev/null)" = keep ] || fail "db.cdb.partial was touched"
 
 echo "== a task that fails: exit 3, the old database kept, no staging left"
 # A directory where a sub-image file must go makes a render task throw; every
@@ -76,7 +100,6 @@ grep -q "task 'R(0,0)' (render) failed" out.txt || fail "failed task: message: $
 leftovers=$(ls -d db.cdb.partial-* db.cdb.lock 2>/dev/null)
 [ -z "$leftovers" ] || fail "left after the failed task: $leftovers"
 run --images 4 --out db.cdb >after.txt 2>&1 || fail "run after the failed task: $(cat after.txt)"
-[ "$(cat db.cdb.partial/thesis.tex 2>/dev/null)" = keep ] || fail "db.cdb.partial was touched"
 
 echo "== two runs on the same --out"
 # The second must start while the first holds the lock; on a loaded machine
@@ -113,7 +136,7 @@ echo "== a user's speedup.csv; --trace and --dump-subimages inside --out"
 mkdir suite && echo mine >suite/speedup.csv
 run --images 2 --policy all --out suite >out.txt 2>&1
 rc=$?
-[ $rc -eq 2 ] && grep -q "speedup.csv' exists and was not written by cinesched" out.txt ||
+[ $rc -eq 2 ] && grep -q "suite' is not a database this program wrote" out.txt ||
   fail "speedup.csv: exit $rc: $(cat out.txt)"
 [ "$(cat suite/speedup.csv)" = mine ] || fail "the user's speedup.csv changed"
 run --images 2 --out db.cdb --trace db.cdb/trace.json >out.txt 2>&1
@@ -123,6 +146,49 @@ run --images 2 --out db.cdb --dump-subimages db.cdb/sub >out.txt 2>&1
 rc=$?
 [ $rc -eq 2 ] && grep -q "inside the database" out.txt || fail "--dump-subimages inside: exit $rc"
 [ "$(complete_database db.cdb)" = 4 ] || fail "db.cdb changed by refused runs"
+
+echo "== --policy all: one database, never mixed with a database of one policy"
+run --images 2 --policy all --out db.cdb >out.txt 2>&1
+rc=$?
+[ $rc -eq 2 ] && grep -q "is a database of one image set" out.txt ||
+  fail "--policy all over one policy's database: exit $rc: $(cat out.txt)"
+[ "$(complete_database db.cdb)" = 4 ] || fail "db.cdb changed by --policy all"
+run --images 2 --policy all --out set >out.txt 2>&1 || fail "--policy all: $(cat out.txt)"
+[ "$(complete_set set)" = 2 ] || { fail "--policy all: set incomplete"; ls -A set; }
+run --images 2 --policy traditional --out set >out.txt 2>&1
+rc=$?
+[ $rc -eq 2 ] && grep -q "is a directory of one database per policy" out.txt ||
+  fail "one policy over --policy all's database: exit $rc: $(cat out.txt)"
+[ "$(complete_set set)" = 2 ] || fail "the set changed by a single policy's run"
+run --images 2 --policy all --out set --trace set/trace.json >out.txt 2>&1
+rc=$?
+[ $rc -eq 2 ] && grep -q "inside the database" out.txt || fail "--policy all --trace inside: exit $rc"
+run --images 2 --policy all --out set --dump-subimages set/sub >out.txt 2>&1
+rc=$?
+[ $rc -eq 2 ] && grep -q "inside the database" out.txt || fail "--policy all --dump-subimages inside: exit $rc"
+
+echo "== --policy all: kill -9 at any moment leaves the old set or the new one, whole"
+for delay in 0.1 0.3 0.5 0.8 1.1 1.4 1.8 2.3 3.0; do
+  "$exe" --log-level warn render --cells 8 --images 6 --policy all --out set >/dev/null 2>&1 &
+  pid=$!
+  sleep "$delay"
+  kill -9 $pid 2>/dev/null
+  wait $pid 2>/dev/null
+  rows=$(complete_set set) || { fail "killed after ${delay}s: the set is not whole"; ls -A set; }
+  case "$rows" in 2 | 6) ;; *) fail "killed after ${delay}s: the set holds $rows images each" ;; esac
+  run --images 2 --policy all --out set >after.txt 2>&1 ||
+    fail "--policy all after the kill at ${delay}s: $(cat after.txt)"
+  leftovers=$(ls -d set.partial-* set.lock 2>/dev/null)
+  [ -z "$leftovers" ] || fail "left after the kill at ${delay}s and a new run: $leftovers"
+done
+
+echo "== --policy all: a task that fails leaves the old set and nothing beside"
+run --images 4 --policy all --out set --dump-subimages dump >out.txt 2>&1
+rc=$?
+[ $rc -eq 3 ] || fail "--policy all, failed task: exit $rc, expected 3: $(cat out.txt)"
+[ "$(complete_set set)" = 2 ] || fail "--policy all, failed task: the set changed"
+leftovers=$(ls -d set.partial-* set.lock 2>/dev/null)
+[ -z "$leftovers" ] || fail "left after --policy all's failed task: $leftovers"
 
 echo "output_safety: $failures failures"
 [ $failures -eq 0 ]

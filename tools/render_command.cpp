@@ -72,6 +72,80 @@ bool resume_step(const Comm& comm, Job& job, PolicyPlan& plan, const Policy& pol
   return false;
 }
 
+// What the databases of `--policy all` depend on: the images' job and the
+// policies, so that a staging directory of one policy's database for the
+// same `--out` is never taken for it.
+std::string policies_job(const Job& job, const std::vector<const Policy*>& chosen) {
+  nlohmann::json key = nlohmann::json::parse(resume_job(job));
+  for (const Policy* p : chosen) key["policies"].push_back(std::string(p->name));
+  return key.dump();
+}
+
+// `--policy all` writes one database, a directory of one per policy and
+// speedup.csv (tasks/database_directory.hpp, the policies layout), staged
+// and sealed as a whole like any database. Rank 0 holds the staging.
+struct PolicySet {
+  std::filesystem::path out;                // where it is sealed
+  std::filesystem::path dir;                // where its databases are written, on every rank
+  bool complete = false;                    // --resume: `out` holds this job's databases already
+  std::unique_ptr<StagedDatabase> staging;  // rank 0
+};
+
+// Stages the policy set at `out` (collective; rank 0 holds the OutputLock
+// of `out`). With --resume, a set complete for this job is kept as it is,
+// and a killed run's staging of it is taken over with the databases it
+// completed; inside it, each database's own leftovers are put right, as
+// the run into `out` itself would.
+PolicySet stage_policy_set(const Comm& comm, const std::filesystem::path& out, const Job& job,
+                           const std::vector<const Policy*>& chosen, bool resume) {
+  PolicySet set{.out = out, .dir = out};
+  std::string dir;
+  all_or_none(comm, "staging the databases", [&] {
+    if (comm.rank() != 0) return;
+    const std::string key = policies_job(job, chosen);
+    if (resume && !sealed_job(out).empty() &&
+        nlohmann::json::parse(sealed_job(out)) == nlohmann::json::parse(key)) {
+      spdlog::info("'{}' already holds this job's databases", out.string());
+      set.complete = true;
+      dir = out.string();
+      return;
+    }
+    const std::filesystem::path adopt =
+        resume ? find_interrupted(out, key) : std::filesystem::path();
+    for (const std::string& action : recover_interrupted(out, adopt)) spdlog::info("{}", action);
+    set.staging = std::make_unique<StagedDatabase>(out, key, adopt);
+    dir = set.staging->dir().string();
+    if (!adopt.empty()) {
+      spdlog::info("resuming '{}'", adopt.string());
+      const std::string images_job = resume_job(job);
+      for (const Policy* p : chosen) {
+        const std::filesystem::path db = set.staging->dir() / (std::string(p->name) + ".cdb");
+        OutputLock lock(db);  // a killed run's lock file of ours goes with it
+        for (const std::string& action :
+             recover_interrupted(db, find_interrupted(db, images_job))) {
+          spdlog::info("{}", action);
+        }
+      }
+    }
+  });
+  const std::string flag = broadcast_string(comm, set.complete ? "complete" : "staged");
+  set.complete = flag == "complete";
+  set.dir = broadcast_string(comm, dir);
+  return set;
+}
+
+// Writes speedup.csv into the staged set and swaps it into place
+// (collective).
+void seal_policy_set(const Comm& comm, PolicySet& set, const std::string& speedup_csv) {
+  all_or_none(comm, "sealing the databases", [&] {
+    if (comm.rank() != 0) return;
+    // Synced by the seal, with every file it lists.
+    write_file_atomically(set.staging->dir() / "speedup.csv", speedup_csv, {.sync = Sync::later});
+    set.staging->seal(SealedLayout::policies);
+    set.staging.reset();
+  });
+}
+
 }  // namespace
 
 CommandRunner add_render_command(CLI::App& app) {
@@ -174,19 +248,18 @@ CommandRunner add_render_command(CLI::App& app) {
     std::vector<std::filesystem::path> dbs;
     for (const Policy* p : chosen) dbs.push_back(db_path(*p));
     const std::filesystem::path out = database_path(state->out);
-    std::string why = database_dir_problem(comm, dbs);
-    // --policy all writes speedup.csv beside the databases.
-    if (why.empty() && all && comm.rank() == 0) why = owned_file_problem(out / "speedup.csv");
+    // --policy all: `out` is one database of its own kind, the policies'
+    // databases and speedup.csv inside it.
+    std::string why = all ? database_dir_problem(comm, {out}, SealedLayout::policies)
+                          : database_dir_problem(comm, dbs);
     if (!why.empty()) why = "--out: " + why;
     // The same on every rank before the collective checks below.
     why = broadcast_string(comm, why);
     // A file inside a database would go when the database is sealed.
     auto inside_a_database = [&](const std::string& path) -> std::string {
-      for (const auto& db : dbs) {
-        if (path_within(path, db)) {
-          return "'" + path + "' is inside the database '" + db.string() +
-                 "', which is replaced as a whole when the run ends; choose a path outside --out";
-        }
+      if (path_within(path, out)) {
+        return "'" + path + "' is inside the database '" + out.string() +
+               "', which is replaced as a whole when the run ends; choose a path outside --out";
       }
       return {};
     };
@@ -238,6 +311,16 @@ CommandRunner add_render_command(CLI::App& app) {
 
     // From here on a failure on one rank must end every rank, not hang them.
     try {
+      std::optional<PolicySet> set;
+      if (all) {
+        set = stage_policy_set(comm, out, job, chosen, state->resume);
+        for (std::size_t k = 0; k < chosen.size(); ++k)
+          dbs[k] = set->dir / dbs[k].lexically_relative(out);
+      }
+      // The path a database has once sealed, for what is printed.
+      auto final_path = [&](std::size_t k) {
+        return set ? out / dbs[k].lexically_relative(set->dir) : dbs[k];
+      };
       std::vector<nlohmann::ordered_json> runs;
       for (std::size_t k = 0; k < chosen.size(); ++k) {
         Job j = job;
@@ -249,7 +332,7 @@ CommandRunner add_render_command(CLI::App& app) {
             // Complete already: its run.json on rank 0, an empty summary elsewhere (as run_job).
             runs.push_back(kept ? std::move(*kept) : nlohmann::ordered_json::object());
             if (comm.rank() == 0)
-              std::cout << "Cinema database: " << j.out.string() << "  (kept)\n";
+              std::cout << "Cinema database: " << final_path(k).string() << "  (kept)\n";
             continue;
           }
         }
@@ -282,13 +365,13 @@ CommandRunner add_render_command(CLI::App& app) {
         runs.push_back(run_policy(comm, j, plans[k], *chosen[k], options, state->repeat,
                                   all && !runs.empty() ? &runs.front() : nullptr));
         if (comm.rank() == 0) {
-          std::cout << "Cinema database: " << j.out.string() << "  (" << std::fixed
+          std::cout << "Cinema database: " << final_path(k).string() << "  (" << std::fixed
                     << runs.back()["total_seconds"].get<double>() << " s)\n";
         }
       }
-      if (all && comm.rank() == 0) {
-        std::cout << '\n' << speedup_table(runs);
-        write_owned_file(out / "speedup.csv", speedup_csv(runs));
+      if (all) {
+        if (!set->complete) seal_policy_set(comm, *set, comm.rank() == 0 ? speedup_csv(runs) : "");
+        if (comm.rank() == 0) std::cout << '\n' << speedup_table(runs);
       }
       return 0;
     } catch (const std::invalid_argument& e) {
