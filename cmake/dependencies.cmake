@@ -10,6 +10,7 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(assimp REQUIRED)
 find_package(Threads REQUIRED)
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 # libdeflate (the PNG encoder in the codec module, tasks/png_encoder.hpp)
 # ships a pkg-config file in Debian 12 and no CMake config.
 find_package(PkgConfig REQUIRED)

@@ -15,6 +15,8 @@ cinesched_library(tasks
   PUBLIC_HEADERS cinema_sink.hpp image_sink.hpp policy.hpp step_input.hpp
   DEPS cinesched::runtime cinesched::render cinesched::composite nlohmann_json::nlohmann_json
        ${CMAKE_DL_LIBS})
+# libcrypto: the SHA-256 of a mesh file, its resume key (tasks/resume.hpp).
+target_link_libraries(cinesched_tasks PRIVATE OpenSSL::Crypto)
 
 # OpenImageIO only in a module loaded on a rank's first image file
 # (image_codecs.hpp): ranks that write none never map it. It sits beside the

@@ -2,7 +2,12 @@
 
 #include <fmt/format.h>
 
+#include <openssl/evp.h>
+
+#include <fstream>
+#include <memory>
 #include <nlohmann/json.hpp>
+#include <vector>
 
 #include "tasks/cinema_database.hpp"
 #include "tasks/database_directory.hpp"
@@ -10,6 +15,33 @@
 
 namespace cinesched {
 namespace fs = std::filesystem;
+namespace {
+
+// The file's SHA-256 in hex, or why it could not be read (a key no other
+// run's matches unless the file is as unreadable then).
+std::string file_sha256(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return "unreadable";
+  const std::unique_ptr<EVP_MD_CTX, decltype(&EVP_MD_CTX_free)> ctx(EVP_MD_CTX_new(),
+                                                                    &EVP_MD_CTX_free);
+  if (!ctx || EVP_DigestInit_ex(ctx.get(), EVP_sha256(), nullptr) != 1) return "no SHA-256";
+  std::vector<char> buffer(1 << 20);
+  while (in) {
+    in.read(buffer.data(), std::streamsize(buffer.size()));
+    if (in.gcount() > 0 &&
+        EVP_DigestUpdate(ctx.get(), buffer.data(), std::size_t(in.gcount())) != 1)
+      return "no SHA-256";
+  }
+  if (!in.eof()) return "unreadable";
+  unsigned char digest[EVP_MAX_MD_SIZE];
+  unsigned size = 0;
+  if (EVP_DigestFinal_ex(ctx.get(), digest, &size) != 1) return "no SHA-256";
+  std::string hex;
+  for (unsigned i = 0; i < size; ++i) hex += fmt::format("{:02x}", digest[i]);
+  return hex;
+}
+
+}  // namespace
 
 std::string resume_job(const Job& job) {
   nlohmann::json key = {{"workload", to_string(job.workload)},
@@ -28,13 +60,13 @@ std::string resume_job(const Job& job) {
                                                                        : nlohmann::json("auto")}};
   }
   if (job.workload.kind == WorkloadKind::mesh) {
-    // The same path may name a different mesh by the time a run resumes.
+    // The same path may name a different mesh by the time a run resumes,
+    // and an edit may keep its size and modification time: its contents decide.
     std::error_code ec;
     const fs::path mesh = fs::absolute(job.workload.mesh_path, ec);
     key["mesh_path"] = mesh.string();
     if (!job.workload.colour_by.empty()) key["colour_by"] = job.workload.colour_by;
-    key["mesh_bytes"] = fs::file_size(mesh, ec);
-    key["mesh_mtime_ns"] = fs::last_write_time(mesh, ec).time_since_epoch().count();
+    key["mesh_sha256"] = file_sha256(mesh);
   }
   return key.dump();
 }

@@ -17,9 +17,9 @@
 namespace cinesched {
 
 /// What the images of `job`'s database depend on, as a JSON object: the
-/// workload (a mesh file's size and modification time too), cells, camera
-/// set, image count, type and resolution; not the policy, ranks, threads or
-/// budget, which leave the images as they are.
+/// workload (a mesh file's path and the SHA-256 of its contents too, read
+/// whole here), cells, camera set, image count, type and resolution; not
+/// the policy, ranks, threads or budget, which leave the images as they are.
 std::string resume_job(const Job& job);
 
 struct ResumePoint {

@@ -14,11 +14,11 @@ root="$(cd "$(dirname "$0")/.." && pwd)"
 # chromium: the test that opens every database's viewer in a real browser
 # (tests/viewer_browser_test.py, headless).
 # libdeflate-dev: the PNG encoder (found through pkg-config); pngcheck: the tests
-# check every PNG with it.
+# check every PNG with it. libssl-dev: libcrypto's SHA-256 (a mesh file's resume key).
 packages=(cmake ninja-build g++ dpkg-dev libopenmpi-dev openmpi-bin libtbb-dev libembree-dev
           libopenimageio-dev openimageio-tools libspdlog-dev libfmt-dev libgtest-dev
           libbenchmark-dev libcli11-dev nlohmann-json3-dev libassimp-dev libdeflate-dev pkg-config pngcheck
-          python3-dev pybind11-dev python3-numpy python3-mpi4py python3-matplotlib
+          libssl-dev python3-dev pybind11-dev python3-numpy python3-mpi4py python3-matplotlib
           python3-jsonschema chromium)
 say() { echo "install_deps: $*"; }
 
