@@ -17,6 +17,18 @@ std::string quoted(const fs::path& p) { return "'" + p.string() + "'"; }
   throw std::runtime_error(what + " " + quoted(path) + ": " + std::strerror(error));
 }
 
+// Writes all of `bytes` to `fd`; 0, or the system's reason.
+int write_all(int fd, std::string_view bytes) {
+  for (std::size_t done = 0; done < bytes.size();) {
+    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) return errno;
+    if (n == 0) return ENOSPC;
+    done += std::size_t(n);
+  }
+  return 0;
+}
+
 // Opens the temporary for `path`; returns its descriptor, `tmp` its name.
 int open_temporary(const fs::path& path, bool unique, fs::path& tmp) {
   if (!unique) {
@@ -66,13 +78,7 @@ void sync_path(const fs::path& path) {
 void write_file_atomically(const fs::path& path, std::string_view bytes, const AtomicWrite& how) {
   fs::path tmp;
   const int fd = open_temporary(path, how.unique_temporary, tmp);
-  int error = 0;
-  for (std::size_t done = 0; done < bytes.size() && error == 0;) {
-    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) error = n < 0 ? errno : ENOSPC;
-    if (n > 0) done += std::size_t(n);
-  }
+  int error = write_all(fd, bytes);
   if (error == 0 && how.sync != Sync::later && ::fsync(fd) != 0) error = errno;
   // close() reports what a network file system could not write back.
   if (::close(fd) != 0 && error == 0) error = errno;
@@ -86,6 +92,14 @@ void write_file_atomically(const fs::path& path, std::string_view bytes, const A
     remove_quietly(tmp);
     throw;
   }
+}
+
+void write_file_in_place(const fs::path& path, std::string_view bytes) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC | O_NOFOLLOW, 0666);
+  if (fd < 0) fail("cannot write", path, errno);
+  int error = write_all(fd, bytes);
+  if (::close(fd) != 0 && error == 0) error = errno;
+  if (error != 0) fail("cannot write", path, error);
 }
 
 void write_file_atomically(const fs::path& path, const std::function<void(const fs::path&)>& write,

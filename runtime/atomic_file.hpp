@@ -54,6 +54,12 @@ void write_file_atomically(const std::filesystem::path& path,
                            const std::function<void(const std::filesystem::path& tmp)>& write,
                            const AtomicWrite& how = {});
 
+/// Writes `bytes` to `path` under its own name, made at once and then
+/// filled, every write checked; not atomic, not synced. For a file whose
+/// name is what counts (a marker that must exist from the first instant).
+/// Throws std::runtime_error naming `path` and the system's reason.
+void write_file_in_place(const std::filesystem::path& path, std::string_view bytes);
+
 /// `.<name>.tmp` beside `path`: the temporary of a write without
 /// unique_temporary, which a killed write may leave (layouts that accept
 /// such a leftover name it by this function).

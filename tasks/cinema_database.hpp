@@ -16,7 +16,8 @@ namespace cinesched {
 /// File name of image i inside the database ("image_0007.png").
 std::string image_file_name(int image, ImageType type);
 
-/// Writes `dir/data.csv` for `views` atomically (temporary file, rename).
+/// Writes `dir/data.csv` for `views` atomically (runtime/atomic_file.hpp),
+/// unsynced: `dir` is a staging directory, whose seal syncs it.
 void write_cinema_csv(const std::filesystem::path& dir, const std::vector<View>& views,
                       ImageType type);
 

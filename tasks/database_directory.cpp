@@ -483,9 +483,12 @@ StagedDatabase::StagedDatabase(const fs::path& target, const std::string& job,
           fs::remove(e.path());
       }
     }
-    // Written whole or not at all: an adopted staging keeps the marker and
-    // job it had until the new ones are complete.
-    write_file_atomically(dir_ / kStagingMarker, lock_owner_line(), {.sync = Sync::later});
+    // The marker is the first name in a new staging directory, made in
+    // place: a kill at any moment leaves the directory empty or marked,
+    // never holding only a temporary (which would make it not ours). The
+    // job is written whole or not at all: an adopted staging keeps the one
+    // it had until the new one is complete.
+    write_file_in_place(dir_ / kStagingMarker, lock_owner_line());
     if (!job.empty()) write_file_atomically(dir_ / kStagingJob, job + "\n", {.sync = Sync::later});
   } catch (...) {
     std::error_code ec;

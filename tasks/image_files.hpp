@@ -19,8 +19,9 @@ namespace cinesched {
 /// "png" or "exr".
 std::string_view image_file_extension(ImageType type);
 
-/// Writes atomically: to a temporary name, then renamed, so a failure never
-/// leaves a truncated file under `path`. Throws std::runtime_error.
+/// Writes atomically (runtime/atomic_file.hpp, unsynced: the database's seal
+/// or step syncs it), so a failure never leaves a truncated file under
+/// `path`. Throws std::runtime_error.
 void write_image_file(const Image& image, const std::filesystem::path& path);
 
 /// Reads a file written by write_image_file (tests and tools): the whole

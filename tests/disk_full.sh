@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # A full disk at any point of a run (issue: reliability). Usage:
-#   disk_full.sh CINESCHED WORKDIR MPIEXEC NP_FLAG
+#   disk_full.sh CINESCHED WORKDIR MPIEXEC [MPIEXEC FLAGS...] NP_FLAG
 # On a 3 MiB tmpfs, with a database already there, the disk is filled up to a few KiB
 # before a run on 2 ranks: the run ends promptly (never a hang), exits 0 if it fitted or 3
 # (2 when not even the lock file fits, found before anything is written) with the system's
@@ -8,10 +8,11 @@
 # no lock file beside it. The same for --policy all's database of databases.
 # Mounting needs root (as the tests run here); elsewhere the test is skipped (exit 77).
 set -u
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 exe="$1"
 work="$2"
-mpiexec="$3"
-npflag="$4"
+shift 2
+mpiexec=("$@")
 if [ "$(id -u)" != 0 ]; then
   echo "SKIP: mounting a small tmpfs needs root"
   exit 77
@@ -27,35 +28,10 @@ fi
 trap 'cd / && umount "$small"' EXIT
 failures=0
 fail() { echo "FAIL: $*"; failures=$((failures + 1)); }
-render() { timeout 120 "$mpiexec" "$npflag" 2 "$exe" --log-level warn render --cells 16 "$@"; }
+render() { timeout 120 "${mpiexec[@]}" 2 "$exe" --log-level warn render --cells 16 "$@"; }
 
-# Files listed in a database's manifest against those present, and data.csv's rows
-# against the images: prints the image count.
-complete_database() {
-  local db="$1" listed present
-  [ -f "$db/.cinesched-database" ] || return 1
-  listed=$(sed -n '/"files"/,/]/p' "$db/.cinesched-database" | grep -o '"[^"]*"' | tr -d '"' |
-    grep -vx files | sort)
-  present=$(ls -A "$db" | grep -vx .cinesched-database | sort)
-  [ "$listed" = "$present" ] || return 1
-  local rows images
-  rows=$(tail -n +2 "$db/data.csv" | wc -l)
-  images=$(ls "$db" | grep -c '^image_')
-  [ "$rows" -eq "$images" ] || return 1
-  echo "$rows"
-}
-policies="adaptive.cdb multi-composite.cdb no-gather.cdb pipelined.cdb render-composite-overlap.cdb render-then-composite.cdb speedup.csv traditional.cdb"
-complete_set() {
-  local set="$1" rows="" r db
-  grep -q '"layout": "policies"' "$set/.cinesched-database" 2>/dev/null || return 1
-  [ "$(ls -A "$set" | grep -vx .cinesched-database | sort | tr '\n' ' ')" = "$policies " ] || return 1
-  for db in "$set"/*.cdb; do
-    r=$(complete_database "$db") || return 1
-    [ -z "$rows" ] || [ "$r" = "$rows" ] || return 1
-    rows=$r
-  done
-  echo "$rows"
-}
+. "$here/database_checks.sh"
+
 # Fills the tmpfs until `$1` KiB are left.
 fill_leaving() {
   rm -f "$small/filler"

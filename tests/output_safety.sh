@@ -11,6 +11,7 @@
 #   whole; a failure leaves the old one and nothing beside; it never mixes with a database
 #   of one policy, in either direction.
 set -u
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 exe="$1"
 work="$2"
 rm -rf "$work" && mkdir -p "$work" && cd "$work" || exit 1
@@ -18,22 +19,7 @@ failures=0
 fail() { echo "FAIL: $*"; failures=$((failures + 1)); }
 run() { "$exe" --log-level warn render --cells 8 "$@"; }
 
-# Files listed in a database's manifest, sorted, against those present.
-complete_database() {
-  local db="$1"
-  [ -f "$db/.cinesched-database" ] || return 1
-  local listed present
-  listed=$(sed -n '/"files"/,/]/p' "$db/.cinesched-database" | grep -o '"[^"]*"' | tr -d '"' |
-    grep -vx files | sort)
-  present=$(ls -A "$db" | grep -vx .cinesched-database | sort)
-  [ "$listed" = "$present" ] || return 1
-  # data.csv lists exactly the images present
-  local rows images
-  rows=$(tail -n +2 "$db/data.csv" | wc -l)
-  images=$(ls "$db" | grep -c '^image_')
-  [ "$rows" -eq "$images" ] || return 1
-  echo "$rows"
-}
+. "$here/database_checks.sh"
 
 echo "== a user's folder holding a run.json"
 mkdir project && echo '{"mine": 1}' >project/run.json && echo notes >project/notes.txt
@@ -44,21 +30,6 @@ grep -q "not a database this program wrote" out.txt || fail "user folder: messag
 [ "$(cat project/notes.txt)" = notes ] && [ "$(cat project/run.json)" = '{"mine": 1}' ] ||
   fail "user folder: content changed"
 
-# A database of policies (--policy all): the manifest's layout, exactly the seven
-# databases and speedup.csv, each database complete with the same image count.
-policies="adaptive.cdb multi-composite.cdb no-gather.cdb pipelined.cdb render-composite-overlap.cdb render-then-composite.cdb speedup.csv traditional.cdb"
-complete_set() {
-  local set="$1" rows="" r db
-  grep -q '"layout": "policies"' "$set/.cinesched-database" 2>/dev/null || return 1
-  [ "$(ls -A "$set" | grep -vx .cinesched-database | sort | tr '\n' ' ')" = "$policies " ] || return 1
-  for db in "$set"/*.cdb; do
-    r=$(complete_database "$db") || return 1
-    [ -z "$rows" ] || [ "$r" = "$rows" ] || return 1
-    rows=$r
-  done
-  [ "$(tail -n +2 "$set/speedup.csv" | wc -l)" -eq 7 ] || return 1
-  echo "$rows"
-}
 
 echo "== a user's db.cdb.partial"
 mkdir db.cdb.partial && echo keep >db.cdb.partial/thesis.tex

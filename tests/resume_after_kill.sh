@@ -8,7 +8,10 @@
 #   no-gather, resumed at 1 under traditional);
 # - a kept image that does not read back whole is rendered again;
 # - a staging directory of another job is not resumed, and is removed;
-# - a database already complete for the job is kept as it is.
+# - a database already complete for the job is kept as it is;
+# - --policy all's database, killed with one policy's database sealed and the next one's
+#   half staged, resumes both at 2 ranks and seals what an uninterrupted run seals;
+# - a mesh file edited in place, keeping its size and modification time, is another job.
 set -u
 exe="$1"
 work="$2"
@@ -64,7 +67,7 @@ kill_after_images() {
     kill -STOP $pids 2>/dev/null
     pids=$(tree $pid)
     kill -STOP $pids 2>/dev/null # any process forked since the last slice
-    staging=$(ls -d db.cdb.partial-* 2>/dev/null | head -1)
+    staging=$(ls -d $staged 2>/dev/null | head -1)
     n=$(images_in "$staging")
     [ "$n" -ge "$want" ] && break
     kill -0 $pid 2>/dev/null || break
@@ -73,8 +76,9 @@ kill_after_images() {
   done
   kill_tree $pid
   wait $pid 2>/dev/null
-  images_in "$(ls -d db.cdb.partial-* 2>/dev/null | head -1)"
+  images_in "$(ls -d $staged 2>/dev/null | head -1)"
 }
+staged='db.cdb.partial-*' # where kill_after_images counts the images staged
 
 run --policy traditional --out ref.cdb >ref.txt 2>&1 || fail "reference run: $(cat ref.txt)"
 [ "$(images_in ref.cdb)" = 40 ] || fail "reference run: $(images_in ref.cdb) images"
@@ -108,14 +112,42 @@ run --policy no-gather --out db.cdb --resume >resume.txt 2>&1 || fail "resume: $
 grep -q "already holds this job's 40 images" resume.txt || fail "complete: $(cat resume.txt)"
 [ "$(stat -c %i db.cdb/image_0000.png)" = "$inode" ] || fail "a complete database was rewritten"
 
-echo "== a database complete for the job, at 2 ranks under every policy"
-rm -rf all && mkdir all
-for p in traditional render-then-composite multi-composite no-gather pipelined adaptive; do
-  cp -a db.cdb "all/$p.cdb"
-done
-"${mpiexec[@]}" 2 "$exe" --log-level warn render "${job[@]}" --policy all --out all --resume \
+echo "== --policy all: killed mid-way, resumed at 2 ranks"
+run --policy all --out ref-set >ref.txt 2>&1 || fail "reference set: $(cat ref.txt)"
+staged='set.partial-*/render-then-composite.cdb.partial-*'
+kept=$(kill_after_images 4 "$exe" render "${job[@]}" --policy all --out set)
+staged='db.cdb.partial-*'
+[ -e set ] && fail "a killed --policy all left set"
+ls -d set.partial-*/traditional.cdb >/dev/null 2>&1 || fail "the kill was not after traditional's seal"
+"${mpiexec[@]}" 2 "$exe" --log-level info render "${job[@]}" --policy all --out set --resume \
   >resume.txt 2>&1 || fail "resume --policy all at 2 ranks: $(cat resume.txt)"
-[ "$(grep -c '(kept)' resume.txt)" = 6 ] || fail "resume --policy all: $(cat resume.txt)"
+grep -q "traditional.cdb  (kept)" resume.txt || fail "traditional.cdb not kept: $(cat resume.txt)"
+grep -q "$kept of 40 images kept" resume.txt || fail "render-then-composite: expected $kept kept: $(cat resume.txt)"
+for db in ref-set/*.cdb; do
+  why=$(same_database "$db" "set/$(basename "$db")") || fail "resumed $(basename "$db") differs: $why"
+done
+[ -z "$(ls -d set.partial-* set.lock 2>/dev/null)" ] || fail "left after the resumed set"
+inode=$(stat -c %i set/pipelined.cdb/image_0000.png)
+"${mpiexec[@]}" 2 "$exe" --log-level info render "${job[@]}" --policy all --out set --resume \
+  >resume.txt 2>&1 || fail "resume of a complete set: $(cat resume.txt)"
+grep -q "already holds this job's databases" resume.txt || fail "complete set: $(cat resume.txt)"
+[ "$(grep -c '(kept)' resume.txt)" = 7 ] || fail "complete set: $(cat resume.txt)"
+[ "$(stat -c %i set/pipelined.cdb/image_0000.png)" = "$inode" ] || fail "a complete set was rewritten"
+
+echo "== a mesh file edited in place, its size and modification time kept"
+printf 'ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nelement face 4\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 1 2\n3 0 1 3\n3 0 2 3\n3 1 2 3\n' >tetra.ply
+cp -p tetra.ply tetra.stamp
+rm -rf db.cdb
+kept=$(kill_after_images 4 "$exe" render "${job[@]}" --workload mesh:tetra.ply --policy traditional --out db.cdb)
+[ "$kept" -ge 1 ] || fail "mesh: nothing staged before the kill"
+sed -i 's/^0 0 1$/0 0 2/' tetra.ply
+touch -r tetra.stamp tetra.ply
+[ "$(stat -c %s.%Y tetra.ply)" = "$(stat -c %s.%Y tetra.stamp)" ] || fail "mesh: size or time changed"
+cmp -s tetra.ply tetra.stamp && fail "mesh: the edit did not change the file"
+run --workload mesh:tetra.ply --policy traditional --out db.cdb --resume >resume.txt 2>&1 ||
+  fail "mesh resume: $(cat resume.txt)"
+grep -q "nothing to resume" resume.txt || fail "an edited mesh was resumed: $(cat resume.txt)"
+grep -q "images_kept" db.cdb/run.json && fail "an edited mesh's images were kept"
 
 echo "== a staging directory of another job"
 rm -rf db.cdb
