@@ -133,13 +133,15 @@ void build_workload(std::optional<WorkloadStep>& input, const Job& job, const Co
 }
 
 // The job's database at `out`: one image set, continued when resuming.
-std::shared_ptr<CinemaSink> open_database(const Job& job, const RunOptions& options,
+std::shared_ptr<CinemaSink> open_database(const Comm& comm, const Job& job,
+                                          const RunOptions& options,
                                           const std::filesystem::path& out,
                                           const WorkloadStep& input) {
   CinemaSinkOptions sink{.layout = CinemaSinkOptions::Layout::one_image_set,
                          .write_images = options.write_images,
                          .seal_at_end_of_step = false,
-                         .job = resume_job(job)};
+                         // Rank 0 stages the database (and hashes a mesh file once).
+                         .job = comm.rank() == 0 ? resume_job(job) : std::string()};
   if (job.subset || !options.resume_from.empty()) {
     sink.resume = {.staged = options.resume_from, .all_views = input.camera_set()};
     for (int i = 0; i < job.images; ++i) sink.resume->view_numbers.push_back(job.view_number(i));
@@ -386,7 +388,7 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   const ScalarColouring colouring = input->step().colouring;
   std::shared_ptr<CinemaSink> database;
   if (!job.out.empty()) {
-    database = open_database(job, options, out, *input);
+    database = open_database(comm, job, options, out, *input);
     session.add_sink(database);
   }
   if (options.on_image) {

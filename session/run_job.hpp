@@ -24,6 +24,7 @@
 #include "runtime/log.hpp"
 #include "runtime/observer.hpp"
 #include "runtime/plan.hpp"
+#include "tasks/database_directory.hpp"
 #include "tasks/image_tasks.hpp"
 #include "tasks/job.hpp"
 #include "tasks/output_paths.hpp"

@@ -52,7 +52,8 @@ std::string writable_file_problem(const Comm& comm, const std::filesystem::path&
   return broadcast_string(comm, why);
 }
 
-std::string database_dir_problem(const Comm& comm, const std::vector<std::filesystem::path>& dbs) {
+std::string database_dir_problem(const Comm& comm, const std::vector<std::filesystem::path>& dbs,
+                                 SealedLayout layout) {
   namespace fs = std::filesystem;
   std::string why;
   for (const fs::path& db : dbs) {
@@ -62,7 +63,7 @@ std::string database_dir_problem(const Comm& comm, const std::vector<std::filesy
       break;
     }
     why = local_dir_problem(fs::absolute(db).parent_path());
-    if (why.empty()) why = database_replace_problem(fs::absolute(db));
+    if (why.empty()) why = database_replace_problem(fs::absolute(db), layout);
   }
   return broadcast_string(comm, why);
 }

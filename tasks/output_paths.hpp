@@ -8,14 +8,16 @@
 #include <vector>
 
 #include "runtime/comm.hpp"
+#include "tasks/database_directory.hpp"
 
 namespace cinesched {
 
 /// Why rank 0 could not write each database directory of `dbs` (its parent
 /// cannot be made or written, or it holds something other than an empty
-/// directory or a database this program wrote), or "";
-/// the same answer on every rank (collective).
-std::string database_dir_problem(const Comm& comm, const std::vector<std::filesystem::path>& dbs);
+/// directory or a database of `layout` this program wrote:
+/// database_replace_problem), or ""; the same answer on every rank (collective).
+std::string database_dir_problem(const Comm& comm, const std::vector<std::filesystem::path>& dbs,
+                                 SealedLayout layout = SealedLayout::listed_files);
 
 /// `dir` made absolute and normal, without a trailing separator: the path
 /// the database really takes (its staging directory is a sibling).

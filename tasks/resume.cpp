@@ -2,7 +2,13 @@
 
 #include <fmt/format.h>
 
+#include <libdeflate.h>
+
+#include <cstdint>
+#include <fstream>
+#include <memory>
 #include <nlohmann/json.hpp>
+#include <vector>
 
 #include "tasks/cinema_database.hpp"
 #include "tasks/database_directory.hpp"
@@ -10,6 +16,27 @@
 
 namespace cinesched {
 namespace fs = std::filesystem;
+namespace {
+
+// The CRC-32 of the file's contents in hex (libdeflate's, at memory speed),
+// or why it could not be read (a key no other run's matches unless the file
+// is as unreadable then). With the size beside it in the key, an edit that
+// keeps both size and modification time is missed with odds of 2^-32: a
+// resume key, not a defence against a crafted file.
+std::string file_crc32(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return "unreadable";
+  std::vector<char> buffer(1 << 20);
+  std::uint32_t crc = 0;
+  while (in) {
+    in.read(buffer.data(), std::streamsize(buffer.size()));
+    if (in.gcount() > 0) crc = libdeflate_crc32(crc, buffer.data(), std::size_t(in.gcount()));
+  }
+  if (!in.eof()) return "unreadable";
+  return fmt::format("{:08x}", crc);
+}
+
+}  // namespace
 
 std::string resume_job(const Job& job) {
   nlohmann::json key = {{"workload", to_string(job.workload)},
@@ -28,13 +55,14 @@ std::string resume_job(const Job& job) {
                                                                        : nlohmann::json("auto")}};
   }
   if (job.workload.kind == WorkloadKind::mesh) {
-    // The same path may name a different mesh by the time a run resumes.
+    // The same path may name a different mesh by the time a run resumes,
+    // and an edit may keep its size and modification time: its contents decide.
     std::error_code ec;
     const fs::path mesh = fs::absolute(job.workload.mesh_path, ec);
     key["mesh_path"] = mesh.string();
     if (!job.workload.colour_by.empty()) key["colour_by"] = job.workload.colour_by;
     key["mesh_bytes"] = fs::file_size(mesh, ec);
-    key["mesh_mtime_ns"] = fs::last_write_time(mesh, ec).time_since_epoch().count();
+    key["mesh_crc32"] = file_crc32(mesh);
   }
   return key.dump();
 }
