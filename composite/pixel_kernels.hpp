@@ -36,9 +36,13 @@ inline PixelsRef pixels_of(Image& image, std::size_t offset = 0) {
           image.planes() > 0 ? image.plane(0).data() + offset : nullptr, image.pixels()};
 }
 
-/// For each of `count` pixels keeps the nearer of dst and src in dst. On equal
-/// depth src wins iff `src_wins_ties`: callers pass true exactly when src holds
-/// fragments of lower ranks than dst, which makes the result order-independent.
+/// For each of `count` pixels keeps the nearer of dst and src in dst: the
+/// smaller depth, and at equal depth the smaller payload, compared as
+/// unsigned words in plane order. That is a total order on fragments, the
+/// one the renderer applies among a rank's own hits (render/renderer.cpp):
+/// the result is the same in any order of composites and for any split of
+/// the scene over ranks. `src_wins_ties` has no effect (equal depth and
+/// payload is the same fragment); it is kept for the callers that pass it.
 void composite_into(PixelsRef dst, PixelsCRef src, std::size_t count, int planes,
                     bool src_wins_ties);
 

@@ -87,12 +87,22 @@ Image make_subimage(ImageType type, Size size, int rank, int image, std::uint64_
 
 // Single-rank reference: min over ranks in rank order, the lower rank keeping
 // equal depths.
+// Whether a's pixel p is the nearer fragment: the smaller depth, then the
+// smaller payload words in plane order (composite/pixel_kernels.hpp).
+bool nearer(const Image& a, const Image& b, std::size_t p) {
+  if (a.depth()[p] != b.depth()[p]) return a.depth()[p] < b.depth()[p];
+  for (int k = 0; k < a.planes(); ++k) {
+    if (a.plane(k)[p] != b.plane(k)[p]) return a.plane(k)[p] < b.plane(k)[p];
+  }
+  return false;
+}
+
 Image reference(ImageType type, Size size, int ranks, int image, std::uint64_t seed) {
   Image best = make_subimage(type, size, 0, image, seed);
   for (int r = 1; r < ranks; ++r) {
     const Image sub = make_subimage(type, size, r, image, seed);
     for (std::size_t p = 0; p < best.pixels(); ++p) {
-      if (sub.depth()[p] < best.depth()[p]) {
+      if (nearer(sub, best, p)) {
         best.depth()[p] = sub.depth()[p];
         for (int k = 0; k < best.planes(); ++k) best.plane(k)[p] = sub.plane(k)[p];
       }
@@ -119,30 +129,55 @@ const ImageType kTypes[] = {ImageType::static_color, ImageType::explorable};
 
 // ---------------------------------------------------------------- kernels
 
-TEST(PixelKernels, MatchScalarRuleForEveryPlaneCountAndTieMode) {
+// The nearer fragment is the smaller (depth, payload words in plane order):
+// equal depths (a quarter of the pixels here) are decided by the payload,
+// and words equal up to the last plane by that plane, whatever the caller's
+// tie flag says. The same rule is what makes a 1-rank render equal the
+// composite of any split (Renderer, SameImages*).
+TEST(PixelKernels, KeepTheSmallestDepthThenPayloadForEveryPlaneCount) {
   std::mt19937 rng(7);
   for (int planes : {1, 2, 3}) {
     for (bool ties : {false, true}) {
-      const std::size_t n = 131;  // not a multiple of any vector width
-      std::vector<float> dd(n), sd(n);
-      std::vector<std::uint32_t> dp(n * planes), sp(n * planes);
-      for (std::size_t i = 0; i < n; ++i) {
-        dd[i] = i % 5 == 0 ? kInf : float(rng() % 4);
-        sd[i] = i % 7 == 0 ? kInf : float(rng() % 4);
-      }
-      for (auto& w : dp) w = rng();
-      for (auto& w : sp) w = rng();
-      auto expect_d = dd;
-      auto expect_p = dp;
-      for (std::size_t i = 0; i < n; ++i) {
-        if (ties ? sd[i] <= dd[i] : sd[i] < dd[i]) {
-          expect_d[i] = sd[i];
-          for (int k = 0; k < planes; ++k) expect_p[k * n + i] = sp[k * n + i];
+      for (bool over : {false, true}) {
+        const std::size_t n = 131;  // not a multiple of any vector width
+        std::vector<float> dd(n), sd(n);
+        std::vector<std::uint32_t> dp(n * planes), sp(n * planes);
+        for (std::size_t i = 0; i < n; ++i) {
+          dd[i] = i % 5 == 0 ? kInf : float(rng() % 4);
+          sd[i] = i % 7 == 0 ? kInf : float(rng() % 4);
         }
+        // Few word values, so that words are often equal in the first planes.
+        for (auto& w : dp) w = rng() % 3 == 0 ? 7u : rng();
+        for (auto& w : sp) w = rng() % 3 == 0 ? 7u : rng();
+        auto expect_d = dd;
+        auto expect_p = dp;
+        int decided_by_payload = 0;
+        for (std::size_t i = 0; i < n; ++i) {
+          bool take = sd[i] < dd[i];
+          if (sd[i] == dd[i]) {
+            std::vector<std::uint32_t> s, d;
+            for (int k = 0; k < planes; ++k) s.push_back(sp[k * n + i]), d.push_back(dp[k * n + i]);
+            take = s < d;
+            decided_by_payload += s != d;
+          }
+          if (take) {
+            expect_d[i] = sd[i];
+            for (int k = 0; k < planes; ++k) expect_p[k * n + i] = sp[k * n + i];
+          }
+        }
+        EXPECT_GT(decided_by_payload, 10);
+        if (over) {
+          std::vector<float> od(n, -1.0f);
+          std::vector<std::uint32_t> op(n * planes, 0xdeadu);
+          composite_over({od.data(), op.data(), n}, {dd.data(), dp.data(), n},
+                         {sd.data(), sp.data(), n}, n, planes, ties);
+          dd = od, dp = op;
+        } else {
+          composite_into({dd.data(), dp.data(), n}, {sd.data(), sp.data(), n}, n, planes, ties);
+        }
+        EXPECT_EQ(dd, expect_d) << "planes " << planes << " ties " << ties << " over " << over;
+        EXPECT_EQ(dp, expect_p) << "planes " << planes << " ties " << ties << " over " << over;
       }
-      composite_into({dd.data(), dp.data(), n}, {sd.data(), sp.data(), n}, n, planes, ties);
-      EXPECT_EQ(dd, expect_d) << "planes " << planes << " ties " << ties;
-      EXPECT_EQ(dp, expect_p) << "planes " << planes << " ties " << ties;
     }
   }
 }
