@@ -70,6 +70,121 @@ class FlushDenormals {
   unsigned saved_;
 };
 
+/// How render() paints a hit: the payload words it writes, from the
+/// triangle's own vertices and the ray only, so that the same triangle looks
+/// the same whichever rank holds it. Normals are turned to face the viewer
+/// (two-sided surfaces), which also makes the colour independent of winding.
+struct Paint {
+  bool explorable = false;
+  bool by_scalar = false;  // static images: colour by the scalar
+  float lo = 0, scale = 0;
+  const std::array<float, 3>* table = nullptr;
+  const float* corners = nullptr;  // the three vertex scalars of each triangle
+};
+
+inline float scalar_at(const float* cs, float u, float v) {
+  return (1.0f - u - v) * cs[0] + u * cs[1] + v * cs[2];
+}
+
+/// A static image's brightness of a hit with geometric normal n on a ray along d.
+inline float shade_of(float nx, float ny, float nz, float dx, float dy, float dz) {
+  const float inv = 1.0f / std::sqrt(nx * nx + ny * ny + nz * nz);
+  return shading::shade((nx * dx + ny * dy + nz * dz) * inv);
+}
+
+inline std::uint32_t base_rgba(float shade) {
+  return pack_rgba(kBase[0] * shade, kBase[1] * shade, kBase[2] * shade);
+}
+
+inline std::uint32_t scalar_rgba(const Paint& p, float s, float shade) {
+  const std::array<float, 3>& c = p.table[colour_index((s - p.lo) * p.scale)];
+  return pack_rgba(c[0] * shade, c[1] * shade, c[2] * shade);
+}
+
+/// The octahedral encoding of n turned towards the viewer (encode_octahedral
+/// spelled out: GCC 12 does not vectorise through its struct return). It is
+/// scale-invariant: n needs no normalising.
+inline void facing_octahedral(float nx, float ny, float nz, float dx, float dy, float dz, float& eu,
+                              float& ev) {
+  const float flip = nx * dx + ny * dy + nz * dz > 0.0f ? -1.0f : 1.0f;
+  const float x = nx * flip, y = ny * flip, z = nz * flip;
+  const float l1 = std::abs(x) + std::abs(y) + std::abs(z);
+  const float ou = x / l1, ov = y / l1;
+  const float fu = (1.0f - std::abs(ov)) * (ou < 0.0f ? -1.0f : 1.0f);
+  const float fv = (1.0f - std::abs(ou)) * (ov < 0.0f ? -1.0f : 1.0f);
+  eu = z < 0.0f ? fu : ou;
+  ev = z < 0.0f ? fv : ov;
+}
+
+/// One hit as the filter sees it.
+struct Hit {
+  unsigned prim = 0;
+  float u = 0, v = 0, nx = 0, ny = 0, nz = 0;
+};
+
+/// The payload words of `hit` on a ray along d, as the lane loops of
+/// trace() write them (static images: one word; explorable: three).
+std::array<std::uint32_t, 3> words_of(const Paint& p, const Hit& hit, float dx, float dy,
+                                      float dz) {
+  const float* cs = p.corners + 3 * std::size_t(hit.prim);
+  if (!p.explorable) {
+    const float shade = shade_of(hit.nx, hit.ny, hit.nz, dx, dy, dz);
+    return {p.by_scalar ? scalar_rgba(p, scalar_at(cs, hit.u, hit.v), shade) : base_rgba(shade), 0u,
+            0u};
+  }
+  float eu = 0, ev = 0;
+  facing_octahedral(hit.nx, hit.ny, hit.nz, dx, dy, dz, eu, ev);
+  return {std::bit_cast<std::uint32_t>(scalar_at(cs, hit.u, hit.v)),
+          std::bit_cast<std::uint32_t>(eu), std::bit_cast<std::uint32_t>(ev)};
+}
+
+/// The intersect context of a packet: Embree's, followed by what the filter
+/// keeps per lane (ray id): the nearest fragment accepted so far.
+struct NearestContext {
+  RTCIntersectContext embree;  // first: Embree reads only this part
+  const Paint* paint = nullptr;
+  float t[16];
+  Hit hit[16];
+};
+
+/// Makes a ray's hit the smallest (depth, payload words) of all the hits
+/// along it, whatever order the BVH finds them in: the same total order the
+/// composite applies across ranks (composite/pixel_kernels.hpp), so the
+/// nearest fragment of the whole scene does not depend on how the triangles
+/// are split over ranks or over BVH leaves. Otherwise two triangles that
+/// share an edge a ray meets (equal depth) would be decided by traversal
+/// order, which changes with the BVH, hence with the rank count.
+void nearest_fragment_filter(const RTCFilterFunctionNArguments* args) {
+  // The context is this trace's own NearestContext (const only in Embree's signature).
+  auto* near = reinterpret_cast<NearestContext*>(const_cast<RTCIntersectContext*>(args->context));
+  for (unsigned i = 0; i < args->N; ++i) {
+    if (args->valid[i] == 0) continue;
+    const unsigned lane = RTCRayN_id(args->ray, args->N, i);
+    const float t = RTCRayN_tfar(args->ray, args->N, i);  // the candidate's distance
+    const Hit hit{RTCHitN_primID(args->hit, args->N, i), RTCHitN_u(args->hit, args->N, i),
+                  RTCHitN_v(args->hit, args->N, i),      RTCHitN_Ng_x(args->hit, args->N, i),
+                  RTCHitN_Ng_y(args->hit, args->N, i),   RTCHitN_Ng_z(args->hit, args->N, i)};
+    bool nearer = t < near->t[lane];
+    if (!nearer && t == near->t[lane]) {
+      const float dx = RTCRayN_dir_x(args->ray, args->N, i),
+                  dy = RTCRayN_dir_y(args->ray, args->N, i),
+                  dz = RTCRayN_dir_z(args->ray, args->N, i);
+      nearer = words_of(*near->paint, hit, dx, dy, dz) <
+               words_of(*near->paint, near->hit[lane], dx, dy, dz);
+    }
+    if (!nearer) {
+      args->valid[i] = 0;
+      continue;
+    }
+    near->t[lane] = t;
+    near->hit[lane] = hit;
+    // Embree passes on only hits within tfar as it rounds their distance
+    // (a reciprocal, not a division): a margin lets every hit as near as
+    // this one reach the comparison above. The depth written is near->t.
+    RTCRayN_tfar(args->ray, args->N, i) = t + t * 0x1p-16f;
+  }
+}
+
 }  // namespace
 
 struct Renderer::Impl {
@@ -135,12 +250,20 @@ Renderer::Renderer(const MeshView& mesh) : impl_(std::make_unique<Impl>()) {
     check("rtcSetNewGeometryBuffer");
     std::memcpy(vb, mesh.positions.data(), mesh.positions.size() * sizeof(float));
     std::memcpy(ib, mesh.indices.data(), mesh.indices.size() * sizeof(std::uint32_t));
+    rtcSetGeometryIntersectFilterFunction(geom, nearest_fragment_filter);
     rtcCommitGeometry(geom);
     rtcAttachGeometry(impl_->scene, geom);
     rtcReleaseGeometry(geom);
   }
   // Medium quality: the builders that are deterministic across thread counts.
   rtcSetSceneBuildQuality(impl_->scene, RTC_BUILD_QUALITY_MEDIUM);
+  // Robust: the watertight triangle test, whose result for a ray and a
+  // triangle is the same in Embree's packet and single-ray traversal. Which
+  // of the two a ray gets depends on how many rays of its packet are still
+  // active in a BVH node, i.e. on the BVH, hence on the rank count: with the
+  // default test a ray through an edge two triangles share can hit one of
+  // them in one BVH and neither (a crack) in another.
+  rtcSetSceneFlags(impl_->scene, RTC_SCENE_FLAG_ROBUST);
   rtcCommitScene(impl_->scene);
   check("rtcCommitScene");
 }
@@ -170,8 +293,13 @@ RenderSample Renderer::Impl::trace(const View& view, Image& out, const ScalarCol
   if (width <= 0 || height <= 0) return {};
   const bool explorable = out.type() == ImageType::explorable;
   const bool by_scalar = !explorable && colouring.enabled;
-  const float scale = colouring.hi > colouring.lo ? 1.0f / (colouring.hi - colouring.lo) : 0.0f;
-  const std::array<float, 3>* table = colour_table(colouring.map);
+  const Paint paint{
+      .explorable = explorable,
+      .by_scalar = by_scalar,
+      .lo = colouring.lo,
+      .scale = colouring.hi > colouring.lo ? 1.0f / (colouring.hi - colouring.lo) : 0.0f,
+      .table = colour_table(colouring.map),
+      .corners = corner_scalars.data()};
   const PixelRect before = out.written();  // taking the planes below widens it
   const std::vector<PixelRect> drawn_before(out.drawn().begin(), out.drawn().end());
   const auto clear_before = [&] {
@@ -233,9 +361,10 @@ RenderSample Renderer::Impl::trace(const View& view, Image& out, const ScalarCol
 
   tbb::parallel_for(tbb::blocked_range<int>(0, tiles_x * tiles_y), [&](const auto& range) {
     FlushDenormals ftz;
-    RTCIntersectContext context;
-    rtcInitIntersectContext(&context);
-    context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    NearestContext near;
+    rtcInitIntersectContext(&near.embree);
+    near.embree.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    near.paint = &paint;
     alignas(64) RTCRayHit16 rh;
     alignas(64) int valid[16];
     // Shaded lanes, copied out a packet row (4 contiguous pixels) at a time.
@@ -271,25 +400,19 @@ RenderSample Renderer::Impl::trace(const View& view, Image& out, const ScalarCol
       for (int py = ty0; py < ty1; py += kPacket) {
         for (int px = tx0; px < tx1; px += kPacket) {
           rays.packet(px, py, tx1, ty1, rh, valid);
+          std::fill_n(near.t, 16, std::numeric_limits<float>::infinity());
           if (footprint.overlaps(px, py, px + kPacket, py + kPacket))
-            rtcIntersect16(valid, scene, &context, &rh);
-          // Colour, normal and scalar come from the triangle's own vertices
-          // and the ray only, so the same triangle looks the same whichever
-          // rank holds it. Normals are turned to face the viewer (two-sided
-          // surfaces), which also makes the colour independent of winding.
+            rtcIntersect16(valid, scene, &near.embree, &rh);
+          // The payload as words_of() computes it, lane-parallel; a hit's
+          // depth is the filter's (Embree's tfar carries its margin).
           if (!explorable) {
 #pragma omp simd
             for (int l = 0; l < 16; ++l) {
               const bool hit = rh.hit.geomID[l] != RTC_INVALID_GEOMETRY_ID;
-              const float nx = rh.hit.Ng_x[l], ny = rh.hit.Ng_y[l], nz = rh.hit.Ng_z[l];
-              const float inv = 1.0f / std::sqrt(nx * nx + ny * ny + nz * nz);
-              const float facing =
-                  (nx * rh.ray.dir_x[l] + ny * rh.ray.dir_y[l] + nz * rh.ray.dir_z[l]) * inv;
-              const float shade = shading::shade(facing);
-              const std::uint32_t rgba =
-                  pack_rgba(kBase[0] * shade, kBase[1] * shade, kBase[2] * shade);
-              lane_depth[l] = hit ? rh.ray.tfar[l] : kBackgroundDepth;
-              lane0[l] = hit ? rgba : 0u;
+              const float shade = shade_of(rh.hit.Ng_x[l], rh.hit.Ng_y[l], rh.hit.Ng_z[l],
+                                           rh.ray.dir_x[l], rh.ray.dir_y[l], rh.ray.dir_z[l]);
+              lane_depth[l] = hit ? near.t[l] : kBackgroundDepth;
+              lane0[l] = hit ? base_rgba(shade) : 0u;
               lane_shade[l] = shade;
             }
             if (by_scalar) {
@@ -297,32 +420,18 @@ RenderSample Renderer::Impl::trace(const View& view, Image& out, const ScalarCol
               for (int l = 0; l < 16; ++l) {
                 if (rh.hit.geomID[l] == RTC_INVALID_GEOMETRY_ID) continue;
                 const float* cs = corners + 3 * std::size_t(rh.hit.primID[l]);
-                const float u = rh.hit.u[l], v = rh.hit.v[l];
-                const float s = (1.0f - u - v) * cs[0] + u * cs[1] + v * cs[2];
-                const std::array<float, 3>& c = table[colour_index((s - colouring.lo) * scale)];
                 lane0[l] =
-                    pack_rgba(c[0] * lane_shade[l], c[1] * lane_shade[l], c[2] * lane_shade[l]);
+                    scalar_rgba(paint, scalar_at(cs, rh.hit.u[l], rh.hit.v[l]), lane_shade[l]);
               }
             }
           } else {
-            // The octahedral encoding is scale-invariant: Ng needs no
-            // normalising, only turning towards the viewer.
 #pragma omp simd
             for (int l = 0; l < 16; ++l) {
               const bool hit = rh.hit.geomID[l] != RTC_INVALID_GEOMETRY_ID;
-              const float nx = rh.hit.Ng_x[l], ny = rh.hit.Ng_y[l], nz = rh.hit.Ng_z[l];
-              const float facing =
-                  nx * rh.ray.dir_x[l] + ny * rh.ray.dir_y[l] + nz * rh.ray.dir_z[l];
-              const float flip = facing > 0.0f ? -1.0f : 1.0f;
-              // encode_octahedral spelled out: GCC 12 does not vectorise
-              // through its struct return.
-              const float x = nx * flip, y = ny * flip, z = nz * flip;
-              const float l1 = std::abs(x) + std::abs(y) + std::abs(z);
-              const float ou = x / l1, ov = y / l1;
-              const float fu = (1.0f - std::abs(ov)) * (ou < 0.0f ? -1.0f : 1.0f);
-              const float fv = (1.0f - std::abs(ou)) * (ov < 0.0f ? -1.0f : 1.0f);
-              const float eu = z < 0.0f ? fu : ou, ev = z < 0.0f ? fv : ov;
-              lane_depth[l] = hit ? rh.ray.tfar[l] : kBackgroundDepth;
+              float eu = 0, ev = 0;
+              facing_octahedral(rh.hit.Ng_x[l], rh.hit.Ng_y[l], rh.hit.Ng_z[l], rh.ray.dir_x[l],
+                                rh.ray.dir_y[l], rh.ray.dir_z[l], eu, ev);
+              lane_depth[l] = hit ? near.t[l] : kBackgroundDepth;
               lane1[l] = hit ? std::bit_cast<std::uint32_t>(eu) : 0u;
               lane2[l] = hit ? std::bit_cast<std::uint32_t>(ev) : 0u;
             }
@@ -330,8 +439,7 @@ RenderSample Renderer::Impl::trace(const View& view, Image& out, const ScalarCol
             // read triangle 0's scalars (primID was preset) and drop them.
             for (int l = 0; l < 16; ++l) {
               const float* cs = corners + 3 * std::size_t(rh.hit.primID[l]);
-              const float u = rh.hit.u[l], v = rh.hit.v[l];
-              const float s = (1.0f - u - v) * cs[0] + u * cs[1] + v * cs[2];
+              const float s = scalar_at(cs, rh.hit.u[l], rh.hit.v[l]);
               lane0[l] = rh.hit.geomID[l] != RTC_INVALID_GEOMETRY_ID
                              ? std::bit_cast<std::uint32_t>(s)
                              : 0u;

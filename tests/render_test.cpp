@@ -1123,38 +1123,65 @@ TEST(Renderer, NoCracksAlongTriangleEdges) {
   }
 }
 
-TEST(Renderer, SameTriangleLooksTheSameOnEveryRank) {
-  // Rendering each rank's piece and keeping the nearest fragment must give the
-  // one-rank image: colour may not depend on who owns a triangle.
-  const int w = 96, h = 80;
-  const auto spec = parse_workload("imbalanced");
-  const auto views = make_views(CameraSetKind::cinema, 3, kUnit, w, h);
-  const Renderer whole(build_workload(spec, Decomposition(1, 12, kUnit), 0));
-  const Decomposition d(8, 12, kUnit);
-  std::vector<std::unique_ptr<Renderer>> parts;
-  for (int r = 0; r < 8; ++r)
-    parts.push_back(std::make_unique<Renderer>(build_workload(spec, d, r)));
-  for (const View& view : views) {
-    Image expected(ImageType::static_color, w, h), composite(ImageType::static_color, w, h);
-    whole.render(view, expected);
-    for (const auto& part : parts) {
-      Image piece(ImageType::static_color, w, h);
-      part->render(view, piece);
-      for (std::size_t p = 0; p < piece.pixels(); ++p) {
-        if (piece.depth()[p] < composite.depth()[p]) {
-          composite.depth()[p] = piece.depth()[p];
-          composite.plane(0)[p] = piece.plane(0)[p];
+// The nearer of two fragments, as the composite keeps it
+// (composite/pixel_kernels.hpp): the smaller depth, then the smaller payload
+// words in plane order.
+bool nearer(const Image& a, const Image& b, std::size_t p) {
+  if (a.depth()[p] != b.depth()[p]) return a.depth()[p] < b.depth()[p];
+  for (int k = 0; k < a.planes(); ++k) {
+    if (a.plane(k)[p] != b.plane(k)[p]) return a.plane(k)[p] < b.plane(k)[p];
+  }
+  return false;
+}
+
+// Rendering each rank's piece and keeping the nearer fragment gives the
+// one-rank image bit for bit, for every split. Which of Embree's traversals
+// (a packet, or one ray) meets a triangle depends on the BVH, hence on the
+// split, and a ray through an edge two triangles share may hit both at one
+// depth: the renderer must make neither matter (render/renderer.cpp). The
+// views are ones of a sweep of 200 at 2, 3, 4 and 8 ranks where a renderer
+// without the robust test had a crack in one BVH only (48 and 136, 3 ranks)
+// and one without the ordering filter a tie decided by the BVH (81, 3 and 4
+// ranks); plus an isosurface.
+TEST(Renderer, TheNearestFragmentOfEverySplitIsTheWholeScenesRender) {
+  const ScalarColouring colouring{.enabled = true, .lo = 0, .hi = 1};
+  struct Case {
+    const char* workload;
+    int size, cells, set;
+    std::vector<int> views;
+  };
+  for (const Case& c : {Case{"imbalanced", 256, 64, 200, {48, 81, 136}},
+                        Case{"isosurface", 160, 12, 6, {0, 1, 2, 3, 4, 5}}}) {
+    const auto spec = parse_workload(c.workload);
+    const auto views = make_views(CameraSetKind::cinema, c.set, kUnit, c.size, c.size);
+    const Renderer whole(build_workload(spec, Decomposition(1, c.cells, kUnit), 0));
+    for (int ranks : {2, 3, 4, 8}) {
+      const Decomposition d(ranks, c.cells, kUnit);
+      std::vector<std::unique_ptr<Renderer>> parts;
+      for (int r = 0; r < ranks; ++r)
+        parts.push_back(std::make_unique<Renderer>(build_workload(spec, d, r)));
+      for (ImageType type : {ImageType::static_color, ImageType::explorable}) {
+        for (int v : c.views) {
+          Image expected(type, c.size, c.size), composite(type, c.size, c.size);
+          whole.render(views[v], expected, colouring);
+          for (const auto& part : parts) {
+            Image piece(type, c.size, c.size);
+            part->render(views[v], piece, colouring);
+            for (std::size_t p = 0; p < piece.pixels(); ++p) {
+              if (!nearer(piece, composite, p)) continue;
+              composite.depth()[p] = piece.depth()[p];
+              for (int k = 0; k < piece.planes(); ++k) composite.plane(k)[p] = piece.plane(k)[p];
+            }
+          }
+          std::size_t differ = 0;
+          for (std::size_t p = 0; p < expected.pixels(); ++p)
+            differ += nearer(expected, composite, p) || nearer(composite, expected, p);
+          EXPECT_EQ(differ, 0u) << c.workload << ", " << ranks << " ranks, " << to_string(type)
+                                << ", view " << v;
+          EXPECT_GT(hit_pixels(expected), expected.pixels() / 10);
         }
       }
     }
-    std::size_t differ = 0;
-    for (std::size_t p = 0; p < expected.pixels(); ++p) {
-      // Pixels on a cube edge may see either face: same depth, other colour.
-      if (expected.plane(0)[p] != composite.plane(0)[p]) ++differ;
-      EXPECT_FLOAT_EQ(expected.depth()[p], composite.depth()[p]);
-    }
-    EXPECT_LE(differ, expected.pixels() / 200);
-    EXPECT_GT(hit_pixels(expected), expected.pixels() / 3);
   }
 }
 
