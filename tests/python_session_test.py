@@ -286,6 +286,81 @@ def test_marching_cubes_of_a_grid():
         pass
 
 
+def test_budget_compositor_time_budget_and_close():
+    """budget_bytes batches within the budget, every compositor gives the
+    same images, time_budget_seconds renders a prefix of the views, and a
+    closed Session refuses further use."""
+    positions, indices, scalars = my_square()
+    views = 8
+    step = dict(scalars=scalars, bounds=BOX, camera="cinema", count=views, width=W, height=H,
+                colouring=(-1.0, 1.0))
+    image = W * H * 8  # a static image: float depth and RGBA8
+
+    def run(**options):
+        got = {}
+        with cinesched.Session(comm, policy="no-gather", threads=1, **options) as session:
+            session.add_callback(lambda e: got.__setitem__(e["view"], (e["depth"], e["rgba"])))
+            report = session.render(0.0, 0, positions, indices, **step)
+        return got, report
+
+    def same(a, b):
+        return a.keys() == b.keys() and all(
+            np.array_equal(a[v][0], b[v][0]) and np.array_equal(a[v][1], b[v][1]) for v in a)
+
+    ref, report = run()
+    check(report["batch_size"] == views, f"unlimited: batch of {report['batch_size']}")
+    check(comm.allreduce(len(ref), op=MPI.SUM) == views, "not every view delivered")
+    budget = 8 * image  # one image in flight needs five: itself and the compositor's scratch
+    got, report = run(budget_bytes=budget)
+    check(report["batch_size"] < views, f"budget of 8 images: batch of {report['batch_size']}")
+    check(0 < report["peak_reserved_bytes"] <= budget,
+          f"budget {budget}: peak reserved {report['peak_reserved_bytes']}")
+    check(same(got, ref), "the budgeted run's images differ")
+    for compositor in ("binary-swap", "radix-k"):
+        got, _ = run(compositor=compositor)
+        check(same(got, ref), f"{compositor}'s images differ from direct-send's")
+    for bad, words in ((dict(compositor="tree"), "radix-k"), (dict(budget_bytes="lots"), "budget_bytes")):
+        try:
+            run(**bad)
+            check(False, f"{bad} was accepted")
+        except cinesched.ArgumentError as e:
+            check(words in e.message, f"{bad}: message {e.message!r}")
+    try:  # below one image: the plan is refused, with both numbers, on every rank
+        run(budget_bytes=image // 2)
+        check(False, "a budget of half an image was accepted")
+    except cinesched.Error as e:
+        check(str(image // 2) in e.message and str(image) in e.message, f"message {e.message!r}")
+
+    with cinesched.Session(comm, policy="no-gather", threads=1) as session:
+        report = session.render(0.0, 0, positions, indices, time_budget_seconds=1e6, **step)
+        check(report["images"] == views and report["views_requested"] == views,
+              f"a budget of 1e6 s: {report['images']} of {report['views_requested']} views")
+        check(report["predicted_seconds"] > 0, "no prediction under a time budget")
+        report = session.render(0.1, 1, None, None, time_budget_seconds=1e-9,
+                                geometry_changed=False, **step)
+        check(report["images"] == 1, f"a budget nothing fits: {report['images']} images, not 1")
+        try:
+            session.render(0.2, 2, None, None, time_budget_seconds="soon", geometry_changed=False,
+                           **step)
+            check(False, "time_budget_seconds='soon' was accepted")
+        except cinesched.ArgumentError as e:
+            check("time_budget_seconds" in e.message, f"message {e.message!r}")
+
+    session = cinesched.Session(comm, policy="no-gather", threads=1)
+    session.close()
+    session.close()  # a second close is harmless
+    for use in (lambda: session.render(0.0, 0, positions, indices, **step),
+                lambda: session.threads, lambda: session.add_cinema_sink("/nonexistent/closed.cdb")):
+        try:
+            use()
+            check(False, "a closed Session was used")
+        except RuntimeError as e:
+            check("closed" in str(e), f"closed Session: {e!r}")
+    # The communicator is free for a new Session.
+    _, report = run()
+    check(report["images"] == views, "no Session works after a close()")
+
+
 def main():
     out = sys.argv[1]
     if rank == 0:
@@ -293,7 +368,8 @@ def main():
     comm.Barrier()
     tests = [lambda: test_time_steps_sink_and_failing_callback(out),
              lambda: test_restart_continues_the_database(out), test_bad_argument_on_one_rank,
-             test_explorable_image_of_a_host_camera, test_marching_cubes_of_a_grid]
+             test_explorable_image_of_a_host_camera, test_marching_cubes_of_a_grid,
+             test_budget_compositor_time_budget_and_close]
     for test in tests:
         test()
     failed = comm.allreduce(len(failures), op=MPI.SUM)

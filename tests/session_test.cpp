@@ -20,6 +20,7 @@
 #include "policies/policy.hpp"
 #include "render/decomposition.hpp"
 #include "render/mesh_file.hpp"
+#include "render/normal_encoding.hpp"
 #include "render/renderer.hpp"
 #include "render/workload.hpp"
 #include "session/session.hpp"
@@ -410,6 +411,191 @@ TEST(Session, AdaptiveLearnsFromThePreviousStep) {
   EXPECT_NE(second.policy, "adaptive");
   EXPECT_NO_THROW(find_policy(second.policy));
   EXPECT_EQ(second.images, kViews);
+}
+
+// Under a budget of eight images per rank (one image in flight needs five:
+// itself and the compositor's scratch) the policies that can batch do,
+// what each rank held stays within the budget (the reservation and the
+// bytes the data store really held), and the images are those of the
+// unlimited run.
+TEST(Session, ABudgetIsNeverExceededAndTheImagesStayTheSame) {
+  Comm comm(MPI_COMM_WORLD);
+  const TriangleMesh whole = whole_scene(), mine = my_part(whole, comm);
+  for (ImageType type : {ImageType::static_color, ImageType::explorable}) {
+    const std::vector<Image> ref = reference(whole, step_of(whole, 0, type));
+    const std::uint64_t budget = 8 * image_bytes(type, kWidth, kHeight);
+    int batched = 0;  // policies whose batches were fewer than the views
+    for (const char* policy : {"render-then-composite", "multi-composite", "no-gather",
+                               "render-composite-overlap", "pipelined"}) {
+      Session session(MPI_COMM_WORLD,
+                      {.policy = find_policy(policy), .threads = 2, .budget_bytes = budget});
+      Collected got;
+      session.add_sink(collect(got));
+      for (int s = 0; s < 2; ++s) {
+        StepInput step = step_of(mine, 0.5 * s, type);
+        step.geometry_changed = s == 0;
+        const StepReport r = session.render(step);
+        EXPECT_EQ(r.images, kViews) << policy;
+        EXPECT_LE(r.peak_reserved_bytes, budget) << policy;
+        EXPECT_LE(r.local.peak_reserved_bytes, budget) << policy << " rank " << comm.rank();
+        EXPECT_LE(r.local.peak_live_bytes, budget) << policy << " rank " << comm.rank();
+        EXPECT_GT(r.local.peak_live_bytes, 0u) << policy;
+        batched += s == 0 && r.batch_size < kViews;
+      }
+      EXPECT_EQ(sum_over(comm, int(got.images.size())), 2 * kViews) << policy;
+      for (const auto& [key, image] : got.images)
+        EXPECT_TRUE(image == ref.at(key.second)) << policy << " view " << key.second;
+    }
+    EXPECT_GE(batched, 3) << "the budget made too few policies batch: it was not tested";
+  }
+}
+
+// A plan refused on one rank only (a budget below one image there): every
+// rank throws the same Error, naming that rank and its reason with both
+// numbers, before anything renders; the other ranks' plans are not run.
+TEST(Session, APlanRefusedOnOneRankIsOneErrorEverywhereWithItsReason) {
+  Comm comm(MPI_COMM_WORLD);
+  const TriangleMesh mine = my_part(whole_scene(), comm);
+  const int victim = std::min(1, comm.size() - 1);
+  const std::uint64_t image = image_bytes(ImageType::static_color, kWidth, kHeight);
+  const std::uint64_t budget = comm.rank() == victim ? image / 2 : kUnlimitedBytes;
+  Session session(MPI_COMM_WORLD,
+                  {.policy = find_policy("no-gather"), .threads = 1, .budget_bytes = budget});
+  std::atomic<int> delivered{0};
+  session.add_sink(callback_sink([&](const ImageEvent&) { ++delivered; }));
+  for (int attempt = 0; attempt < 2; ++attempt) {  // and again: still one Error, no hang
+    try {
+      session.render(step_of(mine, attempt, ImageType::static_color));
+      ADD_FAILURE() << "a budget of half an image on rank " << victim << " was accepted";
+    } catch (const Error& e) {
+      EXPECT_EQ(e.rank(), victim) << e.what();
+      EXPECT_EQ(e.kind(), ErrorKind::bad_input) << e.what();
+      EXPECT_NE(e.message().find(std::to_string(image / 2)), std::string::npos) << e.what();
+      EXPECT_NE(e.message().find(std::to_string(image)), std::string::npos) << e.what();
+      EXPECT_EQ(e.message().find("another rank"), std::string::npos) << e.what();
+      // The same words on every rank: rank 0 compares its text with each rank's.
+      const std::string text = e.what();
+      int length = int(text.size()), longest = 0;
+      MPI_Allreduce(&length, &longest, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+      std::string padded = text;
+      padded.resize(std::size_t(longest) + 1, '\0');
+      std::string first = padded;
+      MPI_Bcast(first.data(), longest + 1, MPI_CHAR, 0, MPI_COMM_WORLD);
+      EXPECT_EQ(padded, first) << "rank " << comm.rank() << " threw another Error";
+    }
+  }
+  EXPECT_EQ(sum_over(comm, delivered.load()), 0);
+}
+
+// Steps of an equal time are refused as bad input on every rank, with the
+// database kept as it was; a time one ulp apart is a step of its own, and
+// data.csv reads back both times exactly.
+TEST(Session, StepsOfEqualTimeAreRefusedAndNearlyEqualOnesKeptApart) {
+  Comm comm(MPI_COMM_WORLD);
+  const TriangleMesh mine = my_part(whole_scene(), comm);
+  Session session(MPI_COMM_WORLD, {.policy = find_policy("no-gather"), .threads = 1});
+  const fs::path db = scratch(comm, "equal_times");
+  session.add_sink(std::make_shared<CinemaSink>(db));
+  const double t0 = 0.1, t1 = std::nextafter(0.1, 1.0);
+  StepInput step = step_of(mine, t0, ImageType::static_color);
+  step.cycle = 1;
+  session.render(step);
+  step.geometry_changed = false;
+  step.cycle = 2;  // a new cycle at the same time
+  try {
+    session.render(step);
+    ADD_FAILURE() << "a second step at time 0.1 was accepted";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::bad_input) << e.what();
+    EXPECT_NE(e.message().find("time 0.1 is in the database"), std::string::npos) << e.what();
+  }
+  if (comm.rank() == 0) {
+    EXPECT_EQ(read_cinema_csv(db / "data.csv").rows.size(), std::size_t(kViews));
+  }
+  step.time = t1;
+  const StepReport r = session.render(step);
+  EXPECT_EQ(r.images, kViews);
+  if (comm.rank() == 0) {
+    const CinemaTable table = read_cinema_csv(db / "data.csv");
+    ASSERT_EQ(table.rows.size(), std::size_t(2 * kViews));
+    std::set<std::string> texts;
+    for (std::size_t k = 0; k < table.rows.size(); ++k) {
+      EXPECT_EQ(std::stod(table.rows[k][0]), k < std::size_t(kViews) ? t0 : t1) << k;
+      texts.insert(table.rows[k][0]);
+    }
+    EXPECT_EQ(texts.size(), 2u) << "two times one ulp apart were written alike";
+  }
+}
+
+// Explorable images from the Session hold the scene's values, not just
+// files: a square in z = 0 (scalar = x, split over the ranks by x) seen
+// head-on from z = 3. Each hit pixel's depth is the distance along its ray
+// to the plane, its scalar the x where the ray meets it, its normal +z;
+// background holds zero payload; the database's EXR reads back equal.
+TEST(Session, ExplorableImagesHoldTheDepthScalarAndNormalOfTheScene) {
+  Comm comm(MPI_COMM_WORLD);
+  const float x0 = -1.0f + 2.0f * float(comm.rank()) / float(comm.size());
+  const float x1 = -1.0f + 2.0f * float(comm.rank() + 1) / float(comm.size());
+  TriangleMesh square;
+  square.positions = {x0, -0.5f, 0, x1, -0.5f, 0, x1, 0.5f, 0, x0, 0.5f, 0};
+  square.indices = {0, 1, 2, 0, 2, 3};
+  square.scalars = {x0, x1, x1, x0};
+  const int w = 64, h = 48;
+  View head_on;
+  head_on.camera = {
+      .position = {0, 0, 3}, .direction = {0, 0, -1}, .up = {0, 1, 0}, .fov_y_degrees = 45};
+  Session session(MPI_COMM_WORLD, {.policy = find_policy("no-gather"), .threads = 1});
+  Collected got;
+  session.add_sink(collect(got));
+  const fs::path db = scratch(comm, "explorable_values");
+  session.add_sink(std::make_shared<CinemaSink>(db));
+  StepInput step;
+  step.mesh = square.view();
+  step.views = {head_on};
+  step.type = ImageType::explorable;
+  step.width = w;
+  step.height = h;
+  session.render(step);
+  ASSERT_EQ(sum_over(comm, int(got.images.size())), 1);
+  if (got.images.empty()) return;
+  const Image& image = got.images.begin()->second;
+  const double tan_half = std::tan(22.5 * 3.14159265358979 / 180), aspect = double(w) / h;
+  int hits = 0;
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const std::size_t p = std::size_t(y) * w + x;
+      // The pixel's ray direction (a, b, -1): it meets z = 0 at 3 (a, b).
+      const double a = (2.0 * (x + 0.5) / w - 1.0) * tan_half * aspect;
+      const double b = (1.0 - 2.0 * (y + 0.5) / h) * tan_half;
+      const bool inside = std::abs(3 * a) < 0.99 && std::abs(3 * b) < 0.49;
+      const bool outside = std::abs(3 * a) > 1.01 || std::abs(3 * b) > 0.51;
+      const float depth = image.depth()[p];
+      if (outside) {
+        EXPECT_EQ(depth, kBackgroundDepth) << x << "," << y;
+        EXPECT_EQ(image.plane(0)[p] | image.plane(1)[p] | image.plane(2)[p], 0u) << x << "," << y;
+      }
+      if (!inside) continue;
+      ++hits;
+      EXPECT_NEAR(depth, 3 * std::sqrt(a * a + b * b + 1), 1e-4) << x << "," << y;
+      EXPECT_NEAR(image.scalar(x, y), 3 * a, 1e-4) << x << "," << y;
+      const Vec3 n = decode_octahedral(
+          {std::bit_cast<float>(image.plane(1)[p]), std::bit_cast<float>(image.plane(2)[p])});
+      EXPECT_NEAR(n.z, 1.0f, 1e-5) << "the normal does not face the camera at " << x << "," << y;
+    }
+  }
+  EXPECT_GT(hits, w * h / 5);  // the square covers about a quarter of the image
+  const CinemaTable table = read_cinema_csv(db / "data.csv");
+  ASSERT_EQ(table.rows.size(), 1u);
+  const Image back = read_image_file(db / table.rows[0].back(), ImageType::explorable);
+  // Depth and scalar as floats; normals as the file's (maybe half) floats.
+  EXPECT_TRUE(std::ranges::equal(back.depth(), image.depth()));
+  EXPECT_TRUE(std::ranges::equal(back.plane(0), image.plane(0)));
+  for (std::size_t p = 0; p < back.pixels(); ++p) {
+    if (back.depth()[p] == kBackgroundDepth) continue;
+    const Vec3 n = decode_octahedral(
+        {std::bit_cast<float>(back.plane(1)[p]), std::bit_cast<float>(back.plane(2)[p])});
+    EXPECT_NEAR(n.z, 1.0f, 1e-3) << "the file's normal at pixel " << p;
+  }
 }
 
 }  // namespace
