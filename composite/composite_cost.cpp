@@ -82,23 +82,118 @@ class ActiveProfile {
   /// What `members` hold of [a, b), composited into one.
   static ActiveProfile composite(std::span<const ActiveProfile* const> members, double a,
                                  double b) {
-    std::vector<double> cuts{a, b};
-    for (const ActiveProfile* m : members) {
-      for (const Piece& p : m->pieces_) {
-        if (p.begin > a && p.begin < b) cuts.push_back(p.begin);
-        if (p.end > a && p.end < b) cuts.push_back(p.end);
+    std::vector<Touch> touching;
+    for (std::size_t i = 0; i < members.size(); ++i) {
+      for (const Piece& p : members[i]->pieces_) {
+        if (p.begin < b && p.end > a) touching.push_back({int(i), p});
       }
+    }
+    return composite_of(touching, a, b);
+  }
+
+  /// One round of a group's exchange: `members` hold [lo, hi), cut into
+  /// members.size() parts (SwapSchedule::part), and member j keeps part j.
+  /// Adds to bytes_in[j] bytes_per_pixel times the active pixels every other
+  /// member holds in part j (what active_in says), in member order; sets
+  /// kept[j] to member j's own; returns part j composited (what
+  /// composite(members, a_j, z_j) says) at j. The same figures, with the
+  /// same additions in the same order, as asking every member of every part,
+  /// but a part visits only the pieces that overlap it: a direct send at
+  /// 4096 ranks would visit 4096 members' every piece 4096 times.
+  static std::vector<ActiveProfile> exchange(std::span<const ActiveProfile* const> members,
+                                             std::size_t lo, std::size_t hi, double bytes_per_pixel,
+                                             std::span<double> bytes_in, std::span<double> kept) {
+    const int k = int(members.size());
+    std::vector<double> starts(std::size_t(k) + 1);  // part j: [starts[j], starts[j + 1])
+    for (int j = 0; j < k; ++j) starts[j] = double(SwapSchedule::part(lo, hi, j, k).first);
+    starts[k] = double(hi);
+    std::vector<ActiveProfile> parts(static_cast<std::size_t>(k));
+    // A block of parts at a time: each member's pieces are walked once per
+    // block, and what touches the block's parts stays small.
+    constexpr int kBlock = 64;
+    std::vector<std::vector<Touch>> touching(kBlock);
+    std::vector<std::size_t> cursor(static_cast<std::size_t>(k), 0);  // first piece not passed
+    for (int j0 = 0; j0 < k; j0 += kBlock) {
+      const int j1 = std::min(k, j0 + kBlock);
+      const double b0 = starts[j0], b1 = starts[j1];
+      if (!(b1 > b0)) continue;
+      for (auto& t : touching) t.clear();
+      for (int i = 0; i < k; ++i) {
+        const std::vector<Piece>& pieces = members[i]->pieces_;
+        std::size_t& c = cursor[i];
+        while (c < pieces.size() && pieces[c].end <= b0) ++c;
+        for (std::size_t q = c; q < pieces.size() && pieces[q].begin < b1; ++q) {
+          const Piece& p = pieces[q];
+          // The first part that ends past the piece's start, then those it reaches.
+          int j = int(std::upper_bound(starts.begin() + j0 + 1, starts.begin() + j1 + 1, p.begin) -
+                      starts.begin()) -
+                  1;
+          for (; j < j1 && starts[j] < p.end; ++j) {
+            if (starts[j + 1] > starts[j]) touching[j - j0].push_back({i, p});
+          }
+        }
+      }
+      for (int j = j0; j < j1; ++j) {
+        const double a = starts[j], z = starts[j + 1];
+        const std::vector<Touch>& list = touching[j - j0];
+        double in = bytes_in[j];
+        for (std::size_t t = 0; t < list.size();) {
+          const int i = list[t].member;
+          double sum = 0;
+          for (; t < list.size() && list[t].member == i; ++t) {
+            const Piece& p = list[t].piece;
+            const double from = std::max(a, p.begin), to = std::min(z, p.end);
+            if (to > from) sum += (to - from) * p.density;
+          }
+          if (i == j) {
+            kept[j] = sum;
+          } else {
+            in += sum * bytes_per_pixel;
+          }
+        }
+        bytes_in[j] = in;
+        parts[j] = composite_of(list, a, z);
+      }
+    }
+    return parts;
+  }
+
+ private:
+  struct Piece {
+    double begin, end, density;
+  };
+  // A piece of a member that overlaps the range asked about (a copy: a
+  // part's pieces are read together, and lie apart in their members).
+  struct Touch {
+    int member;
+    Piece piece;
+  };
+
+  // [a, b) composited from the pieces that overlap it, in member order and
+  // each member's in order: every cut is a piece's end, and a cut's density
+  // is the sum of its members', up to every pixel.
+  static ActiveProfile composite_of(std::span<const Touch> touching, double a, double b) {
+    std::vector<double> cuts{a, b};
+    for (const Touch& t : touching) {
+      if (t.piece.begin > a && t.piece.begin < b) cuts.push_back(t.piece.begin);
+      if (t.piece.end > a && t.piece.end < b) cuts.push_back(t.piece.end);
     }
     std::sort(cuts.begin(), cuts.end());
     cuts.erase(std::unique(cuts.begin(), cuts.end()), cuts.end());
     std::vector<double> density(cuts.size() - 1, 0.0);
-    for (const ActiveProfile* m : members) {
-      std::size_t c = 0;
-      for (const Piece& p : m->pieces_) {
-        while (c + 1 < cuts.size() && cuts[c + 1] <= p.begin) ++c;
-        for (std::size_t d = c; d + 1 < cuts.size() && cuts[d] < p.end; ++d) {
-          if (cuts[d + 1] > p.begin) density[d] += p.density;
-        }
+    if (density.size() == 1) {  // no piece ends inside: the common case of many ranks
+      double sum = 0;
+      for (const Touch& t : touching) sum += t.piece.density;
+      density[0] = sum;
+      touching = {};
+    }
+    std::size_t c = 0;
+    for (std::size_t t = 0; t < touching.size(); ++t) {
+      if (t == 0 || touching[t].member != touching[t - 1].member) c = 0;
+      const Piece& p = touching[t].piece;
+      while (c + 1 < cuts.size() && cuts[c + 1] <= p.begin) ++c;
+      for (std::size_t d = c; d + 1 < cuts.size() && cuts[d] < p.end; ++d) {
+        if (cuts[d + 1] > p.begin) density[d] += p.density;
       }
     }
     ActiveProfile out;
@@ -115,10 +210,6 @@ class ActiveProfile {
     return out;
   }
 
- private:
-  struct Piece {
-    double begin, end, density;
-  };
   std::vector<Piece> pieces_;
 };
 
@@ -235,25 +326,32 @@ std::vector<CompositeWork> composite_work(const CompositeBatch& b,
     const int k = s.k(r);
     std::vector<ActiveProfile> next(held.size());
     std::vector<const ActiveProfile*> group(static_cast<std::size_t>(k));
+    std::vector<int> keeper(static_cast<std::size_t>(k));   // the rank that keeps part j
+    std::vector<double> kept(static_cast<std::size_t>(k));  // its active pixels there
+    std::vector<double> bytes_in(static_cast<std::size_t>(k));
     for (int m = 0; m < s.members(); ++m) {
       if (s.digit(m, r) != 0) continue;  // once per group
       const auto [lo, hi] = holds[s.rank_of(m)];
       const double size = double(hi - lo);
-      for (int j = 0; j < k; ++j) group[j] = &held[s.rank_of(s.partner(m, r, j))];
       for (int j = 0; j < k; ++j) {
-        const int p = s.rank_of(s.partner(m, r, j));
-        const auto [a, z] = SwapSchedule::part(lo, hi, j, k);
+        keeper[j] = s.rank_of(s.partner(m, r, j));
+        group[j] = &held[keeper[j]];
+      }
+      std::fill(kept.begin(), kept.end(), 0.0);
+      for (int j = 0; j < k; ++j) bytes_in[j] = work[keeper[j]].bytes_in;
+      std::vector<ActiveProfile> parts =
+          ActiveProfile::exchange(group, lo, hi, bpp, bytes_in, kept);
+      for (int j = 0; j < k; ++j) {
+        const int p = keeper[j];
         CompositeWork& w = work[p];
+        w.bytes_in = bytes_in[j];
         w.messages += 2 * (k - 1);
-        w.bytes_out += (held[p].total() - held[p].active_in(a, z)) * bpp;
-        for (int i = 0; i < k; ++i) {
-          if (i != j) w.bytes_in += group[i]->active_in(a, z) * bpp;
-        }
+        w.bytes_out += (held[p].total() - kept[j]) * bpp;
         // The parts it sends are scanned, the part it keeps is copied.
         w.pixels += holds_own[p] ? own[p] * (k - 1) / k + size / k : size;
         holds_own[p] = false;
-        next[p] = ActiveProfile::composite(group, a, z);
-        holds[p] = {a, z};
+        next[p] = std::move(parts[j]);
+        holds[p] = SwapSchedule::part(lo, hi, j, k);
       }
     }
     held = std::move(next);

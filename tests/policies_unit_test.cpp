@@ -2,6 +2,11 @@
 // without MPI.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <random>
+
+#include "policies/prediction.hpp"
+
 #include "policies/policy.hpp"
 #include "tasks/image_cost_model.hpp"
 #include "tasks/measured_run.hpp"
@@ -217,6 +222,111 @@ TEST(ImageCostModel, EveryPlansCollectivesCostTheirOwnBatch) {
     EXPECT_GT(shared.seconds(a4, id, 0), 4 * one_image) << a4.task(id).name;
   }
   ASSERT_TRUE(same_id) << "the plans no longer share a collective's TaskId: the test shows nothing";
+}
+
+// Predictions stay what they were while the model is made faster: every
+// candidate's simulated seconds on varied measured runs (spans, imbalance,
+// folding, budgets, each compositor) and adaptive's choice, bit for bit as
+// the straightforward model gave them (docs/PERFORMANCE.md, "Adaptive and
+// replay at thousands of ranks").
+struct GoldenCase {
+  const char* name;
+  int ranks, images, width, height;
+  ImageType type;
+  CompositorKind compositor;
+  int budget_images;            // 0: unlimited
+  std::vector<double> seconds;  // per policy, in policies() order
+};
+
+MeasuredRun varied_run(const GoldenCase& c) {
+  std::mt19937_64 random(std::uint64_t(c.ranks) * 1000 + c.images);
+  auto uniform = [&] { return double(random() >> 11) * 0x1p-53; };
+  MeasuredRun run;
+  run.source = "trace";
+  run.job = job_of(c.images);
+  run.job.width = c.width;
+  run.job.height = c.height;
+  run.job.type = c.type;
+  run.job.compositor.algorithm = c.compositor;
+  if (c.budget_images > 0) {
+    run.job.budget_bytes = std::uint64_t(c.budget_images) * run.job.image_bytes();
+  }
+  run.ranks = c.ranks;
+  run.threads = 2;
+  run.cores_per_rank = 1;
+  const double pixels = double(c.width) * c.height;
+  for (int p = 0; p < c.ranks; ++p) {
+    for (int i = 0; i < c.images; ++i) {
+      run.render.push_back(0.01 + 0.05 * uniform() * (p % 3 == 0 ? 3 : 1));
+      const double span = std::floor(pixels * (0.05 + 0.5 * uniform()));
+      const double first = std::floor((pixels - span) * uniform());
+      run.written_pixels.push_back(span);
+      run.written_first.push_back(first);
+      run.active_pixels.push_back(std::floor(span * uniform()));
+    }
+  }
+  run.write_seconds_per_image = 0.004;
+  return run;
+}
+
+TEST(Prediction, CandidatesPredictWhatTheyPredictedBitForBit) {
+  const GoldenCase cases[] = {
+      {"direct-send, 64 ranks",
+       64,
+       24,
+       128,
+       96,
+       ImageType::static_color,
+       CompositorKind::direct_send,
+       0,
+       {0x1.d7b9d26b4d97ap+1, 0x1.40428e2e625c7p+1, 0x1.40140d30373fbp+1, 0x1.345a9f5bef58ep+1,
+        0x1.347be4d87f4f8p+1, 0x1.3449cccc0f7a3p+1, 0x1.3449cccc0f7a3p+1}},
+      {"radix-k, 48 ranks, a 6-image budget",
+       48,
+       30,
+       96,
+       64,
+       ImageType::explorable,
+       CompositorKind::radix_k,
+       6,
+       {0x1.235265058c372p+2, 0x1.0e45569d6a29cp+2, 0x1.235265058c372p+2, 0x1.22916aeedfb79p+2,
+        0x1.0c5112921233bp+2, 0x1.0c6334187e10bp+2, 0x1.0c5112921233bp+2}},
+      {"binary-swap, 100 ranks (folding)",
+       100,
+       12,
+       80,
+       80,
+       ImageType::static_color,
+       CompositorKind::binary_swap,
+       0,
+       {0x1.e400f5f21efd3p+0, 0x1.64bc39ac2aaa1p+0, 0x1.64f12aab1af49p+0, 0x1.59a51fe39dbbp+0,
+        0x1.59794b7a0c864p+0, 0x1.59771c884a817p+0, 0x1.59771c884a817p+0}},
+  };
+  for (const GoldenCase& c : cases) {
+    const MeasuredRun run = varied_run(c);
+    const ImageCostModel costs(run, network_preset("cab"));
+    ASSERT_EQ(c.seconds.size(), policies().size());
+    for (std::size_t k = 0; k < policies().size(); ++k) {
+      const Policy& p = policies()[k];
+      EXPECT_EQ(predict(p, run, costs).result.seconds, c.seconds[k]) << c.name << ", " << p.name;
+    }
+  }
+  // The estimate at the paper's scale, as `plan --policy adaptive` makes it.
+  Job job;
+  job.images = 100;
+  job.width = job.height = 512;
+  const PolicyPlan p = find_policy("adaptive").make_plan(job, 512);
+  EXPECT_EQ(p.details["chosen_policy"], "pipelined");
+  const std::pair<const char*, double> estimated[] = {
+      {"traditional", 0x1.26ef6ad45e7e9p+0},
+      {"render-then-composite", 0x1.26ef6ad45e7e6p+0},
+      {"multi-composite", 0x1.488ed204bbb57p+0},
+      {"no-gather", 0x1.ef48933dce3cp-1},
+      {"render-composite-overlap", 0x1.1562203ef312ep+0},
+      {"pipelined", 0x1.cccb87fce2bcep-1}};
+  for (const auto& [name, seconds] : estimated) {
+    EXPECT_EQ(p.details["predictions"][name]["predicted_seconds"].get<double>(), seconds) << name;
+  }
 }
 
 }  // namespace
