@@ -3,6 +3,8 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <map>
+#include <mutex>
 #include <stdexcept>
 
 #include "tasks/task_kinds.hpp"
@@ -46,12 +48,36 @@ CollectiveShape shape_of(const Plan& plan, TaskId id) {
   return s;
 }
 
-std::string key_of(const CollectiveShape& s) {
+// Images whose sub-images are alike on every rank (active pixels and
+// written spans) cost alike: a collective is known by their class, not by
+// which image it is. An estimate's images are all of one class.
+std::string key_of(const CollectiveShape& s, std::span<const int> image_class) {
   const int head[2] = {s.ranks, s.root};
   std::string key(reinterpret_cast<const char*>(head), sizeof head);
-  key.append(reinterpret_cast<const char*>(s.images.data()), s.images.size() * sizeof(int));
+  for (int i : s.images) {
+    key.append(reinterpret_cast<const char*>(&image_class[i]), sizeof(int));
+  }
   key.append(reinterpret_cast<const char*>(s.owners.data()), s.owners.size() * sizeof(int));
   return key;
+}
+
+// Per image, the first image of the run alike with it on every rank.
+std::vector<int> image_classes(const MeasuredRun& run) {
+  const int n = run.job.images;
+  const std::vector<double>* columns[] = {&run.active_pixels, &run.written_pixels,
+                                          &run.written_first};
+  auto column = [&](int i) {
+    std::vector<double> c;
+    for (const std::vector<double>* v : columns) {
+      if (v->empty()) continue;
+      for (int p = 0; p < run.ranks; ++p) c.push_back(v->at(std::size_t(p) * n + i));
+    }
+    return c;
+  };
+  std::vector<int> of(static_cast<std::size_t>(n));
+  std::map<std::vector<double>, int> first;
+  for (int i = 0; i < n; ++i) of[i] = first.try_emplace(column(i), i).first->second;
+  return of;
 }
 
 CompositeWork work_of(const MeasuredRun& run, const NetworkModel& network,
@@ -87,7 +113,7 @@ CompositeWork work_of(const MeasuredRun& run, const NetworkModel& network,
 }  // namespace
 
 ImageCostModel::ImageCostModel(const MeasuredRun& run, NetworkModel network)
-    : run_(run), network_(std::move(network)) {}
+    : run_(run), network_(std::move(network)), image_class_(image_classes(run)) {}
 
 CompositeWork ImageCostModel::collective_work(const Plan& plan, TaskId id) const {
   return work_of(run_, network_, shape_of(plan, id));
@@ -96,10 +122,11 @@ CompositeWork ImageCostModel::collective_work(const Plan& plan, TaskId id) const
 void ImageCostModel::precompute(const std::vector<const Plan*>& plans) const {
   std::vector<std::pair<std::string, CollectiveShape>> distinct;
   std::unordered_map<std::string, std::size_t> seen;
+  std::shared_lock known(mutex_);
   for (const Plan* plan : plans) {
     for (TaskId id : plan->collectives()) {
       CollectiveShape shape = shape_of(*plan, id);
-      std::string key = key_of(shape);
+      std::string key = key_of(shape, image_class_);
       if (collective_seconds_.contains(key) || seen.contains(key)) continue;
       seen.emplace(key, distinct.size());
       distinct.emplace_back(std::move(key), std::move(shape));
@@ -109,10 +136,12 @@ void ImageCostModel::precompute(const std::vector<const Plan*>& plans) const {
   std::stable_sort(distinct.begin(), distinct.end(), [](const auto& a, const auto& b) {
     return a.second.images.size() > b.second.images.size();
   });
+  known.unlock();
   std::vector<double> seconds(distinct.size());
   tbb::parallel_for(std::size_t(0), distinct.size(), [&](std::size_t k) {
     seconds[k] = work_seconds(work_of(run_, network_, distinct[k].second), network_);
   });
+  std::unique_lock lock(mutex_);
   for (std::size_t k = 0; k < distinct.size(); ++k) {
     collective_seconds_.emplace(std::move(distinct[k].first), seconds[k]);
   }
@@ -123,9 +152,14 @@ double ImageCostModel::seconds(const Plan& plan, TaskId id, int rank) const {
   if (t.kind == kinds::render) return run_.r(rank, int(t.args.at(0)));
   if (t.kind == kinds::write) return double(t.args.size()) * run_.write_seconds_per_image;
   const CollectiveShape shape = shape_of(plan, id);
-  auto [it, inserted] = collective_seconds_.try_emplace(key_of(shape), 0.0);
-  if (inserted) it->second = work_seconds(work_of(run_, network_, shape), network_);
-  return it->second;
+  std::string key = key_of(shape, image_class_);
+  {
+    std::shared_lock lock(mutex_);
+    if (auto it = collective_seconds_.find(key); it != collective_seconds_.end()) return it->second;
+  }
+  const double seconds = work_seconds(work_of(run_, network_, shape), network_);
+  std::unique_lock lock(mutex_);
+  return collective_seconds_.try_emplace(std::move(key), seconds).first->second;
 }
 
 NetworkModel calibrate(const MeasuredRun& run, const Plan& recorded, NetworkModel base,

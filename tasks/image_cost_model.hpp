@@ -13,6 +13,7 @@
 ///   NetworkModel net = calibrate(run, recorded_plan, network_preset("shared-memory"));
 ///   ImageCostModel costs(run, net);
 ///   SimulationResult r = simulate(plan, costs, {.threads = run.threads});
+#include <shared_mutex>
 #include <string>
 #include <unordered_map>
 #include <vector>
@@ -28,6 +29,7 @@ class ImageCostModel : public CostSource {
   /// `run` must outlive the model; plans must be of run.job's images on run.ranks ranks.
   ImageCostModel(const MeasuredRun& run, NetworkModel network);
 
+  /// Safe to ask from several threads at once (candidates simulated side by side).
   double seconds(const Plan& plan, TaskId id, int rank) const override;
 
   /// Costs every collective of `plans` now, those of distinct shapes side by
@@ -42,9 +44,11 @@ class ImageCostModel : public CostSource {
  private:
   const MeasuredRun& run_;
   NetworkModel network_;
-  // By the collective's images, owners and root: asked once per rank, and
-  // by every plan that makes the same collective.
+  // By the collective's image classes, owners and root: asked once per
+  // rank, and by every plan that makes the same collective.
   mutable std::unordered_map<std::string, double> collective_seconds_;
+  mutable std::shared_mutex mutex_;  // over collective_seconds_
+  std::vector<int> image_class_;     // per image, the first image alike with it
 };
 
 /// `base` with its per-round latency fitted to the collectives `run`
