@@ -6,9 +6,11 @@
 #include <fmt/format.h>
 
 #include <limits>
+#include <optional>
 #include <utility>
 #include <vector>
 
+#include "policies/in_parallel.hpp"
 #include "policies/paper_policies.hpp"
 #include "policies/prediction.hpp"
 #include "runtime/simulator.hpp"
@@ -39,23 +41,29 @@ PolicyPlan plan_adaptive(const Job& job, int ranks) {
   std::optional<PolicyPlan> chosen;
   std::string chosen_name;
   // Every candidate's plan first, so that their collectives are costed
-  // together, in parallel (most of the time at thousands of ranks).
-  std::vector<std::pair<const Policy*, PolicyPlan>> candidates;
+  // together (most of the time at thousands of ranks), then their
+  // simulations: each step side by side on the caller's oneTBB workers.
+  std::vector<const Policy*> candidates;
   for (const Policy& candidate : policies()) {
-    if (candidate.learns) continue;  // the candidates are the policies that do not choose
-    candidates.emplace_back(&candidate, candidate.make_plan(job, ranks));
+    if (!candidate.learns) candidates.push_back(&candidate);  // the policies that do not choose
   }
-  std::vector<const Plan*> plans;
-  for (const auto& [policy, p] : candidates) plans.push_back(&p.plan);
-  costs.precompute(plans);
-  for (auto& [candidate, p] : candidates) {
-    const double seconds = simulate(p.plan, costs, machine).seconds;
-    predictions[std::string(candidate->name)] = {{"batch_size", p.batch_size},
-                                                 {"predicted_seconds", seconds}};
-    if (!chosen || seconds < best) {
-      best = seconds;
-      chosen = std::move(p);
-      chosen_name = candidate->name;
+  std::vector<std::optional<PolicyPlan>> plans(candidates.size());
+  in_parallel(candidates.size(),
+              [&](std::size_t k) { plans[k] = candidates[k]->make_plan(job, ranks); });
+  std::vector<const Plan*> made;
+  for (const auto& p : plans) made.push_back(&p->plan);
+  costs.precompute(made);
+  std::vector<double> seconds(candidates.size());
+  in_parallel(candidates.size(), [&](std::size_t k) {
+    seconds[k] = simulate(plans[k]->plan, costs, machine).seconds;
+  });
+  for (std::size_t k = 0; k < candidates.size(); ++k) {
+    predictions[std::string(candidates[k]->name)] = {{"batch_size", plans[k]->batch_size},
+                                                     {"predicted_seconds", seconds[k]}};
+    if (!chosen || seconds[k] < best) {
+      best = seconds[k];
+      chosen = std::move(*plans[k]);
+      chosen_name = candidates[k]->name;
     }
   }
   const std::string from = run.source == "estimate" ? "estimated" : "measured";

@@ -7,6 +7,7 @@
 #include <fstream>
 
 #include "composite/compositor.hpp"
+#include "policies/in_parallel.hpp"
 #include "policies/policy.hpp"
 #include "policies/prediction.hpp"
 #include "runtime/memory_budget.hpp"
@@ -210,28 +211,38 @@ ReplayResult replay(const ReplaySetup& setup, const ReplayObserversFn& observers
   // adaptive chooses on the replayed costs, as with --costs.
   const ImageCostModel costs(setup.run, setup.network);
   // The plans that do not learn, made first so that their collectives are
-  // costed together, in parallel (most of the time at thousands of ranks);
-  // then each simulated as predict() would.
-  std::vector<std::optional<PolicyPlan>> plans(setup.policies.size());
+  // costed together (most of the time at thousands of ranks); then each
+  // simulated as predict() would, side by side on the caller's workers.
+  const std::size_t n = setup.policies.size();
+  std::vector<std::optional<PolicyPlan>> plans(n);
+  in_parallel(n, [&](std::size_t k) {
+    if (!setup.policies[k]->learns) {
+      plans[k] = setup.policies[k]->make_plan(setup.run.job, setup.run.ranks);
+    }
+  });
   std::vector<const Plan*> made;
-  for (std::size_t k = 0; k < plans.size(); ++k) {
-    if (setup.policies[k]->learns) continue;
-    plans[k] = setup.policies[k]->make_plan(setup.run.job, setup.run.ranks);
-    made.push_back(&plans[k]->plan);
+  for (const auto& p : plans) {
+    if (p) made.push_back(&p->plan);
   }
   costs.precompute(made);
-  for (std::size_t k = 0; k < plans.size(); ++k) {
+  std::vector<std::vector<Observer*>> watching(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    if (observers) watching[k] = observers(*setup.policies[k]);
+  }
+  std::vector<std::optional<Prediction>> predictions(n);
+  in_parallel(n, [&](std::size_t k) {
     const Policy& p = *setup.policies[k];
-    std::vector<Observer*> watching = observers ? observers(p) : std::vector<Observer*>{};
     if (!plans[k]) {
-      r.predictions.push_back(prediction_summary(
-          p, setup.run, predict(p, setup.run, costs, std::move(watching)), setup.network));
-      continue;
+      predictions[k] = predict(p, setup.run, costs, std::move(watching[k]));
+      return;
     }
-    Prediction prediction{std::move(*plans[k]), {}};
-    prediction.result =
-        simulate(prediction.plan.plan, costs, machine_of(setup.run), std::move(watching));
-    r.predictions.push_back(prediction_summary(p, setup.run, prediction, setup.network));
+    SimulationResult result =
+        simulate(plans[k]->plan, costs, machine_of(setup.run), std::move(watching[k]));
+    predictions[k] = Prediction{std::move(*plans[k]), std::move(result)};
+  });
+  for (std::size_t k = 0; k < n; ++k) {
+    r.predictions.push_back(
+        prediction_summary(*setup.policies[k], setup.run, *predictions[k], setup.network));
   }
   add_speedups(r.predictions);
   if (setup.policy != "all" && setup.policy != "traditional")
