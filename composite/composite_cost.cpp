@@ -42,8 +42,18 @@ const Preset kPresets[] = {
     {"cab", {"cab", 1.5e-6, 1e-6, 3.2e9 / 16, kAloneComposite, kAloneScan, 3.2e9}},
 };
 
+// NetworkModel's rates, as a network file names them (all required).
+constexpr const char* kNetworkRates[] = {"latency_seconds",
+                                         "message_seconds",
+                                         "bandwidth_bytes_per_second",
+                                         "composite_bytes_per_second",
+                                         "scan_pixels_per_second",
+                                         "node_bandwidth_bytes_per_second"};
+
 double positive_field(const nlohmann::json& j, const char* key) {
-  if (!j.contains(key)) throw std::invalid_argument(std::string("network: missing '") + key + "'");
+  if (!j.contains(key))
+    throw std::invalid_argument(std::string("network: missing '") + key +
+                                "' (a network file states every rate: " + network_fields() + ")");
   const auto& v = j.at(key);
   if (!v.is_number() || !std::isfinite(v.get<double>()) || v.get<double>() <= 0) {
     throw std::invalid_argument(std::string("network: '") + key + "' must be a number > 0");
@@ -229,8 +239,21 @@ std::string network_preset_names() {
   return names;
 }
 
+std::string network_fields() {
+  std::string list = "name";
+  for (const char* k : kNetworkRates) list += ", " + std::string(k);
+  return list;
+}
+
 NetworkModel network_from_json(const nlohmann::json& j) {
   if (!j.is_object()) throw std::invalid_argument("network: expected a JSON object");
+  for (const auto& [key, value] : j.items()) {
+    if (key != "name" && std::find(std::begin(kNetworkRates), std::end(kNetworkRates), key) ==
+                             std::end(kNetworkRates)) {
+      throw std::invalid_argument("network: unknown key '" + key +
+                                  "' (allowed: " + network_fields() + ")");
+    }
+  }
   NetworkModel n;
   n.name = "custom";
   // Checked, not j.value(): that throws nlohmann's type_error for a name of
@@ -239,16 +262,13 @@ NetworkModel network_from_json(const nlohmann::json& j) {
     if (!j["name"].is_string()) throw std::invalid_argument("network: 'name' must be a string");
     n.name = j["name"].get<std::string>();
   }
+  // Every rate stated: none comes silently from this machine's preset.
   n.latency_seconds = positive_field(j, "latency_seconds");
   n.message_seconds = positive_field(j, "message_seconds");
   n.bandwidth_bytes_per_second = positive_field(j, "bandwidth_bytes_per_second");
   n.composite_bytes_per_second = positive_field(j, "composite_bytes_per_second");
-  n.scan_pixels_per_second = j.contains("scan_pixels_per_second")
-                                 ? positive_field(j, "scan_pixels_per_second")
-                                 : kPresets[0].model.scan_pixels_per_second;
-  if (j.contains("node_bandwidth_bytes_per_second")) {
-    n.node_bandwidth_bytes_per_second = positive_field(j, "node_bandwidth_bytes_per_second");
-  }
+  n.scan_pixels_per_second = positive_field(j, "scan_pixels_per_second");
+  n.node_bandwidth_bytes_per_second = positive_field(j, "node_bandwidth_bytes_per_second");
   return n;
 }
 

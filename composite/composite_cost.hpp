@@ -57,12 +57,15 @@ NetworkModel network_preset(std::string_view name);
 /// study's simulated cells.
 inline constexpr std::string_view kPaperMachineNetwork = "cab";
 std::string network_preset_names();
-/// {"latency_seconds": ..., "message_seconds": ..., "bandwidth_bytes_per_second": ...,
-///  "composite_bytes_per_second": ..., "scan_pixels_per_second": optional
-///  (default: shared-memory's), "node_bandwidth_bytes_per_second": optional
-///  (default: bandwidth_bytes_per_second), "name": optional}; every number > 0 and
-/// finite. Throws std::invalid_argument naming the field.
+/// {"latency_seconds", "message_seconds", "bandwidth_bytes_per_second",
+///  "composite_bytes_per_second", "scan_pixels_per_second",
+///  "node_bandwidth_bytes_per_second"}, every one required, > 0 and finite,
+/// and "name" (optional). Any other key is refused, naming it: a user's
+/// machine never inherits a rate fitted on ours. Throws
+/// std::invalid_argument naming the field.
 NetworkModel network_from_json(const nlohmann::json& j);
+/// The keys network_from_json reads: "name, latency_seconds, ..." (for help texts).
+std::string network_fields();
 
 /// One composite collective as the model sees it.
 struct CompositeBatch {

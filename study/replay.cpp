@@ -16,14 +16,6 @@
 namespace cinesched {
 namespace {
 
-constexpr const char* kNetworkKeys[] = {"name",
-                                        "latency_seconds",
-                                        "message_seconds",
-                                        "bandwidth_bytes_per_second",
-                                        "composite_bytes_per_second",
-                                        "scan_pixels_per_second",
-                                        "node_bandwidth_bytes_per_second"};
-
 std::vector<const Policy*> chosen_policies(const std::string& policy) {
   std::vector<const Policy*> chosen;
   if (policy == "all") {
@@ -93,35 +85,16 @@ std::string ReplayCheck::warning() const {
       policy, recorded_seconds, replayed_seconds, error() * 100, kReplayCheckTolerance * 100);
 }
 
-std::string network_keys() {
-  std::string list;
-  for (const char* k : kNetworkKeys) list += (list.empty() ? "" : ", ") + std::string(k);
-  return list;
-}
-
-std::string network_keys_problem(const nlohmann::json& network) {
-  if (!network.is_object()) return {};  // network_from_json says so
-  for (const auto& [key, value] : network.items()) {
-    if (std::find(std::begin(kNetworkKeys), std::end(kNetworkKeys), key) ==
-        std::end(kNetworkKeys)) {
-      return "unknown key '" + key + "' (allowed: " + network_keys() + ")";
-    }
-  }
-  return {};
-}
-
 NetworkModel network_from_spec(const std::string& spec) {
   std::error_code ec;
   if (std::filesystem::exists(spec, ec)) {
     std::ifstream in(spec);
     try {
-      const nlohmann::json j = nlohmann::json::parse(in);
-      if (std::string why = network_keys_problem(j); !why.empty()) {
-        throw std::invalid_argument(why);
-      }
-      return network_from_json(j);
+      return network_from_json(nlohmann::json::parse(in));
     } catch (const std::exception& e) {
-      throw std::invalid_argument("--network: '" + spec + "': " + e.what());
+      const std::string what = e.what();  // "network: ...", named once here
+      throw std::invalid_argument("--network: '" + spec +
+                                  "': " + (what.starts_with("network: ") ? what.substr(9) : what));
     }
   }
   try {

@@ -8,7 +8,7 @@
 /// `ranks` ranks with `threads` workers sharing `cores_per_rank` cores under
 /// `budget`, compositing with `compositor` over `network`. Those settings
 /// are the recorded run's unless options override them; a synth-trace file
-/// records none of them and gets direct-send, one thread on one core, no
+/// records only its compositor (direct-send if none) and gets one thread on one core, no
 /// budget and the paper's machine (kPaperMachineNetwork). Each prediction
 /// carries them under "assumptions" (kReplayFormat), so that no number
 /// stands without them.
@@ -111,15 +111,8 @@ nlohmann::ordered_json replay_assumptions(const ReplaySetup& setup);
 std::string replay_assumptions_text(const nlohmann::ordered_json& assumptions);
 
 /// `--network NAME or FILE`: a preset, or a JSON file of network_from_json's
-/// fields in which every key is one of them. Throws std::invalid_argument
+/// fields, every rate stated and no other key. Throws std::invalid_argument
 /// naming the file and the key.
 NetworkModel network_from_spec(const std::string& spec);
-
-/// Why `network` (a JSON object) holds a key network_from_json does not
-/// read, naming it and the allowed ones, or "".
-std::string network_keys_problem(const nlohmann::json& network);
-
-/// The keys a network file may hold, for help texts.
-std::string network_keys();
 
 }  // namespace cinesched

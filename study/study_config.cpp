@@ -218,7 +218,6 @@ StudyConfig parse_study_config(const nlohmann::json& config, const std::string& 
         if (!name.empty()) network_preset(name);
       });
     } else if (v.is_object()) {
-      if (std::string why = network_keys_problem(v); !why.empty()) in.fail("network", why);
       try {
         network_from_json(v);
       } catch (const std::invalid_argument& e) {

@@ -245,8 +245,33 @@ TEST(CompositeCost, NetworksByNameOrJsonAndTheirErrors) {
   nlohmann::json j{{"latency_seconds", 1e-6},
                    {"message_seconds", 1e-7},
                    {"bandwidth_bytes_per_second", 1e10},
-                   {"composite_bytes_per_second", 2e9}};
+                   {"composite_bytes_per_second", 2e9},
+                   {"scan_pixels_per_second", 5e8},
+                   {"node_bandwidth_bytes_per_second", 2e10}};
   EXPECT_DOUBLE_EQ(network_from_json(j).bandwidth_bytes_per_second, 1e10);
+  EXPECT_DOUBLE_EQ(network_from_json(j).scan_pixels_per_second, 5e8);
+  // Every rate is stated: none is this machine's by default.
+  for (const char* rate : {"scan_pixels_per_second", "node_bandwidth_bytes_per_second"}) {
+    nlohmann::json missing = j;
+    missing.erase(rate);
+    try {
+      network_from_json(missing);
+      FAIL() << rate;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(std::string("missing '") + rate + "'"),
+                std::string::npos);
+    }
+  }
+  nlohmann::json typo = j;
+  typo["scan_pixel_per_second"] = 1e9;
+  try {
+    network_from_json(typo);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("unknown key 'scan_pixel_per_second' (allowed: name, "
+                                         "latency_seconds, message_seconds"),
+              std::string::npos);
+  }
   j.erase("message_seconds");
   EXPECT_THROW(network_from_json(j), std::invalid_argument);
   j["message_seconds"] = -1;

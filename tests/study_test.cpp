@@ -119,7 +119,8 @@ TEST(StudyConfig, TheNetworkIsAPresetOrAMachineOfTheUsersOwn) {
                                {"message_seconds", 2e-6},
                                {"bandwidth_bytes_per_second", 1e9},
                                {"composite_bytes_per_second", 3e9},
-                               {"scan_pixels_per_second", 4e8}};
+                               {"scan_pixels_per_second", 4e8},
+                               {"node_bandwidth_bytes_per_second", 2e9}};
   const NetworkModel n = study_network(parse_study_config({{"network", mine}}, "c.json"));
   EXPECT_EQ(n.name, "mine");
   EXPECT_DOUBLE_EQ(n.message_seconds, 2e-6);

@@ -100,7 +100,8 @@ void write_traces(const ReplayState& state, const ReplayResult& result,
   for (const nlohmann::ordered_json& s : result.predictions) {
     const std::string name = s["policy"].get<std::string>();
     if (traces.contains(name)) {
-      traces[name].write_chrome_trace(trace_path(state, find_policy(name)), nlohmann::json(s).dump());
+      traces[name].write_chrome_trace(trace_path(state, find_policy(name)),
+                                      nlohmann::json(s).dump());
     }
   }
 }
@@ -203,15 +204,16 @@ CommandRunner add_replay_command(CLI::App& app) {
       ->check(CLI::Range(0.0, 1024.0));
   cmd->add_option("--network", state->options.network,
                   "compositing network: " + network_preset_names() + ", or a JSON file of {" +
-                      network_keys() +
-                      "} (name optional, the others numbers > 0; any other key is refused) "
-                      "(default: shared-memory with its rates fitted to the run's measured "
-                      "composites; " +
+                      network_fields() +
+                      "}: every rate stated, a number > 0 (name optional; a missing rate or any "
+                      "other key is refused) (default: shared-memory with its rates fitted to "
+                      "the run's measured composites; " +
                       std::string(kPaperMachineNetwork) + " for a synth-trace file)");
   cmd->add_option("--compositor", state->options.compositor,
                   "compositing schedule: direct-send | binary-swap | radix-k (default: the "
-                  "recorded run's; direct-send for a synth-trace file, which records none; the "
-                  "paper and the study use radix-k)")
+                  "recorded run's, or the one `synth-trace --compositor` recorded; direct-send "
+                  "for a synth-trace file that records none; the paper and the study use "
+                  "radix-k)")
       ->check(CLI::Validator(
           [](std::string& v) -> std::string {
             try {
