@@ -317,6 +317,7 @@ SynthTraceConfig synth_trace_config(const Job& job, int measured_width, int meas
           .measured_width = measured_width,
           .measured_height = measured_height,
           .cells = job.cells,
+          .compositor = job.compositor,
           .rank_counts = std::move(rank_counts)};
 }
 

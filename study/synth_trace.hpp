@@ -51,6 +51,9 @@ struct SynthTraceConfig {
   /// render traces is traced (1, 2, 4, 8 or 16).
   int ray_sample = 4;
   int cells = 512;  // per axis of the whole domain
+  /// Not measured (renders do not depend on it): recorded in the file as
+  /// the compositor replay assumes unless told another.
+  CompositeOptions compositor;
   std::vector<int> rank_counts;
   int threads = 1;
   /// Each render is timed this many times, in as many passes over the views,

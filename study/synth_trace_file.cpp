@@ -50,6 +50,7 @@ std::string synth_trace_json(const SynthTrace& t) {
             {"height", c.height},
             {"resolution", std::to_string(c.width) + "x" + std::to_string(c.height)},
             {"cells", c.cells},
+            {"compositor", std::string(to_string(c.compositor.algorithm))},
             {"measured_width", c.measured_width},
             {"measured_height", c.measured_height},
             {"scale", t.scale},

@@ -355,10 +355,14 @@ set_tests_properties(replay_check PROPERTIES FIXTURES_REQUIRED replay_trace TIME
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/replay_network_typo.json
      "{\"latency_seconds\": 1e-6, \"message_seconds\": 1e-6, \"bandwidth_bytes_per_second\": 1e9,
        \"composite_bytes_per_second\": 1e9, \"scan_pixel_per_second\": 1e9}\n")
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/replay_network_partial.json
+     "{\"latency_seconds\": 1e-6, \"message_seconds\": 1e-6, \"bandwidth_bytes_per_second\": 1e9,
+       \"composite_bytes_per_second\": 1e9, \"scan_pixels_per_second\": 1e9}\n")
 foreach(t IN ITEMS
     "compositor|0|assumes: 2 ranks, [0-9]+ threads? per rank[^,]*, budget unlimited, compositor radix-k|network shared-memory: latency .* us per round, .* us per message, bandwidth .* GB/s per rank .*compositing .* GB/s, scanning|replay|${replay_trace}|--compositor|radix-k"
     "bad_compositor|2|--compositor: .*direct-send|replay|${replay_trace}|--compositor|tree"
     "network_unknown_key|2|--network: '.*replay_network_typo.json': unknown key 'scan_pixel_per_second' \\(allowed: name, latency_seconds|replay|${replay_trace}|--network|${CMAKE_CURRENT_BINARY_DIR}/replay_network_typo.json"
+    "network_missing_rate|2|--network: '.*replay_network_partial.json': missing 'node_bandwidth_bytes_per_second'|replay|${replay_trace}|--network|${CMAKE_CURRENT_BINARY_DIR}/replay_network_partial.json"
     "help_network_keys|0|latency_seconds, message_seconds, bandwidth_bytes_per_second, composite_bytes_per_second, scan_pixels_per_second, node_bandwidth_bytes_per_second|--compositor|replay|--help")
   string(REPLACE "|" ";" parts "${t}")
   list(POP_FRONT parts name rc)
@@ -427,9 +431,17 @@ cli_test(synth_help RC 0 REGEX "--ranks" "perfect cube" "Scaling rule: .*\\(W\\*
 # A tiny real run (3^3 has an empty centre block), then its file against the schema.
 set(synth_tiny ${CMAKE_CURRENT_BINARY_DIR}/synth_tiny.json)
 cli_test(synth_tiny RC 0 REGEX "sum-of-max" "scaling check \\(" "wrote .*synth_tiny.json"
+         "compositor binary-swap \\(recorded for replay"
          ARGS synth-trace --ranks 8,27 --images 3 --resolution 64x64 --measure-resolution 32x32
-              --cells 24 --out ${synth_tiny})
+              --cells 24 --compositor binary-swap --out ${synth_tiny})
 set_tests_properties(cli_synth_tiny PROPERTIES FIXTURES_SETUP synth_tiny)
+# replay assumes the compositor synth-trace recorded, unless told another.
+cli_test(replay_synth_compositor RC 0 REGEX "compositor binary-swap"
+         ARGS replay ${synth_tiny} --ranks 8 --policy no-gather)
+cli_test(replay_synth_compositor_told RC 0 REGEX "compositor radix-k"
+         ARGS replay ${synth_tiny} --ranks 8 --policy no-gather --compositor radix-k)
+set_tests_properties(cli_replay_synth_compositor cli_replay_synth_compositor_told
+                     PROPERTIES FIXTURES_REQUIRED synth_tiny)
 add_executable(synth_trace_check synth_trace_check.cpp)
 target_link_libraries(synth_trace_check PRIVATE nlohmann_json::nlohmann_json)
 add_test(NAME synth_trace_schema

@@ -130,16 +130,33 @@ int main(int argc, char** argv) try {
   std::vector<int> ranks;
   for (int k = 3; k < argc; ++k) ranks.push_back(std::atoi(argv[k]));
 
-  expect(
-      keys(t) == std::vector<std::string>{"source", "format", "program", "workload", "camera",
-                                          "images", "image_type", "width", "height", "resolution",
-                                          "cells", "measured_width", "measured_height", "scale",
-                                          "ray_sample", "background_fill_seconds", "cost_unit",
-                                          "rank_counts", "scaling_check"},
-      "top-level keys differ from the schema: " + Json(keys(t)).dump());
+  expect(keys(t) == std::vector<std::string>{"source",
+                                             "format",
+                                             "program",
+                                             "workload",
+                                             "camera",
+                                             "images",
+                                             "image_type",
+                                             "width",
+                                             "height",
+                                             "resolution",
+                                             "cells",
+                                             "compositor",
+                                             "measured_width",
+                                             "measured_height",
+                                             "scale",
+                                             "ray_sample",
+                                             "background_fill_seconds",
+                                             "cost_unit",
+                                             "rank_counts",
+                                             "scaling_check"},
+         "top-level keys differ from the schema: " + Json(keys(t)).dump());
   expect(t["source"] == "synth-trace" && t["format"] == 1 && t["program"] == "cinesched",
          "not a format-1 synth-trace of cinesched");
   expect(t["images"] == images, "\"images\" is " + t["images"].dump());
+  expect(t["compositor"] == "direct-send" || t["compositor"] == "binary-swap" ||
+             t["compositor"] == "radix-k",
+         "compositor is not direct-send, binary-swap or radix-k: " + t["compositor"].dump());
   expect(t["image_type"] == "static" || t["image_type"] == "explorable", "bad image_type");
   const int w = t["width"], h = t["height"], mw = t["measured_width"], mh = t["measured_height"];
   expect(t["resolution"] == std::to_string(w) + "x" + std::to_string(h), "resolution != WxH");

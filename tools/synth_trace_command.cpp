@@ -75,9 +75,10 @@ std::string ratio_text(double num, double den) {
 void print_summary(const SynthTrace& t, double wall_seconds, const std::string& out) {
   const SynthTraceConfig& c = t.config;
   std::cout << fmt::format(
-      "synth-trace: {} workload, {} cameras, {} {} images of {}x{}, {} cells per axis\n",
+      "synth-trace: {} workload, {} cameras, {} {} images of {}x{}, {} cells per axis; "
+      "compositor {} (recorded for replay, not measured)\n",
       to_string(c.workload), to_string(c.camera), c.images, to_string(c.type), c.width, c.height,
-      c.cells);
+      c.cells, to_string(c.compositor.algorithm));
   std::cout << fmt::format(
       "scaling rule: one traced tile in {} rendered at {}x{}; cost = clear at "
       "{}x{} ({:.3f} ms) x traced share + sample time / share sampled x {:g}; active pixels "
@@ -262,9 +263,14 @@ CommandRunner add_synth_trace_command(CLI::App& app) {
   // The Job flags and their validators are those of `render`; what only
   // matters to compositing, scheduling or a policy is dropped.
   add_job_options(*cmd, state->job, false);
-  for (const char* unused : {"--costs", "--compositor", "--budget", "--policy"}) {
+  for (const char* unused : {"--costs", "--budget", "--policy"}) {
     if (CLI::Option* opt = cmd->get_option_no_throw(unused)) cmd->remove_option(opt);
   }
+  cmd->get_option("--compositor")
+      ->description(
+          "direct-send | binary-swap | radix-k: recorded in the file as the compositor "
+          "replay assumes unless --compositor tells it another (renders do not depend on it; "
+          "the paper and the study use radix-k)");
   cmd->get_option("--cells")->description(kCellsHelp);
   cmd->add_option("--ranks", state->ranks, "rank counts to measure: " + rank_counts_forms())
       ->capture_default_str()
