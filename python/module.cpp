@@ -123,6 +123,7 @@ py::dict report_dict(const StepReport& r) {
   d["write_seconds"] = r.write_seconds;
   d["bvh_seconds"] = r.bvh_seconds;
   d["plan_reused"] = r.plan_reused;
+  d["cost_network"] = r.cost_network;
   d["peak_reserved_bytes"] = r.peak_reserved_bytes;
   d["threads"] = r.threads;
   d["tasks_on_calling_thread"] = r.tasks_on_calling_thread;

@@ -10,6 +10,8 @@
 #include <stdexcept>
 #include <thread>
 
+#include <fmt/format.h>
+
 #include "composite/composite_cost.hpp"
 #include "runtime/executor.hpp"
 #include "runtime/kind_times.hpp"
@@ -250,8 +252,8 @@ struct Session::Impl {
 
   // Every rank's per-view render costs and active pixels of the step, and
   // how far the model was from the step's real time.
-  void measure(const StepInput& step, const Plan& plan, const ImageTaskCounters& counters,
-               double step_seconds) {
+  void measure(const StepInput& step, const Plan& plan, const std::string& policy,
+               const ImageTaskCounters& counters, double step_seconds) {
     const int n = int(step.views.size()), P = comm.size();
     constexpr int kArrays = 4;  // render seconds, active, written pixels, written first
     std::vector<double> mine(kArrays * std::size_t(n));
@@ -291,7 +293,32 @@ struct Session::Impl {
         run.written_first.push_back(of_p[3 * n + i]);
       }
     run.write_seconds_per_image = writes / n;
-    const ImageCostModel model(run, network_preset("shared-memory"));
+    // This machine's compositing and scan rates, from the step's own
+    // collectives: the least busy rank's composite time, which waited least
+    // for the others (what replay fits to a run.json).
+    double composite = times.seconds_of(kinds::composite) +
+                       times.seconds_of(kinds::multi_composite) + times.seconds_of(kinds::gather);
+    double least = 0;
+    check_mpi(MPI_Allreduce(&composite, &least, 1, MPI_DOUBLE, MPI_MIN, comm.handle()),
+              "MPI_Allreduce");
+    run.composite_busy_seconds = least;
+    run.policy = policy;
+    int samples = 0;
+    const NetworkModel preset = network_preset("shared-memory");
+    costs.network = calibrate(run, plan, preset, &samples);
+    const bool fitted =
+        samples > 0 &&
+        (costs.network.composite_bytes_per_second != preset.composite_bytes_per_second ||
+         costs.network.scan_pixels_per_second != preset.scan_pixels_per_second ||
+         costs.network.latency_seconds != preset.latency_seconds);
+    costs.network_note = fitted
+                             ? fmt::format(
+                                   "shared-memory preset with compositing {:.3g} GB/s and scanning "
+                                   "{:.3g} Gpixel/s fitted to this Session's last measured step",
+                                   costs.network.composite_bytes_per_second * 1e-9,
+                                   costs.network.scan_pixels_per_second * 1e-9)
+                             : std::string(StepCosts::kPresetNetworkNote);
+    const ImageCostModel model(run, costs.network);
     const double simulated = simulate(plan, model, machine()).seconds;
     costs.scale = simulated > 0 ? slowest / simulated : 1.0;
     last_run = std::make_shared<const MeasuredRun>(costs.run);
@@ -439,7 +466,9 @@ struct Session::Impl {
     local.active_pixels = counters.active_pixels;
     local.written_pixels = counters.written_pixels;
     local.written_first = counters.written_first;
-    if (measures(step) && !given) measure(step, *prepared.plan, counters, now_seconds() - start);
+    if (measures(step) && !given) {
+      measure(step, *prepared.plan, prepared.policy, counters, now_seconds() - start);
+    }
 
     // One reduction for the report: every rank returns the slowest's figures.
     std::array<double, 8> mine{
@@ -456,6 +485,9 @@ struct Session::Impl {
     report.batch_size = prepared.batch_size;
     report.policy = prepared.policy;
     report.plan_costs = prepared.plan_costs;
+    if (measures(step)) {
+      report.cost_network = last_costs ? last_costs->network_note : StepCosts::kPresetNetworkNote;
+    }
     report.plan_reused = prepared.plan_reused;
     report.seconds = worst[0];
     report.run_seconds = worst[1];

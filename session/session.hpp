@@ -84,7 +84,11 @@ struct StepReport {
   int batch_size = 0;
   std::string policy;      // whose plan ran: the Session's, or the one adaptive chose
   std::string plan_costs;  // learning policies: "estimated" or "measured"; else ""
-  int threads = 0;         // per rank that ran tasks: the workers, or 1 (the calling thread)
+  /// Time budget or a learning policy: the collectives' rates the model
+  /// uses next, the shared-memory preset (fitted on the development
+  /// machine) until a step measured this one's; else "".
+  std::string cost_network;
+  int threads = 0;  // per rank that ran tasks: the workers, or 1 (the calling thread)
   bool tasks_on_calling_thread = false;  // no worker: every task ran on the caller's thread
   int ranks_on_node = 0;                 // of the Session's ranks, on this rank's node (max)
   double seconds = 0;                    // render(): the whole step

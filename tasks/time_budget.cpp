@@ -34,9 +34,9 @@ MeasuredRun for_job(const MeasuredRun& costs, const Job& job, int ranks) {
 }  // namespace
 
 double simulated_seconds(const Policy& policy, const Job& job, int ranks, const MeasuredRun& costs,
-                         const SimulatedMachine& machine) {
+                         const NetworkModel& network, const SimulatedMachine& machine) {
   const MeasuredRun run = for_job(costs, job, ranks);
-  const ImageCostModel model(run, network_preset("shared-memory"));
+  const ImageCostModel model(run, network);
   return simulate(policy.make_plan(job, ranks).plan, model, machine).seconds;
 }
 
@@ -45,7 +45,7 @@ ViewChoice choose_views(const Policy& policy, const Job& job, int ranks, const S
   auto predicted = [&](int k) {
     Job some = job;
     some.images = k;
-    return costs.scale * simulated_seconds(policy, some, ranks, costs.run, machine);
+    return costs.scale * simulated_seconds(policy, some, ranks, costs.run, costs.network, machine);
   };
   // More views never take less time: bisect for the last k that fits.
   int lo = 1, hi = job.images;

@@ -8,6 +8,9 @@
 /// tasks/image_cost_model.hpp) on the previous step's measured per-view
 /// render costs and active pixels (estimated ones before any step ran),
 /// scaled by how far that model missed the previous step's real time.
+#include <string>
+
+#include "composite/composite_cost.hpp"
 #include "runtime/simulator.hpp"
 #include "tasks/measured_run.hpp"
 #include "tasks/policy_plan.hpp"
@@ -18,6 +21,15 @@ namespace cinesched {
 struct StepCosts {
   MeasuredRun run;   // per-view R(p,i) and active pixels of the step's views
   double scale = 1;  // measured step seconds / simulated run seconds
+  /// The collectives' rates: the shared-memory preset (fitted on the
+  /// machine cinesched was developed on) until a step measured them, then
+  /// that preset's compositing and scan rates fitted to the step's own
+  /// composites (calibrate()).
+  NetworkModel network = network_preset("shared-memory");
+  /// Which of the two, and the rates, for the StepReport.
+  std::string network_note = kPresetNetworkNote;
+  static constexpr const char* kPresetNetworkNote =
+      "shared-memory preset (rates fitted on the development machine; no step measured yet)";
 };
 
 struct ViewChoice {
@@ -29,7 +41,7 @@ struct ViewChoice {
 /// `costs` (whose per-view figures are reused cyclically when `job` has more
 /// views than were measured).
 double simulated_seconds(const Policy& policy, const Job& job, int ranks, const MeasuredRun& costs,
-                         const SimulatedMachine& machine);
+                         const NetworkModel& network, const SimulatedMachine& machine);
 
 /// The largest number of `job.images` views whose predicted step time fits
 /// `seconds` (at least one, even if that does not fit).

@@ -375,6 +375,17 @@ TEST(Session, ATimeBudgetRendersThePrefixOfViewsThatFits) {
   EXPECT_EQ(all.images, 24);
   EXPECT_EQ(all.views_requested, 24);
   EXPECT_GT(all.predicted_seconds, 0.0) << "no prediction was made for the budgeted step";
+  // The collectives' rates: this machine's, fitted to the step just run
+  // (one rank composites nothing, so there the preset stays, named).
+  if (comm.size() > 1) {
+    EXPECT_NE(all.cost_network.find("fitted to this Session's last measured step"),
+              std::string::npos)
+        << all.cost_network;
+  } else {
+    EXPECT_NE(all.cost_network.find("shared-memory preset (rates fitted on the development"),
+              std::string::npos)
+        << all.cost_network;
+  }
 
   // The model, scaled to that step, predicts 24 views to take what it took.
   step.geometry_changed = false;
