@@ -270,38 +270,22 @@ MeasuredRun varied_run(const GoldenCase& c) {
 }
 
 TEST(Prediction, CandidatesPredictWhatTheyPredictedBitForBit) {
+  // clang-format off
   const GoldenCase cases[] = {
-      {"direct-send, 64 ranks",
-       64,
-       24,
-       128,
-       96,
-       ImageType::static_color,
-       CompositorKind::direct_send,
-       0,
+      {"direct-send, 64 ranks", 64, 24, 128, 96, ImageType::static_color,
+       CompositorKind::direct_send, 0,
        {0x1.d7b9d26b4d97ap+1, 0x1.40428e2e625c7p+1, 0x1.40140d30373fbp+1, 0x1.345a9f5bef58ep+1,
         0x1.347be4d87f4f8p+1, 0x1.3449cccc0f7a3p+1, 0x1.3449cccc0f7a3p+1}},
-      {"radix-k, 48 ranks, a 6-image budget",
-       48,
-       30,
-       96,
-       64,
-       ImageType::explorable,
-       CompositorKind::radix_k,
-       6,
+      {"radix-k, 48 ranks, a 6-image budget", 48, 30, 96, 64, ImageType::explorable,
+       CompositorKind::radix_k, 6,
        {0x1.235265058c372p+2, 0x1.0e45569d6a29cp+2, 0x1.235265058c372p+2, 0x1.22916aeedfb79p+2,
         0x1.0c5112921233bp+2, 0x1.0c6334187e10bp+2, 0x1.0c5112921233bp+2}},
-      {"binary-swap, 100 ranks (folding)",
-       100,
-       12,
-       80,
-       80,
-       ImageType::static_color,
-       CompositorKind::binary_swap,
-       0,
+      {"binary-swap, 100 ranks (folding)", 100, 12, 80, 80, ImageType::static_color,
+       CompositorKind::binary_swap, 0,
        {0x1.e400f5f21efd3p+0, 0x1.64bc39ac2aaa1p+0, 0x1.64f12aab1af49p+0, 0x1.59a51fe39dbbp+0,
         0x1.59794b7a0c864p+0, 0x1.59771c884a817p+0, 0x1.59771c884a817p+0}},
   };
+  // clang-format on
   for (const GoldenCase& c : cases) {
     const MeasuredRun run = varied_run(c);
     const ImageCostModel costs(run, network_preset("cab"));
