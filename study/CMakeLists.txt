@@ -6,7 +6,8 @@ set(paper_dir ${PROJECT_SOURCE_DIR}/docs/paper)
 foreach(pair "FIG1;paper_fig1_average_speedup" "FIG2;paper_fig2_overall_speedup_100_images"
              "FIG4;paper_fig4_render_speedup"
              "TABLE1;paper_table1_composite_over_render_isosurface_100_images"
-             "TABLE2;paper_table2_scaling_40_images")
+             "TABLE2;paper_table2_scaling_40_images"
+             "WORKLOADS;paper_workloads_share_of_ranks")
   list(GET pair 0 var)
   list(GET pair 1 stem)
   file(READ ${paper_dir}/${stem}.csv PAPER_${var})

@@ -11,5 +11,7 @@ extern const char* const kPaperFigure4;
 extern const char* const kPaperTable1;
 /// algorithm,image_type,ranks,speedup_over_alg1,composite_over_render_ratio (40 images)
 extern const char* const kPaperTable2;
+/// workload,ranks,share_of_ranks_with_geometry (the Lulesh workloads it states)
+extern const char* const kPaperWorkloads;
 
 }  // namespace cinesched

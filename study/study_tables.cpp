@@ -355,8 +355,11 @@ StudyTable workloads_table(const std::vector<StudyRow>& rows) {
   for (const auto& [key, v] : seen) {
     const auto& [w, ranks] = key;
     double paper = NAN;
-    if (ranks == 512 && w == "imbalanced") paper = 224.0 / 512;
-    if (ranks == 512 && w == "balanced") paper = 1;
+    for (auto row : parse_csv(kPaperWorkloads)) {
+      if (row["workload"] == w && std::stoi(row["ranks"]) == ranks) {
+        paper = paper_value(row["share_of_ranks_with_geometry"]);
+      }
+    }
     t.rows.push_back({w, std::to_string(ranks), num(v.first), num(v.second), num(paper)});
   }
   return t;

@@ -2,6 +2,8 @@
 // the end-to-end runs are tests/study_cli_test.sh.
 #include <gtest/gtest.h>
 
+#include <map>
+
 #include <cmath>
 #include <filesystem>
 
@@ -234,6 +236,28 @@ TEST(StudyTables, EachFigureIsOursBesideThePapers) {
             (std::vector<std::string>{"balanced", "cinema", "100", "1.50", "1.61", "0.93"}));
   EXPECT_NE(fig1.markdown().find("| static | 2 | 1 | 2.00 | 2.00 | 1.00 |"), std::string::npos);
   EXPECT_EQ(fig1.csv().substr(0, 45), "image_type,algorithm,cells,ours,paper,ratio\ns");
+}
+
+// The paper's workloads (docs/paper/paper_workloads_share_of_ranks.csv):
+// geometry on 224 of 512 ranks imbalanced, on every rank balanced.
+TEST(StudyTables, TheWorkloadsBesideThePapersShareOfRanks) {
+  StudyConfig config = parse_study_config({{"phases", {{{"name", "p1"}}}}}, "c.json");
+  std::vector<StudyRow> rows = {row("traditional", "A1", 4), row("traditional", "A1", 4),
+                                row("traditional", "A1", 4)};
+  rows[0].ranks = rows[1].ranks = 512;
+  rows[1].workload = "imbalanced";
+  const StudyTables t = study_tables(rows, config);
+  const StudyTable* workloads = nullptr;
+  for (const StudyTable& table : t.tables) {
+    if (table.name == "workloads") workloads = &table;
+  }
+  ASSERT_NE(workloads, nullptr);
+  std::map<std::pair<std::string, std::string>, std::string> paper;
+  for (const auto& r : workloads->rows) paper[{r[0], r[1]}] = r[4];
+  auto share = [&](const char* workload, const char* ranks) { return paper[{workload, ranks}]; };
+  EXPECT_EQ(share("balanced", "512"), "1.00");
+  EXPECT_EQ(share("imbalanced", "512"), "0.44");
+  EXPECT_NE(share("balanced", "8"), "1.00") << "the paper states no share at 8 ranks";
 }
 
 }  // namespace
