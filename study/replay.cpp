@@ -7,6 +7,7 @@
 
 #include "composite/compositor.hpp"
 #include "policies/plan_size.hpp"
+#include "policies/in_parallel.hpp"
 #include "policies/policy.hpp"
 #include "policies/prediction.hpp"
 #include "runtime/memory_budget.hpp"
@@ -16,14 +17,6 @@
 
 namespace cinesched {
 namespace {
-
-constexpr const char* kNetworkKeys[] = {"name",
-                                        "latency_seconds",
-                                        "message_seconds",
-                                        "bandwidth_bytes_per_second",
-                                        "composite_bytes_per_second",
-                                        "scan_pixels_per_second",
-                                        "node_bandwidth_bytes_per_second"};
 
 std::vector<const Policy*> chosen_policies(const std::string& policy) {
   std::vector<const Policy*> chosen;
@@ -94,36 +87,18 @@ std::string ReplayCheck::warning() const {
       policy, recorded_seconds, replayed_seconds, error() * 100, kReplayCheckTolerance * 100);
 }
 
-std::string network_keys() {
-  std::string list;
-  for (const char* k : kNetworkKeys) list += (list.empty() ? "" : ", ") + std::string(k);
-  return list;
-}
-
-std::string network_keys_problem(const nlohmann::json& network) {
-  if (!network.is_object()) return {};  // network_from_json says so
-  for (const auto& [key, value] : network.items()) {
-    if (std::find(std::begin(kNetworkKeys), std::end(kNetworkKeys), key) ==
-        std::end(kNetworkKeys)) {
-      return "unknown key '" + key + "' (allowed: " + network_keys() + ")";
-    }
-  }
-  return {};
-}
-
 NetworkModel network_from_spec(const std::string& spec) {
   std::error_code ec;
   if (std::filesystem::exists(spec, ec)) {
     try {
-      const nlohmann::json j = parse_json_input(read_input_file(spec, kMaxConfigFileBytes), spec);
-      if (std::string why = network_keys_problem(j); !why.empty()) {
-        throw std::invalid_argument(why);
-      }
-      return network_from_json(j);
+      return network_from_json(
+          parse_json_input(read_input_file(spec, kMaxConfigFileBytes), spec));
     } catch (const InputFileError& e) {  // it names the file
       throw std::invalid_argument(std::string("--network: ") + e.what());
     } catch (const std::exception& e) {
-      throw std::invalid_argument("--network: '" + spec + "': " + e.what());
+      const std::string what = e.what();  // "network: ...", named once here
+      throw std::invalid_argument("--network: '" + spec +
+                                  "': " + (what.starts_with("network: ") ? what.substr(9) : what));
     }
   }
   try {
@@ -219,28 +194,38 @@ ReplayResult replay(const ReplaySetup& setup, const ReplayObserversFn& observers
   // adaptive chooses on the replayed costs, as with --costs.
   const ImageCostModel costs(setup.run, setup.network);
   // The plans that do not learn, made first so that their collectives are
-  // costed together, in parallel (most of the time at thousands of ranks);
-  // then each simulated as predict() would.
-  std::vector<std::optional<PolicyPlan>> plans(setup.policies.size());
+  // costed together (most of the time at thousands of ranks); then each
+  // simulated as predict() would, side by side on the caller's workers.
+  const std::size_t n = setup.policies.size();
+  std::vector<std::optional<PolicyPlan>> plans(n);
+  in_parallel(n, [&](std::size_t k) {
+    if (!setup.policies[k]->learns) {
+      plans[k] = setup.policies[k]->make_plan(setup.run.job.plan_request(setup.run.ranks));
+    }
+  });
   std::vector<const Plan*> made;
-  for (std::size_t k = 0; k < plans.size(); ++k) {
-    if (setup.policies[k]->learns) continue;
-    plans[k] = setup.policies[k]->make_plan(setup.run.job.plan_request(setup.run.ranks));
-    made.push_back(&plans[k]->plan);
+  for (const auto& p : plans) {
+    if (p) made.push_back(&p->plan);
   }
   costs.precompute(made);
-  for (std::size_t k = 0; k < plans.size(); ++k) {
+  std::vector<std::vector<Observer*>> watching(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    if (observers) watching[k] = observers(*setup.policies[k]);
+  }
+  std::vector<std::optional<Prediction>> predictions(n);
+  in_parallel(n, [&](std::size_t k) {
     const Policy& p = *setup.policies[k];
-    std::vector<Observer*> watching = observers ? observers(p) : std::vector<Observer*>{};
     if (!plans[k]) {
-      r.predictions.push_back(prediction_summary(
-          p, setup.run, predict(p, setup.run, costs, std::move(watching)), setup.network));
-      continue;
+      predictions[k] = predict(p, setup.run, costs, std::move(watching[k]));
+      return;
     }
-    Prediction prediction{std::move(*plans[k]), {}};
-    prediction.result =
-        simulate(prediction.plan.plan, costs, machine_of(setup.run), std::move(watching));
-    r.predictions.push_back(prediction_summary(p, setup.run, prediction, setup.network));
+    SimulationResult result =
+        simulate(plans[k]->plan, costs, machine_of(setup.run), std::move(watching[k]));
+    predictions[k] = Prediction{std::move(*plans[k]), std::move(result)};
+  });
+  for (std::size_t k = 0; k < n; ++k) {
+    r.predictions.push_back(
+        prediction_summary(*setup.policies[k], setup.run, *predictions[k], setup.network));
   }
   add_speedups(r.predictions);
   if (setup.policy != "all" && setup.policy != "traditional")

@@ -34,9 +34,9 @@ MeasuredRun for_request(const MeasuredRun& costs, const PlanRequest& request) {
 }  // namespace
 
 double simulated_seconds(const Policy& policy, const PlanRequest& request, const MeasuredRun& costs,
-                         const SimulatedMachine& machine) {
+                         const NetworkModel& network, const SimulatedMachine& machine) {
   const MeasuredRun run = for_request(costs, request);
-  const ImageCostModel model(run, network_preset("shared-memory"));
+  const ImageCostModel model(run, network);
   return simulate(policy.make_plan(request).plan, model, machine).seconds;
 }
 
@@ -45,7 +45,7 @@ ViewChoice choose_views(const Policy& policy, const PlanRequest& request, const 
   auto predicted = [&](int k) {
     PlanRequest some = request;
     some.images = k;
-    return costs.scale * simulated_seconds(policy, some, costs.run, machine);
+    return costs.scale * simulated_seconds(policy, some, costs.run, costs.network, machine);
   };
   // More views never take less time: bisect for the last k that fits.
   int lo = 1, hi = request.images;

@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # Every rank must agree on what it reads, even if one starts late and finds
-# the file system changed (issue 30.1). Usage:
+# the file system changed. Usage:
 #   delayed_rank_test.sh CINESCHED WORKDIR MPIEXEC [MPIEXEC FLAGS...]
-# Rank 1 is held back 3 s (CINESCHED_TEST_DELAY, read by tools/main.cpp);
-# after 1 s this script makes the change rank 0 did not see. A command that
+# Rank 1 is held back 5 s (CINESCHED_TEST_DELAY, read by tools/main.cpp);
+# 1.5 s after it is held, this script makes the change rank 0 did not see. A command that
 # let each rank resolve its inputs alone would hang (rank 0 in a collective,
 # rank 1 gone) or run on what only one rank saw; here each must end within
 # its timeout, exit 2 on every rank, and name the problem.
@@ -22,10 +22,17 @@ fail() {
 late() {
   local change=$1
   shift
-  rm -f out.txt
-  CINESCHED_TEST_DELAY=1:3 timeout 60 "${mpiexec[@]}" 2 "$exe" "$@" >out.txt 2>&1 &
+  rm -f out.txt held
+  CINESCHED_TEST_DELAY=1:5:held timeout 60 "${mpiexec[@]}" 2 "$exe" "$@" >out.txt 2>&1 &
   local pid=$!
-  sleep 1
+  # Rank 1 makes `held` once past MPI_Init; rank 0 is then checking its
+  # inputs, which takes well under the 1.5 s given here even under load.
+  local waited=0
+  while [ ! -e held ] && [ "$waited" -lt 600 ]; do
+    sleep 0.1
+    waited=$((waited + 1))
+  done
+  sleep 1.5
   eval "$change"
   local rc=0
   wait "$pid" || rc=$?

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
+#include <fstream>
 #include <string>
 #include <thread>
 
@@ -16,14 +17,19 @@
 
 namespace {
 
-// CINESCHED_TEST_DELAY=RANK:SECONDS holds that rank back before it parses
-// its arguments: tests/delayed_rank_test.sh changes the file system
-// meanwhile, as a rank that starts late would find it changed.
+// CINESCHED_TEST_DELAY=RANK:SECONDS[:MARKER] holds that rank back before it
+// parses its arguments: tests/delayed_rank_test.sh changes the file system
+// meanwhile, as a rank that starts late would find it changed. The held
+// rank first creates MARKER, so the test changes the files only once every
+// rank is past MPI_Init, whatever the machine's load.
 void delay_for_tests(int rank) {
   const char* spec = std::getenv("CINESCHED_TEST_DELAY");
   int who = -1;
   double seconds = 0;
-  if (!spec || std::sscanf(spec, "%d:%lf", &who, &seconds) != 2 || who != rank) return;
+  char marker[4096] = {};
+  if (!spec || std::sscanf(spec, "%d:%lf:%4095s", &who, &seconds, marker) < 2 || who != rank)
+    return;
+  if (marker[0] != '\0') std::ofstream(marker) << "held\n";
   std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
 }
 
