@@ -10,7 +10,7 @@
 namespace cinesched {
 namespace {
 
-constexpr std::uint32_t kRawMarker = 0xFFFFFFFFu;
+constexpr std::uint32_t kRawMarker = kRawMessageMarker;
 constexpr std::size_t kHeaderWords = 2;
 constexpr std::size_t kBlock = 64;
 // Only +inf is background: -inf is a (degenerate) nearest fragment and is sent.
@@ -160,6 +160,14 @@ std::size_t total_count(std::span<const PixelSegmentRef> dst) {
 
 std::size_t max_encoded_words(std::size_t pixels, int planes) {
   return kHeaderWords + std::size_t(1 + planes) * pixels;
+}
+
+bool all_active(std::span<const PixelSegment> src) {
+  for (const PixelSegment& s : src) {
+    if (s.pixels.depth == nullptr && s.count > 0) return false;
+    if (run_end(s.pixels.depth, 0, s.count, false) != s.count) return false;
+  }
+  return true;
 }
 
 void encode_active_pixels(std::span<const PixelSegment> src, int planes, WordBuffer& out) {

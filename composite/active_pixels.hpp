@@ -36,8 +36,17 @@ struct PixelSegmentRef {
   std::size_t count = 0;
 };
 
+/// First word of a raw message (see the layout above).
+inline constexpr std::uint32_t kRawMessageMarker = 0xFFFFFFFFu;
+
 /// Largest message, in words, that encoding `pixels` pixels can produce.
 std::size_t max_encoded_words(std::size_t pixels, int planes);
+
+/// True if every segment of `src` has pixels and all of them are active:
+/// its message would be raw, so it can go straight from where it lies
+/// (composite/exchange.hpp) instead of being copied into one. Stops at the
+/// first background pixel.
+bool all_active(std::span<const PixelSegment> src);
 
 /// Encodes the concatenation of `src` into `out` (replacing its contents).
 void encode_active_pixels(std::span<const PixelSegment> src, int planes, WordBuffer& out);

@@ -8,6 +8,18 @@
 /// redistribution, gather) reuse the same pool buffers. Sender and receiver
 /// cut a range into the same chunks, and MPI keeps the order of messages with
 /// one source and tag, so the c-th receive posted gets the c-th chunk.
+///
+/// A chunk whose pixels are all active (its message would be raw: every
+/// pixel, no runs) is not copied into a message: a short header goes in its
+/// place, [kDirectMarker, count, sequence, planes, segments, their counts],
+/// and the depth and each payload plane of each segment follow as their own
+/// messages straight from the image or strip they lie in, on a tag of their
+/// own (kDirectTag + sequence). The receiver, on the header, receives them
+/// into the buffer the header arrived in, laid out as the raw message, so
+/// that what it hands on is an ordinary message. On one node Open MPI copies
+/// a large contiguous message once, from the sender's memory into the
+/// receiver's, so a dense chunk is copied once instead of twice; this was a
+/// fifth of a dense batch's time.
 #include <mpi.h>
 
 #include <algorithm>
@@ -67,6 +79,18 @@ inline PooledBuffer encode_pooled(BufferPool& pool, std::span<const PixelSegment
   return message;
 }
 
+/// The header of a chunk sent straight from its pixels (see above).
+inline constexpr std::uint32_t kDirectMarker = 0xFFFFFFFEu;
+/// Words of that header before the segment counts.
+inline constexpr std::size_t kDirectHeaderWords = 5;
+/// At most this many segments a direct chunk (more go encoded)...
+inline constexpr std::size_t kDirectMaxSegments = 16;
+/// ...and at least this many pixels: below, a copy costs less than messages.
+inline constexpr std::size_t kDirectMinPixels = 256;
+/// Tags of the direct chunks' pixel messages: kDirectTag + sequence, with
+/// every other tag of the compositors below it.
+inline constexpr int kDirectTag = 1 << 14;
+
 /// Owns the buffers of its pending sends until they complete.
 class Exchange {
  public:
@@ -82,7 +106,16 @@ class Exchange {
         pool_(context.pool()),
         chunk_words_(context.chunk_words()),
         stats_(stats),
-        max_pending_(std::max<std::size_t>(1, max_pending)) {}
+        max_pending_(std::max<std::size_t>(1, max_pending)),
+        next_sequence_(std::size_t(comm_.size()), 0) {
+    // Sequences wrap after direct_span_ chunks to one peer; a span that
+    // small could meet a chunk still in flight, so below it chunks go encoded.
+    void* value = nullptr;
+    int found = 0;
+    MPI_Comm_get_attr(comm_.handle(), MPI_TAG_UB, &value, &found);
+    const long tag_ub = found && value != nullptr ? long(*static_cast<int*>(value)) : 32767;
+    direct_span_ = tag_ub - kDirectTag >= (1L << 20) ? std::uint32_t(tag_ub - kDirectTag) : 0;
+  }
 
   void send(PooledBuffer message, int to, int tag) {
     bound_sends();
@@ -103,7 +136,13 @@ class Exchange {
                    int tag) {
     for_each_chunk(chunk_words_, first, last, planes, [&](std::size_t a, std::size_t b) {
       bound_sends();  // before encoding, so that a finished send's buffer is reused
-      send(encode_pooled(pool_, segments(a, b), planes), to, tag);
+      const std::vector<PixelSegment> pixels = segments(a, b);
+      if (direct_span_ > 0 && b - a >= kDirectMinPixels && pixels.size() <= kDirectMaxSegments &&
+          all_active(pixels)) {
+        send_direct(pixels, b - a, planes, to, tag);
+      } else {
+        send(encode_pooled(pool_, pixels, planes), to, tag);
+      }
     });
   }
 
@@ -128,12 +167,48 @@ class Exchange {
     return request;
   }
 
-  // Trims `buffer` to the message that arrived and counts it.
+  // Trims `buffer` to the message that arrived and counts it; a direct
+  // chunk's header is completed into the raw message it stands for, its
+  // pixels received into the buffer (whose capacity the receive posted).
   void arrived(PooledBuffer& buffer, const MPI_Status& status) {
     int count = 0;
     check_mpi(MPI_Get_count(&status, MPI_UINT32_T, &count), "MPI_Get_count");
-    buffer.words().resize(std::size_t(count));
+    WordBuffer& words = buffer.words();
+    const std::size_t capacity = words.size();
+    words.resize(std::size_t(count));
     stats_.bytes_received += std::size_t(count) * sizeof(std::uint32_t);
+    if (words.empty() || words[0] != kDirectMarker) return;
+    if (words.size() < kDirectHeaderWords || words.size() != kDirectHeaderWords + words[4] ||
+        words[4] > kDirectMaxSegments) {
+      throw std::runtime_error("malformed direct chunk header");
+    }
+    const std::size_t pixels = words[1];
+    const int planes = int(words[3]);
+    const std::size_t raw = max_encoded_words(pixels, planes);
+    std::size_t sum = 0;
+    for (std::size_t s = 0; s < words[4]; ++s) sum += words[kDirectHeaderWords + s];
+    if (planes < 0 || planes > 8 || sum != pixels || raw > capacity) {
+      throw std::runtime_error("malformed direct chunk header");
+    }
+    const int tag = kDirectTag + int(words[2]);
+    std::vector<std::size_t> counts(words.begin() + kDirectHeaderWords, words.end());
+    words.resize(raw);
+    words[0] = kRawMessageMarker;
+    words[1] = std::uint32_t(pixels);
+    std::vector<MPI_Request> requests;
+    for (int k = 0; k <= planes; ++k) {
+      std::uint32_t* at = words.data() + max_encoded_words(0, planes) + std::size_t(k) * pixels;
+      for (const std::size_t n : counts) {
+        requests.emplace_back();
+        check_mpi(MPI_Irecv(at, as_count(n), MPI_UINT32_T, status.MPI_SOURCE, tag, comm_.handle(),
+                            &requests.back()),
+                  "MPI_Irecv");
+        at += n;
+      }
+    }
+    check_mpi(MPI_Waitall(int(requests.size()), requests.data(), MPI_STATUSES_IGNORE),
+              "MPI_Waitall");
+    stats_.bytes_received += (raw - max_encoded_words(0, planes)) * sizeof(std::uint32_t);
   }
 
   // Waits for whichever chunk of `inbox` arrives next, trims and counts it,
@@ -160,6 +235,35 @@ class Exchange {
   const std::function<Image(ImageType, int, int)>& new_image;
 
  private:
+  // A dense chunk: its header on `tag`, then its planes from where they lie.
+  void send_direct(std::span<const PixelSegment> pixels, std::size_t count, int planes, int to,
+                   int tag) {
+    const std::uint32_t sequence = next_sequence_[std::size_t(to)]++ % direct_span_;
+    PooledBuffer header(pool_, kDirectHeaderWords + pixels.size());
+    WordBuffer& h = header.words();
+    h[0] = kDirectMarker;
+    h[1] = std::uint32_t(count);
+    h[2] = sequence;
+    h[3] = std::uint32_t(planes);
+    h[4] = std::uint32_t(pixels.size());
+    for (std::size_t s = 0; s < pixels.size(); ++s) {
+      h[kDirectHeaderWords + s] = std::uint32_t(pixels[s].count);
+    }
+    send(std::move(header), to, tag);
+    for (int k = 0; k <= planes; ++k) {
+      for (const PixelSegment& s : pixels) {
+        const void* from = k == 0 ? static_cast<const void*>(s.pixels.depth)
+                                  : s.pixels.payload + std::size_t(k - 1) * s.pixels.plane_stride;
+        outbox_.emplace_back();
+        sends_.emplace_back();
+        check_mpi(MPI_Isend(from, as_count(s.count), MPI_UINT32_T, to, kDirectTag + int(sequence),
+                            comm_.handle(), &sends_.back()),
+                  "MPI_Isend");
+        stats_.bytes_sent += s.count * sizeof(std::uint32_t);
+      }
+    }
+  }
+
   void bound_sends() {
     while (sends_.size() - oldest_ >= max_pending_) {
       check_mpi(MPI_Wait(&sends_[oldest_], MPI_STATUS_IGNORE), "MPI_Wait");
@@ -175,7 +279,9 @@ class Exchange {
   std::vector<PooledBuffer> outbox_;
   std::vector<MPI_Request> sends_;
   std::size_t max_pending_;
-  std::size_t oldest_ = 0;  // sends before it have completed
+  std::size_t oldest_ = 0;                    // sends before it have completed
+  std::vector<std::uint32_t> next_sequence_;  // of direct chunks, by destination
+  std::uint32_t direct_span_ = 0;             // 0: no direct chunks
 };
 
 }  // namespace cinesched

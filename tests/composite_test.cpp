@@ -39,6 +39,8 @@ struct Size {
 // Batch image i alternates sizes so that no split divides evenly.
 Size size_of(int image) { return image % 2 == 0 ? Size{64, 48} : Size{37, 23}; }
 
+constexpr std::uint64_t kDenseSeeds = 1000;
+
 // Depths come from a handful of values so that equal depths across ranks are
 // common; background comes as whole rows (long runs) and as scattered pixels.
 // Payload words carry the rank, so a wrong tie-break shows.
@@ -50,9 +52,11 @@ Image make_subimage(ImageType type, Size size, int rank, int image, std::uint64_
   std::uniform_int_distribution<int> percent(0, 99);
   // Rank 1's sub-image of image 2 is empty: a rank with nothing in view.
   const bool empty = rank == 1 && image == 2;
-  const int bg_percent = 15 + 10 * (rank % 3);
+  // Seeds from kDenseSeeds on: every other sub-image has no background.
+  const bool dense = seed >= kDenseSeeds;
+  const int bg_percent = dense ? 0 : 15 + 10 * (rank % 3);
   for (int y = 0; y < size.height; ++y) {
-    const bool bg_row = (y + rank + image) % 7 == 0;
+    const bool bg_row = !dense && (y + rank + image) % 7 == 0;
     for (int x = 0; x < size.width; ++x) {
       const std::size_t p = std::size_t(y) * size.width + x;
       if (empty || bg_row || percent(rng) < bg_percent) continue;
@@ -506,6 +510,42 @@ TEST(MultiComposite, TinyChunksSplitEveryMessageAndStrip) {
         check_batch(chunked, options, type, 7, scattered, 43, what + " scattered owners");
         check_batch(chunked, options, type, 5, std::vector<int>(5, comm.size() - 1), 47,
                     what + " all on the last rank");
+      }
+    }
+  }
+}
+
+// Chunks whose pixels are all active go straight from the sub-images and
+// strips (composite/exchange.hpp), in chunks that straddle images and
+// parts, beside encoded ones (the empty sub-image, chunks below the
+// direct minimum).
+TEST(MultiComposite, DenseChunksGoStraightFromTheirPixels) {
+  const Comm comm = world();
+  std::vector<int> scattered(7);
+  for (int i = 0; i < 7; ++i) scattered[i] = (3 * i + 1) % comm.size();
+  for (const std::size_t words :
+       {CompositeContext::kDefaultChunkWords, std::size_t(1001), std::size_t(4001)}) {
+    CompositeContext chunked(comm, CompositeContext::kDefaultCacheBytes, words);
+    for (const CompositorEntry& e : compositors()) {
+      CompositeOptions options;
+      options.algorithm = e.kind;
+      for (ImageType type : kTypes) {
+        const std::string what = std::string(e.name) + " " + std::string(to_string(type)) +
+                                 " dense, chunk " + std::to_string(words) + " words";
+        check_batch(chunked, options, type, 7, default_owners(7, comm.size()), kDenseSeeds + 1,
+                    what);
+        check_batch(chunked, options, type, 7, scattered, kDenseSeeds + 2,
+                    what + " scattered owners");
+        check_batch(chunked, options, type, 5, std::vector<int>(5, comm.size() - 1),
+                    kDenseSeeds + 3, what + " all on the last rank");
+        const Image local = make_subimage(type, size_of(0), comm.rank(), 0, kDenseSeeds + 4);
+        CompositeStats stats;
+        const auto result = composite_image(chunked, local, 0, options, stats);
+        if (result) {
+          EXPECT_EQ(
+              mismatches(*result, reference(type, size_of(0), comm.size(), 0, kDenseSeeds + 4)), 0u)
+              << what << " C(i)";
+        }
       }
     }
   }
