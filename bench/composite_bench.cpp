@@ -3,7 +3,7 @@
 // print on its own). Rank 0 prints one table.
 //
 //   mpiexec -n 2 bench/composite_bench [--size 1024] [--quick] [--cache-mib 2048]
-//                                       [--warm-heap]
+//                                       [--warm-heap] [--chunk-words W] [--only TYPE/ALGORITHM]
 //
 // --cache-mib sets what the CompositeContext's buffer pool keeps (256 MiB by
 // default; a 40-image explorable batch on 2 ranks works on ~1 GiB). The
@@ -238,6 +238,8 @@ int main(int argc, char** argv) {
     bool quick = false;
     bool warm_heap = false;
     std::size_t cache_mib = 2048;
+    std::size_t chunk_words = cinesched::CompositeContext::kDefaultChunkWords;
+    std::string only;  // "static/radix-k": the dense rows of one type and algorithm
     for (int i = 1; i < argc; ++i) {
       const std::string arg = argv[i];
       if (arg == "--size" && i + 1 < argc) {
@@ -248,11 +250,15 @@ int main(int argc, char** argv) {
         warm_heap = true;
       } else if (arg == "--cache-mib" && i + 1 < argc) {
         cache_mib = std::stoul(argv[++i]);
+      } else if (arg == "--chunk-words" && i + 1 < argc) {
+        chunk_words = std::stoul(argv[++i]);
+      } else if (arg == "--only" && i + 1 < argc) {
+        only = argv[++i];
       } else {
         if (comm.rank() == 0) {
           std::fprintf(stderr,
                        "usage: composite_bench [--size N] [--quick] [--cache-mib M] "
-                       "[--warm-heap]\n");
+                       "[--warm-heap] [--chunk-words W] [--only TYPE/ALGORITHM]\n");
         }
         MPI_Finalize();
         return 2;
@@ -262,7 +268,7 @@ int main(int argc, char** argv) {
       mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's maximum
       mallopt(M_TRIM_THRESHOLD, INT_MAX);
     }
-    cinesched::CompositeContext context(comm, cache_mib << 20);
+    cinesched::CompositeContext context(comm, cache_mib << 20, chunk_words);
     const bool root = comm.rank() == 0;
     const int ranks = comm.size();
     double copy_gbs = 0;
@@ -304,6 +310,9 @@ int main(int argc, char** argv) {
     for (ImageType type : {ImageType::static_color, ImageType::explorable}) {
       const Image local = dense_subimage(type, size, comm.rank());
       for (const auto& entry : cinesched::compositors()) {
+        if (!only.empty() && only != std::string(to_string(type)) + "/" + std::string(entry.name)) {
+          continue;
+        }
         CompositeOptions options;
         options.algorithm = entry.kind;
         auto report = [&](const char* mode, std::span<const int> owners, const Row& row) {
@@ -340,8 +349,9 @@ int main(int argc, char** argv) {
     }
     // What reading only the written span saves: the same footprints, the
     // compositor told where they are or not (radix-k, one image to root).
-    if (root) std::printf("footprints: 1/8 of the rows active per rank\n");
+    if (root && only.empty()) std::printf("footprints: 1/8 of the rows active per rank\n");
     for (ImageType type : {ImageType::static_color, ImageType::explorable}) {
+      if (!only.empty()) break;
       for (bool whole : {true, false}) {
         const Image local = footprint_subimage(type, size, comm.rank(), whole);
         CompositeOptions options;
@@ -363,8 +373,9 @@ int main(int argc, char** argv) {
       }
     }
     // What reading only the drawn bands saves over the rows they span.
-    if (root) std::printf("silhouettes: a disc of radius size/4 per rank\n");
+    if (root && only.empty()) std::printf("silhouettes: a disc of radius size/4 per rank\n");
     for (ImageType type : {ImageType::static_color, ImageType::explorable}) {
+      if (!only.empty()) break;
       for (bool bands : {false, true}) {
         const Image local = disc_subimage(type, size, comm.rank(), bands);
         CompositeOptions options;

@@ -171,44 +171,16 @@ class Exchange {
   // chunk's header is completed into the raw message it stands for, its
   // pixels received into the buffer (whose capacity the receive posted).
   void arrived(PooledBuffer& buffer, const MPI_Status& status) {
-    int count = 0;
-    check_mpi(MPI_Get_count(&status, MPI_UINT32_T, &count), "MPI_Get_count");
-    WordBuffer& words = buffer.words();
-    const std::size_t capacity = words.size();
-    words.resize(std::size_t(count));
-    stats_.bytes_received += std::size_t(count) * sizeof(std::uint32_t);
-    if (words.empty() || words[0] != kDirectMarker) return;
-    if (words.size() < kDirectHeaderWords || words.size() != kDirectHeaderWords + words[4] ||
-        words[4] > kDirectMaxSegments) {
-      throw std::runtime_error("malformed direct chunk header");
-    }
-    const std::size_t pixels = words[1];
-    const int planes = int(words[3]);
-    const std::size_t raw = max_encoded_words(pixels, planes);
-    std::size_t sum = 0;
-    for (std::size_t s = 0; s < words[4]; ++s) sum += words[kDirectHeaderWords + s];
-    if (planes < 0 || planes > 8 || sum != pixels || raw > capacity) {
-      throw std::runtime_error("malformed direct chunk header");
-    }
-    const int tag = kDirectTag + int(words[2]);
-    std::vector<std::size_t> counts(words.begin() + kDirectHeaderWords, words.end());
-    words.resize(raw);
-    words[0] = kRawMessageMarker;
-    words[1] = std::uint32_t(pixels);
-    std::vector<MPI_Request> requests;
-    for (int k = 0; k <= planes; ++k) {
-      std::uint32_t* at = words.data() + max_encoded_words(0, planes) + std::size_t(k) * pixels;
-      for (const std::size_t n : counts) {
-        requests.emplace_back();
-        check_mpi(MPI_Irecv(at, as_count(n), MPI_UINT32_T, status.MPI_SOURCE, tag, comm_.handle(),
-                            &requests.back()),
-                  "MPI_Irecv");
-        at += n;
-      }
-    }
-    check_mpi(MPI_Waitall(int(requests.size()), requests.data(), MPI_STATUSES_IGNORE),
-              "MPI_Waitall");
-    stats_.bytes_received += (raw - max_encoded_words(0, planes)) * sizeof(std::uint32_t);
+    receive_direct(buffer, status, nullptr, 0);
+  }
+
+  // The same for a chunk whose pixels are only to be written to `into` (a
+  // final part, decoded onto whatever its image held): a direct chunk's
+  // pixels are received there, with no copy through the buffer, and then
+  // true is returned; otherwise the buffer holds the message, to decode.
+  bool arrived_into(PooledBuffer& buffer, const MPI_Status& status, const PixelSegmentRef& into,
+                    int planes) {
+    return receive_direct(buffer, status, &into, planes);
   }
 
   // Waits for whichever chunk of `inbox` arrives next, trims and counts it,
@@ -235,6 +207,60 @@ class Exchange {
   const std::function<Image(ImageType, int, int)>& new_image;
 
  private:
+  // Trims and counts; for a direct chunk, receives its pixels into `into`
+  // (true) or completes the buffer into its raw message (false).
+  bool receive_direct(PooledBuffer& buffer, const MPI_Status& status, const PixelSegmentRef* into,
+                      int into_planes) {
+    int count = 0;
+    check_mpi(MPI_Get_count(&status, MPI_UINT32_T, &count), "MPI_Get_count");
+    WordBuffer& words = buffer.words();
+    const std::size_t capacity = words.size();
+    words.resize(std::size_t(count));
+    stats_.bytes_received += std::size_t(count) * sizeof(std::uint32_t);
+    if (words.empty() || words[0] != kDirectMarker) return false;
+    if (words.size() < kDirectHeaderWords || words.size() != kDirectHeaderWords + words[4] ||
+        words[4] > kDirectMaxSegments) {
+      throw std::runtime_error("malformed direct chunk header");
+    }
+    const std::size_t pixels = words[1];
+    const int planes = int(words[3]);
+    const std::size_t raw = max_encoded_words(pixels, planes);
+    std::size_t sum = 0;
+    for (std::size_t s = 0; s < words[4]; ++s) sum += words[kDirectHeaderWords + s];
+    if (planes < 0 || planes > 8 || sum != pixels || raw > capacity ||
+        (into != nullptr && (into->count != pixels || into_planes != planes))) {
+      throw std::runtime_error("malformed direct chunk header");
+    }
+    const int tag = kDirectTag + int(words[2]);
+    std::vector<std::size_t> counts(words.begin() + kDirectHeaderWords, words.end());
+    // Where plane k (0: depth) of the chunk goes.
+    auto plane = [&](int k) -> std::uint32_t* {
+      if (into == nullptr) return words.data() + max_encoded_words(0, planes) + k * pixels;
+      if (k == 0) return reinterpret_cast<std::uint32_t*>(into->pixels.depth);
+      return into->pixels.payload + std::size_t(k - 1) * into->pixels.plane_stride;
+    };
+    if (into == nullptr) {
+      words.resize(raw);
+      words[0] = kRawMessageMarker;
+      words[1] = std::uint32_t(pixels);
+    }
+    std::vector<MPI_Request> requests;
+    for (int k = 0; k <= planes; ++k) {
+      std::uint32_t* at = plane(k);
+      for (const std::size_t n : counts) {
+        requests.emplace_back();
+        check_mpi(MPI_Irecv(at, as_count(n), MPI_UINT32_T, status.MPI_SOURCE, tag, comm_.handle(),
+                            &requests.back()),
+                  "MPI_Irecv");
+        at += n;
+      }
+    }
+    check_mpi(MPI_Waitall(int(requests.size()), requests.data(), MPI_STATUSES_IGNORE),
+              "MPI_Waitall");
+    stats_.bytes_received += (raw - max_encoded_words(0, planes)) * sizeof(std::uint32_t);
+    return into != nullptr;
+  }
+
   // A dense chunk: its header on `tag`, then its planes from where they lie.
   void send_direct(std::span<const PixelSegment> pixels, std::size_t count, int planes, int to,
                    int tag) {

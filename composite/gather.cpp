@@ -83,9 +83,10 @@ std::vector<Image> gather_root(Exchange& ex, std::span<const Image* const> owned
     check_mpi(MPI_Waitany(int(slots), requests.data(), &slot, &status), "MPI_Waitany");
     const Chunk& c = chunks[chunk_in[slot]];
     Image& image = result[c.image];
-    ex.arrived(inbox[slot], status);
     const PixelSegmentRef dst{pixels_of(image, c.first), c.last - c.first};
-    decode_active_pixels(inbox[slot].words(), {&dst, 1}, image.planes());
+    if (!ex.arrived_into(inbox[slot], status, dst, image.planes())) {
+      decode_active_pixels(inbox[slot].words(), {&dst, 1}, image.planes());
+    }
     inbox[slot] = PooledBuffer();  // back to the pool, for the next chunk
     if (next < chunks.size()) post(std::size_t(slot));
   }

@@ -461,13 +461,18 @@ std::vector<Image> redistribute(Exchange& ex, const SwapSchedule& schedule, Batc
                    kRedistributeTag);
   }
   for (std::size_t done = 0; done < requests.size(); ++done) {
-    const std::size_t index = ex.next_arrival(requests, incoming);
-    ChunkArrival& in = incoming[index];
-    const int i = image_of[index];
+    int index = MPI_UNDEFINED;
+    MPI_Status status;
+    check_mpi(MPI_Waitany(int(requests.size()), requests.data(), &index, &status), "MPI_Waitany");
+    ChunkArrival& in = incoming[std::size_t(index)];
+    const int i = image_of[std::size_t(index)];
     const PixelSegmentRef dst{pixels_of(batch.outputs[i], in.first - batch.image_range(i).first),
                               in.last - in.first};
-    // Only this part reaches the owner there: a decode, whatever the image held.
-    decode_active_pixels(in.buffer.words(), {&dst, 1}, planes);
+    // Only this part reaches the owner there: a decode, whatever the image
+    // held, or for a dense chunk a receive straight into the image.
+    if (!ex.arrived_into(in.buffer, status, dst, planes)) {
+      decode_active_pixels(in.buffer.words(), {&dst, 1}, planes);
+    }
     in.buffer = PooledBuffer();
   }
   ex.wait_sends();
