@@ -313,6 +313,31 @@ void walk_message(std::span<const std::uint32_t> message, std::span<const PixelS
 
 }  // namespace
 
+std::vector<std::pair<std::size_t, std::size_t>> active_runs(std::span<const std::uint32_t> message,
+                                                             std::size_t merge_gap) {
+  std::vector<std::pair<std::size_t, std::size_t>> runs;
+  if (message.size() < kHeaderWords) malformed("shorter than its header");
+  if (message[0] == kRawMarker) {
+    if (message[1] > 0) runs.emplace_back(0, message[1]);
+    return runs;
+  }
+  const std::size_t pairs = message[0];
+  if (message.size() < kHeaderWords + 2 * pairs) malformed("size does not match its header");
+  std::size_t at = 0;
+  for (std::size_t r = 0; r < pairs; ++r) {
+    at += message[kHeaderWords + 2 * r];
+    const std::size_t n = message[kHeaderWords + 2 * r + 1];
+    if (n == 0) continue;
+    if (!runs.empty() && at - runs.back().second < merge_gap) {
+      runs.back().second = at + n;
+    } else {
+      runs.emplace_back(at, at + n);
+    }
+    at += n;
+  }
+  return runs;
+}
+
 void composite_active_pixels(std::span<const std::uint32_t> message,
                              std::span<const PixelSegmentRef> dst, int planes, bool src_wins_ties) {
   walk_message(

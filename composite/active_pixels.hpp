@@ -48,6 +48,12 @@ std::size_t max_encoded_words(std::size_t pixels, int planes);
 /// first background pixel.
 bool all_active(std::span<const PixelSegment> src);
 
+/// The runs of active pixels of an encoded message as [first, last) from
+/// its first pixel, in order, runs less than `merge_gap` apart merged (a raw
+/// message: one run of all its pixels). Throws as composite_active_pixels.
+std::vector<std::pair<std::size_t, std::size_t>> active_runs(std::span<const std::uint32_t> message,
+                                                             std::size_t merge_gap);
+
 /// Encodes the concatenation of `src` into `out` (replacing its contents).
 void encode_active_pixels(std::span<const PixelSegment> src, int planes, WordBuffer& out);
 

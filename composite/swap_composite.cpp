@@ -83,15 +83,75 @@ class Strip {
 
   Range range() const { return range_; }
 
+  /// Its pixels of `r`: where nothing was marked, background segments that
+  /// are never read (every pixel of the strip is written, but only marked
+  /// ones can be active).
   std::vector<PixelSegment> read(Range r) const {
     std::vector<PixelSegment> out;
+    auto background = [&](std::size_t n) {
+      if (n == 0) return;
+      if (!out.empty() && out.back().pixels.depth == nullptr) {
+        out.back().count += n;
+      } else {
+        out.push_back({{}, n});
+      }
+    };
+    auto mark = std::lower_bound(marked_.begin(), marked_.end(), r.first,
+                                 [](const Range& m, std::size_t at) { return m.second <= at; });
     for_each_piece(r, [&](std::size_t p, std::size_t off, std::size_t n) {
       const std::uint32_t* base = pieces_[p].words().data();
       const std::size_t len = piece_length(p);
-      out.push_back({{reinterpret_cast<const float*>(base) + off, base + len + off, len}, n});
+      std::size_t at = range_.first + p * step_ + off;  // absolute position
+      const std::size_t end = at + n;
+      while (at < end) {
+        while (mark != marked_.end() && mark->second <= at) ++mark;
+        if (mark == marked_.end() || mark->first >= end) {
+          background(end - at);
+          break;
+        }
+        if (mark->first > at) {
+          background(mark->first - at);
+          at = mark->first;
+        }
+        const std::size_t stop = std::min(end, mark->second);
+        const std::size_t o = at - (range_.first + p * step_);
+        out.push_back({{reinterpret_cast<const float*>(base) + o, base + len + o, len}, stop - at});
+        at = stop;
+      }
     });
     return out;
   }
+
+  /// Notes that [a, b) may hold active pixels: marks less than kMarkGap
+  /// apart merge, since scanning a short background run costs less than a
+  /// segment.
+  void mark(std::size_t a, std::size_t b) {
+    if (b <= a) return;
+    auto it =
+        std::lower_bound(marked_.begin(), marked_.end(), a,
+                         [](const Range& m, std::size_t at) { return m.second + kMarkGap < at; });
+    auto last = it;
+    while (last != marked_.end() && last->first <= b + kMarkGap) {
+      a = std::min(a, last->first);
+      b = std::max(b, last->second);
+      ++last;
+    }
+    it = marked_.erase(it, last);
+    marked_.insert(it, Range{a, b});
+  }
+  /// Marks the segments of `src` that have pixels, the first at `at`.
+  void mark(std::span<const PixelSegment> src, std::size_t at) {
+    for (const PixelSegment& s : src) {
+      if (s.pixels.depth != nullptr) mark(at, at + s.count);
+      at += s.count;
+    }
+  }
+  /// Marks the active runs of `message`, which covers pixels from `at` on.
+  void mark(std::span<const std::uint32_t> message, std::size_t at) {
+    for (const auto& [a, b] : active_runs(message, kMarkGap)) mark(at + a, at + b);
+  }
+
+  static constexpr std::size_t kMarkGap = 256;
 
   std::vector<PixelSegmentRef> write(Range r) {
     std::vector<PixelSegmentRef> out;
@@ -125,6 +185,7 @@ class Strip {
   Range range_{0, 0};
   std::size_t step_ = 1;
   std::vector<PooledBuffer> pieces_;
+  std::vector<Range> marked_;  // sorted, apart: where active pixels may lie
 };
 
 // The batch as this rank sees it: inputs, owners and the images it returns,
@@ -306,11 +367,14 @@ void fold(Exchange& ex, const SwapSchedule& schedule, const Layout& layout, Hold
   std::vector<MPI_Request> requests;
   ex.receive_chunks(all.first, all.second, layout.planes, from, kFoldTag, inbox, requests);
   Strip strip(ex, all, layout.planes);
-  copy_into(holding.segments(all), strip.write(all), layout.planes);
+  const std::vector<PixelSegment> own = holding.segments(all);
+  copy_into(own, strip.write(all), layout.planes);
+  strip.mark(own, all.first);
   for (std::size_t done = 0; done < requests.size(); ++done) {
     ChunkArrival& in = inbox[ex.next_arrival(requests, inbox)];
     composite_active_pixels(in.buffer.words(), strip.write({in.first, in.last}), layout.planes,
                             false);
+    strip.mark(in.buffer.words(), in.first);
     in.buffer = PooledBuffer();
   }
   holding.take(std::move(strip));
@@ -403,10 +467,12 @@ void swap_round(Exchange& ex, const SwapSchedule& schedule, int member, int roun
     if (filled[c]) {
       composite_active_pixels(chunk.buffer.words(), dst(piece), planes, j < d);
     } else {
-      composite_active_pixels_over(chunk.buffer.words(), holding.segments(piece), dst(piece),
-                                   planes, j < d);
+      const std::vector<PixelSegment> under = holding.segments(piece);
+      composite_active_pixels_over(chunk.buffer.words(), under, dst(piece), planes, j < d);
+      if (!in_place) strip.mark(under, piece.first);
       filled[c] = true;
     }
+    if (!in_place) strip.mark(chunk.buffer.words(), piece.first);
     chunk.buffer = PooledBuffer();  // back to the pool for the next chunk or round
     if (--in.left == 0) {
       if (j < d) {
@@ -417,7 +483,10 @@ void swap_round(Exchange& ex, const SwapSchedule& schedule, int member, int roun
     }
   }
   for (std::size_t c = 0; c < pieces.size(); ++c) {
-    if (!filled[c]) copy_into(holding.segments(pieces[c]), dst(pieces[c]), planes);
+    if (filled[c]) continue;
+    const std::vector<PixelSegment> under = holding.segments(pieces[c]);
+    copy_into(under, dst(pieces[c]), planes);
+    if (!in_place) strip.mark(under, pieces[c].first);
   }
   ex.wait_sends();
   if (in_place) {

@@ -243,6 +243,24 @@ TEST(ActivePixels, DecodeOverwritesWhatTheTargetHeld) {
   }
 }
 
+// What a strip marks of a message (composite/swap_composite.cpp): its
+// active runs, those closer than the gap merged; a raw message is one run.
+TEST(ActivePixels, ActiveRunsOfAMessage) {
+  Image image(ImageType::static_color, 100, 1);
+  for (int x : {10, 11, 12, 20, 21, 60}) image.depth()[x] = 1.0f;
+  const PixelSegment seg{pixels_of(std::as_const(image)), 100};
+  WordBuffer message;
+  encode_active_pixels({&seg, 1}, 1, message);
+  using Runs = std::vector<std::pair<std::size_t, std::size_t>>;
+  EXPECT_EQ(active_runs(message, 0), (Runs{{10, 13}, {20, 22}, {60, 61}}));
+  EXPECT_EQ(active_runs(message, 10), (Runs{{10, 22}, {60, 61}}));
+  EXPECT_EQ(active_runs(message, 1000), (Runs{{10, 61}}));
+  for (std::size_t p = 0; p < 100; ++p) image.depth()[p] = 2.0f;
+  encode_active_pixels({&seg, 1}, 1, message);
+  EXPECT_EQ(active_runs(message, 0), (Runs{{0, 100}}));
+  EXPECT_THROW(active_runs(std::vector<std::uint32_t>{5}, 0), std::runtime_error);
+}
+
 TEST(ActivePixels, DenseFallsBackToRawAndEmptyIsTiny) {
   Image dense(ImageType::static_color, 50, 1);
   for (std::size_t p = 0; p < dense.pixels(); ++p) dense.depth()[p] = p % 2 ? 1.0f : kInf;
