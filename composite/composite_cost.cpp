@@ -167,7 +167,8 @@ std::vector<CompositeWork> composite_work(const CompositeBatch& b,
   if (P < 1 || b.images < 1 || b.active.size() != std::size_t(P) * b.images ||
       b.owners.size() != std::size_t(b.images) ||
       (!b.written.empty() && b.written.size() != b.active.size()) ||
-      (!b.written_first.empty() && b.written_first.size() != b.written.size())) {
+      (!b.written_first.empty() && b.written_first.size() != b.written.size()) ||
+      (!b.drawn.empty() && b.drawn.size() != b.active.size())) {
     throw std::invalid_argument(
         "composite_work: active, written or owners do not match ranks and images");
   }
@@ -201,13 +202,14 @@ std::vector<CompositeWork> composite_work(const CompositeBatch& b,
       start += double(pixels);
     }
   }
-  // Pixels of its own sub-images a rank reads: their written spans (the
-  // rest is known background), all of them without spans.
+  // Pixels of its own sub-images a rank reads: their drawn bands (the rest
+  // is known background), else their written spans, else all of them.
   std::vector<double> own(static_cast<std::size_t>(P), range);
-  if (!b.written.empty()) {
+  const std::span<const double> read = b.drawn.empty() ? b.written : b.drawn;
+  if (!read.empty()) {
     for (int p = 0; p < P; ++p) {
       own[p] = 0;
-      for (int k = 0; k < b.images; ++k) own[p] += std::min(b.written[at(p, k)], double(pixels));
+      for (int k = 0; k < b.images; ++k) own[p] += std::min(read[at(p, k)], double(pixels));
     }
   }
   std::vector<bool> holds_own(static_cast<std::size_t>(P), true);  // not yet a strip

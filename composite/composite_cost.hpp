@@ -10,7 +10,7 @@
 ///           + pixels scanned / scan rate
 /// where a rank scans every pixel of the range it holds in a round (to find
 /// the active ones it sends and to copy the part it keeps), active or not,
-/// except that of its own sub-images it reads only their written spans.
+/// except that of its own sub-images it reads only their drawn bands.
 /// Final parts and gathers are copies onto background: scanned, not composited.
 /// A round's messages travel together, so latency is paid per round,
 /// and a collective lasts as long as its busiest rank. Only active pixels
@@ -78,6 +78,10 @@ struct CompositeBatch {
   /// [p * images + k]: the index of that span's first pixel, where its active
   /// pixels lie (empty: unknown, spread over the whole image).
   std::span<const double> written_first;
+  /// [p * images + k]: pixels of image k's drawn bands on rank p
+  /// (Image::drawn()), which is all its first round reads of it, the rest
+  /// of the span being known background (empty: the written span's).
+  std::span<const double> drawn;
 };
 
 /// What one rank does in a collective.

@@ -270,6 +270,7 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   auto active = gather_to_root(comm, local.active_pixels.data(), job.images);
   auto written = gather_to_root(comm, local.written_pixels.data(), job.images);
   auto written_first = gather_to_root(comm, local.written_first.data(), job.images);
+  auto drawn = gather_to_root(comm, local.drawn_pixels.data(), job.images);
 
   nlohmann::ordered_json run;
   all_or_none(comm, "summarising the run", [&] {
@@ -376,7 +377,8 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
                           {"render_costs", of_rank(costs, p)},
                           {"active_pixels", of_rank(active, p)},
                           {"written_pixels", of_rank(written, p)},
-                          {"written_first", of_rank(written_first, p)}});
+                          {"written_first", of_rank(written_first, p)},
+                          {"drawn_pixels", of_rank(drawn, p)}});
     }
     for (auto& [key, value] : options.extra.items()) run[key] = value;
   });

@@ -253,13 +253,14 @@ struct Session::Impl {
   void measure(const StepInput& step, const Plan& plan, const ImageTaskCounters& counters,
                double step_seconds) {
     const int n = int(step.views.size()), P = comm.size();
-    constexpr int kArrays = 4;  // render seconds, active, written pixels, written first
+    constexpr int kArrays = 5;  // render seconds, active, written pixels, written first, drawn
     std::vector<double> mine(kArrays * std::size_t(n));
     for (int i = 0; i < n; ++i) {
       mine[i] = counters.render_seconds[i];
       mine[n + i] = double(counters.active_pixels[i]);
       mine[2 * n + i] = double(counters.written_pixels[i]);
       mine[3 * n + i] = double(counters.written_first[i]);
+      mine[4 * n + i] = double(counters.drawn_pixels[i]);
     }
     std::vector<double> all(mine.size() * P);
     check_mpi(MPI_Allgather(mine.data(), kArrays * n, MPI_DOUBLE, all.data(), kArrays * n,
@@ -289,6 +290,7 @@ struct Session::Impl {
         run.active_pixels.push_back(of_p[n + i]);
         run.written_pixels.push_back(of_p[2 * n + i]);
         run.written_first.push_back(of_p[3 * n + i]);
+        run.drawn_pixels.push_back(of_p[4 * n + i]);
       }
     run.write_seconds_per_image = writes / n;
     const ImageCostModel model(run, network_preset("shared-memory"));
@@ -439,6 +441,7 @@ struct Session::Impl {
     local.active_pixels = counters.active_pixels;
     local.written_pixels = counters.written_pixels;
     local.written_first = counters.written_first;
+    local.drawn_pixels = counters.drawn_pixels;
     if (measures(step) && !given) measure(step, *prepared.plan, counters, now_seconds() - start);
 
     // One reduction for the report: every rank returns the slowest's figures.

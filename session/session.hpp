@@ -73,6 +73,7 @@ struct RankStepFigures {
   std::vector<std::uint64_t> active_pixels;   // of this rank's sub-image of each view
   std::vector<std::uint64_t> written_pixels;  // of its written span (Image::written_span)
   std::vector<std::uint64_t> written_first;   // that span's first pixel
+  std::vector<std::uint64_t> drawn_pixels;    // of its drawn bands (Image::drawn), read by C
 };
 
 /// What one step did, the same on every rank (max over ranks).

@@ -71,6 +71,7 @@ CompositeWork work_of(const MeasuredRun& run, const NetworkModel& network,
   const std::vector<double> active = of_images(run.active_pixels);
   const std::vector<double> written = of_images(run.written_pixels);
   const std::vector<double> first = of_images(run.written_first);
+  const std::vector<double> drawn = of_images(run.drawn_pixels);
   CompositeBatch batch{.ranks = P,
                        .images = int(images.size()),
                        .pixels = std::size_t(run.job.width) * run.job.height,
@@ -78,7 +79,8 @@ CompositeWork work_of(const MeasuredRun& run, const NetworkModel& network,
                        .active = active,
                        .owners = owners,
                        .written = written,
-                       .written_first = first};
+                       .written_first = first,
+                       .drawn = drawn};
   std::vector<CompositeWork> work =
       root >= 0 ? gather_work(batch, root) : composite_work(batch, run.job.compositor);
   return busiest_work(work, network);

@@ -42,6 +42,7 @@ TaskBodies image_task_bodies(const Job& job, const Renderer& renderer,
   counters.active_pixels.assign(std::size_t(job.images), 0);
   counters.written_pixels.assign(std::size_t(job.images), 0);
   counters.written_first.assign(std::size_t(job.images), 0);
+  counters.drawn_pixels.assign(std::size_t(job.images), 0);
   counters.render_seconds.assign(std::size_t(job.images), 0.0);
   bodies[kinds::render] = [&job, &renderer, &views, &colouring, &output, &counters,
                            pool](TaskContext& ctx) {
@@ -56,6 +57,7 @@ TaskBodies image_task_bodies(const Job& job, const Renderer& renderer,
     const auto [first, last] = out.written_span();
     counters.written_pixels.at(image) = last - first;
     counters.written_first.at(image) = first;
+    counters.drawn_pixels.at(image) = out.drawn_pixels();
     if (output.on_subimage) output.on_subimage(image, out);
     put_image(ctx, ctx.local_outputs().at(0), std::move(out), pool);
   };

@@ -40,16 +40,18 @@ struct ImageTaskCounters {
   /// The index of that span's first pixel: where in the frame its active
   /// pixels lie, which decides which ranks composite them.
   std::vector<std::uint64_t> written_first;
+  /// Pixels of sub-image i's Image::drawn() bands, set by R(p,i): what the
+  /// compositor reads of it (the rest of its written span is background).
+  std::vector<std::uint64_t> drawn_pixels;
   /// Seconds R(p,i) spent rendering sub-image i here (its body's own clock).
   std::vector<double> render_seconds;
 };
 
 /// The bodies for `job`'s plan, rendering `views` with `renderer` and
 /// compositing on `compositing` (built on the executor's communicator);
-/// `counters.active_pixels`, `written_pixels`, `written_first` and `render_seconds` are sized
-/// to `job.images` here.
-/// Everything passed is referenced, not copied, and must outlive the run. With `pool`, images are
-/// taken from it and return to it when released.
+/// `counters.active_pixels`, `written_pixels`, `written_first`, `drawn_pixels` and `render_seconds`
+/// are sized to `job.images` here. Everything passed is referenced, not copied, and must outlive
+/// the run. With `pool`, images are taken from it and return to it when released.
 TaskBodies image_task_bodies(const Job& job, const Renderer& renderer,
                              const std::vector<View>& views, const ScalarColouring& colouring,
                              CompositeContext& compositing, const ImageOutput& output,

@@ -139,6 +139,12 @@ void read_per_rank(const Reader& in, const json& per_rank, const std::string& p,
       }
       in.array(entry["written_first"], at(q, "written_first"), n);
     }
+    if (entry.contains("drawn_pixels")) {
+      if (!entry.contains("written_pixels")) {
+        in.fail(at(q, "drawn_pixels"), "given without 'written_pixels'");
+      }
+      in.array(entry["drawn_pixels"], at(q, "drawn_pixels"), n);
+    }
   }
   std::vector<char> seen(std::size_t(ranks), 0);
   run.render.assign(std::size_t(ranks) * n, 0.0);
@@ -154,6 +160,11 @@ void read_per_rank(const Reader& in, const json& per_rank, const std::string& p,
     return e.is_object() && e.contains("written_first");
   });
   run.written_first.assign(any_first ? std::size_t(ranks) * n : 0, 0.0);
+  // Drawn bands, likewise: a rank without them reads its written spans.
+  const bool any_drawn = std::any_of(per_rank.begin(), per_rank.end(), [](const json& e) {
+    return e.is_object() && e.contains("drawn_pixels");
+  });
+  run.drawn_pixels.assign(any_drawn ? std::size_t(ranks) * n : 0, -1.0);
   double least_composite = INFINITY;
   for (std::size_t e = 0; e < per_rank.size(); ++e) {
     const json& entry = per_rank[e];
@@ -202,6 +213,18 @@ void read_per_rank(const Reader& in, const json& per_rank, const std::string& p,
         run.written_first[std::size_t(rank) * n + i] = x;
       }
     }
+    if (entry.contains("drawn_pixels")) {
+      const std::string w = at(q, "drawn_pixels");
+      const json& drawn = entry["drawn_pixels"];
+      for (int i = 0; i < n; ++i) {
+        const std::size_t k = std::size_t(rank) * n + i;
+        const double x = in.non_negative(drawn[i], at(w, std::size_t(i)));
+        if (x > run.written_pixels[k]) in.fail(at(w, std::size_t(i)), "more than its written span");
+        if (x < run.active_pixels[k])
+          in.fail(at(w, std::size_t(i)), "fewer than its active pixels");
+        run.drawn_pixels[k] = x;
+      }
+    }
     if (entry.contains("composite_seconds")) {
       double c = in.non_negative(entry["composite_seconds"], at(q, "composite_seconds"));
       if (entry.contains("gather_seconds")) {
@@ -213,6 +236,9 @@ void read_per_rank(const Reader& in, const json& per_rank, const std::string& p,
       run.write_seconds_per_image +=
           in.non_negative(entry["write_seconds"], at(q, "write_seconds")) / n;
     }
+  }
+  for (std::size_t k = 0; k < run.drawn_pixels.size(); ++k) {
+    if (run.drawn_pixels[k] < 0) run.drawn_pixels[k] = run.written_pixels[k];
   }
   run.composite_busy_seconds = std::isfinite(least_composite) ? least_composite : 0;
 }

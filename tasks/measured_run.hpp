@@ -57,6 +57,10 @@ struct MeasuredRun {
   /// The index of that span's first pixel, where its active pixels lie
   /// (empty: unknown, as files recorded before it was kept say).
   std::vector<double> written_first;
+  /// Pixels of sub-image (p,i)'s drawn bands (Image::drawn()), all of it the
+  /// compositor reads (empty: the written span, as files recorded before
+  /// they were kept say).
+  std::vector<double> drawn_pixels;
   double write_seconds_per_image = 0;
   std::vector<MeasuredCollective> collectives;  // trace only
   double composite_busy_seconds = 0;  // run.json: least composite+gather busy time of any rank

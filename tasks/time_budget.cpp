@@ -27,6 +27,7 @@ MeasuredRun for_job(const MeasuredRun& costs, const Job& job, int ranks) {
   run.active_pixels = for_images(costs.active_pixels);
   run.written_pixels = for_images(costs.written_pixels);
   run.written_first = for_images(costs.written_first);
+  run.drawn_pixels = for_images(costs.drawn_pixels);
   run.collectives.clear();
   return run;
 }

@@ -186,6 +186,28 @@ TEST(CompositeCost, TheFirstRoundReadsOnlyTheWrittenSpans) {
   EXPECT_THROW(composite_work(b, binary), std::invalid_argument);
 }
 
+// Where bands say what was drawn, the first round reads only those: the rest
+// of the written span is known background.
+TEST(CompositeCost, TheFirstRoundReadsOnlyTheDrawnBands) {
+  std::vector<double> active{10, 10, 10, 10};
+  std::vector<int> owners{0};
+  CompositeOptions binary;
+  binary.algorithm = CompositorKind::binary_swap;
+  std::vector<double> written{100, 0, kPixels, 100}, drawn{50, 0, kPixels / 2, 100};
+  CompositeBatch b = batch(4, 1, active, owners);
+  b.written = written;
+  const auto spans = composite_work(b, binary);
+  b.drawn = drawn;
+  const auto bands = composite_work(b, binary);
+  for (int p = 0; p < 4; ++p) {
+    EXPECT_DOUBLE_EQ(spans[p].pixels - bands[p].pixels, (written[p] - drawn[p]) / 2) << p;
+    EXPECT_DOUBLE_EQ(spans[p].bytes_out, bands[p].bytes_out) << p;
+  }
+  std::vector<double> too_few{1, 2, 3};
+  b.drawn = too_few;
+  EXPECT_THROW(composite_work(b, binary), std::invalid_argument);
+}
+
 // The paper's second reason for batching (its section 5.1.3): one image's
 // active pixels pile onto the few ranks whose parts its footprints cover,
 // where in a batch each part holds pixels of other images' footprints too.

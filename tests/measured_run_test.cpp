@@ -200,6 +200,31 @@ TEST(MeasuredRun, WrittenSpansAreReadWhereRecorded) {
   EXPECT_NE(error_of(s).find("per_rank[1].written_pixels"), std::string::npos) << error_of(s);
 }
 
+// Drawn bands are optional too: not without the span, inside it, and a rank
+// without them reads its written span.
+TEST(MeasuredRun, DrawnBandsAreReadWhereRecorded) {
+  json s = summary();
+  s["per_rank"][0]["written_pixels"] = {64, 64};
+  s["per_rank"][1]["written_pixels"] = {0, 128};
+  EXPECT_TRUE(parse_measured_run(s.dump(), "run.json", std::nullopt).drawn_pixels.empty());
+  s["per_rank"][0]["drawn_pixels"] = {32, 40};
+  const MeasuredRun run = parse_measured_run(s.dump(), "run.json", std::nullopt);
+  EXPECT_EQ(run.drawn_pixels, (std::vector<double>{32, 40, 0, 128}));
+  s["per_rank"][0]["drawn_pixels"] = {32, 65};
+  EXPECT_NE(error_of(s).find("per_rank[0].drawn_pixels[1]: more than its written span"),
+            std::string::npos)
+      << error_of(s);
+  s["per_rank"][0]["drawn_pixels"] = {32, 19};
+  EXPECT_NE(error_of(s).find("per_rank[0].drawn_pixels[1]: fewer than its active pixels"),
+            std::string::npos)
+      << error_of(s);
+  json t = summary();
+  t["per_rank"][0]["drawn_pixels"] = {10, 20};
+  EXPECT_NE(error_of(t).find("per_rank[0].drawn_pixels: given without 'written_pixels'"),
+            std::string::npos)
+      << error_of(t);
+}
+
 // Where each span starts is optional as well, but not without the span, and
 // not for some ranks with spans while others have it.
 TEST(MeasuredRun, WhereSpansStartIsReadWhereRecorded) {
