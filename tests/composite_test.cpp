@@ -507,13 +507,21 @@ TEST(MultiComposite, ScatteredOwnersAreRedistributed) {
   }
 }
 
-// Shrinks every message to `words` for one scope (on every rank alike).
+// check_batch with owners i mod P, scattered ones and all on the last rank
+// (seeds `seed`, + 2, + 6).
+void check_owner_patterns(CompositeContext& ctx, const CompositeOptions& options, ImageType type,
+                          std::uint64_t seed, const std::string& what) {
+  const int ranks = ctx.comm().size();
+  std::vector<int> scattered(7);
+  for (int i = 0; i < 7; ++i) scattered[i] = (3 * i + 1) % ranks;
+  check_batch(ctx, options, type, 7, default_owners(7, ranks), seed, what);
+  check_batch(ctx, options, type, 7, scattered, seed + 2, what + " scattered owners");
+  check_batch(ctx, options, type, 5, std::vector<int>(5, ranks - 1), seed + 6,
+              what + " all on the last rank");
+}
 
 TEST(MultiComposite, TinyChunksSplitEveryMessageAndStrip) {
   const Comm comm = world();
-  CompositeContext ctx(comm);
-  std::vector<int> scattered(7);
-  for (int i = 0; i < 7; ++i) scattered[i] = (3 * i + 1) % comm.size();
   // A few pixels per message and strip piece: chunk edges fall inside images
   // and parts, and never line up with either.
   for (const std::size_t words : {std::size_t(37), std::size_t(1001)}) {
@@ -524,10 +532,7 @@ TEST(MultiComposite, TinyChunksSplitEveryMessageAndStrip) {
       for (ImageType type : kTypes) {
         const std::string what = std::string(e.name) + " " + std::string(to_string(type)) +
                                  " chunk " + std::to_string(words) + " words";
-        check_batch(chunked, options, type, 7, default_owners(7, comm.size()), 41, what);
-        check_batch(chunked, options, type, 7, scattered, 43, what + " scattered owners");
-        check_batch(chunked, options, type, 5, std::vector<int>(5, comm.size() - 1), 47,
-                    what + " all on the last rank");
+        check_owner_patterns(chunked, options, type, 41, what);
       }
     }
   }
@@ -539,8 +544,6 @@ TEST(MultiComposite, TinyChunksSplitEveryMessageAndStrip) {
 // direct minimum).
 TEST(MultiComposite, DenseChunksGoStraightFromTheirPixels) {
   const Comm comm = world();
-  std::vector<int> scattered(7);
-  for (int i = 0; i < 7; ++i) scattered[i] = (3 * i + 1) % comm.size();
   for (const std::size_t words :
        {CompositeContext::kDefaultChunkWords, std::size_t(1001), std::size_t(4001)}) {
     CompositeContext chunked(comm, CompositeContext::kDefaultCacheBytes, words);
@@ -550,12 +553,7 @@ TEST(MultiComposite, DenseChunksGoStraightFromTheirPixels) {
       for (ImageType type : kTypes) {
         const std::string what = std::string(e.name) + " " + std::string(to_string(type)) +
                                  " dense, chunk " + std::to_string(words) + " words";
-        check_batch(chunked, options, type, 7, default_owners(7, comm.size()), kDenseSeeds + 1,
-                    what);
-        check_batch(chunked, options, type, 7, scattered, kDenseSeeds + 2,
-                    what + " scattered owners");
-        check_batch(chunked, options, type, 5, std::vector<int>(5, comm.size() - 1),
-                    kDenseSeeds + 3, what + " all on the last rank");
+        check_owner_patterns(chunked, options, type, kDenseSeeds + 1, what);
         const Image local = make_subimage(type, size_of(0), comm.rank(), 0, kDenseSeeds + 4);
         CompositeStats stats;
         const auto result = composite_image(chunked, local, 0, options, stats);
