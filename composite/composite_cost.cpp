@@ -251,8 +251,12 @@ std::vector<CompositeWork> composite_work(const CompositeBatch& b,
         for (int i = 0; i < k; ++i) {
           if (i != j) w.bytes_in += group[i]->active_in(a, z) * bpp;
         }
-        // The parts it sends are scanned, the part it keeps is copied.
-        w.pixels += holds_own[p] ? own[p] * (k - 1) / k + size / k : size;
+        // The parts it sends are scanned where they may hold active pixels
+        // (its own sub-images' drawn bands, a strip's marks: about its active
+        // pixels), and the part it keeps is written whole.
+        const double sent =
+            holds_own[p] ? own[p] * (k - 1) / k : held[p].total() - held[p].active_in(a, z);
+        w.pixels += sent + size / k;
         holds_own[p] = false;
         next[p] = ActiveProfile::composite(group, a, z);
         holds[p] = {a, z};
@@ -278,7 +282,7 @@ std::vector<CompositeWork> composite_work(const CompositeBatch& b,
       final_sends = true;
       work[q].bytes_out += bytes;
       work[q].copied_bytes += bytes;
-      work[q].pixels += z - a;
+      work[q].pixels += held[q].active_in(a, z);  // a strip: scanned where marked
       work[o].bytes_in += bytes;
       work[o].copied_bytes += bytes;
       work[o].pixels += z - a;

@@ -8,10 +8,12 @@
 ///   seconds = rounds * latency + messages * per-message overhead
 ///           + max(bytes out, bytes in) / bandwidth + bytes composited / compositing rate
 ///           + pixels scanned / scan rate
-/// where a rank scans every pixel of the range it holds in a round (to find
-/// the active ones it sends and to copy the part it keeps), active or not,
-/// except that of its own sub-images it reads only their drawn bands.
-/// Final parts and gathers are copies onto background: scanned, not composited.
+/// where a rank writes every pixel of the part it keeps in a round and scans
+/// of the parts it sends only where active pixels may lie: its own
+/// sub-images' drawn bands, and of a part it composited (a strip) what
+/// arrived or was drawn there, about its active pixels.
+/// Final parts and gathers are copies onto background: scanned where active
+/// on the sender, written whole on the receiver, not composited.
 /// A round's messages travel together, so latency is paid per round,
 /// and a collective lasts as long as its busiest rank. Only active pixels
 /// travel, from where they lie: a sub-image's spread evenly over its written

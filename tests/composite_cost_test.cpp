@@ -208,6 +208,23 @@ TEST(CompositeCost, TheFirstRoundReadsOnlyTheDrawnBands) {
   EXPECT_THROW(composite_work(b, binary), std::invalid_argument);
 }
 
+// A part a rank composited (a strip) is scanned where it may hold active
+// pixels, not whole: in rounds after the first and for its final parts.
+TEST(CompositeCost, StripsAreScannedWhereTheirActivePixelsLie) {
+  std::vector<double> sparse_active{10, 10, 10, 10}, dense_active(4, kPixels);
+  std::vector<int> owners{0};
+  CompositeOptions binary;
+  binary.algorithm = CompositorKind::binary_swap;
+  const auto sparse = composite_work(batch(4, 1, sparse_active, owners), binary);
+  const auto dense = composite_work(batch(4, 1, dense_active, owners), binary);
+  // Round 1 sends half of a 500-pixel strip, and ranks 1-3 send a final
+  // quarter: dense, all of those pixels; sparse, at most its 40.
+  for (int p = 0; p < 4; ++p) {
+    const double strip_sends = kPixels / 4 + (p == 0 ? 0 : kPixels / 4);
+    EXPECT_GE(dense[p].pixels - sparse[p].pixels, strip_sends - 40) << p;
+  }
+}
+
 // The paper's second reason for batching (its section 5.1.3): one image's
 // active pixels pile onto the few ranks whose parts its footprints cover,
 // where in a batch each part holds pixels of other images' footprints too.
