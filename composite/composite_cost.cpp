@@ -278,7 +278,8 @@ std::vector<CompositeWork> composite_work(const CompositeBatch& b,
   if (P < 1 || b.images < 1 || b.active.size() != std::size_t(P) * b.images ||
       b.owners.size() != std::size_t(b.images) ||
       (!b.written.empty() && b.written.size() != b.active.size()) ||
-      (!b.written_first.empty() && b.written_first.size() != b.written.size())) {
+      (!b.written_first.empty() && b.written_first.size() != b.written.size()) ||
+      (!b.drawn.empty() && b.drawn.size() != b.active.size())) {
     throw std::invalid_argument(
         "composite_work: active, written or owners do not match ranks and images");
   }
@@ -312,13 +313,14 @@ std::vector<CompositeWork> composite_work(const CompositeBatch& b,
       start += double(pixels);
     }
   }
-  // Pixels of its own sub-images a rank reads: their written spans (the
-  // rest is known background), all of them without spans.
+  // Pixels of its own sub-images a rank reads: their drawn bands (the rest
+  // is known background), else their written spans, else all of them.
   std::vector<double> own(static_cast<std::size_t>(P), range);
-  if (!b.written.empty()) {
+  const std::span<const double> read = b.drawn.empty() ? b.written : b.drawn;
+  if (!read.empty()) {
     for (int p = 0; p < P; ++p) {
       own[p] = 0;
-      for (int k = 0; k < b.images; ++k) own[p] += std::min(b.written[at(p, k)], double(pixels));
+      for (int k = 0; k < b.images; ++k) own[p] += std::min(read[at(p, k)], double(pixels));
     }
   }
   std::vector<bool> holds_own(static_cast<std::size_t>(P), true);  // not yet a strip
@@ -367,8 +369,11 @@ std::vector<CompositeWork> composite_work(const CompositeBatch& b,
         w.bytes_in = bytes_in[j];
         w.messages += 2 * (k - 1);
         w.bytes_out += (held[p].total() - kept[j]) * bpp;
-        // The parts it sends are scanned, the part it keeps is copied.
-        w.pixels += holds_own[p] ? own[p] * (k - 1) / k + size / k : size;
+        // The parts it sends are scanned where they may hold active pixels
+        // (its own sub-images' drawn bands, a strip's marks: about its active
+        // pixels), and the part it keeps is written whole.
+        const double sent = holds_own[p] ? own[p] * (k - 1) / k : held[p].total() - kept[j];
+        w.pixels += sent + size / k;
         holds_own[p] = false;
         next[p] = std::move(parts[j]);
         holds[p] = SwapSchedule::part(lo, hi, j, k);
@@ -394,7 +399,7 @@ std::vector<CompositeWork> composite_work(const CompositeBatch& b,
       final_sends = true;
       work[q].bytes_out += bytes;
       work[q].copied_bytes += bytes;
-      work[q].pixels += z - a;
+      work[q].pixels += held[q].active_in(a, z);  // a strip: scanned where marked
       work[o].bytes_in += bytes;
       work[o].copied_bytes += bytes;
       work[o].pixels += z - a;

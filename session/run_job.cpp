@@ -335,7 +335,8 @@ nlohmann::ordered_json per_rank(const RunRecord& r) {
                    {"render_costs", r.of_rank(r.views.render_seconds, p)},
                    {"active_pixels", r.of_rank(r.views.active_pixels, p)},
                    {"written_pixels", r.of_rank(r.views.written_pixels, p)},
-                   {"written_first", r.of_rank(r.views.written_first, p)}});
+                   {"written_first", r.of_rank(r.views.written_first, p)},
+                   {"drawn_pixels", r.of_rank(r.views.drawn_pixels, p)}});
   }
   return all;
 }
@@ -450,7 +451,8 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
       .figures = gather_to_root(comm, &mine, 1),
       .views = allgather_view_figures(comm,
                                       {render_costs_of(trace, job.images), local.active_pixels,
-                                       local.written_pixels, local.written_first},
+                                       local.written_pixels, local.written_first,
+                                       local.drawn_pixels},
                                       job.images)};
   nlohmann::ordered_json run;
   all_or_none(comm, "summarising the run", [&] {

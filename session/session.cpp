@@ -273,7 +273,8 @@ struct Session::Impl {
     const ViewFigures all =
         allgather_view_figures(comm,
                                {counters.render_seconds, counters.active_pixels,
-                                counters.written_pixels, counters.written_first},
+                                counters.written_pixels, counters.written_first,
+                                counters.drawn_pixels},
                                n);
     double write = times.seconds_of(kinds::write), writes = 0, slowest = 0;
     check_mpi(MPI_Allreduce(&write, &writes, 1, MPI_DOUBLE, MPI_SUM, comm.handle()),
@@ -295,6 +296,7 @@ struct Session::Impl {
     run.active_pixels.assign(all.active_pixels.begin(), all.active_pixels.end());
     run.written_pixels.assign(all.written_pixels.begin(), all.written_pixels.end());
     run.written_first.assign(all.written_first.begin(), all.written_first.end());
+    run.drawn_pixels.assign(all.drawn_pixels.begin(), all.drawn_pixels.end());
     run.write_seconds_per_image = writes / n;
     // This machine's compositing and scan rates, from the step's own
     // collectives: the least busy rank's composite time, which waited least
@@ -469,6 +471,7 @@ struct Session::Impl {
     local.active_pixels = counters.active_pixels;
     local.written_pixels = counters.written_pixels;
     local.written_first = counters.written_first;
+    local.drawn_pixels = counters.drawn_pixels;
     if (measures(step) && !given) {
       measure(step, *prepared.plan, prepared.policy, counters, now_seconds() - start);
     }

@@ -18,6 +18,7 @@ struct ViewFigures {
   std::vector<std::uint64_t> active_pixels;   // of the sub-image
   std::vector<std::uint64_t> written_pixels;  // of its written span (Image::written_span)
   std::vector<std::uint64_t> written_first;   // that span's first pixel
+  std::vector<std::uint64_t> drawn_pixels;    // of the bands of rows it drew (Image::drawn)
 };
 
 /// Every rank's `mine`, each array of `views` values, on every rank (collective).

@@ -27,6 +27,7 @@ MeasuredRun for_request(const MeasuredRun& costs, const PlanRequest& request) {
   run.active_pixels = for_images(costs.active_pixels);
   run.written_pixels = for_images(costs.written_pixels);
   run.written_first = for_images(costs.written_first);
+  run.drawn_pixels = for_images(costs.drawn_pixels);
   run.collectives.clear();
   return run;
 }

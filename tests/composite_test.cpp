@@ -39,6 +39,8 @@ struct Size {
 // Batch image i alternates sizes so that no split divides evenly.
 Size size_of(int image) { return image % 2 == 0 ? Size{64, 48} : Size{37, 23}; }
 
+constexpr std::uint64_t kDenseSeeds = 1000;
+
 // Depths come from a handful of values so that equal depths across ranks are
 // common; background comes as whole rows (long runs) and as scattered pixels.
 // Payload words carry the rank, so a wrong tie-break shows.
@@ -50,9 +52,11 @@ Image make_subimage(ImageType type, Size size, int rank, int image, std::uint64_
   std::uniform_int_distribution<int> percent(0, 99);
   // Rank 1's sub-image of image 2 is empty: a rank with nothing in view.
   const bool empty = rank == 1 && image == 2;
-  const int bg_percent = 15 + 10 * (rank % 3);
+  // Seeds from kDenseSeeds on: every other sub-image has no background.
+  const bool dense = seed >= kDenseSeeds;
+  const int bg_percent = dense ? 0 : 15 + 10 * (rank % 3);
   for (int y = 0; y < size.height; ++y) {
-    const bool bg_row = (y + rank + image) % 7 == 0;
+    const bool bg_row = !dense && (y + rank + image) % 7 == 0;
     for (int x = 0; x < size.width; ++x) {
       const std::size_t p = std::size_t(y) * size.width + x;
       if (empty || bg_row || percent(rng) < bg_percent) continue;
@@ -272,6 +276,24 @@ TEST(ActivePixels, DecodeOverwritesWhatTheTargetHeld) {
     decode_active_pixels(message, {&dst, 1}, 3);
     EXPECT_EQ(garbage, a) << "sparse " << sparse;
   }
+}
+
+// What a strip marks of a message (composite/swap_composite.cpp): its
+// active runs, those closer than the gap merged; a raw message is one run.
+TEST(ActivePixels, ActiveRunsOfAMessage) {
+  Image image(ImageType::static_color, 100, 1);
+  for (int x : {10, 11, 12, 20, 21, 60}) image.depth()[x] = 1.0f;
+  const PixelSegment seg{pixels_of(std::as_const(image)), 100};
+  WordBuffer message;
+  encode_active_pixels({&seg, 1}, 1, message);
+  using Runs = std::vector<std::pair<std::size_t, std::size_t>>;
+  EXPECT_EQ(active_runs(message, 0), (Runs{{10, 13}, {20, 22}, {60, 61}}));
+  EXPECT_EQ(active_runs(message, 10), (Runs{{10, 22}, {60, 61}}));
+  EXPECT_EQ(active_runs(message, 1000), (Runs{{10, 61}}));
+  for (std::size_t p = 0; p < 100; ++p) image.depth()[p] = 2.0f;
+  encode_active_pixels({&seg, 1}, 1, message);
+  EXPECT_EQ(active_runs(message, 0), (Runs{{0, 100}}));
+  EXPECT_THROW(active_runs(std::vector<std::uint32_t>{5}, 0), std::runtime_error);
 }
 
 TEST(ActivePixels, DenseFallsBackToRawAndEmptyIsTiny) {
@@ -520,13 +542,21 @@ TEST(MultiComposite, ScatteredOwnersAreRedistributed) {
   }
 }
 
-// Shrinks every message to `words` for one scope (on every rank alike).
+// check_batch with owners i mod P, scattered ones and all on the last rank
+// (seeds `seed`, + 2, + 6).
+void check_owner_patterns(CompositeContext& ctx, const CompositeOptions& options, ImageType type,
+                          std::uint64_t seed, const std::string& what) {
+  const int ranks = ctx.comm().size();
+  std::vector<int> scattered(7);
+  for (int i = 0; i < 7; ++i) scattered[i] = (3 * i + 1) % ranks;
+  check_batch(ctx, options, type, 7, default_owners(7, ranks), seed, what);
+  check_batch(ctx, options, type, 7, scattered, seed + 2, what + " scattered owners");
+  check_batch(ctx, options, type, 5, std::vector<int>(5, ranks - 1), seed + 6,
+              what + " all on the last rank");
+}
 
 TEST(MultiComposite, TinyChunksSplitEveryMessageAndStrip) {
   const Comm comm = world();
-  CompositeContext ctx(comm);
-  std::vector<int> scattered(7);
-  for (int i = 0; i < 7; ++i) scattered[i] = (3 * i + 1) % comm.size();
   // A few pixels per message and strip piece: chunk edges fall inside images
   // and parts, and never line up with either.
   for (const std::size_t words : {std::size_t(37), std::size_t(1001)}) {
@@ -537,10 +567,36 @@ TEST(MultiComposite, TinyChunksSplitEveryMessageAndStrip) {
       for (ImageType type : kTypes) {
         const std::string what = std::string(e.name) + " " + std::string(to_string(type)) +
                                  " chunk " + std::to_string(words) + " words";
-        check_batch(chunked, options, type, 7, default_owners(7, comm.size()), 41, what);
-        check_batch(chunked, options, type, 7, scattered, 43, what + " scattered owners");
-        check_batch(chunked, options, type, 5, std::vector<int>(5, comm.size() - 1), 47,
-                    what + " all on the last rank");
+        check_owner_patterns(chunked, options, type, 41, what);
+      }
+    }
+  }
+}
+
+// Chunks whose pixels are all active go straight from the sub-images and
+// strips (composite/exchange.hpp), in chunks that straddle images and
+// parts, beside encoded ones (the empty sub-image, chunks below the
+// direct minimum).
+TEST(MultiComposite, DenseChunksGoStraightFromTheirPixels) {
+  const Comm comm = world();
+  for (const std::size_t words :
+       {CompositeContext::kDefaultChunkWords, std::size_t(1001), std::size_t(4001)}) {
+    CompositeContext chunked(comm, CompositeContext::kDefaultCacheBytes, words);
+    for (const CompositorEntry& e : compositors()) {
+      CompositeOptions options;
+      options.algorithm = e.kind;
+      for (ImageType type : kTypes) {
+        const std::string what = std::string(e.name) + " " + std::string(to_string(type)) +
+                                 " dense, chunk " + std::to_string(words) + " words";
+        check_owner_patterns(chunked, options, type, kDenseSeeds + 1, what);
+        const Image local = make_subimage(type, size_of(0), comm.rank(), 0, kDenseSeeds + 4);
+        CompositeStats stats;
+        const auto result = composite_image(chunked, local, 0, options, stats);
+        if (result) {
+          EXPECT_EQ(
+              mismatches(*result, reference(type, size_of(0), comm.size(), 0, kDenseSeeds + 4)), 0u)
+              << what << " C(i)";
+        }
       }
     }
   }

@@ -1,4 +1,4 @@
-// allgather_view_figures under mpiexec: every rank holds every rank's four
+// allgather_view_figures under mpiexec: every rank holds every rank's five
 // per-view arrays in rank-major order, pixel counts exact beyond 32 bits.
 #include "session/view_figures.hpp"
 
@@ -21,6 +21,7 @@ ViewFigures figures_of(int p) {
     f.active_pixels.push_back(std::uint64_t(1000 * p + i));
     f.written_pixels.push_back((std::uint64_t(1) << 40) + std::uint64_t(7 * p + i));
     f.written_first.push_back(std::uint64_t(p) * std::uint64_t(i) + 3);
+    f.drawn_pixels.push_back((std::uint64_t(3) << 36) + std::uint64_t(11 * p + 2 * i));
   }
   return f;
 }
@@ -33,6 +34,7 @@ TEST(ViewFigures, EveryRankHoldsEveryRanksArraysRankMajor) {
   ASSERT_EQ(all.active_pixels.size(), n);
   ASSERT_EQ(all.written_pixels.size(), n);
   ASSERT_EQ(all.written_first.size(), n);
+  ASSERT_EQ(all.drawn_pixels.size(), n);
   for (int p = 0; p < comm.size(); ++p) {
     const ViewFigures want = figures_of(p);
     for (int i = 0; i < kViews; ++i) {
@@ -41,6 +43,7 @@ TEST(ViewFigures, EveryRankHoldsEveryRanksArraysRankMajor) {
       EXPECT_EQ(all.active_pixels[at], want.active_pixels[i]) << p << "," << i;
       EXPECT_EQ(all.written_pixels[at], want.written_pixels[i]) << p << "," << i;
       EXPECT_EQ(all.written_first[at], want.written_first[i]) << p << "," << i;
+      EXPECT_EQ(all.drawn_pixels[at], want.drawn_pixels[i]) << p << "," << i;
     }
   }
 }
