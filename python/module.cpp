@@ -120,6 +120,7 @@ py::dict report_dict(const StepReport& r) {
   d["run_seconds"] = r.run_seconds;
   d["render_seconds"] = r.render_seconds;
   d["composite_seconds"] = r.composite_seconds;
+  d["composite_wait_seconds"] = r.composite_wait_seconds;
   d["write_seconds"] = r.write_seconds;
   d["bvh_seconds"] = r.bvh_seconds;
   d["plan_reused"] = r.plan_reused;

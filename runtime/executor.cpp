@@ -8,6 +8,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
+#include <ctime>
 #include <exception>
 #include <mutex>
 #include <optional>
@@ -24,6 +25,14 @@ using Clock = std::chrono::steady_clock;
 // job while it waits inside a body (a nested parallel_for) runs one task and
 // returns, so the task it waits for is not held up by a long drain.
 thread_local int tl_body_depth = 0;
+
+// This thread's CPU time: two calls around a task body tell how long it ran
+// on a core, which its wall time does not when threads share the cores.
+double thread_cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
 
 // One run of one plan on one rank: the scheduler behind a mutex, the data
 // store, and the hand-off between workers and the communication thread.
@@ -211,6 +220,7 @@ class Run {
     // collectives.
     if (!task.collective() && failed_.load(std::memory_order_acquire)) return;
     double start = observed_ ? seconds() : 0;
+    const double cpu_start = observed_ ? thread_cpu_seconds() : 0;
     TaskView view{id, task, comm_.rank(), worker, start, start, reserved};
     for (Observer* o : options_.observers) o->on_task_start(view);
     ++tl_body_depth;
@@ -226,6 +236,7 @@ class Run {
     }
     --tl_body_depth;
     if (observed_) {
+      view.cpu_seconds = thread_cpu_seconds() - cpu_start;
       view.end_seconds = seconds();
       for (Observer* o : options_.observers) o->on_task_end(view);
     }

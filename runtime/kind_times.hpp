@@ -14,13 +14,21 @@ namespace cinesched {
 class KindTimes : public Observer {
  public:
   void on_task_end(const TaskView& view) override;
-  /// Seconds spent in tasks of `kind` on this rank since the last reset.
+  /// Wall seconds spent in tasks of `kind` on this rank since the last reset.
   double seconds_of(const std::string& kind) const;
+  /// Of those, the seconds their threads ran on a core (TaskView::cpu_seconds):
+  /// seconds_of - cpu_seconds_of is the time they waited for one.
+  double cpu_seconds_of(const std::string& kind) const;
   void reset();
 
  private:
+  struct Sums {
+    double wall = 0, cpu = 0;
+  };
+  const Sums* find(const std::string& kind) const;
+
   mutable std::mutex mutex_;
-  std::map<std::string, double, std::less<>> seconds_;
+  std::map<std::string, Sums, std::less<>> seconds_;
 };
 
 }  // namespace cinesched

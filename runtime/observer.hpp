@@ -18,6 +18,11 @@ struct TaskView {
   double start_seconds;          // since the executor started
   double end_seconds;            // == start_seconds in on_task_start
   std::uint64_t reserved_bytes;  // this rank's reservation when the task started
+  /// In on_task_end: the CPU time of the thread that ran the body, from its
+  /// start to its end (CLOCK_THREAD_CPUTIME_ID). Below end - start when the
+  /// thread waited for a core (or slept); a body that runs on one thread
+  /// spends the difference not running.
+  double cpu_seconds = 0;
 };
 
 inline constexpr int kCommThread = -1;

@@ -226,7 +226,9 @@ class Simulation {
   void complete(const Running& done) {
     RankState& s = ranks_[done.rank];
     const Task& task = plan_.task(done.id);
-    const TaskView view{done.id, task, done.rank, done.worker, done.start, done.end, done.reserved};
+    // A simulated task runs from its start to its end: it never waits for a core.
+    const TaskView view{done.id,    task,     done.rank,     done.worker,
+                        done.start, done.end, done.reserved, done.end - done.start};
     for (Observer* o : observers_) o->on_task_end(view);
     auto busy = s.result.busy_seconds.find(task.kind);
     if (busy == s.result.busy_seconds.end())

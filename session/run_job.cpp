@@ -31,7 +31,7 @@ namespace {
 struct RankFigures {
   double setup_seconds, bvh_build_seconds, first_touch_seconds, first_touch_bytes,
       codec_load_seconds, run_seconds, render_seconds, composite_seconds, gather_seconds,
-      write_seconds;
+      write_seconds, composite_wait_seconds;
   double triangles, peak_reserved_bytes, peak_live_bytes, bytes_sent, bytes_received, threads,
       page_faults;
 };
@@ -254,6 +254,7 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
                    local.composite_seconds,
                    local.gather_seconds,
                    local.write_seconds,
+                   local.composite_wait_seconds,
                    double(local.triangles),
                    double(local.peak_reserved_bytes),
                    double(local.peak_live_bytes),
@@ -323,7 +324,11 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
     // uses, so the task times above are steady state from the first image.
     run["run_minor_page_faults"] = std::uint64_t(max_of(&RankFigures::page_faults));
     run["render_seconds"] = max_of(&RankFigures::render_seconds);
+    // Time compositing ran on a core (thread CPU time); waiting for one
+    // (wall time minus that) apart: with PNG writes or renders beside it on
+    // the same cores a composite's wall time is mostly waiting.
     run["composite_seconds"] = max_of(&RankFigures::composite_seconds);
+    run["composite_wait_seconds"] = max_of(&RankFigures::composite_wait_seconds);
     run["gather_seconds"] = max_of(&RankFigures::gather_seconds);
     run["write_seconds"] = max_of(&RankFigures::write_seconds);
     // Reserved: what admission set aside (with an unlimited budget, admission
@@ -364,6 +369,7 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
       per_rank.push_back({{"rank", p},
                           {"render_seconds", f.render_seconds},
                           {"composite_seconds", f.composite_seconds},
+                          {"composite_wait_seconds", f.composite_wait_seconds},
                           {"gather_seconds", f.gather_seconds},
                           {"write_seconds", f.write_seconds},
                           {"run_seconds", f.run_seconds},

@@ -426,7 +426,10 @@ struct Session::Impl {
     local.run_seconds = run.seconds;
     local.render_seconds = times.seconds_of(kinds::render);
     local.composite_seconds =
-        times.seconds_of(kinds::composite) + times.seconds_of(kinds::multi_composite);
+        times.cpu_seconds_of(kinds::composite) + times.cpu_seconds_of(kinds::multi_composite);
+    local.composite_wait_seconds = times.seconds_of(kinds::composite) +
+                                   times.seconds_of(kinds::multi_composite) -
+                                   local.composite_seconds;
     local.gather_seconds = times.seconds_of(kinds::gather);
     local.write_seconds = times.seconds_of(kinds::write);
     local.bvh_seconds = prepared.bvh_seconds;
@@ -442,11 +445,11 @@ struct Session::Impl {
     if (measures(step) && !given) measure(step, *prepared.plan, counters, now_seconds() - start);
 
     // One reduction for the report: every rank returns the slowest's figures.
-    std::array<double, 8> mine{
-        now_seconds() - start,           local.run_seconds,    local.render_seconds,
-        local.composite_seconds,         local.write_seconds,  local.bvh_seconds,
-        double(run.peak_reserved_bytes), double(ranks_on_node)};
-    std::array<double, 8> worst{};
+    std::array<double, 9> mine{
+        now_seconds() - start,           local.run_seconds,     local.render_seconds,
+        local.composite_seconds,         local.write_seconds,   local.bvh_seconds,
+        double(run.peak_reserved_bytes), double(ranks_on_node), local.composite_wait_seconds};
+    std::array<double, 9> worst{};
     check_mpi(MPI_Allreduce(mine.data(), worst.data(), int(worst.size()), MPI_DOUBLE, MPI_MAX,
                             comm.handle()),
               "MPI_Allreduce");
@@ -465,6 +468,7 @@ struct Session::Impl {
     report.bvh_seconds = worst[5];
     report.peak_reserved_bytes = std::uint64_t(worst[6]);
     report.ranks_on_node = int(worst[7]);
+    report.composite_wait_seconds = worst[8];
     return report;
   }
 };

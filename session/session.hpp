@@ -66,6 +66,7 @@ struct SessionOptions {
 struct RankStepFigures {
   double run_seconds = 0;
   double render_seconds = 0, composite_seconds = 0, gather_seconds = 0, write_seconds = 0;
+  double composite_wait_seconds = 0;
   double bvh_seconds = 0;
   std::size_t triangles = 0;
   std::uint64_t peak_reserved_bytes = 0, peak_live_bytes = 0;
@@ -90,7 +91,12 @@ struct StepReport {
   double seconds = 0;                    // render(): the whole step
   double run_seconds = 0;                // of which the plan's tasks
   double render_seconds = 0;             // busy time summed over a rank's tasks
+  /// Time the composites ran on a core (their thread's CPU time, MPI's
+  /// polling for peers included), comparable with a compositor timed alone.
   double composite_seconds = 0;
+  /// The rest of the composites' wall time: waiting for a core that other
+  /// threads held (or blocked in the kernel).
+  double composite_wait_seconds = 0;
   double write_seconds = 0;  // inside the sinks' consume()
   double bvh_seconds = 0;    // 0 when the geometry was unchanged
   bool plan_reused = false;

@@ -204,6 +204,11 @@ void read_per_rank(const Reader& in, const json& per_rank, const std::string& p,
     }
     if (entry.contains("composite_seconds")) {
       double c = in.non_negative(entry["composite_seconds"], at(q, "composite_seconds"));
+      // Wall time, as the replay's rates are: composite_seconds counts only
+      // the time compositing ran on a core.
+      if (entry.contains("composite_wait_seconds")) {
+        c += in.non_negative(entry["composite_wait_seconds"], at(q, "composite_wait_seconds"));
+      }
       if (entry.contains("gather_seconds")) {
         c += in.non_negative(entry["gather_seconds"], at(q, "gather_seconds"));
       }

@@ -2,6 +2,8 @@
 // while workers run local tasks, data flowing through the store, the budget.
 #include <gtest/gtest.h>
 #include <mpi.h>
+#include <pthread.h>
+#include <sched.h>
 
 #include <atomic>
 #include <chrono>
@@ -17,6 +19,7 @@
 
 #include "runtime/error.hpp"
 #include "runtime/executor.hpp"
+#include "runtime/kind_times.hpp"
 #include "runtime/trace.hpp"
 
 namespace cinesched {
@@ -287,6 +290,81 @@ TEST(Executor, RejectsAPlanThatCannotFitBeforeRunningAnything) {
     }
   }
   EXPECT_EQ(ran.load(), 0);
+}
+
+// The first core this thread may run on.
+int first_allowed_core() {
+  cpu_set_t allowed;
+  CPU_ZERO(&allowed);
+  pthread_getaffinity_np(pthread_self(), sizeof allowed, &allowed);
+  for (int c = 0; c < CPU_SETSIZE; ++c) {
+    if (CPU_ISSET(c, &allowed)) return c;
+  }
+  return 0;
+}
+
+void pin_to(int core) {
+  cpu_set_t one;
+  CPU_ZERO(&one);
+  CPU_SET(core, &one);
+  pthread_setaffinity_np(pthread_self(), sizeof one, &one);
+}
+
+// A composite that shares its core with a busy thread takes about twice its
+// wall time, while the time its thread runs stays what its work costs:
+// KindTimes reports the two apart (the Session's composite_seconds and
+// composite_wait_seconds), so that a composite's figure compares with a
+// compositor timed alone. Inequalities only: the machine may be shared.
+TEST(Executor, ReportsTheTimeATaskRanApartFromWaitingForACore) {
+  Comm comm(MPI_COMM_WORLD);
+  Plan plan(comm.size());
+  plan.add_task({.kind = "composite", .name = "C(0)"});
+  const int core = first_allowed_core();
+  std::atomic<bool> spinning{false}, stop{false};
+  bool with_neighbour = false;
+  TaskBodies bodies{{"composite", [&](TaskContext&) {
+                       cpu_set_t before;
+                       pthread_getaffinity_np(pthread_self(), sizeof before, &before);
+                       pin_to(core);
+                       while (with_neighbour && !spinning.load()) std::this_thread::yield();
+                       volatile double x = 1;  // fixed work, tens of ms here
+                       for (int i = 0; i < 4'000'000; ++i) x = x * 1.0000001 + 1e-9;
+                       pthread_setaffinity_np(pthread_self(), sizeof before, &before);
+                     }}};
+  KindTimes times;
+  Executor exec(comm, {.threads = 1, .observers = {&times}});
+  struct Split {
+    double wall, cpu;
+  };
+  auto run = [&] {
+    times.reset();
+    exec.run(plan, bodies);
+    return Split{times.seconds_of("composite"), times.cpu_seconds_of("composite")};
+  };
+  const Split alone = run();
+
+  with_neighbour = true;
+  std::thread neighbour([&] {
+    pin_to(core);
+    spinning = true;
+    while (!stop.load(std::memory_order_relaxed)) {
+    }
+  });
+  const Split shared = run();
+  stop = true;
+  neighbour.join();
+
+  for (const Split& s : {alone, shared}) {
+    EXPECT_GT(s.cpu, 0.0);
+    EXPECT_LE(s.cpu, s.wall);
+  }
+  // The neighbour holds the core about half the time: the composite waits
+  // about as long as it runs.
+  EXPECT_GT(shared.wall - shared.cpu, 0.25 * shared.cpu)
+      << "wall " << shared.wall << " s, cpu " << shared.cpu << " s";
+  // Its running time is its work's, loaded or not (within 2x: caches, clocks).
+  EXPECT_LT(shared.cpu, 2.0 * alone.cpu) << shared.cpu << " s against " << alone.cpu << " s";
+  EXPECT_GT(shared.cpu, 0.5 * alone.cpu) << shared.cpu << " s against " << alone.cpu << " s";
 }
 
 // A rank that oneTBB allows no worker (a host limit here, a core binding

@@ -22,6 +22,7 @@
 #include "render/mesh_file.hpp"
 #include "render/renderer.hpp"
 #include "render/workload.hpp"
+#include "runtime/trace.hpp"
 #include "session/session.hpp"
 #include "tasks/cinema_database.hpp"
 #include "tasks/cinema_sink.hpp"
@@ -114,7 +115,9 @@ TEST_P(EveryPolicy, HostGeometryOverThreeStepsMatchesTheSingleRankRender) {
   const TriangleMesh whole = whole_scene(), mine = my_part(whole, comm);
   const auto limit_before =
       tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism);
-  Session session(MPI_COMM_WORLD, {.policy = find_policy(policy), .threads = 2});
+  TraceRecorder trace;
+  Session session(MPI_COMM_WORLD,
+                  {.policy = find_policy(policy), .threads = 2, .observers = {&trace}});
   Collected got;
   session.add_sink(collect(got));
   const fs::path db = scratch(comm, policy + "_" + std::string(to_string(type)));
@@ -122,12 +125,23 @@ TEST_P(EveryPolicy, HostGeometryOverThreeStepsMatchesTheSingleRankRender) {
   for (int s = 0; s < 3; ++s) {
     StepInput step = step_of(mine, 0.5 * s, type);
     step.geometry_changed = s == 0;
+    trace.clear();
     StepReport report = session.render(step);
     EXPECT_EQ(report.images, kViews);
     EXPECT_EQ(report.plan_reused, s > 0);
     if (s > 0) {
       EXPECT_EQ(report.bvh_seconds, 0.0) << "the BVH was rebuilt for unchanged geometry";
     }
+    // The composites' wall time, split into running and waiting for a core.
+    const RankStepFigures& local = report.local;
+    EXPECT_GE(local.composite_wait_seconds, 0.0);
+    EXPECT_NEAR(local.composite_seconds + local.composite_wait_seconds,
+                trace.seconds_of("composite") + trace.seconds_of("multi_composite"), 1e-9);
+    if (trace.seconds_of("composite") + trace.seconds_of("multi_composite") > 0) {
+      EXPECT_GT(local.composite_seconds, 0.0);
+    }
+    EXPECT_GE(report.composite_seconds, local.composite_seconds);  // the slowest rank's
+    EXPECT_GE(report.composite_wait_seconds, local.composite_wait_seconds);
   }
   EXPECT_EQ(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism),
             limit_before);
