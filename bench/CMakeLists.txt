@@ -94,3 +94,39 @@ if(CINESCHED_BUILD_TESTS)
       TIMEOUT 60 PASS_REGULAR_EXPRESSION "2 images of .* ms/image, [0-9.]+ MB/s")
   endforeach()
 endif()
+
+# --- IceT beside cinesched (docs/PERFORMANCE.md, "Compositing against IceT") ---
+# Built only when CMake finds an IceT install (-DIceT_DIR=<its prefix>/lib);
+# bench/icet_compare.sh runs it beside `cinesched render` on the same job.
+find_package(IceT CONFIG QUIET)
+if(IceT_FOUND)
+  add_executable(icet_compare icet_compare.cpp)
+  target_include_directories(icet_compare SYSTEM PRIVATE ${ICET_INCLUDE_DIRS})
+  target_link_libraries(icet_compare PRIVATE cinesched::tasks cinesched::composite CLI11::CLI11
+                        nlohmann_json::nlohmann_json IceTMPI IceTCore MPI::MPI_CXX)
+  message(STATUS "IceT ${ICET_VERSION} found: building bench/icet_compare")
+  if(CINESCHED_BUILD_TESTS)
+    # At a tiny size, so that the driver cannot rot: IceT and cinesched agree
+    # on every pixel of 4 static images at 2 and 3 ranks.
+    foreach(np 2 3)
+      set(dump ${CMAKE_CURRENT_BINARY_DIR}/icet_compare_dump_${np})
+      add_test(NAME bench_icet_compare_dump_${np}
+        COMMAND ${CINESCHED_MPIEXEC} ${MPIEXEC_NUMPROC_FLAG} ${np} $<TARGET_FILE:cinesched>
+                --log-level warn render --workload imbalanced --images 4 --resolution 64x48
+                --compositor radix-k --policy render-then-composite --no-images
+                --dump-subimages ${dump} --out ${dump}_run)
+      set_tests_properties(bench_icet_compare_dump_${np} PROPERTIES
+        FIXTURES_SETUP icet_dump_${np} ENVIRONMENT "${CINESCHED_MPI_ENV}" RESOURCE_LOCK mpi
+        TIMEOUT 60 LABELS mpi)
+      add_test(NAME bench_icet_compare_${np}
+        COMMAND ${CINESCHED_MPIEXEC} ${MPIEXEC_NUMPROC_FLAG} ${np}
+                $<TARGET_FILE:icet_compare> --dump ${dump} --passes 2)
+      set_tests_properties(bench_icet_compare_${np} PROPERTIES
+        FIXTURES_REQUIRED icet_dump_${np} ENVIRONMENT "${CINESCHED_MPI_ENV}" RESOURCE_LOCK mpi
+        TIMEOUT 60 LABELS mpi
+        PASS_REGULAR_EXPRESSION "mismatched pixels[^:]*: 0 of 2 x 12288")
+    endforeach()
+  endif()
+else()
+  message(STATUS "IceT not found: bench/icet_compare is not built (set IceT_DIR)")
+endif()
