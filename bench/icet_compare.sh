@@ -1,0 +1,115 @@
+#!/usr/bin/env bash
+# Compositing against IceT, in one window: `cinesched render --no-images` of 20 cinema views
+# (1024x768, static, radix-k) timed by the CLI, then bench/icet_compare on the same job's
+# sub-images (--dump-subimages): IceT's radix-k collected to rank 0 beside cinesched's C(i)
+# and its no-gather batch, 0 mismatched pixels required. Three jobs: the imbalanced workload
+# at 2 ranks, the same at 4 ranks (oversubscribed on a 2-core machine: waiting ranks spin,
+# so its times mislead), and the wavelet contour mesh (bench/wavelet_mesh) at 2 ranks.
+#
+#   flock -x /work/cpu.lock bench/icet_compare.sh     (BUILD=build IMAGES=20 RES=1024x768)
+#
+# Needs a build configured with -DIceT_DIR=<IceT install>/lib (docs/PERFORMANCE.md,
+# "Compositing against IceT"); without it says so and exits 2. Per job it prints, in ms per
+# image: the CLI's C(i) (render-then-composite: composite_seconds / images, and with
+# composite_wait_seconds the wall time) and no-gather batch, cold (--repeat 1) and steady
+# (the third of --repeat 3); icet_compare's three passes (1 cold, 3 steady) of IceT, C(i)
+# and the batch on the same sub-images; then the ratios to IceT. Output under
+# out/icet_compare/ (the mesh is made once and kept there).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+. tools/env.sh
+
+build=${BUILD:-build}
+images=${IMAGES:-20}
+res=${RES:-1024x768}
+[[ $images =~ ^[1-9][0-9]*$ ]] || { echo "IMAGES='$images': expected a positive count" >&2; exit 2; }
+[[ $res =~ ^[1-9][0-9]*x[1-9][0-9]*$ ]] || { echo "RES='$res': expected WxH" >&2; exit 2; }
+for exe in tools/cinesched bench/wavelet_mesh; do
+  [[ -x $build/$exe ]] || { echo "$build/$exe is missing: build it first (tools/build.sh)" >&2; exit 2; }
+done
+if [[ ! -x $build/bench/icet_compare ]]; then
+  cat >&2 <<EOF
+$build/bench/icet_compare is missing: CMake found no IceT when it configured $build.
+IceT (Kitware, BSD licence) is not a Debian package and is not part of this project: install
+it with its MPI layer (its OpenGL layers are not needed), then configure this build with
+  cmake -S . -B $build -DIceT_DIR=<IceT's install prefix>/lib
+and build the icet_compare target.
+EOF
+  exit 2
+fi
+
+top=out/icet_compare
+mkdir -p "$top"
+mesh=$top/wavelet.ply
+[[ -s $mesh ]] || "$build/bench/wavelet_mesh" --out "$mesh" >"$top/wavelet_mesh.log"
+py=/usr/bin/python3 # Debian's (a pyenv python3 may shadow it)
+
+cli() {
+  local ranks=$1
+  shift
+  mpiexec --oversubscribe -n "$ranks" "$build/tools/cinesched" --log-level warn render "$@"
+}
+
+# job NAME RANKS WORKLOAD
+job() {
+  local name=$1 ranks=$2 workload=$3 d=$top/$1
+  local args=(--workload "$workload" --camera cinema --images "$images" --resolution "$res"
+    --type static --compositor radix-k --no-images)
+  rm -rf "$d/dump" # this script's own output of an earlier run
+  mkdir -p "$d"
+  echo "== $name: dumping the sub-images" >&2
+  cli "$ranks" "${args[@]}" --policy render-then-composite --dump-subimages "$d/dump" \
+    --out "$d/dump_run" >"$d/dump.log"
+  for p in render-then-composite no-gather; do
+    echo "== $name: $p, cold (--repeat 1) and steady (--repeat 3)" >&2
+    cli "$ranks" "${args[@]}" --policy "$p" --repeat 1 --out "$d/$p-cold" >"$d/$p-cold.log"
+    cli "$ranks" "${args[@]}" --policy "$p" --repeat 3 --out "$d/$p-steady" >"$d/$p-steady.log"
+  done
+  echo "== $name: IceT beside cinesched on the dumped sub-images" >&2
+  mpiexec --oversubscribe -n "$ranks" "$build/bench/icet_compare" --dump "$d/dump" --passes 3 \
+    | tee "$d/icet_compare.log" >&2
+  "$py" - "$name" "$ranks" "$d" <<'PY'
+import glob, json, os, sys
+name, ranks, d = sys.argv[1], int(sys.argv[2]), sys.argv[3]
+
+def run_json(out):
+    files = glob.glob(os.path.join(out, "**", "run.json"), recursive=True)
+    if len(files) != 1:
+        sys.exit(f"{out}: expected one run.json, found {files}")
+    return json.load(open(files[0]))
+
+def cli_ms(policy, when):
+    r = run_json(os.path.join(d, f"{policy}-{when}"))
+    n = r["images"]
+    running = 1e3 * r["composite_seconds"] / n
+    wait = r.get("composite_wait_seconds")
+    return running, (running + 1e3 * wait / n) if wait is not None else None
+
+icet = None
+for line in open(os.path.join(d, "icet_compare.log")):
+    if line.startswith('{"icet_compare"'):
+        icet = json.loads(line)["icet_compare"]
+if icet is None or icet["mismatched_pixels"] != 0:
+    sys.exit(f"{name}: icet_compare found mismatched pixels or printed no result")
+passes = icet["passes"]
+over = " (oversubscribed: waiting ranks spin)" if ranks > os.cpu_count() else ""
+print(f"\n{name}: {ranks} ranks{over}, {icet['images']} images {icet['width']}x{icet['height']}, "
+      f"0 of {icet['images'] * icet['width'] * icet['height']} pixels mismatched, "
+      f"{icet['depth_ties']} with fragments at equal depth")
+print("| heap | IceT | C(i) in-run: running (wall) | batch in-run: running (wall) "
+      "| C(i) same inputs | batch same inputs | C(i) / IceT | batch / IceT |")
+print("|---|---|---|---|---|---|---|---|")
+for when, p in (("cold", passes[0]), ("steady", passes[-1])):
+    ci, ci_wall = cli_ms("render-then-composite", when)
+    mc, mc_wall = cli_ms("no-gather", when)
+    wall = lambda w: f" ({w:.3f})" if w is not None else ""
+    print(f"| {when} | {p['icet_ms']:.3f} ms | {ci:.3f}{wall(ci_wall)} ms | {mc:.3f}{wall(mc_wall)} ms "
+          f"| {p['ci_ms']:.3f} ms | {p['batch_ms']:.3f} ms "
+          f"| {ci / p['icet_ms']:.2f}x in-run, {p['ci_ms'] / p['icet_ms']:.2f}x same inputs "
+          f"| {mc / p['icet_ms']:.2f}x in-run, {p['batch_ms'] / p['icet_ms']:.2f}x same inputs |")
+PY
+}
+
+job imbalanced-2 2 imbalanced
+job imbalanced-4 4 imbalanced
+job mesh-2 2 "mesh:$mesh"
