@@ -113,3 +113,24 @@ PY
 job imbalanced-2 2 imbalanced
 job imbalanced-4 4 imbalanced
 job mesh-2 2 "mesh:$mesh"
+
+# What composite_seconds measures when PNG writes share the cores (A1: every C(i) after the
+# first beside the write of image i-1 on rank 0): the time compositing ran, and apart the
+# time it waited for a core.
+d=$top/with-png
+rm -rf "$d" # this script's own output of an earlier run
+echo "== imbalanced-2 with every PNG written: traditional, --repeat 3" >&2
+cli 2 --workload imbalanced --camera cinema --images "$images" --resolution "$res" --type static \
+  --compositor radix-k --policy traditional --repeat 3 --out "$d" >"$d.log"
+"$py" - "$d/run.json" <<'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))
+n = r["images"]
+ms = lambda s: 1e3 * s / n
+print(f"\nimbalanced-2, traditional, every PNG written (steady, third of --repeat 3), ms per image:")
+print("| rank | composite running (composite_seconds) | waiting for a core (composite_wait_seconds) | wall |")
+print("|---|---|---|---|")
+for p in r["per_rank"]:
+    c, w = p["composite_seconds"], p["composite_wait_seconds"]
+    print(f"| {p['rank']} | {ms(c):.3f} | {ms(w):.3f} | {ms(c + w):.3f} |")
+PY
