@@ -31,6 +31,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -161,6 +162,27 @@ float depth_scale(const Comm& comm, const std::vector<Image>& images) {
   return scale;
 }
 
+// Wall time and this thread's CPU time (what the CLI's composite_seconds
+// counts: the time a composite ran on a core, MPI's polling included).
+struct Spent {
+  double wall = 0, cpu = 0;
+};
+
+double thread_cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
+
+template <class F>
+auto timed(Spent& spent, F&& f) {
+  const double wall = MPI_Wtime(), cpu = thread_cpu_seconds();
+  auto result = f();
+  spent.cpu += thread_cpu_seconds() - cpu;
+  spent.wall += MPI_Wtime() - wall;
+  return result;
+}
+
 // The slowest rank's sum, per image, in ms.
 double ms_per_image(const Comm& comm, double seconds, std::size_t images) {
   double slowest = 0;
@@ -169,9 +191,10 @@ double ms_per_image(const Comm& comm, double seconds, std::size_t images) {
 }
 
 struct Pass {
-  double icet_ms = 0;        // IceT's default: colour alone collected
-  double icet_depth_ms = 0;  // depth collected too, as cinesched's C(i) does
-  double ci_ms = 0, batch_ms = 0;
+  // Wall and CPU ms per image of IceT's default (colour alone collected),
+  // of IceT with depth collected too (as cinesched's C(i) does), of C(i)
+  // and of the no-gather batch.
+  Spent icet, icet_depth, ci, batch;
   std::size_t mismatched = 0;  // pixels, over every image and both IceT runs (rank 0)
   std::size_t depth_ties = 0;  // pixels where ranks' fragments lie at equal depth
 };
@@ -277,7 +300,7 @@ int run(const Comm& comm, const fs::path& dir, int passes) {
   for (int pass = 0; pass < passes; ++pass) {
     Pass r;
     const bool check = pass == passes - 1;
-    double icet_s = 0, ci_s = 0, batch_s = 0;
+    Spent icet_s, ci_s, batch_s;
     // One compositor at a time over every image, so that each reads inputs
     // the one before has evicted from the caches (20 images of 1024x768 are
     // 4x the L3 here), as after a render.
@@ -285,12 +308,12 @@ int run(const Comm& comm, const fs::path& dir, int passes) {
     for (std::size_t i = 0; i < n; ++i) {
       MPI_Barrier(comm.handle());
       CompositeStats stats;
-      const double t = MPI_Wtime();
-      composited[i] = cinesched::composite_image(ours, mine.images[i], 0, options, stats);
-      ci_s += MPI_Wtime() - t;
+      composited[i] = timed(ci_s, [&] {
+        return cinesched::composite_image(ours, mine.images[i], 0, options, stats);
+      });
       if (!check && composited[i]) spare.push_back(std::move(*composited[i]));
     }
-    double icet_depth_s = 0;
+    Spent icet_depth_s;
     for (bool with_depth : {false, true}) {
       if (with_depth) {
         icetDisable(ICET_COMPOSITE_ONE_BUFFER);
@@ -300,11 +323,11 @@ int run(const Comm& comm, const fs::path& dir, int passes) {
       for (std::size_t i = 0; i < n; ++i) {
         const IceTInput& in = inputs[i];
         MPI_Barrier(comm.handle());
-        const double t = MPI_Wtime();
         // Valid until IceT's next composite: checked at once.
-        IceTImage result = icetCompositeImage(in.colour.data(), in.depth.data(), in.viewport,
-                                              nullptr, nullptr, background);
-        (with_depth ? icet_depth_s : icet_s) += MPI_Wtime() - t;
+        IceTImage result = timed(with_depth ? icet_depth_s : icet_s, [&] {
+          return icetCompositeImage(in.colour.data(), in.depth.data(), in.viewport, nullptr,
+                                    nullptr, background);
+        });
         if (!check || comm.rank() != 0) continue;
         if (icetImageGetWidth(result) != width || icetImageGetHeight(result) != height) {
           throw std::runtime_error("IceT's image on rank 0 is not the whole image");
@@ -323,15 +346,17 @@ int run(const Comm& comm, const fs::path& dir, int passes) {
     }
     MPI_Barrier(comm.handle());
     CompositeStats stats;
-    double t = MPI_Wtime();
-    std::vector<Image> owned = cinesched::multi_composite(ours, locals, owners, options, stats);
-    batch_s = MPI_Wtime() - t;
+    std::vector<Image> owned = timed(
+        batch_s, [&] { return cinesched::multi_composite(ours, locals, owners, options, stats); });
     for (Image& image : owned) spare.push_back(std::move(image));
 
-    r.icet_ms = ms_per_image(comm, icet_s, n);
-    r.icet_depth_ms = ms_per_image(comm, icet_depth_s, n);
-    r.ci_ms = ms_per_image(comm, ci_s, n);
-    r.batch_ms = ms_per_image(comm, batch_s, n);
+    auto per_image = [&](const Spent& s) {
+      return Spent{ms_per_image(comm, s.wall, n), ms_per_image(comm, s.cpu, n)};
+    };
+    r.icet = per_image(icet_s);
+    r.icet_depth = per_image(icet_depth_s);
+    r.ci = per_image(ci_s);
+    r.batch = per_image(batch_s);
     results.push_back(r);
   }
   icetDestroyContext(context);
@@ -341,19 +366,30 @@ int run(const Comm& comm, const fs::path& dir, int passes) {
   if (comm.rank() == 0) {
     std::printf("%zu images %dx%d, %d ranks; ms per image (slowest rank's sum / images)\n", n,
                 width, height, comm.size());
-    std::printf("%-5s %9s %15s %15s %16s %10s %11s\n", "pass", "IceT", "IceT with depth",
+    std::printf("%-5s %15s %17s %15s %16s %10s %11s\n", "pass", "IceT", "IceT with depth",
                 "cinesched C(i)", "batch no-gather", "C(i)/IceT", "batch/IceT");
+    std::printf("%-5s %15s %17s %15s %16s %10s %11s\n", "", "wall (cpu)", "wall (cpu)",
+                "wall (cpu)", "wall (cpu)", "wall", "wall");
     nlohmann::json out = nlohmann::json::array();
+    auto both = [](const Spent& s) {
+      char text[32];
+      std::snprintf(text, sizeof text, "%.3f (%.3f)", s.wall, s.cpu);
+      return std::string(text);
+    };
     for (std::size_t p = 0; p < results.size(); ++p) {
       const Pass& r = results[p];
-      std::printf("%-5zu %9.3f %15.3f %15.3f %16.3f %10.2f %11.2f\n", p + 1, r.icet_ms,
-                  r.icet_depth_ms, r.ci_ms, r.batch_ms, r.ci_ms / r.icet_ms,
-                  r.batch_ms / r.icet_ms);
+      std::printf("%-5zu %15s %17s %15s %16s %10.2f %11.2f\n", p + 1, both(r.icet).c_str(),
+                  both(r.icet_depth).c_str(), both(r.ci).c_str(), both(r.batch).c_str(),
+                  r.ci.wall / r.icet.wall, r.batch.wall / r.icet.wall);
       out.push_back({{"pass", p + 1},
-                     {"icet_ms", r.icet_ms},
-                     {"icet_with_depth_ms", r.icet_depth_ms},
-                     {"ci_ms", r.ci_ms},
-                     {"batch_ms", r.batch_ms}});
+                     {"icet_ms", r.icet.wall},
+                     {"icet_cpu_ms", r.icet.cpu},
+                     {"icet_with_depth_ms", r.icet_depth.wall},
+                     {"icet_with_depth_cpu_ms", r.icet_depth.cpu},
+                     {"ci_ms", r.ci.wall},
+                     {"ci_cpu_ms", r.ci.cpu},
+                     {"batch_ms", r.batch.wall},
+                     {"batch_cpu_ms", r.batch.cpu}});
     }
     const Pass& last = results.back();
     std::printf(

@@ -10,11 +10,13 @@
 #
 # Needs a build configured with -DIceT_DIR=<IceT install>/lib (docs/PERFORMANCE.md,
 # "Compositing against IceT"); without it says so and exits 2. Per job it prints, in ms per
-# image: the CLI's C(i) (render-then-composite: composite_seconds / images, and with
-# composite_wait_seconds the wall time) and no-gather batch, cold (--repeat 1) and steady
-# (the third of --repeat 3); icet_compare's three passes (1 cold, 3 steady) of IceT, C(i)
-# and the batch on the same sub-images; then the ratios to IceT. Output under
-# out/icet_compare/ (the mesh is made once and kept there).
+# image: icet_compare's passes 1 (cold) and 3 (steady) of IceT, C(i) and the batch on the
+# same sub-images, wall and thread CPU time; the CLI's C(i) (render-then-composite:
+# composite_seconds / images, the time compositing ran, and with composite_wait_seconds the
+# wall time) and no-gather batch, cold (--repeat 1) and steady (the third of --repeat 3);
+# then the ratios to IceT: the CLI's running time against IceT's CPU time, and the same
+# inputs' wall time against IceT's. Output under
+# OUT (default out/icet_compare; the mesh is made once and kept there).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 . tools/env.sh
@@ -38,7 +40,7 @@ EOF
   exit 2
 fi
 
-top=out/icet_compare
+top=${OUT:-out/icet_compare}
 mkdir -p "$top"
 mesh=$top/wavelet.ply
 [[ -s $mesh ]] || "$build/bench/wavelet_mesh" --out "$mesh" >"$top/wavelet_mesh.log"
@@ -96,17 +98,21 @@ over = " (oversubscribed: waiting ranks spin)" if ranks > os.cpu_count() else ""
 print(f"\n{name}: {ranks} ranks{over}, {icet['images']} images {icet['width']}x{icet['height']}, "
       f"0 of {icet['images'] * icet['width'] * icet['height']} pixels mismatched, "
       f"{icet['depth_ties']} with fragments at equal depth")
-print("| heap | IceT | C(i) in-run: running (wall) | batch in-run: running (wall) "
-      "| C(i) same inputs | batch same inputs | C(i) / IceT | batch / IceT |")
-print("|---|---|---|---|---|---|---|---|")
+print("| heap | IceT: wall (cpu) | IceT with depth: wall (cpu) | C(i) same inputs: wall (cpu) "
+      "| batch same inputs: wall (cpu) | C(i) in-run: running (wall) | batch in-run: running (wall) "
+      "| C(i) / IceT: in-run, same inputs | batch / IceT: in-run, same inputs |")
+print("|---|---|---|---|---|---|---|---|---|")
+both = lambda p, k: f"{p[k + '_ms']:.3f} ({p[k + '_cpu_ms']:.3f})"
 for when, p in (("cold", passes[0]), ("steady", passes[-1])):
     ci, ci_wall = cli_ms("render-then-composite", when)
     mc, mc_wall = cli_ms("no-gather", when)
     wall = lambda w: f" ({w:.3f})" if w is not None else ""
-    print(f"| {when} | {p['icet_ms']:.3f} ms | {ci:.3f}{wall(ci_wall)} ms | {mc:.3f}{wall(mc_wall)} ms "
-          f"| {p['ci_ms']:.3f} ms | {p['batch_ms']:.3f} ms "
-          f"| {ci / p['icet_ms']:.2f}x in-run, {p['ci_ms'] / p['icet_ms']:.2f}x same inputs "
-          f"| {mc / p['icet_ms']:.2f}x in-run, {p['batch_ms'] / p['icet_ms']:.2f}x same inputs |")
+    # The CLI's running time against IceT's CPU time; the same inputs wall against wall.
+    icet = p["icet_cpu_ms"]
+    print(f"| {when} | {both(p, 'icet')} | {both(p, 'icet_with_depth')} | {both(p, 'ci')} "
+          f"| {both(p, 'batch')} | {ci:.3f}{wall(ci_wall)} | {mc:.3f}{wall(mc_wall)} "
+          f"| {ci / icet:.2f}x, {p['ci_ms'] / p['icet_ms']:.2f}x "
+          f"| {mc / icet:.2f}x, {p['batch_ms'] / p['icet_ms']:.2f}x |")
 PY
 }
 
