@@ -13,9 +13,9 @@
 // of its non-background pixels (icetCompositeImage's valid-pixels viewport,
 // its "active viewport"), cinesched the bands of rows Image::drawn() holds
 // after a render. Times are per image: each rank's sum over the pass's
-// images of the wall time inside the call, the slowest rank's, divided by
-// the images; a barrier precedes every call. Pass 1 is cold (first use of
-// IceT's and cinesched's buffers), the last steady.
+// images of the wall time, and of the thread CPU time, inside the call, the
+// slowest rank's, divided by the images; a barrier precedes every call. Pass
+// 1 is cold (first use of IceT's and cinesched's buffers), the last steady.
 //
 // IceT takes depth in [0, 1) with 1 as background; cinesched's depth is a
 // distance with +inf as background. Scaling every depth by one power of two
