@@ -290,6 +290,9 @@ int run(const Comm& comm, const fs::path& dir, int passes) {
     }
     return Image::for_overwrite(t, w, h);
   };
+  // The checked pass keeps every C(i) output: mapped here, so that its
+  // composites pay no more page faults than the steady ones before it.
+  for (std::size_t i = 0; i < n; ++i) spare.emplace_back(ImageType::static_color, width, height);
   CompositeOptions options;
   options.algorithm = cinesched::CompositorKind::radix_k;
   std::vector<const Image*> locals;
