@@ -60,11 +60,11 @@ add_executable(bare_rays bare_rays.cpp)
 target_link_libraries(bare_rays PRIVATE cinesched::render CLI11::CLI11)
 add_executable(encode_rate encode_rate.cpp)
 target_link_libraries(encode_rate PRIVATE cinesched::tasks CLI11::CLI11)
-# The codec module's encoders, compiled in: it exports only its entry point.
-add_executable(codec_choices codec_choices.cpp ${PROJECT_SOURCE_DIR}/tasks/png_encoder.cpp
-                             ${PROJECT_SOURCE_DIR}/tasks/exr_encoder.cpp)
+# The codec module's EXR encoder, compiled in: the module exports only its
+# entry point (the PNG encoder is the tasks library's).
+add_executable(codec_choices codec_choices.cpp ${PROJECT_SOURCE_DIR}/tasks/exr_encoder.cpp)
 target_link_libraries(codec_choices PRIVATE cinesched::tasks CLI11::CLI11
-                      OpenImageIO::OpenImageIO PkgConfig::libdeflate)
+                      OpenImageIO::OpenImageIO)
 
 # They cannot rot: each runs at a tiny size in the test suite (about 5 s in
 # all here), on a 15-cell wavelet and 64x64 images.

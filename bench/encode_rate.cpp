@@ -1,7 +1,7 @@
 // The image encoder's own rate on a database's images: each PNG (static) or
 // OpenEXR (explorable) file is read back into an Image, then written again
-// with the codec module's own write_image (the same settings as a run:
-// tasks/image_codecs_module.cpp) into a fresh directory on a tmpfs, so that
+// with write_image_file, as a run writes them (the same settings:
+// tasks/image_files.cpp) into a fresh directory on a tmpfs, so that
 // what is timed is encoding, not the disk. The bound issue 14 compares the
 // measured write rate of `cinesched render` with.
 //
@@ -24,6 +24,7 @@
 
 #include "bench/database_images.hpp"
 #include "tasks/image_codecs.hpp"
+#include "tasks/image_files.hpp"
 
 namespace {
 
@@ -89,7 +90,8 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "encode_rate: warning: '%s' is not a tmpfs, the disk is timed too\n",
                    tmp.c_str());
     }
-    const ImageCodecs& codecs = image_codecs();  // loaded before any timing
+    // Loaded before any timing: it reads the files, and encodes explorable ones.
+    const ImageCodecs& codecs = image_codecs();
     ScratchDirectory scratch(tmp);
     double seconds = 0, file_bytes = 0, encoded_bytes = 0, pixels = 0;
     for (std::size_t n = 0; n < files.size(); ++n) {
@@ -101,7 +103,7 @@ int main(int argc, char** argv) {
       std::vector<double> times;
       for (int r = 0; r < repeat; ++r) {
         const auto t0 = Clock::now();
-        codecs.write_image(image, out);
+        write_image_file(image, out);
         times.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
       }
       std::sort(times.begin(), times.end());

@@ -10,7 +10,7 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(assimp REQUIRED)
 find_package(Threads REQUIRED)
-# libdeflate (the PNG encoder in the codec module, tasks/png_encoder.hpp)
+# libdeflate (the PNG encoder of the tasks library, tasks/png_encoder.hpp)
 # ships a pkg-config file in Debian 12 and no CMake config.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(libdeflate REQUIRED IMPORTED_TARGET libdeflate)

@@ -189,10 +189,11 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   }
   session.prepare(input->step(), plan);
   const double bvh_build = MPI_Wtime() - bvh_start;
-  // A rank that writes image files loads the codecs now, not in its first
-  // write task (tasks/image_codecs.hpp): a third of a second, once.
+  // A rank that writes OpenEXR files loads the codecs now, not in its first
+  // write task (tasks/image_codecs.hpp): a third of a second, once. PNG needs
+  // none of it.
   const double codec_start = MPI_Wtime();
-  bool writes = database && options.write_images;
+  bool writes = database && options.write_images && job.type != ImageType::static_color;
   if (writes) {
     writes = false;
     for (const Task& t : plan.tasks())

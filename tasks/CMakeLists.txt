@@ -11,18 +11,19 @@ cinesched_library(tasks
           estimated_run.cpp cinema_sink.cpp callback_sink.cpp
           workload_step.cpp time_budget.cpp subimage_dump.cpp image_codecs.cpp image_pool.cpp
           resume.cpp cinema_viewer.cpp recolour_database.cpp time_step_database.cpp
-          shared_directory.cpp ${CMAKE_CURRENT_BINARY_DIR}/cinema_viewer_files.cpp
+          shared_directory.cpp png_encoder.cpp ${CMAKE_CURRENT_BINARY_DIR}/cinema_viewer_files.cpp
   PUBLIC_HEADERS cinema_sink.hpp image_sink.hpp policy.hpp step_input.hpp
   DEPS cinesched::runtime cinesched::render cinesched::composite nlohmann_json::nlohmann_json
-       ${CMAKE_DL_LIBS})
+       PkgConfig::libdeflate ${CMAKE_DL_LIBS})
 
-# OpenImageIO only in a module loaded on a rank's first image file
-# (image_codecs.hpp): ranks that write none never map it. It sits beside the
+# OpenImageIO only in a module loaded on a rank's first OpenEXR file or image
+# read (image_codecs.hpp): ranks that write none, or only PNG (png_encoder.cpp,
+# in the library above), never map it. It sits beside the
 # shared library in lib/, in the build tree as in an installed prefix, which
 # is where the loader looks (image_codecs.cpp).
-add_library(cinesched_codecs MODULE image_codecs_module.cpp png_encoder.cpp exr_encoder.cpp)
+add_library(cinesched_codecs MODULE image_codecs_module.cpp exr_encoder.cpp)
 target_include_directories(cinesched_codecs PRIVATE ${PROJECT_SOURCE_DIR} ${CINESCHED_PUBLIC_INCLUDE_DIR})
-target_link_libraries(cinesched_codecs PRIVATE OpenImageIO::OpenImageIO PkgConfig::libdeflate)
+target_link_libraries(cinesched_codecs PRIVATE OpenImageIO::OpenImageIO)
 set_target_properties(cinesched_codecs PROPERTIES OUTPUT_NAME cinesched_codecs PREFIX lib
                       LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
 add_dependencies(cinesched_tasks cinesched_codecs)

@@ -14,7 +14,7 @@ namespace cinesched {
 namespace {
 
 constexpr const char* kModule = "libcinesched_codecs.so";
-constexpr const char* kEntry = "cinesched_image_codecs_v1";
+constexpr const char* kEntry = "cinesched_image_codecs_v2";
 
 // The directory of the file this code was linked into: libcinesched.so for
 // a host, or the program itself when it links the folder libraries

@@ -1,14 +1,11 @@
 // libcinesched_codecs: every use of OpenImageIO, in a module that a rank
-// loads on its first image file (tasks/image_codecs.hpp), so that ranks
-// that never write one never map OpenImageIO and its ~250 libraries.
+// loads on its first OpenEXR file or first read (tasks/image_codecs.hpp), so
+// that ranks that write none, or only PNG, never map OpenImageIO and its ~250
+// libraries. It encodes and decodes in memory; files are tasks/image_files'.
 #include <OpenImageIO/imageio.h>
-#include <fcntl.h>
-#include <unistd.h>
 
 #include <bit>
-#include <cerrno>
 #include <cmath>
-#include <cstring>
 #include <filesystem>
 #include <stdexcept>
 #include <string>
@@ -17,48 +14,11 @@
 #include "render/normal_encoding.hpp"
 #include "tasks/exr_encoder.hpp"
 #include "tasks/image_codecs.hpp"
-#include "tasks/png_encoder.hpp"
 
 namespace cinesched {
 namespace {
 
 namespace fs = std::filesystem;
-
-// Writes all of `bytes` to `fd`; false with errno set if the system refused
-// any of them (a full disk: ENOSPC; a file size limit: EFBIG).
-bool write_all(int fd, const unsigned char* bytes, std::size_t size) {
-  while (size > 0) {
-    const ssize_t n = ::write(fd, bytes, size);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) return false;
-    bytes += n;
-    size -= std::size_t(n);
-  }
-  return true;
-}
-
-// Writes an encoded file with every error checked: OpenImageIO's own file
-// output does not report a short write, so a full disk left truncated
-// images behind that looked written (PNG, 2026-12-12). Atomic: a temporary
-// name, renamed once complete.
-void write_file(const std::filesystem::path& path, const std::vector<unsigned char>& encoded) {
-  auto tmp = path;
-  tmp.replace_filename("." + path.stem().string() + ".partial" + path.extension().string());
-  int error = 0;
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) {
-    error = errno;
-  } else {
-    if (!write_all(fd, encoded.data(), encoded.size())) error = errno;
-    if (::close(fd) != 0 && error == 0) error = errno;
-  }
-  if (error != 0) {
-    std::error_code ignored;
-    std::filesystem::remove(tmp, ignored);
-    throw std::runtime_error("cannot write image '" + path.string() + "': " + std::strerror(error));
-  }
-  std::filesystem::rename(tmp, path);
-}
 
 std::vector<std::string> channel_names(ImageType type) {
   if (type == ImageType::static_color) return {"R", "G", "B", "A", "Z"};
@@ -69,18 +29,8 @@ std::vector<std::string> channel_names(ImageType type) {
   throw std::runtime_error(file.string() + ": " + why);
 }
 
-void write_image(const Image& image, const std::filesystem::path& path) {
-  std::vector<unsigned char> encoded;
-  try {
-    // PNG on libdeflate (3-4x zlib's fastest level for files about as
-    // large); explorable OpenEXR over the covered pixels only.
-    encoded = image.type() == ImageType::static_color
-                  ? encode_png_rgba8(image.plane(0), image.width(), image.height())
-                  : encode_explorable_exr(image);
-  } catch (const std::exception& e) {
-    throw std::runtime_error("cannot write image '" + path.string() + "': " + e.what());
-  }
-  write_file(path, encoded);
+std::vector<unsigned char> encode_explorable(const Image& image) {
+  return encode_explorable_exr(image);
 }
 
 Image read_image(const std::filesystem::path& path, ImageType type) {
@@ -129,7 +79,7 @@ Image read_image(const std::filesystem::path& path, ImageType type) {
   return image;
 }
 
-void write_subimage_exr(const fs::path& file, const Image& image) {
+std::vector<unsigned char> encode_subimage_exr(const Image& image) {
   const std::vector<std::string> names = channel_names(image.type());
   const int nch = int(names.size());
   OIIO::ImageSpec spec(image.width(), image.height(), nch, OIIO::TypeDesc::FLOAT);
@@ -152,7 +102,7 @@ void write_subimage_exr(const fs::path& file, const Image& image) {
       for (int k = 0; k < 3; ++k) px[1 + k] = std::bit_cast<float>(image.plane(k)[p]);
     }
   }
-  write_file(file, encode_with_oiio(file.string(), spec, OIIO::TypeDesc::FLOAT, data.data()));
+  return encode_with_oiio("subimage.exr", spec, OIIO::TypeDesc::FLOAT, data.data());
 }
 
 Image read_subimage_exr(const fs::path& file) {
@@ -194,9 +144,10 @@ Image read_subimage_exr(const fs::path& file) {
   return image;
 }
 
-constexpr ImageCodecs kCodecs{write_image, read_image, write_subimage_exr, read_subimage_exr};
+constexpr ImageCodecs kCodecs{encode_explorable, read_image, encode_subimage_exr,
+                              read_subimage_exr};
 
 }  // namespace
 }  // namespace cinesched
 
-extern "C" const cinesched::ImageCodecs* cinesched_image_codecs_v1() { return &cinesched::kCodecs; }
+extern "C" const cinesched::ImageCodecs* cinesched_image_codecs_v2() { return &cinesched::kCodecs; }

@@ -1,6 +1,7 @@
 #include "tasks/subimage_dump.hpp"
 
 #include "tasks/image_codecs.hpp"
+#include "tasks/image_files.hpp"
 
 #include <bit>
 #include <cmath>
@@ -29,7 +30,7 @@ std::string file_name(int rank, int id) {
 nlohmann::json write_subimage(const fs::path& dir, int rank, const Image& image, int id) {
   fs::create_directories(dir);
   const std::string name = file_name(rank, id);
-  image_codecs().write_subimage_exr(dir / name, image);
+  write_encoded_image(dir / name, image_codecs().encode_subimage_exr(image));
   std::size_t active = 0;
   for (float d : image.depth()) active += d == kBackgroundDepth ? 0 : 1;
   return {{"image", id},

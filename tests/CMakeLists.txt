@@ -81,10 +81,8 @@ endif()
 cinesched_unit_test(database_directory_test SOURCES database_directory_test.cpp
   DEPS cinesched::tasks)
 cinesched_unit_test(measured_run_test SOURCES measured_run_test.cpp DEPS cinesched::tasks)
-# The PNG encoder is compiled in (the codec module exports its entry point only).
-cinesched_unit_test(image_files_test
-  SOURCES image_files_test.cpp ${PROJECT_SOURCE_DIR}/tasks/png_encoder.cpp
-  DEPS cinesched::tasks OpenImageIO::OpenImageIO PkgConfig::libdeflate)
+cinesched_unit_test(image_files_test SOURCES image_files_test.cpp
+  DEPS cinesched::tasks OpenImageIO::OpenImageIO)
 target_compile_definitions(image_files_test PRIVATE CINESCHED_PNGCHECK="${CINESCHED_PNGCHECK}")
 # cli_test(name RC rc REGEX re... [NP n] ARGS args...): one command line of
 # the cinesched executable, optionally under mpiexec, with its expected exit
@@ -373,6 +371,8 @@ cinesched_mpi_test(policies_test SOURCES policies_test.cpp DEPS cinesched::sessi
                    NP 1 2 3 4 8)
 cinesched_mpi_test(session_test SOURCES session_test.cpp DEPS cinesched::session
                    NP 1 2 3 4 8)
+# A host writing only PNG maps neither OpenImageIO nor its threads.
+cinesched_mpi_test(png_host_test SOURCES png_host_test.cpp DEPS cinesched::session NP 1 2)
 # The Session at every MPI thread level, unbound and bound as Open MPI binds
 # by default (a core per rank: no oneTBB worker, tasks on the calling
 # thread): images equal to a single-rank render, every MPI call within the

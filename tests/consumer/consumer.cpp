@@ -1,6 +1,7 @@
 // A downstream project: finds an installed cinesched, includes the umbrella
 // header as documented beside headers of its own with the library's names
-// (host/), renders one step with the default policy and checks that the
+// (host/), renders one step of PNG images with the default policy, which
+// loads no codec module, then one of OpenEXR images, and checks that the
 // library and its codec module were loaded from `prefix` (argv[2]), wherever
 // that prefix was moved to, never from the build tree.
 #include <mpi.h>
@@ -45,6 +46,13 @@ std::string mapped_from(const std::string& name) {
   return found;
 }
 
+int threads() {
+  int n = 0;
+  for ([[maybe_unused]] const auto& task : std::filesystem::directory_iterator("/proc/self/task"))
+    ++n;
+  return n;
+}
+
 bool under(const std::string& file, const std::filesystem::path& prefix) {
   if (file.empty()) return false;
   const std::string dir = std::filesystem::canonical(file).parent_path().string();
@@ -68,18 +76,43 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "default policy %s\n", cinesched::SessionOptions{}.policy.name.data());
       code = 1;
     }
-    cinesched::Session session(MPI_COMM_WORLD);
-    session.add_sink(std::make_shared<cinesched::CinemaSink>(argv[1]));
+    const int threads_before = threads();
     std::vector<float> positions = {-0.5f, -0.5f, 0, 0.5f, -0.5f, 0, 0, 0.5f, 0};
     std::vector<unsigned> indices = {0, 1, 2};
     cinesched::StepInput step;
     step.mesh = {positions, indices, {}};
     step.views = cinesched::make_views(cinesched::CameraSetKind::cinema, 3, step.bounds, 32, 32);
     step.width = step.height = 32;
-    const cinesched::StepReport report = session.render(step);
-    if (report.images != 3) code = 1;
-    // no-gather: image i is written by rank i mod P, so every rank of up to 3
-    // loaded the codec module to write its PNG.
+    {
+      cinesched::Session session(MPI_COMM_WORLD);
+      session.add_sink(std::make_shared<cinesched::CinemaSink>(argv[1]));
+      const cinesched::StepReport report = session.render(step);
+      if (report.images != 3) code = 1;
+    }
+    // no-gather: image i is written by rank i mod P, so every rank of up to
+    // 3 wrote a PNG, which needs neither the codec module nor OpenImageIO,
+    // nor the threads of its dependencies (log4cplus's 4): at most oneTBB's
+    // one worker stays.
+    const int threads_after = threads();
+    for (const char* name : {"libcinesched_codecs.so", "libOpenImageIO", "liblog4cplus"}) {
+      if (!mapped_from(name).empty()) {
+        std::fprintf(stderr, "rank %d: %s mapped after writing PNG only\n", rank, name);
+        code = 1;
+      }
+    }
+    if (threads_after - threads_before > 1) {
+      std::fprintf(stderr, "rank %d: %d threads before the Session, %d after\n", rank,
+                   threads_before, threads_after);
+      code = 1;
+    }
+    // An explorable database (OpenEXR) loads the codec module: from the prefix.
+    step.type = cinesched::ImageType::explorable;
+    {
+      cinesched::Session session(MPI_COMM_WORLD);
+      const auto exr = std::filesystem::path(argv[1]).replace_extension("explorable.cdb");
+      session.add_sink(std::make_shared<cinesched::CinemaSink>(exr));
+      if (session.render(step).images != 3) code = 1;
+    }
     const std::string library = mapped_from("libcinesched.so");
     const std::string codecs = mapped_from("libcinesched_codecs.so");
     if (!under(library, argv[2]) || !under(codecs, argv[2])) {
@@ -88,8 +121,10 @@ int main(int argc, char** argv) {
       code = 1;
     }
     if (rank == 0) {
-      std::printf("consumer rendered %d images; library and codecs from %s/lib\n", report.images,
-                  argv[2]);
+      std::printf(
+          "consumer rendered 3 PNG images with %d threads before and %d after, no codecs "
+          "loaded; 3 OpenEXR images with the library and codecs from %s/lib\n",
+          threads_before, threads_after, argv[2]);
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "rank %d: %s\n", rank, e.what());
