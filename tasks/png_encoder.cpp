@@ -18,7 +18,6 @@ namespace {
 static_assert(std::endian::native == std::endian::little,
               "the RGBA words are read as their byte sequence");
 
-constexpr int kBytesPerPixel = 4;
 constexpr std::size_t kMaxChunk = 0x7fffffff;  // PNG chunk lengths are 31-bit
 
 // One compressor per thread and level, kept: allocating one costs more than
@@ -45,8 +44,7 @@ class Compressor {
 // row). The encoder's filters read only raw bytes, so every byte is
 // independent and the loops vectorise.
 void filter_row(PngFilter f, const unsigned char* cur, const unsigned char* up, unsigned char* out,
-                std::size_t n) {
-  constexpr std::size_t b = kBytesPerPixel;
+                std::size_t n, std::size_t b) {
   switch (f) {
     case PngFilter::none:
       std::memcpy(out, cur, n);
@@ -81,6 +79,24 @@ void filter_row(PngFilter f, const unsigned char* cur, const unsigned char* up, 
       break;
   }
   throw std::logic_error("filter_row: adaptive is not a filter of its own");
+}
+
+// Whether every pixel is 0 or opaque and not black: then RGB with black as
+// the transparent colour key decodes to the same RGBA words.
+bool colour_key_fits(std::span<const std::uint32_t> rgba) {
+  unsigned misfits = 0;
+#pragma omp simd reduction(| : misfits)
+  for (std::size_t i = 0; i < rgba.size(); ++i) {
+    const std::uint32_t p = rgba[i];
+    misfits |= unsigned(p != 0) & (unsigned((p >> 24) != 0xFFu) | unsigned((p & 0xFFFFFFu) == 0));
+  }
+  return misfits == 0;
+}
+
+// One row of RGBA words as RGB bytes; `out` has room for one byte more
+// than 3 per pixel (each word is stored whole, its alpha overwritten next).
+void rgb_row(const std::uint32_t* px, std::size_t n, unsigned char* out) {
+  for (std::size_t x = 0; x < n; ++x) std::memcpy(out + 3 * x, px + x, 4);
 }
 
 // libpng's heuristic: the sum of the bytes as signed values' magnitudes.
@@ -125,7 +141,9 @@ std::vector<unsigned char> encode_png_rgba8(std::span<const std::uint32_t> rgba,
     throw std::invalid_argument("encode_png_rgba8: filter " + std::to_string(filter) +
                                 ": allowed are none, sub, up, average, paeth, adaptive");
   }
-  const std::size_t row = std::size_t(width) * kBytesPerPixel;
+  const bool keyed = options.colour_key && colour_key_fits(rgba);
+  const std::size_t bpp = keyed ? 3 : 4;
+  const std::size_t row = std::size_t(width) * bpp;
   const auto* pixels = reinterpret_cast<const unsigned char*>(rgba.data());
   // The filtered rows in a buffer the thread keeps: a fresh one costs a page
   // fault per 4 KiB each time (3 ms for 1024x1024, more than filtering).
@@ -133,19 +151,28 @@ std::vector<unsigned char> encode_png_rgba8(std::span<const std::uint32_t> rgba,
   const std::size_t filtered_size = (row + 1) * std::size_t(height);
   if (scratch.size() < filtered_size) scratch.resize(filtered_size);
   unsigned char* const filtered = scratch.data();
+  // RGB rows: this one and the one above, as filters read them.
+  std::vector<unsigned char> rgb;
+  if (keyed) rgb.assign(2 * (row + 1), 0);
   const std::vector<unsigned char> zeros(row, 0);
   std::vector<unsigned char> trial;
   if (options.filter == PngFilter::adaptive) trial.resize(row);
   for (int y = 0; y < height; ++y) {
-    const unsigned char* cur = pixels + std::size_t(y) * row;
-    const unsigned char* up = y > 0 ? cur - row : zeros.data();
+    const unsigned char* cur = pixels + std::size_t(y) * width * 4;
+    const unsigned char* up = y > 0 ? cur - std::size_t(width) * 4 : zeros.data();
+    if (keyed) {
+      unsigned char* here = rgb.data() + (y % 2) * (row + 1);
+      rgb_row(rgba.data() + std::size_t(y) * width, std::size_t(width), here);
+      up = y > 0 ? rgb.data() + ((y + 1) % 2) * (row + 1) : zeros.data();
+      cur = here;
+    }
     unsigned char* out = filtered + std::size_t(y) * (row + 1);
     PngFilter f = options.filter;
     if (f == PngFilter::adaptive) {
       std::size_t best = SIZE_MAX;
       for (PngFilter candidate :
            {PngFilter::none, PngFilter::sub, PngFilter::up, PngFilter::average, PngFilter::paeth}) {
-        filter_row(candidate, cur, up, trial.data(), row);
+        filter_row(candidate, cur, up, trial.data(), row, bpp);
         const std::size_t cost = row_cost(trial.data(), row);
         if (cost < best) {
           best = cost;
@@ -154,7 +181,7 @@ std::vector<unsigned char> encode_png_rgba8(std::span<const std::uint32_t> rgba,
         }
       }
     } else {
-      filter_row(f, cur, up, out + 1, row);
+      filter_row(f, cur, up, out + 1, row, bpp);
     }
     out[0] = (unsigned char)f;
   }
@@ -176,10 +203,15 @@ std::vector<unsigned char> encode_png_rgba8(std::span<const std::uint32_t> rgba,
   std::array<unsigned char, 13> ihdr{};
   store_u32(ihdr.data(), std::uint32_t(width));
   store_u32(ihdr.data() + 4, std::uint32_t(height));
-  ihdr[8] = 8;  // bits per sample
-  ihdr[9] = 6;  // colour type: RGBA
+  ihdr[8] = 8;              // bits per sample
+  ihdr[9] = keyed ? 2 : 6;  // colour type: RGB or RGBA
   // compression 0 (deflate), filter method 0, interlace 0 (none)
   put_chunk(png, "IHDR", ihdr.data(), ihdr.size());
+  if (keyed) {
+    // The transparent colour: black, three 16-bit samples.
+    static constexpr unsigned char kBlack[6] = {};
+    put_chunk(png, "tRNS", kBlack, sizeof kBlack);
+  }
   for (std::size_t at = 0; at < deflated; at += kMaxChunk)
     put_chunk(png, "IDAT", idat.get() + at, std::min(kMaxChunk, deflated - at));
   put_chunk(png, "IEND", nullptr, 0);

@@ -65,7 +65,10 @@ void write_bytes(const fs::path& file, const std::vector<unsigned char>& bytes) 
 
 // Decoded by libpng through OpenImageIO: its pixels, as RGBA words.
 std::vector<std::uint32_t> decode_with_libpng(const fs::path& file, int w, int h) {
-  auto in = OIIO::ImageInput::open(file.string());
+  // The file's own samples: OpenImageIO would otherwise premultiply by alpha.
+  OIIO::ImageSpec config;
+  config.attribute("oiio:UnassociatedAlpha", 1);
+  auto in = OIIO::ImageInput::open(file.string(), &config);
   EXPECT_TRUE(in) << OIIO::geterror();
   if (!in) return {};
   EXPECT_STREQ(in->format_name(), "png");
@@ -89,14 +92,35 @@ TEST_F(ImageFiles, PngEncoderIsReadPixelForPixelByLibpngAndPassesPngcheck) {
     for (PngFilter f : {PngFilter::none, PngFilter::sub, PngFilter::up, PngFilter::average,
                         PngFilter::paeth, PngFilter::adaptive}) {
       for (int level : {0, 1, 6, 12}) {
-        SCOPED_TRACE(testing::Message()
-                     << w << "x" << h << " filter " << int(f) << " level " << level);
-        const fs::path file = dir_ / "image.png";
-        write_bytes(file, encode_png_rgba8(px, w, h, {f, level}));
-        EXPECT_EQ(decode_with_libpng(file, w, h), px);
-        expect_pngcheck_passes(file);
+        for (bool key : {true, false}) {
+          SCOPED_TRACE(testing::Message() << w << "x" << h << " filter " << int(f) << " level "
+                                          << level << " colour key " << key);
+          const fs::path file = dir_ / "image.png";
+          const std::vector<unsigned char> png = encode_png_rgba8(px, w, h, {f, level, key});
+          // Background 0 and opaque colours: RGB with the tRNS key when allowed.
+          EXPECT_EQ(int(png.at(25)), key ? 2 : 6) << "IHDR colour type";
+          write_bytes(file, png);
+          EXPECT_EQ(decode_with_libpng(file, w, h), px);
+          expect_pngcheck_passes(file);
+        }
       }
     }
+  }
+}
+
+// Pixels RGB with a black colour key cannot hold: an opaque black one, one
+// half transparent, one transparent but not black. Each alone makes the file RGBA.
+TEST_F(ImageFiles, PngEncoderWritesRgbaWhenTheColourKeyWouldChangeAPixel) {
+  for (const std::uint32_t odd : {0xff000000u, 0x80402010u, 0x00102030u}) {
+    SCOPED_TRACE(testing::Message() << std::hex << odd);
+    std::vector<std::uint32_t> px = test_pixels(64, 48, 3);
+    px[64 * 24 + 20] = odd;
+    const std::vector<unsigned char> png = encode_png_rgba8(px, 64, 48);
+    EXPECT_EQ(int(png.at(25)), 6) << "IHDR colour type";
+    const fs::path file = dir_ / "image.png";
+    write_bytes(file, png);
+    EXPECT_EQ(decode_with_libpng(file, 64, 48), px);
+    expect_pngcheck_passes(file);
   }
 }
 
