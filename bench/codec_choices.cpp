@@ -23,6 +23,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <functional>
 #include <string>
@@ -92,6 +93,98 @@ std::vector<unsigned char> up_filtered(const Image& im, bool box_only) {
   return raw;
 }
 
+// The median over `repeat` runs of fn(), in ms.
+template <class Fn>
+double median_ms(int repeat, Fn&& fn) {
+  std::vector<double> times;
+  for (int k = 0; k < repeat; ++k) {
+    const auto t0 = Clock::now();
+    fn();
+    times.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+  }
+  std::sort(times.begin(), times.end());
+  return times[times.size() / 2];
+}
+
+// The Up-filtered rows of the whole image with `channels` bytes per pixel
+// (4: RGBA as written; 3: RGB, the alpha byte dropped), filter byte first.
+std::vector<unsigned char> up_rows(const Image& im, int channels) {
+  const auto* px = reinterpret_cast<const unsigned char*>(im.plane(0).data());
+  const std::size_t w = std::size_t(im.width()), row = w * channels;
+  std::vector<unsigned char> raw((row + 1) * std::size_t(im.height()));
+  for (int y = 0; y < im.height(); ++y) {
+    unsigned char* out = raw.data() + std::size_t(y) * (row + 1);
+    *out++ = 2;
+    const unsigned char* cur = px + std::size_t(y) * w * 4;
+    for (std::size_t x = 0; x < w; ++x) {
+      for (int c = 0; c < channels; ++c) {
+        const unsigned char above = y > 0 ? cur[x * 4 + c - w * 4] : 0;
+        *out++ = (unsigned char)(cur[x * 4 + c] - above);
+      }
+    }
+  }
+  return raw;
+}
+
+// What bounds any PNG encoder on libdeflate here: moving the image's bytes
+// once (memcpy of its 4 bytes per pixel, into a kept buffer), the Up filter
+// alone (the encoder's own pass), and libdeflate alone at each level on the
+// rows already filtered, as RGBA and with the alpha byte dropped (what an
+// RGB file with a transparent colour key would deflate). MB/s are of the
+// image's RGBA bytes, so the rows compare with each other.
+void png_floor_table(const std::vector<Image>& images, int repeat, double base_ms) {
+  const double mb = double(images[0].pixels()) * 4 / 1e6;
+  std::printf("\n| stage | level | ms/image | MB/s of RGBA | KiB/image | x memcpy | speed-up |\n");
+  std::printf("|---|---|---|---|---|---|---|\n");
+  std::vector<unsigned char> copy(images[0].pixels() * 4);
+  double ms = 0;
+  for (const Image& im : images) {
+    ms += median_ms(repeat, [&] {
+      std::memcpy(copy.data(), im.plane(0).data(), copy.size());
+      asm volatile("" : : "r"(copy.data()) : "memory");
+    });
+  }
+  const double memcpy_ms = ms / double(images.size());
+  std::printf("| memcpy of the pixels | - | %.3f | %.0f | - | 1.0 | %.1f |\n", memcpy_ms,
+              mb / memcpy_ms * 1e3, base_ms / memcpy_ms);
+  ms = 0;
+  for (const Image& im : images) {
+    ms += median_ms(repeat, [&] {
+      // Level 0 stores: what remains is the filter and the container.
+      const auto png =
+          encode_png_rgba8(im.plane(0), im.width(), im.height(), {PngFilter::up, 0, true});
+      asm volatile("" : : "r"(png.data()) : "memory");
+    });
+  }
+  ms /= double(images.size());
+  std::printf(
+      "| our encoder, RGB + key, level 0 (stored): key check, filter, CRC, container | 0 | %.3f | "
+      "%.0f | - | %.1f | %.1f |\n",
+      ms, mb / ms * 1e3, ms / memcpy_ms, base_ms / ms);
+  for (const int channels : {4, 3}) {
+    std::vector<std::vector<unsigned char>> rows;
+    for (const Image& im : images) rows.push_back(up_rows(im, channels));
+    for (int level : {1, 2, 3, 4, 6}) {
+      libdeflate_compressor* c = libdeflate_alloc_compressor(level);
+      double total = 0, kib = 0;
+      std::vector<unsigned char> out;
+      for (const auto& raw : rows) {
+        out.resize(libdeflate_zlib_compress_bound(c, raw.size()));
+        std::size_t n = 0;
+        total += median_ms(repeat, [&] {
+          n = libdeflate_zlib_compress(c, raw.data(), raw.size(), out.data(), out.size());
+        });
+        kib += double(n) / 1024;
+      }
+      libdeflate_free_compressor(c);
+      total /= double(rows.size());
+      std::printf("| libdeflate alone, %s rows, Up | %d | %.3f | %.0f | %.0f | %.1f | %.2f |\n",
+                  channels == 4 ? "RGBA" : "RGB", level, total, mb / total * 1e3,
+                  kib / double(rows.size()), total / memcpy_ms, base_ms / total);
+    }
+  }
+}
+
 void png_table(const std::vector<Image>& images, int repeat) {
   OIIO::ImageSpec spec(images[0].width(), images[0].height(), 4, OIIO::TypeDesc::UINT8);
   spec.attribute("png:compressionLevel", 1);
@@ -101,17 +194,21 @@ void png_table(const std::vector<Image>& images, int repeat) {
   });
   std::printf("| encoder | filter | level | ms/image | KiB/image | speed-up | size ratio |\n");
   std::printf("|---|---|---|---|---|---|---|\n");
-  std::printf("| libpng (zlib) | up | 1 | %.2f | %.0f | 1.00 | 1.000 |\n", base.ms, base.kib);
+  std::printf("| libpng (zlib), RGBA | up | 1 | %.2f | %.0f | 1.00 | 1.000 |\n", base.ms, base.kib);
   const std::pair<PngFilter, const char*> filters[] = {
       {PngFilter::none, "none"},   {PngFilter::sub, "sub"},     {PngFilter::up, "up"},
       {PngFilter::average, "avg"}, {PngFilter::paeth, "paeth"}, {PngFilter::adaptive, "adaptive"}};
-  for (const auto& [filter, name] : filters) {
-    for (int level : {1, 2, 3, 6}) {
-      const Result r = measure(images, repeat, [&](const Image& im) {
-        return encode_png_rgba8(im.plane(0), im.width(), im.height(), {filter, level});
-      });
-      std::printf("| libdeflate | %s | %d | %.2f | %.0f | %.2f | %.3f |\n", name, level, r.ms,
-                  r.kib, base.ms / r.ms, r.kib / base.kib);
+  // Ours: RGB with the colour key where it holds (the default), and RGBA.
+  for (const bool key : {false, true}) {
+    for (const auto& [filter, name] : filters) {
+      for (int level : {1, 2, 3, 6}) {
+        const Result r = measure(images, repeat, [&](const Image& im) {
+          return encode_png_rgba8(im.plane(0), im.width(), im.height(), {filter, level, key});
+        });
+        std::printf("| libdeflate, %s | %s | %d | %.2f | %.0f | %.2f | %.3f |\n",
+                    key ? "RGB + key" : "RGBA", name, level, r.ms, r.kib, base.ms / r.ms,
+                    r.kib / base.kib);
+      }
     }
   }
   // The floor: libdeflate alone on rows already Up-filtered (no filtering,
@@ -140,6 +237,7 @@ void png_table(const std::vector<Image>& images, int repeat) {
     std::printf("| deflate only, %s | up | 2 | %.2f | %.0f | %.2f | %.3f |\n",
                 box_only ? "covered box" : "whole image", ms, kib, base.ms / ms, kib / base.kib);
   }
+  png_floor_table(images, repeat, base.ms);
 }
 
 void exr_table(const std::vector<Image>& images, int repeat) {
