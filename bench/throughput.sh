@@ -4,7 +4,14 @@
 # beside the bounds: Embree's bare ray rate on the same rays of the same rank blocks
 # (bench/bare_rays) and the encoder's own rate on the same pixels (bench/encode_rate).
 #
-#   bench/throughput.sh     (IMAGES=40 RES=1024x1024 TYPE=static|explorable ROUNDS=4 BUILD=build)
+#   bench/throughput.sh     (IMAGES=40 RES=1024x1024 TYPE=static|explorable ROUNDS=4 BUILD=build
+#                            MESH=file.ply PVBATCH=1)
+#
+# MESH: another PLY mesh instead of bench/wavelet_mesh's (e.g. ParaView's own contour, exported
+# by `pvbatch bench/pvbatch_cinema.py --export FILE.ply`); its results go to
+# out/throughput/<mesh name>-TYPE-RES-IMAGES/. PVBATCH=1 (static only; needs pvbatch and an X
+# display, e.g. Xvfb): each round also runs ParaView on the same job, 2 ranks, the same cinema
+# views, every PNG written (bench/pvbatch_cinema.py), and the table shows it beside the policies.
 #
 # Per round: `render --policy all --repeat 2` (steady state: each policy's second run), one cold
 # run per policy in a process of its own (--repeat 1; adaptive gets the round's measured
@@ -40,6 +47,16 @@ done
 top=out/throughput
 out=$top/$type-$res-$images
 mesh=$top/wavelet.ply
+if [[ -n ${MESH:-} ]]; then
+  [[ -s $MESH ]] || { echo "MESH='$MESH': no such mesh file" >&2; exit 2; }
+  mesh=$MESH
+  out=$top/$(basename "$mesh" .ply)-$type-$res-$images
+fi
+pvbatch=${PVBATCH:-0}
+if [[ $pvbatch == 1 ]]; then
+  [[ $type == static ]] || { echo "PVBATCH=1: ParaView writes static PNG images only" >&2; exit 2; }
+  command -v pvbatch >/dev/null || { echo "PVBATCH=1: pvbatch is not installed" >&2; exit 2; }
+fi
 policies=(traditional render-then-composite multi-composite no-gather pipelined adaptive)
 mkdir -p "$out"
 if [[ ! -s $mesh ]]; then
@@ -72,5 +89,10 @@ for r in $(seq "$rounds"); do
   for pid in "${bare[@]}"; do wait "$pid" || status=$?; done
   ((status == 0)) || exit "$status"
   "$build/bench/encode_rate" --db "$d/steady/no-gather.cdb" --json >"$d/encode_rate.json"
+  if [[ $pvbatch == 1 ]]; then
+    echo "== round $r of $rounds: pvbatch on the same job" >&2
+    mpiexec --oversubscribe -n 2 pvbatch bench/pvbatch_cinema.py --images "$images" \
+      --resolution "$res" --out "$d/pvbatch" 2>"$d/pvbatch.log" | grep '^{' >"$d/pvbatch.json"
+  fi
 done
 /usr/bin/python3 bench/throughput_table.py "$out" "$rounds" "${policies[@]}"

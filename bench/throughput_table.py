@@ -19,6 +19,11 @@ Definitions (every figure comes from the files of the rounds):
 - write ratio: the encoder's MB/s into a tmpfs over the MB/s written.
 - render ratio: bare Embree s/image over the Renderer's s/image on the same
   rank block, one thread (bare_rays); issue 14 asks for at least 0.9.
+- core-time bound: the core time one image needs, over the 2 cores: bare
+  Embree on both rank blocks plus one encode (compositing left out), / 2.
+- pvbatch (when the rounds have pvbatch.json, PVBATCH=1): ParaView on the
+  same job, s/image of SaveScreenshot over the views (render, IceT, read
+  back, PNG) and of Render() alone.
 """
 import csv
 import json
@@ -81,6 +86,8 @@ for r in range(1, rounds + 1):
             rows.append({"round": r, "policy": p, "mode": mode, **f})
     bare.append([load(os.path.join(d, f"bare_rays{rank}.json")) for rank in (0, 1)])
     encode.append(load(os.path.join(d, "encode_rate.json")))
+pvbatch = [load(os.path.join(out, f"round{r}", "pvbatch.json")) for r in range(1, rounds + 1)
+           if os.path.exists(os.path.join(out, f"round{r}", "pvbatch.json"))]
 
 scalar_fields = [k for k, v in rows[0].items() if isinstance(v, (int, float)) and k != "round"]
 with open(os.path.join(out, "rounds.csv"), "w", newline="") as f:
@@ -194,6 +201,24 @@ lines.append("")
 lines.append(f"Encoder (write_image into a tmpfs, 1 thread, the no-gather database's images): "
              f"{ms(encoder_s)} ms/image, {encoder_mbs:.0f} MB/s, "
              f"{encoder_bytes / 1024:.0f} KiB/image.")
+bound = (bounds[0]["bare_seconds_per_image"] + bounds[1]["bare_seconds_per_image"] +
+         encoder_s) / 2
+by_policy = {r["policy"]: r for r in results}
+versus = ", ".join(f"{p} {by_policy[p]['steady_seconds_per_image'] / bound:.2f}"
+                   for p in ("no-gather", "pipelined") if p in by_policy)
+lines.append(f"Core-time bound (bare Embree on both blocks + one encode, over 2 cores): "
+             f"{ms(bound)} ms/image; steady / bound: {versus}.")
+if pvbatch:
+    shot = statistics.median(x["screenshot_seconds_per_image"] for x in pvbatch)
+    alone = statistics.median(x["render_seconds_per_image"] for x in pvbatch)
+    lo = min(x["screenshot_seconds_per_image"] for x in pvbatch)
+    hi = max(x["screenshot_seconds_per_image"] for x in pvbatch)
+    size = statistics.median(x["png_bytes_per_image"] for x in pvbatch)
+    ng_s = by_policy["no-gather"]["steady_seconds_per_image"] if "no-gather" in by_policy else 0
+    lines.append(f"pvbatch ({pvbatch[0]['ranks']} ranks, {pvbatch[0]['triangles']:,} triangles, "
+                 f"median of {len(pvbatch)}): {ms(shot)} ms/image with every PNG written "
+                 f"({ms(lo)}-{ms(hi)}; {size / 1024:.0f} KiB/image), of which Render() alone "
+                 f"{ms(alone)} ms/image; no-gather is {shot / ng_s:.1f}x faster.")
 if not all(e["tmpfs"] for e in encode):
     lines.append("Warning: the encoder's directory was not a tmpfs in some rounds: the disk is "
                  "in its figure.")
