@@ -8,8 +8,12 @@
 # SaveScreenshot. Debian: apt-get install paraview
 # python3-paraview.
 #
-#   mpiexec -n 2 pvbatch --force-offscreen-rendering bench/pvbatch_cinema.py \
+#   mpiexec -n 2 pvbatch bench/pvbatch_cinema.py \
 #       --images 40 --resolution 1024x1024 --out DIR [--export MESH.ply]
+#
+# Debian's ParaView renders through X (GLX, Mesa's llvmpipe here), also with
+# --force-offscreen-rendering: start an X server first, e.g. `Xvfb :77 &` and
+# DISPLAY=:77.
 #
 # --export writes the contour (one rank's pvbatch: the whole of it) as binary
 # PLY for cinesched's mesh workload and renders nothing. Otherwise it prints
