@@ -403,7 +403,9 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   }
   session.prepare(input->step(), plan);
   const double bvh_build = MPI_Wtime() - bvh_start;
-  const double codec_load = load_codecs(comm, plan, database && options.write_images);
+  // PNG needs no codecs; a rank that writes OpenEXR files loads them now.
+  const double codec_load = load_codecs(
+      comm, plan, database && options.write_images && job.type != ImageType::static_color);
   // The least this rank's images and scratch take at once in the plan's own
   // order: what every run of this plan holds, and what admission may exceed
   // only when a budget or unlimited memory lets renders run ahead.
