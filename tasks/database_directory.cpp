@@ -239,6 +239,29 @@ std::string lock_owner_line() {
   return std::string(kProgram) + " " + std::to_string(::getpid()) + "\n";
 }
 
+// Removes a staging directory that holds the database a swap replaced, so
+// that a kill at any instant leaves something is_ours() knows: the marker
+// goes in first and out last (a database half removed would otherwise be
+// neither a sealed database nor a staging, and would block every later
+// run). Best effort: the new database is already in place.
+void remove_replaced(const fs::path& dir) {
+  std::error_code ec;
+  try {
+    write_file_in_place(dir / kStagingMarker, lock_owner_line());
+  } catch (const std::exception&) {
+    // A disk too full for the marker: the old manifest, removed last,
+    // marks the directory until it is empty.
+  }
+  // The manifest last but one: a database that has it is ours too.
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const fs::path name = e.path().filename();
+    if (name != kStagingMarker && name != kDatabaseManifest) fs::remove_all(e.path(), ec);
+  }
+  fs::remove(dir / kDatabaseManifest, ec);
+  fs::remove(dir / kStagingMarker, ec);
+  fs::remove(dir, ec);
+}
+
 // `<target>.partial-<pid>-XXXXXX`, new, made by mkdir as any directory of
 // the user's would be (not mkdtemp, whose 0700 the sealed database would
 // keep): the umask and the parent's default ACL decide who may read it.
@@ -574,7 +597,7 @@ void StagedDatabase::seal(SealedLayout layout) {
     sealed_ = true;
   } else if (::renameat2(AT_FDCWD, dir_.c_str(), AT_FDCWD, target_.c_str(), RENAME_EXCHANGE) == 0) {
     sealed_ = true;
-    fs::remove_all(dir_);  // the old database, now under the staging name
+    remove_replaced(dir_);  // the old database, now under the staging name
   } else if (errno == EINVAL || errno == ENOSYS) {
     // No atomic exchange here: old aside, new in; recover_interrupted
     // repairs a kill between the two renames.

@@ -286,7 +286,8 @@ TEST(PlanSize, ImagesThatCannotFitARanksMemoryAreRefusedNamingTheirSize) {
 // candidate's simulated seconds on varied measured runs (spans, imbalance,
 // folding, budgets, each compositor) and adaptive's choice, bit for bit as
 // the straightforward model gave them (docs/PERFORMANCE.md, "Adaptive and
-// replay at thousands of ranks").
+// replay at 4096 ranks"). A change of the model itself (what a round scans)
+// changes them on purpose, with the values printed by the new model.
 struct GoldenCase {
   const char* name;
   int ranks, images, width, height;
@@ -336,12 +337,12 @@ TEST(Prediction, CandidatesPredictWhatTheyPredictedBitForBit) {
         0x1.347be4d87f4f8p+1, 0x1.3449cccc0f7a3p+1, 0x1.3449cccc0f7a3p+1}},
       {"radix-k, 48 ranks, a 6-image budget", 48, 30, 96, 64, ImageType::explorable,
        CompositorKind::radix_k, 6,
-       {0x1.235265058c372p+2, 0x1.0e45569d6a29cp+2, 0x1.235265058c372p+2, 0x1.22916aeedfb79p+2,
-        0x1.0c5112921233bp+2, 0x1.0c6334187e10bp+2, 0x1.0c5112921233bp+2}},
+       {0x1.23525ef0db1bp+2, 0x1.0e455088b90dap+2, 0x1.23525ef0db1bp+2, 0x1.229165050e474p+2,
+        0x1.0c510c7d61179p+2, 0x1.0c6332c1e2c81p+2, 0x1.0c510c7d61179p+2}},
       {"binary-swap, 100 ranks (folding)", 100, 12, 80, 80, ImageType::static_color,
        CompositorKind::binary_swap, 0,
-       {0x1.e400f5f21efd3p+0, 0x1.64bc39ac2aaa1p+0, 0x1.64f12aab1af49p+0, 0x1.59a51fe39dbbp+0,
-        0x1.59794b7a0c864p+0, 0x1.59771c884a817p+0, 0x1.59771c884a817p+0}},
+       {0x1.e3ffd0d9413aap+0, 0x1.64bb9907b094p+0, 0x1.64efb818f680ep+0, 0x1.59a39104183e8p+0,
+        0x1.5978af058145dp+0, 0x1.5976271b8dc64p+0, 0x1.5976271b8dc64p+0}},
   };
   // clang-format on
   for (const GoldenCase& c : cases) {
