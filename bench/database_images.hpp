@@ -8,7 +8,7 @@
 namespace cinesched::bench {
 
 /// Its .png and .exr files, not the dotted names of a write in progress
-/// (.name.partial.png).
+/// (`.name.png.tmp`, runtime/atomic_file.hpp, or an older `.name.partial.png`).
 inline std::vector<std::filesystem::path> database_images(const std::filesystem::path& db) {
   std::vector<std::filesystem::path> files;
   for (const auto& entry : std::filesystem::directory_iterator(db)) {
