@@ -223,11 +223,12 @@ struct Session::Impl {
           throw std::invalid_argument("SessionOptions::policy is empty: pass find_policy(name)");
         planned = make_plan_within(options.policy, request_for(step), memory_per_rank);
       });
+      // Once per plan, not per step: a reused plan holds what it held.
+      check_memory(step, planned->plan);
       planned_shape = shape;
       costs_changed = false;
     }
     p.plan = &planned->plan;
-    check_memory(step, *p.plan);
     p.batch_size = planned->batch_size;
     const nlohmann::ordered_json& details = planned->details;
     p.policy = details.contains("chosen_policy") ? details["chosen_policy"].get<std::string>()
