@@ -9,9 +9,9 @@
 namespace cinesched {
 
 /// A mesh file that cannot be rendered; the message names the file and says
-/// what is wrong with it.
-class MeshFileError : public std::runtime_error {
-  using std::runtime_error::runtime_error;
+/// what is wrong with it. The caller's input: a std::invalid_argument.
+class MeshFileError : public std::invalid_argument {
+  using std::invalid_argument::invalid_argument;
 };
 
 /// Every triangle of every mesh in the file (Assimp, triangulated, identical

@@ -1,7 +1,6 @@
 #include "runtime/comm.hpp"
 
 #include "runtime/error.hpp"
-#include "runtime/memory_budget.hpp"
 
 #include <algorithm>
 #include <stdexcept>
@@ -19,14 +18,14 @@ void check_mpi(int rc, const char* what) {
   char text[MPI_MAX_ERROR_STRING];
   int len = 0;
   MPI_Error_string(rc, text, &len);
-  throw std::runtime_error(std::string(what) + " failed: " + std::string(text, len));
+  throw MpiError(std::string(what) + " failed: " + std::string(text, len));
 }
 
 void all_or_none(const Comm& comm, std::string_view what, const std::function<void()>& step) {
-  // An Error from a nested agreement passes through with its own rank and
-  // task; anything else is this rank failing at `what`.
-  // Refused input (std::invalid_argument, a budget that cannot fit) stays
-  // bad input on every rank; anything else is a failure.
+  // An Error from a nested agreement keeps its own rank and task; anything
+  // else is this rank failing at `what`, of the kind kind_of() says. An
+  // Error is agreed here once more all the same: a host's sink may throw
+  // one on its rank alone.
   int failed_rank = -1, kind = int(ErrorKind::failed);
   std::string task, message;
   try {
@@ -40,8 +39,7 @@ void all_or_none(const Comm& comm, std::string_view what, const std::function<vo
     failed_rank = comm.rank();
     task = std::string(what);
     message = error_text(e);
-    if (dynamic_cast<const std::invalid_argument*>(&e) || dynamic_cast<const BudgetError*>(&e))
-      kind = int(ErrorKind::bad_input);
+    kind = int(kind_of(e));
   }
   int mine = failed_rank < 0 ? comm.size() : comm.rank();
   int first = comm.size();
@@ -50,7 +48,8 @@ void all_or_none(const Comm& comm, std::string_view what, const std::function<vo
   int sent[2] = {failed_rank, kind};
   check_mpi(MPI_Bcast(sent, 2, MPI_INT, first, comm.handle()), "MPI_Bcast");
   task = broadcast_string(comm, task, first);
-  throw Error(sent[0], std::move(task), broadcast_string(comm, message, first), ErrorKind(sent[1]));
+  throw Error(AgreedOnEveryRank{}, sent[0], std::move(task), broadcast_string(comm, message, first),
+              ErrorKind(sent[1]));
 }
 
 Comm::Comm(MPI_Comm comm) : comm_(comm) {

@@ -52,15 +52,24 @@ class Comm {
 /// Runs `step` on this rank, then agrees with every rank of `comm`
 /// (collective): if it threw anywhere, every rank throws the same
 /// cinesched::Error (runtime/error.hpp) with the first failing rank, `what`
-/// as the task and that rank's message, so no rank is left waiting in a
-/// later collective. An Error that `step` itself threw (from a nested
-/// agreement) keeps its rank and task.
+/// as the task, that rank's message and kind_of() its exception, so no rank
+/// is left waiting in a later collective. An Error that `step` itself threw
+/// (from a nested agreement) keeps its rank, task and kind. A collective
+/// inside `step` is safe only where nothing before it throws on one rank.
 void all_or_none(const Comm& comm, std::string_view what, const std::function<void()>& step);
 
 /// Rank `root`'s `text`, returned on every rank of `comm` (collective).
 std::string broadcast_string(const Comm& comm, std::string text, int root = 0);
 
-/// Throws std::runtime_error naming `what` when an MPI call did not succeed.
+/// An MPI call that did not succeed: local, like every exception but Error
+/// (runtime/error.hpp), and one that may not be agreed on the communicator
+/// that failed. The Session ends the job when one reaches it.
+class MpiError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Throws MpiError naming `what` and MPI's error string when `rc` is not MPI_SUCCESS.
 void check_mpi(int rc, const char* what);
 
 }  // namespace cinesched

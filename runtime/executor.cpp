@@ -228,11 +228,13 @@ class Run {
       TaskContext ctx(plan_, id, comm_, store_, worker);
       (*body_[id])(ctx);
     } catch (const CollectiveError& e) {
-      fail(task, e.what(), /*peers_left_waiting=*/false);
+      fail(task, e.what(), ErrorKind::failed, /*peers_left_waiting=*/false);
+    } catch (const std::bad_alloc& e) {
+      fail(task, error_text(e).c_str(), ErrorKind::out_of_memory, task.collective());
     } catch (const std::exception& e) {
-      fail(task, error_text(e).c_str(), task.collective());
+      fail(task, error_text(e).c_str(), ErrorKind::failed, task.collective());
     } catch (...) {
-      fail(task, "unknown exception", task.collective());
+      fail(task, "unknown exception", ErrorKind::failed, task.collective());
     }
     --tl_body_depth;
     if (observed_) {
@@ -288,7 +290,9 @@ class Run {
   // ranks learn of it at the next collective or at the end. A collective
   // that failed otherwise than by a CollectiveError may have left its peers
   // inside it, where nothing but an abort reaches them.
-  void fail(const Task& task, const char* what, bool peers_left_waiting) {
+  // A task's input was checked before the run: what a body throws is a
+  // failure, or out of memory.
+  void fail(const Task& task, const char* what, ErrorKind kind, bool peers_left_waiting) {
     if (peers_left_waiting) {
       log_->error("rank {}: collective task '{}' ({}) failed: {}; aborting the job", comm_.rank(),
                   task.name, task.kind, what);
@@ -303,6 +307,7 @@ class Run {
     if (failed_.load(std::memory_order_relaxed)) return;
     failed_task_ = task.name;
     failure_message_ = what;
+    failure_kind_ = kind;
     failed_.store(true, std::memory_order_release);
   }
 
@@ -329,9 +334,11 @@ class Run {
     check_mpi(MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, control_.handle()),
               "MPI_Allreduce");
     if (first == size) return;
+    int kind = int(failure_kind_);
+    check_mpi(MPI_Bcast(&kind, 1, MPI_INT, first, control_.handle()), "MPI_Bcast");
     std::string task = broadcast_string(control_, failed_task_, first);
     std::string message = broadcast_string(control_, failure_message_, first);
-    throw Error(first, std::move(task), std::move(message));
+    throw Error(AgreedOnEveryRank{}, first, std::move(task), std::move(message), ErrorKind(kind));
   }
 
   const Plan& plan_;
@@ -358,6 +365,7 @@ class Run {
   std::mutex failure_mutex_;
   std::string failed_task_;  // this rank's first failure, if any
   std::string failure_message_;
+  ErrorKind failure_kind_ = ErrorKind::failed;
 };
 
 }  // namespace
@@ -409,7 +417,8 @@ Executor::Executor(const Comm& comm, ExecutorOptions options)
   int mine = why.empty() ? comm_.size() : comm_.rank(), first = comm_.size();
   check_mpi(MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, control_.handle()), "MPI_Allreduce");
   if (first != comm_.size()) {
-    throw Error(first, "", broadcast_string(control_, why, first), ErrorKind::bad_input);
+    throw Error(AgreedOnEveryRank{}, first, "", broadcast_string(control_, why, first),
+                ErrorKind::bad_input);
   }
   check_mpi(MPI_Query_thread(&thread_level_), "MPI_Query_thread");
   if (capped) {
@@ -442,47 +451,44 @@ Executor::~Executor() = default;
 
 tbb::task_arena& Executor::arena() { return *arena_; }
 
-RunReport Executor::run(const Plan& plan, const TaskBodies& bodies) {
+void Executor::check_calling_thread() const {
   // Below MPI_THREAD_SERIALIZED only the thread that initialised MPI may
-  // call it, and every MPI call of a run is made by the thread that calls
+  // call MPI, and every MPI call of a run is made by the thread that calls
   // run(). Nothing can be agreed with the other ranks from the wrong thread.
-  if (thread_level_ < MPI_THREAD_SERIALIZED) {
-    int is_main = 0;
-    MPI_Is_thread_main(&is_main);
-    if (!is_main) {
-      throw Error(comm_.rank(), "",
-                  std::string("MPI was initialised with ") + thread_level_name(thread_level_) +
-                      ": call from the thread that initialised MPI (or initialise it with "
-                      "MPI_THREAD_SERIALIZED or above)",
-                  ErrorKind::bad_input);
-    }
+  if (thread_level_ >= MPI_THREAD_SERIALIZED) return;
+  int is_main = 0;
+  MPI_Is_thread_main(&is_main);
+  if (!is_main) {
+    throw std::logic_error(std::string("MPI was initialised with ") +
+                           thread_level_name(thread_level_) +
+                           ": call from the thread that initialised MPI (or initialise it with "
+                           "MPI_THREAD_SERIALIZED or above)");
   }
+}
+
+RunReport Executor::run(const Plan& plan, const TaskBodies& bodies) {
+  check_calling_thread();
   // Ranks must agree that the plan is runnable before any of them starts:
   // a rank that refused it would otherwise leave the others waiting in its
   // first collective forever. The first refusing rank's reason is every
-  // rank's, with its type (a budget that cannot fit is the caller's input).
+  // rank's Error, of its kind (a plan or budget that cannot fit is the
+  // caller's input, kind_of).
   std::unique_ptr<Run> run;
-  int refused = 0;
+  int refused = 0, kind = int(ErrorKind::failed);
   std::string why;
   try {
     run = std::make_unique<Run>(plan, bodies, comm_, control_, options_, *arena_, threads_);
-  } catch (const BudgetError& e) {
-    refused = 2;
-    why = e.what();
   } catch (const std::exception& e) {
     refused = 1;
+    kind = int(kind_of(e));
     why = error_text(e);
   }
-  int mine[2] = {refused ? comm_.rank() : comm_.size(), refused}, first[2] = {0, 0};
-  check_mpi(MPI_Allreduce(&mine[0], &first[0], 1, MPI_INT, MPI_MIN, control_.handle()),
-            "MPI_Allreduce");
-  if (first[0] != comm_.size()) {
-    first[1] = refused;
-    check_mpi(MPI_Bcast(&first[1], 1, MPI_INT, first[0], control_.handle()), "MPI_Bcast");
-    why = broadcast_string(control_, why, first[0]);
-    if (first[0] != comm_.rank()) why = "rank " + std::to_string(first[0]) + ": " + why;
-    if (first[1] == 2) throw BudgetError(why);
-    throw PlanError(why);
+  int mine = refused ? comm_.rank() : comm_.size(), first = comm_.size();
+  check_mpi(MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, control_.handle()), "MPI_Allreduce");
+  if (first != comm_.size()) {
+    check_mpi(MPI_Bcast(&kind, 1, MPI_INT, first, control_.handle()), "MPI_Bcast");
+    throw Error(AgreedOnEveryRank{}, first, "", broadcast_string(control_, why, first),
+                ErrorKind(kind));
   }
   RunReport report = run->execute();
   report.threads = threads_;

@@ -79,10 +79,18 @@ class Executor {
   ~Executor();
 
   /// Runs this rank's tasks (collective). Throws cinesched::Error on every
-  /// rank if a task failed on any (see above); PlanError / BudgetError before
-  /// any task starts, on every rank, if the plan is invalid or cannot fit the
-  /// budget on any rank.
+  /// rank if a task failed on any (see above: failed, or out_of_memory for a
+  /// failed allocation), and before any task starts if the plan is invalid
+  /// (PlanError) or cannot fit the budget (BudgetError) on any rank: then of
+  /// kind bad_input, with no task. Called from a thread that MPI's level
+  /// does not allow, it throws what check_calling_thread does.
   RunReport run(const Plan& plan, const TaskBodies& bodies);
+
+  /// Throws std::logic_error on this rank alone, before any MPI call, if
+  /// the calling thread may not make MPI calls at the host's thread level
+  /// (below SERIALIZED, a thread other than the one that initialised MPI):
+  /// a precondition, which nothing can agree on from that thread.
+  void check_calling_thread() const;
 
   /// The arena the workers run in: build what tasks use (BVHs) inside it.
   tbb::task_arena& arena();

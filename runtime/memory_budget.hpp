@@ -9,12 +9,16 @@
 #include <stdexcept>
 #include <string>
 
+#include <cinesched/runtime/error.hpp>
+
 namespace cinesched {
 
 inline constexpr std::uint64_t kUnlimitedBytes = std::numeric_limits<std::uint64_t>::max();
 
 /// Thrown when a plan can never run within the budget; says both numbers.
-class BudgetError : public std::runtime_error {
+/// Local (runtime/error.hpp): the caller's input once agreed.
+class BudgetError : public std::runtime_error, public BadInput {
+ public:
   using std::runtime_error::runtime_error;
 };
 

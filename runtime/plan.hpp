@@ -20,6 +20,8 @@
 #include <string>
 #include <vector>
 
+#include <cinesched/runtime/error.hpp>
+
 namespace cinesched {
 
 using TaskId = std::uint32_t;
@@ -68,8 +70,10 @@ struct RankShare {
   std::uint32_t items = 0;                     // items living on the rank
 };
 
-/// Thrown by Plan::validate; the message names the offending task.
-class PlanError : public std::runtime_error {
+/// Thrown by Plan::validate; the message names the offending task. Local
+/// (runtime/error.hpp): a plan the executor refuses is its caller's input.
+class PlanError : public std::runtime_error, public BadInput {
+ public:
   using std::runtime_error::runtime_error;
 };
 

@@ -369,7 +369,8 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
   const double t0 = MPI_Wtime();
   const Logger log = or_silent(options.log);
   const std::filesystem::path out = database_path(job.out);
-  check_run(job, out, comm, options);
+  // Agreed: the same refusal on every rank is an Error as the Session's are.
+  all_or_none(comm, "checking the run", [&] { check_run(job, out, comm, options); });
   // The CLI is a host of the Session like any other: the job's workload is
   // a producer of the step input, the database a sink.
   TraceRecorder trace;

@@ -9,9 +9,10 @@
 /// run.json only after every rank succeeded, so a failed run leaves no
 /// partial database behind and the one at `job.out` is never lost
 /// (tasks/database_directory.hpp). run.json is what replay reads back
-/// (tasks/measured_run.hpp). Throws std::invalid_argument on every rank,
-/// before any work, if `job.out` fails database_dir_problem, and
-/// cinesched::Error on every rank if the run fails.
+/// (tasks/measured_run.hpp). Throws only cinesched::Error, on every rank
+/// together: of kind bad_input, before any work, if `job.out` fails
+/// database_dir_problem (the message is that problem), and of its kind if
+/// the run fails.
 #include <cstdint>
 #include <filesystem>
 #include <functional>

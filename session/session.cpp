@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <cstdio>
 #include <iomanip>
 #include <optional>
 #include <span>
@@ -63,7 +64,7 @@ void agree_on_shape(const Comm& comm, const Shape& shape) {
   int differs = mine == root ? comm.size() : comm.rank(), first = comm.size();
   check_mpi(MPI_Allreduce(&differs, &first, 1, MPI_INT, MPI_MIN, comm.handle()), "MPI_Allreduce");
   if (first == comm.size()) return;
-  throw Error(first, "checking the step",
+  throw Error(AgreedOnEveryRank{}, first, "checking the step",
               "its views, image size or type differ from rank 0's (" + std::to_string(root[0]) +
                   " views at " + std::to_string(root[1]) + "x" + std::to_string(root[2]) +
                   "): every rank must pass the same",
@@ -99,6 +100,21 @@ std::string describe_task(const Task& task, const StepInfo& info) {
   return when.str();
 }
 
+// Runs a public entry point: what leaves it is an Error, except an MPI
+// call that failed where no agreement can reach (runtime/comm.hpp), which
+// ends the job as a collective failing in flight does (runtime/executor.hpp),
+// rather than leave the other ranks waiting.
+template <class Fn>
+decltype(auto) at_boundary(const Comm& comm, Fn&& fn) {
+  try {
+    return fn();
+  } catch (const MpiError& e) {
+    std::fprintf(stderr, "cinesched: rank %d: %s; aborting\n", comm.rank(), e.what());
+    std::fflush(stderr);
+    comm.abort(3);
+  }
+}
+
 }  // namespace
 
 struct Session::Impl {
@@ -116,6 +132,7 @@ struct Session::Impl {
   // composites: they would be memory outside every reservation.
   CompositeContext compositing;
   std::vector<std::shared_ptr<ImageSink>> sinks;
+  bool null_sink = false;  // add_sink(nullptr): the next step's check refuses it
   std::unique_ptr<Renderer> renderer;
   std::size_t triangles = 0;
   bool has_scalars = false;            // the BVH's mesh came with scalars
@@ -193,6 +210,10 @@ struct Session::Impl {
   // differs from the last one.
   Prepared prepare(const StepInput& step, const Plan* given) {
     all_or_none(comm, "checking the step", [&] {
+      if (null_sink) {
+        null_sink = false;  // refused once: the Session goes on without it
+        throw std::invalid_argument("Session::add_sink: null sink");
+      }
       if (std::string why = local_problem(step); !why.empty()) throw std::invalid_argument(why);
     });
     const Shape shape{int(step.views.size()), step.width, step.height, step.type};
@@ -385,16 +406,20 @@ struct Session::Impl {
   }
 
   // The executor's Error in the host's words: which views of which step a
-  // failed task was working on, not the plan's task name.
+  // failed task was working on, not the plan's task name; a plan refused
+  // before any task ran, as "running the plan". Agreed as the executor's was.
   static Error described(const Error& e, const Plan& plan, const StepInfo& info) {
+    if (e.task().empty())
+      return Error(AgreedOnEveryRank{}, e.rank(), "running the plan", e.message(), e.kind());
     const Task* task = nullptr;
     for (const Task& t : plan.tasks())
       if (t.name == e.task()) task = &t;
     if (!task) return e;
-    return Error(e.rank(), describe_task(*task, info), e.message(), e.kind());
+    return Error(AgreedOnEveryRank{}, e.rank(), describe_task(*task, info), e.message(), e.kind());
   }
 
   StepReport render(const StepInput& requested, const Plan* given) {
+    executor.check_calling_thread();  // before any MPI call
     const double start = now_seconds();
     StepReport report;
     report.index = steps++;  // every call counts, failed or not
@@ -442,16 +467,10 @@ struct Session::Impl {
     try {
       run = executor.run(*prepared.plan, bodies);
     } catch (const Error& e) {
-      // Every rank is here together (the executor agrees on failures and
-      // refuses plans everywhere alike): the sinks drop what the step left.
+      // Agreed: every rank is here together (the executor agrees on failed
+      // tasks and on refused plans): the sinks drop what the step left.
       abandon_sinks(info, sinks.size());
       throw described(e, *prepared.plan, info);
-    } catch (const std::exception&) {
-      // A plan refused on every rank alike (PlanError, BudgetError).
-      const std::exception_ptr refusal = std::current_exception();
-      abandon_sinks(info, sinks.size());
-      all_or_none(comm, "running the plan", [&] { std::rethrow_exception(refusal); });
-      throw;  // not reached: every rank threw above
     }
     commit_sinks(info);
 
@@ -477,7 +496,11 @@ struct Session::Impl {
     local.written_first = counters.written_first;
     local.drawn_pixels = counters.drawn_pixels;
     if (measures(step) && !given) {
-      measure(step, *prepared.plan, prepared.policy, counters, now_seconds() - start);
+      // Its collectives come before anything in it can throw (the model's
+      // fit, on the same figures on every rank), so it is agreed as a whole.
+      all_or_none(comm, "measuring the step", [&] {
+        measure(step, *prepared.plan, prepared.policy, counters, now_seconds() - start);
+      });
     }
 
     // One reduction for the report: every rank returns the slowest's figures.
@@ -512,28 +535,44 @@ struct Session::Impl {
   }
 };
 
-Session::Session(MPI_Comm comm, SessionOptions options)
-    : impl_(std::make_unique<Impl>(comm, std::move(options))) {}
+Session::Session(MPI_Comm comm, SessionOptions options) {
+  // Agreed on the host's communicator, as the Session's own is what is being
+  // made: a rank whose start failed (its options, oneTBB) fails every rank's.
+  const Comm host(comm);
+  at_boundary(host, [&] {
+    all_or_none(host, "starting the Session",
+                [&] { impl_ = std::make_unique<Impl>(comm, std::move(options)); });
+  });
+}
 
 Session::~Session() = default;
 
 int Session::threads() const { return impl_->executor.threads(); }
 
 void Session::add_sink(std::shared_ptr<ImageSink> sink) {
-  if (!sink) throw std::invalid_argument("Session::add_sink: null sink");
-  impl_->sinks.push_back(std::move(sink));
+  if (sink) {
+    impl_->sinks.push_back(std::move(sink));
+  } else {
+    impl_->null_sink = true;
+  }
 }
 
-StepReport Session::render(const StepInput& step) { return impl_->render(step, nullptr); }
+StepReport Session::render(const StepInput& step) {
+  return at_boundary(impl_->comm, [&] { return impl_->render(step, nullptr); });
+}
 
 StepReport Session::render(const StepInput& step, const Plan& plan) {
-  return impl_->render(step, &plan);
+  return at_boundary(impl_->comm, [&] { return impl_->render(step, &plan); });
 }
 
-const Plan& Session::prepare(const StepInput& step) { return *impl_->prepare(step, nullptr).plan; }
+const Plan& Session::prepare(const StepInput& step) {
+  impl_->executor.check_calling_thread();
+  return *at_boundary(impl_->comm, [&] { return impl_->prepare(step, nullptr).plan; });
+}
 
 const Plan& Session::prepare(const StepInput& step, const Plan& plan) {
-  return *impl_->prepare(step, &plan).plan;
+  impl_->executor.check_calling_thread();
+  return *at_boundary(impl_->comm, [&] { return impl_->prepare(step, &plan).plan; });
 }
 
 }  // namespace cinesched

@@ -14,10 +14,15 @@
 ///     try { session.render(step); } catch (const cinesched::Error& e) { ... }
 ///   }
 ///
-/// Errors: render() throws the same cinesched::Error on every rank when a
-/// step fails anywhere (bad input on one rank, a sink or task that threw);
-/// the Session and its sinks stay usable for the next step. Only a failure
-/// inside a collective in flight aborts the job (runtime/executor.hpp).
+/// Errors: the constructor, prepare() and render() let only cinesched::Error
+/// out (runtime/error.hpp: kind, rank, task, message), the same on every
+/// rank, when anything failed on any rank (bad input on one rank, a plan or
+/// budget that cannot fit, a sink or task that threw, an allocation); the
+/// Session and its sinks stay usable for the next step. Only a failure
+/// inside a collective in flight or of an MPI call on the Session's own
+/// communicators ends the job (runtime/executor.hpp). A call from a thread
+/// MPI's level does not allow is a precondition: std::logic_error on that
+/// rank, before any MPI call.
 ///
 /// Launch: any MPI thread level and any core binding. Every MPI call of a
 /// step is made by the thread that calls render(); below
@@ -118,7 +123,8 @@ class Session {
   Session(const Session&) = delete;
   Session& operator=(const Session&) = delete;
 
-  /// Adds a sink for every later step; call alike on every rank.
+  /// Adds a sink for every later step; call alike on every rank. A null
+  /// sink is not added, and the next step's check refuses it (bad_input).
   void add_sink(std::shared_ptr<ImageSink> sink);
 
   /// Renders, composites and delivers one step (collective).

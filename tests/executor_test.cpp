@@ -278,16 +278,17 @@ TEST(Executor, RejectsAPlanThatCannotFitBeforeRunningAnything) {
   std::atomic<int> ran{0};
   TaskBodies bodies{{"make", [&](TaskContext&) { ++ran; }}};
   Executor exec(comm, {.threads = 1, .memory_budget = 1000});
-  // Refused everywhere, nobody waits, and every rank says why.
+  // Refused everywhere, nobody waits, and every rank says why: the caller's
+  // input (BudgetError on rank 0), agreed.
   try {
     exec.run(plan, bodies);
     ADD_FAILURE() << "a plan over its budget ran";
-  } catch (const BudgetError& e) {
-    const std::string why = e.what();
-    EXPECT_NE(why.find("1000"), std::string::npos) << why;
-    if (comm.rank() != 0) {
-      EXPECT_TRUE(why.starts_with("rank 0: ")) << why;
-    }
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::bad_input) << e.what();
+    EXPECT_EQ(e.rank(), 0) << e.what();
+    EXPECT_EQ(e.task(), "") << e.what();
+    EXPECT_NE(e.message().find("1000"), std::string::npos) << e.what();
+    EXPECT_TRUE(std::string(e.what()).starts_with("rank 0: ")) << e.what();
   }
   EXPECT_EQ(ran.load(), 0);
 }

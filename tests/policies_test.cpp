@@ -288,7 +288,13 @@ TEST(RunJob, WarmStepsLeaveOnlyTheLastStepInTheTraceAndTheDump) {
   }
   RunOptions resuming{.policy = "no-gather", .resume_from = dir};
   resuming.warm_steps = 1;
-  EXPECT_THROW(run_job(job, p.plan, comm, resuming), std::invalid_argument);
+  try {  // refused on every rank together, as the caller's input
+    run_job(job, p.plan, comm, resuming);
+    ADD_FAILURE() << "warm_steps with resume_from was accepted";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::bad_input) << e.what();
+    EXPECT_EQ(e.rank(), 0) << e.what();
+  }
   comm.barrier();
   if (comm.rank() == 0) std::filesystem::remove_all(dir);
 }
