@@ -35,10 +35,11 @@ namespace {
 PyObject* error_type = nullptr;
 PyObject* argument_error_type = nullptr;
 
-// Sets the Python error for `e`: an instance of `type` with rank, task and
-// message, caused by `cause` when there is one.
+// Sets the Python error for `e`: an instance of `type` with kind, rank, task
+// and message, caused by `cause` when there is one.
 void set_python_error(const Error& e, PyObject* type, py::handle cause = {}) {
   py::object exc = py::reinterpret_borrow<py::object>(type)(e.what());
+  exc.attr("kind") = std::string(to_string(e.kind()));
   exc.attr("rank") = e.rank();
   exc.attr("task") = e.task();
   exc.attr("message") = e.message();
@@ -46,8 +47,13 @@ void set_python_error(const Error& e, PyObject* type, py::handle cause = {}) {
   PyErr_SetObject(type, exc.ptr());
 }
 
-[[noreturn]] void raise_error(const Error& e, PyObject* type, py::handle cause = {}) {
-  set_python_error(e, type, cause);
+// cinesched.ArgumentError (also a ValueError) for bad input, else cinesched.Error.
+PyObject* type_of(const Error& e) {
+  return e.kind() == ErrorKind::bad_input ? argument_error_type : error_type;
+}
+
+[[noreturn]] void raise_error(const Error& e, py::handle cause = {}) {
+  set_python_error(e, type_of(e), cause);
   throw py::error_already_set();
 }
 
@@ -205,9 +211,7 @@ class PySession {
         }
       }
     }
-    if (refused)
-      raise_error(*refused,
-                  refused->kind() == ErrorKind::bad_input ? argument_error_type : error_type);
+    if (refused) raise_error(*refused);
   }
 
   // The Session owns the sinks, and with them the Python callables: it is
@@ -288,7 +292,6 @@ class PySession {
 
     failures_->first = py::object();
     std::optional<Error> failed;
-    bool arguments_failed = false;
     StepReport report;
     {
       // The arrays stay referenced by the caller's frame for the whole call.
@@ -299,7 +302,6 @@ class PySession {
         });
       } catch (const Error& e) {
         failed = e;
-        arguments_failed = true;
       }
       if (!failed) {
         try {
@@ -309,11 +311,10 @@ class PySession {
         }
       }
     }
-    if (arguments_failed) raise_error(*failed, argument_error_type);
     if (failed) {
       py::object cause = std::move(failures_->first);
       if (failed->rank() != comm_->rank()) cause = py::object();
-      raise_error(*failed, error_type, cause);
+      raise_error(*failed, cause);
     }
     return report_dict(report);
   }
@@ -349,15 +350,16 @@ PYBIND11_MODULE(cinesched, m) {
 
   error_type = PyErr_NewExceptionWithDoc(
       "cinesched.Error",
-      "A step that failed on some rank, raised on every rank alike: rank, task and message "
-      "say where and why. The Session stays usable.",
+      "A failure of a collective call (Session, render, study; replay on this process), raised "
+      "on every rank alike: kind ('bad_input', 'failed' or 'out_of_memory'), rank, task and "
+      "message say what, where and why. The Session stays usable.",
       PyExc_RuntimeError, nullptr);
   if (error_type == nullptr) throw py::error_already_set();
   const py::tuple bases = py::make_tuple(py::handle(error_type), py::handle(PyExc_ValueError));
   argument_error_type = PyErr_NewExceptionWithDoc(
       "cinesched.ArgumentError",
-      "An argument of render() that is wrong on some rank (a dtype, a shape, a name), raised "
-      "on every rank alike; a cinesched.Error and a ValueError.",
+      "A cinesched.Error of kind 'bad_input' (an argument, a file, a budget that is wrong on "
+      "some rank), raised on every rank alike; also a ValueError.",
       bases.ptr(), nullptr);
   if (argument_error_type == nullptr) throw py::error_already_set();
   m.add_object("Error", py::handle(error_type));
@@ -366,7 +368,7 @@ PYBIND11_MODULE(cinesched, m) {
     try {
       if (p) std::rethrow_exception(p);
     } catch (const Error& e) {
-      set_python_error(e, error_type);
+      set_python_error(e, type_of(e));
     }
   });
 

@@ -12,6 +12,8 @@
 #include <optional>
 #include <string>
 
+#include "runtime/comm.hpp"
+#include "runtime/error.hpp"
 #include "runtime/memory_budget.hpp"
 #include "study/replay.hpp"
 #include "study/study.hpp"
@@ -63,6 +65,25 @@ StudyConfig config_argument(const Comm& comm, const py::object& config) {
       std::string(py::str(py::repr(config))));
 }
 
+// replay() runs on this process alone, a communicator of one whose rank 0
+// this process is (runtime/error.hpp): what it throws is that Error, of the
+// kind kind_of() says (a bad_input one is raised as cinesched.ArgumentError,
+// a ValueError). Python's own exceptions (a TypeError of an argument) pass.
+template <class Fn>
+decltype(auto) on_this_process(const char* task, Fn&& fn) {
+  try {
+    return fn();
+  } catch (const Error&) {
+    throw;
+  } catch (const py::error_already_set&) {
+    throw;
+  } catch (const py::builtin_exception&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw Error(AgreedOnEveryRank{}, 0, task, error_text(e), kind_of(e));
+  }
+}
+
 }  // namespace
 
 void add_study_functions(py::module_& m) {
@@ -71,20 +92,22 @@ void add_study_functions(py::module_& m) {
       [](const std::string& input, const std::string& policy, std::optional<int> ranks,
          py::object budget, std::optional<int> threads, std::optional<double> cores_per_rank,
          const std::string& network, const std::string& compositor) {
-        ReplayOptions o{.policy = policy,
-                        .ranks = ranks,
-                        .budget_bytes = budget_argument(budget),
-                        .threads = threads,
-                        .cores_per_rank = cores_per_rank,
-                        .network = network,
-                        .compositor = compositor};
-        ReplaySetup setup = replay_setup(input, o);
-        ReplayResult result;
-        {
-          py::gil_scoped_release nogil;  // serial, but long at thousands of ranks
-          result = replay(setup);
-        }
-        return replay_dict(result);
+        return on_this_process("replay", [&] {
+          ReplayOptions o{.policy = policy,
+                          .ranks = ranks,
+                          .budget_bytes = budget_argument(budget),
+                          .threads = threads,
+                          .cores_per_rank = cores_per_rank,
+                          .network = network,
+                          .compositor = compositor};
+          ReplaySetup setup = replay_setup(input, o);
+          ReplayResult result;
+          {
+            py::gil_scoped_release nogil;  // serial, but long at thousands of ranks
+            result = replay(setup);
+          }
+          return replay_dict(result);
+        });
       },
       py::arg("input"), py::kw_only(), py::arg("policy") = "all", py::arg("ranks") = py::none(),
       py::arg("budget") = py::none(), py::arg("threads") = py::none(),
@@ -95,7 +118,8 @@ void add_study_functions(py::module_& m) {
       "prediction rests on (compositor, network and its rates, ranks, threads, cores per rank, "
       "budget), the recorded policy's replay beside the recorded time (None for a synth-trace "
       "file), and one dict per policy (docs/schema/replay.schema.json). Options left None or "
-      "'' are the recorded run's. Raises ValueError for bad input, naming the field.");
+      "'' are the recorded run's. Raises cinesched.Error (rank 0: this process): for bad input "
+      "a cinesched.ArgumentError, also a ValueError, naming the field.");
 
   m.def(
       "study",
@@ -107,10 +131,22 @@ void add_study_functions(py::module_& m) {
         if (host == nullptr) throw py::error_already_set();
         if (*host == MPI_COMM_NULL) throw py::value_error("comm is MPI.COMM_NULL");
         const Comm c = Comm(*host).duplicate();
-        const StudyConfig cfg = config_argument(c, config);
-        if (std::string why = study_config_problem(cfg, c.size()); !why.empty()) {
-          throw StudyConfigError("config: " + why);
-        }
+        // Each step agreed on every rank, so that only a cinesched.Error
+        // leaves: the config is read on rank 0 and broadcast, and checked
+        // alike everywhere; claim_study_out and run_study throw on every
+        // rank together; the tables are rank 0's alone.
+        StudyConfig cfg;
+        all_or_none(c, "checking the config", [&] {
+          cfg = config_argument(c, config);
+          if (std::string why = study_config_problem(cfg, c.size()); !why.empty()) {
+            throw StudyConfigError("config: " + why);
+          }
+        });
+        // Meshes and plans, before anything is written, as `cinesched study` checks them.
+        all_or_none(c, "checking the config", [&] {
+          if (std::string why = study_input_problem(c, cfg); !why.empty())
+            throw StudyConfigError("config: " + why);
+        });
         const StudyOptions options{.out = std::filesystem::absolute(out).lexically_normal(),
                                    .resume = resume,
                                    .reuse_costs = reuse_costs};
@@ -119,12 +155,15 @@ void add_study_functions(py::module_& m) {
         StudyTables tables;
         {
           py::gil_scoped_release nogil;  // collective, minutes long
-          const std::unique_ptr<OutputLock> lock = claim_study_out(c, cfg, options);
-          rows = run_study(c, cfg, options, {});
-          if (c.rank() == 0) {
+          std::unique_ptr<OutputLock> lock;
+          all_or_none(c, "claiming the output directory",
+                      [&] { lock = claim_study_out(c, cfg, options); });
+          all_or_none(c, "running the study", [&] { rows = run_study(c, cfg, options, {}); });
+          all_or_none(c, "writing the tables", [&] {
+            if (c.rank() != 0) return;
             tables = study_tables(rows, cfg);
             summary = write_study_tables(options.out, tables);
-          }
+          });
         }
         py::list row_list;
         for (const StudyRow& r : rows) row_list.append(to_python(study_row_json(r)));
@@ -144,8 +183,8 @@ void add_study_functions(py::module_& m) {
       "(docs/STUDY.md). Writes results.csv/json and tables/ in `out`. Returns {'out', 'rows', "
       "'summary', 'spearman', 'spearman_cells'}: the rows (results.json's, "
       "docs/schema/results.schema.json) and the tables' text on rank 0, [] and '' elsewhere. "
-      "Raises ValueError for a bad config or out on every rank, cinesched.Error if a run "
-      "failed.");
+      "Raises cinesched.Error on every rank alike: for a bad config or out a "
+      "cinesched.ArgumentError (also a ValueError), naming the field.");
 }
 
 }  // namespace cinesched::python

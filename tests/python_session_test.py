@@ -140,6 +140,7 @@ def test_time_steps_sink_and_failing_callback(out):
             check(False, "the step succeeded although a callback raised")
         except cinesched.Error as e:
             check(e.rank == victim, f"Error.rank {e.rank}, not {victim}")
+            check(e.kind == "failed" and not isinstance(e, ValueError), f"Error.kind {e.kind!r}")
             check(e.message == "HostFailure: the host's callback failed", f"Error.message {e.message!r}")
             check(e.task != "", "Error.task is empty")
             check(str(e).startswith(f"rank {victim}"), f"str(Error) {str(e)!r}")
@@ -208,6 +209,7 @@ def test_bad_argument_on_one_rank():
             check(False, "float64 positions on one rank were accepted")
         except cinesched.ArgumentError as e:
             check(isinstance(e, ValueError) and isinstance(e, cinesched.Error), "not both kinds")
+            check(e.kind == "bad_input", f"ArgumentError.kind {e.kind!r}")
             check(e.rank == size - 1, f"ArgumentError.rank {e.rank}")
             check("positions" in e.message and "float64" in e.message, f"message {e.message!r}")
         try:
@@ -229,6 +231,8 @@ def test_bad_argument_on_one_rank():
             except cinesched.Error as e:
                 check("16384x16384 static images: the plan holds" in e.message
                       and e.task == "checking the step's memory", f"Error {e}")
+                check(e.kind == "bad_input" and isinstance(e, cinesched.ArgumentError),
+                      f"images beyond memory: {type(e).__name__} of kind {e.kind!r}")
         report = session.render(0.0, 0, positions, indices, count=2, width=16, height=16)
         check(report["images"] == 2, "the session is unusable after bad arguments")
     try:
@@ -339,6 +343,7 @@ def test_budget_compositor_time_budget_and_close():
         check(False, "a budget of half an image was accepted")
     except cinesched.Error as e:
         check(str(image // 2) in e.message and str(image) in e.message, f"message {e.message!r}")
+        check(e.kind == "bad_input" and e.rank == 0, f"a budget too small: {e.kind!r}, rank {e.rank}")
 
     with cinesched.Session(comm, policy="no-gather", threads=1) as session:
         report = session.render(0.0, 0, positions, indices, time_budget_seconds=1e6, **step)

@@ -68,6 +68,24 @@ try:
                 check(False, f"replay({bad}) accepted")
             except ValueError as e:
                 check(word in str(e), f"replay({bad}): '{e}' names {word}")
+                check(isinstance(e, cinesched.Error) and e.kind == "bad_input" and e.rank == 0,
+                      f"replay({bad}): {type(e).__name__}")
+        # Every failure is the one cinesched.Error with kind, rank, task and message:
+        # a file that is no run, rank counts it holds no costs for.
+        not_a_run = os.path.join(scratch, "not-a-run.json")
+        os.makedirs(scratch, exist_ok=True)
+        with open(not_a_run, "w") as f:
+            f.write("{\"traceEvents\": 3")
+        for args, kwargs, words in [((not_a_run,), {}, "not-a-run.json"),
+                                    ((synth,), {"ranks": 16}, "no costs for 16 ranks")]:
+            try:
+                cinesched.replay(*args, **kwargs)
+                check(False, f"replay({args}, {kwargs}) accepted")
+            except cinesched.Error as e:
+                check(isinstance(e, cinesched.ArgumentError) and e.kind == "bad_input"
+                      and e.rank == 0 and e.task == "replay" and words in e.message,
+                      f"replay({args}, {kwargs}): {type(e).__name__} {e.kind!r} {e.rank} "
+                      f"{e.task!r} {e.message!r}")
 
     # study: measured at 2 ranks, simulated at 8, rows back on rank 0.
     out = os.path.join(scratch, "study")
@@ -95,11 +113,25 @@ try:
         check(False, "study over a finished study without resume accepted")
     except ValueError as e:
         check("--resume" in str(e), f"study: '{e}' says --resume")
+        check(isinstance(e, cinesched.Error) and e.kind == "bad_input" and e.rank == 0
+              and e.task == "claiming the output directory", f"study over a study: {e.task!r}")
+    # A plan too large to build: refused before anything is written, as the CLI refuses it.
+    try:
+        cinesched.study(comm, {"name": "big", "cells": 64, "images": [100000],
+                               "resolutions": ["32x32"], "policies": ["traditional"],
+                               "phases": [{"name": "far", "ranks": [65536]}]}, out + "-big")
+        check(False, "a study of 6553600000 render tasks per plan accepted")
+    except cinesched.Error as e:
+        check(isinstance(e, cinesched.ArgumentError) and e.kind == "bad_input" and e.rank == 0
+              and "more than the 16777216 a plan may hold" in e.message
+              and not os.path.exists(out + "-big"), f"a plan too large: {e}")
     try:
         cinesched.study(comm, {"phases": [{"camera": "x"}]}, out + "2")
         check(False, "a config with an unknown key accepted")
     except ValueError as e:
         check("phases[0].camera: unknown key" in str(e), f"study: '{e}' names the key")
+        check(isinstance(e, cinesched.Error) and e.kind == "bad_input" and e.rank == 0,
+              f"a bad config: {type(e).__name__}")
 except Exception:
     traceback.print_exc()
     comm.Abort(1)
