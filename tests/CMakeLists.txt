@@ -416,6 +416,9 @@ cinesched_mpi_test(policies_test SOURCES policies_test.cpp DEPS cinesched::sessi
                    NP 1 2 3 4 8)
 cinesched_mpi_test(session_test SOURCES session_test.cpp DEPS cinesched::session
                    NP 1 2 3 4 8)
+# What a host that catches cinesched::Error alone gets for each class of failure.
+cinesched_mpi_test(error_boundary_test SOURCES error_boundary_test.cpp DEPS cinesched::session
+                   NP 1 2)
 cinesched_mpi_test(view_figures_test SOURCES view_figures_test.cpp DEPS cinesched::session
                    NP 1 3)
 # A host writing only PNG maps neither OpenImageIO nor its threads.
