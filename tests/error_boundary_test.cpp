@@ -171,33 +171,32 @@ TEST(ErrorBoundary, ImagesBeyondARanksMemoryAreBadInputBeforeAnythingIsAllocated
   expect_usable(session, comm, 0.1);
 }
 
-TEST(ErrorBoundary, AnAllocationThatFailsInATaskOnOneRankIsOutOfMemory) {
+// A sink that throws `thrown` on the last rank while delivering step 0's
+// images (no-gather: image i on rank i mod P, so that rank has one): an
+// Error of `kind` naming that rank and the delivery; the next step works.
+void expect_delivery_failure(const std::function<void()>& thrown, ErrorKind kind,
+                             const std::string& words) {
   Comm comm(MPI_COMM_WORLD);
   Session session(MPI_COMM_WORLD, {.policy = find_policy("no-gather"), .threads = 1});
-  // no-gather: image i is delivered on rank i mod P, so the last rank has one.
   std::atomic<bool> fail{true};
   session.add_sink(callback_sink([&](const ImageEvent&) {
-    if (fail && comm.rank() == last(comm)) throw OutOfMemory("out of memory copying an image");
+    if (fail && comm.rank() == last(comm)) thrown();
   }));
   expect_agreed(
-      comm, [&] { session.render(step_at(comm, 0.0)); }, ErrorKind::out_of_memory, last(comm),
-      "delivering the images of view", "out of memory copying an image");
+      comm, [&] { session.render(step_at(comm, 0.0)); }, kind, last(comm),
+      "delivering the images of view", words);
   fail = false;
   expect_usable(session, comm, 0.1);
 }
 
+TEST(ErrorBoundary, AnAllocationThatFailsInATaskOnOneRankIsOutOfMemory) {
+  expect_delivery_failure([] { throw OutOfMemory("out of memory copying an image"); },
+                          ErrorKind::out_of_memory, "out of memory copying an image");
+}
+
 TEST(ErrorBoundary, ATaskThatFailsOnOneRankIsAFailureNamingThatRank) {
-  Comm comm(MPI_COMM_WORLD);
-  Session session(MPI_COMM_WORLD, {.policy = find_policy("no-gather"), .threads = 1});
-  std::atomic<bool> fail{true};
-  session.add_sink(callback_sink([&](const ImageEvent&) {
-    if (fail && comm.rank() == last(comm)) throw std::runtime_error("the host's disk is full");
-  }));
-  expect_agreed(
-      comm, [&] { session.render(step_at(comm, 0.0)); }, ErrorKind::failed, last(comm),
-      "delivering the images of view", "the host's disk is full");
-  fail = false;
-  expect_usable(session, comm, 0.1);
+  expect_delivery_failure([] { throw std::runtime_error("the host's disk is full"); },
+                          ErrorKind::failed, "the host's disk is full");
 }
 
 TEST(ErrorBoundary, OptionsRefusedOnOneRankAreBadInputOfTheConstructor) {
