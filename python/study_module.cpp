@@ -8,6 +8,7 @@
 // After Python.h (pybind11): mpi4py's C API.
 #include <mpi4py/mpi4py.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -84,6 +85,19 @@ decltype(auto) on_this_process(const char* task, Fn&& fn) {
   }
 }
 
+// The study's own collectives: an MPI call that failed where no agreement
+// can reach ends the job, as the Session does (runtime/error.hpp).
+template <class Fn>
+void collectively(const Comm& comm, Fn&& fn) {
+  try {
+    fn();
+  } catch (const MpiError& e) {
+    std::fprintf(stderr, "cinesched: rank %d: %s; aborting\n", comm.rank(), e.what());
+    std::fflush(stderr);
+    comm.abort(3);
+  }
+}
+
 }  // namespace
 
 void add_study_functions(py::module_& m) {
@@ -131,29 +145,29 @@ void add_study_functions(py::module_& m) {
         if (host == nullptr) throw py::error_already_set();
         if (*host == MPI_COMM_NULL) throw py::value_error("comm is MPI.COMM_NULL");
         const Comm c = Comm(*host).duplicate();
+        const StudyOptions options{.out = std::filesystem::absolute(out).lexically_normal(),
+                                   .resume = resume,
+                                   .reuse_costs = reuse_costs};
+        StudyConfig cfg;
+        std::vector<StudyRow> rows;
+        std::string summary;
+        StudyTables tables;
         // Each step agreed on every rank, so that only a cinesched.Error
         // leaves: the config is read on rank 0 and broadcast, and checked
         // alike everywhere; claim_study_out and run_study throw on every
         // rank together; the tables are rank 0's alone.
-        StudyConfig cfg;
-        all_or_none(c, "checking the config", [&] {
-          cfg = config_argument(c, config);
-          if (std::string why = study_config_problem(cfg, c.size()); !why.empty()) {
-            throw StudyConfigError("config: " + why);
-          }
-        });
-        // Meshes and plans, before anything is written, as `cinesched study` checks them.
-        all_or_none(c, "checking the config", [&] {
-          if (std::string why = study_input_problem(c, cfg); !why.empty())
-            throw StudyConfigError("config: " + why);
-        });
-        const StudyOptions options{.out = std::filesystem::absolute(out).lexically_normal(),
-                                   .resume = resume,
-                                   .reuse_costs = reuse_costs};
-        std::vector<StudyRow> rows;
-        std::string summary;
-        StudyTables tables;
-        {
+        collectively(c, [&] {
+          all_or_none(c, "checking the config", [&] {
+            cfg = config_argument(c, config);
+            if (std::string why = study_config_problem(cfg, c.size()); !why.empty()) {
+              throw StudyConfigError("config: " + why);
+            }
+          });
+          // Meshes and plans, before anything is written, as `cinesched study` checks them.
+          all_or_none(c, "checking the config", [&] {
+            if (std::string why = study_input_problem(c, cfg); !why.empty())
+              throw StudyConfigError("config: " + why);
+          });
           py::gil_scoped_release nogil;  // collective, minutes long
           std::unique_ptr<OutputLock> lock;
           all_or_none(c, "claiming the output directory",
@@ -164,7 +178,7 @@ void add_study_functions(py::module_& m) {
             tables = study_tables(rows, cfg);
             summary = write_study_tables(options.out, tables);
           });
-        }
+        });
         py::list row_list;
         for (const StudyRow& r : rows) row_list.append(to_python(study_row_json(r)));
         py::dict d;

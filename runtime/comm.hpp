@@ -63,7 +63,8 @@ std::string broadcast_string(const Comm& comm, std::string text, int root = 0);
 
 /// An MPI call that did not succeed: local, like every exception but Error
 /// (runtime/error.hpp), and one that may not be agreed on the communicator
-/// that failed. The Session ends the job when one reaches it.
+/// that failed. The Session, and Python's study(), end the job when one
+/// reaches them (runtime/error.hpp).
 class MpiError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;

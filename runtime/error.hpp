@@ -33,7 +33,9 @@
 /// Not agreed, by necessity: an MPI call that fails on the library's own
 /// communicators (check_mpi, runtime/comm.hpp: the communicator it would be
 /// agreed on is what failed) and a collective task that fails while its
-/// peers are inside its messages: both end the job (runtime/executor.hpp).
+/// peers are inside its messages: both end the job (MPI_Abort) after rank
+/// and message are printed, rather than leave a peer waiting
+/// (runtime/executor.hpp; the Session and Python's study() for the first).
 #include <memory>
 #include <new>
 #include <stdexcept>
