@@ -89,14 +89,18 @@ void add_job_options(CLI::App& app, JobOptions& o, bool allow_all) {
                "static images in one base colour, shaded, instead of coloured by the scalar");
   app.add_option("--policy", o.policy, policy_names() + (allow_all ? ", or all" : ""))
       ->capture_default_str()
-      ->check(from_parser("POLICY", [allow_all](const std::string& v) {
-        if (allow_all && v == "all") return;
-        try {
-          find_policy(v);
-        } catch (const std::invalid_argument& e) {
-          throw std::invalid_argument(std::string(e.what()) + (allow_all ? ", or all" : ""));
-        }
-      }));
+      ->check(policy_validator(allow_all));
+}
+
+CLI::Validator policy_validator(bool allow_all) {
+  return from_parser("POLICY", [allow_all](const std::string& v) {
+    if (allow_all && v == "all") return;
+    try {
+      find_policy(v);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(std::string(e.what()) + (allow_all ? ", or all" : ""));
+    }
+  });
 }
 
 Job to_job(const JobOptions& o) {

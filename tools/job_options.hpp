@@ -51,6 +51,10 @@ CLI::Validator from_parser(std::string description, Parse parse) {
 /// is a parse error that names the flag and the allowed values. `allow_all` adds "all" to --policy.
 void add_job_options(CLI::App& app, JobOptions& options, bool allow_all);
 
+/// --policy's check: a policy's name (or "all" with `allow_all`), else the
+/// allowed names.
+CLI::Validator policy_validator(bool allow_all);
+
 /// Throws std::invalid_argument naming the field if a value is malformed.
 Job to_job(const JobOptions& options);
 
