@@ -72,6 +72,45 @@ std::string ratio_text(double num, double den) {
   return den > 0 ? fmt::format("{:.2f}", num / den) : std::string("-");
 }
 
+// Per rank count: its blocks with geometry, their balance and the
+// render-only speed-up bound.
+void print_rank_counts(const SynthTrace& t) {
+  std::cout << fmt::format("{:>6} {:>10} {:>14} {:>14} {:>14} {:>12}\n", "ranks", "with geom",
+                           "max/mean tris", "sum-of-max s", "max-of-sum s", "A1/A2-4");
+  for (const RankCountTrace& rc : t.rank_counts) {
+    const double som = rc.sum_of_max(), mos = rc.max_of_sum();
+    std::cout << fmt::format("{:>6} {:>10} {:>14.2f} {:>14.4f} {:>14.4f} {:>12}\n", rc.ranks,
+                             rc.ranks_with_geometry(), rc.max_over_mean_triangles(), som, mos,
+                             ratio_text(som, mos));
+  }
+  std::cout << "A1/A2-4 = sum-of-max / max-of-sum: the render-only speed-up bound of "
+               "Algorithms 2-4 over Algorithm 1 (paper eqs. 1-4, Figure 4)\n";
+}
+
+// The scaled costs against whole renders: the median ratio and the worst.
+void print_scaling_check(const SynthTrace& t) {
+  std::vector<double> ratios;
+  for (const ScalingCheck& s : t.scaling_check) {
+    if (s.scaled_seconds > 0) ratios.push_back(s.ratio());
+  }
+  if (ratios.empty()) {
+    std::cout << "scaling check: no block of the first rank count has triangles; nothing to "
+                 "check\n";
+    return;
+  }
+  std::sort(ratios.begin(), ratios.end());
+  const std::size_t n = ratios.size();
+  const double median = n % 2 == 1 ? ratios[n / 2] : 0.5 * (ratios[n / 2 - 1] + ratios[n / 2]);
+  // Worst = farthest from 1 either way (a factor 0.5 is as wrong as 2).
+  const double worst = *std::max_element(ratios.begin(), ratios.end(), [](double a, double b) {
+    return std::abs(std::log(a)) < std::abs(std::log(b));
+  });
+  std::cout << fmt::format(
+      "scaling check ({} views of blocks of the {}-rank run rendered at {}x{}): measured / "
+      "scaled median {:.3f}, worst {:.3f}\n",
+      n, t.rank_counts.front().ranks, t.config.width, t.config.height, median, worst);
+}
+
 void print_summary(const SynthTrace& t, double wall_seconds, const std::string& out) {
   const SynthTraceConfig& c = t.config;
   std::cout << fmt::format(
@@ -85,41 +124,15 @@ void print_summary(const SynthTrace& t, double wall_seconds, const std::string& 
       "likewise\n",
       c.ray_sample, c.measured_width, c.measured_height, c.width, c.height, 1e3 * t.background_fill,
       t.scale);
-  std::cout << fmt::format("{:>6} {:>10} {:>14} {:>14} {:>14} {:>12}\n", "ranks", "with geom",
-                           "max/mean tris", "sum-of-max s", "max-of-sum s", "A1/A2-4");
-  for (const RankCountTrace& rc : t.rank_counts) {
-    const double som = rc.sum_of_max(), mos = rc.max_of_sum();
-    std::cout << fmt::format("{:>6} {:>10} {:>14.2f} {:>14.4f} {:>14.4f} {:>12}\n", rc.ranks,
-                             rc.ranks_with_geometry(), rc.max_over_mean_triangles(), som, mos,
-                             ratio_text(som, mos));
-  }
-  std::cout << "A1/A2-4 = sum-of-max / max-of-sum: the render-only speed-up bound of "
-               "Algorithms 2-4 over Algorithm 1 (paper eqs. 1-4, Figure 4)\n";
-  std::vector<double> ratios;
-  for (const ScalingCheck& s : t.scaling_check) {
-    if (s.scaled_seconds > 0) ratios.push_back(s.ratio());
-  }
-  if (!ratios.empty()) {
-    std::sort(ratios.begin(), ratios.end());
-    const std::size_t n = ratios.size();
-    const double median = n % 2 == 1 ? ratios[n / 2] : 0.5 * (ratios[n / 2 - 1] + ratios[n / 2]);
-    // Worst = farthest from 1 either way (a factor 0.5 is as wrong as 2).
-    const double worst = *std::max_element(ratios.begin(), ratios.end(), [](double a, double b) {
-      return std::abs(std::log(a)) < std::abs(std::log(b));
-    });
-    std::cout << fmt::format(
-        "scaling check ({} views of blocks of the {}-rank run rendered at {}x{}): measured / "
-        "scaled median {:.3f}, worst {:.3f}\n",
-        n, t.rank_counts.front().ranks, c.width, c.height, median, worst);
-  } else {
-    std::cout << "scaling check: no block of the first rank count has triangles; nothing to "
-                 "check\n";
-  }
+  print_rank_counts(t);
+  print_scaling_check(t);
   std::cout << fmt::format("wall time {:.1f} s; wrote {}\n", wall_seconds, out);
 }
 
-struct SynthTraceState {
-  JobOptions job;
+// The flags as typed.
+struct SynthTraceFlags {
+  // The paper's phase 2: imbalanced, cinema, 40 images of 1024^2.
+  JobOptions job{.images = 40, .resolution = "1024x1024", .cells = 512};
   std::string ranks = "512..4096";
   std::string measure_resolution;
   int ray_sample = SynthTraceConfig{}.ray_sample;
@@ -128,11 +141,64 @@ struct SynthTraceState {
   std::string out;
 };
 
+void add_synth_trace_flags(CLI::App& cmd, SynthTraceFlags& flags) {
+  // The Job flags and their validators are those of `render`; what only
+  // matters to compositing, scheduling or a policy is dropped.
+  add_job_options(cmd, flags.job, false);
+  for (const char* unused : {"--costs", "--budget", "--policy"}) {
+    if (CLI::Option* opt = cmd.get_option_no_throw(unused)) cmd.remove_option(opt);
+  }
+  cmd.get_option("--compositor")
+      ->description(
+          "direct-send | binary-swap | radix-k: recorded in the file as the compositor "
+          "replay assumes unless --compositor tells it another (renders do not depend on it; "
+          "the paper and the study use radix-k)");
+  cmd.get_option("--cells")->description(kCellsHelp);
+  cmd.add_option("--ranks", flags.ranks, "rank counts to measure: " + rank_counts_forms())
+      ->capture_default_str()
+      ->check(from_parser("RANKS", [](const std::string& v) { parse_rank_counts(v); }));
+  cmd.add_option("--measure-resolution", flags.measure_resolution,
+                 "wxh rendered instead of --resolution, no larger and of the same aspect (to "
+                 "one pixel); costs and active pixels are scaled by (W*H)/(w*h). Default: "
+                 "--resolution. A reduced size overstates the cost of hits (a packet's rays "
+                 "spread over more triangles): see --ray-sample instead")
+      ->check(*cmd.get_option("--resolution")->get_validator());
+  cmd.add_option("--ray-sample", flags.ray_sample,
+                 "trace one 16x16 tile in N of those a render traces (all when fewer than 4N), "
+                 "and scale its time by the share traced: 1 (every ray), 2, 4, 8 or 16")
+      ->capture_default_str()
+      ->check(CLI::IsMember({1, 2, 4, 8, 16}));
+  cmd.add_option("--threads", flags.threads,
+                 "blocks measured side by side, each render on one thread, 1..1024 (default: "
+                 "the cores)")
+      ->check(CLI::Range(1, 1024));
+  cmd.add_option("--repeat", flags.repeat,
+                 "time each render this many times (in as many passes over the views) and keep "
+                 "the fastest, 1..100: a render slowed by the machine (a stalled virtual CPU, "
+                 "another process on the core's caches) would otherwise count its lost time "
+                 "multiplied by the scale")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100));
+  cmd.add_option("--out", flags.out, "the JSON trace file to write")->required();
+  cmd.footer(kFooter);
+}
+
+// Throws std::invalid_argument unless this is one process: it stands for
+// every rank of the runs it measures.
+void check_one_process(const Comm& comm) {
+  if (comm.size() != 1) {
+    throw std::invalid_argument(
+        fmt::format("synth-trace measures all ranks of a P-rank run in one process; run it without "
+                    "mpiexec (or with -n 1), not on {} ranks",
+                    comm.size()));
+  }
+}
+
 // The reduced size --measure-resolution asks for, checked against `job`'s.
-void measured_size(const SynthTraceState& state, const Job& job, SynthTraceConfig& config) {
-  if (state.measure_resolution.empty()) return;
-  JobOptions measured = state.job;
-  measured.resolution = state.measure_resolution;
+void measured_size(const SynthTraceFlags& flags, const Job& job, SynthTraceConfig& config) {
+  if (flags.measure_resolution.empty()) return;
+  JobOptions measured = flags.job;
+  measured.resolution = flags.measure_resolution;
   const Job m = to_job(measured);
   if (m.width > job.width || m.height > job.height) {
     throw std::invalid_argument(fmt::format(
@@ -150,22 +216,11 @@ void measured_size(const SynthTraceState& state, const Job& job, SynthTraceConfi
   config.measured_height = m.height;
 }
 
-// The config the flags describe; throws std::invalid_argument naming the
-// flag for anything wrong, before any output.
-SynthTraceConfig config_of(const SynthTraceState& state, const Comm& comm) {
-  if (comm.size() != 1) {
-    throw std::invalid_argument(
-        fmt::format("synth-trace measures all ranks of a P-rank run in one process; run it without "
-                    "mpiexec (or with -n 1), not on {} ranks",
-                    comm.size()));
-  }
-  const Job job = to_job(state.job);
-  SynthTraceConfig config =
-      synth_trace_config(job, job.width, job.height, parse_rank_counts(state.ranks));
-  config.threads = state.threads;
-  config.repeat = state.repeat;
-  config.ray_sample = state.ray_sample;
-  measured_size(state, job, config);
+// Throws std::invalid_argument naming the flags if `config` could not be
+// measured to its end or written: more costs than memory holds, a mesh
+// file that cannot be read, too few cells for a rank count, an --out that
+// is not ours to replace.
+void check_measurable(const SynthTraceConfig& config, const Job& job, const std::string& out) {
   double entries = 0;
   for (int p : config.rank_counts) entries += double(p) * config.images;
   if (entries > kMaxEntries) {
@@ -184,9 +239,23 @@ SynthTraceConfig config_of(const SynthTraceState& state, const Comm& comm) {
   if (std::string why = problem_cells(config.rank_counts, config.cells); !why.empty()) {
     throw std::invalid_argument(why);
   }
-  if (std::string why = synth_trace_out_problem(state.out); !why.empty()) {
+  if (std::string why = synth_trace_out_problem(out); !why.empty()) {
     throw std::invalid_argument("--out: " + why);
   }
+}
+
+// The config the flags describe; throws std::invalid_argument naming the
+// flag for anything wrong, before any output.
+SynthTraceConfig config_of(const SynthTraceFlags& flags, const Comm& comm) {
+  check_one_process(comm);
+  const Job job = to_job(flags.job);
+  SynthTraceConfig config =
+      synth_trace_config(job, job.width, job.height, parse_rank_counts(flags.ranks));
+  config.threads = flags.threads;
+  config.repeat = flags.repeat;
+  config.ray_sample = flags.ray_sample;
+  measured_size(flags, job, config);
+  check_measurable(config, job, flags.out);
   return config;
 }
 
@@ -249,87 +318,41 @@ class SynthTraceProgressLine {
   double block_seconds_ = 0;  // time spent in rank-count phases that ended
 };
 
+// Measures `config`, writes the file and prints the summary; returns the
+// exit code.
+int measure_and_write(const SynthTraceConfig& config, const std::string& out, const Comm& comm,
+                      Clock::time_point started) {
+  try {
+    SynthTraceProgressLine progress(config, comm.rank() == 0, started);
+    const SynthTrace trace =
+        measure_synth_trace(config, [&](const SynthTraceProgress& p) { progress(p); });
+    write_synth_trace(out, synth_trace_json(trace));
+    print_summary(trace, std::chrono::duration<double>(Clock::now() - started).count(), out);
+    return 0;
+  } catch (const std::exception& e) {
+    std::cerr << "cinesched synth-trace: " << e.what() << '\n';
+    return kRunFailed;
+  }
+}
+
 }  // namespace
 
 CommandRunner add_synth_trace_command(CLI::App& app) {
   auto* cmd = app.add_subcommand(
       "synth-trace",
       "measure every rank's render cost R(p,i) of P-rank runs in one process (for replay)");
-  auto state = std::make_shared<SynthTraceState>();
-  // The paper's phase 2: imbalanced, cinema, 40 images of 1024^2.
-  state->job.images = 40;
-  state->job.resolution = "1024x1024";
-  state->job.cells = 512;
-  // The Job flags and their validators are those of `render`; what only
-  // matters to compositing, scheduling or a policy is dropped.
-  add_job_options(*cmd, state->job, false);
-  for (const char* unused : {"--costs", "--budget", "--policy"}) {
-    if (CLI::Option* opt = cmd->get_option_no_throw(unused)) cmd->remove_option(opt);
-  }
-  cmd->get_option("--compositor")
-      ->description(
-          "direct-send | binary-swap | radix-k: recorded in the file as the compositor "
-          "replay assumes unless --compositor tells it another (renders do not depend on it; "
-          "the paper and the study use radix-k)");
-  cmd->get_option("--cells")->description(kCellsHelp);
-  cmd->add_option("--ranks", state->ranks, "rank counts to measure: " + rank_counts_forms())
-      ->capture_default_str()
-      ->check(CLI::Validator(
-          [](std::string& v) -> std::string {
-            try {
-              parse_rank_counts(v);
-              return {};
-            } catch (const std::invalid_argument& e) {
-              return e.what();
-            }
-          },
-          "RANKS"));
-  cmd->add_option("--measure-resolution", state->measure_resolution,
-                  "wxh rendered instead of --resolution, no larger and of the same aspect (to "
-                  "one pixel); costs and active pixels are scaled by (W*H)/(w*h). Default: "
-                  "--resolution. A reduced size overstates the cost of hits (a packet's rays "
-                  "spread over more triangles): see --ray-sample instead")
-      ->check(*cmd->get_option("--resolution")->get_validator());
-  cmd->add_option("--ray-sample", state->ray_sample,
-                  "trace one 16x16 tile in N of those a render traces (all when fewer than 4N), "
-                  "and scale its time by the share traced: 1 (every ray), 2, 4, 8 or 16")
-      ->capture_default_str()
-      ->check(CLI::IsMember({1, 2, 4, 8, 16}));
-  cmd->add_option("--threads", state->threads,
-                  "blocks measured side by side, each render on one thread, 1..1024 (default: "
-                  "the cores)")
-      ->check(CLI::Range(1, 1024));
-  cmd->add_option("--repeat", state->repeat,
-                  "time each render this many times (in as many passes over the views) and keep "
-                  "the fastest, 1..100: a render slowed by the machine (a stalled virtual CPU, "
-                  "another process on the core's caches) would otherwise count its lost time "
-                  "multiplied by the scale")
-      ->capture_default_str()
-      ->check(CLI::Range(1, 100));
-  cmd->add_option("--out", state->out, "the JSON trace file to write")->required();
-  cmd->footer(kFooter);
-
-  return [state](const Comm& comm) {
+  auto flags = std::make_shared<SynthTraceFlags>();
+  add_synth_trace_flags(*cmd, *flags);
+  return [flags](const Comm& comm) {
     const auto started = Clock::now();
     SynthTraceConfig config;
     try {
-      config = config_of(*state, comm);
+      config = config_of(*flags, comm);
     } catch (const std::exception& e) {
       if (comm.rank() == 0) std::cerr << "cinesched synth-trace: " << e.what() << '\n';
       return kUsageError;
     }
-    try {
-      SynthTraceProgressLine progress(config, comm.rank() == 0, started);
-      const SynthTrace trace =
-          measure_synth_trace(config, [&](const SynthTraceProgress& p) { progress(p); });
-      write_synth_trace(state->out, synth_trace_json(trace));
-      print_summary(trace, std::chrono::duration<double>(Clock::now() - started).count(),
-                    state->out);
-      return 0;
-    } catch (const std::exception& e) {
-      std::cerr << "cinesched synth-trace: " << e.what() << '\n';
-      return kRunFailed;
-    }
+    return measure_and_write(config, flags->out, comm, started);
   };
 }
 
