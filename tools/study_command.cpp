@@ -84,14 +84,6 @@ std::string study_report_html(const fs::path& dir, const StudyTables& tables,
   return html + "</body>\n</html>\n";
 }
 
-struct StudyState {
-  std::string config;
-  std::string out;
-  bool resume = false;
-  bool no_plots = false;
-  std::string reuse_costs;
-};
-
 // The plotting script beside the sources, or where `install` puts it.
 fs::path plot_script() {
   const fs::path source = fs::path(CINESCHED_SOURCE_DIR) / "tools" / "study_plots.py";
@@ -146,6 +138,126 @@ std::function<void(const StudyProgress&)> progress_printer(ProgressLine& line) {
   };
 }
 
+// The flags as typed.
+struct StudyFlags {
+  std::string config;
+  std::string out;
+  bool resume = false;
+  bool no_plots = false;
+  std::string reuse_costs;
+};
+
+void add_study_flags(CLI::App& cmd, StudyFlags& flags) {
+  cmd.add_option("--config", flags.config,
+                 std::string("a JSON config file, or a built-in one: ") + kBuiltinStudyConfigs +
+                     " (quick: minutes on 2 cores; paper: the paper's 552 tests, simulated)")
+      ->required();
+  cmd.add_option("--out", flags.out,
+                 "the study's directory (new, empty, or a study's with --resume)")
+      ->required();
+  cmd.add_flag("--resume", flags.resume,
+               "continue the study in --out: configurations already in its results.csv are kept");
+  cmd.add_flag("--no-plots", flags.no_plots, "do not run tools/study_plots.py");
+  cmd.add_option("--reuse-costs", flags.reuse_costs,
+                 "another study's directory: its synth-trace costs (costs/) of the same jobs "
+                 "are used instead of measuring them again")
+      ->check(CLI::ExistingDirectory);
+  cmd.footer(
+      "Config keys: name, phases (a list; each a name and any factor), and per phase or at the "
+      "top level the factors policies, workloads, cameras, image_types, images, resolutions, "
+      "ranks (a list or A..B), budgets, cells; at the top level repeat, threads, write_images, "
+      "network, measure_resolution, ray_sample, synth_repeat. See docs/STUDY.md.");
+}
+
+StudyOptions study_options(const StudyFlags& flags) {
+  return {.out = fs::absolute(flags.out).lexically_normal(),
+          .resume = flags.resume,
+          .reuse_costs = flags.reuse_costs,
+          // tools/main.cpp keeps freed memory in the heap.
+          .touch_memory = touch_heap_pages};
+}
+
+// Each step below returns 0 to go on or the exit code, rank 0 having said why.
+
+// --config read and checked, its meshes and plans too, before anything is
+// written (collective).
+int load_config(const Comm& comm, const StudyFlags& flags, StudyConfig& config) {
+  try {
+    config = load_study_config(comm, flags.config);
+    if (std::string why = study_config_problem(config, comm.size()); !why.empty()) {
+      throw StudyConfigError("--config: " + why);
+    }
+    // Meshes and plans, before anything is written (collective).
+    if (std::string why = study_input_problem(comm, config); !why.empty()) {
+      throw StudyConfigError("--config: " + why);
+    }
+  } catch (const std::invalid_argument& e) {
+    if (comm.rank() == 0) std::cerr << "cinesched study: " << e.what() << '\n';
+    return kUsageError;
+  }
+  return 0;
+}
+
+// --out claimed for the study: `lock` holds it until the command ends.
+int claim_out(const Comm& comm, const StudyConfig& config, const StudyOptions& options,
+              std::unique_ptr<OutputLock>& lock) {
+  try {
+    lock = claim_study_out(comm, config, options);
+  } catch (const std::invalid_argument& e) {
+    if (comm.rank() == 0) std::cerr << "cinesched study: --out: " << e.what() << '\n';
+    return kUsageError;
+  }
+  return 0;
+}
+
+// The study's cells, run or simulated, into `rows`, with its progress on
+// rank 0's status line (collective).
+int run_cells(const Comm& comm, const StudyConfig& config, const StudyOptions& options,
+              std::vector<StudyRow>& rows) {
+  const bool speak = comm.rank() == 0;
+  ProgressLine line(stderr, speak && spdlog::get_level() <= spdlog::level::info);
+  const auto on_progress = progress_printer(line);
+  try {
+    rows = run_study(comm, config, options, on_progress);
+  } catch (const Error& e) {
+    if (speak) std::cerr << "cinesched study: " << e.what() << '\n';
+    return e.kind() == ErrorKind::bad_input ? kUsageError : kRunFailed;
+  } catch (const std::exception& e) {
+    // run_study throws on every rank together.
+    if (speak) std::cerr << "cinesched study: " << e.what() << '\n';
+    return kRunFailed;
+  }
+  return 0;
+}
+
+// The tables, the plots and report.html written beside results.csv, and
+// where they are printed (rank 0).
+int write_report(const StudyFlags& flags, const StudyConfig& config, const StudyOptions& options,
+                 const std::vector<StudyRow>& rows) {
+  try {
+    std::cout << write_study_tables(options.out, study_tables(rows, config));
+  } catch (const std::exception& e) {
+    std::cerr << "cinesched study: writing the tables: " << e.what() << '\n';
+    return kRunFailed;
+  }
+  if (!flags.no_plots) {
+    if (std::string problem = make_plots(options.out); !problem.empty()) {
+      spdlog::warn("rank 0: plots not made: {}", problem);
+    }
+  }
+  try {
+    const StudyTables tables = study_tables(rows, config);
+    write_owned_file(options.out / "report.html",
+                     study_report_html(options.out, tables, spearman_note(tables)));
+  } catch (const std::exception& e) {
+    std::cerr << "cinesched study: writing report.html: " << e.what() << '\n';
+    return kRunFailed;
+  }
+  std::cout << "study: " << options.out.string() << "/results.csv (" << rows.size()
+            << " cells); open " << (options.out / "report.html").string() << "\n";
+  return 0;
+}
+
 }  // namespace
 
 CommandRunner add_study_command(CLI::App& app) {
@@ -154,92 +266,17 @@ CommandRunner add_study_command(CLI::App& app) {
       "run a factor matrix of policies (the paper's, or a config's): cells at the rank count "
       "it runs on are measured, the others simulated by replay on synth-trace costs; writes "
       "results.csv/json, the paper's tables beside ours and the plots");
-  auto state = std::make_shared<StudyState>();
-  cmd->add_option("--config", state->config,
-                  std::string("a JSON config file, or a built-in one: ") + kBuiltinStudyConfigs +
-                      " (quick: minutes on 2 cores; paper: the paper's 552 tests, simulated)")
-      ->required();
-  cmd->add_option("--out", state->out,
-                  "the study's directory (new, empty, or a study's with --resume)")
-      ->required();
-  cmd->add_flag("--resume", state->resume,
-                "continue the study in --out: configurations already in its results.csv are kept");
-  cmd->add_flag("--no-plots", state->no_plots, "do not run tools/study_plots.py");
-  cmd->add_option("--reuse-costs", state->reuse_costs,
-                  "another study's directory: its synth-trace costs (costs/) of the same jobs "
-                  "are used instead of measuring them again")
-      ->check(CLI::ExistingDirectory);
-  cmd->footer(
-      "Config keys: name, phases (a list; each a name and any factor), and per phase or at the "
-      "top level the factors policies, workloads, cameras, image_types, images, resolutions, "
-      "ranks (a list or A..B), budgets, cells; at the top level repeat, threads, write_images, "
-      "network, measure_resolution, ray_sample, synth_repeat. See docs/STUDY.md.");
-
-  return [state](const Comm& comm) {
-    const bool speak = comm.rank() == 0;
+  auto flags = std::make_shared<StudyFlags>();
+  add_study_flags(*cmd, *flags);
+  return [flags](const Comm& comm) {
+    const StudyOptions options = study_options(*flags);
     StudyConfig config;
-    StudyOptions options{.out = fs::absolute(state->out).lexically_normal(),
-                         .resume = state->resume,
-                         .reuse_costs = state->reuse_costs,
-                         // tools/main.cpp keeps freed memory in the heap.
-                         .touch_memory = touch_heap_pages};
-    try {
-      config = load_study_config(comm, state->config);
-      if (std::string why = study_config_problem(config, comm.size()); !why.empty()) {
-        throw StudyConfigError("--config: " + why);
-      }
-      // Meshes and plans, before anything is written (collective).
-      if (std::string why = study_input_problem(comm, config); !why.empty()) {
-        throw StudyConfigError("--config: " + why);
-      }
-    } catch (const std::invalid_argument& e) {
-      if (speak) std::cerr << "cinesched study: " << e.what() << '\n';
-      return kUsageError;
-    }
+    if (int code = load_config(comm, *flags, config); code != 0) return code;
     std::unique_ptr<OutputLock> lock;
-    try {
-      lock = claim_study_out(comm, config, options);
-    } catch (const std::invalid_argument& e) {
-      if (speak) std::cerr << "cinesched study: --out: " << e.what() << '\n';
-      return kUsageError;
-    }
-
-    ProgressLine line(stderr, speak && spdlog::get_level() <= spdlog::level::info);
-    const auto on_progress = progress_printer(line);
+    if (int code = claim_out(comm, config, options, lock); code != 0) return code;
     std::vector<StudyRow> rows;
-    try {
-      rows = run_study(comm, config, options, on_progress);
-    } catch (const Error& e) {
-      if (speak) std::cerr << "cinesched study: " << e.what() << '\n';
-      return e.kind() == ErrorKind::bad_input ? kUsageError : kRunFailed;
-    } catch (const std::exception& e) {
-      // run_study throws on every rank together.
-      if (speak) std::cerr << "cinesched study: " << e.what() << '\n';
-      return kRunFailed;
-    }
-    if (!speak) return 0;
-    try {
-      std::cout << write_study_tables(options.out, study_tables(rows, config));
-    } catch (const std::exception& e) {
-      std::cerr << "cinesched study: writing the tables: " << e.what() << '\n';
-      return kRunFailed;
-    }
-    if (!state->no_plots) {
-      if (std::string problem = make_plots(options.out); !problem.empty()) {
-        spdlog::warn("rank 0: plots not made: {}", problem);
-      }
-    }
-    try {
-      const StudyTables tables = study_tables(rows, config);
-      write_owned_file(options.out / "report.html",
-                       study_report_html(options.out, tables, spearman_note(tables)));
-    } catch (const std::exception& e) {
-      std::cerr << "cinesched study: writing report.html: " << e.what() << '\n';
-      return kRunFailed;
-    }
-    std::cout << "study: " << options.out.string() << "/results.csv (" << rows.size()
-              << " cells); open " << (options.out / "report.html").string() << "\n";
-    return 0;
+    if (int code = run_cells(comm, config, options, rows); code != 0) return code;
+    return comm.rank() == 0 ? write_report(*flags, config, options, rows) : 0;
   };
 }
 
