@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "bench/bare_embree.hpp"
+#include "bench/median.hpp"
 #include "render/camera.hpp"
 #include "render/image.hpp"
 #include "render/renderer.hpp"
@@ -32,10 +33,7 @@ namespace {
 using namespace cinesched;
 using Clock = std::chrono::steady_clock;
 
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
+using bench::median;
 
 bool parse_resolution(const std::string& text, int& width, int& height) {
   char x = 0;

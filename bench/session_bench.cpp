@@ -26,6 +26,8 @@
 #include <numbers>
 #include <vector>
 
+#include "bench/cinema_step.hpp"
+#include "bench/median.hpp"
 #include "policies/policy.hpp"
 #include "runtime/executor.hpp"
 #include "session/session.hpp"
@@ -35,6 +37,7 @@
 namespace {
 
 using namespace cinesched;
+using bench::median;
 
 // A UV sphere of 2 * segments^2 triangles in this rank's slab of the box,
 // scalar = height.
@@ -58,11 +61,6 @@ TriangleMesh sphere(int rank, int ranks, int segments, float radius) {
       m.indices.insert(m.indices.end(), {at(i, j), at(i + 1, j + 1), at(i, j + 1)});
     }
   return m;
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0 : v[v.size() / 2];
 }
 
 long minor_faults() {
@@ -137,12 +135,7 @@ int main(int argc, char** argv) {
     std::printf("%-22s %9s %9s %9s %10s %8s %9s %12s %8s\n", "mode", "first s", "step s", "run s",
                 "overhead s", "overhd%", "BVH s", "faults/step", "threads");
   }
-  StepInput step;
-  step.bounds = box;
-  step.views = make_views(CameraSetKind::cinema, views, box, size, size);
-  step.width = step.height = size;
-  step.colouring = {.enabled = true, .lo = -1, .hi = 1};
-  step.mesh = mesh.view();
+  StepInput step = bench::cinema_step(mesh, box, views, size);
 
   for (const bool changing : {false, true}) {
     Session session(MPI_COMM_WORLD, {.policy = find_policy(policy), .threads = threads});

@@ -24,20 +24,18 @@
 #include <map>
 #include <vector>
 
+#include "bench/cinema_step.hpp"
+#include "bench/median.hpp"
 #include "policies/policy.hpp"
 #include "render/decomposition.hpp"
 #include "render/workload.hpp"
-#include "tasks/cinema_sink.hpp"
 #include "session/session.hpp"
+#include "tasks/cinema_sink.hpp"
 
 namespace {
 
 using namespace cinesched;
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0 : v[v.size() / 2];
-}
+using bench::median;
 
 }  // namespace
 
@@ -72,12 +70,7 @@ int main(int argc, char** argv) {
   // The CLI's balanced workload, small: the sink's cost is what is measured.
   const TriangleMesh mesh =
       build_workload(parse_workload("balanced"), Decomposition(ranks, 8, box), rank);
-  StepInput step;
-  step.bounds = box;
-  step.views = make_views(CameraSetKind::cinema, views, box, size, size);
-  step.width = step.height = size;
-  step.colouring = {.enabled = true, .lo = -1, .hi = 1};
-  step.mesh = mesh.view();
+  StepInput step = bench::cinema_step(mesh, box, views, size);
 
   std::vector<double> wall, beyond, write;
   {
