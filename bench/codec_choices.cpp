@@ -30,6 +30,7 @@
 #include <vector>
 
 #include "bench/database_images.hpp"
+#include "bench/median.hpp"
 #include "render/normal_encoding.hpp"
 #include "tasks/exr_encoder.hpp"
 #include "tasks/image_codecs.hpp"
@@ -39,7 +40,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using namespace cinesched;
-using Clock = std::chrono::steady_clock;
+using bench::median_ms;
 using Encoder = std::function<std::vector<unsigned char>(const Image&)>;
 
 struct Result {
@@ -49,19 +50,32 @@ struct Result {
 Result measure(const std::vector<Image>& images, int repeat, const Encoder& encode) {
   Result r;
   for (const Image& image : images) {
-    std::vector<double> times;
     std::size_t bytes = 0;
-    for (int k = 0; k < repeat; ++k) {
-      const auto t0 = Clock::now();
-      bytes = encode(image).size();
-      times.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
-    }
-    std::sort(times.begin(), times.end());
-    r.ms += times[times.size() / 2];
+    r.ms += median_ms(repeat, [&] { bytes = encode(image).size(); });
     r.kib += double(bytes) / 1024;
   }
   r.ms /= double(images.size());
   r.kib /= double(images.size());
+  return r;
+}
+
+// libdeflate alone (zlib container, no filtering) on each of `rows` at
+// `level`: per row set the median of `repeat` runs, averaged over them.
+Result deflate_only(const std::vector<std::vector<unsigned char>>& rows, int level, int repeat) {
+  libdeflate_compressor* c = libdeflate_alloc_compressor(level);
+  Result r;
+  std::vector<unsigned char> out;
+  for (const auto& raw : rows) {
+    out.resize(libdeflate_zlib_compress_bound(c, raw.size()));
+    std::size_t n = 0;
+    r.ms += median_ms(repeat, [&] {
+      n = libdeflate_zlib_compress(c, raw.data(), raw.size(), out.data(), out.size());
+    });
+    r.kib += double(n) / 1024;
+  }
+  libdeflate_free_compressor(c);
+  r.ms /= double(rows.size());
+  r.kib /= double(rows.size());
   return r;
 }
 
@@ -91,19 +105,6 @@ std::vector<unsigned char> up_filtered(const Image& im, bool box_only) {
     }
   }
   return raw;
-}
-
-// The median over `repeat` runs of fn(), in ms.
-template <class Fn>
-double median_ms(int repeat, Fn&& fn) {
-  std::vector<double> times;
-  for (int k = 0; k < repeat; ++k) {
-    const auto t0 = Clock::now();
-    fn();
-    times.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
-  }
-  std::sort(times.begin(), times.end());
-  return times[times.size() / 2];
 }
 
 // The Up-filtered rows of the whole image with `channels` bytes per pixel
@@ -165,22 +166,10 @@ void png_floor_table(const std::vector<Image>& images, int repeat, double base_m
     std::vector<std::vector<unsigned char>> rows;
     for (const Image& im : images) rows.push_back(up_rows(im, channels));
     for (int level : {1, 2, 3, 4, 6}) {
-      libdeflate_compressor* c = libdeflate_alloc_compressor(level);
-      double total = 0, kib = 0;
-      std::vector<unsigned char> out;
-      for (const auto& raw : rows) {
-        out.resize(libdeflate_zlib_compress_bound(c, raw.size()));
-        std::size_t n = 0;
-        total += median_ms(repeat, [&] {
-          n = libdeflate_zlib_compress(c, raw.data(), raw.size(), out.data(), out.size());
-        });
-        kib += double(n) / 1024;
-      }
-      libdeflate_free_compressor(c);
-      total /= double(rows.size());
+      const Result r = deflate_only(rows, level, repeat);
       std::printf("| libdeflate alone, %s rows, Up | %d | %.3f | %.0f | %.0f | %.1f | %.2f |\n",
-                  channels == 4 ? "RGBA" : "RGB", level, total, mb / total * 1e3,
-                  kib / double(rows.size()), total / memcpy_ms, base_ms / total);
+                  channels == 4 ? "RGBA" : "RGB", level, r.ms, mb / r.ms * 1e3, r.kib,
+                  r.ms / memcpy_ms, base_ms / r.ms);
     }
   }
 }
@@ -216,26 +205,10 @@ void png_table(const std::vector<Image>& images, int repeat) {
   for (const bool box_only : {false, true}) {
     std::vector<std::vector<unsigned char>> rows;
     for (const Image& im : images) rows.push_back(up_filtered(im, box_only));
-    libdeflate_compressor* c = libdeflate_alloc_compressor(2);
-    double ms = 0, kib = 0;
-    for (const auto& raw : rows) {
-      std::vector<unsigned char> out(libdeflate_zlib_compress_bound(c, raw.size()));
-      std::vector<double> times;
-      std::size_t n = 0;
-      for (int k = 0; k < repeat; ++k) {
-        const auto t0 = Clock::now();
-        n = libdeflate_zlib_compress(c, raw.data(), raw.size(), out.data(), out.size());
-        times.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
-      }
-      std::sort(times.begin(), times.end());
-      ms += times[times.size() / 2];
-      kib += double(n) / 1024;
-    }
-    libdeflate_free_compressor(c);
-    ms /= double(rows.size());
-    kib /= double(rows.size());
+    const Result r = deflate_only(rows, 2, repeat);
     std::printf("| deflate only, %s | up | 2 | %.2f | %.0f | %.2f | %.3f |\n",
-                box_only ? "covered box" : "whole image", ms, kib, base.ms / ms, kib / base.kib);
+                box_only ? "covered box" : "whole image", r.ms, r.kib, base.ms / r.ms,
+                r.kib / base.kib);
   }
   png_floor_table(images, repeat, base.ms);
 }
@@ -295,7 +268,7 @@ int main(int argc, char** argv) {
   std::string db;
   int repeat = 3, every = 1;
   CLI::App app{"PNG / OpenEXR encoder settings compared on a Cinema database's images"};
-  app.add_option("--db", db, "Cinema database directory (its .png or .exr files)")->required();
+  bench::add_database_option(app, db);
   app.add_option("--repeat", repeat, "encodes per image and setting (the median is taken)")
       ->capture_default_str()
       ->check(CLI::Range(1, 1000));
@@ -309,10 +282,6 @@ int main(int argc, char** argv) {
   }
   try {
     const std::vector<fs::path> files = bench::database_images(db);
-    if (files.empty()) {
-      std::fprintf(stderr, "codec_choices: no .png or .exr files in '%s'\n", db.c_str());
-      return 1;
-    }
     const bool png = files[0].extension() == ".png";
     std::vector<Image> images;
     for (std::size_t n = 0; n < files.size(); n += std::size_t(every)) {

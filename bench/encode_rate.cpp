@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "bench/database_images.hpp"
+#include "bench/median.hpp"
 #include "tasks/image_codecs.hpp"
 #include "tasks/image_files.hpp"
 
@@ -30,7 +31,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using namespace cinesched;
-using Clock = std::chrono::steady_clock;
 
 // The directory made for the writes, removed with what was written in it.
 class ScratchDirectory {
@@ -66,7 +66,7 @@ int main(int argc, char** argv) {
   int repeat = 3;
   bool json = false;
   CLI::App app{"PNG / OpenEXR encoding rate of a Cinema database's images, into a tmpfs"};
-  app.add_option("--db", db, "Cinema database directory (its .png or .exr files)")->required();
+  bench::add_database_option(app, db);
   app.add_option("--tmp", tmp, "where to write (a tmpfs, so the disk is not timed)")
       ->capture_default_str();
   app.add_option("--repeat", repeat, "writes per image (the median is taken)")
@@ -80,10 +80,6 @@ int main(int argc, char** argv) {
   }
   try {
     const std::vector<fs::path> files = bench::database_images(db);
-    if (files.empty()) {
-      std::fprintf(stderr, "encode_rate: no .png or .exr files in '%s'\n", db.c_str());
-      return 1;
-    }
     struct statfs fs_info {};
     const bool tmpfs = ::statfs(tmp.c_str(), &fs_info) == 0 && fs_info.f_type == TMPFS_MAGIC;
     if (!tmpfs) {
@@ -100,14 +96,7 @@ int main(int argc, char** argv) {
           in.extension() == ".png" ? ImageType::static_color : ImageType::explorable;
       const Image image = codecs.read_image(in, type);
       const fs::path out = scratch.file("image" + std::to_string(n) + in.extension().string());
-      std::vector<double> times;
-      for (int r = 0; r < repeat; ++r) {
-        const auto t0 = Clock::now();
-        write_image_file(image, out);
-        times.push_back(std::chrono::duration<double>(Clock::now() - t0).count());
-      }
-      std::sort(times.begin(), times.end());
-      seconds += times[times.size() / 2];
+      seconds += 1e-3 * bench::median_ms(repeat, [&] { write_image_file(image, out); });
       file_bytes += double(fs::file_size(in));
       encoded_bytes += double(fs::file_size(out));
       pixels += double(image.pixels());
