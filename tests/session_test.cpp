@@ -29,53 +29,19 @@
 #include "tasks/cinema_sink.hpp"
 #include "tasks/image_files.hpp"
 #include "tasks/image_pool.hpp"
+#include "tests/session_scene.hpp"
 
 namespace cinesched {
 namespace {
 
 namespace fs = std::filesystem;
 
-constexpr int kWidth = 40, kHeight = 32, kViews = 6;
-const Box kBounds{{-1, -1, -1}, {1, 1, 1}};
+using namespace session_scene;
 
-// The whole scene as one mesh (scalar = x), and this rank's part of it:
-// ownership by triangle, so the composite equals a render of the whole.
-TriangleMesh whole_scene() {
-  Decomposition one(1, 12, kBounds);
-  TriangleMesh mesh = build_workload(parse_workload("imbalanced"), one, 0);
-  for (std::size_t v = 0; v < mesh.vertex_count(); ++v) mesh.scalars[v] = mesh.positions[3 * v];
-  return mesh;
-}
-
-TriangleMesh my_part(const TriangleMesh& whole, const Comm& comm) {
-  return partition_mesh(whole, Decomposition(comm.size(), 12, kBounds), comm.rank());
-}
+constexpr int kViews = 6;
 
 StepInput step_of(const TriangleMesh& mesh, double time, ImageType type) {
-  StepInput step;
-  step.time = time;
-  step.cycle = std::int64_t(time * 10);
-  step.mesh = mesh.view();
-  step.bounds = kBounds;
-  step.views = make_views(CameraSetKind::cinema, kViews, kBounds, kWidth, kHeight);
-  step.type = type;
-  step.width = kWidth;
-  step.height = kHeight;
-  step.colouring = {.enabled = true, .lo = -1, .hi = 1};
-  return step;
-}
-
-std::vector<Image> reference(const TriangleMesh& whole, const StepInput& step) {
-  tbb::task_arena arena(1);
-  std::unique_ptr<Renderer> r;
-  arena.execute([&] { r = std::make_unique<Renderer>(whole); });
-  std::vector<Image> out;
-  for (const View& v : step.views) {
-    Image img(step.type, step.width, step.height);
-    arena.execute([&] { r->render(v, img, step.colouring); });
-    out.push_back(std::move(img));
-  }
-  return out;
+  return scene_step(mesh, kViews, time, type);
 }
 
 // A scratch directory every rank agrees on, made empty by rank 0.
@@ -149,7 +115,7 @@ TEST_P(EveryPolicy, HostGeometryOverThreeStepsMatchesTheSingleRankRender) {
 
   // Each image exactly once over the ranks, equal to the whole-scene render.
   EXPECT_EQ(sum_over(comm, int(got.images.size())), 3 * kViews);
-  const std::vector<Image> ref = reference(whole, step_of(whole, 0, type));
+  const std::vector<Image> ref = reference_images(whole, step_of(whole, 0, type));
   for (const auto& [key, image] : got.images)
     EXPECT_TRUE(image == ref.at(key.second)) << key.second;
 
@@ -473,7 +439,7 @@ TEST(Session, ABudgetIsNeverExceededAndTheImagesStayTheSame) {
   Comm comm(MPI_COMM_WORLD);
   const TriangleMesh whole = whole_scene(), mine = my_part(whole, comm);
   for (ImageType type : {ImageType::static_color, ImageType::explorable}) {
-    const std::vector<Image> ref = reference(whole, step_of(whole, 0, type));
+    const std::vector<Image> ref = reference_images(whole, step_of(whole, 0, type));
     const std::uint64_t budget = 8 * image_bytes(type, kWidth, kHeight);
     int batched = 0;  // policies whose batches were fewer than the views
     for (const char* policy : {"render-then-composite", "multi-composite", "no-gather",

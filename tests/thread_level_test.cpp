@@ -22,6 +22,7 @@
 #include "render/renderer.hpp"
 #include "render/workload.hpp"
 #include "session/session.hpp"
+#include "tests/session_scene.hpp"
 
 namespace {
 
@@ -125,42 +126,18 @@ int MPI_Comm_size(MPI_Comm c, int* n) {
 namespace cinesched {
 namespace {
 
-constexpr int kWidth = 40, kHeight = 32, kViews = 5;
-const Box kBounds{{-1, -1, -1}, {1, 1, 1}};
+using namespace session_scene;
 
-TriangleMesh whole_scene() {
-  Decomposition one(1, 12, kBounds);
-  TriangleMesh mesh = build_workload(parse_workload("imbalanced"), one, 0);
-  for (std::size_t v = 0; v < mesh.vertex_count(); ++v) mesh.scalars[v] = mesh.positions[3 * v];
-  return mesh;
-}
+constexpr int kViews = 5;
 
 class AtThisLevel : public testing::TestWithParam<const char*> {};
 
 TEST_P(AtThisLevel, EveryPolicyRendersTheWholeSceneAndKeepsTheLevelsRule) {
   Comm comm(MPI_COMM_WORLD);
   const TriangleMesh whole = whole_scene();
-  const TriangleMesh mine =
-      partition_mesh(whole, Decomposition(comm.size(), 12, kBounds), comm.rank());
-  StepInput step;
-  step.mesh = mine.view();
-  step.bounds = kBounds;
-  step.views = make_views(CameraSetKind::cinema, kViews, kBounds, kWidth, kHeight);
-  step.width = kWidth;
-  step.height = kHeight;
-  step.colouring = {.enabled = true, .lo = -1, .hi = 1};
-
-  std::vector<Image> reference;
-  {
-    tbb::task_arena arena(1);
-    std::unique_ptr<Renderer> r;
-    arena.execute([&] { r = std::make_unique<Renderer>(whole); });
-    for (const View& v : step.views) {
-      Image image(step.type, kWidth, kHeight);
-      arena.execute([&] { r->render(v, image, step.colouring); });
-      reference.push_back(std::move(image));
-    }
-  }
+  const TriangleMesh mine = my_part(whole, comm);
+  StepInput step = scene_step(mine, kViews, 0, ImageType::static_color);
+  const std::vector<Image> reference = reference_images(whole, step);
 
   std::mutex mutex;
   std::map<int, Image> got;
