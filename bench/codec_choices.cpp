@@ -275,11 +275,7 @@ int main(int argc, char** argv) {
   app.add_option("--every", every, "take every n-th image only")
       ->capture_default_str()
       ->check(CLI::Range(1, 1000000));
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e);
-  }
+  CLI11_PARSE(app, argc, argv);
   try {
     const std::vector<fs::path> files = bench::database_images(db);
     const bool png = files[0].extension() == ".png";

@@ -73,11 +73,7 @@ int main(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(1, 1000));
   app.add_flag("--json", json, "one JSON object instead of the text line");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e);
-  }
+  CLI11_PARSE(app, argc, argv);
   try {
     const std::vector<fs::path> files = bench::database_images(db);
     struct statfs fs_info {};
