@@ -9,6 +9,12 @@
 namespace cinesched {
 
 /// Registers a subcommand; the returned function runs it after parsing.
+///
+/// Each command file has one shape: a `...Flags` struct of the flags as
+/// typed and `add_..._flags` that declares them; then the steps the runner
+/// calls in order, data flowing one way: the flags checked into the
+/// library's values (a problem is exit code 2, before any output), the
+/// outputs claimed, the run (a failure is exit code 3), what is printed.
 using CommandRunner = std::function<int(const Comm& comm)>;
 
 CommandRunner add_render_command(CLI::App& app);

@@ -25,42 +25,49 @@ std::string plan_input_problem(const Job& job, const Policy& policy, int ranks,
       return std::string("--workload: ") + e.what();
     }
   }
-  if (std::string why = plan_size_problem(policy, job.plan_request(ranks), memory, /*as_json=*/true);
+  if (std::string why =
+          plan_size_problem(policy, job.plan_request(ranks), memory, /*as_json=*/true);
       !why.empty())
     return "--ranks, --images: " + why;
   return {};
+}
+
+// The flags as typed.
+struct PlanFlags {
+  JobOptions job;
+  int ranks = 2;
+  std::string format = "json";
+};
+
+void add_plan_flags(CLI::App& cmd, PlanFlags& flags) {
+  add_job_options(cmd, flags.job, false);
+  cmd.add_option("--ranks", flags.ranks, "ranks the plan is for, 1..65536")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 65536));
+  cmd.add_option("--format", flags.format, "json | dot")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"json", "dot"}));
 }
 
 }  // namespace
 
 CommandRunner add_plan_command(CLI::App& app) {
   auto* cmd = app.add_subcommand("plan", "print the plan (task DAG) a policy makes for a job");
-  struct State {
-    JobOptions job;
-    int ranks = 2;
-    std::string format = "json";
-  };
-  auto state = std::make_shared<State>();
-  add_job_options(*cmd, state->job, false);
-  cmd->add_option("--ranks", state->ranks, "ranks the plan is for, 1..65536")
-      ->capture_default_str()
-      ->check(CLI::Range(1, 65536));
-  cmd->add_option("--format", state->format, "json | dot")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"json", "dot"}));
-  return [state](const Comm& comm) {
+  auto flags = std::make_shared<PlanFlags>();
+  add_plan_flags(*cmd, *flags);
+  return [flags](const Comm& comm) {
     const std::uint64_t memory = memory_per_rank(comm);
     std::string why;
     std::string text;
     try {
-      const Job job = to_job(state->job);
-      const Policy& policy = find_policy(state->job.policy);
-      why = plan_input_problem(job, policy, state->ranks, memory);
+      const Job job = to_job(flags->job);
+      const Policy& policy = find_policy(flags->job.policy);
+      why = plan_input_problem(job, policy, flags->ranks, memory);
       if (why.empty()) {
-        PolicyPlan p = make_plan_within(policy, job.plan_request(state->ranks), memory);
+        PolicyPlan p = make_plan_within(policy, job.plan_request(flags->ranks), memory);
         if (comm.rank() == 0) {
           try {
-            text = state->format == "json" ? p.plan.to_json() : p.plan.to_dot();
+            text = flags->format == "json" ? p.plan.to_json() : p.plan.to_dot();
           } catch (const std::bad_alloc&) {
             throw PlanSizeError("--ranks, --images: out of memory printing the plan");
           }
