@@ -7,7 +7,7 @@ target_link_libraries(cinesched_cli PUBLIC cinesched::session)
 # synth-trace and the study), output.
 add_executable(cinesched main.cpp commands.cpp job_options.cpp render_command.cpp plan_command.cpp
                          speedup_table.cpp replay_command.cpp synth_trace_command.cpp
-                         study_command.cpp progress_line.cpp recolour_command.cpp)
+                         study_command.cpp progress_line.cpp recolour_command.cpp policy_set.cpp)
 target_include_directories(cinesched PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(cinesched PRIVATE CINESCHED_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(cinesched PRIVATE cinesched_cli cinesched::study cinesched::session
