@@ -6,6 +6,17 @@
 # (predicted, measured, error), whether the policy adaptive picked measured within 5 % of the
 # best, and writes out/replay_validation/results.csv.
 #   bench/replay_validation.sh            (needs /usr/bin/python3; about 10 minutes)
+# SET chooses the configurations:
+#   main     (default) the six the model was developed on;
+#   groups   issue 30.6's error groups: budgeted explorable 512x384, the wavelet mesh at 512^2,
+#            the slice at 384^2 (the model was tuned on these too);
+#   heldout  jobs chosen and committed before their errors were seen, never tuned on: the
+#            check that a model change holds beyond the jobs it was made on;
+#   all      the three together.
+# A configuration is "workload camera type WxH images [budget]"; workload "mesh" is the
+# wavelet contour (bench/wavelet_mesh, made once in OUT). LOCK=1 takes /work/cpu.lock
+# exclusively around each round's runs (not around the replays), so a long set never holds
+# the machine for more than one round.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 . tools/env.sh
@@ -13,8 +24,9 @@ exe=${EXE:-build/tools/cinesched}
 out=${OUT:-out/replay_validation}
 rounds=${ROUNDS:-3}
 repeat=${REPEAT:-2}
+set_name=${SET:-main}
 mkdir -p "$out"
-configs=(
+main=(
   "imbalanced inverse-cinema static 512x512 40"
   "imbalanced cinema explorable 512x512 40"
   "balanced cinema static 1024x1024 20"
@@ -22,23 +34,49 @@ configs=(
   "slice cinema explorable 512x512 40"
   "imbalanced inverse-cinema static 1024x1024 20"
 )
+groups=(
+  "isosurface cinema explorable 512x384 30 45MiB"
+  "mesh cinema static 512x512 20"
+  "slice surface static 384x384 24"
+)
+heldout=(
+  "balanced surface explorable 384x512 24 40MiB"
+  "mesh inverse-cinema explorable 512x384 20"
+  "imbalanced cinema static 640x480 30 24MiB"
+  "isosurface surface static 512x512 30"
+)
+case $set_name in
+  main) configs=("${main[@]}") ;;
+  groups) configs=("${groups[@]}") ;;
+  heldout) configs=("${heldout[@]}") ;;
+  all) configs=("${main[@]}" "${groups[@]}" "${heldout[@]}") ;;
+  *) echo "SET='$set_name' (allowed: main, groups, heldout, all)" >&2; exit 2 ;;
+esac
 # CONFIGS="workload camera type WxH images;..." replaces the list (a quick look at one).
 if [ -n "${CONFIGS:-}" ]; then IFS=';' read -r -a configs <<<"$CONFIGS"; fi
 : >"$out/rows.jsonl"
 for c in "${configs[@]}"; do
-  read -r workload camera type res images <<<"$c"
-  name="$workload-$camera-$type-$res-$images"
+  read -r workload camera type res images budget <<<"$c"
+  name="$workload-$camera-$type-$res-$images${budget:+-$budget}"
+  if [ "$workload" = mesh ]; then
+    mesh=$out/wavelet.ply
+    [ -s "$mesh" ] || "$(dirname "$exe")/../bench/wavelet_mesh" --out "$mesh" >/dev/null
+    workload=mesh:$mesh
+  fi
   args=(--workload "$workload" --camera "$camera" --type "$type" --resolution "$res"
-    --images "$images" --cells 64 --repeat "$repeat")
+    --images "$images" --cells 64 --repeat "$repeat" ${budget:+--budget "$budget"})
   echo "== $name" >&2
   for r in $(seq "$rounds"); do
     d="$out/$name/round$r"
     # PREDICT_ONLY=1: replay the traces an earlier run recorded (another model, same runs).
     if [ -z "${PREDICT_ONLY:-}" ]; then
       rm -rf "$d" && mkdir -p "$d"
-      mpiexec -n 2 "$exe" --log-level warn render "${args[@]}" --policy traditional \
-        --trace "$d/a1-trace.json" --out "$d/a1.cdb" >/dev/null
-      mpiexec -n 2 "$exe" --log-level warn render "${args[@]}" --policy all --out "$d/all" >/dev/null
+      ${LOCK:+flock -x /work/cpu.lock} bash -c '
+        mpiexec -n 2 "$0" --log-level warn render "${@:2}" --policy traditional \
+          --trace "$1/a1-trace.json" --out "$1/a1.cdb" >/dev/null
+        mpiexec -n 2 "$0" --log-level warn render "${@:2}" --policy all --out "$1/all" >/dev/null
+        ' "$exe" "$d" "${args[@]}"
+      echo "   round $r measured, load $(cut -d' ' -f1-3 /proc/loadavg)" >&2
     fi
     "$exe" replay "$d/a1-trace.json" --policy all --json >"$d/predicted.json"
     /usr/bin/python3 - "$d" "$name" "$r" >>"$out/rows.jsonl" <<'EOF'
