@@ -20,6 +20,7 @@ nlohmann::json chrome_events(const std::vector<TaskRecord>& records,
                       {"ph", "X"},
                       {"ts", r.start_seconds * 1e6},
                       {"dur", r.seconds() * 1e6},
+                      {"tdur", r.cpu_seconds * 1e6},
                       {"pid", r.rank},
                       {"tid", r.worker == kCommThread ? std::string("comm")
                                                       : "worker " + std::to_string(r.worker)},
@@ -64,7 +65,7 @@ void TraceRecorder::clear() {
 void TraceRecorder::on_task_end(const TaskView& view) {
   std::lock_guard lock(mutex_);
   records_.push_back({view.id, view.task.kind, view.task.name, view.rank, view.worker,
-                      view.start_seconds, view.end_seconds, view.task.args});
+                      view.start_seconds, view.end_seconds, view.task.args, view.cpu_seconds});
 }
 
 void TraceRecorder::on_reserved(int rank, double seconds, std::uint64_t bytes) {

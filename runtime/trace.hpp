@@ -5,7 +5,9 @@
 /// recorder sees every rank. The records feed run.json (time per kind,
 /// per-task costs) and a Chrome trace event file (`{"traceEvents": [...]}`,
 /// one pid per rank, a counter track for reserved bytes) that Perfetto and
-/// chrome://tracing open.
+/// chrome://tracing open. Each task event has its thread's CPU time as
+/// Chrome's `tdur` (µs) beside its wall time `dur`: replay measures from it
+/// the share of a core a collective takes.
 #include <cstdint>
 #include <mutex>
 #include <string>
@@ -25,6 +27,8 @@ struct TaskRecord {
   double start_seconds;
   double end_seconds;
   std::vector<std::int64_t> args;
+  /// The running thread's CPU time over the task (TaskView::cpu_seconds).
+  double cpu_seconds = 0;
   double seconds() const { return end_seconds - start_seconds; }
 };
 
