@@ -56,7 +56,7 @@ SimulatedMachine machine_of(const MeasuredRun& run) {
   return {.threads = run.threads,
           .memory_budget = run.job.budget_bytes,
           .cores_per_rank = run.cores_per_rank,
-          .collective_threads = kCollectiveCoreShare};
+          .collective_threads = run.collective_core_share};
 }
 
 Prediction predict(const Policy& policy, const MeasuredRun& run, const ImageCostModel& costs,

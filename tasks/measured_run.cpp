@@ -306,7 +306,14 @@ void read_trace_events(const Reader& in, const json& events, MeasuredRun& run) {
     int render_index;  // into run.render, or -1 for a write
   };
   std::vector<std::vector<Local>> locals(std::size_t(run.ranks));
-  std::vector<std::vector<std::pair<std::string, double>>> collective_ends(std::size_t(run.ranks));
+  // A collective's part on one rank: when it started and ended there, and
+  // its thread's CPU time (negative: the trace has none).
+  struct Part {
+    std::string name;
+    double start, end, cpu;
+  };
+  std::vector<std::vector<Part>> parts(std::size_t(run.ranks));
+  bool every_cpu = true;  // every task event has its thread CPU time (tdur)
   for (std::size_t e = 0; e < events.size(); ++e) {
     const json& ev = events[e];
     const std::string q = at("traceEvents", e);
@@ -319,6 +326,14 @@ void read_trace_events(const Reader& in, const json& events, MeasuredRun& run) {
     const double start = ev["ts"].get<double>() * 1e-6;
     if (!std::isfinite(start)) in.fail(at(q, "ts"), "not finite");
     const double seconds = in.seconds(in.field(ev, q, "dur"), at(q, "dur"), 1e-6);
+    double cpu = -1;
+    if (ev.contains("tdur")) {
+      cpu = in.seconds(ev["tdur"], at(q, "tdur"), 1e-6);
+      // Clock granularity may put a thread's CPU time a little past its wall time.
+      cpu = std::min(cpu, seconds);
+    } else {
+      every_cpu = false;
+    }
     const json& args = in.field(in.field(ev, q, "args"), at(q, "args"), "args");
     if (!args.is_array()) in.fail(at(q, "args.args"), "expected an array");
     if (kind == kinds::render) {
@@ -340,7 +355,7 @@ void read_trace_events(const Reader& in, const json& events, MeasuredRun& run) {
       s.last_start = std::max(s.last_start, start);
       s.last_end = std::max(s.last_end, start + seconds);
       ++s.ranks;
-      collective_ends[rank].push_back({name, start + seconds});
+      parts[rank].push_back({name, start, start + seconds, cpu});
     } else {
       in.fail(at(q, "cat"), fmt::format("unknown task kind '{}' (allowed: {}, {}, {}, {}, {})",
                                         kind, kinds::render, kinds::composite,
@@ -360,15 +375,47 @@ void read_trace_events(const Reader& in, const json& events, MeasuredRun& run) {
               fmt::format("collective '{}' appears on {} of {} ranks", name, s.ranks, run.ranks));
     }
   }
+  // The share of a core a running collective takes from the local tasks
+  // beside it, measured: over every rank's collectives that ran beside a
+  // local task of their rank after their last rank arrived, their threads'
+  // CPU time over that time (when the model counts them busy; what a wait
+  // for the arrival took, polling, counts too). That is the core the locals
+  // lost to them: A1's composites beside a write take 0.12-0.16, where one
+  // with nothing beside it runs 0.96-1.0 of its time. The model keeps
+  // kCollectiveCoreShare all the same: the simulator's fluid sharing cannot
+  // see that a composite beside a write waits for its partner a time slice
+  // at a time, and the constant, fitted to such runs, carries part of that
+  // wait; replaced by the measured share, the validation jobs' median error
+  // rose (docs/PERFORMANCE.md, "Replay against reality").
+  if (every_cpu) {
+    double cpu = 0, wall = 0;
+    int samples = 0;
+    for (int p = 0; p < run.ranks; ++p) {
+      for (const Part& part : parts[p]) {
+        const double from = spans[part.name].last_start;
+        if (part.end <= from) continue;
+        const bool beside = std::any_of(locals[p].begin(), locals[p].end(), [&](const Local& l) {
+          return l.end > from && l.start < part.end;
+        });
+        if (!beside) continue;
+        cpu += part.cpu, wall += part.end - from, ++samples;
+      }
+    }
+    if (samples > 0) {
+      run.measured_collective_core_share = std::min(1.0, cpu / wall);
+      run.measured_collective_core_share_samples = samples;
+    }
+  }
+  const double share = run.collective_core_share;
   // A task's work: its time at full speed, where `cores` cores were shared
   // by the rank's busy threads (locals, and a collective from its last
-  // rank's arrival to its end, at kCollectiveCoreShare of a thread; waiting
-  // for that arrival takes no core). The simulator shares a core the same way.
+  // rank's arrival to its end, at `share` of a thread; waiting for that
+  // arrival takes no core). The simulator shares a core the same way.
   for (int p = 0; p < run.ranks; ++p) {
     std::vector<std::pair<std::pair<double, double>, double>> busy;  // interval, threads
     for (const Local& l : locals[p]) busy.push_back({{l.start, l.end}, 1.0});
-    for (const auto& [name, end] : collective_ends[p])
-      busy.push_back({{spans[name].last_start, end}, kCollectiveCoreShare});
+    for (const Part& part : parts[p])
+      busy.push_back({{spans[part.name].last_start, part.end}, share});
     // Only what overlaps the task: a long trace stays linear per task.
     auto work = [&](double start, double end) {
       if (end <= start) return 0.0;
@@ -401,9 +448,9 @@ void read_trace_events(const Reader& in, const json& events, MeasuredRun& run) {
         write_work += work(l.start, l.end);
       }
     }
-    for (const auto& [name, end] : collective_ends[p]) {
-      double& w = collective_work[name];
-      w = std::max(w, work(spans[name].last_start, end));
+    for (const Part& part : parts[p]) {
+      double& w = collective_work[part.name];
+      w = std::max(w, work(spans[part.name].last_start, part.end));
     }
   }
   for (const auto& [name, s] : spans)
@@ -499,6 +546,22 @@ MeasuredRun read_measured_run(const std::filesystem::path& file, std::optional<i
     throw MeasuredRunError(e.what());
   }
   return parse_measured_run(text, file.string(), ranks);
+}
+
+std::string MeasuredRun::collective_core_share_source() const {
+  std::string used = collective_core_share == kCollectiveCoreShare
+                         ? fmt::format("assumed: {:g}, fitted on a 2-core VM", kCollectiveCoreShare)
+                         : fmt::format("given: {:g}", collective_core_share);
+  if (measured_collective_core_share_samples > 0) {
+    return used + fmt::format(
+                      "; this run measured {:.3g} (thread CPU over wall time of {} "
+                      "collective{} beside local tasks), not used",
+                      measured_collective_core_share, measured_collective_core_share_samples,
+                      measured_collective_core_share_samples == 1 ? "" : "s");
+  }
+  return used + (source == "trace" ? "; the trace measures none (no collective beside a local "
+                                     "task, or no thread CPU times)"
+                                   : "; a " + source + " has no per-task CPU times");
 }
 
 std::string render_profile_csv(const MeasuredRun& run) {

@@ -25,9 +25,12 @@ class MeasuredRunError : public std::invalid_argument {
 };
 
 /// The share of a core a running collective takes from the local tasks
-/// beside it: measured on this node (2026-12-12), a 512^2 PNG write alone
-/// took 9.4-9.6 ms, beside A1's composites 11.7 ms, which full sharing
-/// (1.0) would make 8.4 ms of work and half a core makes 9.5.
+/// beside it when the recorded run does not measure it (a run.json, a
+/// synth-trace file, a trace without its threads' CPU times): fitted on
+/// the 2-core VM of docs/PERFORMANCE.md, where a 512^2 PNG write alone took
+/// 9.4-9.6 ms and beside A1's composites 11.7 ms, which full sharing (1.0)
+/// would make 8.4 ms of work and half a core 9.5. A trace that has them
+/// measures its own (MeasuredRun::collective_core_share).
 inline constexpr double kCollectiveCoreShare = 0.5;
 
 /// The longest time a recorded run may give a task or a phase: a million
@@ -71,6 +74,21 @@ struct MeasuredRun {
   /// What the recorded run took (its summary's total_seconds; 0 for a
   /// synth-trace file, which ran no plan): replay checks itself against it.
   double recorded_total_seconds = 0;
+  /// The share of a core a running collective takes from the local tasks
+  /// beside it, as replay and the simulator use it (collective_threads):
+  /// kCollectiveCoreShare unless a caller sets another.
+  double collective_core_share = kCollectiveCoreShare;
+  /// The same share as the recorded run measured it, from a trace with
+  /// every task's thread CPU time (tdur): the CPU time over the time from
+  /// the last arrival to the end of the collectives that ran beside a local
+  /// task of their rank. 0 with no sample. Reported beside the share used,
+  /// not used: on the validation jobs it predicted worse than the constant
+  /// (docs/PERFORMANCE.md, "Replay against reality").
+  double measured_collective_core_share = 0;
+  int measured_collective_core_share_samples = 0;
+  /// Where collective_core_share came from, and what the run measured, for
+  /// replay's assumptions.
+  std::string collective_core_share_source() const;
 
   double r(int p, int i) const { return render[std::size_t(p) * job.images + i]; }
 };

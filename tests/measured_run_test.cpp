@@ -134,6 +134,46 @@ TEST(MeasuredRun, ATracesCollectivesKeepTheirWorkNotTheirTimeOnASharedCore) {
   EXPECT_NEAR(run.r(1, 1), 0.37 + 0.03 / (1 + kCollectiveCoreShare), 1e-12);
 }
 
+// With every task's thread CPU time (tdur), the share of a core a collective
+// takes is measured on the run: C(0) ran beside R(1,1) on rank 1 from the
+// last arrival (0.3 s) to its end (0.36 s) and took 0.012 s of CPU there,
+// 0.2 of that time; rank 0's part, with no local task beside it after 0.3 s,
+// does not count. It is reported, and the model keeps kCollectiveCoreShare.
+TEST(MeasuredRun, ATraceWithThreadCpuTimesMeasuresTheCoreShareOfItsCollectives) {
+  json t = trace();
+  t["cinesched"]["cores_per_rank"] = 1;
+  t["traceEvents"][5] = event("render", "R(1,1)", 1, 3e5, 4e5, {1});
+  for (json& e : t["traceEvents"]) {
+    if (e["ph"] == "X") e["tdur"] = e["dur"];  // locals ran all their time
+  }
+  t["traceEvents"][2]["tdur"] = 4e4;  // rank 0's C(0): alone after the arrival
+  t["traceEvents"][3]["tdur"] = 1.2e4;
+  MeasuredRun run = parse_measured_run(t.dump(), "t.json", std::nullopt);
+  EXPECT_NEAR(run.measured_collective_core_share, 0.2, 1e-12);
+  EXPECT_EQ(run.measured_collective_core_share_samples, 1);
+  EXPECT_EQ(run.collective_core_share, kCollectiveCoreShare);
+  const std::string source = run.collective_core_share_source();
+  EXPECT_EQ(source.rfind("assumed: 0.5", 0), 0u) << source;
+  EXPECT_NE(source.find("measured 0.2 "), std::string::npos) << source;
+  // R(1,1) [0.3, 0.7] shared [0.3, 0.36] with C(0), taken out at the constant.
+  EXPECT_NEAR(run.r(1, 1), 0.34 + 0.06 / (1 + kCollectiveCoreShare), 1e-12);
+
+  // One event without its CPU time: nothing is measured.
+  t["traceEvents"][0].erase("tdur");
+  run = parse_measured_run(t.dump(), "t.json", std::nullopt);
+  EXPECT_EQ(run.measured_collective_core_share_samples, 0);
+  EXPECT_NE(run.collective_core_share_source().find("measures none"), std::string::npos);
+
+  // A negative CPU time is refused, naming the field.
+  t["traceEvents"][3]["tdur"] = -1;
+  try {
+    parse_measured_run(t.dump(), "t.json", std::nullopt);
+    ADD_FAILURE() << "a negative tdur was accepted";
+  } catch (const MeasuredRunError& e) {
+    EXPECT_NE(std::string(e.what()).find("traceEvents[3].tdur"), std::string::npos) << e.what();
+  }
+}
+
 TEST(MeasuredRun, NamesThePositionOfWhatIsWrong) {
   const std::string text = trace().dump();
   try {

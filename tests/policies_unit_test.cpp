@@ -241,7 +241,8 @@ TEST(PlanSize, APlanBeyondTheLimitOrTheMemoryIsRefusedBeforeItIsBuilt) {
   // The builder itself refuses it, whoever calls a policy.
   EXPECT_THROW(traditional.make_plan(job_of(100000).plan_request(65536)), std::invalid_argument);
   const std::uint64_t gib16 = std::uint64_t(16) << 30;
-  const std::string why = plan_size_problem(traditional, job_of(1000).plan_request(8192), gib16, true);
+  const std::string why =
+      plan_size_problem(traditional, job_of(1000).plan_request(8192), gib16, true);
   EXPECT_NE(why.find("8192 ranks x 1000 images make a plan of 8192000 render tasks, which takes "
                      "about"),
             std::string::npos)
@@ -249,7 +250,8 @@ TEST(PlanSize, APlanBeyondTheLimitOrTheMemoryIsRefusedBeforeItIsBuilt) {
   EXPECT_NE(why.find("of the 16.0 GiB (17179869184 bytes) of memory per rank here"),
             std::string::npos)
       << why;
-  EXPECT_THROW(make_plan_within(traditional, job_of(1000).plan_request(8192), gib16 / 4), PlanSizeError);
+  EXPECT_THROW(make_plan_within(traditional, job_of(1000).plan_request(8192), gib16 / 4),
+               PlanSizeError);
   // The adaptive policy holds its candidates' plans at once.
   EXPECT_GT(plan_build_bytes(find_policy("adaptive"), job_of(100).plan_request(64)),
             2 * plan_build_bytes(traditional, job_of(100).plan_request(64)));
@@ -277,9 +279,11 @@ TEST(PlanSize, ImagesThatCannotFitARanksMemoryAreRefusedNamingTheirSize) {
   // The bound is the plan's own least peak against kImageMemoryShare.
   const std::uint64_t peak = p.plan.sequential_peak(0);
   EXPECT_EQ(
-      plan_memory_problem(request, p.plan, 0, std::uint64_t(double(peak) / kImageMemoryShare) + 1), "");
+      plan_memory_problem(request, p.plan, 0, std::uint64_t(double(peak) / kImageMemoryShare) + 1),
+      "");
   EXPECT_NE(
-      plan_memory_problem(request, p.plan, 0, std::uint64_t(double(peak) / kImageMemoryShare) - 2), "");
+      plan_memory_problem(request, p.plan, 0, std::uint64_t(double(peak) / kImageMemoryShare) - 2),
+      "");
 }
 
 // Predictions stay what they were while the model is made faster: every
@@ -326,6 +330,22 @@ MeasuredRun varied_run(const GoldenCase& c) {
   }
   run.write_seconds_per_image = 0.004;
   return run;
+}
+
+// The simulated machine shares a core with a collective at the run's share
+// (kCollectiveCoreShare unless given): a smaller share predicts the local
+// tasks beside a collective faster.
+TEST(Prediction, TheMachineSharesACoreAtTheRunsCollectiveShare) {
+  const GoldenCase c{"direct-send, 8 ranks",      8, 12, 64, 48, ImageType::static_color,
+                     CompositorKind::direct_send, 0, {}};
+  MeasuredRun run = varied_run(c);
+  EXPECT_EQ(machine_of(run).collective_threads, kCollectiveCoreShare);
+  const ImageCostModel costs(run, network_preset("shared-memory"));
+  const double assumed = predict(find_policy("pipelined"), run, costs).result.seconds;
+  run.collective_core_share = 0.1;
+  EXPECT_EQ(machine_of(run).collective_threads, 0.1);
+  const ImageCostModel measured_costs(run, network_preset("shared-memory"));
+  EXPECT_LT(predict(find_policy("pipelined"), run, measured_costs).result.seconds, assumed);
 }
 
 TEST(Prediction, CandidatesPredictWhatTheyPredictedBitForBit) {
