@@ -1,5 +1,6 @@
 """The study's plots say what they compare (issue 30.7): Figures 1 and 2 name our rank and
-image counts beside the paper's, Figure 3's panels their ranks, mode and images.
+image counts beside the paper's and say when they are not like with like, Figure 3's panels
+their ranks, mode and images.
 
     /usr/bin/python3 tests/study_plots_test.py STUDY_DIR   (the end-to-end test's study)
 
@@ -21,6 +22,11 @@ assert fig2 == "ours: 2 ranks, 6 images (measured)", fig2
 about = study_plots.read_about(os.path.join(study, "figure3", "imbalanced-cinema.json"), 6)
 assert about == "\n2 ranks (measured), 6 images 64x64", repr(about)
 assert study_plots.read_about(os.path.join(study, "figure3", "nothing.json"), 6) == "\n6 images"
+# 2 ranks at 6 images are not the paper's 512 at 100: Figures 1 and 2 say so on the plot.
+assert not study_plots.like_the_paper(study, study_plots.PAPER_IMAGES)
+assert "not like with like" in study_plots.unlike(study, None)
+scale = study_plots.about_of(os.path.join(study, "figure3", "imbalanced-cinema.json"))
+assert scale["ranks"] == 2 and scale["mode"] == "measured", scale
 out = subprocess.run(["/usr/bin/python3", os.path.join(here, "..", "tools", "study_plots.py"),
                       study], capture_output=True, text=True)
 assert out.returncode == 0, out.stderr

@@ -26,6 +26,7 @@ import json
 import math
 import os
 import sys
+import textwrap
 
 import matplotlib
 
@@ -124,9 +125,10 @@ def save(fig, out_dir, name):
     return path
 
 
-def legend_on_top(fig, handles, ncol):
+def legend_on_top(fig, handles, ncol, note=""):
     """One legend above all subplots, in as many of `ncol` columns as fit the
-    figure's width; tight_layout keeps room for it."""
+    figure's width, and `note` (what every panel shares or where they differ)
+    under it, wrapped to the width; tight_layout keeps room for both."""
     renderer = fig.canvas.get_renderer()
     for columns in range(max(1, ncol), 0, -1):
         legend = fig.legend(handles=handles, loc="upper center", ncol=columns,
@@ -135,7 +137,24 @@ def legend_on_top(fig, handles, ncol):
         if box.width <= 0.98 * fig.bbox.width or columns == 1:
             break
         legend.remove()
-    fig.tight_layout(rect=(0, 0, 1, 1 - (box.height + 8) / fig.bbox.height))
+    top = box.height + 8
+    if note:
+        text = fig.text(0.5, 1 - top / fig.bbox.height, note, ha="center", va="top",
+                        fontsize=9)
+        wrap_to_width(text, fig, renderer)
+        top += text.get_window_extent(renderer).height + 6
+    fig.tight_layout(rect=(0, 0, 1, 1 - top / fig.bbox.height))
+
+
+def wrap_to_width(text, fig, renderer, share=0.96):
+    """Breaks a figure text (or an axes title) into lines at spaces until each
+    fits `share` of the figure's width: a long title is wrapped, not clipped at
+    the figure's edge."""
+    for paragraph_width in range(120, 20, -4):
+        if text.get_window_extent(renderer).width <= share * fig.bbox.width:
+            return
+        lines = text.get_text().split("\n")
+        text.set_text("\n".join(textwrap.fill(line, paragraph_width) for line in lines))
 
 
 def label_groups(ax, labels):
@@ -166,12 +185,22 @@ def read_about(path, images):
     """A Figure 3 panel's ranks, mode and image count, as a title's second line,
     from the .json the study writes beside its CSV (its image count alone
     without one)."""
+    a = about_of(path)
+    if a is None:
+        return f"\n{images} images"
+    return f"\n{a['ranks']} ranks ({a['mode']}), {a['images']} images {a['resolution']}"
+
+
+def about_of(path):
+    """The .json beside a Figure 3 CSV (ranks, mode, images, resolution,
+    image_type), or None without a readable one."""
     try:
         with open(path, encoding="utf-8") as f:
             a = json.load(f)
-        return f"\n{a['ranks']} ranks ({a['mode']}), {a['images']} images {a['resolution']}"
+        return {k: a[k] for k in ("ranks", "mode", "images", "resolution")} | {
+            "image_type": a.get("image_type", "")}
     except (OSError, ValueError, KeyError, TypeError):
-        return f"\n{images} images"
+        return None
 
 
 def first_phase_scale(study_dir):
@@ -201,6 +230,33 @@ def first_phase_scale(study_dir):
             f"ours: {ranks} ranks, {most} images ({modes})")
 
 
+PAPER_RANKS = 512  # the paper's phase 1 (Figures 1 and 2): 512 ranks
+PAPER_IMAGES = 100  # its Figure 2 is at 100 images; Figure 1 averages 20-100
+
+
+def like_the_paper(study_dir, images):
+    """Whether results.csv's first phase ran at the paper's scale: its 512 ranks
+    alone and, if `images` is given, at that image count (Figure 2's 100)."""
+    try:
+        with open(os.path.join(study_dir, "results.csv"), newline="", encoding="utf-8") as f:
+            rows = list(csv.DictReader(f))
+    except (OSError, csv.Error, UnicodeDecodeError):
+        return False
+    if not rows or "phase" not in rows[0]:
+        return False
+    phase = [r for r in rows if r.get("phase") == rows[0]["phase"]]
+    ranks = {r.get("ranks") for r in phase}
+    most = max((int(r["images"]) for r in phase if (r.get("images") or "").isdigit()),
+               default=None)
+    return ranks == {str(PAPER_RANKS)} and (images is None or most == images)
+
+
+def unlike(study_dir, images):
+    """What a title adds when ours and the paper's bars are of different scales."""
+    return "" if like_the_paper(study_dir, images) else (
+        "\nnot like with like: our rank and image counts are not the paper's")
+
+
 def plot_figure3(study_dir, out_dir):
     paths = sorted(glob.glob(os.path.join(study_dir, "figure3", "*.csv")))
     if not paths:
@@ -208,6 +264,7 @@ def plot_figure3(study_dir, out_dir):
         return None
     series = {}  # (workload, camera) -> (images, slowest ms, limiting ms)
     about = {}  # (workload, camera) -> what the panel is of, for its title
+    scales = set()  # (ranks, mode, images, resolution, image type) of the panels
     for path in paths:
         stem = os.path.splitext(os.path.basename(path))[0]
         # Workload names have no '-', camera names may (inverse-cinema).
@@ -222,6 +279,10 @@ def plot_figure3(study_dir, out_dir):
                          number(r["limiting_rank_seconds"])) for r in rows
                         if number(r["image"]) is not None)
         about[(workload, camera)] = read_about(os.path.splitext(path)[0] + ".json", len(points))
+        scale = about_of(os.path.splitext(path)[0] + ".json")
+        if scale is not None:
+            scales.add((scale["ranks"], scale["mode"], scale["images"], scale["resolution"],
+                        scale["image_type"]))
         series[(workload, camera)] = ([p[0] for p in points],
                                       [milliseconds(p[1]) for p in points],
                                       [milliseconds(p[2]) for p in points])
@@ -247,18 +308,38 @@ def plot_figure3(study_dir, out_dir):
                 ax.set_yticks([])
                 continue
             images, slowest, limiting = series[(workload, camera)]
-            a1, = ax.plot(images, slowest, color="tab:red", linewidth=1.2,
-                          label="slowest rank per image (A1)")
-            a2, = ax.plot(images, limiting, color="tab:blue", linewidth=1.2,
-                          label="rank slowest over all images (A2-A4)")
+            # A1's line is drawn wider and beneath: where the rank slowest over
+            # all images is also the slowest on an image, the two coincide and
+            # the red edge still shows A1's line there instead of hiding it.
+            a1, = ax.plot(images, slowest, color="tab:red", linewidth=2.4,
+                          label="slowest rank per image (A1)", zorder=2)
+            a2, = ax.plot(images, limiting, color="tab:blue", linewidth=1.0,
+                          label="rank slowest over all images (A2-A4)", zorder=3)
             handles = handles or [a1, a2]
-            ax.set_ylim(bottom=0)
+            if all(a == b or (math.isnan(a) and math.isnan(b))
+                   for a, b in zip(slowest, limiting)):
+                ax.set_title(ax.get_title() + "\none rank slowest on every image: lines coincide",
+                             fontsize=9)
+            # A little below 0: a rank without geometry renders in 0 ms, and a
+            # line along the axis would otherwise be half cut off by it.
+            ax.set_ylim(bottom=-0.03 * ax.get_ylim()[1])
             ax.grid(alpha=0.3)
             if i == len(workloads) - 1:
                 ax.set_xlabel("image")
             if j == 0:
                 ax.set_ylabel("render time (ms)")
-    legend_on_top(fig, handles, ncol=2)
+    notes = []
+    if len({(r, m) for r, m, _, _, _ in scales}) > 1:
+        # Panels of different rank counts and modes side by side: say it above
+        # them, not only in each title.
+        notes.append("panels differ in scale: " + "; ".join(
+            f"{r} ranks {m} ({n} images {res})"
+            for r, m, n, res, _ in sorted(scales, key=lambda x: (x[0], x[1]))) +
+            " (each title names its own)")
+    types = sorted({t for _, _, _, _, t in scales if t})
+    if types:
+        notes.insert(0, f"{' and '.join(types)} images")
+    legend_on_top(fig, handles, ncol=2, note="; ".join(notes))
     return save(fig, out_dir, "figure3.png")
 
 
@@ -329,8 +410,10 @@ def plot_figure2(study_dir, out_dir):
     for ax, (image_type, groups, values) in zip(axes[:, 0], per_type):
         ours_vs_paper_bars(ax, groups, algorithms, values, colors)
         label_groups(ax, [f"{w}\n{c}" for w, c in groups])
-        ax.set_title(f"{image_type} images; {ours or 'ours'}; paper: 512 ranks, 100 images",
-                     fontsize=10)
+        title = ax.set_title(f"{image_type} images; {ours or 'ours'}; paper: {PAPER_RANKS} "
+                             f"ranks, {PAPER_IMAGES} images" + unlike(study_dir, PAPER_IMAGES),
+                             fontsize=10)
+        wrap_to_width(title, fig, fig.canvas.get_renderer())
     legend_on_top(fig, ours_vs_paper_handles(algorithms, colors),
                   ncol=2 * len(algorithms))
     return save(fig, out_dir, "figure2.png")
@@ -354,8 +437,10 @@ def plot_figure1(study_dir, out_dir):
     ours_vs_paper_bars(ax, image_types, algorithms, values, colors)
     label_groups(ax, image_types)
     ours, _ = first_phase_scale(study_dir)
-    ax.set_title("speed-up over A1 per image type, averaged over the cells of each;\n"
-                 f"{ours or 'ours'}; paper: 512 ranks, 20-100 images", fontsize=10)
+    title = ax.set_title("speed-up over A1 per image type, averaged over the cells of each;\n"
+                         f"{ours or 'ours'}; paper: {PAPER_RANKS} ranks, 20-100 images" +
+                         unlike(study_dir, None), fontsize=10)
+    wrap_to_width(title, fig, fig.canvas.get_renderer())
     legend_on_top(fig, ours_vs_paper_handles(algorithms, colors),
                   ncol=2 * len(algorithms))
     return save(fig, out_dir, "figure1.png")
@@ -438,7 +523,7 @@ def plot_speedups(study_dir, out_dir):
         if simulated_here:
             title += " (hatched: simulated)"
         any_simulated |= simulated_here
-        ax.set_title(title, fontsize=10)
+        wrap_to_width(ax.set_title(title, fontsize=10), fig, fig.canvas.get_renderer())
         baseline(ax)
         label_groups(ax, labels)
         ax.set_ylabel("speed-up over traditional")
