@@ -58,7 +58,8 @@ std::optional<ReplayCheck> check_recorded(const ReplaySetup& s) {
   const ImageCostModel costs(run, s.network);
   return ReplayCheck{.policy = run.policy,
                      .recorded_seconds = run.recorded_total_seconds,
-                     .replayed_seconds = predict(*policy, run, costs).result.seconds};
+                     .replayed_seconds = predict(*policy, run, costs).result.seconds,
+                     .lost_to_other_processes = run.lost_to_other_processes};
 }
 
 }  // namespace
@@ -75,12 +76,23 @@ nlohmann::ordered_json ReplayCheck::json() const {
           {"replayed_seconds", replayed_seconds},
           {"error", error()},
           {"tolerance", kReplayCheckTolerance},
-          {"within_tolerance", within_tolerance()}};
+          {"within_tolerance", within_tolerance()},
+          {"lost_to_other_processes", lost_to_other_processes >= 0
+                                          ? nlohmann::ordered_json(lost_to_other_processes)
+                                          : nlohmann::ordered_json(nullptr)}};
 }
 
 std::string ReplayCheck::warning() const {
-  if (within_tolerance()) return {};
-  return fmt::format(
+  std::string busy;
+  if (lost_to_other_processes > kReplayDisturbedTolerance) {
+    busy = fmt::format(
+        "the recorded run lost {:.0f} % of its time to other processes on its machine (its "
+        "renders waited for a core beyond what its own threads took): its costs are not the "
+        "code's alone, record it on a quiet machine",
+        lost_to_other_processes * 100);
+  }
+  if (within_tolerance()) return busy;
+  return (busy.empty() ? "" : busy + "; ") + fmt::format(
       "the recorded run ({}) took {:.4g} s and its replay {:.4g} s ({:+.0f} %, more than "
       "{:.0f} %): the model does not describe this run (a busy machine while it was recorded? "
       "another machine's --network?), and every prediction below carries that error",

@@ -41,6 +41,9 @@ inline constexpr int kReplayFormat = 1;
 /// Replayed and recorded time of the recorded policy further apart than
 /// this (relative to the recorded time) make a warning.
 inline constexpr double kReplayCheckTolerance = 0.10;
+/// A recorded run that lost more than this share of its time to other
+/// processes on its machine makes a warning.
+inline constexpr double kReplayDisturbedTolerance = 0.05;
 
 struct ReplayOptions {
   std::string policy = "all";  // a policy's name, or "all"
@@ -60,10 +63,13 @@ struct ReplayOptions {
 struct ReplayCheck {
   std::string policy;
   double recorded_seconds = 0, replayed_seconds = 0;
+  /// MeasuredRun::lost_to_other_processes (negative: unknown): above
+  /// kReplayDisturbedTolerance the recorded times are not the code's alone.
+  double lost_to_other_processes = -1;
   double error() const;  // (replayed - recorded) / recorded
   bool within_tolerance() const;
   nlohmann::ordered_json json() const;
-  std::string warning() const;  // "" when within tolerance
+  std::string warning() const;  // "" when within tolerance and not disturbed
 };
 
 /// What replay reads and assumes, before any policy is replayed.

@@ -314,6 +314,8 @@ void read_trace_events(const Reader& in, const json& events, MeasuredRun& run) {
   };
   std::vector<std::vector<Part>> parts(std::size_t(run.ranks));
   bool every_cpu = true;  // every task event has its thread CPU time (tdur)
+  std::vector<double> render_cpu(std::size_t(run.ranks) * n, 0.0);
+  double first_start = INFINITY;  // of any task
   for (std::size_t e = 0; e < events.size(); ++e) {
     const json& ev = events[e];
     const std::string q = at("traceEvents", e);
@@ -326,6 +328,7 @@ void read_trace_events(const Reader& in, const json& events, MeasuredRun& run) {
     const double start = ev["ts"].get<double>() * 1e-6;
     if (!std::isfinite(start)) in.fail(at(q, "ts"), "not finite");
     const double seconds = in.seconds(in.field(ev, q, "dur"), at(q, "dur"), 1e-6);
+    first_start = std::min(first_start, start);
     double cpu = -1;
     if (ev.contains("tdur")) {
       cpu = in.seconds(ev["tdur"], at(q, "tdur"), 1e-6);
@@ -343,6 +346,7 @@ void read_trace_events(const Reader& in, const json& events, MeasuredRun& run) {
         in.fail(q, fmt::format("a second render of image {} on rank {}", i, rank));
       }
       run.render[std::size_t(rank) * n + i] = seconds;
+      render_cpu[std::size_t(rank) * n + i] = cpu;
       locals[rank].push_back({start, start + seconds, rank * n + i});
     } else if (kind == kinds::write) {
       images_written += double(args.size());
@@ -405,6 +409,27 @@ void read_trace_events(const Reader& in, const json& events, MeasuredRun& run) {
       run.measured_collective_core_share = std::min(1.0, cpu / wall);
       run.measured_collective_core_share_samples = samples;
     }
+  }
+  // A render on a rank's one worker runs on a core all its time but when it
+  // waits for one: its wall time beyond its CPU time, less every CPU second
+  // the rank's communication thread (its one other thread) took, is what
+  // something outside the run took (a compile beside a timing).
+  if (every_cpu && run.threads == 1) {
+    double lost = 0, end = 0;
+    for (int p = 0; p < run.ranks; ++p) {
+      double waited = 0;
+      for (const Local& l : locals[p]) {
+        if (l.render_index >= 0) waited += (l.end - l.start) - render_cpu[l.render_index];
+        end = std::max(end, l.end);
+      }
+      for (const Part& part : parts[p]) {
+        waited -= part.cpu;
+        end = std::max(end, part.end);
+      }
+      lost = std::max(lost, waited);
+    }
+    const double first = first_start == INFINITY ? 0 : first_start;
+    run.lost_to_other_processes = end > first ? lost / (end - first) : 0;
   }
   const double share = run.collective_core_share;
   // A task's work: its time at full speed, where `cores` cores were shared

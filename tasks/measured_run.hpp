@@ -86,6 +86,12 @@ struct MeasuredRun {
   /// (docs/PERFORMANCE.md, "Replay against reality").
   double measured_collective_core_share = 0;
   int measured_collective_core_share_samples = 0;
+  /// The share of the recorded run's time that its busiest rank's renders
+  /// waited for a core beyond all the CPU time its communication thread took:
+  /// what other processes on the machine took from the run, at least. From
+  /// a trace with thread CPU times of a run with one worker per rank (a
+  /// render then runs on its one thread); negative: unknown.
+  double lost_to_other_processes = -1;
   /// Where collective_core_share came from, and what the run measured, for
   /// replay's assumptions.
   std::string collective_core_share_source() const;

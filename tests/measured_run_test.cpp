@@ -139,6 +139,7 @@ TEST(MeasuredRun, ATracesCollectivesKeepTheirWorkNotTheirTimeOnASharedCore) {
 // last arrival (0.3 s) to its end (0.36 s) and took 0.012 s of CPU there,
 // 0.2 of that time; rank 0's part, with no local task beside it after 0.3 s,
 // does not count. It is reported, and the model keeps kCollectiveCoreShare.
+// The same CPU times tell what other processes took from the run.
 TEST(MeasuredRun, ATraceWithThreadCpuTimesMeasuresTheCoreShareOfItsCollectives) {
   json t = trace();
   t["cinesched"]["cores_per_rank"] = 1;
@@ -158,11 +159,20 @@ TEST(MeasuredRun, ATraceWithThreadCpuTimesMeasuresTheCoreShareOfItsCollectives) 
   // R(1,1) [0.3, 0.7] shared [0.3, 0.36] with C(0), taken out at the constant.
   EXPECT_NEAR(run.r(1, 1), 0.34 + 0.06 / (1 + kCollectiveCoreShare), 1e-12);
 
+  EXPECT_EQ(run.lost_to_other_processes, 0);  // every render ran all its time
+
+  // R(1,1) ran 0.2 s of its 0.4: 0.188 s more than rank 1's communication
+  // thread took (0.012 s) went to something else, of the run's 0.7 s.
+  t["traceEvents"][5]["tdur"] = 2e5;
+  run = parse_measured_run(t.dump(), "t.json", std::nullopt);
+  EXPECT_NEAR(run.lost_to_other_processes, 0.188 / 0.7, 1e-12);
+
   // One event without its CPU time: nothing is measured.
   t["traceEvents"][0].erase("tdur");
   run = parse_measured_run(t.dump(), "t.json", std::nullopt);
   EXPECT_EQ(run.measured_collective_core_share_samples, 0);
   EXPECT_NE(run.collective_core_share_source().find("measures none"), std::string::npos);
+  EXPECT_LT(run.lost_to_other_processes, 0);
 
   // A negative CPU time is refused, naming the field.
   t["traceEvents"][3]["tdur"] = -1;

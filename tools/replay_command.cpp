@@ -144,7 +144,7 @@ int run_replay(ReplayState& state) {
       return kUsageError;
     }
   }
-  if (result.check && !result.check->within_tolerance()) {
+  if (result.check && !result.check->warning().empty()) {
     std::cerr << "cinesched replay: warning: " << result.check->warning() << '\n';
   }
   if (state.json) {
