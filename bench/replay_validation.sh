@@ -14,7 +14,7 @@
 #            check that a model change holds beyond the jobs it was made on;
 #   all      the three together.
 # A configuration is "workload camera type WxH images [budget]"; workload "mesh" is the
-# wavelet contour (bench/wavelet_mesh, made once in OUT). LOCK=1 takes /work/cpu.lock
+# wavelet contour (MESH, default OUT/wavelet.ply, made once by build/bench/wavelet_mesh). LOCK=1 takes /work/cpu.lock
 # exclusively around each round's runs (not around the replays), so a long set never holds
 # the machine for more than one round.
 set -euo pipefail
@@ -59,8 +59,8 @@ for c in "${configs[@]}"; do
   read -r workload camera type res images budget <<<"$c"
   name="$workload-$camera-$type-$res-$images${budget:+-$budget}"
   if [ "$workload" = mesh ]; then
-    mesh=$out/wavelet.ply
-    [ -s "$mesh" ] || "$(dirname "$exe")/../bench/wavelet_mesh" --out "$mesh" >/dev/null
+    mesh=${MESH:-$out/wavelet.ply}
+    [ -s "$mesh" ] || build/bench/wavelet_mesh --out "$mesh" >/dev/null
     workload=mesh:$mesh
   fi
   args=(--workload "$workload" --camera "$camera" --type "$type" --resolution "$res"
@@ -74,7 +74,8 @@ for c in "${configs[@]}"; do
       ${LOCK:+flock -x /work/cpu.lock} bash -c '
         mpiexec -n 2 "$0" --log-level warn render "${@:2}" --policy traditional \
           --trace "$1/a1-trace.json" --out "$1/a1.cdb" >/dev/null
-        mpiexec -n 2 "$0" --log-level warn render "${@:2}" --policy all --out "$1/all" >/dev/null
+        mpiexec -n 2 "$0" --log-level warn render "${@:2}" --policy all --out "$1/all" \
+          --trace "$1/all-trace.json" >/dev/null
         ' "$exe" "$d" "${args[@]}"
       echo "   round $r measured, load $(cut -d' ' -f1-3 /proc/loadavg)" >&2
     fi
@@ -88,13 +89,41 @@ pred = {p["policy"]: p["total_seconds"] for p in predicted}
 replay_pick = {p["policy"]: p.get("policy_details", {}).get("chosen_policy", "")
                for p in predicted}.get("adaptive", "")
 traced = json.load(open(f"{d}/a1.cdb/run.json"))["total_seconds"]  # the run the trace is of
+
+
+def disturbed(trace):
+    """The share of a run's time its busiest rank lost to something outside the run: its
+    renders' wall time beyond their thread CPU time (tdur), less all the CPU time its own
+    communication thread took (the one other thread of a rank with one worker, which the
+    script runs). Renders only: they run on a core all their time, where a write also waits
+    for the disk (fsync). A lower bound; None for a trace without CPU times."""
+    try:
+        t = json.load(open(trace))
+    except OSError:
+        return None
+    events = [e for e in t["traceEvents"] if e.get("ph") == "X"]
+    if not events or any("tdur" not in e for e in events):
+        return None
+    lost, end = {}, 0.0
+    for e in events:
+        if e["cat"] == "write":
+            continue
+        lost[e["pid"]] = lost.get(e["pid"], 0.0) + (
+            (e["dur"] - e["tdur"]) if e["cat"] == "render" else -e["tdur"])
+        end = max(end, e["ts"] + e["dur"])
+    return max(0.0, max(lost.values())) / end if end > 0 else None
+
+
+traced_disturbed = disturbed(f"{d}/a1-trace.json")
 for p in pred:
     if not os.path.exists(f"{d}/all/{p}.cdb/run.json"):
         continue  # a policy newer than the saved runs (PREDICT_ONLY)
     run = json.load(open(f"{d}/all/{p}.cdb/run.json"))
     picked = replay_pick
     print(json.dumps({"config": name, "round": int(r), "policy": p, "traced_a1": traced,
-                      "predicted": pred[p], "measured": run["total_seconds"], "picked": picked}))
+                      "predicted": pred[p], "measured": run["total_seconds"], "picked": picked,
+                      "traced_disturbed": traced_disturbed,
+                      "measured_disturbed": disturbed(f"{d}/all-trace.json.{p}.json")}))
 EOF
   done
 done
@@ -106,11 +135,22 @@ cells = {}
 for r in rows:
     cells.setdefault((r["config"], r["policy"]), []).append(r)
 # noise: how far the traced A1 run itself is from the A1 runs measured beside it
-errors, noise = [], {}
+# lost: the most any round's measured run, or the A1 run its prediction came from, lost to
+# other processes on the machine (see disturbed() above; blank without CPU times): a cell
+# above 5 % compares the model with a disturbed measurement, not with the code.
+errors, noise, quiet = [], {}, []
+
+
+def lost(rs):
+    values = [v for x in rs for v in (x.get("measured_disturbed"), x.get("traced_disturbed"))
+              if v is not None]
+    return max(values) if values else None
+
+
 with open(f"{out}/results.csv", "w") as csv:
-    csv.write("config,policy,predicted_seconds,measured_seconds,error,a1_run_to_run\n")
-    print("| configuration | policy | predicted s | measured s | error | A1 run to run |")
-    print("|---|---|---|---|---|---|")
+    csv.write("config,policy,predicted_seconds,measured_seconds,error,a1_run_to_run,lost\n")
+    print("| configuration | policy | predicted s | measured s | error | A1 run to run | lost |")
+    print("|---|---|---|---|---|---|---|")
     for (config, policy), rs in cells.items():
         p = statistics.median(x["predicted"] for x in rs)
         m = statistics.median(x["measured"] for x in rs)
@@ -120,11 +160,20 @@ with open(f"{out}/results.csv", "w") as csv:
             noise[config] = (t - statistics.median(x["measured"] for x in a1)) / t
         e = (p - m) / m
         errors.append(abs(e))
-        csv.write(f"{config},{policy},{p:.4f},{m:.4f},{e:.4f},{noise[config]:.4f}\n")
+        worst = lost(rs)
+        if worst is not None and worst <= 0.05:
+            quiet.append(abs(e))
+        shown = "" if worst is None else f"{100*worst:.0f} %"
+        csv.write(f"{config},{policy},{p:.4f},{m:.4f},{e:.4f},{noise[config]:.4f},"
+                  f"{'' if worst is None else f'{worst:.4f}'}\n")
         print(f"| {config} | {policy} | {p:.3f} | {m:.3f} | {100*e:+.1f} % | "
-              f"{100*noise[config]:+.1f} % |")
+              f"{100*noise[config]:+.1f} % | {shown} |")
 print(f"\nmedian |error| {100*statistics.median(errors):.1f} %, "
       f"within 10 %: {sum(e <= 0.10 for e in errors)} of {len(errors)}")
+if quiet:
+    print(f"over the {len(quiet)} cells no round of which lost more than 5 % to other "
+          f"processes: median |error| {100*statistics.median(quiet):.1f} %, within 10 %: "
+          f"{sum(e <= 0.10 for e in quiet)} of {len(quiet)}")
 # The policy adaptive picks on the A1 trace, by that policy's measured median, against the
 # best measured one.
 print("\n| configuration | adaptive picked | its measured s | best measured | gap |")
