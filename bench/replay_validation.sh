@@ -79,6 +79,10 @@ for c in "${configs[@]}"; do
         ' "$exe" "$d" "${args[@]}"
       echo "   round $r measured, load $(cut -d' ' -f1-3 /proc/loadavg)" >&2
     fi
+    if [ ! -f "$d/a1-trace.json" ]; then
+      echo "   round $r has no trace (its measurement failed): left out" >&2
+      continue
+    fi
     "$exe" replay "$d/a1-trace.json" --policy all --json >"$d/predicted.json"
     /usr/bin/python3 - "$d" "$name" "$r" >>"$out/rows.jsonl" <<'EOF'
 import json, sys, os
@@ -184,7 +188,7 @@ for config in configs:
     med = {p: statistics.median(x["measured"] for x in rs)
            for (c, p), rs in cells.items() if c == config and p != "adaptive"}
     picks = [x["picked"] for x in cells[(config, "adaptive")] if x["picked"]]
-    picked = max(set(picks), key=picks.count) if picks else ""
+    picked = max(sorted(set(picks)), key=picks.count) if picks else ""  # ties: by name
     best = min(med, key=med.get)
     gap = (med[picked] - med[best]) / med[best] if picked in med else float("nan")
     within += gap <= 0.05

@@ -384,7 +384,7 @@ void read_trace_events(const Reader& in, const json& events, MeasuredRun& run) {
   // local task of their rank after their last rank arrived, their threads'
   // CPU time over that time (when the model counts them busy; what a wait
   // for the arrival took, polling, counts too). That is the core the locals
-  // lost to them: A1's composites beside a write take 0.12-0.16, where one
+  // lost to them: A1's composites beside a write take 0.12-0.37, where one
   // with nothing beside it runs 0.96-1.0 of its time. The model keeps
   // kCollectiveCoreShare all the same: the simulator's fluid sharing cannot
   // see that a composite beside a write waits for its partner a time slice
