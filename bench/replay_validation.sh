@@ -6,6 +6,17 @@
 # (predicted, measured, error), whether the policy adaptive picked measured within 5 % of the
 # best, and writes out/replay_validation/results.csv.
 #   bench/replay_validation.sh            (needs /usr/bin/python3; about 10 minutes)
+# SET chooses the configurations:
+#   main     (default) the six the model was developed on;
+#   groups   issue 30.6's error groups: budgeted explorable 512x384, the wavelet mesh at 512^2,
+#            the slice at 384^2 (the model was tuned on these too);
+#   heldout  jobs chosen and committed before their errors were seen, never tuned on: the
+#            check that a model change holds beyond the jobs it was made on;
+#   all      the three together.
+# A configuration is "workload camera type WxH images [budget]"; workload "mesh" is the
+# wavelet contour (MESH, default OUT/wavelet.ply, made once by build/bench/wavelet_mesh). LOCK=1 takes /work/cpu.lock
+# exclusively around each round's runs (not around the replays), so a long set never holds
+# the machine for more than one round.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 . tools/env.sh
@@ -13,8 +24,9 @@ exe=${EXE:-build/tools/cinesched}
 out=${OUT:-out/replay_validation}
 rounds=${ROUNDS:-3}
 repeat=${REPEAT:-2}
+set_name=${SET:-main}
 mkdir -p "$out"
-configs=(
+main=(
   "imbalanced inverse-cinema static 512x512 40"
   "imbalanced cinema explorable 512x512 40"
   "balanced cinema static 1024x1024 20"
@@ -22,23 +34,54 @@ configs=(
   "slice cinema explorable 512x512 40"
   "imbalanced inverse-cinema static 1024x1024 20"
 )
+groups=(
+  "isosurface cinema explorable 512x384 30 45MiB"
+  "mesh cinema static 512x512 20"
+  "slice surface static 384x384 24"
+)
+heldout=(
+  "balanced surface explorable 384x512 24 40MiB"
+  "mesh inverse-cinema explorable 512x384 20"
+  "imbalanced cinema static 640x480 30 24MiB"
+  "isosurface surface static 512x512 30"
+)
+case $set_name in
+  main) configs=("${main[@]}") ;;
+  groups) configs=("${groups[@]}") ;;
+  heldout) configs=("${heldout[@]}") ;;
+  all) configs=("${main[@]}" "${groups[@]}" "${heldout[@]}") ;;
+  *) echo "SET='$set_name' (allowed: main, groups, heldout, all)" >&2; exit 2 ;;
+esac
 # CONFIGS="workload camera type WxH images;..." replaces the list (a quick look at one).
 if [ -n "${CONFIGS:-}" ]; then IFS=';' read -r -a configs <<<"$CONFIGS"; fi
 : >"$out/rows.jsonl"
 for c in "${configs[@]}"; do
-  read -r workload camera type res images <<<"$c"
-  name="$workload-$camera-$type-$res-$images"
+  read -r workload camera type res images budget <<<"$c"
+  name="$workload-$camera-$type-$res-$images${budget:+-$budget}"
+  if [ "$workload" = mesh ]; then
+    mesh=${MESH:-$out/wavelet.ply}
+    [ -s "$mesh" ] || build/bench/wavelet_mesh --out "$mesh" >/dev/null
+    workload=mesh:$mesh
+  fi
   args=(--workload "$workload" --camera "$camera" --type "$type" --resolution "$res"
-    --images "$images" --cells 64 --repeat "$repeat")
+    --images "$images" --cells 64 --repeat "$repeat" ${budget:+--budget "$budget"})
   echo "== $name" >&2
   for r in $(seq "$rounds"); do
     d="$out/$name/round$r"
     # PREDICT_ONLY=1: replay the traces an earlier run recorded (another model, same runs).
     if [ -z "${PREDICT_ONLY:-}" ]; then
       rm -rf "$d" && mkdir -p "$d"
-      mpiexec -n 2 "$exe" --log-level warn render "${args[@]}" --policy traditional \
-        --trace "$d/a1-trace.json" --out "$d/a1.cdb" >/dev/null
-      mpiexec -n 2 "$exe" --log-level warn render "${args[@]}" --policy all --out "$d/all" >/dev/null
+      ${LOCK:+flock -x /work/cpu.lock} bash -c '
+        mpiexec -n 2 "$0" --log-level warn render "${@:2}" --policy traditional \
+          --trace "$1/a1-trace.json" --out "$1/a1.cdb" >/dev/null
+        mpiexec -n 2 "$0" --log-level warn render "${@:2}" --policy all --out "$1/all" \
+          --trace "$1/all-trace.json" >/dev/null
+        ' "$exe" "$d" "${args[@]}"
+      echo "   round $r measured, load $(cut -d' ' -f1-3 /proc/loadavg)" >&2
+    fi
+    if [ ! -f "$d/a1-trace.json" ]; then
+      echo "   round $r has no trace (its measurement failed): left out" >&2
+      continue
     fi
     "$exe" replay "$d/a1-trace.json" --policy all --json >"$d/predicted.json"
     /usr/bin/python3 - "$d" "$name" "$r" >>"$out/rows.jsonl" <<'EOF'
@@ -50,13 +93,41 @@ pred = {p["policy"]: p["total_seconds"] for p in predicted}
 replay_pick = {p["policy"]: p.get("policy_details", {}).get("chosen_policy", "")
                for p in predicted}.get("adaptive", "")
 traced = json.load(open(f"{d}/a1.cdb/run.json"))["total_seconds"]  # the run the trace is of
+
+
+def disturbed(trace):
+    """The share of a run's time its busiest rank lost to something outside the run: its
+    renders' wall time beyond their thread CPU time (tdur), less all the CPU time its own
+    communication thread took (the one other thread of a rank with one worker, which the
+    script runs). Renders only: they run on a core all their time, where a write also waits
+    for the disk (fsync). A lower bound; None for a trace without CPU times."""
+    try:
+        t = json.load(open(trace))
+    except OSError:
+        return None
+    events = [e for e in t["traceEvents"] if e.get("ph") == "X"]
+    if not events or any("tdur" not in e for e in events):
+        return None
+    lost, end = {}, 0.0
+    for e in events:
+        if e["cat"] == "write":
+            continue
+        lost[e["pid"]] = lost.get(e["pid"], 0.0) + (
+            (e["dur"] - e["tdur"]) if e["cat"] == "render" else -e["tdur"])
+        end = max(end, e["ts"] + e["dur"])
+    return max(0.0, max(lost.values())) / end if end > 0 else None
+
+
+traced_disturbed = disturbed(f"{d}/a1-trace.json")
 for p in pred:
     if not os.path.exists(f"{d}/all/{p}.cdb/run.json"):
         continue  # a policy newer than the saved runs (PREDICT_ONLY)
     run = json.load(open(f"{d}/all/{p}.cdb/run.json"))
     picked = replay_pick
     print(json.dumps({"config": name, "round": int(r), "policy": p, "traced_a1": traced,
-                      "predicted": pred[p], "measured": run["total_seconds"], "picked": picked}))
+                      "predicted": pred[p], "measured": run["total_seconds"], "picked": picked,
+                      "traced_disturbed": traced_disturbed,
+                      "measured_disturbed": disturbed(f"{d}/all-trace.json.{p}.json")}))
 EOF
   done
 done
@@ -68,11 +139,22 @@ cells = {}
 for r in rows:
     cells.setdefault((r["config"], r["policy"]), []).append(r)
 # noise: how far the traced A1 run itself is from the A1 runs measured beside it
-errors, noise = [], {}
+# lost: the most any round's measured run, or the A1 run its prediction came from, lost to
+# other processes on the machine (see disturbed() above; blank without CPU times): a cell
+# above 5 % compares the model with a disturbed measurement, not with the code.
+errors, noise, quiet = [], {}, []
+
+
+def lost(rs):
+    values = [v for x in rs for v in (x.get("measured_disturbed"), x.get("traced_disturbed"))
+              if v is not None]
+    return max(values) if values else None
+
+
 with open(f"{out}/results.csv", "w") as csv:
-    csv.write("config,policy,predicted_seconds,measured_seconds,error,a1_run_to_run\n")
-    print("| configuration | policy | predicted s | measured s | error | A1 run to run |")
-    print("|---|---|---|---|---|---|")
+    csv.write("config,policy,predicted_seconds,measured_seconds,error,a1_run_to_run,lost\n")
+    print("| configuration | policy | predicted s | measured s | error | A1 run to run | lost |")
+    print("|---|---|---|---|---|---|---|")
     for (config, policy), rs in cells.items():
         p = statistics.median(x["predicted"] for x in rs)
         m = statistics.median(x["measured"] for x in rs)
@@ -82,11 +164,20 @@ with open(f"{out}/results.csv", "w") as csv:
             noise[config] = (t - statistics.median(x["measured"] for x in a1)) / t
         e = (p - m) / m
         errors.append(abs(e))
-        csv.write(f"{config},{policy},{p:.4f},{m:.4f},{e:.4f},{noise[config]:.4f}\n")
+        worst = lost(rs)
+        if worst is not None and worst <= 0.05:
+            quiet.append(abs(e))
+        shown = "" if worst is None else f"{100*worst:.0f} %"
+        csv.write(f"{config},{policy},{p:.4f},{m:.4f},{e:.4f},{noise[config]:.4f},"
+                  f"{'' if worst is None else f'{worst:.4f}'}\n")
         print(f"| {config} | {policy} | {p:.3f} | {m:.3f} | {100*e:+.1f} % | "
-              f"{100*noise[config]:+.1f} % |")
+              f"{100*noise[config]:+.1f} % | {shown} |")
 print(f"\nmedian |error| {100*statistics.median(errors):.1f} %, "
       f"within 10 %: {sum(e <= 0.10 for e in errors)} of {len(errors)}")
+if quiet:
+    print(f"over the {len(quiet)} cells no round of which lost more than 5 % to other "
+          f"processes: median |error| {100*statistics.median(quiet):.1f} %, within 10 %: "
+          f"{sum(e <= 0.10 for e in quiet)} of {len(quiet)}")
 # The policy adaptive picks on the A1 trace, by that policy's measured median, against the
 # best measured one.
 print("\n| configuration | adaptive picked | its measured s | best measured | gap |")
@@ -97,7 +188,7 @@ for config in configs:
     med = {p: statistics.median(x["measured"] for x in rs)
            for (c, p), rs in cells.items() if c == config and p != "adaptive"}
     picks = [x["picked"] for x in cells[(config, "adaptive")] if x["picked"]]
-    picked = max(set(picks), key=picks.count) if picks else ""
+    picked = max(sorted(set(picks)), key=picks.count) if picks else ""  # ties: by name
     best = min(med, key=med.get)
     gap = (med[picked] - med[best]) / med[best] if picked in med else float("nan")
     within += gap <= 0.05

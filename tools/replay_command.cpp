@@ -211,7 +211,7 @@ void print_text(const ReplayResult& r, std::ostream& out) {
 
 // The check's warning, then the predictions as the table or as JSON.
 void print_result(const ReplayFlags& flags, const ReplayResult& result) {
-  if (result.check && !result.check->within_tolerance()) {
+  if (result.check && !result.check->warning().empty()) {
     std::cerr << "cinesched replay: warning: " << result.check->warning() << '\n';
   }
   if (flags.json) {
