@@ -35,6 +35,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <optional>
 #include <random>
 #include <span>
 #include <string>
@@ -315,9 +316,15 @@ int main(int argc, char** argv) {
         }
         CompositeOptions options;
         options.algorithm = entry.kind;
-        auto report = [&](const char* mode, std::span<const int> owners, const Row& row) {
+        double ci_model_ms = 0;  // C(i)'s, for the rows of n C(i)
+        // `fitted`: the row is one collective the model describes (n C(i)
+        // in a row are n of them; their model ms is C(i)'s).
+        auto report = [&](const char* mode, std::span<const int> owners, const Row& row,
+                          bool fitted = true) {
           const int n = int(owners.size());
-          const double model_ms = sample(type, n, row, owners, all, all, false, options);
+          const double model_ms =
+              fitted ? sample(type, n, row, owners, all, all, false, options) : ci_model_ms;
+          if (fitted && n == 1) ci_model_ms = model_ms;
           if (!root) return;
           const double image_gbs = double(n) * double(local.bytes()) / row.seconds / 1e9;
           const double wire_gbs = double(row.wire) / row.seconds / 1e9;
@@ -336,6 +343,16 @@ int main(int argc, char** argv) {
           // pixels, and n copies of 16 MiB would not fit next to the outputs.
           const std::vector<const Image*> locals(std::size_t(n), &local);
           const int reps = quick ? 1 : (n > 10 ? 3 : 5);
+          // n C(i) in a row with every output kept, as a batch keeps its n:
+          // the row above reuses one output, which stays in the cache.
+          const std::vector<int> one_each(std::size_t(n), 0);
+          report("C(i) x n, outputs kept", one_each,
+                 measure(comm, reps, [&](CompositeStats& stats) {
+                   std::vector<std::optional<Image>> kept;
+                   for (int i = 0; i < n; ++i) {
+                     kept.push_back(cinesched::composite_image(context, local, 0, options, stats));
+                   }
+                 }));
           const std::vector<int> owners = cinesched::default_owners(n, ranks);
           report("MC no gather (A4)", owners, measure(comm, reps, [&](CompositeStats& stats) {
                    cinesched::multi_composite(context, locals, owners, options, stats);
