@@ -100,8 +100,8 @@ std::vector<Image> multi_composite(CompositeContext& context, std::span<const Im
     }
   }
   agree(own, error, signature, "multi_composite");
-  // A batch goes as groups of a multiple of P consecutive images (one per
-  // owner under default_owners) of about kGroupBytes, each group one
+  // A batch goes as groups of consecutive images (P of them, one per owner,
+  // under default_owners) of about kGroupBytes, each group one
   // swap_composite: every message of a group is posted at once, and a whole
   // batch in flight streams every buffer, sub-image and output through
   // memory, where a group's stay in the cache between encoding, sending and
@@ -110,9 +110,18 @@ std::vector<Image> multi_composite(CompositeContext& context, std::span<const Im
   const std::size_t n = locals.size();
   std::size_t bytes = 0;
   for (const Image* image : locals) bytes = std::max(bytes, image->bytes());
+  // A group holds per_owner images of each owner the batch has: with every
+  // image on one rank (MC then gather in one step) a group of P images had
+  // each rank composite whole images, most of them to send on, twice the
+  // working set of C(i)'s halves: 5-20 % slower per image than C(i) keeping
+  // its outputs on dense 1024^2 images at 2 ranks, and equal with one image
+  // per group (docs/PERFORMANCE.md, "Compositing against IceT").
+  std::vector<bool> is_owner(std::size_t(ranks), false);
+  for (const int o : owners) is_owner[std::size_t(o)] = true;
+  const std::size_t distinct = std::size_t(std::count(is_owner.begin(), is_owner.end(), true));
   const std::size_t per_owner =
       std::max<std::size_t>(1, kGroupBytes / std::max<std::size_t>(1, bytes * std::size_t(ranks)));
-  const std::size_t group = per_owner * std::size_t(ranks);
+  const std::size_t group = per_owner * std::max<std::size_t>(1, distinct);
   if (n <= group) return swap_composite(context, *schedule, locals, owners, stats);
   std::vector<Image> owned;
   for (std::size_t first = 0; first < n; first += group) {

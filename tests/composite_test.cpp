@@ -624,6 +624,38 @@ TEST(MultiComposite, TinyAndEmptyImagesLeaveSomeRanksNothing) {
   }
 }
 
+// Images of 6 MiB: a batch goes as groups of about 16 MiB (composite/compositor.cpp),
+// one image per group when all go to one rank, and the owners' images come back
+// in batch order, equal to the reference, whichever groups they were cut into.
+TEST(MultiComposite, BatchesOfLargeImagesGoInGroupsWithTheSameImages) {
+  const Comm comm = world();
+  CompositeContext ctx(comm);
+  const Size size{1024, 768};
+  constexpr int n = 3;
+  std::vector<Image> locals;
+  for (int i = 0; i < n; ++i) {
+    locals.push_back(make_subimage(ImageType::static_color, size, comm.rank(), i, 41));
+  }
+  std::vector<const Image*> ptrs;
+  for (const Image& im : locals) ptrs.push_back(&im);
+  const int last = comm.size() - 1;
+  for (const std::vector<int>& owners :
+       {default_owners(n, comm.size()), std::vector<int>(n, last)}) {
+    CompositeOptions options;
+    options.algorithm = CompositorKind::radix_k;
+    CompositeStats stats;
+    const std::vector<Image> owned = multi_composite(ctx, ptrs, owners, options, stats);
+    EXPECT_EQ(std::ptrdiff_t(owned.size()), std::count(owners.begin(), owners.end(), comm.rank()));
+    std::size_t j = 0;
+    for (int i = 0; i < n && j < owned.size(); ++i) {
+      if (owners[i] != comm.rank()) continue;
+      EXPECT_EQ(
+          mismatches(owned[j++], reference(ImageType::static_color, size, comm.size(), i, 41)), 0u)
+          << "image " << i << (owners[0] == owners[1] ? ", all on one rank" : "");
+    }
+  }
+}
+
 TEST(MultiComposite, EmptyBatchIsANoOp) {
   const Comm comm = world();
   CompositeContext ctx(comm);
