@@ -195,6 +195,12 @@ struct Pass {
   // of IceT with depth collected too (as cinesched's C(i) does), of C(i)
   // and of the no-gather batch.
   Spent icet, icet_depth, ci, batch;
+  // IceT's own phase timers (icetGetDoublev ICET_*_TIME after each call) of
+  // its default run, summed over the images, seconds: compress (encoding
+  // active pixels), interlace, blend (compare depths), collect (the gather
+  // to rank 0) and composite (the whole of icetCompositeImage's compositing).
+  double icet_compress = 0, icet_interlace = 0, icet_blend = 0, icet_collect = 0,
+         icet_composite = 0;
   std::size_t mismatched = 0;  // pixels, over every image and both IceT runs (rank 0)
   std::size_t depth_ties = 0;  // pixels where ranks' fragments lie at equal depth
 };
@@ -331,6 +337,18 @@ int run(const Comm& comm, const fs::path& dir, int passes) {
           return icetCompositeImage(in.colour.data(), in.depth.data(), in.viewport, nullptr,
                                     nullptr, background);
         });
+        if (!with_depth) {
+          auto add = [](double& sum, IceTEnum timer) {
+            IceTDouble t = 0;
+            icetGetDoublev(timer, &t);
+            sum += t;
+          };
+          add(r.icet_compress, ICET_COMPRESS_TIME);
+          add(r.icet_interlace, ICET_INTERLACE_TIME);
+          add(r.icet_blend, ICET_BLEND_TIME);
+          add(r.icet_collect, ICET_COLLECT_TIME);
+          add(r.icet_composite, ICET_COMPOSITE_TIME);
+        }
         if (!check || comm.rank() != 0) continue;
         if (icetImageGetWidth(result) != width || icetImageGetHeight(result) != height) {
           throw std::runtime_error("IceT's image on rank 0 is not the whole image");
@@ -356,6 +374,10 @@ int run(const Comm& comm, const fs::path& dir, int passes) {
     auto per_image = [&](const Spent& s) {
       return Spent{ms_per_image(comm, s.wall, n), ms_per_image(comm, s.cpu, n)};
     };
+    for (double* t :
+         {&r.icet_compress, &r.icet_interlace, &r.icet_blend, &r.icet_collect, &r.icet_composite}) {
+      *t = ms_per_image(comm, *t, n);
+    }
     r.icet = per_image(icet_s);
     r.icet_depth = per_image(icet_depth_s);
     r.ci = per_image(ci_s);
@@ -392,9 +414,20 @@ int run(const Comm& comm, const fs::path& dir, int passes) {
                      {"ci_ms", r.ci.wall},
                      {"ci_cpu_ms", r.ci.cpu},
                      {"batch_ms", r.batch.wall},
-                     {"batch_cpu_ms", r.batch.cpu}});
+                     {"batch_cpu_ms", r.batch.cpu},
+                     {"icet_phases_ms",
+                      {{"compress", r.icet_compress},
+                       {"interlace", r.icet_interlace},
+                       {"blend", r.icet_blend},
+                       {"collect", r.icet_collect},
+                       {"composite", r.icet_composite}}}});
     }
     const Pass& last = results.back();
+    std::printf(
+        "IceT's phase timers, last pass, slowest rank, ms per image: compress %.3f, interlace "
+        "%.3f, blend %.3f, collect %.3f, composite %.3f (of %.3f wall)\n",
+        last.icet_compress, last.icet_interlace, last.icet_blend, last.icet_collect,
+        last.icet_composite, last.icet.wall);
     std::printf(
         "mismatched pixels (IceT, colour alone and with depth, against cinesched's C(i), last "
         "pass): %zu of 2 x %zu; pixels where ranks' fragments tie in depth: %zu\n",
