@@ -121,7 +121,13 @@ std::vector<Image> multi_composite(CompositeContext& context, std::span<const Im
   const std::size_t distinct = std::size_t(std::count(is_owner.begin(), is_owner.end(), true));
   const std::size_t per_owner =
       std::max<std::size_t>(1, kGroupBytes / std::max<std::size_t>(1, bytes * std::size_t(ranks)));
-  const std::size_t group = per_owner * std::max<std::size_t>(1, distinct);
+  // Small images still go P or more at a time (as many as fill half a
+  // group), so that where one image's exchange is latency rather than bytes
+  // (many ranks, few pixels each) a batch to one rank keeps its amortisation.
+  const std::size_t latency_floor =
+      std::min<std::size_t>(std::size_t(ranks), kGroupBytes / std::max<std::size_t>(1, 2 * bytes));
+  const std::size_t group =
+      std::max({per_owner * std::max<std::size_t>(1, distinct), latency_floor, std::size_t(1)});
   if (n <= group) return swap_composite(context, *schedule, locals, owners, stats);
   std::vector<Image> owned;
   for (std::size_t first = 0; first < n; first += group) {
