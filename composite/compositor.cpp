@@ -113,15 +113,16 @@ std::vector<Image> multi_composite(CompositeContext& context, std::span<const Im
   // A group holds per_owner images of each owner the batch has: with every
   // image on one rank (MC then gather in one step) a group of P images had
   // each rank composite whole images, most of them to send on, twice the
-  // working set of C(i)'s halves: 5-20 % slower per image than C(i) keeping
-  // its outputs on dense 1024^2 images at 2 ranks, and equal with one image
-  // per group (docs/PERFORMANCE.md, "Compositing against IceT").
+  // working set of C(i)'s halves: 12-19 % slower per image than C(i) on
+  // dense explorable 1024^2 images at 2 ranks, and with one image per group
+  // equal to C(i) keeping its outputs (docs/PERFORMANCE.md, "Compositing
+  // what was drawn").
   std::vector<bool> is_owner(std::size_t(ranks), false);
   for (const int o : owners) is_owner[std::size_t(o)] = true;
   const std::size_t distinct = std::size_t(std::count(is_owner.begin(), is_owner.end(), true));
   const std::size_t per_owner =
       std::max<std::size_t>(1, kGroupBytes / std::max<std::size_t>(1, bytes * std::size_t(ranks)));
-  // Small images still go P or more at a time (as many as fill half a
+  // Small images still go up to P at a time (as many as fill half a
   // group), so that where one image's exchange is latency rather than bytes
   // (many ranks, few pixels each) a batch to one rank keeps its amortisation.
   const std::size_t latency_floor =
