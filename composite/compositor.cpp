@@ -100,8 +100,8 @@ std::vector<Image> multi_composite(CompositeContext& context, std::span<const Im
     }
   }
   agree(own, error, signature, "multi_composite");
-  // A batch goes as groups of a multiple of P consecutive images (one per
-  // owner under default_owners) of about kGroupBytes, each group one
+  // A batch goes as groups of consecutive images (P of them, one per owner,
+  // under default_owners) of about kGroupBytes, each group one
   // swap_composite: every message of a group is posted at once, and a whole
   // batch in flight streams every buffer, sub-image and output through
   // memory, where a group's stay in the cache between encoding, sending and
@@ -110,9 +110,25 @@ std::vector<Image> multi_composite(CompositeContext& context, std::span<const Im
   const std::size_t n = locals.size();
   std::size_t bytes = 0;
   for (const Image* image : locals) bytes = std::max(bytes, image->bytes());
+  // A group holds per_owner images of each owner the batch has: with every
+  // image on one rank (MC then gather in one step) a group of P images had
+  // each rank composite whole images, most of them to send on, twice the
+  // working set of C(i)'s halves: 12-19 % slower per image than C(i) on
+  // dense explorable 1024^2 images at 2 ranks, and with one image per group
+  // equal to C(i) keeping its outputs (docs/PERFORMANCE.md, "Compositing
+  // what was drawn").
+  std::vector<bool> is_owner(std::size_t(ranks), false);
+  for (const int o : owners) is_owner[std::size_t(o)] = true;
+  const std::size_t distinct = std::size_t(std::count(is_owner.begin(), is_owner.end(), true));
   const std::size_t per_owner =
       std::max<std::size_t>(1, kGroupBytes / std::max<std::size_t>(1, bytes * std::size_t(ranks)));
-  const std::size_t group = per_owner * std::size_t(ranks);
+  // Small images still go up to P at a time (as many as fill half a
+  // group), so that where one image's exchange is latency rather than bytes
+  // (many ranks, few pixels each) a batch to one rank keeps its amortisation.
+  const std::size_t latency_floor =
+      std::min<std::size_t>(std::size_t(ranks), kGroupBytes / std::max<std::size_t>(1, 2 * bytes));
+  const std::size_t group =
+      std::max({per_owner * std::max<std::size_t>(1, distinct), latency_floor, std::size_t(1)});
   if (n <= group) return swap_composite(context, *schedule, locals, owners, stats);
   std::vector<Image> owned;
   for (std::size_t first = 0; first < n; first += group) {
