@@ -1,6 +1,7 @@
 #include "runtime/trace.hpp"
 
 #include <climits>
+#include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -47,6 +48,11 @@ void write_trace_file(const std::string& path, const nlohmann::json& events,
                       const std::string& metadata_json) {
   nlohmann::json file{{"traceEvents", events}, {"displayTimeUnit", "ms"}};
   if (!metadata_json.empty()) file["cinesched"] = nlohmann::json::parse(metadata_json);
+  // A new directory as a database's (tasks/database_directory.hpp): the
+  // caller's checks accept a path whose directories can be made.
+  const std::filesystem::path dir = std::filesystem::path(path).parent_path();
+  std::error_code ec;  // a directory that cannot be made fails the open below
+  if (!dir.empty()) std::filesystem::create_directories(dir, ec);
   std::ofstream out(path);
   if (!out) throw std::runtime_error("cannot write trace file '" + path + "'");
   out << file.dump() << '\n';

@@ -51,7 +51,7 @@ class TraceRecorder : public Observer {
   /// trace there (collective: every rank calls it). `metadata_json`, if not
   /// empty, is a JSON text that goes under the file's top-level "cinesched"
   /// key (rank 0's is written): what the run was, so that the trace alone can
-  /// be replayed.
+  /// be replayed. Both make the file's missing directories.
   void write_chrome_trace(const Comm& comm, const std::string& path,
                           const std::string& metadata_json = {}) const;
   /// Writes the records of every rank this recorder saw, no MPI: for a

@@ -84,11 +84,13 @@ cinesched_unit_test(measured_run_test SOURCES measured_run_test.cpp DEPS cinesch
 cinesched_unit_test(image_files_test SOURCES image_files_test.cpp
   DEPS cinesched::tasks OpenImageIO::OpenImageIO)
 target_compile_definitions(image_files_test PRIVATE CINESCHED_PNGCHECK="${CINESCHED_PNGCHECK}")
-# cli_test(name RC rc REGEX re... [NP n] ARGS args...): one command line of
-# the cinesched executable, optionally under mpiexec, with its expected exit
-# code and output; bad input must leave no output directory behind.
+# cli_test(name RC rc REGEX re... [NP n] [FRESH dir] [CREATES file...] ARGS
+# args...): one command line of the cinesched executable, optionally under
+# mpiexec, with its expected exit code and output; bad input must leave no
+# output directory behind. FRESH is removed before the command runs, and each
+# of CREATES must exist afterwards.
 function(cli_test name)
-  cmake_parse_arguments(ARG "" "RC;NP" "REGEX;ARGS;MPIEXEC_FLAGS" ${ARGN})
+  cmake_parse_arguments(ARG "" "RC;NP;FRESH" "REGEX;ARGS;MPIEXEC_FLAGS;CREATES" ${ARGN})
   set(out ${CMAKE_CURRENT_BINARY_DIR}/cli_${name}.out)
   set(cmd $<TARGET_FILE:cinesched>)
   if(ARG_NP)
@@ -98,6 +100,7 @@ function(cli_test name)
   string(REPLACE ";" "|" cmd_list "${cmd};${ARG_ARGS}")
   string(REPLACE "@OUT@" "${out}" cmd_list "${cmd_list}")
   string(REPLACE ";" "|" regex_list "${ARG_REGEX}")
+  string(REPLACE ";" "|" creates_list "${ARG_CREATES}")
   # A failing command's own --out (not @OUT@) must be left as it was.
   set(keep "")
   list(FIND ARG_ARGS "--out" at)
@@ -111,6 +114,7 @@ function(cli_test name)
   add_test(NAME cli_${name}
     COMMAND ${CMAKE_COMMAND} "-DCMD=${cmd_list}" -DEXPECT_RC=${ARG_RC}
             "-DEXPECT_REGEX=${regex_list}" -DNO_PATH=${out} ${keep}
+            "-DFRESH=${ARG_FRESH}" "-DCREATES=${creates_list}"
             -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_expect.cmake)
   set_tests_properties(cli_${name} PROPERTIES ENVIRONMENT "${CINESCHED_MPI_ENV}"
                        RESOURCE_LOCK mpi TIMEOUT 120)
@@ -158,6 +162,18 @@ cli_test(run_failed_removes_staging RC 3 NP 2
          ARGS render --images 2 --resolution 32x32 --cells 8 --trace /dev/full --out @OUT@)
 cli_test(trace_unwritable RC 2 REGEX "--trace: ./etc/hostname. is not a directory"
          ARGS render --images 1 --trace /etc/hostname/trace.json --out @OUT@)
+# A --trace in a directory that does not exist yet gets it, as --out and
+# --dump-subimages do (the check accepted it: it could be made).
+set(trace_dir ${CMAKE_CURRENT_BINARY_DIR}/cli_trace_new_dir)
+cli_test(trace_new_directory RC 0 REGEX "Cinema database: " FRESH ${trace_dir}
+         CREATES ${trace_dir}/a/b/t.json
+         ARGS render --images 2 --resolution 32x32 --cells 8 --trace ${trace_dir}/a/b/t.json
+              --out ${trace_dir}/db.cdb)
+set(trace_dir ${CMAKE_CURRENT_BINARY_DIR}/cli_trace_new_dir_all)
+cli_test(trace_new_directory_all_np2 RC 0 NP 2 REGEX "speed-up" FRESH ${trace_dir}
+         CREATES ${trace_dir}/a/t.json.traditional.json ${trace_dir}/a/t.json.adaptive.json
+         ARGS render --policy all --images 2 --resolution 32x32 --cells 8
+              --trace ${trace_dir}/a/t.json --out ${trace_dir}/all)
 # Bad mesh files (written by the fixture's script) are bad input: refused
 # on every rank before any output exists, exit 2, naming --workload and the
 # file. Each of these crashed, hung, was cut short silently or ended in

@@ -6,8 +6,13 @@
 #   KEEP_PATH     a path the command failed to write (a --out of the test's
 #                 own): afterwards as it was before, file for file, and
 #                 nothing beside it (KEEP_PATH.partial-*, KEEP_PATH.lock)
+#   FRESH         a directory removed before the command runs
+#   CREATES       files (a |-list) the command must have written
 #   EXPECT_CSV, EXPECT_ROWS  a data.csv the command wrote and its row count
 string(REPLACE "|" ";" CMD "${CMD}")
+if(FRESH)
+  file(REMOVE_RECURSE "${FRESH}")
+endif()
 if(NO_PATH)  # what an earlier run of this test left would be mistaken for this run's
   file(GLOB stale "${NO_PATH}.partial-*" "${NO_PATH}.lock")
   file(REMOVE_RECURSE "${NO_PATH}" ${stale})
@@ -76,4 +81,10 @@ if(KEEP_PATH)
     message(FATAL_ERROR "left beside '${KEEP_PATH}': ${beside_after}")
   endif()
 endif()
+string(REPLACE "|" ";" CREATES "${CREATES}")
+foreach(f IN LISTS CREATES)
+  if(NOT EXISTS "${f}")
+    message(FATAL_ERROR "'${f}' was not written:\n${all}")
+  endif()
+endforeach()
 include(${CMAKE_CURRENT_LIST_DIR}/expect_csv_rows.cmake)
