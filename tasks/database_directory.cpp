@@ -40,6 +40,12 @@ std::string quoted(const fs::path& p) { return "'" + p.string() + "'"; }
 
 std::string errno_text() { return std::strerror(errno); }
 
+// The directory `path` is in: "." for a relative name with no directory
+// part ("db.cdb"), whose parent_path() is empty.
+fs::path directory_of(const fs::path& path) {
+  return path.has_parent_path() ? path.parent_path() : fs::path(".");
+}
+
 // The sorted names in `dir`; throws if it holds anything but regular files.
 std::set<std::string> file_names(const fs::path& dir) {
   std::set<std::string> names;
@@ -183,7 +189,7 @@ bool is_ours(const fs::path& dir, const fs::path& target) {
 std::string staging_names_problem(const fs::path& target) {
   const std::string prefix = target.filename().string() + ".partial";
   std::error_code ec;
-  for (const fs::directory_entry& e : fs::directory_iterator(target.parent_path(), ec)) {
+  for (const fs::directory_entry& e : fs::directory_iterator(directory_of(target), ec)) {
     const std::string name = e.path().filename().string();
     if ((name == prefix || name.starts_with(prefix + "-")) && !is_ours(e.path(), target)) {
       return quoted(e.path()) + " is in the way: this program stages " + quoted(target) +
@@ -317,7 +323,7 @@ std::string database_replace_problem(const fs::path& target, SealedLayout layout
 }
 
 OutputLock::OutputLock(const fs::path& target) : path_(target.string() + ".lock") {
-  fs::create_directories(path_.parent_path());
+  fs::create_directories(directory_of(path_));
   std::lock_guard guard(held_mutex);
   auto& locks = held_locks();
   if (auto it = locks.find(path_.string()); it != locks.end() && it->second.pid == ::getpid()) {
@@ -392,7 +398,7 @@ std::vector<std::string> recover_interrupted(const fs::path& target, const fs::p
   std::vector<std::string> actions;
   std::vector<fs::path> sealed_new, sealed_old, leftovers;
   std::error_code ec;
-  for (const fs::directory_entry& e : fs::directory_iterator(target.parent_path(), ec)) {
+  for (const fs::directory_entry& e : fs::directory_iterator(directory_of(target), ec)) {
     const std::string name = e.path().filename().string();
     if (!is_ours(e.path(), target)) continue;
     if (!spare.empty() && e.path() == spare) continue;
@@ -430,7 +436,7 @@ fs::path find_interrupted(const fs::path& target, const std::string& job) {
   fs::path best;
   std::size_t best_files = 0;
   std::error_code ec;
-  for (const fs::directory_entry& e : fs::directory_iterator(target.parent_path(), ec)) {
+  for (const fs::directory_entry& e : fs::directory_iterator(directory_of(target), ec)) {
     const fs::path& dir = e.path();
     if (!is_staging_name(dir.filename().string(), prefix) ||
         dir.filename().string().ends_with(".old") ||
@@ -480,7 +486,7 @@ std::string sealed_job(const fs::path& dir) {
 StagedDatabase::StagedDatabase(const fs::path& target, const std::string& job,
                                const fs::path& adopt)
     : target_(target), job_(job) {
-  fs::create_directories(target.parent_path());
+  fs::create_directories(directory_of(target));
   dir_ = make_staging_directory(target);
   if (!adopt.empty()) {
     // One rename onto the empty directory: a kill leaves the files under
@@ -609,7 +615,7 @@ void StagedDatabase::seal(SealedLayout layout) {
   } else {
     throw std::runtime_error("cannot replace " + quoted(target_) + ": " + errno_text());
   }
-  sync_path(target_.parent_path());
+  sync_path(directory_of(target_));
 }
 
 namespace {
@@ -628,7 +634,7 @@ std::set<std::string> owned_files(const fs::path& dir) {
 std::string owned_file_problem(const fs::path& file) {
   std::error_code ec;
   if (!fs::exists(fs::symlink_status(file, ec))) return {};
-  if (owned_files(file.parent_path()).contains(file.filename().string()) &&
+  if (owned_files(directory_of(file)).contains(file.filename().string()) &&
       fs::is_regular_file(fs::symlink_status(file, ec))) {
     return {};
   }
@@ -636,7 +642,7 @@ std::string owned_file_problem(const fs::path& file) {
 }
 
 void write_owned_file(const fs::path& file, const std::string& text) {
-  const fs::path dir = file.parent_path();
+  const fs::path dir = directory_of(file);
   std::set<std::string> names = owned_files(dir);
   if (names.insert(file.filename().string()).second) {
     // Listed before it exists: a kill between the two leaves a name whose

@@ -31,6 +31,10 @@ for f in "$work"/static.cdb/image_*.png; do
   fi
 done
 grep -q '"colour_map": "inferno"' "$work/recoloured.cdb/recolour.json"
+# A relative --out with no directory part: the working directory's.
+(cd "$work" && "$cinesched" recolour ex.cdb --out relative.cdb >/dev/null) ||
+  { echo "FAIL: recolour --out relative.cdb"; exit 1; }
+[ -f "$work/relative.cdb/data.csv" ] || { echo "FAIL: relative.cdb has no data.csv"; exit 1; }
 [ -f "$work/recoloured.cdb/index.html" ]
 # Bad input: a static database, an --out inside the source, a bad range.
 expect_2() {
