@@ -15,10 +15,14 @@ nlohmann::ordered_json run_policy(const Comm& comm, Job job, PolicyPlan& plan, c
     // Summaries live on rank 0; every rank must plan alike.
     const std::string first =
         broadcast_string(comm, comm.rank() == 0 ? baseline->dump() : std::string());
-    job.measured = std::make_shared<MeasuredRun>(
-        parse_measured_run(first, "this job's earlier run", std::nullopt));
-    plan = policy.make_plan(job.plan_request(comm.size()));
-    plan.plan.validate();
+    // The same text on every rank, planned alike; agreed all the same, so
+    // that a refusal is an Error on every rank.
+    all_or_none(comm, "planning from this job's earlier run", [&] {
+      job.measured = std::make_shared<MeasuredRun>(
+          parse_measured_run(first, "this job's earlier run", std::nullopt));
+      plan = policy.make_plan(job.plan_request(comm.size()));
+      plan.plan.validate();
+    });
   }
   if (comm.rank() == 0) {
     const Logger log = or_silent(options.log);

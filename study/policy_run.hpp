@@ -15,7 +15,8 @@ namespace cinesched {
 /// measured costs learns from `baseline`, the summary of a run of another
 /// policy of this job (rank 0's counts; null: it keeps its estimates), and is
 /// planned again first. run.json gets paper_algorithm, batch_size,
-/// policy_details and repeat. Collective; throws what run_job throws.
+/// policy_details and repeat. Collective; throws only cinesched::Error, on
+/// every rank together, as run_job does.
 nlohmann::ordered_json run_policy(const Comm& comm, Job job, PolicyPlan& plan, const Policy& policy,
                                   RunOptions options, int repeat,
                                   const nlohmann::ordered_json* baseline);

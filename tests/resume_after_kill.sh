@@ -112,6 +112,18 @@ run --policy no-gather --out db.cdb --resume >resume.txt 2>&1 || fail "resume: $
 grep -q "already holds this job's 40 images" resume.txt || fail "complete: $(cat resume.txt)"
 [ "$(stat -c %i db.cdb/image_0000.png)" = "$inode" ] || fail "a complete database was rewritten"
 
+echo "== a complete database whose run.json rank 0 alone cannot read, at 2 ranks"
+# Rank 0 fails alone where it looks for the run to resume: every rank must
+# end with that rank's failure (exit 3), none wait for it.
+cp -a db.cdb unreadable.cdb && echo '{"cut' >unreadable.cdb/run.json
+rc=0
+timeout 60 "${mpiexec[@]}" 2 "$exe" render "${job[@]}" --policy no-gather --out unreadable.cdb \
+  --resume >resume.txt 2>&1 || rc=$?
+[ "$rc" -eq 3 ] || fail "unreadable run.json: exit $rc, expected 3: $(cat resume.txt)"
+grep -q "the run failed: rank 0, task 'looking for a run to resume'" resume.txt ||
+  fail "unreadable run.json: $(cat resume.txt)"
+[ "$(cat unreadable.cdb/run.json)" = '{"cut' ] || fail "unreadable run.json was replaced"
+
 echo "== --policy all: killed mid-way, resumed at 2 ranks"
 run --policy all --out ref-set >ref.txt 2>&1 || fail "reference set: $(cat ref.txt)"
 staged='set.partial-*/render-then-composite.cdb.partial-*'

@@ -50,14 +50,18 @@ bool resume_step(const Comm& comm, Job& job, PolicyPlan& plan, const Policy& pol
   const nlohmann::json point = nlohmann::json::parse(broadcast_string(comm, found));
   if (point["complete"].get<bool>()) return true;
   resume_from = point["staged"].get<std::string>();
-  const Job part = job_for_views(job, point["missing"].get<std::vector<int>>());
-  if (part.subset) {
-    Job planned = part;
-    planned.out = job.out;
-    plan = policy.make_plan(planned.plan_request(comm.size()));
-    plan.plan.validate();
-    job = planned;
-  }
+  // Planned alike on every rank from rank 0's answer; agreed all the same,
+  // so that a refusal is an Error on every rank.
+  all_or_none(comm, "planning the views still missing", [&] {
+    const Job part = job_for_views(job, point["missing"].get<std::vector<int>>());
+    if (part.subset) {
+      Job planned = part;
+      planned.out = job.out;
+      plan = policy.make_plan(planned.plan_request(comm.size()));
+      plan.plan.validate();
+      job = planned;
+    }
+  });
   return false;
 }
 
@@ -366,13 +370,9 @@ int render_databases(const Comm& comm, const RenderFlags& flags, RenderJob& job,
       if (comm.rank() == 0) std::cout << '\n' << speedup_table(runs);
     }
     return 0;
-  } catch (const std::invalid_argument& e) {
-    // Input found wrong by a collective check inside run_job: every rank
-    // throws it together, so every rank returns.
-    if (comm.rank() == 0) std::cerr << "cinesched render: " << e.what() << '\n';
-    return kUsageError;
   } catch (const Error& e) {
-    // Every rank holds the same Error; no database was written.
+    // Every rank holds the same Error (each step above throws no other
+    // exception on every rank together); no database was written.
     if (e.kind() == ErrorKind::bad_input) {
       if (comm.rank() == 0) std::cerr << "cinesched render: " << e.message() << '\n';
       return kUsageError;
@@ -380,6 +380,7 @@ int render_databases(const Comm& comm, const RenderFlags& flags, RenderJob& job,
     if (comm.rank() == 0) std::cerr << "cinesched render: the run failed: " << e.what() << '\n';
     return kRunFailed;
   } catch (const std::exception& e) {
+    // Not agreed: the other ranks may be inside a collective.
     spdlog::error("rank {}: {}", comm.rank(), error_text(e));
     spdlog::default_logger()->flush();
     comm.abort(kRunFailed);
