@@ -7,6 +7,7 @@
 #include <chrono>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -188,7 +189,11 @@ class Study {
       write_owned_file(options_.out / "config.json", study_config_json(config_).dump(2) + "\n");
     });
     kept = broadcast_string(comm_, kept);
-    if (!kept.empty()) rows_ = read_study_csv(kept, (options_.out / "results.csv").string());
+    // The same text on every rank, read alike: agreed all the same, so
+    // that only an Error leaves run().
+    all_or_none(comm_, "reading results.csv", [&] {
+      if (!kept.empty()) rows_ = read_study_csv(kept, (options_.out / "results.csv").string());
+    });
     std::set<std::string> done;
     for (const StudyRow& r : rows_) done.insert(r.key());
     std::vector<const StudyConfiguration*> pending;
@@ -219,7 +224,8 @@ class Study {
     }
     if (comm_.size() > 1) quiet_barrier(comm_);
     failure = broadcast_string(comm_, failure);
-    if (!failure.empty()) throw std::runtime_error(failure);
+    // Agreed by that broadcast; the message names the configuration.
+    if (!failure.empty()) throw Error(AgreedOnEveryRank{}, 0, "", failure);
     report(nullptr);
     return comm_.rank() == 0 ? rows_ : std::vector<StudyRow>{};
   }
@@ -238,13 +244,18 @@ class Study {
       const Policy& policy = find_policy(name);
       Job j = job;
       j.out = options_.out / "runs" / file_safe(c.name()) / (name + ".cdb");
-      PolicyPlan plan = policy.make_plan(j.plan_request(comm_.size()));
-      plan.plan.validate();
+      // Planned alike on every rank (the config's plans were checked up
+      // front); agreed all the same, so that only an Error leaves run().
+      std::optional<PolicyPlan> plan;
+      all_or_none(comm_, "planning " + c.name() + ": " + name, [&] {
+        plan = policy.make_plan(j.plan_request(comm_.size()));
+        plan->plan.validate();
+      });
       RunOptions options{.policy = name,
                          .threads = config_.threads,
                          .write_images = config_.write_images,
                          .touch_memory = options_.touch_memory};
-      summaries.push_back(run_policy(comm_, j, plan, policy, options, config_.repeat,
+      summaries.push_back(run_policy(comm_, j, *plan, policy, options, config_.repeat,
                                      summaries.empty() ? nullptr : &summaries.front()));
     }
     all_or_none(comm_, "writing results.csv", [&] {
@@ -643,46 +654,52 @@ std::string study_out_problem(const Comm& comm, const StudyConfig& config,
   const fs::path& out = options.out;
   const fs::path parent = out.parent_path().empty() ? fs::path(".") : out.parent_path();
   std::string why = writable_dir_problem(comm, parent);  // collective
+  // Rank 0 looks alone: whatever it meets (a file system error) is its
+  // answer, so that every rank still meets it at the broadcast below.
   if (comm.rank() == 0 && why.empty()) {
-    std::error_code ec;
-    const fs::path config_file = out / "config.json";
-    if (fs::exists(out, ec) && !fs::is_directory(out, ec)) {
-      why = "'" + out.string() + "' exists and is not a directory";
-    } else if (fs::is_directory(out, ec) && !fs::is_empty(out, ec)) {
-      if (!fs::exists(config_file) || !owned_file_problem(config_file).empty()) {
-        why = "'" + out.string() +
-              "' holds files this program did not write; choose an empty or new directory";
-      } else if (!options.resume) {
-        why = "'" + out.string() +
-              "' holds a study already; continue it with --resume, or choose another --out";
-      } else {
-        std::ifstream in(config_file);
-        nlohmann::ordered_json held;
-        try {
-          held = nlohmann::ordered_json::parse(in);
-        } catch (const std::exception&) {
-        }
-        if (held != study_config_json(config)) {
+    try {
+      std::error_code ec;
+      const fs::path config_file = out / "config.json";
+      if (fs::exists(out, ec) && !fs::is_directory(out, ec)) {
+        why = "'" + out.string() + "' exists and is not a directory";
+      } else if (fs::is_directory(out, ec) && !fs::is_empty(out, ec)) {
+        if (!fs::exists(config_file) || !owned_file_problem(config_file).empty()) {
           why = "'" + out.string() +
-                "' holds a study of another config; --resume continues only the same one";
-        }
-        // The same config with another default network (gemini before cab)
-        // would mix two machines in one table.
-        const std::string network = study_network(config).name;
-        const fs::path results = out / "results.csv";
-        if (why.empty() && fs::exists(results)) {
+                "' holds files this program did not write; choose an empty or new directory";
+        } else if (!options.resume) {
+          why = "'" + out.string() +
+                "' holds a study already; continue it with --resume, or choose another --out";
+        } else {
+          std::ifstream in(config_file);
+          nlohmann::ordered_json held;
           try {
-            for (const StudyRow& r : read_study_csv(file_text(results), results.string())) {
-              if (r.mode != "simulated" || r.network == network) continue;
-              why = "'" + out.string() + "' holds cells simulated on network '" + r.network +
-                    "', and this config runs on '" + network + "'; choose another --out";
-              break;
+            held = nlohmann::ordered_json::parse(in);
+          } catch (const std::exception&) {
+          }
+          if (held != study_config_json(config)) {
+            why = "'" + out.string() +
+                  "' holds a study of another config; --resume continues only the same one";
+          }
+          // The same config with another default network (gemini before cab)
+          // would mix two machines in one table.
+          const std::string network = study_network(config).name;
+          const fs::path results = out / "results.csv";
+          if (why.empty() && fs::exists(results)) {
+            try {
+              for (const StudyRow& r : read_study_csv(file_text(results), results.string())) {
+                if (r.mode != "simulated" || r.network == network) continue;
+                why = "'" + out.string() + "' holds cells simulated on network '" + r.network +
+                      "', and this config runs on '" + network + "'; choose another --out";
+                break;
+              }
+            } catch (const std::exception& e) {
+              why = e.what();  // every rank hears it, as below
             }
-          } catch (const std::exception& e) {
-            why = e.what();  // every rank hears it, as below
           }
         }
       }
+    } catch (const std::exception& e) {
+      why = e.what();
     }
   }
   return broadcast_string(comm, why);
@@ -700,7 +717,10 @@ std::unique_ptr<OutputLock> claim_study_out(const Comm& comm, const StudyConfig&
     }
   }
   why = broadcast_string(comm, why);
-  if (!why.empty()) throw std::invalid_argument(why);
+  if (!why.empty()) {
+    // Agreed by that broadcast: rank 0 looked and locked for every rank.
+    throw Error(AgreedOnEveryRank{}, 0, "claiming the output directory", why, ErrorKind::bad_input);
+  }
   return lock;
 }
 

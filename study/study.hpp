@@ -111,7 +111,8 @@ std::string study_out_problem(const Comm& comm, const StudyConfig& config,
 
 /// study_out_problem, then rank 0 takes the OutputLock of `options.out`
 /// (collective): the lock on rank 0, null elsewhere. Throws
-/// std::invalid_argument with the problem on every rank.
+/// cinesched::Error (bad_input, rank 0, the problem as its message) on
+/// every rank.
 std::unique_ptr<OutputLock> claim_study_out(const Comm& comm, const StudyConfig& config,
                                             const StudyOptions& options);
 
@@ -127,8 +128,9 @@ struct StudyProgress {
 /// measured ones on every rank together, the simulated ones on rank 0 while
 /// the others wait without spinning). Returns every row on rank 0 (those
 /// kept from earlier runs too), none elsewhere. Throws cinesched::Error on
-/// every rank if a measured run fails, std::runtime_error for a simulated
-/// one (on every rank); results.csv keeps every configuration that ended.
+/// every rank together: a measured run's, or for a simulated configuration
+/// (run on rank 0) rank 0's, with no task and a message that names the
+/// configuration. results.csv keeps every configuration that ended.
 std::vector<StudyRow> run_study(const Comm& comm, const StudyConfig& config,
                                 const StudyOptions& options,
                                 const std::function<void(const StudyProgress&)>& progress);

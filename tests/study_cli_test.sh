@@ -67,6 +67,27 @@ if study --out s_old --resume 2>err4.txt; then fail "resumed cells of another ne
 grep -q "holds cells simulated on network 'gemini', and this config runs on 'cab'" err4.txt ||
   fail "$(cat err4.txt)"
 
+echo "== a simulated configuration that fails on rank 0 alone"
+# Costs to reuse that look whole but lack the render costs: rank 0, which
+# simulates, fails alone; every rank must end with its message (exit 3).
+mkdir -p crippled/costs
+for f in s/costs/*.json; do
+  /usr/bin/python3 - "$f" "crippled/costs/$(basename "$f")" <<'PY'
+import json, sys
+d = json.load(open(sys.argv[1]))
+for counts in d["rank_counts"]:
+    for r in counts["per_rank"]:
+        del r["render_costs"]
+json.dump(d, open(sys.argv[2], "w"))
+PY
+done
+rc=0
+timeout 120 "${mpiexec[@]}" 2 "$exe" --log-level warn study --config c.json --no-plots \
+  --out bad --reuse-costs crippled >err5.txt 2>&1 || rc=$?
+[ "$rc" -eq 3 ] || fail "crippled costs: exit $rc, expected 3: $(cat err5.txt)"
+grep -q "^cinesched study: .*crippled\|^cinesched study: .*bad/costs" err5.txt ||
+  fail "crippled costs: $(cat err5.txt)"
+
 echo "== killed after its first configuration, then resumed"
 kill_tree() {
   kill -STOP "$1" 2>/dev/null || true

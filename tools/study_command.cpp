@@ -203,8 +203,8 @@ int claim_out(const Comm& comm, const StudyConfig& config, const StudyOptions& o
               std::unique_ptr<OutputLock>& lock) {
   try {
     lock = claim_study_out(comm, config, options);
-  } catch (const std::invalid_argument& e) {
-    if (comm.rank() == 0) std::cerr << "cinesched study: --out: " << e.what() << '\n';
+  } catch (const Error& e) {  // agreed: every rank returns here
+    if (comm.rank() == 0) std::cerr << "cinesched study: --out: " << e.message() << '\n';
     return kUsageError;
   }
   return 0;
@@ -220,12 +220,17 @@ int run_cells(const Comm& comm, const StudyConfig& config, const StudyOptions& o
   try {
     rows = run_study(comm, config, options, on_progress);
   } catch (const Error& e) {
-    if (speak) std::cerr << "cinesched study: " << e.what() << '\n';
+    // Agreed: every rank returns here. A simulated configuration's failure
+    // (no task) names its configuration itself.
+    if (speak)
+      std::cerr << "cinesched study: " << (e.task().empty() ? e.message() : e.what()) << '\n';
     return e.kind() == ErrorKind::bad_input ? kUsageError : kRunFailed;
   } catch (const std::exception& e) {
-    // run_study throws on every rank together.
-    if (speak) std::cerr << "cinesched study: " << e.what() << '\n';
-    return kRunFailed;
+    // Not agreed (an MPI call that failed, memory on one rank): the other
+    // ranks may be inside a collective, so the job ends.
+    spdlog::error("rank {}: {}", comm.rank(), error_text(e));
+    spdlog::default_logger()->flush();
+    comm.abort(kRunFailed);
   }
   return 0;
 }
