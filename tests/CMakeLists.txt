@@ -418,6 +418,7 @@ foreach(t IN ITEMS
     "bad_compositor|2|--compositor: .*direct-send|replay|${replay_trace}|--compositor|tree"
     "network_unknown_key|2|--network: '.*replay_network_typo.json': unknown key 'scan_pixel_per_second' \\(allowed: name, latency_seconds|replay|${replay_trace}|--network|${CMAKE_CURRENT_BINARY_DIR}/replay_network_typo.json"
     "network_missing_rate|2|--network: '.*replay_network_partial.json': missing 'node_bandwidth_bytes_per_second'|replay|${replay_trace}|--network|${CMAKE_CURRENT_BINARY_DIR}/replay_network_partial.json"
+    "trace_out_unwritable|2|--trace-out: '/etc/hostname' is not a directory|replay|${replay_trace}|--policy|traditional|--trace-out|/etc/hostname/x.json"
     "help_network_keys|0|latency_seconds, message_seconds, bandwidth_bytes_per_second, composite_bytes_per_second, scan_pixels_per_second, node_bandwidth_bytes_per_second|--compositor|replay|--help")
   string(REPLACE "|" ";" parts "${t}")
   list(POP_FRONT parts name rc)

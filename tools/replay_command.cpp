@@ -17,6 +17,7 @@
 #include "study/replay.hpp"
 #include "tasks/image_cost_model.hpp"
 #include "tasks/measured_run.hpp"
+#include "tasks/output_paths.hpp"
 #include "tasks/task_kinds.hpp"
 #include "tools/commands.hpp"
 #include "tools/job_options.hpp"
@@ -97,7 +98,9 @@ std::string trace_out_problem(const std::filesystem::path& path) {
       return "'" + path.string() + "' exists and is not a trace written by cinesched";
     }
   }
-  return {};
+  // Writable, or its directory can be made (the writer makes it). This
+  // process alone: replay runs on rank 0 only.
+  return writable_file_problem(Comm(MPI_COMM_SELF), path);
 }
 
 // Where --trace-out puts `policy`'s simulated run, or "" for none.
