@@ -84,11 +84,14 @@ run --policy traditional --out ref.cdb >ref.txt 2>&1 || fail "reference run: $(c
 [ "$(images_in ref.cdb)" = 40 ] || fail "reference run: $(images_in ref.cdb) images"
 
 echo "== killed at 2 ranks, resumed at 1 rank under another policy"
-kept=$(kill_after_images 8 "${mpiexec[@]}" 2 "$exe" render "${job[@]}" --policy no-gather \
+# Killed under traditional, which writes its images one by one as they are
+# composited: a batch policy writes its 40 small images in one burst that
+# can end within one 5 ms slice, leaving nothing mid-run to kill.
+kept=$(kill_after_images 8 "${mpiexec[@]}" 2 "$exe" render "${job[@]}" --policy traditional \
   --out db.cdb)
 [ -e db.cdb ] && fail "a killed first run left db.cdb"
 [ "$kept" -ge 1 ] && [ "$kept" -lt 40 ] || fail "the kill was not mid-run: $kept images staged"
-run --policy traditional --out db.cdb --resume >resume.txt 2>&1 || fail "resume: $(cat resume.txt)"
+run --policy no-gather --out db.cdb --resume >resume.txt 2>&1 || fail "resume: $(cat resume.txt)"
 grep -q "$kept of 40 images kept, $((40 - kept)) to render" resume.txt ||
   fail "resume: expected $kept kept: $(cat resume.txt)"
 why=$(same_database ref.cdb db.cdb) || fail "resumed database differs: $why"
@@ -117,8 +120,10 @@ echo "== a complete database whose run.json rank 0 alone cannot read, at 2 ranks
 # end with that rank's failure (exit 3), none wait for it.
 cp -a db.cdb unreadable.cdb && echo '{"cut' >unreadable.cdb/run.json
 rc=0
+# stderr alone: mpiexec forwards a rank's stdout (the log) and stderr through
+# separate pipes, so in one file a log line can land inside the message.
 timeout 60 "${mpiexec[@]}" 2 "$exe" render "${job[@]}" --policy no-gather --out unreadable.cdb \
-  --resume >resume.txt 2>&1 || rc=$?
+  --resume >resume.log 2>resume.txt || rc=$?
 [ "$rc" -eq 3 ] || fail "unreadable run.json: exit $rc, expected 3: $(cat resume.txt)"
 grep -q "the run failed: rank 0, task 'looking for a run to resume'" resume.txt ||
   fail "unreadable run.json: $(cat resume.txt)"
