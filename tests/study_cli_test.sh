@@ -83,7 +83,7 @@ PY
 done
 rc=0
 timeout 120 "${mpiexec[@]}" 2 "$exe" --log-level warn study --config c.json --no-plots \
-  --out bad --reuse-costs crippled >err5.txt 2>&1 || rc=$?
+  --out bad --reuse-costs crippled >out5.txt 2>err5.txt || rc=$?
 [ "$rc" -eq 3 ] || fail "crippled costs: exit $rc, expected 3: $(cat err5.txt)"
 grep -q "^cinesched study: .*crippled\|^cinesched study: .*bad/costs" err5.txt ||
   fail "crippled costs: $(cat err5.txt)"
