@@ -449,20 +449,19 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
                          double(task_threads),
                          double(faults)};
   // Every rank's figures on rank 0, its per-view ones on every rank.
-  const RunRecord record{
-      .job = job,
-      .options = options,
-      .ranks = comm.size(),
-      .colouring = colouring,
-      .tasks_on_calling_thread = session.threads() == 0,
-      .ranks_on_node = ranks_on_node,
-      .cores_per_rank = cores_per_rank,
-      .figures = gather_to_root(comm, &mine, 1),
-      .views = allgather_view_figures(comm,
-                                      {render_costs_of(trace, job.images), local.active_pixels,
-                                       local.written_pixels, local.written_first,
-                                       local.drawn_pixels},
-                                      job.images)};
+  const RunRecord record{.job = job,
+                         .options = options,
+                         .ranks = comm.size(),
+                         .colouring = colouring,
+                         .tasks_on_calling_thread = session.threads() == 0,
+                         .ranks_on_node = ranks_on_node,
+                         .cores_per_rank = cores_per_rank,
+                         .figures = gather_to_root(comm, &mine, 1),
+                         .views = allgather_view_figures(
+                             comm,
+                             {render_costs_of(trace, job.images), local.active_pixels,
+                              local.written_pixels, local.written_first, local.drawn_pixels},
+                             job.images)};
   nlohmann::ordered_json run;
   all_or_none(comm, "summarising the run", [&] {
     if (rank == 0) run = run_summary(record);

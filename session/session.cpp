@@ -262,7 +262,8 @@ struct Session::Impl {
   // allocated for them (a step too large is the caller's input).
   void check_memory(const StepInput& step, const Plan& plan) {
     all_or_none(comm, "checking the step's memory", [&] {
-      if (std::string why = plan_memory_problem(request_for(step), plan, comm.rank(), memory_per_rank);
+      if (std::string why =
+              plan_memory_problem(request_for(step), plan, comm.rank(), memory_per_rank);
           !why.empty())
         throw std::invalid_argument(why);
     });
@@ -292,12 +293,11 @@ struct Session::Impl {
   void measure(const StepInput& step, const Plan& plan, const std::string& policy,
                const ImageTaskCounters& counters, double step_seconds) {
     const int n = int(step.views.size()), P = comm.size();
-    const ViewFigures all =
-        allgather_view_figures(comm,
-                               {counters.render_seconds, counters.active_pixels,
-                                counters.written_pixels, counters.written_first,
-                                counters.drawn_pixels},
-                               n);
+    const ViewFigures all = allgather_view_figures(
+        comm,
+        {counters.render_seconds, counters.active_pixels, counters.written_pixels,
+         counters.written_first, counters.drawn_pixels},
+        n);
     double write = times.seconds_of(kinds::write), writes = 0, slowest = 0;
     check_mpi(MPI_Allreduce(&write, &writes, 1, MPI_DOUBLE, MPI_SUM, comm.handle()),
               "MPI_Allreduce");

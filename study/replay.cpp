@@ -6,8 +6,8 @@
 #include <cmath>
 
 #include "composite/compositor.hpp"
-#include "policies/plan_size.hpp"
 #include "policies/in_parallel.hpp"
+#include "policies/plan_size.hpp"
 #include "policies/policy.hpp"
 #include "policies/prediction.hpp"
 #include "runtime/memory_budget.hpp"
@@ -92,19 +92,21 @@ std::string ReplayCheck::warning() const {
         lost_to_other_processes * 100);
   }
   if (within_tolerance()) return busy;
-  return (busy.empty() ? "" : busy + "; ") + fmt::format(
-      "the recorded run ({}) took {:.4g} s and its replay {:.4g} s ({:+.0f} %, more than "
-      "{:.0f} %): the model does not describe this run (a busy machine while it was recorded? "
-      "another machine's --network?), and every prediction below carries that error",
-      policy, recorded_seconds, replayed_seconds, error() * 100, kReplayCheckTolerance * 100);
+  return (busy.empty() ? "" : busy + "; ") +
+         fmt::format(
+             "the recorded run ({}) took {:.4g} s and its replay {:.4g} s ({:+.0f} %, more than "
+             "{:.0f} %): the model does not describe this run (a busy machine while it was "
+             "recorded? "
+             "another machine's --network?), and every prediction below carries that error",
+             policy, recorded_seconds, replayed_seconds, error() * 100,
+             kReplayCheckTolerance * 100);
 }
 
 NetworkModel network_from_spec(const std::string& spec) {
   std::error_code ec;
   if (std::filesystem::exists(spec, ec)) {
     try {
-      return network_from_json(
-          parse_json_input(read_input_file(spec, kMaxConfigFileBytes), spec));
+      return network_from_json(parse_json_input(read_input_file(spec, kMaxConfigFileBytes), spec));
     } catch (const InputFileError& e) {  // it names the file
       throw std::invalid_argument(std::string("--network: ") + e.what());
     } catch (const std::exception& e) {
@@ -150,7 +152,8 @@ ReplaySetup replay_setup(const std::filesystem::path& input, const ReplayOptions
   // Rank 0 alone replays, holding the plans of every policy at once.
   for (const Policy* p : s.policies) {
     const std::uint64_t memory = node_memory_bytes() / s.policies.size();
-    if (std::string why = plan_size_problem(*p, s.run.job.plan_request(s.run.ranks), memory); !why.empty())
+    if (std::string why = plan_size_problem(*p, s.run.job.plan_request(s.run.ranks), memory);
+        !why.empty())
       throw std::invalid_argument("--ranks: " + why);
   }
   return s;
