@@ -519,7 +519,12 @@ struct Session::Impl {
     report.policy = prepared.policy;
     report.plan_costs = prepared.plan_costs;
     if (measures(step)) {
-      report.cost_network = last_costs ? last_costs->network_note : StepCosts::kPresetNetworkNote;
+      report.cost_network =
+          (last_costs ? last_costs->network_note : StepCosts::kPresetNetworkNote) +
+          fmt::format(
+              "; a collective beside local tasks takes {} of a core (assumed, fitted on the "
+              "development machine; the model's time scale is fitted to each measured step)",
+              kCollectiveCoreShare);
     }
     report.plan_reused = prepared.plan_reused;
     report.seconds = worst[0];

@@ -93,7 +93,9 @@ struct StepReport {
   std::string plan_costs;  // learning policies: "estimated" or "measured"; else ""
   /// Time budget or a learning policy: the collectives' rates the model
   /// uses next, the shared-memory preset (fitted on the development
-  /// machine) until a step measured this one's; else "".
+  /// machine) until a step measured this one's, and the share of a core
+  /// the model gives a collective beside local tasks (an assumption the
+  /// Session does not measure); else "".
   std::string cost_network;
   int threads = 0;  // per rank that ran tasks: the workers, or 1 (the calling thread)
   bool tasks_on_calling_thread = false;  // no worker: every task ran on the caller's thread

@@ -393,6 +393,9 @@ TEST(Session, ATimeBudgetRendersThePrefixOfViewsThatFits) {
               std::string::npos)
         << all.cost_network;
   }
+  // The one share the Session assumes rather than measures, said as such.
+  EXPECT_NE(all.cost_network.find("takes 0.5 of a core (assumed"), std::string::npos)
+      << all.cost_network;
 
   // The model, scaled to that step, predicts 24 views to take what it took.
   step.geometry_changed = false;
