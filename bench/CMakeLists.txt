@@ -48,7 +48,7 @@ add_executable(footprint_cinema footprint.cpp)
 target_compile_definitions(footprint_cinema PRIVATE FOOTPRINT_LEVEL=2)
 target_link_libraries(footprint_cinema PRIVATE cinesched::cinesched)
 
-# --- issue 14: end-to-end throughput on ParaView's wavelet contour ---
+# --- end-to-end throughput on ParaView's wavelet contour ---
 # bench/throughput.sh runs these three beside `cinesched render`:
 #   wavelet_mesh --out wavelet.ply           the mesh (Wavelet source, contour at 157)
 #   bare_rays --mesh wavelet.ply --rank R    bare Embree against the Renderer, one block

@@ -8,7 +8,7 @@
 #   bench/replay_validation.sh            (needs /usr/bin/python3; about 10 minutes)
 # SET chooses the configurations:
 #   main     (default) the six the model was developed on;
-#   groups   issue 30.6's error groups: budgeted explorable 512x384, the wavelet mesh at 512^2,
+#   groups   three jobs with large errors on disturbed runs: budgeted explorable 512x384, the wavelet mesh at 512^2,
 #            the slice at 384^2 (the model was tuned on these too);
 #   heldout  jobs chosen and committed before their errors were seen, never tuned on: the
 #            check that a model change holds beyond the jobs it was made on;

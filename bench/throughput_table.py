@@ -18,7 +18,7 @@ Definitions (every figure comes from the files of the rounds):
   one writer, comparable with encode_rate's (one thread). MB = 10^6 bytes.
 - write ratio: the encoder's MB/s into a tmpfs over the MB/s written.
 - render ratio: bare Embree s/image over the Renderer's s/image on the same
-  rank block, one thread (bare_rays); issue 14 asks for at least 0.9.
+  rank block, one thread (bare_rays); the target is at least 0.9.
 - core-time bound: the core time one image needs, over the 2 cores: bare
   Embree on both rank blocks plus one encode (compositing left out), / 2.
 - pvbatch (when the rounds have pvbatch.json, PVBATCH=1): ParaView on the

@@ -645,7 +645,7 @@ add_test(NAME study_end_to_end
 set_tests_properties(study_end_to_end PROPERTIES ENVIRONMENT "${CINESCHED_MPI_ENV}"
                      RESOURCE_LOCK mpi TIMEOUT 300)
 # A rank that starts late and finds the file system changed must not split
-# the ranks: every command resolves its inputs on one rank (issue 30.1).
+# the ranks: every command resolves its inputs on one rank.
 add_test(NAME delayed_rank
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/delayed_rank_test.sh $<TARGET_FILE:cinesched>
           ${CMAKE_CURRENT_BINARY_DIR}/delayed_rank ${CINESCHED_MPIEXEC} ${MPIEXEC_NUMPROC_FLAG})

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# replay checks itself against the recorded run (issue 30.3): the recorded policy replayed on
+# replay checks itself against the recorded run: the recorded policy replayed on
 # the recorded settings, beside the time the run took, in the text and the JSON; more than
 # 10 % apart, a warning. A run.json whose total_seconds is made 3x what it was (a run on a
 # machine busy with something else) must warn; replay's own figure must not move.

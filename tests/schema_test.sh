@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The JSON the program writes conforms to the versioned schemas of docs/schema/ (issue 30.4):
+# The JSON the program writes conforms to the versioned schemas of docs/schema/:
 # replay --json on a trace, a run.json and a synth-trace file (every policy, a budget,
 # radix-k, adaptive's policy_details), the run.json replay recorded, and a study's
 # results.json. Usage:

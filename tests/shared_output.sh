@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # `render --out` on a path the ranks do not share, and a launch through a
-# hostfile (issue 31). Usage:
+# hostfile. Usage:
 #   shared_output.sh CINESCHED WORKDIR MPIEXEC [MPIEXEC FLAGS...]
 # - each rank in a directory of its own (mpiexec -wdir per rank) and
 #   --out /proc/self/cwd/out.cdb: every rank resolves the path in its own

@@ -1,4 +1,4 @@
-"""The study's plots say what they compare (issue 30.7): Figures 1 and 2 name our rank and
+"""The study's plots say what they compare: Figures 1 and 2 name our rank and
 image counts beside the paper's and say when they are not like with like, Figure 3's panels
 their ranks, mode and images.
 
