@@ -110,13 +110,13 @@ std::vector<Image> multi_composite(CompositeContext& context, std::span<const Im
   const std::size_t n = locals.size();
   std::size_t bytes = 0;
   for (const Image* image : locals) bytes = std::max(bytes, image->bytes());
-  // A group holds per_owner images of each owner the batch has: with every
-  // image on one rank (MC then gather in one step) a group of P images had
-  // each rank composite whole images, most of them to send on, twice the
-  // working set of C(i)'s halves: 12-19 % slower per image than C(i) on
-  // dense explorable 1024^2 images at 2 ranks, and with one image per group
-  // equal to C(i) keeping its outputs (docs/PERFORMANCE.md, "Compositing
-  // what was drawn").
+  // A group holds per_owner images of each owner the batch has, not of
+  // every rank: with every image on one rank (MC then gather in one step),
+  // P images per group would have each rank composite whole images, most of
+  // them to send on, twice the working set of C(i)'s halves (12-19 % slower
+  // per image than C(i) on dense explorable 1024^2 images at 2 ranks; one
+  // image per group equals C(i) keeping its outputs: docs/PERFORMANCE.md,
+  // "Compositing what was drawn").
   std::vector<bool> is_owner(std::size_t(ranks), false);
   for (const int o : owners) is_owner[std::size_t(o)] = true;
   const std::size_t distinct = std::size_t(std::count(is_owner.begin(), is_owner.end(), true));
