@@ -49,6 +49,7 @@ struct RankState {
   std::vector<int> free_workers;  // min-heap of worker slots
   bool comm_busy = false;         // in a collective, or waiting in it for the other ranks
   bool in_collective = false;     // running one (not waiting): takes a core
+  bool waiting = false;           // arrived at one the others have not: polls
   Progress collective{};          // the running collective's, on this rank
   TaskId collective_id = 0;
   double collective_start = 0;
@@ -70,7 +71,13 @@ class Simulation {
         costs_(costs),
         observers_(std::move(observers)),
         cores_(machine.cores_per_rank),
-        collective_threads_(machine.collective_threads) {
+        collective_threads_(machine.collective_threads),
+        waiting_threads_(machine.waiting_collective_threads) {
+    if (!(machine.waiting_collective_threads >= 0) ||
+        !std::isfinite(machine.waiting_collective_threads)) {
+      throw std::invalid_argument(fmt::format("a waiting collective's threads must be >= 0, got {}",
+                                              machine.waiting_collective_threads));
+    }
     if (!(machine.cores_per_rank >= 0) || !std::isfinite(machine.cores_per_rank)) {
       throw std::invalid_argument(
           fmt::format("cores per rank must be >= 0, got {}", machine.cores_per_rank));
@@ -148,7 +155,13 @@ class Simulation {
     // one before all have reached it, so the ranks waiting are waiting at
     // this one, and the last to arrive (now) starts it.
     s.comm_busy = true;
-    if (++arrived_ < plan_.ranks()) return;
+    if (++arrived_ < plan_.ranks()) {
+      // It polls until the last rank arrives: the locals beside it slow down.
+      const double before = speed(s);
+      s.waiting = true;
+      reflow(rank, now, before);
+      return;
+    }
     arrived_ = 0;
     for (int r = 0; r < plan_.ranks(); ++r) start(r, *collective, kCommThread, now);
   }
@@ -161,6 +174,7 @@ class Simulation {
     for (Observer* o : observers_) o->on_task_start(view);
     const double before = speed(s);
     if (worker == kCommThread) {
+      s.waiting = false;
       s.in_collective = true;
       s.collective = {cost, now, s.collective.version + 1};
       s.collective_id = id;
@@ -184,9 +198,11 @@ class Simulation {
   }
 
   // Every task of a rank, its collective too, progresses at cores / busy
-  // threads of full speed, at most 1.
+  // threads of full speed, at most 1; a collective waiting for its last
+  // rank counts too, though it does no work.
   double speed(const RankState& s) const {
-    const double busy = double(s.active.size()) + (s.in_collective ? collective_threads_ : 0);
+    const double busy = double(s.active.size()) + (s.in_collective ? collective_threads_ : 0) +
+                        (s.waiting ? waiting_threads_ : 0);
     return cores_ <= 0 || busy <= cores_ ? 1.0 : cores_ / busy;
   }
 
@@ -279,6 +295,7 @@ class Simulation {
   std::uint64_t started_ = 0;
   double cores_;
   double collective_threads_;
+  double waiting_threads_;
   struct Start {
     double start;
     std::uint64_t reserved;

@@ -45,6 +45,11 @@ struct SimulatedMachine {
   /// collective's cost is its work with the rank to itself.
   double cores_per_rank = 0;
   double collective_threads = 1;
+  /// Busy threads a communication thread counts as while it waits in a
+  /// collective for the other ranks to arrive: MPI polls there, so the wait
+  /// takes a share of the core from the local tasks beside it, but it makes
+  /// no progress. 0: a wait takes no core.
+  double waiting_collective_threads = 0;
 };
 
 /// What one rank did in a simulated run.

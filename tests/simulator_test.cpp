@@ -166,6 +166,39 @@ TEST(Simulator, ARunningCollectiveSharesTheCoreWithTheLocalTasksBesideIt) {
   EXPECT_DOUBLE_EQ(apart.end_of("L").end, 2);
 }
 
+// MPI polls while a rank waits in a collective for the others: on a one-core
+// rank the wait takes `waiting_collective_threads` of a thread from the local
+// task beside it, and does no work. Rank 0 reaches C at once and waits for
+// rank 1's M until 1 s, beside its own L (2 s of work): at a wait of 0.25, L
+// runs at 1 / 1.25 then (0.8 s of work), then at half speed beside C's 0.5 s
+// (to 2 s, 0.5 s more), and its last 0.7 s alone: it ends at 2.7 s, where a
+// wait that takes no core ends it at 2.5 s.
+TEST(Simulator, AWaitingCollectivePollsTheCoreOfTheLocalTasksBesideIt) {
+  Plan plan(2);
+  const DataId m = plan.add_data("m", 1, 8);
+  plan.add_task({.kind = "k", .name = "L", .rank = 0});
+  plan.add_task({.kind = "k", .name = "M", .rank = 1, .outputs = {m}});
+  plan.add_task({.kind = "c", .name = "C", .inputs = {m}});
+  const TableCosts costs({{"L", 2}, {"M", 1}, {"C", 0.5}});
+  Log polls;
+  simulate(plan, costs, {.threads = 1, .cores_per_rank = 1, .waiting_collective_threads = 0.25},
+           {&polls});
+  EXPECT_NEAR(polls.end_of("L").end, 2.7, 1e-12);
+  EXPECT_DOUBLE_EQ(polls.end_of("C", 0).start, 1);  // the wait is not part of the task
+  EXPECT_NEAR(polls.end_of("C", 0).end, 2, 1e-12);
+  EXPECT_NEAR(polls.end_of("C", 1).end, 1.5, 1e-12);  // rank 1 never waited
+  Log idle;
+  simulate(plan, costs, {.threads = 1, .cores_per_rank = 1}, {&idle});
+  EXPECT_NEAR(idle.end_of("L").end, 2.5, 1e-12);
+  // With a core each, the wait slows nothing.
+  Log apart;
+  simulate(plan, costs, {.threads = 1, .cores_per_rank = 2, .waiting_collective_threads = 0.25},
+           {&apart});
+  EXPECT_DOUBLE_EQ(apart.end_of("L").end, 2);
+  EXPECT_THROW(simulate(plan, costs, {.threads = 1, .waiting_collective_threads = -1}),
+               std::invalid_argument);
+}
+
 // R0 is quick and R1 slow; the collective starts on both ranks when rank 1
 // reaches it, and then takes each rank its own cost.
 TEST(Simulator, ACollectiveMakesTheFastRankWaitForTheSlowOne) {
