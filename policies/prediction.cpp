@@ -56,7 +56,8 @@ SimulatedMachine machine_of(const MeasuredRun& run) {
   return {.threads = run.threads,
           .memory_budget = run.job.budget_bytes,
           .cores_per_rank = run.cores_per_rank,
-          .collective_threads = run.collective_core_share};
+          .collective_threads = run.collective_core_share,
+          .waiting_collective_threads = run.collective_wait_share};
 }
 
 Prediction predict(const Policy& policy, const MeasuredRun& run, const ImageCostModel& costs,

@@ -181,6 +181,12 @@ nlohmann::ordered_json replay_assumptions(const ReplaySetup& s) {
       run.measured_collective_core_share_samples > 0
           ? nlohmann::ordered_json(run.measured_collective_core_share)
           : nlohmann::ordered_json(nullptr);
+  a["collective_wait_share"] = run.collective_wait_share;
+  a["collective_wait_share_source"] = run.collective_wait_share_source();
+  a["measured_collective_wait_share"] =
+      run.measured_collective_wait_share_samples > 0
+          ? nlohmann::ordered_json(run.measured_collective_wait_share)
+          : nlohmann::ordered_json(nullptr);
   a["network"] = network_json(s.network, s.network_note);
   return a;
 }
@@ -193,7 +199,7 @@ std::string replay_assumptions_text(const nlohmann::ordered_json& a) {
   if (!a["compositor"]["radix_k"].empty()) radix = " " + a["compositor"]["radix_k"].dump();
   return fmt::format(
       "assumes: {} ranks, {} thread{} per rank {}, budget {}, compositor {}{}, a running "
-      "collective takes {:.3g} of a core ({})\n"
+      "collective takes {:.3g} of a core ({}), one waiting for its last rank {:.3g} ({})\n"
       "network {}: latency {:.3g} us per round, {:.3g} us per message, bandwidth {:.3g} GB/s "
       "per rank ({:.3g} GB/s alone on its node), compositing {:.3g} GB/s, scanning {:.3g} "
       "Gpixel/s\n",
@@ -202,7 +208,9 @@ std::string replay_assumptions_text(const nlohmann::ordered_json& a) {
                 : std::string("on a core each"),
       a["budget"].get<std::string>(), a["compositor"]["algorithm"].get<std::string>(), radix,
       a["collective_core_share"].get<double>(),
-      a.value("collective_core_share_source", std::string("assumed")), n["name"].get<std::string>(),
+      a.value("collective_core_share_source", std::string("assumed")),
+      a.value("collective_wait_share", 0.0),
+      a.value("collective_wait_share_source", std::string("assumed")), n["name"].get<std::string>(),
       n["latency_seconds"].get<double>() * 1e6, n["message_seconds"].get<double>() * 1e6,
       n["bandwidth_bytes_per_second"].get<double>() * 1e-9,
       n["node_bandwidth_bytes_per_second"].get<double>() * 1e-9,

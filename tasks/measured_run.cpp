@@ -409,6 +409,25 @@ void read_trace_events(const Reader& in, const json& events, MeasuredRun& run) {
       run.measured_collective_core_share = std::min(1.0, cpu / wall);
       run.measured_collective_core_share_samples = samples;
     }
+    // The same for the waits: the collectives that spent 3/4 of their time
+    // or more waiting for their last rank beside a local task of theirs.
+    cpu = wall = 0, samples = 0;
+    for (int p = 0; p < run.ranks; ++p) {
+      for (const Part& part : parts[p]) {
+        const double arrived = spans[part.name].last_start;
+        const double waited = std::min(arrived, part.end) - part.start;
+        if (waited <= 0 || waited < 0.75 * (part.end - part.start)) continue;
+        double beside = 0;
+        for (const Local& l : locals[p])
+          beside += std::max(0.0, std::min(l.end, arrived) - std::max(l.start, part.start));
+        if (beside < 0.75 * waited) continue;
+        cpu += part.cpu, wall += part.end - part.start, ++samples;
+      }
+    }
+    if (samples > 0) {
+      run.measured_collective_wait_share = std::min(1.0, cpu / wall);
+      run.measured_collective_wait_share_samples = samples;
+    }
   }
   // A render on a rank's one worker runs on a core all its time but when it
   // waits for one: its wall time beyond its CPU time, less every CPU second
@@ -432,15 +451,22 @@ void read_trace_events(const Reader& in, const json& events, MeasuredRun& run) {
     run.lost_to_other_processes = end > first ? lost / (end - first) : 0;
   }
   const double share = run.collective_core_share;
+  const double wait_share = run.collective_wait_share;
   // A task's work: its time at full speed, where `cores` cores were shared
-  // by the rank's busy threads (locals, and a collective from its last
-  // rank's arrival to its end, at `share` of a thread; waiting for that
-  // arrival takes no core). The simulator shares a core the same way.
+  // by the rank's busy threads (locals; a collective from its last rank's
+  // arrival to its end, at `share` of a thread, and before that, polling
+  // while it waits, at `wait_share`). The simulator shares a core the same
+  // way.
   for (int p = 0; p < run.ranks; ++p) {
     std::vector<std::pair<std::pair<double, double>, double>> busy;  // interval, threads
     for (const Local& l : locals[p]) busy.push_back({{l.start, l.end}, 1.0});
-    for (const Part& part : parts[p])
-      busy.push_back({{spans[part.name].last_start, part.end}, share});
+    for (const Part& part : parts[p]) {
+      const double arrived = spans[part.name].last_start;
+      busy.push_back({{arrived, part.end}, share});
+      if (wait_share > 0 && part.start < arrived) {
+        busy.push_back({{part.start, std::min(arrived, part.end)}, wait_share});
+      }
+    }
     // Only what overlaps the task: a long trace stays linear per task.
     auto work = [&](double start, double end) {
       if (end <= start) return 0.0;
@@ -468,7 +494,13 @@ void read_trace_events(const Reader& in, const json& events, MeasuredRun& run) {
     };
     for (const Local& l : locals[p]) {
       if (l.render_index >= 0) {
-        run.render[std::size_t(l.render_index)] = work(l.start, l.end);
+        // With one worker a render runs on its one thread: its CPU time is
+        // its work, whatever took the core from it (the rank's own
+        // collectives, or the other rank's threads on a node's shared cores,
+        // which the take-out below cannot see). With more workers the render
+        // is on several threads and its time is taken out instead.
+        run.render[std::size_t(l.render_index)] =
+            every_cpu && run.threads == 1 ? render_cpu[l.render_index] : work(l.start, l.end);
       } else {
         write_work += work(l.start, l.end);
       }
@@ -586,6 +618,22 @@ std::string MeasuredRun::collective_core_share_source() const {
   }
   return used + (source == "trace" ? "; the trace measures none (no collective beside a local "
                                      "task, or no thread CPU times)"
+                                   : "; a " + source + " has no per-task CPU times");
+}
+
+std::string MeasuredRun::collective_wait_share_source() const {
+  std::string used = collective_wait_share == kCollectiveWaitShare
+                         ? fmt::format("assumed: {:g}, fitted on a 2-core VM", kCollectiveWaitShare)
+                         : fmt::format("given: {:g}", collective_wait_share);
+  if (measured_collective_wait_share_samples > 0) {
+    return used + fmt::format(
+                      "; this run's waits took {:.3g} (thread CPU over wall time of {} "
+                      "collective{} waiting beside local tasks), not used",
+                      measured_collective_wait_share, measured_collective_wait_share_samples,
+                      measured_collective_wait_share_samples == 1 ? "" : "s");
+  }
+  return used + (source == "trace" ? "; the trace measures none (no collective waited beside a "
+                                     "local task, or no thread CPU times)"
                                    : "; a " + source + " has no per-task CPU times");
 }
 

@@ -33,6 +33,16 @@ class MeasuredRunError : public std::invalid_argument {
 /// measures its own (MeasuredRun::collective_core_share).
 inline constexpr double kCollectiveCoreShare = 0.5;
 
+/// The share of a core a collective takes from the local tasks beside it
+/// while it waits for its last rank to arrive: Open MPI polls there (with
+/// mpi_yield_when_idle, as tools/env.sh sets it). Measured on the 2-core VM
+/// of docs/PERFORMANCE.md: over every policy's runs of the validation jobs
+/// the model was made on, a render lost 12.2 % of the time it spent beside a
+/// collective waiting for its last rank (wall beyond thread CPU time), which
+/// a thread of 0.14 beside it on one core takes (0.14 / 1.14). A recorded
+/// run rarely measures its own: A1's renders do not overlap its waits.
+inline constexpr double kCollectiveWaitShare = 0.14;
+
 /// The longest time a recorded run may give a task or a phase: a million
 /// seconds (11.6 days). Longer ones are refused as input, naming the field.
 inline constexpr double kMaxRecordedSeconds = 1e6;
@@ -54,8 +64,10 @@ struct MeasuredRun {
   bool images_written = false;
   std::vector<int> rank_counts;  // what the file holds costs for
   int ranks = 0;                 // the rank count selected
-  /// R(p,i) seconds at [p * images + i]: from a trace the work at full speed,
-  /// its time on a core shared with the rank's other busy threads taken out.
+  /// R(p,i) seconds at [p * images + i]: from a trace the work at full speed:
+  /// with one worker per rank and thread CPU times, the render's CPU time;
+  /// otherwise its time on a core shared with the rank's other busy threads
+  /// taken out.
   std::vector<double> render;
   std::vector<double> active_pixels;  // sub-image (p,i)'s non-background pixels
   /// Pixels of sub-image (p,i)'s written span, which the compositor scans
@@ -86,6 +98,16 @@ struct MeasuredRun {
   /// (docs/PERFORMANCE.md, "Replay against reality").
   double measured_collective_core_share = 0;
   int measured_collective_core_share_samples = 0;
+  /// The share of a core a collective takes while it waits for its last
+  /// rank (the simulator's waiting_collective_threads; the trace's tasks
+  /// have it taken out): kCollectiveWaitShare unless a caller sets another.
+  double collective_wait_share = kCollectiveWaitShare;
+  /// What the recorded run's waits took: the thread CPU time over the wall
+  /// time of the collectives that waited for their last rank beside a local
+  /// task of their rank most of their time (3/4 or more). 0 with no sample.
+  /// Reported beside the share used, not used (see kCollectiveWaitShare).
+  double measured_collective_wait_share = 0;
+  int measured_collective_wait_share_samples = 0;
   /// The share of the recorded run's time that its busiest rank's renders
   /// waited for a core beyond all the CPU time its communication thread took:
   /// what other processes on the machine took from the run, at least. From
@@ -95,6 +117,7 @@ struct MeasuredRun {
   /// Where collective_core_share came from, and what the run measured, for
   /// replay's assumptions.
   std::string collective_core_share_source() const;
+  std::string collective_wait_share_source() const;
 
   double r(int p, int i) const { return render[std::size_t(p) * job.images + i]; }
 };

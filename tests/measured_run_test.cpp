@@ -108,16 +108,20 @@ TEST(MeasuredRun, ReadsATraceWithoutTheWaitsOfItsCollectives) {
 }
 
 // With one core per rank, time shared with another local task counts half,
-// with a collective 1 / (1 + kCollectiveCoreShare): R(0,1) [0.1, 0.3] shares
-// [0.25, 0.3] with W(0) [0.25, 0.35], which shares [0.3, 0.35] with C(0),
-// busy from its last arrival at 0.3.
+// with a running collective 1 / (1 + kCollectiveCoreShare), and with one
+// that polls while it waits for its last rank 1 / (1 + kCollectiveWaitShare):
+// R(0,1) [0.1, 0.3] runs beside C(0), which rank 0 entered at 0.1 and waits
+// in until rank 1 arrives at 0.3, and shares [0.25, 0.3] with W(0)
+// [0.25, 0.35] too; W(0) then shares [0.3, 0.35] with C(0) running.
 TEST(MeasuredRun, ATracesLocalTasksKeepTheirWorkNotTheirTimeOnASharedCore) {
   json t = trace();
   t["cinesched"]["cores_per_rank"] = 1;
   t["traceEvents"][6] = event("write", "W(0)", 0, 2.5e5, 1e5, {0});
   MeasuredRun run = parse_measured_run(t.dump(), "t.json", std::nullopt);
-  EXPECT_NEAR(run.r(0, 1), 0.175, 1e-12);
-  EXPECT_NEAR(run.write_seconds_per_image, 0.025 + 0.05 / (1 + kCollectiveCoreShare), 1e-12);
+  const double wait = kCollectiveWaitShare;
+  EXPECT_NEAR(run.r(0, 1), 0.15 / (1 + wait) + 0.05 / (2 + wait), 1e-12);
+  EXPECT_NEAR(run.write_seconds_per_image, 0.05 / (2 + wait) + 0.05 / (1 + kCollectiveCoreShare),
+              1e-12);
   EXPECT_NEAR(run.r(1, 1), 0.4, 1e-12);  // alone on its core
 }
 
@@ -139,6 +143,9 @@ TEST(MeasuredRun, ATracesCollectivesKeepTheirWorkNotTheirTimeOnASharedCore) {
 // last arrival (0.3 s) to its end (0.36 s) and took 0.012 s of CPU there,
 // 0.2 of that time; rank 0's part, with no local task beside it after 0.3 s,
 // does not count. It is reported, and the model keeps kCollectiveCoreShare.
+// Rank 0's part waited 0.2 s of its 0.25 for rank 1, all of it beside
+// R(0,1): its 0.04 s of CPU over its 0.25 s is the waits' share, reported
+// beside kCollectiveWaitShare. With one worker, a render costs its CPU time.
 // The same CPU times tell what other processes took from the run.
 TEST(MeasuredRun, ATraceWithThreadCpuTimesMeasuresTheCoreShareOfItsCollectives) {
   json t = trace();
@@ -156,8 +163,14 @@ TEST(MeasuredRun, ATraceWithThreadCpuTimesMeasuresTheCoreShareOfItsCollectives) 
   const std::string source = run.collective_core_share_source();
   EXPECT_EQ(source.rfind("assumed: 0.5", 0), 0u) << source;
   EXPECT_NE(source.find("measured 0.2 "), std::string::npos) << source;
-  // R(1,1) [0.3, 0.7] shared [0.3, 0.36] with C(0), taken out at the constant.
-  EXPECT_NEAR(run.r(1, 1), 0.34 + 0.06 / (1 + kCollectiveCoreShare), 1e-12);
+  EXPECT_NEAR(run.measured_collective_wait_share, 0.16, 1e-12);
+  EXPECT_EQ(run.measured_collective_wait_share_samples, 1);
+  EXPECT_EQ(run.collective_wait_share, kCollectiveWaitShare);
+  const std::string wait_source = run.collective_wait_share_source();
+  EXPECT_EQ(wait_source.rfind("assumed: 0.14", 0), 0u) << wait_source;
+  EXPECT_NE(wait_source.find("took 0.16 "), std::string::npos) << wait_source;
+  // R(1,1) [0.3, 0.7] shared [0.3, 0.36] with C(0) and ran all its time.
+  EXPECT_NEAR(run.r(1, 1), 0.4, 1e-12);
 
   EXPECT_EQ(run.lost_to_other_processes, 0);  // every render ran all its time
 
@@ -166,13 +179,17 @@ TEST(MeasuredRun, ATraceWithThreadCpuTimesMeasuresTheCoreShareOfItsCollectives) 
   t["traceEvents"][5]["tdur"] = 2e5;
   run = parse_measured_run(t.dump(), "t.json", std::nullopt);
   EXPECT_NEAR(run.lost_to_other_processes, 0.188 / 0.7, 1e-12);
+  EXPECT_NEAR(run.r(1, 1), 0.2, 1e-12);  // what it did, not what it waited
 
   // One event without its CPU time: nothing is measured.
   t["traceEvents"][0].erase("tdur");
   run = parse_measured_run(t.dump(), "t.json", std::nullopt);
   EXPECT_EQ(run.measured_collective_core_share_samples, 0);
   EXPECT_NE(run.collective_core_share_source().find("measures none"), std::string::npos);
+  EXPECT_EQ(run.measured_collective_wait_share_samples, 0);
   EXPECT_LT(run.lost_to_other_processes, 0);
+  // and renders are costed by their time, taken out (R(1,1) beside C(0)).
+  EXPECT_NEAR(run.r(1, 1), 0.34 + 0.06 / (1 + kCollectiveCoreShare), 1e-12);
 
   // A negative CPU time is refused, naming the field.
   t["traceEvents"][3]["tdur"] = -1;

@@ -291,7 +291,11 @@ TEST(PlanSize, ImagesThatCannotFitARanksMemoryAreRefusedNamingTheirSize) {
 // folding, budgets, each compositor) and adaptive's choice, bit for bit as
 // the straightforward model gave them (docs/PERFORMANCE.md, "Adaptive and
 // replay at 4096 ranks"). A change of the model itself (what a round scans)
-// changes them on purpose, with the values printed by the new model.
+// changes them on purpose, with the values printed by the new model: the
+// waiting collective's poll (kCollectiveWaitShare) made the policies whose
+// collectives wait beside local tasks slower (render-composite-overlap and
+// pipelined, by 0.1-4.9 %; adaptive then picks no-gather on two cases); the
+// estimate's ranks arrive together and never wait.
 struct GoldenCase {
   const char* name;
   int ranks, images, width, height;
@@ -348,21 +352,38 @@ TEST(Prediction, TheMachineSharesACoreAtTheRunsCollectiveShare) {
   EXPECT_LT(predict(find_policy("pipelined"), run, measured_costs).result.seconds, assumed);
 }
 
+// The simulated machine polls a core while a collective waits for its last
+// rank at the run's wait share (kCollectiveWaitShare unless given): no share
+// predicts a plan whose collectives wait beside local tasks faster.
+TEST(Prediction, TheMachinePollsACoreAtTheRunsWaitShareWhileACollectiveWaits) {
+  const GoldenCase c{"direct-send, 8 ranks",      8, 12, 64, 48, ImageType::static_color,
+                     CompositorKind::direct_send, 0, {}};
+  MeasuredRun run = varied_run(c);
+  EXPECT_EQ(machine_of(run).waiting_collective_threads, kCollectiveWaitShare);
+  const ImageCostModel costs(run, network_preset("shared-memory"));
+  const double polled = predict(find_policy("render-composite-overlap"), run, costs).result.seconds;
+  run.collective_wait_share = 0;
+  EXPECT_EQ(machine_of(run).waiting_collective_threads, 0);
+  const ImageCostModel idle_costs(run, network_preset("shared-memory"));
+  EXPECT_LT(predict(find_policy("render-composite-overlap"), run, idle_costs).result.seconds,
+            polled);
+}
+
 TEST(Prediction, CandidatesPredictWhatTheyPredictedBitForBit) {
   // clang-format off
   const GoldenCase cases[] = {
       {"direct-send, 64 ranks", 64, 24, 128, 96, ImageType::static_color,
        CompositorKind::direct_send, 0,
        {0x1.d7b9d26b4d97ap+1, 0x1.40428e2e625c7p+1, 0x1.40140d30373fbp+1, 0x1.345a9f5bef58ep+1,
-        0x1.347be4d87f4f8p+1, 0x1.3449cccc0f7a3p+1, 0x1.3449cccc0f7a3p+1}},
+        0x1.434c45e5908a6p+1, 0x1.3942db56a2573p+1, 0x1.345a9f5bef58ep+1}},
       {"radix-k, 48 ranks, a 6-image budget", 48, 30, 96, 64, ImageType::explorable,
        CompositorKind::radix_k, 6,
        {0x1.23525ef0db1bp+2, 0x1.0e455088b90dap+2, 0x1.23525ef0db1bp+2, 0x1.229165050e474p+2,
-        0x1.0c510c7d61179p+2, 0x1.0c6332c1e2c81p+2, 0x1.0c510c7d61179p+2}},
+        0x1.0c7ad0372e834p+2, 0x1.1138c0b77cb6cp+2, 0x1.0c7ad0372e834p+2}},
       {"binary-swap, 100 ranks (folding)", 100, 12, 80, 80, ImageType::static_color,
        CompositorKind::binary_swap, 0,
        {0x1.e3ffd0d9413aap+0, 0x1.64bb9907b094p+0, 0x1.64efb818f680ep+0, 0x1.59a39104183e8p+0,
-        0x1.5978af058145dp+0, 0x1.5976271b8dc64p+0, 0x1.5976271b8dc64p+0}},
+        0x1.5f7e76d2e52dp+0, 0x1.5c4c8375ec07ep+0, 0x1.59a39104183e8p+0}},
   };
   // clang-format on
   for (const GoldenCase& c : cases) {
