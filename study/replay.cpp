@@ -175,18 +175,18 @@ nlohmann::ordered_json replay_assumptions(const ReplaySetup& s) {
                                                         : format_bytes(run.job.budget_bytes);
   a["compositor"] = {{"algorithm", std::string(to_string(run.job.compositor.algorithm))},
                      {"radix_k", run.job.compositor.radix_k}};
-  a["collective_core_share"] = run.collective_core_share;
-  a["collective_core_share_source"] = run.collective_core_share_source();
-  a["measured_collective_core_share"] =
-      run.measured_collective_core_share_samples > 0
-          ? nlohmann::ordered_json(run.measured_collective_core_share)
-          : nlohmann::ordered_json(nullptr);
-  a["collective_wait_share"] = run.collective_wait_share;
-  a["collective_wait_share_source"] = run.collective_wait_share_source();
-  a["measured_collective_wait_share"] =
-      run.measured_collective_wait_share_samples > 0
-          ? nlohmann::ordered_json(run.measured_collective_wait_share)
-          : nlohmann::ordered_json(nullptr);
+  // Each share: the value used, where it came from, and what the run measured (null: none).
+  auto share = [&](const std::string& key, double used, std::string source, double measured,
+                   int samples) {
+    a[key] = used;
+    a[key + "_source"] = std::move(source);
+    a["measured_" + key] =
+        samples > 0 ? nlohmann::ordered_json(measured) : nlohmann::ordered_json(nullptr);
+  };
+  share("collective_core_share", run.collective_core_share, run.collective_core_share_source(),
+        run.measured_collective_core_share, run.measured_collective_core_share_samples);
+  share("collective_wait_share", run.collective_wait_share, run.collective_wait_share_source(),
+        run.measured_collective_wait_share, run.measured_collective_wait_share_samples);
   a["network"] = network_json(s.network, s.network_note);
   return a;
 }

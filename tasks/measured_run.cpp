@@ -605,36 +605,48 @@ MeasuredRun read_measured_run(const std::filesystem::path& file, std::optional<i
   return parse_measured_run(text, file.string(), ranks);
 }
 
-std::string MeasuredRun::collective_core_share_source() const {
-  std::string used = collective_core_share == kCollectiveCoreShare
-                         ? fmt::format("assumed: {:g}, fitted on a 2-core VM", kCollectiveCoreShare)
-                         : fmt::format("given: {:g}", collective_core_share);
-  if (measured_collective_core_share_samples > 0) {
-    return used + fmt::format(
-                      "; this run measured {:.3g} (thread CPU over wall time of {} "
-                      "collective{} beside local tasks), not used",
-                      measured_collective_core_share, measured_collective_core_share_samples,
-                      measured_collective_core_share_samples == 1 ? "" : "s");
+namespace {
+
+// Where a share replay uses came from (the constant `assumed`, as `origin`
+// says, or given by a caller), and what the recorded run measured of it.
+struct ShareSource {
+  double used, assumed;
+  const char* origin;    // "fitted", "measured"
+  const char* measured;  // "measured {}", with the value's place
+  const char* samples;   // "collective{} beside local tasks", with the plural's place
+  const char* none;      // why a trace measures none
+};
+
+std::string share_source(const ShareSource& s, const std::string& source, double measured,
+                         int samples) {
+  std::string text = s.used == s.assumed
+                         ? fmt::format("assumed: {:g}, {} on a 2-core VM", s.assumed, s.origin)
+                         : fmt::format("given: {:g}", s.used);
+  if (samples > 0) {
+    return text + fmt::format(fmt::runtime(std::string("; this run ") + s.measured +
+                                           " (thread CPU over wall time of {} " + s.samples +
+                                           "), not used"),
+                              fmt::format("{:.3g}", measured), samples, samples == 1 ? "" : "s");
   }
-  return used + (source == "trace" ? "; the trace measures none (no collective beside a local "
-                                     "task, or no thread CPU times)"
+  return text + (source == "trace" ? std::string("; the trace measures none (") + s.none +
+                                         ", or no thread CPU times)"
                                    : "; a " + source + " has no per-task CPU times");
 }
 
+}  // namespace
+
+std::string MeasuredRun::collective_core_share_source() const {
+  return share_source({collective_core_share, kCollectiveCoreShare, "fitted", "measured {}",
+                       "collective{} beside local tasks", "no collective beside a local task"},
+                      source, measured_collective_core_share,
+                      measured_collective_core_share_samples);
+}
+
 std::string MeasuredRun::collective_wait_share_source() const {
-  std::string used = collective_wait_share == kCollectiveWaitShare
-                         ? fmt::format("assumed: {:g}, fitted on a 2-core VM", kCollectiveWaitShare)
-                         : fmt::format("given: {:g}", collective_wait_share);
-  if (measured_collective_wait_share_samples > 0) {
-    return used + fmt::format(
-                      "; this run's waits took {:.3g} (thread CPU over wall time of {} "
-                      "collective{} waiting beside local tasks), not used",
-                      measured_collective_wait_share, measured_collective_wait_share_samples,
-                      measured_collective_wait_share_samples == 1 ? "" : "s");
-  }
-  return used + (source == "trace" ? "; the trace measures none (no collective waited beside a "
-                                     "local task, or no thread CPU times)"
-                                   : "; a " + source + " has no per-task CPU times");
+  return share_source(
+      {collective_wait_share, kCollectiveWaitShare, "measured", "'s waits took {}",
+       "collective{} waiting beside local tasks", "no collective waited beside a local task"},
+      source, measured_collective_wait_share, measured_collective_wait_share_samples);
 }
 
 std::string render_profile_csv(const MeasuredRun& run) {
