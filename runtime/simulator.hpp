@@ -13,7 +13,8 @@
 /// Observers see every task on every rank it runs on, with virtual seconds
 /// (a TraceRecorder then writes the run with write_chrome_trace(path)). A
 /// collective's start is when it starts on all ranks; a rank's wait for the
-/// others before that is idle time, not part of the task.
+/// others before that is not part of the task (it does no work, though it
+/// polls: SimulatedMachine::waiting_collective_threads).
 ///
 /// Example:
 ///   TraceRecorder trace;
