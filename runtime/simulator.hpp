@@ -13,7 +13,8 @@
 /// Observers see every task on every rank it runs on, with virtual seconds
 /// (a TraceRecorder then writes the run with write_chrome_trace(path)). A
 /// collective's start is when it starts on all ranks; a rank's wait for the
-/// others before that is idle time, not part of the task.
+/// others before that is not part of the task (it does no work, though it
+/// polls: SimulatedMachine::waiting_collective_threads).
 ///
 /// Example:
 ///   TraceRecorder trace;
@@ -45,6 +46,11 @@ struct SimulatedMachine {
   /// collective's cost is its work with the rank to itself.
   double cores_per_rank = 0;
   double collective_threads = 1;
+  /// Busy threads a communication thread counts as while it waits in a
+  /// collective for the other ranks to arrive: MPI polls there, so the wait
+  /// takes a share of the core from the local tasks beside it, but it makes
+  /// no progress. 0: a wait takes no core.
+  double waiting_collective_threads = 0;
 };
 
 /// What one rank did in a simulated run.

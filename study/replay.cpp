@@ -175,12 +175,18 @@ nlohmann::ordered_json replay_assumptions(const ReplaySetup& s) {
                                                         : format_bytes(run.job.budget_bytes);
   a["compositor"] = {{"algorithm", std::string(to_string(run.job.compositor.algorithm))},
                      {"radix_k", run.job.compositor.radix_k}};
-  a["collective_core_share"] = run.collective_core_share;
-  a["collective_core_share_source"] = run.collective_core_share_source();
-  a["measured_collective_core_share"] =
-      run.measured_collective_core_share_samples > 0
-          ? nlohmann::ordered_json(run.measured_collective_core_share)
-          : nlohmann::ordered_json(nullptr);
+  // Each share: the value used, where it came from, and what the run measured (null: none).
+  auto share = [&](const std::string& key, double used, std::string source, double measured,
+                   int samples) {
+    a[key] = used;
+    a[key + "_source"] = std::move(source);
+    a["measured_" + key] =
+        samples > 0 ? nlohmann::ordered_json(measured) : nlohmann::ordered_json(nullptr);
+  };
+  share("collective_core_share", run.collective_core_share, run.collective_core_share_source(),
+        run.measured_collective_core_share, run.measured_collective_core_share_samples);
+  share("collective_wait_share", run.collective_wait_share, run.collective_wait_share_source(),
+        run.measured_collective_wait_share, run.measured_collective_wait_share_samples);
   a["network"] = network_json(s.network, s.network_note);
   return a;
 }
@@ -193,7 +199,7 @@ std::string replay_assumptions_text(const nlohmann::ordered_json& a) {
   if (!a["compositor"]["radix_k"].empty()) radix = " " + a["compositor"]["radix_k"].dump();
   return fmt::format(
       "assumes: {} ranks, {} thread{} per rank {}, budget {}, compositor {}{}, a running "
-      "collective takes {:.3g} of a core ({})\n"
+      "collective takes {:.3g} of a core ({}), one waiting for its last rank {:.3g} ({})\n"
       "network {}: latency {:.3g} us per round, {:.3g} us per message, bandwidth {:.3g} GB/s "
       "per rank ({:.3g} GB/s alone on its node), compositing {:.3g} GB/s, scanning {:.3g} "
       "Gpixel/s\n",
@@ -202,7 +208,9 @@ std::string replay_assumptions_text(const nlohmann::ordered_json& a) {
                 : std::string("on a core each"),
       a["budget"].get<std::string>(), a["compositor"]["algorithm"].get<std::string>(), radix,
       a["collective_core_share"].get<double>(),
-      a.value("collective_core_share_source", std::string("assumed")), n["name"].get<std::string>(),
+      a.value("collective_core_share_source", std::string("assumed")),
+      a.value("collective_wait_share", 0.0),
+      a.value("collective_wait_share_source", std::string("assumed")), n["name"].get<std::string>(),
       n["latency_seconds"].get<double>() * 1e6, n["message_seconds"].get<double>() * 1e6,
       n["bandwidth_bytes_per_second"].get<double>() * 1e-9,
       n["node_bandwidth_bytes_per_second"].get<double>() * 1e-9,

@@ -409,6 +409,25 @@ void read_trace_events(const Reader& in, const json& events, MeasuredRun& run) {
       run.measured_collective_core_share = std::min(1.0, cpu / wall);
       run.measured_collective_core_share_samples = samples;
     }
+    // The same for the waits: the collectives that spent 3/4 of their time
+    // or more waiting for their last rank beside a local task of theirs.
+    cpu = wall = 0, samples = 0;
+    for (int p = 0; p < run.ranks; ++p) {
+      for (const Part& part : parts[p]) {
+        const double arrived = spans[part.name].last_start;
+        const double waited = std::min(arrived, part.end) - part.start;
+        if (waited <= 0 || waited < 0.75 * (part.end - part.start)) continue;
+        double beside = 0;
+        for (const Local& l : locals[p])
+          beside += std::max(0.0, std::min(l.end, arrived) - std::max(l.start, part.start));
+        if (beside < 0.75 * waited) continue;
+        cpu += part.cpu, wall += part.end - part.start, ++samples;
+      }
+    }
+    if (samples > 0) {
+      run.measured_collective_wait_share = std::min(1.0, cpu / wall);
+      run.measured_collective_wait_share_samples = samples;
+    }
   }
   // A render on a rank's one worker runs on a core all its time but when it
   // waits for one: its wall time beyond its CPU time, less every CPU second
@@ -432,15 +451,22 @@ void read_trace_events(const Reader& in, const json& events, MeasuredRun& run) {
     run.lost_to_other_processes = end > first ? lost / (end - first) : 0;
   }
   const double share = run.collective_core_share;
+  const double wait_share = run.collective_wait_share;
   // A task's work: its time at full speed, where `cores` cores were shared
-  // by the rank's busy threads (locals, and a collective from its last
-  // rank's arrival to its end, at `share` of a thread; waiting for that
-  // arrival takes no core). The simulator shares a core the same way.
+  // by the rank's busy threads (locals; a collective from its last rank's
+  // arrival to its end, at `share` of a thread, and before that, polling
+  // while it waits, at `wait_share`). The simulator shares a core the same
+  // way.
   for (int p = 0; p < run.ranks; ++p) {
     std::vector<std::pair<std::pair<double, double>, double>> busy;  // interval, threads
     for (const Local& l : locals[p]) busy.push_back({{l.start, l.end}, 1.0});
-    for (const Part& part : parts[p])
-      busy.push_back({{spans[part.name].last_start, part.end}, share});
+    for (const Part& part : parts[p]) {
+      const double arrived = spans[part.name].last_start;
+      busy.push_back({{arrived, part.end}, share});
+      if (wait_share > 0 && part.start < arrived) {
+        busy.push_back({{part.start, std::min(arrived, part.end)}, wait_share});
+      }
+    }
     // Only what overlaps the task: a long trace stays linear per task.
     auto work = [&](double start, double end) {
       if (end <= start) return 0.0;
@@ -468,7 +494,13 @@ void read_trace_events(const Reader& in, const json& events, MeasuredRun& run) {
     };
     for (const Local& l : locals[p]) {
       if (l.render_index >= 0) {
-        run.render[std::size_t(l.render_index)] = work(l.start, l.end);
+        // With one worker a render runs on its one thread: its CPU time is
+        // its work, whatever took the core from it (the rank's own
+        // collectives, or the other rank's threads on a node's shared cores,
+        // which the take-out below cannot see). With more workers the render
+        // is on several threads and its time is taken out instead.
+        run.render[std::size_t(l.render_index)] =
+            every_cpu && run.threads == 1 ? render_cpu[l.render_index] : work(l.start, l.end);
       } else {
         write_work += work(l.start, l.end);
       }
@@ -573,20 +605,48 @@ MeasuredRun read_measured_run(const std::filesystem::path& file, std::optional<i
   return parse_measured_run(text, file.string(), ranks);
 }
 
-std::string MeasuredRun::collective_core_share_source() const {
-  std::string used = collective_core_share == kCollectiveCoreShare
-                         ? fmt::format("assumed: {:g}, fitted on a 2-core VM", kCollectiveCoreShare)
-                         : fmt::format("given: {:g}", collective_core_share);
-  if (measured_collective_core_share_samples > 0) {
-    return used + fmt::format(
-                      "; this run measured {:.3g} (thread CPU over wall time of {} "
-                      "collective{} beside local tasks), not used",
-                      measured_collective_core_share, measured_collective_core_share_samples,
-                      measured_collective_core_share_samples == 1 ? "" : "s");
+namespace {
+
+// Where a share replay uses came from (the constant `assumed`, as `origin`
+// says, or given by a caller), and what the recorded run measured of it.
+struct ShareSource {
+  double used, assumed;
+  const char* origin;    // "fitted", "measured"
+  const char* measured;  // "measured {}", with the value's place
+  const char* samples;   // "collective{} beside local tasks", with the plural's place
+  const char* none;      // why a trace measures none
+};
+
+std::string share_source(const ShareSource& s, const std::string& source, double measured,
+                         int samples) {
+  std::string text = s.used == s.assumed
+                         ? fmt::format("assumed: {:g}, {} on a 2-core VM", s.assumed, s.origin)
+                         : fmt::format("given: {:g}", s.used);
+  if (samples > 0) {
+    return text + fmt::format(fmt::runtime(std::string("; this run ") + s.measured +
+                                           " (thread CPU over wall time of {} " + s.samples +
+                                           "), not used"),
+                              fmt::format("{:.3g}", measured), samples, samples == 1 ? "" : "s");
   }
-  return used + (source == "trace" ? "; the trace measures none (no collective beside a local "
-                                     "task, or no thread CPU times)"
+  return text + (source == "trace" ? std::string("; the trace measures none (") + s.none +
+                                         ", or no thread CPU times)"
                                    : "; a " + source + " has no per-task CPU times");
+}
+
+}  // namespace
+
+std::string MeasuredRun::collective_core_share_source() const {
+  return share_source({collective_core_share, kCollectiveCoreShare, "fitted", "measured {}",
+                       "collective{} beside local tasks", "no collective beside a local task"},
+                      source, measured_collective_core_share,
+                      measured_collective_core_share_samples);
+}
+
+std::string MeasuredRun::collective_wait_share_source() const {
+  return share_source(
+      {collective_wait_share, kCollectiveWaitShare, "measured", "'s waits took {}",
+       "collective{} waiting beside local tasks", "no collective waited beside a local task"},
+      source, measured_collective_wait_share, measured_collective_wait_share_samples);
 }
 
 std::string render_profile_csv(const MeasuredRun& run) {
