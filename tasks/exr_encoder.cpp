@@ -38,8 +38,10 @@ std::vector<unsigned char> encode_with_oiio(const std::string& name, const OIIO:
     throw std::runtime_error("OpenImageIO cannot encode '" + name + "': " +
                              (out ? "its writer cannot encode to memory" : OIIO::geterror()));
   }
-  // The write task's own thread does the work: what runs in parallel is the
-  // scheduler's choice, and a hidden pool would take cores from other ranks.
+  // One thread for what OpenImageIO itself parallelises. OpenEXR still
+  // compresses on its global pool (OpenImageIO's process-wide `exr_threads`,
+  // the host's to set, not ours), so part of an EXR write's CPU time is on a
+  // pool thread while the write task waits (docs/PERFORMANCE.md).
   out->threads(1);
   out->set_ioproxy(&memory);
   if (!out->open(name, spec) || !out->write_image(format, pixels) || !out->close()) {
