@@ -42,6 +42,7 @@
 #include <vector>
 
 #include "composite/compositor.hpp"
+#include "composite/shared_arena.hpp"
 #include "render/image.hpp"
 #include "runtime/comm.hpp"
 #include "tasks/subimage_dump.hpp"
@@ -195,6 +196,9 @@ struct Pass {
   // of IceT with depth collected too (as cinesched's C(i) does), of C(i)
   // and of the no-gather batch.
   Spent icet, icet_depth, ci, batch;
+  // The same through the node-shared arena (sub-images and outputs in it).
+  Spent ci_shared, batch_shared;
+  std::size_t shared_mismatched = 0;  // pixels where the two paths' C(i) differ (rank 0)
   // IceT's own phase timers (icetGetDoublev ICET_*_TIME after each call) of
   // its default run, summed over the images, seconds: compress (encoding
   // active pixels), interlace, blend (compare depths), collect (the gather
@@ -305,6 +309,31 @@ int run(const Comm& comm, const fs::path& dir, int passes) {
   for (const Image& image : mine.images) locals.push_back(&image);
   const std::vector<int> owners = cinesched::default_owners(int(n), comm.size());
 
+  // The in-place path: the same sub-images copied into a node-shared arena
+  // with room for the outputs of every image on one rank, recycled as above.
+  CompositeContext shared(comm);
+  const std::size_t image_room =
+      (cinesched::image_bytes(ImageType::static_color, width, height) + 63) / 64 * 64;
+  if (!shared.share_node_memory(2 * n * image_room)) {
+    throw std::runtime_error("the ranks are not on one node: no shared-memory composite");
+  }
+  std::vector<Image> shared_locals;
+  for (const Image& image : mine.images) {
+    Image copy = *shared.shared_arena()->try_take(ImageType::static_color, width, height);
+    std::copy(image.depth().begin(), image.depth().end(), copy.depth().begin());
+    std::copy(image.plane(0).begin(), image.plane(0).end(), copy.plane(0).begin());
+    copy.background_outside(image.written(), image.drawn());
+    shared_locals.push_back(std::move(copy));
+  }
+  std::vector<const Image*> shared_ptrs;
+  for (const Image& image : shared_locals) shared_ptrs.push_back(&image);
+  CompositeOptions shared_options = options;
+  shared_options.transport = cinesched::CompositeTransport::shared;
+  std::vector<Image> shared_spare;  // outputs kept mapped between passes
+  shared.new_image = [](ImageType, int, int) -> Image {
+    throw std::logic_error("the shared path took an image from new_image");
+  };
+
   std::vector<Pass> results;
   for (int pass = 0; pass < passes; ++pass) {
     Pass r;
@@ -321,6 +350,28 @@ int run(const Comm& comm, const fs::path& dir, int passes) {
         return cinesched::composite_image(ours, mine.images[i], 0, options, stats);
       });
       if (!check && composited[i]) spare.push_back(std::move(*composited[i]));
+    }
+    Spent ci_shared_s, batch_shared_s;
+    shared_spare.clear();  // back to the arena, whose pages stay mapped
+    for (std::size_t i = 0; i < n; ++i) {
+      MPI_Barrier(comm.handle());
+      CompositeStats stats;
+      std::optional<Image> out = timed(ci_shared_s, [&] {
+        return cinesched::composite_image(shared, shared_locals[i], 0, shared_options, stats);
+      });
+      if (check && out && composited[i]) {
+        r.shared_mismatched += *out == *composited[i] ? 0 : 1;
+      }
+      if (out) shared_spare.push_back(std::move(*out));
+    }
+    shared_spare.clear();
+    {
+      MPI_Barrier(comm.handle());
+      CompositeStats stats;
+      std::vector<Image> owned_shared = timed(batch_shared_s, [&] {
+        return cinesched::multi_composite(shared, shared_ptrs, owners, shared_options, stats);
+      });
+      for (Image& image : owned_shared) shared_spare.push_back(std::move(image));
     }
     Spent icet_depth_s;
     for (bool with_depth : {false, true}) {
@@ -382,8 +433,12 @@ int run(const Comm& comm, const fs::path& dir, int passes) {
     r.icet_depth = per_image(icet_depth_s);
     r.ci = per_image(ci_s);
     r.batch = per_image(batch_s);
+    r.ci_shared = per_image(ci_shared_s);
+    r.batch_shared = per_image(batch_shared_s);
     results.push_back(r);
   }
+  shared_spare.clear();
+  shared_locals.clear();
   icetDestroyContext(context);
   icetDestroyMPICommunicator(icet_comm);
   MPI_Comm_free(&icet_mpi);
@@ -391,10 +446,12 @@ int run(const Comm& comm, const fs::path& dir, int passes) {
   if (comm.rank() == 0) {
     std::printf("%zu images %dx%d, %d ranks; ms per image (slowest rank's sum / images)\n", n,
                 width, height, comm.size());
-    std::printf("%-5s %15s %17s %15s %16s %10s %11s\n", "pass", "IceT", "IceT with depth",
-                "cinesched C(i)", "batch no-gather", "C(i)/IceT", "batch/IceT");
-    std::printf("%-5s %15s %17s %15s %16s %10s %11s\n", "", "wall (cpu)", "wall (cpu)",
-                "wall (cpu)", "wall (cpu)", "wall", "wall");
+    std::printf("%-5s %15s %17s %15s %16s %15s %15s %10s %11s %10s %11s\n", "pass", "IceT",
+                "IceT with depth", "cinesched C(i)", "batch no-gather", "C(i) shared",
+                "batch shared", "C(i)/IceT", "batch/IceT", "shared C(i)", "shared batch");
+    std::printf("%-5s %15s %17s %15s %16s %15s %15s %10s %11s %10s %11s\n", "", "wall (cpu)",
+                "wall (cpu)", "wall (cpu)", "wall (cpu)", "wall (cpu)", "wall (cpu)", "wall",
+                "wall", "/IceT", "/IceT");
     nlohmann::json out = nlohmann::json::array();
     auto both = [](const Spent& s) {
       char text[32];
@@ -403,9 +460,11 @@ int run(const Comm& comm, const fs::path& dir, int passes) {
     };
     for (std::size_t p = 0; p < results.size(); ++p) {
       const Pass& r = results[p];
-      std::printf("%-5zu %15s %17s %15s %16s %10.2f %11.2f\n", p + 1, both(r.icet).c_str(),
-                  both(r.icet_depth).c_str(), both(r.ci).c_str(), both(r.batch).c_str(),
-                  r.ci.wall / r.icet.wall, r.batch.wall / r.icet.wall);
+      std::printf("%-5zu %15s %17s %15s %16s %15s %15s %10.2f %11.2f %10.2f %11.2f\n", p + 1,
+                  both(r.icet).c_str(), both(r.icet_depth).c_str(), both(r.ci).c_str(),
+                  both(r.batch).c_str(), both(r.ci_shared).c_str(), both(r.batch_shared).c_str(),
+                  r.ci.wall / r.icet.wall, r.batch.wall / r.icet.wall,
+                  r.ci_shared.wall / r.icet.wall, r.batch_shared.wall / r.icet.wall);
       out.push_back({{"pass", p + 1},
                      {"icet_ms", r.icet.wall},
                      {"icet_cpu_ms", r.icet.cpu},
@@ -415,6 +474,10 @@ int run(const Comm& comm, const fs::path& dir, int passes) {
                      {"ci_cpu_ms", r.ci.cpu},
                      {"batch_ms", r.batch.wall},
                      {"batch_cpu_ms", r.batch.cpu},
+                     {"ci_shared_ms", r.ci_shared.wall},
+                     {"ci_shared_cpu_ms", r.ci_shared.cpu},
+                     {"batch_shared_ms", r.batch_shared.wall},
+                     {"batch_shared_cpu_ms", r.batch_shared.cpu},
                      {"icet_phases_ms",
                       {{"compress", r.icet_compress},
                        {"interlace", r.icet_interlace},
@@ -432,17 +495,20 @@ int run(const Comm& comm, const fs::path& dir, int passes) {
         "mismatched pixels (IceT, colour alone and with depth, against cinesched's C(i), last "
         "pass): %zu of 2 x %zu; pixels where ranks' fragments tie in depth: %zu\n",
         last.mismatched, n * std::size_t(width) * std::size_t(height), last.depth_ties);
+    std::printf("images where the shared path's C(i) differs from the message path's: %zu of %zu\n",
+                last.shared_mismatched, n);
     std::printf("%s\n", nlohmann::json{{"icet_compare",
                                         {{"images", n},
                                          {"width", width},
                                          {"height", height},
                                          {"ranks", comm.size()},
                                          {"mismatched_pixels", last.mismatched},
+                                         {"shared_mismatched_images", last.shared_mismatched},
                                          {"depth_ties", last.depth_ties},
                                          {"passes", out}}}}
                             .dump()
                             .c_str());
-    return last.mismatched == 0 ? 0 : 1;
+    return last.mismatched == 0 && last.shared_mismatched == 0 ? 0 : 1;
   }
   return 0;
 }

@@ -10,6 +10,8 @@
 #include "composite/agree.hpp"
 #include "composite/buffer_pool.hpp"
 #include "composite/registry.hpp"
+#include "composite/shared_arena.hpp"
+#include "composite/shared_composite.hpp"
 #include "composite/swap_composite.hpp"
 
 namespace cinesched {
@@ -37,6 +39,26 @@ CompositorKind parse_compositor(std::string_view text) {
 
 std::string_view to_string(CompositorKind kind) { return compositor(kind).name; }
 
+CompositeTransport parse_composite_transport(std::string_view text) {
+  for (const CompositeTransport t :
+       {CompositeTransport::automatic, CompositeTransport::messages, CompositeTransport::shared}) {
+    if (to_string(t) == text) return t;
+  }
+  throw std::invalid_argument("unknown composite transport '" + std::string(text) +
+                              "' (allowed: auto, messages, shared)");
+}
+
+std::string_view to_string(CompositeTransport transport) {
+  switch (transport) {
+    case CompositeTransport::messages:
+      return "messages";
+    case CompositeTransport::shared:
+      return "shared";
+    default:
+      return "auto";
+  }
+}
+
 CompositeContext::CompositeContext(const Comm& comm, std::size_t cache_bytes,
                                    std::size_t chunk_words)
     : comm_(comm.duplicate()),
@@ -44,6 +66,12 @@ CompositeContext::CompositeContext(const Comm& comm, std::size_t cache_bytes,
       chunk_words_(std::clamp(chunk_words, std::size_t(16), std::size_t(INT_MAX))) {}
 
 CompositeContext::~CompositeContext() = default;
+
+bool CompositeContext::share_node_memory(std::size_t bytes) {
+  arena_.reset();
+  arena_ = SharedArena::create(comm_, bytes);
+  return arena_ != nullptr;
+}
 
 std::vector<int> default_owners(int n, int ranks) {
   std::vector<int> owners(std::size_t(n < 0 ? 0 : n));
@@ -72,6 +100,7 @@ std::vector<Image> multi_composite(CompositeContext& context, std::span<const Im
   Signature signature;
   signature.add(locals.size());
   signature.add(int(options.algorithm));
+  signature.add(int(options.transport));
   for (int k : options.radix_k) signature.add(k);
   if (owners.size() != locals.size()) {
     error = "multi_composite: " + std::to_string(owners.size()) + " owners for " +
@@ -100,6 +129,9 @@ std::vector<Image> multi_composite(CompositeContext& context, std::span<const Im
     }
   }
   agree(own, error, signature, "multi_composite");
+  if (std::optional<std::vector<Image>> done = shared_composite(context, locals, owners, options)) {
+    return std::move(*done);
+  }
   // A batch goes as groups of consecutive images (P of them, one per owner,
   // under default_owners) of about kGroupBytes, each group one
   // swap_composite: every message of a group is posted at once, and a whole

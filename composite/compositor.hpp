@@ -38,8 +38,21 @@ struct CompositeStats {
   std::uint64_t bytes_received = 0;
 };
 
+/// How pixels go between ranks: as messages, or read and written in place
+/// through the context's node-shared arena (CompositeContext::share_node_memory),
+/// which needs every rank on one node and every input image in the arena.
+/// `automatic` takes the shared path wherever it can, the message path
+/// otherwise; `shared` throws std::invalid_argument (on every rank) where it cannot.
+enum class CompositeTransport { automatic, messages, shared };
+
+/// Parses "auto", "messages" or "shared"; throws std::invalid_argument
+/// naming the allowed values otherwise.
+CompositeTransport parse_composite_transport(std::string_view text);
+std::string_view to_string(CompositeTransport transport);
+
 struct CompositeOptions {
   CompositorKind algorithm = CompositorKind::direct_send;
+  CompositeTransport transport = CompositeTransport::automatic;
   /// radix-k group sizes: empty = factor P with target 8 (IceT's default),
   /// one value = factor P with that target, several = exactly these rounds
   /// (their product must be P).
@@ -47,6 +60,7 @@ struct CompositeOptions {
 };
 
 class BufferPool;
+class SharedArena;
 
 /// What compositing keeps between calls, owned by whoever composites (a
 /// Session, a test, a benchmark), never by the process: a private duplicate
@@ -72,6 +86,15 @@ class CompositeContext {
 
   const Comm& comm() const { return comm_; }
   BufferPool& pool() { return *pool_; }
+
+  /// Collective: gives this context a node-shared arena of `bytes` per rank
+  /// (composite/shared_arena.hpp; replacing any it had, whose images must be
+  /// gone) if every rank of the communicator is on one node. Returns whether
+  /// it did, the same on every rank. Sub-images taken from it composite in
+  /// place, and composites return images in it while it has room.
+  bool share_node_memory(std::size_t bytes);
+  /// The arena, or nullptr; it must outlive the images taken from it.
+  SharedArena* shared_arena() const { return arena_.get(); }
   std::size_t chunk_words() const { return chunk_words_; }
 
   /// Where the images a composite returns come from: an image of that
@@ -88,6 +111,7 @@ class CompositeContext {
   Comm comm_;
   std::unique_ptr<BufferPool> pool_;
   std::size_t chunk_words_;
+  std::unique_ptr<SharedArena> arena_;  // last: freed before the communicator
 };
 
 /// Composites one image; the whole result ends on `root` (returned there,

@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <limits>
 #include <memory>
+#include <new>
 #include <span>
 #include <stdexcept>
 #include <string_view>
@@ -114,6 +115,16 @@ inline std::vector<PixelRect> bands_of_rows(std::span<const int> x0, std::span<c
   return bands;
 }
 
+/// Lends the memory an image's planes lie in (a node-shared arena,
+/// composite/shared_arena.hpp) and takes it back when the image lets go.
+class ImageBlockLender {
+ public:
+  virtual void give_back(void* block) noexcept = 0;
+
+ protected:
+  ~ImageBlockLender() = default;
+};
+
 /// An image also knows a rectangle outside which every pixel is background
 /// (written()), so that reset() clears only what was written: a rank renders
 /// its block's footprint, often a small part of the frame or none of it, and
@@ -124,36 +135,62 @@ inline std::vector<PixelRect> bands_of_rows(std::span<const int> x0, std::span<c
 /// footprint's rectangle spans whole rows of the frame where the silhouette
 /// covers a part of each). Writing through depth() or plane() widens both to
 /// the whole image; only a writer that knows where it wrote narrows them
-/// (background_outside()).
+/// (background_outside()). Its planes lie in memory of its own or in a
+/// block an ImageBlockLender lent it (for_overwrite_in()).
 class Image {
  public:
   Image() = default;
   /// An image of background pixels: depth +inf, payload 0.
-  Image(ImageType type, int width, int height)
-      : type_(type),
-        width_(width),
-        height_(height),
-        depth_(std::size_t(width) * height, kBackgroundDepth),
-        payload_(std::size_t(width) * height * payload_planes(type), 0u) {}
+  Image(ImageType type, int width, int height) {
+    shape(type, width, height);
+    allocate();
+    fill_background();
+  }
 
   /// An image of this shape whose pixels are unspecified (its memory is not
   /// written, so not even mapped yet), for a writer that overwrites every
   /// pixel: written() and drawn() are the whole image.
   static Image for_overwrite(ImageType type, int width, int height) {
     Image out;
-    out.type_ = type;
-    out.width_ = width;
-    out.height_ = height;
-    out.depth_.resize(std::size_t(width) * height);
-    out.payload_.resize(std::size_t(width) * height * payload_planes(type));
+    out.shape(type, width, height);
+    out.allocate();
+    out.background_outside(out.whole());
+    return out;
+  }
+  /// The same in `block` (at least image_bytes(), 64-byte aligned), which
+  /// `lender` takes back when the image lets go of it (also on a reset() to
+  /// a larger shape, which allocates its own memory).
+  static Image for_overwrite_in(ImageType type, int width, int height, void* block,
+                                std::size_t bytes, ImageBlockLender& lender) {
+    Image out;
+    out.shape(type, width, height);
+    out.block_ = static_cast<std::byte*>(block);
+    out.capacity_ = bytes;
+    out.lender_ = &lender;
     out.background_outside(out.whole());
     return out;
   }
 
+  /// A copy owns its memory, wherever the original's lies.
+  Image(const Image& other)
+      : type_(other.type_), width_(other.width_), height_(other.height_), pixels_(other.pixels_) {
+    allocate();
+    std::copy_n(other.block_, bytes(), block_);
+    written_ = other.written_;
+    drawn_ = other.drawn_;
+    drawn_count_ = other.drawn_count_;
+  }
+  Image(Image&& other) noexcept { swap(other); }
+  Image& operator=(Image other) noexcept {
+    swap(other);
+    return *this;
+  }
+  ~Image() { free(); }
+
   ImageType type() const { return type_; }
   int width() const { return width_; }
   int height() const { return height_; }
-  std::size_t pixels() const { return depth_.size(); }
+  std::size_t pixels() const { return pixels_; }
   int planes() const { return payload_planes(type_); }
   std::size_t bytes() const { return image_bytes(type_, width_, height_); }
   /// Turns this image into a background image of the given shape, reusing
@@ -163,15 +200,20 @@ class Image {
     if (type == type_ && width == width_ && height == height_) {
       for (const PixelRect& band : drawn()) clear(band);
     } else {
-      type_ = type;
-      width_ = width;
-      height_ = height;
-      depth_.assign(std::size_t(width) * height, kBackgroundDepth);
-      payload_.assign(std::size_t(width) * height * payload_planes(type), 0u);
+      const std::size_t have = capacity_;
+      shape(type, width, height);
+      if (bytes() > have) {
+        free();
+        allocate();
+      }
+      fill_background();
     }
     written_ = {};
     drawn_count_ = 0;
   }
+  /// The block its planes lie in: image_bytes() long, depth first, then each
+  /// payload plane, pixels() words apart.
+  const void* block() const { return block_; }
   /// Makes the pixels of `r` (clipped to the image) background. written() is
   /// unchanged: it is a bound, not the exact set.
   void clear(PixelRect r) {
@@ -180,9 +222,9 @@ class Image {
     const std::size_t n = std::size_t(r.x1 - r.x0);
     for (int y = r.y0; y < r.y1; ++y) {
       const std::size_t first = std::size_t(y) * width_ + r.x0;
-      std::fill_n(depth_.begin() + first, n, kBackgroundDepth);
+      std::fill_n(depth_data() + first, n, kBackgroundDepth);
       for (int k = 0; k < planes(); ++k)
-        std::fill_n(payload_.begin() + (k * pixels() + first), n, 0u);
+        std::fill_n(payload_data() + (k * pixels() + first), n, 0u);
     }
   }
   /// A rectangle outside which every pixel is background.
@@ -230,23 +272,21 @@ class Image {
     return n;
   }
   /// Bytes its planes have room for.
-  std::size_t capacity_bytes() const {
-    return depth_.capacity() * sizeof(float) + payload_.capacity() * sizeof(std::uint32_t);
-  }
+  std::size_t capacity_bytes() const { return capacity_; }
 
   /// Writable planes: written() and drawn() become the whole image.
   std::span<float> depth() {
     background_outside(whole());
-    return depth_;
+    return {depth_data(), pixels_};
   }
-  std::span<const float> depth() const { return depth_; }
+  std::span<const float> depth() const { return {depth_data(), pixels_}; }
   /// Payload plane k (0-based, after depth).
   std::span<std::uint32_t> plane(int k) {
     background_outside(whole());
-    return std::span(payload_).subspan(std::size_t(k) * pixels(), pixels());
+    return {payload_data() + std::size_t(k) * pixels_, pixels_};
   }
   std::span<const std::uint32_t> plane(int k) const {
-    return std::span(payload_).subspan(std::size_t(k) * pixels(), pixels());
+    return {payload_data() + std::size_t(k) * pixels_, pixels_};
   }
 
   /// Pixel (x, y) of a static image, row 0 at the top: its colour as
@@ -271,19 +311,67 @@ class Image {
 
   /// Same type, size and pixels (written() is a bound, not content).
   friend bool operator==(const Image& a, const Image& b) {
-    return a.type_ == b.type_ && a.width_ == b.width_ && a.height_ == b.height_ &&
-           a.depth_ == b.depth_ && a.payload_ == b.payload_;
+    if (a.type_ != b.type_ || a.width_ != b.width_ || a.height_ != b.height_) return false;
+    const std::size_t words = a.pixels_ * std::size_t(a.planes());
+    return std::equal(a.depth_data(), a.depth_data() + a.pixels_, b.depth_data()) &&
+           std::equal(a.payload_data(), a.payload_data() + words, b.payload_data());
   }
 
  private:
   PixelRect whole() const { return {0, 0, width_, height_}; }
+  void shape(ImageType type, int width, int height) {
+    type_ = type;
+    width_ = width;
+    height_ = height;
+    pixels_ = std::size_t(width) * std::size_t(height);
+  }
+  float* depth_data() const { return reinterpret_cast<float*>(block_); }
+  std::uint32_t* payload_data() const {
+    return reinterpret_cast<std::uint32_t*>(block_ + pixels_ * sizeof(float));
+  }
+  void fill_background() {
+    std::fill_n(depth_data(), pixels_, kBackgroundDepth);
+    std::fill_n(payload_data(), pixels_ * std::size_t(planes()), 0u);
+  }
+  // Memory of its own, not written (see for_overwrite()).
+  void allocate() {
+    capacity_ = bytes();
+    block_ =
+        capacity_ == 0 ? nullptr : static_cast<std::byte*>(::operator new(capacity_, kAlignment));
+    lender_ = nullptr;
+  }
+  void free() noexcept {
+    if (block_ != nullptr && lender_ != nullptr) {
+      lender_->give_back(block_);
+    } else if (block_ != nullptr) {
+      ::operator delete(block_, kAlignment);
+    }
+    block_ = nullptr;
+    capacity_ = 0;
+    lender_ = nullptr;
+  }
+  void swap(Image& o) noexcept {
+    std::swap(type_, o.type_);
+    std::swap(width_, o.width_);
+    std::swap(height_, o.height_);
+    std::swap(pixels_, o.pixels_);
+    std::swap(block_, o.block_);
+    std::swap(capacity_, o.capacity_);
+    std::swap(lender_, o.lender_);
+    std::swap(written_, o.written_);
+    std::swap(drawn_, o.drawn_);
+    std::swap(drawn_count_, o.drawn_count_);
+  }
 
+  static constexpr std::align_val_t kAlignment{64};
   ImageType type_ = ImageType::static_color;
   int width_ = 0;
   int height_ = 0;
-  std::vector<float, UninitAllocator<float>> depth_;
-  std::vector<std::uint32_t, UninitAllocator<std::uint32_t>> payload_;  // planes() * pixels() words
-  PixelRect written_;                                                   // empty: all background
+  std::size_t pixels_ = 0;
+  std::byte* block_ = nullptr;          // depth, then planes() * pixels() payload words
+  std::size_t capacity_ = 0;            // bytes
+  ImageBlockLender* lender_ = nullptr;  // null: block_ is its own
+  PixelRect written_;                   // empty: all background
   std::array<PixelRect, kMaxDrawnBands> drawn_{};
   std::size_t drawn_count_ = 0;
 };

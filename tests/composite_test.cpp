@@ -9,6 +9,7 @@
 #include <functional>
 #include <limits>
 #include <numeric>
+#include <optional>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -21,6 +22,7 @@
 #include "composite/exchange.hpp"
 #include "composite/pixel_kernels.hpp"
 #include "composite/registry.hpp"
+#include "composite/shared_arena.hpp"
 #include "composite/swap_schedule.hpp"
 #include "runtime/comm.hpp"
 
@@ -760,6 +762,205 @@ TEST(MultiComposite, ArgumentErrorsThrowOnEveryRank) {
   // Still usable afterwards: nothing was left in flight.
   const auto ok = composite_image(ctx, local, 0, {}, stats);
   EXPECT_EQ(ok.has_value(), comm.rank() == 0);
+}
+
+// ---------------------------------------------------------------- shared memory
+
+// `src` copied into an image of `arena`, drawn where src was.
+Image in_arena(SharedArena& arena, const Image& src) {
+  std::optional<Image> out = arena.try_take(src.type(), src.width(), src.height());
+  if (!out) throw std::runtime_error("test arena too small");
+  std::copy(src.depth().begin(), src.depth().end(), out->depth().begin());
+  for (int k = 0; k < src.planes(); ++k) {
+    std::copy(src.plane(k).begin(), src.plane(k).end(), out->plane(k).begin());
+  }
+  out->background_outside(src.written(), src.drawn());
+  return std::move(*out);
+}
+
+// The batch through the arena against the message path and the reference:
+// the same pixels, no byte sent, and the owners' images in their segments.
+void check_shared_batch(CompositeContext& ctx, CompositeOptions options, ImageType type, int n,
+                        const std::vector<int>& owners, std::uint64_t seed,
+                        const std::string& what) {
+  const Comm& comm = ctx.comm();
+  SharedArena& arena = *ctx.shared_arena();
+  std::vector<Image> locals;
+  for (int i = 0; i < n; ++i) {
+    locals.push_back(in_arena(arena, make_subimage(type, size_of(i), comm.rank(), i, seed)));
+  }
+  std::vector<const Image*> ptrs;
+  for (const Image& im : locals) ptrs.push_back(&im);
+  options.transport = CompositeTransport::automatic;
+  CompositeStats shared_stats;
+  const std::vector<Image> shared = multi_composite(ctx, ptrs, owners, options, shared_stats);
+  options.transport = CompositeTransport::messages;
+  CompositeStats message_stats;
+  const std::vector<Image> messages = multi_composite(ctx, ptrs, owners, options, message_stats);
+  EXPECT_EQ(shared_stats.bytes_sent + shared_stats.bytes_received, 0u) << what;
+  if (comm.size() > 1 && n > 0) {
+    std::uint64_t sent = message_stats.bytes_sent;
+    MPI_Allreduce(MPI_IN_PLACE, &sent, 1, MPI_UINT64_T, MPI_SUM, comm.handle());
+    EXPECT_GT(sent, 0u) << what << ": the forced message path sent nothing";
+  }
+  const auto mine = std::count(owners.begin(), owners.end(), comm.rank());
+  EXPECT_EQ(std::ptrdiff_t(shared.size()), mine) << what;
+  EXPECT_EQ(std::ptrdiff_t(messages.size()), mine) << what;
+  std::size_t j = 0;
+  for (int i = 0; i < n; ++i) {
+    if (owners[i] != comm.rank() || j >= shared.size() || j >= messages.size()) continue;
+    EXPECT_TRUE(arena.offset_of(shared[j]).has_value()) << what << " image " << i;
+    EXPECT_FALSE(arena.offset_of(messages[j]).has_value()) << what << " image " << i;
+    EXPECT_EQ(mismatches(shared[j], messages[j]), 0u) << what << " image " << i;
+    EXPECT_EQ(mismatches(shared[j], reference(type, size_of(i), comm.size(), i, seed)), 0u)
+        << what << " image " << i;
+    ++j;
+  }
+}
+
+TEST(SharedComposite, EveryAlgorithmTypeAndOwnerPatternMatchesTheMessagePath) {
+  const Comm comm = world();
+  CompositeContext ctx(comm);
+  // Every rank of these tests runs on one node.
+  ASSERT_TRUE(ctx.share_node_memory(std::size_t(8) << 20));
+  const int ranks = comm.size();
+  std::vector<int> scattered(7);
+  for (int i = 0; i < 7; ++i) scattered[i] = (3 * i + 1) % ranks;
+  for (const CompositorEntry& e : compositors()) {
+    for (ImageType type : kTypes) {
+      CompositeOptions options;
+      options.algorithm = e.kind;
+      const std::string what = std::string(e.name) + " " + std::string(to_string(type));
+      for (int root : {0, ranks - 1}) {
+        check_shared_batch(ctx, options, type, 1, {root}, 1,
+                           what + " C(i) root " + std::to_string(root));
+      }
+      check_shared_batch(ctx, options, type, 7, default_owners(7, ranks), 3, what + " MC");
+      check_shared_batch(ctx, options, type, 7, scattered, 5, what + " scattered owners");
+      check_shared_batch(ctx, options, type, 5, std::vector<int>(5, ranks - 1), 9,
+                         what + " all on the last rank");
+      check_shared_batch(ctx, options, type, 3, default_owners(3, ranks), kDenseSeeds + 1,
+                         what + " dense");
+    }
+  }
+  EXPECT_EQ(ctx.shared_arena()->used_bytes(), 0u) << "every block went back";
+}
+
+TEST(SharedComposite, EqualDepthsAndEmptyImagesAsOnTheMessagePath) {
+  const Comm comm = world();
+  CompositeContext ctx(comm);
+  ASSERT_TRUE(ctx.share_node_memory(std::size_t(1) << 20));
+  SharedArena& arena = *ctx.shared_arena();
+  Image flat(ImageType::static_color, 33, 17);
+  std::fill(flat.depth().begin(), flat.depth().end(), 1.0f);
+  std::fill(flat.plane(0).begin(), flat.plane(0).end(), std::uint32_t(100 + comm.rank()));
+  const Image tie = in_arena(arena, flat);
+  const Image none = in_arena(arena, Image(ImageType::explorable, 0, 0));
+  const Image empty = in_arena(arena, Image(ImageType::explorable, 64, 48));
+  CompositeOptions options;
+  options.transport = CompositeTransport::shared;
+  CompositeStats stats;
+  const auto tied = composite_image(ctx, tie, 0, options, stats);
+  if (tied) {
+    EXPECT_EQ(std::count(tied->plane(0).begin(), tied->plane(0).end(), 100u),
+              std::ptrdiff_t(tied->pixels()));
+  }
+  const Image* locals[] = {&empty, &none, &empty};
+  const std::vector<int> owners = default_owners(3, comm.size());
+  const std::vector<Image> owned = multi_composite(ctx, locals, owners, options, stats);
+  for (const Image& image : owned) {
+    EXPECT_TRUE(image == Image(image.type(), image.width(), image.height()));
+  }
+  EXPECT_EQ(stats.bytes_sent, 0u);
+}
+
+// An input outside the arena on one rank: automatic falls back to messages
+// on every rank (the same pixels), forced shared throws on every rank, and
+// the context stays usable.
+TEST(SharedComposite, AnInputOutsideTheArenaFallsBackOrThrowsEverywhere) {
+  const Comm comm = world();
+  CompositeContext ctx(comm);
+  ASSERT_TRUE(ctx.share_node_memory(std::size_t(1) << 20));
+  const Image heap = make_subimage(ImageType::static_color, size_of(0), comm.rank(), 0, 7);
+  const Image shared = in_arena(*ctx.shared_arena(), heap);
+  const Image& local = comm.rank() == comm.size() - 1 ? heap : shared;
+  CompositeOptions options;
+  CompositeStats stats;
+  const auto result = composite_image(ctx, local, 0, options, stats);
+  if (result) {
+    EXPECT_FALSE(ctx.shared_arena()->offset_of(*result).has_value());
+    EXPECT_EQ(
+        mismatches(*result, reference(ImageType::static_color, size_of(0), comm.size(), 0, 7)), 0u);
+  }
+  options.transport = CompositeTransport::shared;
+  EXPECT_THROW(composite_image(ctx, local, 0, options, stats), std::invalid_argument);
+  const auto again = composite_image(ctx, shared, 0, options, stats);
+  EXPECT_EQ(again.has_value(), comm.rank() == 0);
+  // Without an arena, shared is refused everywhere and automatic sends messages.
+  CompositeContext plain(comm);
+  EXPECT_THROW(composite_image(plain, heap, 0, options, stats), std::invalid_argument);
+}
+
+// An owner whose segment cannot hold its outputs: the message path instead.
+TEST(SharedComposite, NoRoomForTheOutputsFallsBackToMessages) {
+  const Comm comm = world();
+  CompositeContext ctx(comm);
+  const std::size_t one = (image_bytes(ImageType::explorable, 64, 48) + 63) / 64 * 64;
+  ASSERT_TRUE(ctx.share_node_memory(one));
+  const Image local = in_arena(
+      *ctx.shared_arena(), make_subimage(ImageType::explorable, size_of(0), comm.rank(), 0, 11));
+  EXPECT_EQ(ctx.shared_arena()->used_bytes(), one);
+  CompositeOptions options;
+  CompositeStats stats;
+  const auto result = composite_image(ctx, local, 0, options, stats);
+  if (result) {
+    EXPECT_EQ(mismatches(*result, reference(ImageType::explorable, size_of(0), comm.size(), 0, 11)),
+              0u);
+  }
+  options.transport = CompositeTransport::shared;
+  EXPECT_THROW(composite_image(ctx, local, 0, options, stats), std::invalid_argument);
+}
+
+TEST(SharedArena, BlocksStayInTheSegmentAndComeBackMerged) {
+  const Comm comm = world();
+  CompositeContext ctx(comm);
+  const std::size_t block = (image_bytes(ImageType::static_color, 37, 23) + 63) / 64 * 64;
+  ASSERT_TRUE(ctx.share_node_memory(4 * block + 10));
+  SharedArena& arena = *ctx.shared_arena();
+  EXPECT_EQ(arena.bytes(), 4 * block + 10 - (4 * block + 10) % 64);
+  std::vector<Image> taken;
+  while (auto image = arena.try_take(ImageType::static_color, 37, 23)) {
+    taken.push_back(std::move(*image));
+  }
+  EXPECT_EQ(taken.size(), 4u);
+  EXPECT_EQ(arena.used_bytes(), 4 * block);
+  EXPECT_LE(arena.used_bytes(), arena.bytes());
+  // Freed out of order, the blocks merge back into room for one large image.
+  taken.erase(taken.begin() + 1);
+  taken.erase(taken.begin() + 2);
+  taken.clear();
+  EXPECT_EQ(arena.used_bytes(), 0u);
+  EXPECT_TRUE(arena.try_take(ImageType::static_color, 1, int(4 * block / 8)).has_value());
+  // A copy owns its memory; a reset to a larger shape leaves the arena.
+  Image a = *arena.try_take(ImageType::static_color, 37, 23);
+  const Image copy = a;
+  EXPECT_FALSE(arena.offset_of(copy).has_value());
+  a.reset(ImageType::explorable, 64, 64);
+  EXPECT_FALSE(arena.offset_of(a).has_value());
+  EXPECT_EQ(arena.used_bytes(), 0u);
+}
+
+TEST(CompositeTransport, ParseAndNameEveryValue) {
+  for (const CompositeTransport t :
+       {CompositeTransport::automatic, CompositeTransport::messages, CompositeTransport::shared}) {
+    EXPECT_EQ(parse_composite_transport(to_string(t)), t);
+  }
+  try {
+    parse_composite_transport("pipes");
+    ADD_FAILURE() << "no throw";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("auto, messages, shared"), std::string::npos);
+  }
 }
 
 }  // namespace

@@ -1,0 +1,132 @@
+#include "composite/shared_arena.hpp"
+
+#include <algorithm>
+#include <iterator>
+#include <stdexcept>
+
+namespace cinesched {
+namespace {
+
+constexpr std::size_t kBlockAlignment = 64;
+
+std::size_t round_up(std::size_t bytes) {
+  return (bytes + kBlockAlignment - 1) / kBlockAlignment * kBlockAlignment;
+}
+
+}  // namespace
+
+std::unique_ptr<SharedArena> SharedArena::create(const Comm& comm, std::size_t bytes) {
+  MPI_Comm node = MPI_COMM_NULL;
+  // Keyed by rank, so that a node communicator as large as `comm` numbers its
+  // ranks as `comm` does.
+  check_mpi(
+      MPI_Comm_split_type(comm.handle(), MPI_COMM_TYPE_SHARED, comm.rank(), MPI_INFO_NULL, &node),
+      "MPI_Comm_split_type");
+  int on_node = 0;
+  MPI_Comm_size(node, &on_node);
+  // Every rank must see the same answer: with two nodes each node's
+  // communicator is smaller than `comm` on all of them.
+  if (on_node != comm.size()) {
+    MPI_Comm_free(&node);
+    return nullptr;
+  }
+  MPI_Comm_set_errhandler(node, MPI_ERRORS_RETURN);
+  std::unique_ptr<SharedArena> arena(new SharedArena());
+  arena->node_ = node;
+  arena->bytes_ = bytes / kBlockAlignment * kBlockAlignment;
+  MPI_Info info = MPI_INFO_NULL;
+  MPI_Info_create(&info);
+  // Each segment on its own pages, first touched by the rank that owns it.
+  MPI_Info_set(info, "alloc_shared_noncontig", "true");
+  void* base = nullptr;
+  const int rc =
+      MPI_Win_allocate_shared(MPI_Aint(arena->bytes_), 1, info, node, &base, &arena->window_);
+  MPI_Info_free(&info);
+  check_mpi(rc, "MPI_Win_allocate_shared");
+  arena->own_ = static_cast<std::byte*>(base);
+  arena->segments_.resize(std::size_t(comm.size()));
+  for (int r = 0; r < comm.size(); ++r) {
+    MPI_Aint size = 0;
+    int unit = 0;
+    void* at = nullptr;
+    check_mpi(MPI_Win_shared_query(arena->window_, r, &size, &unit, &at), "MPI_Win_shared_query");
+    arena->segments_[std::size_t(r)] = static_cast<std::byte*>(at);
+  }
+  // One passive epoch for the window's life: MPI_Win_sync needs one.
+  check_mpi(MPI_Win_lock_all(MPI_MODE_NOCHECK, arena->window_), "MPI_Win_lock_all");
+  if (arena->bytes_ > 0) arena->free_.emplace(0, arena->bytes_);
+  return arena;
+}
+
+SharedArena::~SharedArena() {
+  if (window_ != MPI_WIN_NULL) {
+    MPI_Win_unlock_all(window_);
+    MPI_Win_free(&window_);
+  }
+  if (node_ != MPI_COMM_NULL) MPI_Comm_free(&node_);
+}
+
+std::optional<Image> SharedArena::try_take(ImageType type, int width, int height) {
+  const std::size_t need = std::max(round_up(image_bytes(type, width, height)), kBlockAlignment);
+  std::lock_guard lock(mutex_);
+  for (auto it = free_.begin(); it != free_.end(); ++it) {
+    if (it->second < need) continue;
+    const std::size_t offset = it->first;
+    const std::size_t left = it->second - need;
+    free_.erase(it);
+    if (left > 0) free_.emplace(offset + need, left);
+    used_.emplace(offset, need);
+    used_bytes_ += need;
+    return Image::for_overwrite_in(type, width, height, segment_base() + offset, need, *this);
+  }
+  return std::nullopt;
+}
+
+std::size_t SharedArena::used_bytes() const {
+  std::lock_guard lock(mutex_);
+  return used_bytes_;
+}
+
+std::optional<std::size_t> SharedArena::offset_of(const Image& image) const {
+  const std::byte* at = static_cast<const std::byte*>(image.block());
+  const std::byte* base = segment_base();
+  if (at == nullptr || at < base || at >= base + bytes_) return std::nullopt;
+  const std::size_t offset = std::size_t(at - base);
+  std::lock_guard lock(mutex_);
+  const auto it = used_.find(offset);
+  if (it == used_.end() || it->second < image.bytes()) return std::nullopt;
+  return offset;
+}
+
+void SharedArena::synchronise() const {
+  check_mpi(MPI_Win_sync(window_), "MPI_Win_sync");
+  check_mpi(MPI_Barrier(node_), "MPI_Barrier");
+  check_mpi(MPI_Win_sync(window_), "MPI_Win_sync");
+}
+
+void SharedArena::give_back(void* block) noexcept {
+  const std::size_t offset = std::size_t(static_cast<std::byte*>(block) - segment_base());
+  std::lock_guard lock(mutex_);
+  const auto used = used_.find(offset);
+  if (used == used_.end()) return;  // not ours: cannot happen through Image
+  std::size_t first = offset, size = used->second;
+  used_bytes_ -= size;
+  used_.erase(used);
+  // Merge with the free neighbours on both sides.
+  auto next = free_.lower_bound(first);
+  if (next != free_.end() && next->first == first + size) {
+    size += next->second;
+    next = free_.erase(next);
+  }
+  if (next != free_.begin()) {
+    auto before = std::prev(next);
+    if (before->first + before->second == first) {
+      first = before->first;
+      size += before->second;
+      free_.erase(before);
+    }
+  }
+  free_.emplace(first, size);
+}
+
+}  // namespace cinesched

@@ -1,0 +1,71 @@
+#pragma once
+/// @brief SharedArena: image memory every rank of one node reads and writes in place.
+///
+/// One MPI-3 shared-memory window (MPI_Win_allocate_shared) over the ranks of
+/// a communicator that all share one node: each rank's segment holds images
+/// (Image::for_overwrite_in) that its peers composite straight from, and the
+/// images a composite returns, which its peers write their shares into, so
+/// that a composite on one node copies no pixel through a message
+/// (composite/shared_composite.hpp). Blocks are handed out first-fit, 64-byte
+/// aligned; the segment is allocated once, so its bytes are what a memory
+/// budget counts. Images taken from it must be let go before it is destroyed.
+/// take() is thread-safe; creation and destruction are collective.
+#include <mpi.h>
+
+#include <cstddef>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <vector>
+
+#include "render/image.hpp"
+#include "runtime/comm.hpp"
+
+namespace cinesched {
+
+class SharedArena final : public ImageBlockLender {
+ public:
+  /// Collective over `comm`: an arena of `bytes` per rank if every rank of
+  /// `comm` is on one node, nullptr on every rank otherwise.
+  static std::unique_ptr<SharedArena> create(const Comm& comm, std::size_t bytes);
+  ~SharedArena();
+  SharedArena(const SharedArena&) = delete;
+  SharedArena& operator=(const SharedArena&) = delete;
+
+  /// An image of this shape in this rank's segment, pixels unspecified
+  /// (as Image::for_overwrite), or nullopt if no free block is large enough.
+  std::optional<Image> try_take(ImageType type, int width, int height);
+  /// This rank's segment in bytes, and what of it images hold now.
+  std::size_t bytes() const { return bytes_; }
+  std::size_t used_bytes() const;
+
+  /// Where an image's planes lie if in this rank's segment: their offset in it.
+  std::optional<std::size_t> offset_of(const Image& image) const;
+  /// Rank r's segment, as this process maps it.
+  std::byte* segment(int rank) const { return segments_[std::size_t(rank)]; }
+
+  /// Makes this rank's writes to any segment visible to every rank and theirs
+  /// to it, ordering everything before against everything after (collective:
+  /// MPI_Win_sync, a barrier, MPI_Win_sync, as the separate memory model needs).
+  void synchronise() const;
+  MPI_Win window() const { return window_; }
+
+  void give_back(void* block) noexcept override;
+
+ private:
+  SharedArena() = default;
+  std::byte* segment_base() const { return own_; }
+
+  MPI_Comm node_ = MPI_COMM_NULL;
+  MPI_Win window_ = MPI_WIN_NULL;
+  std::size_t bytes_ = 0;
+  std::vector<std::byte*> segments_;  // by rank
+  std::byte* own_ = nullptr;
+  mutable std::mutex mutex_;
+  std::map<std::size_t, std::size_t> free_;  // offset -> bytes, apart
+  std::map<std::size_t, std::size_t> used_;  // offset -> bytes
+  std::size_t used_bytes_ = 0;
+};
+
+}  // namespace cinesched

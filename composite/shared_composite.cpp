@@ -1,0 +1,211 @@
+#include "composite/shared_composite.hpp"
+
+#include <mpi.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <cstring>
+#include <string>
+
+#include "composite/pixel_kernels.hpp"
+#include "composite/shared_arena.hpp"
+#include "runtime/error.hpp"
+
+namespace cinesched {
+namespace {
+
+constexpr std::uint64_t kNowhere = ~std::uint64_t(0);
+
+// Where one rank's sub-image of a batch image lies, where its output lies
+// (owners only), and the bands it was drawn in.
+struct Placed {
+  std::uint64_t input = kNowhere;
+  std::uint64_t output = kNowhere;
+  std::uint32_t bands = 0;
+  std::uint32_t unused = 0;
+  PixelRect drawn[kMaxDrawnBands];
+};
+
+// Why a rank cannot take the shared path, as a bit each.
+enum Refusal : std::uint32_t { kOutsideArena = 1, kNoRoom = 2 };
+
+// One rank's sub-image of the image being composited, as seen from here.
+struct Source {
+  PixelsCRef pixels;
+  std::span<const PixelRect> bands;
+  std::size_t next = 0;  // first band not wholly above the current row
+};
+
+// Composites rows [y0, y1) of one image from every rank's sub-image into
+// `out` (that image's pixels on its owner), writing every pixel of them once:
+// columns no band covers as background, columns one rank's band covers as a
+// copy, the rest as the nearest fragment of the ranks covering them.
+void composite_rows(std::vector<Source>& sources, int width, int y0, int y1, PixelsRef out,
+                    int planes) {
+  const std::size_t ranks = sources.size();
+  std::vector<int> cuts;
+  std::vector<std::pair<int, int>> columns(ranks);  // this row's [x0, x1) by rank
+  std::vector<std::size_t> covering;
+  cuts.reserve(2 * ranks + 2);
+  covering.reserve(ranks);
+  for (int y = y0; y < y1; ++y) {
+    cuts.assign({0, width});
+    for (std::size_t q = 0; q < ranks; ++q) {
+      Source& s = sources[q];
+      while (s.next < s.bands.size() && s.bands[s.next].y1 <= y) ++s.next;
+      columns[q] = {0, 0};
+      if (s.next < s.bands.size() && s.bands[s.next].y0 <= y) {
+        const PixelRect& b = s.bands[s.next];
+        columns[q] = {b.x0, b.x1};
+        cuts.push_back(b.x0);
+        cuts.push_back(b.x1);
+      }
+    }
+    std::sort(cuts.begin(), cuts.end());
+    cuts.erase(std::unique(cuts.begin(), cuts.end()), cuts.end());
+    const std::size_t row = std::size_t(y) * std::size_t(width);
+    for (std::size_t c = 0; c + 1 < cuts.size(); ++c) {
+      const int a = cuts[c], b = cuts[c + 1];
+      const std::size_t at = row + std::size_t(a), n = std::size_t(b - a);
+      covering.clear();
+      for (std::size_t q = 0; q < ranks; ++q) {
+        if (columns[q].first <= a && b <= columns[q].second) covering.push_back(q);
+      }
+      const PixelsRef dst{out.depth + at, out.payload + at, out.plane_stride};
+      auto from = [&](std::size_t q) {
+        const PixelsCRef& p = sources[q].pixels;
+        return PixelsCRef{p.depth + at, p.payload + at, p.plane_stride};
+      };
+      if (covering.empty()) {
+        fill_background(dst, n, planes);
+      } else if (covering.size() == 1) {
+        copy_pixels(dst, from(covering[0]), n, planes);
+      } else {
+        composite_over(dst, from(covering[0]), from(covering[1]), n, planes, false);
+        for (std::size_t k = 2; k < covering.size(); ++k) {
+          composite_into(dst, from(covering[k]), n, planes, false);
+        }
+      }
+    }
+  }
+}
+
+PixelsCRef pixels_at(const std::byte* block, const Image& shape) {
+  const auto* depth = reinterpret_cast<const float*>(block);
+  const auto* payload = reinterpret_cast<const std::uint32_t*>(block + shape.pixels() * 4);
+  return {depth, payload, shape.pixels()};
+}
+
+}  // namespace
+
+std::optional<std::vector<Image>> shared_composite(CompositeContext& context,
+                                                   std::span<const Image* const> locals,
+                                                   std::span<const int> owners,
+                                                   const CompositeOptions& options) {
+  const bool forced = options.transport == CompositeTransport::shared;
+  SharedArena* arena = context.shared_arena();
+  if (options.transport == CompositeTransport::messages) return std::nullopt;
+  // Whether a context has an arena is the same on every rank (it is made
+  // collectively), so this needs no agreement.
+  if (arena == nullptr) {
+    if (!forced) return std::nullopt;
+    throw CollectiveError(
+        "multi_composite: transport 'shared' needs a node-shared arena "
+        "(CompositeContext::share_node_memory) on ranks that share one node");
+  }
+  const Comm& comm = context.comm();
+  const int me = comm.rank();
+  const int ranks = comm.size();
+  const std::size_t n = locals.size();
+  std::vector<std::optional<Image>> outputs(n);
+  std::vector<Placed> mine(n);
+  std::uint32_t refused = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Image& local = *locals[i];
+    if (const auto at = arena->offset_of(local)) {
+      mine[i].input = *at;
+    } else {
+      refused |= kOutsideArena;
+    }
+    const std::span<const PixelRect> drawn = local.drawn();
+    mine[i].bands = std::uint32_t(drawn.size());
+    std::copy(drawn.begin(), drawn.end(), mine[i].drawn);
+    if (owners[i] != me || refused != 0) continue;
+    outputs[i] = arena->try_take(local.type(), local.width(), local.height());
+    if (!outputs[i]) {
+      refused |= kNoRoom;
+    } else {
+      mine[i].output = *arena->offset_of(*outputs[i]);
+    }
+  }
+  // Header word: this rank's refusals; then its placements.
+  const std::size_t record = sizeof(std::uint64_t) + n * sizeof(Placed);
+  std::vector<std::byte> send(record), all(record * std::size_t(ranks));
+  const std::uint64_t header = refused;
+  std::memcpy(send.data(), &header, sizeof header);
+  if (n > 0) std::memcpy(send.data() + sizeof header, mine.data(), n * sizeof(Placed));
+  // The sub-images' pixels were written before this call: seen by every
+  // rank after the allgather (which orders it) and the syncs around it.
+  check_mpi(MPI_Win_sync(arena->window()), "MPI_Win_sync");
+  check_mpi(MPI_Allgather(send.data(), int(record), MPI_BYTE, all.data(), int(record), MPI_BYTE,
+                          comm.handle()),
+            "MPI_Allgather");
+  check_mpi(MPI_Win_sync(arena->window()), "MPI_Win_sync");
+  std::uint64_t any = 0;
+  for (int r = 0; r < ranks; ++r) {
+    std::uint64_t h = 0;
+    std::memcpy(&h, all.data() + std::size_t(r) * record, sizeof h);
+    any |= h;
+  }
+  if (any != 0) {
+    if (!forced) return std::nullopt;  // outputs taken here go back to the arena
+    throw CollectiveError(std::string("multi_composite: transport 'shared' is not possible: ") +
+                          ((any & kOutsideArena) != 0
+                               ? "an input image does not lie in the context's arena"
+                               : "an owner's arena segment has no room for its outputs"));
+  }
+  auto placed = [&](int rank, std::size_t i) {
+    Placed p;
+    std::memcpy(&p, all.data() + std::size_t(rank) * record + sizeof header + i * sizeof(Placed),
+                sizeof p);
+    return p;
+  };
+
+  // This rank's share of the batch's rows, as one long run of rows.
+  std::size_t total = 0;
+  for (const Image* image : locals) total += std::size_t(image->height());
+  const std::size_t first = total * std::size_t(me) / std::size_t(ranks);
+  const std::size_t last = total * std::size_t(me + 1) / std::size_t(ranks);
+  std::vector<Placed> peers(static_cast<std::size_t>(ranks));
+  std::vector<Source> sources(static_cast<std::size_t>(ranks));
+  std::size_t row0 = 0;  // the long run's row where image i starts
+  for (std::size_t i = 0; i < n; ++i) {
+    const Image& shape = *locals[i];
+    const std::size_t a = std::max(first, row0);
+    const std::size_t b = std::min(last, row0 + std::size_t(shape.height()));
+    if (a < b) {
+      for (int r = 0; r < ranks; ++r) {
+        peers[std::size_t(r)] = placed(r, i);
+        const Placed& p = peers[std::size_t(r)];
+        sources[std::size_t(r)] = {pixels_at(arena->segment(r) + p.input, shape),
+                                   {p.drawn, p.bands}};
+      }
+      const Placed& owner = peers[std::size_t(owners[i])];
+      const PixelsCRef out = pixels_at(arena->segment(owners[i]) + owner.output, shape);
+      composite_rows(sources, shape.width(), int(a - row0), int(b - row0),
+                     {const_cast<float*>(out.depth), const_cast<std::uint32_t*>(out.payload),
+                      out.plane_stride},
+                     shape.planes());
+    }
+    row0 += std::size_t(shape.height());
+  }
+  // Every share is in its owner's image, and nobody reads a sub-image now.
+  arena->synchronise();
+  std::vector<Image> owned;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (outputs[i]) owned.push_back(std::move(*outputs[i]));
+  }
+  return owned;
+}
+
+}  // namespace cinesched

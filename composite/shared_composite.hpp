@@ -1,0 +1,40 @@
+#pragma once
+/// @brief The in-place path: compositing on one node through the context's SharedArena.
+///
+/// Every rank reads every rank's sub-images where they lie and writes its
+/// share of the rows straight into the owners' output images, which lie in
+/// the owners' segments: no encoding, no message copy, no decode, no gather.
+/// The batch is one long run of rows (every image's rows in batch order),
+/// cut into one contiguous share per rank. Within a row only the columns of
+/// the bands each sub-image was drawn in (Image::drawn()) are read; a pixel
+/// no band covers is written as background. The kernels' total order on
+/// fragments (composite/pixel_kernels.hpp) makes the result bit-identical to
+/// the message path's whichever rank composites a pixel.
+///
+/// Synchronisation: one allgather of where every input and output lies
+/// (which also agrees that the path can be taken), bracketed by MPI_Win_sync
+/// so that the ranks' writes to their sub-images are seen, then the
+/// composite, then SharedArena::synchronise(): after it every share is
+/// visible to its owner and no rank reads a sub-image any more, so the
+/// caller may reuse or free them.
+#include <optional>
+#include <span>
+#include <vector>
+
+#include "composite/compositor.hpp"
+#include "render/image.hpp"
+
+namespace cinesched {
+
+/// multi_composite's arguments, already agreed on every rank. Returns this
+/// rank's images in batch order if the shared path ran, nullopt on every
+/// rank if it could not (options.transport is messages, the context has no
+/// arena, an input lies outside it, or an owner's segment had no room for
+/// its outputs): then the message path runs. With transport shared, the
+/// cases but the last throw std::invalid_argument on every rank instead.
+std::optional<std::vector<Image>> shared_composite(CompositeContext& context,
+                                                   std::span<const Image* const> locals,
+                                                   std::span<const int> owners,
+                                                   const CompositeOptions& options);
+
+}  // namespace cinesched
