@@ -106,6 +106,9 @@ class CompositeContext {
   std::function<Image(ImageType, int, int)> new_image = [](ImageType t, int w, int h) {
     return Image::for_overwrite(t, w, h);
   };
+  /// The same for the in-place path, whose outputs must lie in the arena:
+  /// nullopt where there is no room. Empty: new blocks of the arena.
+  std::function<std::optional<Image>(ImageType, int, int)> new_shared_image;
 
  private:
   Comm comm_;

@@ -131,11 +131,14 @@ std::optional<std::vector<Image>> shared_composite(CompositeContext& context,
     mine[i].bands = std::uint32_t(drawn.size());
     std::copy(drawn.begin(), drawn.end(), mine[i].drawn);
     if (owners[i] != me || refused != 0) continue;
-    outputs[i] = arena->try_take(local.type(), local.width(), local.height());
-    if (!outputs[i]) {
+    outputs[i] = context.new_shared_image
+                     ? context.new_shared_image(local.type(), local.width(), local.height())
+                     : arena->try_take(local.type(), local.width(), local.height());
+    const std::optional<std::size_t> at = outputs[i] ? arena->offset_of(*outputs[i]) : std::nullopt;
+    if (!at) {
       refused |= kNoRoom;
     } else {
-      mine[i].output = *arena->offset_of(*outputs[i]);
+      mine[i].output = *at;
     }
   }
   // Header word: this rank's refusals; then its placements.
@@ -203,7 +206,10 @@ std::optional<std::vector<Image>> shared_composite(CompositeContext& context,
   arena->synchronise();
   std::vector<Image> owned;
   for (std::size_t i = 0; i < n; ++i) {
-    if (outputs[i]) owned.push_back(std::move(*outputs[i]));
+    if (!outputs[i]) continue;
+    // Every pixel written, by whichever rank.
+    outputs[i]->background_outside({0, 0, outputs[i]->width(), outputs[i]->height()});
+    owned.push_back(std::move(*outputs[i]));
   }
   return owned;
 }

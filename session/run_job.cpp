@@ -247,6 +247,7 @@ void describe_job(nlohmann::ordered_json& run, const RunRecord& r) {
   run["camera"] = std::string(to_string(job.camera));
   run["cells"] = job.cells;
   run["compositor"] = std::string(to_string(job.compositor.algorithm));
+  run["composite_transport"] = std::string(to_string(job.compositor.transport));
 }
 
 // Who ran the tasks, on what share of the node, under which budget.

@@ -14,6 +14,7 @@
 #include <fmt/format.h>
 
 #include "composite/composite_cost.hpp"
+#include "composite/shared_arena.hpp"
 #include "policies/plan_size.hpp"
 #include "runtime/executor.hpp"
 #include "runtime/kind_times.hpp"
@@ -144,6 +145,7 @@ struct Session::Impl {
   std::shared_ptr<const MeasuredRun> last_run;  // last_costs->run, shared with learning plans
   bool costs_changed = false;                   // since the plan was made
   int ranks_on_node = 1;
+  bool arena_possible = true;  // until the ranks turned out to span nodes
   double cores_per_rank = 0;
   std::uint64_t memory_per_rank = 0;  // this node's over its ranks of the Session
 
@@ -171,10 +173,52 @@ struct Session::Impl {
         cores_per_rank(cinesched::cores_per_rank(ranks_on_node)),
         memory_per_rank(node_memory_bytes() / std::uint64_t(ranks_on_node)) {
     compositing.new_image = [this](ImageType t, int w, int h) { return images.take(t, w, h); };
+    compositing.new_shared_image = [this](ImageType t, int w, int h) {
+      return images.take_shared(t, w, h);
+    };
     const int cores = node_cores();
     if (comm.rank() == 0 && ranks_on_node > cores)
       log->warn("{} ranks of the Session share a node of {} cores: they will wait for each other",
                 ranks_on_node, cores);
+  }
+
+  // The pool's arena images go back before the arena goes.
+  ~Impl() { images.use_arena(nullptr); }
+
+  // On one node the step's images lie in a node-shared arena, so that its
+  // composites run in place (composite/shared_composite.hpp): sized, like
+  // the pool, for what a step holds at once (the last step's peak, at least
+  // the plan's own order's), with a quarter more, and made again when a step
+  // needs more. Only without a memory budget: the pages an arena keeps
+  // mapped would be memory outside every reservation, as kept pool images
+  // would. Collective.
+  void ensure_shared_arena(const Plan& plan) {
+    const CompositeTransport transport = options.compositor.transport;
+    if (transport == CompositeTransport::messages || !arena_possible) return;
+    all_or_none(comm, "making the node-shared image arena", [&] {
+      if (transport == CompositeTransport::shared && options.budget_bytes != kUnlimitedBytes) {
+        throw std::invalid_argument(
+            "compositor transport 'shared' needs an unlimited memory budget: the node-shared "
+            "arena's pages would lie outside the budget's reservations (use 'auto' or "
+            "'messages')");
+      }
+    });
+    if (options.budget_bytes != kUnlimitedBytes) return;
+    std::uint64_t want = std::max<std::uint64_t>(last_peak_live, plan.sequential_peak(comm.rank()));
+    check_mpi(MPI_Allreduce(MPI_IN_PLACE, &want, 1, MPI_UINT64_T, MPI_MAX, comm.handle()),
+              "MPI_Allreduce");
+    want += want / 4;
+    const SharedArena* arena = compositing.shared_arena();
+    if (arena != nullptr && arena->bytes() >= want) return;
+    images.use_arena(nullptr);
+    arena_possible = compositing.share_node_memory(std::size_t(want));
+    images.use_arena(compositing.shared_arena());
+    all_or_none(comm, "making the node-shared image arena", [&] {
+      if (!arena_possible && transport == CompositeTransport::shared) {
+        throw std::invalid_argument(
+            "compositor transport 'shared' needs every rank of the Session on one node");
+      }
+    });
   }
 
   bool measures(const StepInput& step) const {
@@ -453,6 +497,7 @@ struct Session::Impl {
     };
     ImageTaskCounters counters;
     const PlanRequest request = request_for(step);
+    ensure_shared_arena(*prepared.plan);
     TaskBodies bodies = image_task_bodies(request, *renderer, step.views, colouring, compositing,
                                           output, counters, &images);
     // Keep what this step will hold at once (what the last one held, at

@@ -4,37 +4,73 @@
 
 #include <algorithm>
 
+#include "composite/shared_arena.hpp"
 #include "runtime/error.hpp"
 #include "runtime/memory_budget.hpp"
 
 namespace cinesched {
 
+std::optional<Image> ImagePool::take_kept(std::size_t need, bool in_arena) {
+  std::lock_guard lock(mutex_);
+  // The smallest free image that is large enough: images of one step
+  // share a size, so this is nearly always an exact fit.
+  auto best = free_.end();
+  for (auto it = free_.begin(); it != free_.end(); ++it) {
+    if (it->capacity_bytes() < need) continue;
+    if ((arena_ != nullptr && arena_->offset_of(*it).has_value()) != in_arena) continue;
+    if (best == free_.end() || it->capacity_bytes() < best->capacity_bytes()) best = it;
+  }
+  if (best == free_.end()) return std::nullopt;
+  kept_bytes_ -= best->capacity_bytes();
+  Image image = std::move(*best);
+  free_.erase(best);
+  return image;
+}
+
 Image ImagePool::take(ImageType type, int width, int height) {
   const std::size_t need = image_bytes(type, width, height);
-  Image image;
-  {
-    std::lock_guard lock(mutex_);
-    // The smallest free image that is large enough: images of one step
-    // share a size, so this is nearly always an exact fit.
-    auto best = free_.end();
-    for (auto it = free_.begin(); it != free_.end(); ++it) {
-      if (it->capacity_bytes() >= need &&
-          (best == free_.end() || it->capacity_bytes() < best->capacity_bytes()))
-        best = it;
-    }
-    if (best != free_.end()) {
-      kept_bytes_ -= best->capacity_bytes();
-      image = std::move(*best);
-      free_.erase(best);
-    }
-  }
+  std::optional<Image> image = take_kept(need, true);
+  if (!image) image = take_shared(type, width, height);
+  if (!image) image = take_kept(need, false);
+  if (!image) image.emplace();
   try {
-    image.reset(type, width, height);
+    image->reset(type, width, height);
   } catch (const std::bad_alloc&) {
     throw OutOfMemory(fmt::format("out of memory allocating {} for a {}x{} {} image",
                                   format_bytes(need), width, height, to_string(type)));
   }
-  return image;
+  return std::move(*image);
+}
+
+std::optional<Image> ImagePool::take_shared(ImageType type, int width, int height) {
+  if (std::optional<Image> kept = take_kept(image_bytes(type, width, height), true)) {
+    if (kept->type() == type && kept->width() == width && kept->height() == height) return kept;
+    kept->reset(type, width, height);  // fits its block: stays in the arena
+    return kept;
+  }
+  SharedArena* arena = nullptr;
+  {
+    std::lock_guard lock(mutex_);
+    arena = arena_;
+  }
+  return arena ? arena->try_take(type, width, height) : std::nullopt;
+}
+
+void ImagePool::use_arena(SharedArena* arena) {
+  std::vector<Image> freed;  // destroyed outside the lock: they go back to the arena
+  std::lock_guard lock(mutex_);
+  if (arena_ != nullptr) {
+    for (auto it = free_.begin(); it != free_.end();) {
+      if (!arena_->offset_of(*it)) {
+        ++it;
+        continue;
+      }
+      kept_bytes_ -= it->capacity_bytes();
+      freed.push_back(std::move(*it));
+      it = free_.erase(it);
+    }
+  }
+  arena_ = arena;
 }
 
 std::shared_ptr<Image> ImagePool::share(Image image) {

@@ -70,6 +70,12 @@ void add_job_options(CLI::App& app, JobOptions& o, bool allow_all) {
   app.add_option("--compositor", o.compositor, "direct-send | binary-swap | radix-k")
       ->capture_default_str()
       ->check(from_parser("COMPOSITOR", [](const std::string& v) { parse_compositor(v); }));
+  app.add_option("--composite-transport", o.composite_transport,
+                 "auto | messages | shared: how composites move pixels between ranks; auto "
+                 "composites in place through node-shared memory when every rank is on one "
+                 "node and the budget is unlimited, with messages otherwise")
+      ->capture_default_str()
+      ->check(from_parser("TRANSPORT", [](const std::string& v) { parse_composite_transport(v); }));
   app.add_option("--budget", o.budget, "memory budget per rank: 256MiB, 1GiB, ... or unlimited")
       ->capture_default_str()
       ->check(from_parser("BYTES", [](const std::string& v) { parse_bytes(v); }));
@@ -112,6 +118,7 @@ Job to_job(const JobOptions& o) {
                               .cells = o.cells,
                               .compositor = o.compositor,
                               .budget = o.budget});
+  job.compositor.transport = parse_composite_transport(o.composite_transport);
   if (!o.colour_by.empty()) {
     if (job.workload.kind != WorkloadKind::mesh)
       throw std::invalid_argument("--colour-by: only a mesh:PATH workload has vertex properties");

@@ -21,6 +21,7 @@ struct JobOptions {
   std::string resolution = "256x256";
   int cells = 64;
   std::string compositor = "direct-send";
+  std::string composite_transport = "auto";
   std::string budget = "unlimited";
   std::string policy = "traditional";
   std::string costs;  // run.json of an earlier run, for the adaptive policy
@@ -47,8 +48,9 @@ CLI::Validator from_parser(std::string description, Parse parse) {
 }
 
 /// Registers --workload --camera --images --type --resolution --cells
-/// --compositor --budget --policy --colour-map --scalar-range --flat, each validated so a bad value
-/// is a parse error that names the flag and the allowed values. `allow_all` adds "all" to --policy.
+/// --compositor --composite-transport --budget --policy --colour-map --scalar-range --flat, each
+/// validated so a bad value is a parse error that names the flag and the allowed values.
+/// `allow_all` adds "all" to --policy.
 void add_job_options(CLI::App& app, JobOptions& options, bool allow_all);
 
 /// --policy's check: a policy's name (or "all" with `allow_all`), else the
