@@ -15,6 +15,7 @@
 #include "composite/agree.hpp"
 #include "composite/compositor.hpp"
 #include "composite/exchange.hpp"
+#include "composite/shared_composite.hpp"
 
 namespace cinesched {
 namespace {
@@ -147,6 +148,7 @@ std::vector<Image> gather_images(CompositeContext& context, std::span<const Imag
     if (owned[j] == nullptr) error = "gather_images: image " + std::to_string(j) + " is null";
   }
   agree(own, error, signature, "gather_images");
+  if (auto done = shared_gather(context, owned, owners, root)) return std::move(*done);
   try {
     Exchange ex(context, stats, kWindow);
     if (own.rank() == root) return gather_root(ex, owned, owners);

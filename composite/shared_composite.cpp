@@ -214,4 +214,55 @@ std::optional<std::vector<Image>> shared_composite(CompositeContext& context,
   return owned;
 }
 
+std::optional<std::vector<Image>> shared_gather(CompositeContext& context,
+                                                std::span<const Image* const> owned,
+                                                std::span<const int> owners, int root) {
+  SharedArena* arena = context.shared_arena();
+  if (arena == nullptr) return std::nullopt;
+  const Comm& comm = context.comm();
+  const int me = comm.rank();
+  const std::size_t n = owners.size();
+  // Per image, its owner's entry: offset in the owner's segment, type, width, height.
+  struct Entry {
+    std::uint64_t offset = kNowhere;
+    std::uint32_t type = 0, width = 0, height = 0, refused = 0;
+  };
+  std::vector<Entry> mine(n), all(n * std::size_t(comm.size()));
+  std::size_t next = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (owners[i] != me) continue;
+    const Image& image = *owned[next++];
+    const std::optional<std::size_t> at = arena->offset_of(image);
+    mine[i] = {at ? *at : kNowhere, std::uint32_t(image.type()), std::uint32_t(image.width()),
+               std::uint32_t(image.height()), at ? 0u : 1u};
+  }
+  check_mpi(MPI_Win_sync(arena->window()), "MPI_Win_sync");
+  check_mpi(MPI_Allgather(mine.data(), int(n * sizeof(Entry)), MPI_BYTE, all.data(),
+                          int(n * sizeof(Entry)), MPI_BYTE, comm.handle()),
+            "MPI_Allgather");
+  check_mpi(MPI_Win_sync(arena->window()), "MPI_Win_sync");
+  for (std::size_t i = 0; i < n; ++i) {
+    if (all[std::size_t(owners[i]) * n + i].refused != 0) return std::nullopt;
+  }
+  std::vector<Image> result;
+  if (me == root) {
+    result.resize(n);
+    next = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (owners[i] == me) {
+        result[i] = *owned[next++];  // the caller keeps its images
+        continue;
+      }
+      const Entry& e = all[std::size_t(owners[i]) * n + i];
+      const ImageType type = static_cast<ImageType>(e.type);
+      result[i] = context.new_image(type, int(e.width), int(e.height));
+      const PixelsCRef from = pixels_at(arena->segment(owners[i]) + e.offset, result[i]);
+      copy_pixels(pixels_of(result[i]), from, result[i].pixels(), result[i].planes());
+    }
+  }
+  // Root has read every owner's images: they may go.
+  arena->synchronise();
+  return result;
+}
+
 }  // namespace cinesched

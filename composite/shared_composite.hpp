@@ -37,4 +37,11 @@ std::optional<std::vector<Image>> shared_composite(CompositeContext& context,
                                                    std::span<const int> owners,
                                                    const CompositeOptions& options);
 
+/// gather_images' arguments, already agreed: root copies each owner's
+/// images straight from its segment, if every owned image of every rank lies
+/// in the context's arena; nullopt on every rank otherwise (then messages).
+std::optional<std::vector<Image>> shared_gather(CompositeContext& context,
+                                                std::span<const Image* const> owned,
+                                                std::span<const int> owners, int root);
+
 }  // namespace cinesched

@@ -359,6 +359,14 @@ add_test(NAME shared_output
           ${CMAKE_CURRENT_BINARY_DIR}/shared_output ${CINESCHED_MPIEXEC})
 set_tests_properties(shared_output PROPERTIES ENVIRONMENT "${CINESCHED_MPI_ENV}"
                      RESOURCE_LOCK mpi TIMEOUT 120 LABELS mpi)
+# --composite-transport: the in-place path on one node against the message path.
+foreach(np 1 2 3 4)
+  add_test(NAME composite_transport_np${np}
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/composite_transport.sh $<TARGET_FILE:cinesched>
+            ${CMAKE_CURRENT_BINARY_DIR}/composite_transport_np${np} ${np} ${CINESCHED_MPIEXEC})
+  set_tests_properties(composite_transport_np${np} PROPERTIES ENVIRONMENT "${CINESCHED_MPI_ENV}"
+                       RESOURCE_LOCK mpi TIMEOUT 300 LABELS mpi)
+endforeach()
 # A Session host killed within a step, then restarted from its checkpoint.
 if(CINESCHED_BUILD_BENCH)
   add_test(NAME sink_killed_step

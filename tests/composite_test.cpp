@@ -816,6 +816,17 @@ void check_shared_batch(CompositeContext& ctx, CompositeOptions options, ImageTy
         << what << " image " << i;
     ++j;
   }
+  // Gathered to rank 0 straight from the owners' segments.
+  std::vector<const Image*> owned;
+  for (const Image& im : shared) owned.push_back(&im);
+  CompositeStats gather_stats;
+  const std::vector<Image> gathered = gather_images(ctx, owned, owners, 0, gather_stats);
+  EXPECT_EQ(gather_stats.bytes_sent + gather_stats.bytes_received, 0u) << what;
+  EXPECT_EQ(gathered.size(), comm.rank() == 0 ? std::size_t(n) : 0u) << what;
+  for (int i = 0; i < int(gathered.size()); ++i) {
+    EXPECT_EQ(mismatches(gathered[i], reference(type, size_of(i), comm.size(), i, seed)), 0u)
+        << what << " gathered image " << i;
+  }
 }
 
 TEST(SharedComposite, EveryAlgorithmTypeAndOwnerPatternMatchesTheMessagePath) {
