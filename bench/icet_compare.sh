@@ -11,7 +11,8 @@
 # Needs a build configured with -DIceT_DIR=<IceT install>/lib (docs/PERFORMANCE.md,
 # "Compositing against IceT"); without it says so and exits 2. Per job it prints, in ms per
 # image: icet_compare's passes 1 (cold) and 3 (steady) of IceT, C(i) and the batch on the
-# same sub-images, wall and thread CPU time; the CLI's C(i) (render-then-composite:
+# same sub-images, wall and thread CPU time, through messages and through node-shared memory
+# (a second table); the CLI's C(i) (render-then-composite:
 # composite_seconds / images, the time compositing ran, and with composite_wait_seconds the
 # wall time) and no-gather batch, cold (--repeat 1) and steady (the third of --repeat 3);
 # then the ratios to IceT: the CLI's running time against IceT's CPU time, and the same
@@ -63,9 +64,13 @@ job() {
   cli "$ranks" "${args[@]}" --policy render-then-composite --dump-subimages "$d/dump" \
     --out "$d/dump_run" >"$d/dump.log"
   for p in render-then-composite no-gather; do
-    echo "== $name: $p, cold (--repeat 1) and steady (--repeat 3)" >&2
-    cli "$ranks" "${args[@]}" --policy "$p" --repeat 1 --out "$d/$p-cold" >"$d/$p-cold.log"
-    cli "$ranks" "${args[@]}" --policy "$p" --repeat 3 --out "$d/$p-steady" >"$d/$p-steady.log"
+    for t in messages shared; do
+      echo "== $name: $p through $t, cold (--repeat 1) and steady (--repeat 3)" >&2
+      cli "$ranks" "${args[@]}" --policy "$p" --composite-transport "$t" --repeat 1 \
+        --out "$d/$p-$t-cold" >"$d/$p-$t-cold.log"
+      cli "$ranks" "${args[@]}" --policy "$p" --composite-transport "$t" --repeat 3 \
+        --out "$d/$p-$t-steady" >"$d/$p-$t-steady.log"
+    done
   done
   echo "== $name: IceT beside cinesched on the dumped sub-images" >&2
   mpiexec --oversubscribe -n "$ranks" "$build/bench/icet_compare" --dump "$d/dump" --passes 3 \
@@ -80,8 +85,8 @@ def run_json(out):
         sys.exit(f"{out}: expected one run.json, found {files}")
     return json.load(open(files[0]))
 
-def cli_ms(policy, when):
-    r = run_json(os.path.join(d, f"{policy}-{when}"))
+def cli_ms(policy, when, transport="messages"):
+    r = run_json(os.path.join(d, f"{policy}-{transport}-{when}"))
     n = r["images"]
     running = 1e3 * r["composite_seconds"] / n
     wait = r.get("composite_wait_seconds")
@@ -91,9 +96,10 @@ icet = None
 for line in open(os.path.join(d, "icet_compare.log")):
     if line.startswith('{"icet_compare"'):
         icet = json.loads(line)["icet_compare"]
-if icet is None or icet["mismatched_pixels"] != 0:
+if icet is None or icet["mismatched_pixels"] != 0 or icet["shared_mismatched_images"] != 0:
     sys.exit(f"{name}: icet_compare found mismatched pixels or printed no result")
 passes = icet["passes"]
+shared_unlike = icet["shared_mismatched_images"]
 over = " (oversubscribed: waiting ranks spin)" if ranks > os.cpu_count() else ""
 print(f"\n{name}: {ranks} ranks{over}, {icet['images']} images {icet['width']}x{icet['height']}, "
       f"0 of {icet['images'] * icet['width'] * icet['height']} pixels mismatched, "
@@ -113,6 +119,22 @@ for when, p in (("cold", passes[0]), ("steady", passes[-1])):
           f"| {both(p, 'batch')} | {ci:.3f}{wall(ci_wall)} | {mc:.3f}{wall(mc_wall)} "
           f"| {ci / icet:.2f}x, {p['ci_ms'] / p['icet_ms']:.2f}x "
           f"| {mc / icet:.2f}x, {p['batch_ms'] / p['icet_ms']:.2f}x |")
+print(f"\n{name}, through node-shared memory (--composite-transport shared; the same "
+      f"inputs in a SharedArena, {shared_unlike} images unlike the "
+      "message path's):")
+print("| heap | IceT: wall (cpu) | C(i) same inputs: wall (cpu) | batch same inputs: wall (cpu) "
+      "| C(i) in-run: running (wall) | batch in-run: running (wall) "
+      "| C(i) / IceT: in-run, same inputs | batch / IceT: in-run, same inputs |")
+print("|---|---|---|---|---|---|---|---|")
+for when, p in (("cold", passes[0]), ("steady", passes[-1])):
+    ci, ci_wall = cli_ms("render-then-composite", when, "shared")
+    mc, mc_wall = cli_ms("no-gather", when, "shared")
+    wall = lambda w: f" ({w:.3f})" if w is not None else ""
+    icet = p["icet_cpu_ms"]
+    print(f"| {when} | {both(p, 'icet')} | {both(p, 'ci_shared')} | {both(p, 'batch_shared')} "
+          f"| {ci:.3f}{wall(ci_wall)} | {mc:.3f}{wall(mc_wall)} "
+          f"| {ci / icet:.2f}x, {p['ci_shared_ms'] / p['icet_ms']:.2f}x "
+          f"| {mc / icet:.2f}x, {p['batch_shared_ms'] / p['icet_ms']:.2f}x |")
 PY
 }
 
@@ -127,7 +149,8 @@ d=$top/with-png
 rm -rf "$d" # this script's own output of an earlier run
 echo "== imbalanced-2 with every PNG written: traditional, --repeat 3" >&2
 cli 2 --workload imbalanced --camera cinema --images "$images" --resolution "$res" --type static \
-  --compositor radix-k --policy traditional --repeat 3 --out "$d" >"$d.log"
+  --compositor radix-k --policy traditional --composite-transport messages --repeat 3 \
+  --out "$d" >"$d.log"
 "$py" - "$d/run.json" <<'PY'
 import json, sys
 r = json.load(open(sys.argv[1]))

@@ -1,6 +1,10 @@
 #include "composite/shared_arena.hpp"
 
+#include <sys/mman.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cstdint>
 #include <iterator>
 #include <stdexcept>
 
@@ -51,6 +55,24 @@ std::unique_ptr<SharedArena> SharedArena::create(const Comm& comm, std::size_t b
     void* at = nullptr;
     check_mpi(MPI_Win_shared_query(arena->window_, r, &size, &unit, &at), "MPI_Win_shared_query");
     arena->segments_[std::size_t(r)] = static_cast<std::byte*>(at);
+  }
+  // A first touch of a shared page faults in every process that touches it
+  // (a few us each here, more than compositing the page): every rank maps
+  // every segment's pages now, its own first. Where the kernel cannot
+  // (before Linux 5.14), pages fault in on first use instead.
+  const std::uintptr_t page = std::uintptr_t(sysconf(_SC_PAGESIZE));
+  auto populate = [&](int r) {
+    const std::uintptr_t at = reinterpret_cast<std::uintptr_t>(arena->segments_[std::size_t(r)]);
+    const std::uintptr_t first = at / page * page;
+    const std::uintptr_t last = (at + arena->bytes_ + page - 1) / page * page;
+    if (arena->bytes_ > 0) {
+      madvise(reinterpret_cast<void*>(first), last - first, MADV_POPULATE_WRITE);
+    }
+  };
+  populate(comm.rank());
+  check_mpi(MPI_Barrier(node), "MPI_Barrier");
+  for (int r = 0; r < comm.size(); ++r) {
+    if (r != comm.rank()) populate(r);
   }
   // One passive epoch for the window's life: MPI_Win_sync needs one.
   check_mpi(MPI_Win_lock_all(MPI_MODE_NOCHECK, arena->window_), "MPI_Win_lock_all");

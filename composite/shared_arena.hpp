@@ -7,8 +7,11 @@
 /// images a composite returns, which its peers write their shares into, so
 /// that a composite on one node copies no pixel through a message
 /// (composite/shared_composite.hpp). Blocks are handed out first-fit, 64-byte
-/// aligned; the segment is allocated once, so its bytes are what a memory
-/// budget counts. Images taken from it must be let go before it is destroyed.
+/// aligned; the segment is allocated once, and every rank maps every
+/// segment's pages when it is made (a first touch of a shared page faults
+/// in each process that touches it), so making it costs about a first touch
+/// of its bytes and a composite then faults no page. Images taken from it
+/// must be let go before it is destroyed.
 /// take() is thread-safe; creation and destruction are collective.
 #include <mpi.h>
 
