@@ -329,9 +329,21 @@ int run(const Comm& comm, const fs::path& dir, int passes) {
   for (const Image& image : shared_locals) shared_ptrs.push_back(&image);
   CompositeOptions shared_options = options;
   shared_options.transport = cinesched::CompositeTransport::shared;
-  std::vector<Image> shared_spare;  // outputs kept mapped between passes
+  // Outputs recycled without clearing, as a Session's pool hands them back:
+  // the in-place path writes only their drawn bands and the sub-images'.
+  std::vector<Image> shared_spare;
   shared.new_image = [](ImageType, int, int) -> Image {
     throw std::logic_error("the shared path took an image from new_image");
+  };
+  shared.new_shared_image = [&](ImageType t, int w, int h) -> std::optional<Image> {
+    for (auto it = shared_spare.begin(); it != shared_spare.end(); ++it) {
+      if (it->type() == t && it->width() == w && it->height() == h) {
+        Image image = std::move(*it);
+        shared_spare.erase(it);
+        return image;
+      }
+    }
+    return shared.shared_arena()->try_take(t, w, h);
   };
 
   std::vector<Pass> results;
@@ -352,7 +364,6 @@ int run(const Comm& comm, const fs::path& dir, int passes) {
       if (!check && composited[i]) spare.push_back(std::move(*composited[i]));
     }
     Spent ci_shared_s, batch_shared_s;
-    shared_spare.clear();  // back to the arena, whose pages stay mapped
     for (std::size_t i = 0; i < n; ++i) {
       MPI_Barrier(comm.handle());
       CompositeStats stats;
@@ -364,7 +375,6 @@ int run(const Comm& comm, const fs::path& dir, int passes) {
       }
       if (out) shared_spare.push_back(std::move(*out));
     }
-    shared_spare.clear();
     {
       MPI_Barrier(comm.handle());
       CompositeStats stats;

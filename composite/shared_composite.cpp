@@ -16,32 +16,53 @@ namespace {
 
 constexpr std::uint64_t kNowhere = ~std::uint64_t(0);
 
-// Where one rank's sub-image of a batch image lies, where its output lies
-// (owners only), and the bands it was drawn in.
+// Where one rank's sub-image of a batch image lies and the bands it was
+// drawn in; on the owner also where its output lies and the bands outside
+// which that output's pixels are background already (Image::drawn()).
 struct Placed {
   std::uint64_t input = kNowhere;
   std::uint64_t output = kNowhere;
   std::uint32_t bands = 0;
-  std::uint32_t unused = 0;
+  std::uint32_t output_bands = 0;
   PixelRect drawn[kMaxDrawnBands];
+  PixelRect output_drawn[kMaxDrawnBands];
 };
 
 // Why a rank cannot take the shared path, as a bit each.
 enum Refusal : std::uint32_t { kOutsideArena = 1, kNoRoom = 2 };
 
+// Bands of rows in row order, walked row by row: the columns of the band
+// holding each row, or none.
+class BandCursor {
+ public:
+  BandCursor() = default;
+  explicit BandCursor(std::span<const PixelRect> bands) : bands_(bands) {}
+  // [x0, x1) of row y (rows asked in increasing order); empty if none.
+  std::pair<int, int> columns(int y) {
+    while (next_ < bands_.size() && bands_[next_].y1 <= y) ++next_;
+    if (next_ < bands_.size() && bands_[next_].y0 <= y) return {bands_[next_].x0, bands_[next_].x1};
+    return {0, 0};
+  }
+
+ private:
+  std::span<const PixelRect> bands_;
+  std::size_t next_ = 0;
+};
+
 // One rank's sub-image of the image being composited, as seen from here.
 struct Source {
   PixelsCRef pixels;
-  std::span<const PixelRect> bands;
-  std::size_t next = 0;  // first band not wholly above the current row
+  BandCursor bands;
 };
 
 // Composites rows [y0, y1) of one image from every rank's sub-image into
-// `out` (that image's pixels on its owner), writing every pixel of them once:
-// columns no band covers as background, columns one rank's band covers as a
-// copy, the rest as the nearest fragment of the ranks covering them.
-void composite_rows(std::vector<Source>& sources, int width, int y0, int y1, PixelsRef out,
-                    int planes) {
+// `out` (that image's pixels on its owner). Per row it writes the columns
+// from the leftmost to the rightmost edge of the sources' bands and of the
+// output's own (`prior`, outside which it is background already), each
+// once: columns no source covers as background, columns one covers as a
+// copy, the rest as the nearest fragment of the sources covering them.
+void composite_rows(std::vector<Source>& sources, BandCursor prior, int y0, int y1,
+                    std::size_t width, PixelsRef out, int planes) {
   const std::size_t ranks = sources.size();
   std::vector<int> cuts;
   std::vector<std::pair<int, int>> columns(ranks);  // this row's [x0, x1) by rank
@@ -49,21 +70,17 @@ void composite_rows(std::vector<Source>& sources, int width, int y0, int y1, Pix
   cuts.reserve(2 * ranks + 2);
   covering.reserve(ranks);
   for (int y = y0; y < y1; ++y) {
-    cuts.assign({0, width});
+    cuts.clear();
+    if (const auto [a, b] = prior.columns(y); a < b) cuts.insert(cuts.end(), {a, b});
     for (std::size_t q = 0; q < ranks; ++q) {
-      Source& s = sources[q];
-      while (s.next < s.bands.size() && s.bands[s.next].y1 <= y) ++s.next;
-      columns[q] = {0, 0};
-      if (s.next < s.bands.size() && s.bands[s.next].y0 <= y) {
-        const PixelRect& b = s.bands[s.next];
-        columns[q] = {b.x0, b.x1};
-        cuts.push_back(b.x0);
-        cuts.push_back(b.x1);
+      columns[q] = sources[q].bands.columns(y);
+      if (columns[q].first < columns[q].second) {
+        cuts.insert(cuts.end(), {columns[q].first, columns[q].second});
       }
     }
     std::sort(cuts.begin(), cuts.end());
     cuts.erase(std::unique(cuts.begin(), cuts.end()), cuts.end());
-    const std::size_t row = std::size_t(y) * std::size_t(width);
+    const std::size_t row = std::size_t(y) * width;
     for (std::size_t c = 0; c + 1 < cuts.size(); ++c) {
       const int a = cuts[c], b = cuts[c + 1];
       const std::size_t at = row + std::size_t(a), n = std::size_t(b - a);
@@ -88,6 +105,29 @@ void composite_rows(std::vector<Source>& sources, int width, int y0, int y1, Pix
       }
     }
   }
+}
+
+// What an output holds after its composite: background outside the bands
+// of the union of every source's columns, row by row.
+void narrow_output(Image& out, std::vector<BandCursor> sources) {
+  const int h = out.height();
+  std::vector<int> x0(std::size_t(h), 0), x1(std::size_t(h), 0);
+  PixelRect box{out.width(), h, 0, 0};
+  for (int y = 0; y < h; ++y) {
+    int lo = out.width(), hi = 0;
+    for (BandCursor& s : sources) {
+      const auto [a, b] = s.columns(y);
+      if (a >= b) continue;
+      lo = std::min(lo, a);
+      hi = std::max(hi, b);
+    }
+    if (lo >= hi) continue;
+    x0[std::size_t(y)] = lo;
+    x1[std::size_t(y)] = hi;
+    box = {std::min(box.x0, lo), std::min(box.y0, y), std::max(box.x1, hi), y + 1};
+  }
+  if (box.empty()) box = {};
+  out.background_outside(box, bands_of_rows(x0, x1));
 }
 
 PixelsCRef pixels_at(const std::byte* block, const Image& shape) {
@@ -139,6 +179,9 @@ std::optional<std::vector<Image>> shared_composite(CompositeContext& context,
       refused |= kNoRoom;
     } else {
       mine[i].output = *at;
+      const std::span<const PixelRect> prior = outputs[i]->drawn();
+      mine[i].output_bands = std::uint32_t(prior.size());
+      std::copy(prior.begin(), prior.end(), mine[i].output_drawn);
     }
   }
   // Header word: this rank's refusals; then its placements.
@@ -191,11 +234,12 @@ std::optional<std::vector<Image>> shared_composite(CompositeContext& context,
         peers[std::size_t(r)] = placed(r, i);
         const Placed& p = peers[std::size_t(r)];
         sources[std::size_t(r)] = {pixels_at(arena->segment(r) + p.input, shape),
-                                   {p.drawn, p.bands}};
+                                   BandCursor({p.drawn, p.bands})};
       }
       const Placed& owner = peers[std::size_t(owners[i])];
       const PixelsCRef out = pixels_at(arena->segment(owners[i]) + owner.output, shape);
-      composite_rows(sources, shape.width(), int(a - row0), int(b - row0),
+      composite_rows(sources, BandCursor({owner.output_drawn, owner.output_bands}), int(a - row0),
+                     int(b - row0), std::size_t(shape.width()),
                      {const_cast<float*>(out.depth), const_cast<std::uint32_t*>(out.payload),
                       out.plane_stride},
                      shape.planes());
@@ -207,8 +251,12 @@ std::optional<std::vector<Image>> shared_composite(CompositeContext& context,
   std::vector<Image> owned;
   for (std::size_t i = 0; i < n; ++i) {
     if (!outputs[i]) continue;
-    // Every pixel written, by whichever rank.
-    outputs[i]->background_outside({0, 0, outputs[i]->width(), outputs[i]->height()});
+    std::vector<BandCursor> drawn;
+    for (int r = 0; r < ranks; ++r) {
+      const Placed& p = peers[std::size_t(r)] = placed(r, i);
+      drawn.emplace_back(std::span<const PixelRect>(p.drawn, p.bands));
+    }
+    narrow_output(*outputs[i], drawn);
     owned.push_back(std::move(*outputs[i]));
   }
   return owned;

@@ -6,8 +6,11 @@
 /// the owners' segments: no encoding, no message copy, no decode, no gather.
 /// The batch is one long run of rows (every image's rows in batch order),
 /// cut into one contiguous share per rank. Within a row only the columns of
-/// the bands each sub-image was drawn in (Image::drawn()) are read; a pixel
-/// no band covers is written as background. The kernels' total order on
+/// the bands each sub-image was drawn in (Image::drawn()) are read, and only
+/// those and the output's own drawn bands are written (a recycled output is
+/// background outside them already): pixels no sub-image's band covers as
+/// background. The output is then drawn in the union of the sub-images'
+/// bands, so that its next use clears and writes no more. The kernels' total order on
 /// fragments (composite/pixel_kernels.hpp) makes the result bit-identical to
 /// the message path's whichever rank composites a pixel.
 ///

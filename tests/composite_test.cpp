@@ -857,6 +857,53 @@ TEST(SharedComposite, EveryAlgorithmTypeAndOwnerPatternMatchesTheMessagePath) {
   EXPECT_EQ(ctx.shared_arena()->used_bytes(), 0u) << "every block went back";
 }
 
+// Outputs recycled without clearing (as a Session's pool hands them back):
+// only their drawn bands hold stale pixels, and the next composite clears
+// those it does not overwrite.
+TEST(SharedComposite, RecycledOutputsHoldNoStalePixels) {
+  const Comm comm = world();
+  CompositeContext ctx(comm);
+  ASSERT_TRUE(ctx.share_node_memory(std::size_t(8) << 20));
+  SharedArena& arena = *ctx.shared_arena();
+  std::vector<Image> spare;
+  ctx.new_shared_image = [&](ImageType t, int w, int h) -> std::optional<Image> {
+    for (auto it = spare.begin(); it != spare.end(); ++it) {
+      if (it->type() != t || it->width() != w || it->height() != h) continue;
+      Image image = std::move(*it);
+      spare.erase(it);
+      return image;
+    }
+    return arena.try_take(t, w, h);
+  };
+  const std::vector<int> owners = default_owners(4, comm.size());
+  for (ImageType type : kTypes) {
+    for (std::uint64_t seed : {51u, 52u, 53u, std::uint32_t(kDenseSeeds) + 5u, 54u}) {
+      std::vector<Image> locals;
+      std::vector<const Image*> ptrs;
+      for (int i = 0; i < 4; ++i) {
+        locals.push_back(in_arena(arena, make_subimage(type, size_of(i), comm.rank(), i, seed)));
+      }
+      for (const Image& im : locals) ptrs.push_back(&im);
+      CompositeStats stats;
+      std::vector<Image> owned = multi_composite(ctx, ptrs, owners, {}, stats);
+      std::size_t j = 0;
+      for (int i = 0; i < 4 && j < owned.size(); ++i) {
+        if (owners[i] != comm.rank()) continue;
+        const Image expect = reference(type, size_of(i), comm.size(), i, seed);
+        EXPECT_EQ(mismatches(owned[j], expect), 0u) << "seed " << seed << " image " << i;
+        // Background outside what it says it drew.
+        Image narrowed = expect;
+        for (const PixelRect& band : owned[j].drawn()) narrowed.clear(band);
+        EXPECT_TRUE(narrowed == Image(type, expect.width(), expect.height()))
+            << "seed " << seed << " image " << i;
+        ++j;
+      }
+      for (Image& image : owned) spare.push_back(std::move(image));
+    }
+  }
+  spare.clear();
+}
+
 TEST(SharedComposite, EqualDepthsAndEmptyImagesAsOnTheMessagePath) {
   const Comm comm = world();
   CompositeContext ctx(comm);
