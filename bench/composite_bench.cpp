@@ -4,7 +4,11 @@
 //
 //   mpiexec -n 2 bench/composite_bench [--size 1024] [--quick] [--cache-mib 2048]
 //                                       [--warm-heap] [--chunk-words W] [--only TYPE/ALGORITHM]
+//                                       [--transport messages|shared]
 //
+// --transport shared composites in place through a node-shared arena
+// (composite/shared_arena.hpp) holding the sub-image and every output of
+// the largest batch; the model column is the message path's.
 // --cache-mib sets what the CompositeContext's buffer pool keeps (256 MiB by
 // default; a 40-image explorable batch on 2 ranks works on ~1 GiB). The
 // output images are new allocations on every call, and glibc hands freed
@@ -44,6 +48,7 @@
 #include "composite/composite_cost.hpp"
 #include "composite/compositor.hpp"
 #include "composite/registry.hpp"
+#include "composite/shared_arena.hpp"
 #include "render/image.hpp"
 #include "runtime/comm.hpp"
 
@@ -241,6 +246,7 @@ int main(int argc, char** argv) {
     std::size_t cache_mib = 2048;
     std::size_t chunk_words = cinesched::CompositeContext::kDefaultChunkWords;
     std::string only;  // "static/radix-k": the dense rows of one type and algorithm
+    cinesched::CompositeTransport transport = cinesched::CompositeTransport::messages;
     for (int i = 1; i < argc; ++i) {
       const std::string arg = argv[i];
       if (arg == "--size" && i + 1 < argc) {
@@ -255,11 +261,15 @@ int main(int argc, char** argv) {
         chunk_words = std::stoul(argv[++i]);
       } else if (arg == "--only" && i + 1 < argc) {
         only = argv[++i];
+      } else if (arg == "--transport" && i + 1 < argc &&
+                 (std::string(argv[i + 1]) == "messages" || std::string(argv[i + 1]) == "shared")) {
+        transport = cinesched::parse_composite_transport(argv[++i]);
       } else {
         if (comm.rank() == 0) {
           std::fprintf(stderr,
                        "usage: composite_bench [--size N] [--quick] [--cache-mib M] "
-                       "[--warm-heap] [--chunk-words W] [--only TYPE/ALGORITHM]\n");
+                       "[--warm-heap] [--chunk-words W] [--only TYPE/ALGORITHM] "
+                       "[--transport messages|shared]\n");
         }
         MPI_Finalize();
         return 2;
@@ -270,6 +280,17 @@ int main(int argc, char** argv) {
       mallopt(M_TRIM_THRESHOLD, INT_MAX);
     }
     cinesched::CompositeContext context(comm, cache_mib << 20, chunk_words);
+    const bool shared = transport == cinesched::CompositeTransport::shared;
+    const std::vector<int> batch_sizes = {10, 40};
+    // The sub-image and the largest batch's outputs, all on one rank.
+    const std::size_t explorable_bytes =
+        cinesched::image_bytes(ImageType::explorable, size, size) + 64;
+    if (shared &&
+        !context.share_node_memory(std::size_t(batch_sizes.back() + 2) * explorable_bytes)) {
+      if (comm.rank() == 0) std::fprintf(stderr, "--transport shared: the ranks span nodes\n");
+      MPI_Finalize();
+      return 2;
+    }
     const bool root = comm.rank() == 0;
     const int ranks = comm.size();
     double copy_gbs = 0;
@@ -280,8 +301,9 @@ int main(int argc, char** argv) {
     if (root) {
       std::printf(
           "composite_bench: %d ranks (%d on this node), %dx%d images, dense sub-images, "
-          "buffer cache %zu MiB, %s heap\n",
-          ranks, on_node, size, size, cache_mib, warm_heap ? "warm" : "default");
+          "buffer cache %zu MiB, %s heap, transport %s\n",
+          ranks, on_node, size, size, cache_mib, warm_heap ? "warm" : "default",
+          std::string(to_string(transport)).c_str());
       // Both conventions: the 49 and 21 GB/s count read + write
       // bytes and both directions.
       std::printf(
@@ -307,15 +329,17 @@ int main(int argc, char** argv) {
       return 1e3 * cinesched::work_seconds(samples.back(), preset) / n;
     };
     const double all = double(size) * size;
-    const std::vector<int> batch_sizes = {10, 40};
     for (ImageType type : {ImageType::static_color, ImageType::explorable}) {
-      const Image local = dense_subimage(type, size, comm.rank());
+      const Image local =
+          shared ? *context.shared_arena()->try_copy(dense_subimage(type, size, comm.rank()))
+                 : dense_subimage(type, size, comm.rank());
       for (const auto& entry : cinesched::compositors()) {
         if (!only.empty() && only != std::string(to_string(type)) + "/" + std::string(entry.name)) {
           continue;
         }
         CompositeOptions options;
         options.algorithm = entry.kind;
+        options.transport = transport;
         double ci_model_ms = 0;  // C(i)'s, for the rows of n C(i)
         // `fitted`: the row is one collective the model describes (n C(i)
         // in a row are n of them; their model ms is C(i)'s).
@@ -366,6 +390,7 @@ int main(int argc, char** argv) {
     }
     // What reading only the written span saves: the same footprints, the
     // compositor told where they are or not (radix-k, one image to root).
+    if (shared) only = "-";  // the rows below are about the message path's reads
     if (root && only.empty()) std::printf("footprints: 1/8 of the rows active per rank\n");
     for (ImageType type : {ImageType::static_color, ImageType::explorable}) {
       if (!only.empty()) break;

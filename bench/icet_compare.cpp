@@ -319,11 +319,7 @@ int run(const Comm& comm, const fs::path& dir, int passes) {
   }
   std::vector<Image> shared_locals;
   for (const Image& image : mine.images) {
-    Image copy = *shared.shared_arena()->try_take(ImageType::static_color, width, height);
-    std::copy(image.depth().begin(), image.depth().end(), copy.depth().begin());
-    std::copy(image.plane(0).begin(), image.plane(0).end(), copy.plane(0).begin());
-    copy.background_outside(image.written(), image.drawn());
-    shared_locals.push_back(std::move(copy));
+    shared_locals.push_back(*shared.shared_arena()->try_copy(image));
   }
   std::vector<const Image*> shared_ptrs;
   for (const Image& image : shared_locals) shared_ptrs.push_back(&image);

@@ -104,6 +104,16 @@ std::optional<Image> SharedArena::try_take(ImageType type, int width, int height
   return std::nullopt;
 }
 
+std::optional<Image> SharedArena::try_copy(const Image& image) {
+  std::optional<Image> out = try_take(image.type(), image.width(), image.height());
+  if (!out) return out;
+  const auto* from = static_cast<const std::byte*>(image.block());
+  // Depth and the payload planes are one block, depth first.
+  std::copy(from, from + image.bytes(), reinterpret_cast<std::byte*>(out->depth().data()));
+  out->background_outside(image.written(), image.drawn());
+  return out;
+}
+
 std::size_t SharedArena::used_bytes() const {
   std::lock_guard lock(mutex_);
   return used_bytes_;

@@ -39,6 +39,8 @@ class SharedArena final : public ImageBlockLender {
   /// An image of this shape in this rank's segment, pixels unspecified
   /// (as Image::for_overwrite), or nullopt if no free block is large enough.
   std::optional<Image> try_take(ImageType type, int width, int height);
+  /// A copy of `image` in this rank's segment, drawn where it was, or nullopt.
+  std::optional<Image> try_copy(const Image& image);
   /// This rank's segment in bytes, and what of it images hold now.
   std::size_t bytes() const { return bytes_; }
   std::size_t used_bytes() const;

@@ -768,13 +768,8 @@ TEST(MultiComposite, ArgumentErrorsThrowOnEveryRank) {
 
 // `src` copied into an image of `arena`, drawn where src was.
 Image in_arena(SharedArena& arena, const Image& src) {
-  std::optional<Image> out = arena.try_take(src.type(), src.width(), src.height());
+  std::optional<Image> out = arena.try_copy(src);
   if (!out) throw std::runtime_error("test arena too small");
-  std::copy(src.depth().begin(), src.depth().end(), out->depth().begin());
-  for (int k = 0; k < src.planes(); ++k) {
-    std::copy(src.plane(k).begin(), src.plane(k).end(), out->plane(k).begin());
-  }
-  out->background_outside(src.written(), src.drawn());
   return std::move(*out);
 }
 
