@@ -104,37 +104,31 @@ over = " (oversubscribed: waiting ranks spin)" if ranks > os.cpu_count() else ""
 print(f"\n{name}: {ranks} ranks{over}, {icet['images']} images {icet['width']}x{icet['height']}, "
       f"0 of {icet['images'] * icet['width'] * icet['height']} pixels mismatched, "
       f"{icet['depth_ties']} with fragments at equal depth")
-print("| heap | IceT: wall (cpu) | IceT with depth: wall (cpu) | C(i) same inputs: wall (cpu) "
-      "| batch same inputs: wall (cpu) | C(i) in-run: running (wall) | batch in-run: running (wall) "
-      "| C(i) / IceT: in-run, same inputs | batch / IceT: in-run, same inputs |")
-print("|---|---|---|---|---|---|---|---|---|")
 both = lambda p, k: f"{p[k + '_ms']:.3f} ({p[k + '_cpu_ms']:.3f})"
-for when, p in (("cold", passes[0]), ("steady", passes[-1])):
-    ci, ci_wall = cli_ms("render-then-composite", when)
-    mc, mc_wall = cli_ms("no-gather", when)
-    wall = lambda w: f" ({w:.3f})" if w is not None else ""
-    # The CLI's running time against IceT's CPU time; the same inputs wall against wall.
-    icet = p["icet_cpu_ms"]
-    print(f"| {when} | {both(p, 'icet')} | {both(p, 'icet_with_depth')} | {both(p, 'ci')} "
-          f"| {both(p, 'batch')} | {ci:.3f}{wall(ci_wall)} | {mc:.3f}{wall(mc_wall)} "
-          f"| {ci / icet:.2f}x, {p['ci_ms'] / p['icet_ms']:.2f}x "
-          f"| {mc / icet:.2f}x, {p['batch_ms'] / p['icet_ms']:.2f}x |")
+wall = lambda w: f" ({w:.3f})" if w is not None else ""
+
+# One table: the message path's (with IceT with depth beside) or the shared path's.
+def table(transport, suffix, with_depth):
+    print("| heap | IceT: wall (cpu) | " + ("IceT with depth: wall (cpu) | " if with_depth else "")
+          + "C(i) same inputs: wall (cpu) | batch same inputs: wall (cpu) "
+          "| C(i) in-run: running (wall) | batch in-run: running (wall) "
+          "| C(i) / IceT: in-run, same inputs | batch / IceT: in-run, same inputs |")
+    print("|---" * (9 if with_depth else 8) + "|")
+    for when, p in (("cold", passes[0]), ("steady", passes[-1])):
+        ci, ci_wall = cli_ms("render-then-composite", when, transport)
+        mc, mc_wall = cli_ms("no-gather", when, transport)
+        # The CLI's running time against IceT's CPU time; the same inputs wall against wall.
+        icet = p["icet_cpu_ms"]
+        depth = f" {both(p, 'icet_with_depth')} |" if with_depth else ""
+        print(f"| {when} | {both(p, 'icet')} |{depth} {both(p, 'ci' + suffix)} "
+              f"| {both(p, 'batch' + suffix)} | {ci:.3f}{wall(ci_wall)} | {mc:.3f}{wall(mc_wall)} "
+              f"| {ci / icet:.2f}x, {p['ci' + suffix + '_ms'] / p['icet_ms']:.2f}x "
+              f"| {mc / icet:.2f}x, {p['batch' + suffix + '_ms'] / p['icet_ms']:.2f}x |")
+
+table("messages", "", True)
 print(f"\n{name}, through node-shared memory (--composite-transport shared; the same "
-      f"inputs in a SharedArena, {shared_unlike} images unlike the "
-      "message path's):")
-print("| heap | IceT: wall (cpu) | C(i) same inputs: wall (cpu) | batch same inputs: wall (cpu) "
-      "| C(i) in-run: running (wall) | batch in-run: running (wall) "
-      "| C(i) / IceT: in-run, same inputs | batch / IceT: in-run, same inputs |")
-print("|---|---|---|---|---|---|---|---|")
-for when, p in (("cold", passes[0]), ("steady", passes[-1])):
-    ci, ci_wall = cli_ms("render-then-composite", when, "shared")
-    mc, mc_wall = cli_ms("no-gather", when, "shared")
-    wall = lambda w: f" ({w:.3f})" if w is not None else ""
-    icet = p["icet_cpu_ms"]
-    print(f"| {when} | {both(p, 'icet')} | {both(p, 'ci_shared')} | {both(p, 'batch_shared')} "
-          f"| {ci:.3f}{wall(ci_wall)} | {mc:.3f}{wall(mc_wall)} "
-          f"| {ci / icet:.2f}x, {p['ci_shared_ms'] / p['icet_ms']:.2f}x "
-          f"| {mc / icet:.2f}x, {p['batch_shared_ms'] / p['icet_ms']:.2f}x |")
+      f"inputs in a SharedArena, {shared_unlike} images unlike the message path's):")
+table("shared", "_shared", False)
 PY
 }
 

@@ -189,12 +189,12 @@ struct Session::Impl {
   // composites run in place (composite/shared_composite.hpp): sized, like
   // the pool, for what a step holds at once (the last step's peak, at least
   // the plan's own order's), with a quarter more, and made again when a step
-  // needs more. Only without a memory budget: the pages an arena keeps
+  // needs more. Only where no rank has a memory budget: the pages an arena keeps
   // mapped would be memory outside every reservation, as kept pool images
   // would. Collective.
   void ensure_shared_arena(const Plan& plan) {
+    if (!arena_possible) return;  // the same on every rank: share_node_memory agreed it
     const CompositeTransport transport = options.compositor.transport;
-    if (transport == CompositeTransport::messages || !arena_possible) return;
     all_or_none(comm, "making the node-shared image arena", [&] {
       if (transport == CompositeTransport::shared && options.budget_bytes != kUnlimitedBytes) {
         throw std::invalid_argument(
@@ -203,11 +203,15 @@ struct Session::Impl {
             "'messages')");
       }
     });
-    if (options.budget_bytes != kUnlimitedBytes) return;
-    std::uint64_t want = std::max<std::uint64_t>(last_peak_live, plan.sequential_peak(comm.rank()));
-    check_mpi(MPI_Allreduce(MPI_IN_PLACE, &want, 1, MPI_UINT64_T, MPI_MAX, comm.handle()),
+    // Agreed, as ranks may differ in budget: no arena if any rank has one
+    // or asks for messages.
+    std::uint64_t wanted[2] = {
+        transport == CompositeTransport::messages || options.budget_bytes != kUnlimitedBytes,
+        std::max<std::uint64_t>(last_peak_live, plan.sequential_peak(comm.rank()))};
+    check_mpi(MPI_Allreduce(MPI_IN_PLACE, wanted, 2, MPI_UINT64_T, MPI_MAX, comm.handle()),
               "MPI_Allreduce");
-    want += want / 4;
+    if (wanted[0] != 0) return;
+    const std::uint64_t want = wanted[1] + wanted[1] / 4;
     const SharedArena* arena = compositing.shared_arena();
     if (arena != nullptr && arena->bytes() >= want) return;
     images.use_arena(nullptr);
