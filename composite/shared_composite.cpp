@@ -1,0 +1,316 @@
+#include "composite/shared_composite.hpp"
+
+#include <mpi.h>
+
+#include <algorithm>
+#include <cstdint>
+#include <cstring>
+#include <string>
+
+#include "composite/pixel_kernels.hpp"
+#include "composite/shared_arena.hpp"
+#include "runtime/error.hpp"
+
+namespace cinesched {
+namespace {
+
+constexpr std::uint64_t kNowhere = ~std::uint64_t(0);
+
+// Where one rank's sub-image of a batch image lies and the bands it was
+// drawn in; on the owner also where its output lies and the bands outside
+// which that output's pixels are background already (Image::drawn()).
+struct Placed {
+  std::uint64_t input = kNowhere;
+  std::uint64_t output = kNowhere;
+  std::uint32_t bands = 0;
+  std::uint32_t output_bands = 0;
+  PixelRect drawn[kMaxDrawnBands];
+  PixelRect output_drawn[kMaxDrawnBands];
+};
+
+// Why a rank cannot take the shared path, as a bit each.
+enum Refusal : std::uint32_t { kOutsideArena = 1, kNoRoom = 2 };
+
+// Bands of rows in row order, walked row by row: the columns of the band
+// holding each row, or none.
+class BandCursor {
+ public:
+  BandCursor() = default;
+  explicit BandCursor(std::span<const PixelRect> bands) : bands_(bands) {}
+  // [x0, x1) of row y (rows asked in increasing order); empty if none.
+  std::pair<int, int> columns(int y) {
+    while (next_ < bands_.size() && bands_[next_].y1 <= y) ++next_;
+    if (next_ < bands_.size() && bands_[next_].y0 <= y) return {bands_[next_].x0, bands_[next_].x1};
+    return {0, 0};
+  }
+
+ private:
+  std::span<const PixelRect> bands_;
+  std::size_t next_ = 0;
+};
+
+// One rank's sub-image of the image being composited, as seen from here.
+struct Source {
+  PixelsCRef pixels;
+  BandCursor bands;
+};
+
+// Composites rows [y0, y1) of one image from every rank's sub-image into
+// `out` (that image's pixels on its owner). Per row it writes the columns
+// from the leftmost to the rightmost edge of the sources' bands and of the
+// output's own (`prior`, outside which it is background already), each
+// once: columns no source covers as background, columns one covers as a
+// copy, the rest as the nearest fragment of the sources covering them.
+void composite_rows(std::vector<Source>& sources, BandCursor prior, int y0, int y1,
+                    std::size_t width, PixelsRef out, int planes) {
+  const std::size_t ranks = sources.size();
+  std::vector<int> cuts;
+  std::vector<std::pair<int, int>> columns(ranks);  // this row's [x0, x1) by rank
+  std::vector<std::size_t> covering;
+  cuts.reserve(2 * ranks + 2);
+  covering.reserve(ranks);
+  for (int y = y0; y < y1; ++y) {
+    cuts.clear();
+    if (const auto [a, b] = prior.columns(y); a < b) cuts.insert(cuts.end(), {a, b});
+    for (std::size_t q = 0; q < ranks; ++q) {
+      columns[q] = sources[q].bands.columns(y);
+      if (columns[q].first < columns[q].second) {
+        cuts.insert(cuts.end(), {columns[q].first, columns[q].second});
+      }
+    }
+    std::sort(cuts.begin(), cuts.end());
+    cuts.erase(std::unique(cuts.begin(), cuts.end()), cuts.end());
+    const std::size_t row = std::size_t(y) * width;
+    for (std::size_t c = 0; c + 1 < cuts.size(); ++c) {
+      const int a = cuts[c], b = cuts[c + 1];
+      const std::size_t at = row + std::size_t(a), n = std::size_t(b - a);
+      covering.clear();
+      for (std::size_t q = 0; q < ranks; ++q) {
+        if (columns[q].first <= a && b <= columns[q].second) covering.push_back(q);
+      }
+      const PixelsRef dst{out.depth + at, out.payload + at, out.plane_stride};
+      auto from = [&](std::size_t q) {
+        const PixelsCRef& p = sources[q].pixels;
+        return PixelsCRef{p.depth + at, p.payload + at, p.plane_stride};
+      };
+      if (covering.empty()) {
+        fill_background(dst, n, planes);
+      } else if (covering.size() == 1) {
+        copy_pixels(dst, from(covering[0]), n, planes);
+      } else {
+        composite_over(dst, from(covering[0]), from(covering[1]), n, planes, false);
+        for (std::size_t k = 2; k < covering.size(); ++k) {
+          composite_into(dst, from(covering[k]), n, planes, false);
+        }
+      }
+    }
+  }
+}
+
+// What an output holds after its composite: background outside the bands
+// of the union of every source's columns, row by row.
+void narrow_output(Image& out, std::vector<BandCursor> sources) {
+  const int h = out.height();
+  std::vector<int> x0(std::size_t(h), 0), x1(std::size_t(h), 0);
+  PixelRect box{out.width(), h, 0, 0};
+  for (int y = 0; y < h; ++y) {
+    int lo = out.width(), hi = 0;
+    for (BandCursor& s : sources) {
+      const auto [a, b] = s.columns(y);
+      if (a >= b) continue;
+      lo = std::min(lo, a);
+      hi = std::max(hi, b);
+    }
+    if (lo >= hi) continue;
+    x0[std::size_t(y)] = lo;
+    x1[std::size_t(y)] = hi;
+    box = {std::min(box.x0, lo), std::min(box.y0, y), std::max(box.x1, hi), y + 1};
+  }
+  if (box.empty()) box = {};
+  out.background_outside(box, bands_of_rows(x0, x1));
+}
+
+PixelsCRef pixels_at(const std::byte* block, const Image& shape) {
+  const auto* depth = reinterpret_cast<const float*>(block);
+  const auto* payload = reinterpret_cast<const std::uint32_t*>(block + shape.pixels() * 4);
+  return {depth, payload, shape.pixels()};
+}
+
+}  // namespace
+
+std::optional<std::vector<Image>> shared_composite(CompositeContext& context,
+                                                   std::span<const Image* const> locals,
+                                                   std::span<const int> owners,
+                                                   const CompositeOptions& options) {
+  const bool forced = options.transport == CompositeTransport::shared;
+  SharedArena* arena = context.shared_arena();
+  if (options.transport == CompositeTransport::messages) return std::nullopt;
+  // Whether a context has an arena is the same on every rank (it is made
+  // collectively), so this needs no agreement.
+  if (arena == nullptr) {
+    if (!forced) return std::nullopt;
+    throw CollectiveError(
+        "multi_composite: transport 'shared' needs a node-shared arena "
+        "(CompositeContext::share_node_memory) on ranks that share one node");
+  }
+  const Comm& comm = context.comm();
+  const int me = comm.rank();
+  const int ranks = comm.size();
+  const std::size_t n = locals.size();
+  std::vector<std::optional<Image>> outputs(n);
+  std::vector<Placed> mine(n);
+  std::uint32_t refused = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Image& local = *locals[i];
+    if (const auto at = arena->offset_of(local)) {
+      mine[i].input = *at;
+    } else {
+      refused |= kOutsideArena;
+    }
+    const std::span<const PixelRect> drawn = local.drawn();
+    mine[i].bands = std::uint32_t(drawn.size());
+    std::copy(drawn.begin(), drawn.end(), mine[i].drawn);
+    if (owners[i] != me || refused != 0) continue;
+    outputs[i] = context.new_shared_image
+                     ? context.new_shared_image(local.type(), local.width(), local.height())
+                     : arena->try_take(local.type(), local.width(), local.height());
+    const std::optional<std::size_t> at = outputs[i] ? arena->offset_of(*outputs[i]) : std::nullopt;
+    if (!at) {
+      refused |= kNoRoom;
+    } else {
+      mine[i].output = *at;
+      const std::span<const PixelRect> prior = outputs[i]->drawn();
+      mine[i].output_bands = std::uint32_t(prior.size());
+      std::copy(prior.begin(), prior.end(), mine[i].output_drawn);
+    }
+  }
+  // Header word: this rank's refusals; then its placements.
+  const std::size_t record = sizeof(std::uint64_t) + n * sizeof(Placed);
+  std::vector<std::byte> send(record), all(record * std::size_t(ranks));
+  const std::uint64_t header = refused;
+  std::memcpy(send.data(), &header, sizeof header);
+  if (n > 0) std::memcpy(send.data() + sizeof header, mine.data(), n * sizeof(Placed));
+  // The sub-images' pixels were written before this call: seen by every
+  // rank after the allgather (which orders it) and the syncs around it.
+  check_mpi(MPI_Win_sync(arena->window()), "MPI_Win_sync");
+  check_mpi(MPI_Allgather(send.data(), int(record), MPI_BYTE, all.data(), int(record), MPI_BYTE,
+                          comm.handle()),
+            "MPI_Allgather");
+  check_mpi(MPI_Win_sync(arena->window()), "MPI_Win_sync");
+  std::uint64_t any = 0;
+  for (int r = 0; r < ranks; ++r) {
+    std::uint64_t h = 0;
+    std::memcpy(&h, all.data() + std::size_t(r) * record, sizeof h);
+    any |= h;
+  }
+  if (any != 0) {
+    if (!forced) return std::nullopt;  // outputs taken here go back to the arena
+    throw CollectiveError(std::string("multi_composite: transport 'shared' is not possible: ") +
+                          ((any & kOutsideArena) != 0
+                               ? "an input image does not lie in the context's arena"
+                               : "an owner's arena segment has no room for its outputs"));
+  }
+  auto placed = [&](int rank, std::size_t i) {
+    Placed p;
+    std::memcpy(&p, all.data() + std::size_t(rank) * record + sizeof header + i * sizeof(Placed),
+                sizeof p);
+    return p;
+  };
+
+  // This rank's share of the batch's rows, as one long run of rows.
+  std::size_t total = 0;
+  for (const Image* image : locals) total += std::size_t(image->height());
+  const std::size_t first = total * std::size_t(me) / std::size_t(ranks);
+  const std::size_t last = total * std::size_t(me + 1) / std::size_t(ranks);
+  std::vector<Placed> peers(static_cast<std::size_t>(ranks));
+  std::vector<Source> sources(static_cast<std::size_t>(ranks));
+  std::size_t row0 = 0;  // the long run's row where image i starts
+  for (std::size_t i = 0; i < n; ++i) {
+    const Image& shape = *locals[i];
+    const std::size_t a = std::max(first, row0);
+    const std::size_t b = std::min(last, row0 + std::size_t(shape.height()));
+    if (a < b) {
+      for (int r = 0; r < ranks; ++r) {
+        peers[std::size_t(r)] = placed(r, i);
+        const Placed& p = peers[std::size_t(r)];
+        sources[std::size_t(r)] = {pixels_at(arena->segment(r) + p.input, shape),
+                                   BandCursor({p.drawn, p.bands})};
+      }
+      const Placed& owner = peers[std::size_t(owners[i])];
+      const PixelsCRef out = pixels_at(arena->segment(owners[i]) + owner.output, shape);
+      composite_rows(sources, BandCursor({owner.output_drawn, owner.output_bands}), int(a - row0),
+                     int(b - row0), std::size_t(shape.width()),
+                     {const_cast<float*>(out.depth), const_cast<std::uint32_t*>(out.payload),
+                      out.plane_stride},
+                     shape.planes());
+    }
+    row0 += std::size_t(shape.height());
+  }
+  // Every share is in its owner's image, and nobody reads a sub-image now.
+  arena->synchronise();
+  std::vector<Image> owned;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!outputs[i]) continue;
+    std::vector<BandCursor> drawn;
+    for (int r = 0; r < ranks; ++r) {
+      const Placed& p = peers[std::size_t(r)] = placed(r, i);
+      drawn.emplace_back(std::span<const PixelRect>(p.drawn, p.bands));
+    }
+    narrow_output(*outputs[i], drawn);
+    owned.push_back(std::move(*outputs[i]));
+  }
+  return owned;
+}
+
+std::optional<std::vector<Image>> shared_gather(CompositeContext& context,
+                                                std::span<const Image* const> owned,
+                                                std::span<const int> owners, int root) {
+  SharedArena* arena = context.shared_arena();
+  if (arena == nullptr) return std::nullopt;
+  const Comm& comm = context.comm();
+  const int me = comm.rank();
+  const std::size_t n = owners.size();
+  // Per image, its owner's entry: offset in the owner's segment, type, width, height.
+  struct Entry {
+    std::uint64_t offset = kNowhere;
+    std::uint32_t type = 0, width = 0, height = 0, refused = 0;
+  };
+  std::vector<Entry> mine(n), all(n * std::size_t(comm.size()));
+  std::size_t next = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (owners[i] != me) continue;
+    const Image& image = *owned[next++];
+    const std::optional<std::size_t> at = arena->offset_of(image);
+    mine[i] = {at ? *at : kNowhere, std::uint32_t(image.type()), std::uint32_t(image.width()),
+               std::uint32_t(image.height()), at ? 0u : 1u};
+  }
+  check_mpi(MPI_Win_sync(arena->window()), "MPI_Win_sync");
+  check_mpi(MPI_Allgather(mine.data(), int(n * sizeof(Entry)), MPI_BYTE, all.data(),
+                          int(n * sizeof(Entry)), MPI_BYTE, comm.handle()),
+            "MPI_Allgather");
+  check_mpi(MPI_Win_sync(arena->window()), "MPI_Win_sync");
+  for (std::size_t i = 0; i < n; ++i) {
+    if (all[std::size_t(owners[i]) * n + i].refused != 0) return std::nullopt;
+  }
+  std::vector<Image> result;
+  if (me == root) {
+    result.resize(n);
+    next = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (owners[i] == me) {
+        result[i] = *owned[next++];  // the caller keeps its images
+        continue;
+      }
+      const Entry& e = all[std::size_t(owners[i]) * n + i];
+      const ImageType type = static_cast<ImageType>(e.type);
+      result[i] = context.new_image(type, int(e.width), int(e.height));
+      const PixelsCRef from = pixels_at(arena->segment(owners[i]) + e.offset, result[i]);
+      copy_pixels(pixels_of(result[i]), from, result[i].pixels(), result[i].planes());
+    }
+  }
+  // Root has read every owner's images: they may go.
+  arena->synchronise();
+  return result;
+}
+
+}  // namespace cinesched
