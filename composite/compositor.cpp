@@ -67,9 +67,9 @@ CompositeContext::CompositeContext(const Comm& comm, std::size_t cache_bytes,
 
 CompositeContext::~CompositeContext() = default;
 
-bool CompositeContext::share_node_memory(std::size_t bytes) {
+bool CompositeContext::share_node_memory(std::size_t bytes, std::string* why) {
   arena_.reset();
-  arena_ = SharedArena::create(comm_, bytes);
+  arena_ = SharedArena::create(comm_, bytes, why);
   return arena_ != nullptr;
 }
 

@@ -17,6 +17,7 @@
 #include <memory>
 #include <optional>
 #include <span>
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -92,7 +93,8 @@ class CompositeContext {
   /// gone) if every rank of the communicator is on one node. Returns whether
   /// it did, the same on every rank. Sub-images taken from it composite in
   /// place, and composites return images in it while it has room.
-  bool share_node_memory(std::size_t bytes);
+  /// Where it did not, `why` (if given) says why (rank 0's says the most).
+  bool share_node_memory(std::size_t bytes, std::string* why = nullptr);
   /// The arena, or nullptr; it must outlive the images taken from it.
   SharedArena* shared_arena() const { return arena_.get(); }
   std::size_t chunk_words() const { return chunk_words_; }

@@ -1,17 +1,56 @@
 #include "composite/shared_arena.hpp"
 
 #include <sys/mman.h>
+#include <sys/statvfs.h>
 #include <unistd.h>
 
+#include <fmt/format.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cstdint>
 #include <iterator>
 #include <stdexcept>
+
+#include "runtime/memory_budget.hpp"
 
 namespace cinesched {
 namespace {
 
 constexpr std::size_t kBlockAlignment = 64;
+// Left free beside the arena: Open MPI's own shared-memory transport keeps
+// its segments in the same directory.
+constexpr std::uint64_t kBackingMargin = std::uint64_t(16) << 20;
+
+// Where Open MPI puts shared windows' backing files: its
+// osc_sm_backing_directory, read through the MPI tool interface (which
+// counts its own initialisations, so this leaves the host's use alone).
+std::string backing_directory() {
+  std::string directory = "/dev/shm";
+  int provided = 0;
+  if (MPI_T_init_thread(MPI_THREAD_SINGLE, &provided) != MPI_SUCCESS) return directory;
+  int index = 0;
+  if (MPI_T_cvar_get_index("osc_sm_backing_directory", &index) == MPI_SUCCESS) {
+    MPI_T_cvar_handle handle;
+    int count = 0;
+    if (MPI_T_cvar_handle_alloc(index, nullptr, &handle, &count) == MPI_SUCCESS) {
+      std::vector<char> text(std::size_t(std::max(count, 0)) + 1, '\0');
+      if (MPI_T_cvar_read(handle, text.data()) == MPI_SUCCESS && text[0] != '\0') {
+        directory = text.data();
+      }
+      MPI_T_cvar_handle_free(&handle);
+    }
+  }
+  MPI_T_finalize();
+  return directory;
+}
+
+// Bytes an unprivileged process can still write there; 0 if unknown.
+std::uint64_t free_bytes(const std::string& directory) {
+  struct statvfs fs {};
+  if (statvfs(directory.c_str(), &fs) != 0) return 0;
+  return std::uint64_t(fs.f_bavail) * std::uint64_t(fs.f_frsize);
+}
 
 std::size_t round_up(std::size_t bytes) {
   return (bytes + kBlockAlignment - 1) / kBlockAlignment * kBlockAlignment;
@@ -19,7 +58,8 @@ std::size_t round_up(std::size_t bytes) {
 
 }  // namespace
 
-std::unique_ptr<SharedArena> SharedArena::create(const Comm& comm, std::size_t bytes) {
+std::unique_ptr<SharedArena> SharedArena::create(const Comm& comm, std::size_t bytes,
+                                                 std::string* why) {
   MPI_Comm node = MPI_COMM_NULL;
   // Keyed by rank, so that a node communicator as large as `comm` numbers its
   // ranks as `comm` does.
@@ -32,12 +72,35 @@ std::unique_ptr<SharedArena> SharedArena::create(const Comm& comm, std::size_t b
   // communicator is smaller than `comm` on all of them.
   if (on_node != comm.size()) {
     MPI_Comm_free(&node);
+    if (why != nullptr) *why = "the ranks are on more than one node";
     return nullptr;
   }
   MPI_Comm_set_errhandler(node, MPI_ERRORS_RETURN);
   std::unique_ptr<SharedArena> arena(new SharedArena());
   arena->node_ = node;
   arena->bytes_ = bytes / kBlockAlignment * kBlockAlignment;
+  // Open MPI fails (and its other ranks wait) where the backing directory is
+  // too small, and a tmpfs that fills up later raises SIGBUS on a page's
+  // first touch: ask first, on one rank, and agree.
+  std::uint64_t room = 0;
+  std::string directory;
+  if (comm.rank() == 0) {
+    directory = backing_directory();
+    room = free_bytes(directory);
+  }
+  check_mpi(MPI_Bcast(&room, 1, MPI_UINT64_T, 0, node), "MPI_Bcast");
+  const std::uint64_t page_bytes = std::uint64_t(sysconf(_SC_PAGESIZE));
+  const std::uint64_t need =
+      std::uint64_t(comm.size()) * ((arena->bytes_ + page_bytes - 1) / page_bytes * page_bytes);
+  if (need + need / 8 + kBackingMargin > room) {
+    if (why != nullptr && comm.rank() == 0) {
+      *why = fmt::format("{} has no room for the arena: {} free, {} needed for {} ranks", directory,
+                         format_bytes(room), format_bytes(need), comm.size());
+    } else if (why != nullptr) {
+      *why = "the shared-memory directory has no room for the arena";
+    }
+    return nullptr;  // frees the node communicator
+  }
   MPI_Info info = MPI_INFO_NULL;
   MPI_Info_create(&info);
   // Each segment on its own pages, first touched by the rank that owns it.
@@ -65,24 +128,35 @@ std::unique_ptr<SharedArena> SharedArena::create(const Comm& comm, std::size_t b
     const std::uintptr_t at = reinterpret_cast<std::uintptr_t>(arena->segments_[std::size_t(r)]);
     const std::uintptr_t first = at / page * page;
     const std::uintptr_t last = (at + arena->bytes_ + page - 1) / page * page;
-    if (arena->bytes_ > 0) {
-      madvise(reinterpret_cast<void*>(first), last - first, MADV_POPULATE_WRITE);
+    // EFAULT: a page could not be had (the tmpfs filled up since the check);
+    // EINVAL: a kernel before 5.14, whose pages fault in on first use.
+    if (arena->bytes_ > 0 &&
+        madvise(reinterpret_cast<void*>(first), last - first, MADV_POPULATE_WRITE) != 0 &&
+        errno != EINVAL) {
+      return false;
     }
+    return true;
   };
-  populate(comm.rank());
-  check_mpi(MPI_Barrier(node), "MPI_Barrier");
-  for (int r = 0; r < comm.size(); ++r) {
-    if (r != comm.rank()) populate(r);
+  int failed = populate(comm.rank()) ? 0 : 1;
+  check_mpi(MPI_Allreduce(MPI_IN_PLACE, &failed, 1, MPI_INT, MPI_MAX, node), "MPI_Allreduce");
+  for (int r = 0; r < comm.size() && failed == 0; ++r) {
+    if (r != comm.rank() && !populate(r)) failed = 1;
+  }
+  check_mpi(MPI_Allreduce(MPI_IN_PLACE, &failed, 1, MPI_INT, MPI_MAX, node), "MPI_Allreduce");
+  if (failed != 0) {
+    if (why != nullptr) *why = "the shared-memory directory ran out of room mapping the arena";
+    return nullptr;  // frees the window and the node communicator
   }
   // One passive epoch for the window's life: MPI_Win_sync needs one.
   check_mpi(MPI_Win_lock_all(MPI_MODE_NOCHECK, arena->window_), "MPI_Win_lock_all");
+  arena->locked_ = true;
   if (arena->bytes_ > 0) arena->free_.emplace(0, arena->bytes_);
   return arena;
 }
 
 SharedArena::~SharedArena() {
   if (window_ != MPI_WIN_NULL) {
-    MPI_Win_unlock_all(window_);
+    if (locked_) MPI_Win_unlock_all(window_);
     MPI_Win_free(&window_);
   }
   if (node_ != MPI_COMM_NULL) MPI_Comm_free(&node_);

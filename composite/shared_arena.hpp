@@ -20,6 +20,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "render/image.hpp"
@@ -30,8 +31,12 @@ namespace cinesched {
 class SharedArena final : public ImageBlockLender {
  public:
   /// Collective over `comm`: an arena of `bytes` per rank if every rank of
-  /// `comm` is on one node, nullptr on every rank otherwise.
-  static std::unique_ptr<SharedArena> create(const Comm& comm, std::size_t bytes);
+  /// `comm` is on one node and the directory Open MPI backs shared windows
+  /// with (its `osc_sm_backing_directory`, /dev/shm by default, often 64 MiB
+  /// in a container) has room for every rank's segment; nullptr on every
+  /// rank otherwise, with the reason in `why` if given.
+  static std::unique_ptr<SharedArena> create(const Comm& comm, std::size_t bytes,
+                                             std::string* why = nullptr);
   ~SharedArena();
   SharedArena(const SharedArena&) = delete;
   SharedArena& operator=(const SharedArena&) = delete;
@@ -64,6 +69,7 @@ class SharedArena final : public ImageBlockLender {
 
   MPI_Comm node_ = MPI_COMM_NULL;
   MPI_Win window_ = MPI_WIN_NULL;
+  bool locked_ = false;  // in its one passive epoch
   std::size_t bytes_ = 0;
   std::vector<std::byte*> segments_;  // by rank
   std::byte* own_ = nullptr;

@@ -145,7 +145,7 @@ struct Session::Impl {
   std::shared_ptr<const MeasuredRun> last_run;  // last_costs->run, shared with learning plans
   bool costs_changed = false;                   // since the plan was made
   int ranks_on_node = 1;
-  bool arena_possible = true;  // until the ranks turned out to span nodes
+  bool arena_possible = true;  // until an arena could not be made (several nodes, no room)
   double cores_per_rank = 0;
   std::uint64_t memory_per_rank = 0;  // this node's over its ranks of the Session
 
@@ -215,14 +215,17 @@ struct Session::Impl {
     const SharedArena* arena = compositing.shared_arena();
     if (arena != nullptr && arena->bytes() >= want) return;
     images.use_arena(nullptr);
-    arena_possible = compositing.share_node_memory(std::size_t(want));
+    std::string why;
+    arena_possible = compositing.share_node_memory(std::size_t(want), &why);
     images.use_arena(compositing.shared_arena());
     all_or_none(comm, "making the node-shared image arena", [&] {
       if (!arena_possible && transport == CompositeTransport::shared) {
-        throw std::invalid_argument(
-            "compositor transport 'shared' needs every rank of the Session on one node");
+        throw std::invalid_argument("compositor transport 'shared' is not possible: " + why);
       }
     });
+    if (!arena_possible && comm.rank() == 0) {
+      log->info("composites go as messages: no node-shared arena ({})", why);
+    }
   }
 
   bool measures(const StepInput& step) const {

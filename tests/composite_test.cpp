@@ -824,11 +824,25 @@ void check_shared_batch(CompositeContext& ctx, CompositeOptions options, ImageTy
   }
 }
 
+// Every rank of these tests runs on one node. A node whose shared-memory
+// directory cannot hold the arena (a container's 64 MiB /dev/shm at 8
+// ranks) composites by messages instead, which the tests above cover: those
+// tests are skipped there, saying why; any other refusal fails them.
+#define SHARE_NODE_MEMORY_OR_SKIP(ctx, bytes)             \
+  do {                                                    \
+    std::string why_not;                                  \
+    if (!(ctx).share_node_memory((bytes), &why_not)) {    \
+      if (why_not.find("no room") != std::string::npos) { \
+        GTEST_SKIP() << why_not;                          \
+      }                                                   \
+      FAIL() << "no node-shared arena: " << why_not;      \
+    }                                                     \
+  } while (0)
+
 TEST(SharedComposite, EveryAlgorithmTypeAndOwnerPatternMatchesTheMessagePath) {
   const Comm comm = world();
   CompositeContext ctx(comm);
-  // Every rank of these tests runs on one node.
-  ASSERT_TRUE(ctx.share_node_memory(std::size_t(8) << 20));
+  SHARE_NODE_MEMORY_OR_SKIP(ctx, std::size_t(8) << 20);
   const int ranks = comm.size();
   std::vector<int> scattered(7);
   for (int i = 0; i < 7; ++i) scattered[i] = (3 * i + 1) % ranks;
@@ -858,7 +872,7 @@ TEST(SharedComposite, EveryAlgorithmTypeAndOwnerPatternMatchesTheMessagePath) {
 TEST(SharedComposite, RecycledOutputsHoldNoStalePixels) {
   const Comm comm = world();
   CompositeContext ctx(comm);
-  ASSERT_TRUE(ctx.share_node_memory(std::size_t(8) << 20));
+  SHARE_NODE_MEMORY_OR_SKIP(ctx, std::size_t(8) << 20);
   SharedArena& arena = *ctx.shared_arena();
   std::vector<Image> spare;
   ctx.new_shared_image = [&](ImageType t, int w, int h) -> std::optional<Image> {
@@ -902,7 +916,7 @@ TEST(SharedComposite, RecycledOutputsHoldNoStalePixels) {
 TEST(SharedComposite, EqualDepthsAndEmptyImagesAsOnTheMessagePath) {
   const Comm comm = world();
   CompositeContext ctx(comm);
-  ASSERT_TRUE(ctx.share_node_memory(std::size_t(1) << 20));
+  SHARE_NODE_MEMORY_OR_SKIP(ctx, std::size_t(1) << 20);
   SharedArena& arena = *ctx.shared_arena();
   Image flat(ImageType::static_color, 33, 17);
   std::fill(flat.depth().begin(), flat.depth().end(), 1.0f);
@@ -933,7 +947,7 @@ TEST(SharedComposite, EqualDepthsAndEmptyImagesAsOnTheMessagePath) {
 TEST(SharedComposite, AnInputOutsideTheArenaFallsBackOrThrowsEverywhere) {
   const Comm comm = world();
   CompositeContext ctx(comm);
-  ASSERT_TRUE(ctx.share_node_memory(std::size_t(1) << 20));
+  SHARE_NODE_MEMORY_OR_SKIP(ctx, std::size_t(1) << 20);
   const Image heap = make_subimage(ImageType::static_color, size_of(0), comm.rank(), 0, 7);
   const Image shared = in_arena(*ctx.shared_arena(), heap);
   const Image& local = comm.rank() == comm.size() - 1 ? heap : shared;
@@ -959,7 +973,7 @@ TEST(SharedComposite, NoRoomForTheOutputsFallsBackToMessages) {
   const Comm comm = world();
   CompositeContext ctx(comm);
   const std::size_t one = (image_bytes(ImageType::explorable, 64, 48) + 63) / 64 * 64;
-  ASSERT_TRUE(ctx.share_node_memory(one));
+  SHARE_NODE_MEMORY_OR_SKIP(ctx, one);
   const Image local = in_arena(
       *ctx.shared_arena(), make_subimage(ImageType::explorable, size_of(0), comm.rank(), 0, 11));
   EXPECT_EQ(ctx.shared_arena()->used_bytes(), one);
@@ -974,11 +988,41 @@ TEST(SharedComposite, NoRoomForTheOutputsFallsBackToMessages) {
   EXPECT_THROW(composite_image(ctx, local, 0, options, stats), std::invalid_argument);
 }
 
+// An arena the shared-memory directory cannot hold is refused on every rank
+// before Open MPI is asked for it (where it would fail on one rank and leave
+// the others waiting, or fault on a page later): automatic composites by
+// messages, shared is refused everywhere.
+TEST(SharedArena, NoRoomInTheBackingDirectoryIsRefusedOnEveryRank) {
+  const Comm comm = world();
+  CompositeContext ctx(comm);
+  std::string why;
+  EXPECT_FALSE(ctx.share_node_memory(std::size_t(1) << 50, &why));
+  EXPECT_EQ(ctx.shared_arena(), nullptr);
+  EXPECT_NE(why.find("no room"), std::string::npos) << why;
+  if (comm.rank() == 0) {
+    EXPECT_NE(why.find("needed for"), std::string::npos) << why;
+  }
+  const Image local = make_subimage(ImageType::static_color, size_of(0), comm.rank(), 0, 13);
+  CompositeOptions options;
+  CompositeStats stats;
+  const auto result = composite_image(ctx, local, 0, options, stats);
+  if (result) {
+    EXPECT_EQ(
+        mismatches(*result, reference(ImageType::static_color, size_of(0), comm.size(), 0, 13)),
+        0u);
+  }
+  options.transport = CompositeTransport::shared;
+  EXPECT_THROW(composite_image(ctx, local, 0, options, stats), std::invalid_argument);
+  // The context makes an arena that fits afterwards.
+  SHARE_NODE_MEMORY_OR_SKIP(ctx, std::size_t(1) << 20);
+  EXPECT_NE(ctx.shared_arena(), nullptr);
+}
+
 TEST(SharedArena, BlocksStayInTheSegmentAndComeBackMerged) {
   const Comm comm = world();
   CompositeContext ctx(comm);
   const std::size_t block = (image_bytes(ImageType::static_color, 37, 23) + 63) / 64 * 64;
-  ASSERT_TRUE(ctx.share_node_memory(4 * block + 10));
+  SHARE_NODE_MEMORY_OR_SKIP(ctx, 4 * block + 10);
   SharedArena& arena = *ctx.shared_arena();
   EXPECT_EQ(arena.bytes(), 4 * block + 10 - (4 * block + 10) % 64);
   std::vector<Image> taken;

@@ -4,7 +4,8 @@
 # the no-gather batch and MC then gather, static and explorable; it sends no
 # byte (run.json's per-rank bytes_sent), the message path does. Under a
 # memory budget auto takes the message path, and shared is refused with exit
-# code 2, naming the flag's value, leaving no database. Usage:
+# code 2, naming the flag's value, leaving no database; so is shared where
+# the node's shared-memory directory has no room for the arena. Usage:
 #   composite_transport.sh CINESCHED WORKDIR NP MPIEXEC [MPIEXEC FLAGS...]
 set -u
 exe="$1"
@@ -65,6 +66,28 @@ rc=$?
 grep -q "transport 'shared' needs an unlimited memory budget" "$work/budget-shared.log" ||
   fail "budget shared: no message naming the transport"
 [[ ! -e $work/budget-shared ]] || fail "budget shared left a database behind"
+
+# No room for the arena where Open MPI backs shared windows (a directory
+# that does not exist has none): auto sends messages and writes the same
+# files, shared is refused naming the directory, both before Open MPI is
+# asked for a window it could not make.
+export OMPI_MCA_osc_sm_backing_directory=$work/no-such-directory
+render "$work/room-auto" auto --type static --policy traditional >"$work/room-auto.log" 2>&1 || fail "no room, auto exited $?"
+pngs=$(cd "$work/static-traditional-messages" && find . -type f -name '*.png' | sort)
+[[ -n $pngs ]] || fail "no room: the message path wrote no PNG to compare"
+for f in $pngs; do
+  cmp -s "$work/static-traditional-messages/$f" "$work/room-auto/$f" || fail "no room, auto: $f differs"
+done
+if ((np > 1)); then
+  [[ $(sent "$work/room-auto/run.json") -gt 0 ]] || fail "no room, auto sent nothing: not the message path"
+fi
+render "$work/room-shared" shared >"$work/room-shared.log" 2>&1
+rc=$?
+[[ $rc == 2 ]] || fail "no room, shared exited $rc, expected 2"
+grep -q "no-such-directory has no room for the arena" "$work/room-shared.log" ||
+  fail "no room, shared: no message naming the directory"
+[[ ! -e $work/room-shared ]] || fail "no room, shared left a database behind"
+unset OMPI_MCA_osc_sm_backing_directory
 
 # A bad value is a usage error naming the allowed ones.
 "$exe" render --composite-transport pipes --out "$work/bad" >"$work/bad.log" 2>&1
