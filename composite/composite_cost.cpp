@@ -272,6 +272,54 @@ NetworkModel network_from_json(const nlohmann::json& j) {
   return n;
 }
 
+namespace {
+
+// The in-place path (composite/shared_composite.hpp): the batch's images in
+// batch order as one long run, cut into one contiguous share per rank. In
+// its share a rank reads every rank's drawn bands and writes the output
+// where any was drawn: pixels at the scan rate, no bytes, no messages; one
+// allgather of placements and one barrier, two rounds. A sub-image's drawn
+// pixels lie evenly over its written span (the whole image if the span's
+// place is unknown); the output's written pixels are at most the hull of
+// the spans and at most what was read.
+std::vector<CompositeWork> shared_composite_work(const CompositeBatch& b) {
+  const int P = b.ranks;
+  std::vector<CompositeWork> work(static_cast<std::size_t>(P));
+  const double pixels = double(b.pixels);
+  const double total = pixels * b.images;
+  const std::span<const double> read = b.drawn.empty() ? b.written : b.drawn;
+  auto at = [&](int q, int k) { return std::size_t(q) * b.images + k; };
+  for (int me = 0; me < P; ++me) {
+    const double lo = total * me / P, hi = total * (me + 1) / P;
+    CompositeWork& w = work[me];
+    w.rounds = 2;
+    const int k0 = int(lo / pixels);
+    for (int k = k0; k < b.images && k * pixels < hi; ++k) {
+      const double a = std::max(lo, k * pixels) - k * pixels;
+      const double z = std::min(hi, (k + 1) * pixels) - k * pixels;
+      double hull_lo = pixels, hull_hi = 0, sum = 0;
+      for (int q = 0; q < P; ++q) {
+        double first = 0, length = pixels;
+        if (!b.written_first.empty() && !b.written.empty()) {
+          first = std::min(b.written_first[at(q, k)], pixels);
+          length = std::min(b.written[at(q, k)], pixels - first);
+        }
+        if (length <= 0) continue;
+        const double drawn = read.empty() ? length : std::min(read[at(q, k)], length);
+        const double overlap = std::max(0.0, std::min(z, first + length) - std::max(a, first));
+        sum += drawn * overlap / length;
+        if (drawn > 0)
+          hull_lo = std::min(hull_lo, first), hull_hi = std::max(hull_hi, first + length);
+      }
+      const double hull = std::max(0.0, std::min(z, hull_hi) - std::max(a, hull_lo));
+      w.pixels += sum + std::min(hull, sum);
+    }
+  }
+  return work;
+}
+
+}  // namespace
+
 std::vector<CompositeWork> composite_work(const CompositeBatch& b,
                                           const CompositeOptions& options) {
   const int P = b.ranks;
@@ -283,8 +331,9 @@ std::vector<CompositeWork> composite_work(const CompositeBatch& b,
     throw std::invalid_argument(
         "composite_work: active, written or owners do not match ranks and images");
   }
+  if (P == 1) return std::vector<CompositeWork>(1);
+  if (options.transport == CompositeTransport::shared) return shared_composite_work(b);
   std::vector<CompositeWork> work(static_cast<std::size_t>(P));
-  if (P == 1) return work;
   const SwapSchedule s = compositor(options.algorithm).schedule(P, options);
   const std::size_t pixels = b.pixels;
   const double range = double(pixels) * b.images;
@@ -422,12 +471,21 @@ std::vector<CompositeWork> composite_work(const CompositeBatch& b,
   return work;
 }
 
-std::vector<CompositeWork> gather_work(const CompositeBatch& b, int root) {
+std::vector<CompositeWork> gather_work(const CompositeBatch& b, int root,
+                                       CompositeTransport transport) {
   if (b.active.size() != std::size_t(b.ranks) * b.images ||
       b.owners.size() != std::size_t(b.images) || root < 0 || root >= b.ranks) {
     throw std::invalid_argument("gather_work: active, owners or root do not match the ranks");
   }
   std::vector<CompositeWork> work(static_cast<std::size_t>(b.ranks));
+  if (transport == CompositeTransport::shared) {
+    // In place (shared_gather): root copies every image of the batch whole
+    // from its owner's segment, its own too; one allgather, one barrier.
+    if (b.ranks == 1) return work;
+    for (CompositeWork& w : work) w.rounds = 2;
+    work[root].pixels = double(b.pixels) * b.images;
+    return work;
+  }
   for (int k = 0; k < b.images; ++k) {
     const int owner = b.owners[k];
     if (owner == root) continue;
@@ -518,7 +576,9 @@ NetworkModel fit_network(std::span<const CompositeWork> work, std::span<const do
   }
   if (total_model > 0 && total_y > 0) {
     const double scale = total_y / total_model;
-    network.composite_bytes_per_second /= scale;
+    // Samples that blend no byte (in-place composites) say nothing of the
+    // compositing rate.
+    if (bb > 0) network.composite_bytes_per_second /= scale;
     network.scan_pixels_per_second /= scale;
   } else if (rounds > 0) {
     // Nothing scanned, or the latency alone exceeds what was measured: the

@@ -2,7 +2,7 @@
 /// @brief What a composite costs: the schedule's rounds and the active pixels they move.
 ///
 /// A model, not a measurement, for replaying plans on machines we do not
-/// have. Per rank, over the rounds of the same SwapSchedule the compositor
+/// have. On the message path, per rank, over the rounds of the same SwapSchedule the compositor
 /// runs (direct send, binary swap with folding, radix-k), then the sends of
 /// final parts to the images' owners:
 ///   seconds = rounds * latency + messages * per-message overhead
@@ -106,11 +106,20 @@ struct CompositeWork {
   double bytes_in_alone = 0;
 };
 
-/// Per rank: the rounds of `options`' schedule, then the final parts to owners.
+/// Per rank: the rounds of `options`' schedule, then the final parts to
+/// owners. With options.transport shared, the in-place path instead
+/// (composite/shared_composite.hpp): each rank's contiguous share of the
+/// batch's pixels, every rank's drawn bands there read and the output
+/// written, as pixels at the scan rate; no bytes; two rounds (an allgather
+/// and a barrier). `automatic` is the message path: a model cannot know
+/// where "auto" would have found one node.
 std::vector<CompositeWork> composite_work(const CompositeBatch& batch,
                                           const CompositeOptions& options);
-/// Per rank: the batch's composited images not on `root` sent to it.
-std::vector<CompositeWork> gather_work(const CompositeBatch& batch, int root);
+/// Per rank: the batch's composited images not on `root` sent to it; with
+/// `transport` shared, root copies every image whole from its owner's
+/// segment (two rounds, no bytes).
+std::vector<CompositeWork> gather_work(const CompositeBatch& batch, int root,
+                                       CompositeTransport transport = CompositeTransport::messages);
 
 /// Seconds of one rank's work on `network`.
 double work_seconds(const CompositeWork& work, const NetworkModel& network);

@@ -44,9 +44,10 @@ NetworkModel default_network(const MeasuredRun& run, std::string* note) {
     int samples = 0;
     network = calibrate(run, p.make_plan(recorded).plan, network, &samples);
     say(fmt::format(
-        "shared-memory fitted to {} measured collective{} (latency per round {:.1f} us), "
+        "shared-memory fitted to {} measured {}collective{} (latency per round {:.1f} us), "
         "compositing {:.2f} GB/s, scanning {:.2f} Gpixel/s",
-        samples, samples == 1 ? "" : "s", network.latency_seconds * 1e6,
+        samples, run.job.compositor.transport == CompositeTransport::shared ? "in-place " : "",
+        samples == 1 ? "" : "s", network.latency_seconds * 1e6,
         network.composite_bytes_per_second * 1e-9, network.scan_pixels_per_second * 1e-9));
   }
   return network;

@@ -43,6 +43,36 @@ nlohmann::ordered_json network_json(const NetworkModel& n, const std::string& no
           {"scan_pixels_per_second", n.scan_pixels_per_second}};
 }
 
+// How the recorded run's composites moved pixels and how the predictions'
+// do, with why.
+nlohmann::ordered_json transport_json(const ReplaySetup& s) {
+  const MeasuredRun& recorded = s.recorded;
+  const bool in_place = s.run.job.compositor.transport == CompositeTransport::shared;
+  std::string note;
+  if (in_place) {
+    note =
+        "in place through node-shared memory, as recorded: every rank reads every rank's "
+        "drawn bands in its share of the batch's pixels and writes the output, at the scan "
+        "rate fitted to the recorded composites; no bytes sent; an allgather and a barrier "
+        "per composite";
+  } else if (recorded.composite_transport == "shared") {
+    note = "as messages over " + s.network.name +
+           " at its stated rates: the recorded run composited in place on one node (no byte "
+           "sent), so none of its composite times informs these rates";
+  } else if (recorded.composite_transport.empty()) {
+    note = "as messages over " + s.network.name + ": the input measured no composite";
+  } else {
+    note = "as messages, as recorded";
+  }
+  auto or_null = [](const std::string& v) {
+    return v.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(v);
+  };
+  return {{"modelled", std::string(to_string(s.run.job.compositor.transport))},
+          {"recorded", or_null(recorded.composite_transport)},
+          {"requested", or_null(recorded.requested_composite_transport)},
+          {"note", note}};
+}
+
 // The recorded policy on the recorded settings, when the input is a run of
 // a plan that can be rebuilt.
 std::optional<ReplayCheck> check_recorded(const ReplaySetup& s) {
@@ -55,10 +85,14 @@ std::optional<ReplayCheck> check_recorded(const ReplaySetup& s) {
     if (p.name == run.policy && !p.learns) policy = &p;
   }
   if (!policy) return std::nullopt;
-  const ImageCostModel costs(run, s.network);
+  // On the predictions' transport: with a named network the recorded
+  // run's in-place composites are modelled as that network's messages too.
+  MeasuredRun modelled = run;
+  modelled.job.compositor.transport = s.run.job.compositor.transport;
+  const ImageCostModel costs(modelled, s.network);
   return ReplayCheck{.policy = run.policy,
                      .recorded_seconds = run.recorded_total_seconds,
-                     .replayed_seconds = predict(*policy, run, costs).result.seconds,
+                     .replayed_seconds = predict(*policy, modelled, costs).result.seconds,
                      .lost_to_other_processes = run.lost_to_other_processes};
 }
 
@@ -138,6 +172,13 @@ ReplaySetup replay_setup(const std::filesystem::path& input, const ReplayOptions
       throw std::invalid_argument(std::string("--compositor: ") + e.what());
     }
   }
+  // Composites in place only on the node the run was recorded on, at the
+  // rates fitted to it: a named network is a machine whose composites go as
+  // messages at that network's rates, which no in-place composite informs;
+  // a synth-trace file measured no composite.
+  if (!o.network.empty() || s.run.job.compositor.transport != CompositeTransport::shared) {
+    s.run.job.compositor.transport = CompositeTransport::messages;
+  }
   if (!o.network.empty()) {
     s.network = network_from_spec(o.network);
     s.network_note = s.network.name;
@@ -188,8 +229,24 @@ nlohmann::ordered_json replay_assumptions(const ReplaySetup& s) {
   share("collective_wait_share", run.collective_wait_share, run.collective_wait_share_source(),
         run.measured_collective_wait_share, run.measured_collective_wait_share_samples);
   a["network"] = network_json(s.network, s.network_note);
+  a["composite_transport"] = transport_json(s);
   return a;
 }
+
+namespace {
+
+std::string transport_text(const nlohmann::ordered_json& a) {
+  if (!a.contains("composite_transport")) return {};
+  const auto& t = a["composite_transport"];
+  const auto name = [](const nlohmann::ordered_json& v) {
+    return v.is_string() ? v.get<std::string>() : std::string("none");
+  };
+  return fmt::format("composites {} (recorded: {}, asked: {}): {}\n",
+                     t["modelled"].get<std::string>() == "shared" ? "in place" : "as messages",
+                     name(t["recorded"]), name(t["requested"]), t["note"].get<std::string>());
+}
+
+}  // namespace
 
 std::string replay_assumptions_text(const nlohmann::ordered_json& a) {
   const auto& n = a["network"];
@@ -198,24 +255,27 @@ std::string replay_assumptions_text(const nlohmann::ordered_json& a) {
   std::string radix;
   if (!a["compositor"]["radix_k"].empty()) radix = " " + a["compositor"]["radix_k"].dump();
   return fmt::format(
-      "assumes: {} ranks, {} thread{} per rank {}, budget {}, compositor {}{}, a running "
-      "collective takes {:.3g} of a core ({}), one waiting for its last rank {:.3g} ({})\n"
-      "network {}: latency {:.3g} us per round, {:.3g} us per message, bandwidth {:.3g} GB/s "
-      "per rank ({:.3g} GB/s alone on its node), compositing {:.3g} GB/s, scanning {:.3g} "
-      "Gpixel/s\n",
-      a["ranks"].get<int>(), threads, threads == 1 ? "" : "s",
-      cores > 0 ? fmt::format("sharing {:g} core{}", cores, cores == 1 ? "" : "s")
-                : std::string("on a core each"),
-      a["budget"].get<std::string>(), a["compositor"]["algorithm"].get<std::string>(), radix,
-      a["collective_core_share"].get<double>(),
-      a.value("collective_core_share_source", std::string("assumed")),
-      a.value("collective_wait_share", 0.0),
-      a.value("collective_wait_share_source", std::string("assumed")), n["name"].get<std::string>(),
-      n["latency_seconds"].get<double>() * 1e6, n["message_seconds"].get<double>() * 1e6,
-      n["bandwidth_bytes_per_second"].get<double>() * 1e-9,
-      n["node_bandwidth_bytes_per_second"].get<double>() * 1e-9,
-      n["composite_bytes_per_second"].get<double>() * 1e-9,
-      n["scan_pixels_per_second"].get<double>() * 1e-9);
+             "assumes: {} ranks, {} thread{} per rank {}, budget {}, compositor {}{}, a running "
+             "collective takes {:.3g} of a core ({}), one waiting for its last rank {:.3g} ({})\n"
+             "network {}: latency {:.3g} us per round, {:.3g} us per message, bandwidth {:.3g} "
+             "GB/s "
+             "per rank ({:.3g} GB/s alone on its node), compositing {:.3g} GB/s, scanning {:.3g} "
+             "Gpixel/s\n",
+             a["ranks"].get<int>(), threads, threads == 1 ? "" : "s",
+             cores > 0 ? fmt::format("sharing {:g} core{}", cores, cores == 1 ? "" : "s")
+                       : std::string("on a core each"),
+             a["budget"].get<std::string>(), a["compositor"]["algorithm"].get<std::string>(), radix,
+             a["collective_core_share"].get<double>(),
+             a.value("collective_core_share_source", std::string("assumed")),
+             a.value("collective_wait_share", 0.0),
+             a.value("collective_wait_share_source", std::string("assumed")),
+             n["name"].get<std::string>(), n["latency_seconds"].get<double>() * 1e6,
+             n["message_seconds"].get<double>() * 1e6,
+             n["bandwidth_bytes_per_second"].get<double>() * 1e-9,
+             n["node_bandwidth_bytes_per_second"].get<double>() * 1e-9,
+             n["composite_bytes_per_second"].get<double>() * 1e-9,
+             n["scan_pixels_per_second"].get<double>() * 1e-9) +
+         transport_text(a);
 }
 
 ReplayResult replay(const ReplaySetup& setup, const ReplayObserversFn& observers) {

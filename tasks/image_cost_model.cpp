@@ -107,8 +107,9 @@ CompositeWork work_of(const MeasuredRun& run, const NetworkModel& network,
                        .written = written,
                        .written_first = first,
                        .drawn = drawn};
-  std::vector<CompositeWork> work =
-      root >= 0 ? gather_work(batch, root) : composite_work(batch, run.job.compositor);
+  std::vector<CompositeWork> work = root >= 0
+                                        ? gather_work(batch, root, run.job.compositor.transport)
+                                        : composite_work(batch, run.job.compositor);
   return busiest_work(work, network);
 }
 

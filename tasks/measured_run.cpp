@@ -257,6 +257,36 @@ void read_per_rank(const Reader& in, const json& per_rank, const std::string& p,
   run.composite_busy_seconds = std::isfinite(least_composite) ? least_composite : 0;
 }
 
+// What composite_transport "auto" became in the run: the Session composites
+// in place wherever it can, and then no rank sends a byte; under a budget it
+// makes no arena.
+void read_composite_transport(const Reader& in, const json& s, const std::string& p,
+                              MeasuredRun& run) {
+  CompositeTransport transport = CompositeTransport::messages;  // before the key was kept
+  if (s.contains("composite_transport")) {
+    run.requested_composite_transport =
+        in.string(s["composite_transport"], at(p, "composite_transport"));
+    transport = in.parsed(s["composite_transport"], at(p, "composite_transport"),
+                          [](const std::string& t) { return parse_composite_transport(t); });
+  }
+  if (transport == CompositeTransport::automatic) {
+    double sent = 0;
+    const json& per_rank = s["per_rank"];
+    for (std::size_t e = 0; e < per_rank.size(); ++e) {
+      const json& entry = per_rank[e];
+      for (const char* key : {"bytes_sent", "bytes_received"}) {
+        if (entry.contains(key)) {
+          sent += in.non_negative(entry[key], at(at(at(p, "per_rank"), e), key));
+        }
+      }
+    }
+    transport = sent == 0 && run.job.budget_bytes == kUnlimitedBytes ? CompositeTransport::shared
+                                                                     : CompositeTransport::messages;
+  }
+  run.job.compositor.transport = transport;
+  run.composite_transport = std::string(to_string(transport));
+}
+
 void read_summary(const Reader& in, const json& s, const std::string& p, MeasuredRun& run,
                   std::optional<int> ranks, bool costs_from_here) {
   read_job(in, s, p, run);
@@ -285,6 +315,7 @@ void read_summary(const Reader& in, const json& s, const std::string& p, Measure
     run.images_written = s["images_written"].get<bool>();
   }
   read_per_rank(in, in.field(s, p, "per_rank"), at(p, "per_rank"), run.ranks, run, costs_from_here);
+  read_composite_transport(in, s, p, run);
 }
 
 void read_trace_events(const Reader& in, const json& events, MeasuredRun& run) {

@@ -81,6 +81,18 @@ struct MeasuredRun {
   /// they were kept say).
   std::vector<double> drawn_pixels;
   double write_seconds_per_image = 0;
+  /// How the recorded run's composites moved pixels between ranks:
+  /// "messages", "shared" (in place through a node-shared arena,
+  /// composite/shared_composite.hpp), or "" where it measured none (a
+  /// synth-trace file). From the summary's composite_transport, with "auto"
+  /// resolved as the run resolved it: shared where no rank sent a byte
+  /// (per_rank bytes_sent) under an unlimited budget, messages otherwise; a
+  /// file recorded before the key composited with messages. job.compositor.transport
+  /// holds the same (what ImageCostModel models; replay may replace it).
+  std::string composite_transport;
+  /// The summary's composite_transport as asked for ("auto", "messages",
+  /// "shared"; "" where the file does not say).
+  std::string requested_composite_transport;
   std::vector<MeasuredCollective> collectives;  // trace only
   double composite_busy_seconds = 0;  // run.json: least composite+gather busy time of any rank
   /// What the recorded run took (its summary's total_seconds; 0 for a

@@ -383,7 +383,7 @@ cli_test(replay_record RC 0 NP 2 REGEX "Cinema database: "
 set_tests_properties(cli_replay_record PROPERTIES FIXTURES_SETUP replay_trace)
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/replay_truncated.json "{\"traceEvents\": [{\"ph\": ")
 foreach(t IN ITEMS
-    "table|0|replaying trace.*fitted to 4 measured collectives .latency per round.*scanning|no-gather +A4 +4|speed-up|replay|${replay_trace}|--policy|all"
+    "table|0|replaying trace.*fitted to 4 measured (in-place )?collectives .latency per round.*scanning|no-gather +A4 +4|speed-up|replay|${replay_trace}|--policy|all"
     "json|0|\"total_seconds\"|\"speedup_over_traditional\"|\"batch_size\": 4|replay|${replay_trace}|--policy|no-gather|--json"
     "runjson|0|replaying run.json|replay|${CMAKE_CURRENT_BINARY_DIR}/replay_recorded.cdb/run.json"
     "budget|0|no-gather +A4 +[12] |replay|${replay_trace}|--budget|48KiB"

@@ -153,6 +153,55 @@ TEST(CompositeCost, TheFitRecoversBothRatesOfSyntheticSamples) {
   EXPECT_DOUBLE_EQ(rounds_only.composite_bytes_per_second, preset.composite_bytes_per_second);
 }
 
+// In place (composite/shared_composite.hpp): each rank composites its
+// contiguous share of the batch's pixels from every rank's drawn bands;
+// nothing is sent. One image whose drawn bands lie in its first half loads
+// rank 0 alone; two such images in a batch give each rank one.
+TEST(CompositeCost, InPlaceCompositesReadTheDrawnBandsOfTheirShareAndSendNothing) {
+  std::vector<double> active{300, 300, 100, 100};   // [p * 2 + k]
+  std::vector<double> written{500, 500, 500, 500};  // rows 0..499 of each image
+  std::vector<double> first{0, 0, 0, 0};
+  std::vector<double> drawn{400, 400, 200, 200};
+  std::vector<int> owners{0, 1};
+  const CompositeOptions in_place{.transport = CompositeTransport::shared};
+  std::vector<double> one_active{300, 100}, one_written{500, 500}, one_first{0, 0},
+      one_drawn{400, 200};
+  std::vector<int> one_owner{0};
+  auto one = batch(2, 1, one_active, one_owner);
+  one.written = one_written, one.written_first = one_first, one.drawn = one_drawn;
+  auto work = composite_work(one, in_place);
+  // Rank 0's share [0, 500) reads 400 + 200 drawn pixels and writes the 500
+  // their spans cover; rank 1's share [500, 1000) holds no drawn pixel.
+  EXPECT_DOUBLE_EQ(work[0].pixels, 600 + 500);
+  EXPECT_DOUBLE_EQ(work[1].pixels, 0);
+  for (const CompositeWork& w : work) {
+    EXPECT_DOUBLE_EQ(w.rounds, 2);  // the allgather and the barrier
+    EXPECT_DOUBLE_EQ(w.messages, 0);
+    EXPECT_DOUBLE_EQ(w.bytes_out + w.bytes_in, 0);
+  }
+  auto two = batch(2, 2, active, owners);
+  two.written = written, two.written_first = first, two.drawn = drawn;
+  work = composite_work(two, in_place);
+  EXPECT_DOUBLE_EQ(work[0].pixels, 1100);
+  EXPECT_DOUBLE_EQ(work[1].pixels, 1100);
+  // The message path of the same batch sends bytes.
+  EXPECT_GT(composite_work(two, {})[0].bytes_out, 0);
+  // In place, root copies every image of a gather whole, its own too.
+  auto gathered = gather_work(two, 0, CompositeTransport::shared);
+  EXPECT_DOUBLE_EQ(gathered[0].pixels, 2 * kPixels);
+  EXPECT_DOUBLE_EQ(gathered[1].pixels, 0);
+  EXPECT_DOUBLE_EQ(gathered[0].bytes_in + gathered[1].bytes_out, 0);
+  // Fitted to in-place samples (no byte blended), only the scan rate moves.
+  const NetworkModel preset = network_preset("shared-memory");
+  NetworkModel truth = preset;
+  truth.scan_pixels_per_second = 0.5e9;
+  std::vector<CompositeWork> samples{work[0]};
+  std::vector<double> seconds{work_seconds(work[0], truth)};
+  NetworkModel fitted = fit_network(samples, seconds, preset);
+  EXPECT_NEAR(fitted.scan_pixels_per_second, 0.5e9, 1e3);
+  EXPECT_DOUBLE_EQ(fitted.composite_bytes_per_second, preset.composite_bytes_per_second);
+}
+
 TEST(CompositeCost, EveryRoundScansTheRangeItHoldsActiveOrNot) {
   std::vector<double> empty{0, 0};  // [p * 1 + k]: nothing active anywhere
   std::vector<int> owners{0};

@@ -262,6 +262,39 @@ TEST(MeasuredRun, ASynthTraceIsChosenByRankCount) {
 // Written spans are optional: without them every pixel counts as written (as
 // every pixel was, before renders wrote only their footprints); a rank
 // without them beside one with them is taken as having written every pixel.
+// How the recorded composites moved pixels: "auto" as the run resolved it
+// (in place where no byte was sent, never under a budget), a file from
+// before the key as messages, a bad value refused naming the field.
+TEST(MeasuredRun, TheCompositeTransportIsTheOneThatRan) {
+  auto transport_of = [](const json& s) {
+    const MeasuredRun run = parse_measured_run(s.dump(), "run.json", std::nullopt);
+    EXPECT_EQ(run.composite_transport, std::string(to_string(run.job.compositor.transport)));
+    return run.composite_transport;
+  };
+  json s = summary();
+  EXPECT_EQ(transport_of(s), "messages");
+  EXPECT_EQ(parse_measured_run(s.dump(), "run.json", std::nullopt).requested_composite_transport,
+            "");
+  s["composite_transport"] = "auto";
+  s["per_rank"][0]["bytes_sent"] = 0;
+  s["per_rank"][1]["bytes_sent"] = 0;
+  EXPECT_EQ(transport_of(s), "shared");
+  EXPECT_EQ(parse_measured_run(s.dump(), "run.json", std::nullopt).requested_composite_transport,
+            "auto");
+  s["per_rank"][1]["bytes_sent"] = 4096;
+  EXPECT_EQ(transport_of(s), "messages");
+  s["per_rank"][1]["bytes_sent"] = 0;
+  s["budget_bytes"] = 1 << 20;
+  EXPECT_EQ(transport_of(s), "messages");
+  s["composite_transport"] = "shared";
+  EXPECT_EQ(transport_of(s), "shared");
+  s["composite_transport"] = "pipes";
+  EXPECT_NE(error_of(s).find("composite_transport"), std::string::npos) << error_of(s);
+  s["composite_transport"] = "auto";
+  s["per_rank"][1]["bytes_sent"] = -1;
+  EXPECT_NE(error_of(s).find("per_rank[1].bytes_sent"), std::string::npos) << error_of(s);
+}
+
 TEST(MeasuredRun, WrittenSpansAreReadWhereRecorded) {
   EXPECT_TRUE(
       parse_measured_run(summary().dump(), "run.json", std::nullopt).written_pixels.empty());

@@ -35,4 +35,33 @@ assert abs(slow["recorded_seconds"] - 3 * good["recorded_seconds"]) < 1e-9 * slo
 assert slow["replayed_seconds"] == good["replayed_seconds"], (good, slow)
 assert abs(slow["error"] - (slow["replayed_seconds"] / slow["recorded_seconds"] - 1)) < 1e-12, slow
 PY
-echo "replay check: stated, and a warning beyond 10 %"
+# The recorded run (2 ranks on one node, no budget) composited in place: replay says so,
+# models the same on its own node, and as messages at a named network's own rates.
+grep -q "^composites in place (recorded: shared, asked: auto): " "$dir/text.txt" ||
+  fail "no in-place transport line: $(cat "$dir/text.txt")"
+"$exe" replay "$run_json" --policy no-gather --network cab --json >"$dir/cab.json" 2>/dev/null
+"$exe" replay "$run_json" --policy no-gather --network cab >"$dir/cab.txt" 2>/dev/null
+grep -q "^composites as messages (recorded: shared, asked: auto): as messages over cab" \
+  "$dir/cab.txt" || fail "no messages transport line over cab: $(cat "$dir/cab.txt")"
+"$py" - "$run_json" "$dir/messages.json" <<'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))
+r["composite_transport"] = "messages"
+json.dump(r, open(sys.argv[2], "w"))
+PY
+"$exe" replay "$dir/messages.json" --policy no-gather --json >"$dir/messages_out.json" 2>/dev/null
+"$py" - "$dir/out.json" "$dir/cab.json" "$dir/messages_out.json" <<'PY'
+import json, sys
+here, cab, messages = (json.load(open(f))[0]["assumptions"] for f in sys.argv[1:])
+t = here["composite_transport"]
+assert (t["modelled"], t["recorded"], t["requested"]) == ("shared", "shared", "auto"), t
+assert "in-place" in here["network"]["note"], here["network"]
+t = cab["composite_transport"]
+assert (t["modelled"], t["recorded"]) == ("messages", "shared"), t
+assert "none of its composite times" in t["note"], t
+assert cab["network"]["note"] == "cab" and cab["network"]["scan_pixels_per_second"] == 2.95e9 / 2, cab
+t = messages["composite_transport"]
+assert (t["modelled"], t["recorded"], t["requested"]) == ("messages", "messages", "messages"), t
+assert "in-place" not in messages["network"]["note"], messages["network"]
+PY
+echo "replay check: stated, and a warning beyond 10 %; the composite transport stated"
