@@ -480,10 +480,12 @@ std::vector<CompositeWork> gather_work(const CompositeBatch& b, int root,
   std::vector<CompositeWork> work(static_cast<std::size_t>(b.ranks));
   if (transport == CompositeTransport::shared) {
     // In place (shared_gather): root copies every image of the batch whole
-    // from its owner's segment, its own too; one allgather, one barrier.
+    // from its owner's segment, its own too, at the node's memory bandwidth
+    // (a copy, not a composite: no scan); one allgather, one barrier.
     if (b.ranks == 1) return work;
     for (CompositeWork& w : work) w.rounds = 2;
-    work[root].pixels = double(b.pixels) * b.images;
+    const double bytes = double(b.pixels) * b.images * b.bytes_per_pixel;
+    work[root].bytes_in = work[root].copied_bytes = work[root].bytes_in_alone = bytes;
     return work;
   }
   for (int k = 0; k < b.images; ++k) {

@@ -186,11 +186,13 @@ TEST(CompositeCost, InPlaceCompositesReadTheDrawnBandsOfTheirShareAndSendNothing
   EXPECT_DOUBLE_EQ(work[1].pixels, 1100);
   // The message path of the same batch sends bytes.
   EXPECT_GT(composite_work(two, {})[0].bytes_out, 0);
-  // In place, root copies every image of a gather whole, its own too.
+  // In place, root copies every image of a gather whole, its own too, at
+  // its node's bandwidth: nothing scanned or blended, nothing sent.
   auto gathered = gather_work(two, 0, CompositeTransport::shared);
-  EXPECT_DOUBLE_EQ(gathered[0].pixels, 2 * kPixels);
-  EXPECT_DOUBLE_EQ(gathered[1].pixels, 0);
-  EXPECT_DOUBLE_EQ(gathered[0].bytes_in + gathered[1].bytes_out, 0);
+  EXPECT_DOUBLE_EQ(gathered[0].bytes_in_alone, 2 * kPixels * kBpp);
+  EXPECT_DOUBLE_EQ(gathered[0].copied_bytes, 2 * kPixels * kBpp);
+  EXPECT_DOUBLE_EQ(gathered[0].pixels + gathered[1].pixels, 0);
+  EXPECT_DOUBLE_EQ(gathered[1].bytes_out, 0);
   // Fitted to in-place samples (no byte blended), only the scan rate moves.
   const NetworkModel preset = network_preset("shared-memory");
   NetworkModel truth = preset;
