@@ -541,6 +541,23 @@ void read_trace_events(const Reader& in, const json& events, MeasuredRun& run) {
       w = std::max(w, work(spans[part.name].last_start, part.end));
     }
   }
+  // In place a composite is CPU work on each rank's own thread: on a core
+  // shared with a write it waits for time slices, which the fluid take-out
+  // above cannot see (A1's in-place C(i) ran 0.1-0.4 of their wall time on
+  // a core beside W(i-1), and read 3-5x the per-image cost of a batch run
+  // alone). Its ranks' least thread CPU time is the work of the one that
+  // waited least for the others; spinning at the barrier counts as CPU on
+  // the others.
+  if (every_cpu && run.job.compositor.transport == CompositeTransport::shared) {
+    std::map<std::string, double> least;
+    for (int p = 0; p < run.ranks; ++p) {
+      for (const Part& part : parts[p]) {
+        auto [it, fresh] = least.try_emplace(part.name, part.cpu);
+        if (!fresh) it->second = std::min(it->second, part.cpu);
+      }
+    }
+    for (auto& [name, w] : collective_work) w = std::min(w, least[name]);
+  }
   for (const auto& [name, s] : spans)
     run.collectives.push_back({name, s.kind, collective_work[name]});
   run.write_seconds_per_image = images_written > 0 ? write_work / images_written : 0;

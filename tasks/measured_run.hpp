@@ -51,7 +51,9 @@ struct MeasuredCollective {
   std::string name;  // the task's name in the plan ("C(3)", "MC(0..39)")
   std::string kind;  // composite, multi_composite, gather
   /// From the last rank's arrival to its end on the slowest rank, at full
-  /// speed: its time on a core shared with the rank's busy threads taken out.
+  /// speed: its time on a core shared with the rank's busy threads taken out;
+  /// in place (composite_transport shared) with thread CPU times, at most
+  /// its ranks' least CPU time.
   double work_seconds = 0;
 };
 

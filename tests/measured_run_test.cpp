@@ -138,6 +138,24 @@ TEST(MeasuredRun, ATracesCollectivesKeepTheirWorkNotTheirTimeOnASharedCore) {
   EXPECT_NEAR(run.r(1, 1), 0.37 + 0.03 / (1 + kCollectiveCoreShare), 1e-12);
 }
 
+// In place, a composite is CPU work on each rank's thread: with thread CPU
+// times its work is at most the least of its ranks' (C(0) from the last
+// arrival lasts 0.06 s of wall; its ranks took 0.05 and 0.02 s of CPU). On
+// the message path the wall time stays.
+TEST(MeasuredRun, AnInPlaceCompositeCostsItsRanksLeastThreadCpuTime) {
+  json t = trace();
+  for (json& e : t["traceEvents"]) {
+    if (e["ph"] == "X") e["tdur"] = e["dur"];
+  }
+  t["traceEvents"][2]["tdur"] = 0.5e5;
+  t["traceEvents"][3]["tdur"] = 0.2e5;
+  EXPECT_NEAR(parse_measured_run(t.dump(), "t.json", std::nullopt).collectives.at(0).work_seconds,
+              0.06, 1e-12);
+  t["cinesched"]["composite_transport"] = "shared";
+  EXPECT_NEAR(parse_measured_run(t.dump(), "t.json", std::nullopt).collectives.at(0).work_seconds,
+              0.02, 1e-12);
+}
+
 // With every task's thread CPU time (tdur), the share of a core a collective
 // takes is measured on the run: C(0) ran beside R(1,1) on rank 1 from the
 // last arrival (0.3 s) to its end (0.36 s) and took 0.012 s of CPU there,
