@@ -138,6 +138,24 @@ TEST(MeasuredRun, ATracesCollectivesKeepTheirWorkNotTheirTimeOnASharedCore) {
   EXPECT_NEAR(run.r(1, 1), 0.37 + 0.03 / (1 + kCollectiveCoreShare), 1e-12);
 }
 
+// In place, a composite is CPU work on each rank's thread: with thread CPU
+// times its work is at most the least of its ranks' (C(0) from the last
+// arrival lasts 0.06 s of wall; its ranks took 0.05 and 0.02 s of CPU). On
+// the message path the wall time stays.
+TEST(MeasuredRun, AnInPlaceCompositeCostsItsRanksLeastThreadCpuTime) {
+  json t = trace();
+  for (json& e : t["traceEvents"]) {
+    if (e["ph"] == "X") e["tdur"] = e["dur"];
+  }
+  t["traceEvents"][2]["tdur"] = 0.5e5;
+  t["traceEvents"][3]["tdur"] = 0.2e5;
+  EXPECT_NEAR(parse_measured_run(t.dump(), "t.json", std::nullopt).collectives.at(0).work_seconds,
+              0.06, 1e-12);
+  t["cinesched"]["composite_transport"] = "shared";
+  EXPECT_NEAR(parse_measured_run(t.dump(), "t.json", std::nullopt).collectives.at(0).work_seconds,
+              0.02, 1e-12);
+}
+
 // With every task's thread CPU time (tdur), the share of a core a collective
 // takes is measured on the run: C(0) ran beside R(1,1) on rank 1 from the
 // last arrival (0.3 s) to its end (0.36 s) and took 0.012 s of CPU there,
@@ -262,6 +280,39 @@ TEST(MeasuredRun, ASynthTraceIsChosenByRankCount) {
 // Written spans are optional: without them every pixel counts as written (as
 // every pixel was, before renders wrote only their footprints); a rank
 // without them beside one with them is taken as having written every pixel.
+// How the recorded composites moved pixels: "auto" as the run resolved it
+// (in place where no byte was sent, never under a budget), a file from
+// before the key as messages, a bad value refused naming the field.
+TEST(MeasuredRun, TheCompositeTransportIsTheOneThatRan) {
+  auto transport_of = [](const json& s) {
+    const MeasuredRun run = parse_measured_run(s.dump(), "run.json", std::nullopt);
+    EXPECT_EQ(run.composite_transport, std::string(to_string(run.job.compositor.transport)));
+    return run.composite_transport;
+  };
+  json s = summary();
+  EXPECT_EQ(transport_of(s), "messages");
+  EXPECT_EQ(parse_measured_run(s.dump(), "run.json", std::nullopt).requested_composite_transport,
+            "");
+  s["composite_transport"] = "auto";
+  s["per_rank"][0]["bytes_sent"] = 0;
+  s["per_rank"][1]["bytes_sent"] = 0;
+  EXPECT_EQ(transport_of(s), "shared");
+  EXPECT_EQ(parse_measured_run(s.dump(), "run.json", std::nullopt).requested_composite_transport,
+            "auto");
+  s["per_rank"][1]["bytes_sent"] = 4096;
+  EXPECT_EQ(transport_of(s), "messages");
+  s["per_rank"][1]["bytes_sent"] = 0;
+  s["budget_bytes"] = 1 << 20;
+  EXPECT_EQ(transport_of(s), "messages");
+  s["composite_transport"] = "shared";
+  EXPECT_EQ(transport_of(s), "shared");
+  s["composite_transport"] = "pipes";
+  EXPECT_NE(error_of(s).find("composite_transport"), std::string::npos) << error_of(s);
+  s["composite_transport"] = "auto";
+  s["per_rank"][1]["bytes_sent"] = -1;
+  EXPECT_NE(error_of(s).find("per_rank[1].bytes_sent"), std::string::npos) << error_of(s);
+}
+
 TEST(MeasuredRun, WrittenSpansAreReadWhereRecorded) {
   EXPECT_TRUE(
       parse_measured_run(summary().dump(), "run.json", std::nullopt).written_pixels.empty());
