@@ -51,6 +51,9 @@ run_fresh() {
   made+=("$chroot_dir")
   tar -C "$chroot_dir" -xf "$tarball"
   cp /etc/resolv.conf "$chroot_dir/etc/resolv.conf"
+  # A Debian install has /etc/hosts; mmdebstrap's root has none, and there
+  # every MPI_Init asks DNS for "localhost" and waits 5 s for its timeout.
+  [ -e "$chroot_dir/etc/hosts" ] || printf '127.0.0.1\tlocalhost\n::1\t\tlocalhost ip6-localhost ip6-loopback\n' >"$chroot_dir/etc/hosts"
   for m in proc sys dev dev/shm; do
     mount --bind "/$m" "$chroot_dir/$m"
     mounted+=("$chroot_dir/$m")
@@ -78,6 +81,7 @@ case "${ONLY:-}" in
 esac
 [ "${ONLY:-demo}" = demo ] && { run_fresh demo tools/demo.sh || status=1; }
 [ "${ONLY:-test}" = test ] && { run_fresh test tools/test.sh || status=1; }
-[ $status -eq 0 ] && say "both README commands passed on a fresh Debian 12 root" ||
-  say "a README command failed on a fresh Debian 12 root"
+which="${ONLY:+the README $ONLY command}"
+[ $status -eq 0 ] && say "${which:-both README commands} passed on a fresh Debian 12 root" ||
+  say "${which:-a README command} failed on a fresh Debian 12 root"
 exit $status
