@@ -130,8 +130,10 @@ std::vector<Image> multi_composite(CompositeContext& context, std::span<const Im
   }
   agree(own, error, signature, "multi_composite");
   if (std::optional<std::vector<Image>> done = shared_composite(context, locals, owners, options)) {
+    ++stats.in_place_calls;
     return std::move(*done);
   }
+  ++stats.message_calls;
   // A batch goes as groups of consecutive images (P of them, one per owner,
   // under default_owners) of about kGroupBytes, each group one
   // swap_composite: every message of a group is posted at once, and a whole

@@ -37,6 +37,9 @@ std::string_view to_string(CompositorKind kind);
 struct CompositeStats {
   std::uint64_t bytes_sent = 0;
   std::uint64_t bytes_received = 0;
+  /// Calls that ran in place (through the context's arena) and as messages:
+  /// what CompositeTransport::automatic became, the same on every rank.
+  std::uint32_t in_place_calls = 0, message_calls = 0;
 };
 
 /// How pixels go between ranks: as messages, or read and written in place

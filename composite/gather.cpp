@@ -148,7 +148,11 @@ std::vector<Image> gather_images(CompositeContext& context, std::span<const Imag
     if (owned[j] == nullptr) error = "gather_images: image " + std::to_string(j) + " is null";
   }
   agree(own, error, signature, "gather_images");
-  if (auto done = shared_gather(context, owned, owners, root)) return std::move(*done);
+  if (auto done = shared_gather(context, owned, owners, root)) {
+    ++stats.in_place_calls;
+    return std::move(*done);
+  }
+  ++stats.message_calls;
   try {
     Exchange ex(context, stats, kWindow);
     if (own.rank() == root) return gather_root(ex, owned, owners);

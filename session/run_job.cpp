@@ -18,6 +18,7 @@
 #include "tasks/cinema_sink.hpp"
 #include "tasks/database_directory.hpp"
 #include "tasks/image_codecs.hpp"
+#include "tasks/measured_run.hpp"
 #include "tasks/resume.hpp"
 #include "tasks/subimage_dump.hpp"
 #include "tasks/task_kinds.hpp"
@@ -211,6 +212,7 @@ struct RunRecord {
   double cores_per_rank = 0;
   std::vector<RankFigures> figures;  // [rank]
   ViewFigures views;                 // every rank's, rank-major
+  CompositeCalls calls;              // the same on every rank
 
   double max_of(double RankFigures::*field) const {
     double m = 0;
@@ -248,6 +250,13 @@ void describe_job(nlohmann::ordered_json& run, const RunRecord& r) {
   run["cells"] = job.cells;
   run["compositor"] = std::string(to_string(job.compositor.algorithm));
   run["composite_transport"] = std::string(to_string(job.compositor.transport));
+  // What the composites took: auto falls back to messages per call where
+  // it cannot composite in place.
+  run["composite_transport_used"] = r.calls.used();
+  run["composite_transport_calls"] = {{"composites_in_place", r.calls.composites_in_place},
+                                      {"composites_as_messages", r.calls.composites_as_messages},
+                                      {"gathers_in_place", r.calls.gathers_in_place},
+                                      {"gathers_as_messages", r.calls.gathers_as_messages}};
 }
 
 // Who ran the tasks, on what share of the node, under which budget.
@@ -449,6 +458,10 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
                          double(local.bytes_received),
                          double(task_threads),
                          double(faults)};
+  const CompositeCalls calls{.composites_in_place = std::uint64_t(report.composites_in_place),
+                             .composites_as_messages = std::uint64_t(report.composites_as_messages),
+                             .gathers_in_place = std::uint64_t(report.gathers_in_place),
+                             .gathers_as_messages = std::uint64_t(report.gathers_as_messages)};
   // Every rank's figures on rank 0, its per-view ones on every rank.
   const RunRecord record{.job = job,
                          .options = options,
@@ -462,7 +475,8 @@ nlohmann::ordered_json run_job(const Job& job, const Plan& plan, const Comm& com
                              comm,
                              {render_costs_of(trace, job.images), local.active_pixels,
                               local.written_pixels, local.written_first, local.drawn_pixels},
-                             job.images)};
+                             job.images),
+                         .calls = calls};
   nlohmann::ordered_json run;
   all_or_none(comm, "summarising the run", [&] {
     if (rank == 0) run = run_summary(record);

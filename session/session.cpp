@@ -116,6 +116,15 @@ decltype(auto) at_boundary(const Comm& comm, Fn&& fn) {
   }
 }
 
+// How the step's composite calls ran (the same on every rank: each call's
+// path is agreed).
+CompositeCalls calls_of(const ImageTaskCounters& counters) {
+  return {.composites_in_place = counters.composites_in_place,
+          .composites_as_messages = counters.composites_as_messages,
+          .gathers_in_place = counters.gathers_in_place,
+          .gathers_as_messages = counters.gathers_as_messages};
+}
+
 }  // namespace
 
 struct Session::Impl {
@@ -588,6 +597,12 @@ struct Session::Impl {
     report.peak_reserved_bytes = std::uint64_t(worst[6]);
     report.ranks_on_node = int(worst[7]);
     report.composite_wait_seconds = worst[8];
+    const CompositeCalls calls = calls_of(counters);
+    report.composite_transport_used = calls.used();
+    report.composites_in_place = int(calls.composites_in_place);
+    report.composites_as_messages = int(calls.composites_as_messages);
+    report.gathers_in_place = int(calls.gathers_in_place);
+    report.gathers_as_messages = int(calls.gathers_as_messages);
     return report;
   }
 };

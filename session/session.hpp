@@ -111,6 +111,14 @@ struct StepReport {
   double composite_wait_seconds = 0;
   double write_seconds = 0;  // inside the sinks' consume()
   double bvh_seconds = 0;    // 0 when the geometry was unchanged
+  /// How the step's composites moved pixels (the same on every rank):
+  /// C(i) and MC calls, and gathers, in place through the node-shared arena
+  /// or as messages (transport auto falls back to messages per call where
+  /// it cannot run in place); composite_transport_used is "shared" (every
+  /// call in place), "messages" (none), "mixed", or "none" (no call).
+  std::string composite_transport_used;
+  int composites_in_place = 0, composites_as_messages = 0;
+  int gathers_in_place = 0, gathers_as_messages = 0;
   bool plan_reused = false;
   std::uint64_t peak_reserved_bytes = 0;
   RankStepFigures local;  // this rank's own figures

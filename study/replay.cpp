@@ -64,12 +64,40 @@ nlohmann::ordered_json transport_json(const ReplaySetup& s) {
   } else {
     note = "as messages, as recorded";
   }
+  // Where "recorded" came from: the run's own record of what its
+  // composites took, or (files written before it) what the run asked for,
+  // with auto inferred from the bytes sent.
+  const std::string& basis = recorded.composite_transport_basis;
+  if (basis == "recorded") {
+    const std::string used = recorded.recorded_composite_transport_used;
+    if (const auto& c = recorded.composite_calls) {
+      note += fmt::format(
+          "; the recorded run's composites took {} ({} C/MC calls in place, {} as messages; {} "
+          "gathers in place, {} as messages: composite_transport_used)",
+          used, c->composites_in_place, c->composites_as_messages, c->gathers_in_place,
+          c->gathers_as_messages);
+    } else {
+      note += "; the recorded run's composites took " + used + " (composite_transport_used)";
+    }
+    if (used == "mixed") note += ", modelled as most of its composite calls ran";
+  } else if (basis == "inferred") {
+    note +=
+        "; the recorded run does not say what its composites took (no composite_transport_used): "
+        "inferred from its auto transport, no byte sent under an unlimited budget being in place";
+  } else if (basis == "asked") {
+    note += "; the recorded run asked for " + recorded.requested_composite_transport +
+            ", which never falls back (no composite_transport_used)";
+  } else if (basis == "assumed") {
+    note += "; the recorded run names no transport: messages assumed";
+  }
   auto or_null = [](const std::string& v) {
     return v.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(v);
   };
   return {{"modelled", std::string(to_string(s.run.job.compositor.transport))},
           {"recorded", or_null(recorded.composite_transport)},
           {"requested", or_null(recorded.requested_composite_transport)},
+          {"used", or_null(recorded.recorded_composite_transport_used)},
+          {"basis", or_null(basis)},
           {"note", note}};
 }
 

@@ -13,6 +13,15 @@ namespace {
 void count(ImageTaskCounters& counters, const CompositeStats& stats) {
   counters.bytes_sent += stats.bytes_sent;
   counters.bytes_received += stats.bytes_received;
+  counters.composites_in_place += stats.in_place_calls;
+  counters.composites_as_messages += stats.message_calls;
+}
+
+void count_gather(ImageTaskCounters& counters, const CompositeStats& stats) {
+  counters.bytes_sent += stats.bytes_sent;
+  counters.bytes_received += stats.bytes_received;
+  counters.gathers_in_place += stats.in_place_calls;
+  counters.gathers_as_messages += stats.message_calls;
 }
 
 // Only the written span can hold them: counting over the whole image read
@@ -102,7 +111,7 @@ TaskBodies image_task_bodies(const PlanRequest& request, const Renderer& rendere
     for (DataId in : ctx.local_inputs()) mine.push_back(&ctx.get<Image>(in));
     CompositeStats stats;
     std::vector<Image> all = gather_images(compositing, mine, owners, root, stats);
-    count(counters, stats);
+    count_gather(counters, stats);
     if (ctx.rank() == root) {
       for (std::size_t k = 0; k < all.size(); ++k)
         put_image(ctx, task.outputs[k], std::move(all[k]), pool);

@@ -32,6 +32,11 @@ struct ImageTaskCounters {
   std::atomic<std::uint64_t> bytes_sent{0};
   std::atomic<std::uint64_t> bytes_received{0};
   std::atomic<std::uint64_t> images_written{0};
+  /// Composite calls (C(i) and MC) and gathers that ran in place through
+  /// the node-shared arena or as messages (composite/compositor.hpp's
+  /// CompositeStats): the same on every rank, as each call's path is agreed.
+  std::atomic<std::uint64_t> composites_in_place{0}, composites_as_messages{0};
+  std::atomic<std::uint64_t> gathers_in_place{0}, gathers_as_messages{0};
   /// Non-background pixels of this rank's sub-image i, set by R(p,i): what
   /// active-pixel compositing moves, for replay's cost model.
   std::vector<std::uint64_t> active_pixels;

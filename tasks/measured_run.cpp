@@ -257,19 +257,48 @@ void read_per_rank(const Reader& in, const json& per_rank, const std::string& p,
   run.composite_busy_seconds = std::isfinite(least_composite) ? least_composite : 0;
 }
 
-// What composite_transport "auto" became in the run: the Session composites
-// in place wherever it can, and then no rank sends a byte; under a budget it
-// makes no arena.
+// What the run's composites took. Recorded where the summary has
+// composite_transport_used (and its calls); otherwise what composite_transport
+// "auto" became, inferred: the Session composites in place wherever it can,
+// and then no rank sends a byte; under a budget it makes no arena.
 void read_composite_transport(const Reader& in, const json& s, const std::string& p,
                               MeasuredRun& run) {
   CompositeTransport transport = CompositeTransport::messages;  // before the key was kept
+  run.composite_transport_basis = "assumed";
   if (s.contains("composite_transport")) {
     run.requested_composite_transport =
         in.string(s["composite_transport"], at(p, "composite_transport"));
     transport = in.parsed(s["composite_transport"], at(p, "composite_transport"),
                           [](const std::string& t) { return parse_composite_transport(t); });
+    run.composite_transport_basis = "asked";
   }
-  if (transport == CompositeTransport::automatic) {
+  if (s.contains("composite_transport_calls")) {
+    const std::string q = at(p, "composite_transport_calls");
+    const json& c = s["composite_transport_calls"];
+    auto count = [&](const char* key) {
+      return std::uint64_t(in.integer(in.field(c, q, key), at(q, key), 0, INT64_MAX));
+    };
+    run.composite_calls = CompositeCalls{.composites_in_place = count("composites_in_place"),
+                                         .composites_as_messages = count("composites_as_messages"),
+                                         .gathers_in_place = count("gathers_in_place"),
+                                         .gathers_as_messages = count("gathers_as_messages")};
+  }
+  if (s.contains("composite_transport_used")) {
+    const std::string q = at(p, "composite_transport_used");
+    const std::string used = in.string(s["composite_transport_used"], q);
+    if (used != "shared" && used != "messages" && used != "mixed" && used != "none") {
+      in.fail(q, "'" + used + "' (allowed: shared, messages, mixed, none)");
+    }
+    if (run.composite_calls && run.composite_calls->used() != used) {
+      in.fail(q, fmt::format("'{}', but composite_transport_calls say '{}'", used,
+                             run.composite_calls->used()));
+    }
+    run.recorded_composite_transport_used = used;
+    transport = run.composite_calls ? run.composite_calls->modelled()
+                : used == "shared"  ? CompositeTransport::shared
+                                    : CompositeTransport::messages;
+    run.composite_transport_basis = "recorded";
+  } else if (transport == CompositeTransport::automatic) {
     double sent = 0;
     const json& per_rank = s["per_rank"];
     for (std::size_t e = 0; e < per_rank.size(); ++e) {
@@ -282,6 +311,7 @@ void read_composite_transport(const Reader& in, const json& s, const std::string
     }
     transport = sent == 0 && run.job.budget_bytes == kUnlimitedBytes ? CompositeTransport::shared
                                                                      : CompositeTransport::messages;
+    run.composite_transport_basis = "inferred";
   }
   run.job.compositor.transport = transport;
   run.composite_transport = std::string(to_string(transport));
@@ -642,6 +672,20 @@ MeasuredRun read_any(const Reader& in, const json& top, std::optional<int> ranks
 }
 
 }  // namespace
+
+std::string CompositeCalls::used() const {
+  const std::uint64_t in_place = composites_in_place + gathers_in_place;
+  const std::uint64_t messages = composites_as_messages + gathers_as_messages;
+  if (in_place == 0) return messages == 0 ? "none" : "messages";
+  return messages == 0 ? "shared" : "mixed";
+}
+
+CompositeTransport CompositeCalls::modelled() const {
+  const bool composites = composites_in_place + composites_as_messages > 0;
+  const std::uint64_t in_place = composites ? composites_in_place : gathers_in_place;
+  const std::uint64_t messages = composites ? composites_as_messages : gathers_as_messages;
+  return in_place > messages ? CompositeTransport::shared : CompositeTransport::messages;
+}
 
 MeasuredRun read_measured_run(const std::filesystem::path& file, std::optional<int> ranks) {
   std::string text;

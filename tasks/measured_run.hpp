@@ -8,12 +8,14 @@
 /// - a synth-trace file (per-block render costs at the paper's rank counts).
 /// Measured collectives are kept without the wait for the last rank to
 /// arrive, so that imbalance is not counted twice when replayed.
+#include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "composite/compositor.hpp"
 #include "tasks/job.hpp"
 
 namespace cinesched {
@@ -57,6 +59,24 @@ struct MeasuredCollective {
   double work_seconds = 0;
 };
 
+/// How a run's composite calls moved pixels: C(i) and MC calls, and
+/// gathers, in place through a node-shared arena (composite/shared_composite.hpp)
+/// or as messages. Under transport auto a call falls back to messages
+/// where it cannot run in place (no arena, an input outside it, no room
+/// for the outputs).
+struct CompositeCalls {
+  std::uint64_t composites_in_place = 0, composites_as_messages = 0;
+  std::uint64_t gathers_in_place = 0, gathers_as_messages = 0;
+  /// "shared" where every call ran in place, "messages" where none did,
+  /// "mixed" otherwise, "none" without any call.
+  std::string used() const;
+  /// The one transport a model of the run takes for its composites: that of
+  /// most of its composite calls (of its gathers if it made none; messages
+  /// on a tie, or with no call).
+  CompositeTransport modelled() const;
+  friend bool operator==(const CompositeCalls&, const CompositeCalls&) = default;
+};
+
 struct MeasuredRun {
   std::string source;         // "trace", "run.json" or "synth-trace"
   Job job;                    // as recorded; job.out empty
@@ -83,18 +103,30 @@ struct MeasuredRun {
   /// they were kept say).
   std::vector<double> drawn_pixels;
   double write_seconds_per_image = 0;
-  /// How the recorded run's composites moved pixels between ranks:
-  /// "messages", "shared" (in place through a node-shared arena,
-  /// composite/shared_composite.hpp), or "" where it measured none (a
-  /// synth-trace file). From the summary's composite_transport, with "auto"
-  /// resolved as the run resolved it: shared where no rank sent a byte
-  /// (per_rank bytes_sent) under an unlimited budget, messages otherwise; a
-  /// file recorded before the key composited with messages. job.compositor.transport
-  /// holds the same (what ImageCostModel models; replay may replace it).
+  /// How the recorded run's composites moved pixels between ranks, as a
+  /// model takes it: "messages", "shared" (in place through a node-shared
+  /// arena, composite/shared_composite.hpp), or "" where it measured none
+  /// (a synth-trace file). From the summary's composite_transport_calls
+  /// where it has them (CompositeCalls::modelled), else its
+  /// composite_transport_used, else its composite_transport with "auto"
+  /// inferred: shared where no rank sent a byte (per_rank bytes_sent) under
+  /// an unlimited budget, messages otherwise; a file recorded before the
+  /// key composited with messages (composite_transport_basis says which).
+  /// job.compositor.transport holds the same (what ImageCostModel models;
+  /// replay may replace it).
   std::string composite_transport;
   /// The summary's composite_transport as asked for ("auto", "messages",
   /// "shared"; "" where the file does not say).
   std::string requested_composite_transport;
+  /// The summary's composite_transport_used ("shared", "messages", "mixed",
+  /// "none"; "" where the file does not say) and composite_transport_calls.
+  std::string recorded_composite_transport_used;
+  std::optional<CompositeCalls> composite_calls;
+  /// Where composite_transport came from: "recorded" (the run recorded what
+  /// its composites took), "inferred" (auto, from the bytes sent and the
+  /// budget), "asked" (messages or shared, which never fall back), "assumed"
+  /// (a file recorded before the key: messages), "" (a synth-trace file).
+  std::string composite_transport_basis;
   std::vector<MeasuredCollective> collectives;  // trace only
   double composite_busy_seconds = 0;  // run.json: least composite+gather busy time of any rank
   /// What the recorded run took (its summary's total_seconds; 0 for a

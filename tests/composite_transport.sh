@@ -2,7 +2,8 @@
 # `render --composite-transport`: on one node the in-place path (auto, shared)
 # writes the same database as the message path, file for file, for C(i),
 # the no-gather batch and MC then gather, static and explorable; it sends no
-# byte (run.json's per-rank bytes_sent), the message path does. Under a
+# byte (run.json's per-rank bytes_sent), the message path does, and each
+# records what its calls took (composite_transport_used). Under a
 # memory budget auto takes the message path, and shared is refused with exit
 # code 2, naming the flag's value, leaving no database; so is shared where
 # the node's shared-memory directory has no room for the arena. Usage:
@@ -23,6 +24,27 @@ render() { # OUT TRANSPORT ARGS...
   shift 2
   "${mpiexec[@]}" -n "$np" "$exe" --log-level warn render --workload imbalanced --images 5 \
     --resolution 96x64 --compositor radix-k --composite-transport "$transport" --out "$out" "$@"
+}
+
+# RUN_JSON: what its composites took (composite_transport_used) and how
+# many calls took each path: "USED IN_PLACE AS_MESSAGES" (composites and
+# gathers together), checked against each other.
+used() {
+  "$py" -c '
+import json, sys
+r = json.load(open(sys.argv[1]))
+c = r["composite_transport_calls"]
+i, m = c["composites_in_place"] + c["gathers_in_place"], c["composites_as_messages"] + c["gathers_as_messages"]
+print(r["composite_transport_used"], i, m)' "$1"
+}
+# RUN_JSON WANT: the run recorded WANT (shared or messages) for every call.
+check_used() {
+  local got
+  got=$(used "$1")
+  case $2 in
+    shared) [[ $got =~ ^shared\ [1-9][0-9]*\ 0$ ]] ;;
+    messages) [[ $got =~ ^messages\ 0\ [1-9][0-9]*$ ]] ;;
+  esac || fail "$1: composite_transport_used and calls '$got', expected every call $2"
 }
 
 sent() { # RUN_JSON: the bytes every rank sent, summed
@@ -48,7 +70,12 @@ for type in static explorable; do
         fi || fail "$case: $transport's $f differs from the message path's"
       done <"$d.files"
       [[ $(sent "$d/run.json") == 0 ]] || fail "$case: $transport sent $(sent "$d/run.json") bytes on one node"
+      check_used "$d/run.json" shared
+      # The transport asked for stays as asked.
+      "$py" -c 'import json, sys; sys.exit(json.load(open(sys.argv[1]))["composite_transport"] != sys.argv[2])' \
+        "$d/run.json" "$transport" || fail "$case: composite_transport is not '$transport'"
     done
+    check_used "$work/$case-messages/run.json" messages
     if ((np > 1)); then
       [[ $(sent "$work/$case-messages/run.json") -gt 0 ]] || fail "$case: the forced message path sent nothing"
     fi
@@ -57,6 +84,7 @@ done
 
 # Under a budget: auto sends messages, shared is refused.
 render "$work/budget-auto" auto --budget 64MiB >"$work/budget-auto.log" 2>&1 || fail "budget auto exited $?"
+check_used "$work/budget-auto/run.json" messages
 if ((np > 1)); then
   [[ $(sent "$work/budget-auto/run.json") -gt 0 ]] || fail "budget auto sent nothing: not the message path"
 fi
@@ -73,6 +101,7 @@ grep -q "transport 'shared' needs an unlimited memory budget" "$work/budget-shar
 # asked for a window it could not make.
 export OMPI_MCA_osc_sm_backing_directory=$work/no-such-directory
 render "$work/room-auto" auto --type static --policy traditional >"$work/room-auto.log" 2>&1 || fail "no room, auto exited $?"
+check_used "$work/room-auto/run.json" messages
 pngs=$(cd "$work/static-traditional-messages" && find . -type f -name '*.png' | sort)
 [[ -n $pngs ]] || fail "no room: the message path wrote no PNG to compare"
 for f in $pngs; do

@@ -313,6 +313,82 @@ TEST(MeasuredRun, TheCompositeTransportIsTheOneThatRan) {
   EXPECT_NE(error_of(s).find("per_rank[1].bytes_sent"), std::string::npos) << error_of(s);
 }
 
+// What a run records its composites took wins over the inference: a run
+// under auto whose composites fell back to messages although it sent no
+// byte (one rank), or went in place although a rank sent bytes, is
+// modelled as recorded; "mixed" as most of its composite calls ran (gathers
+// only where it made no composite call); the record and its calls must
+// agree, and bad values are refused naming the field.
+TEST(MeasuredRun, TheRecordedCompositeTransportWinsOverTheInference) {
+  const auto read = [](const json& s) {
+    return parse_measured_run(s.dump(), "run.json", std::nullopt);
+  };
+  json s = summary();
+  s["composite_transport"] = "auto";
+  s["per_rank"][0]["bytes_sent"] = 0;
+  s["per_rank"][1]["bytes_sent"] = 0;
+  EXPECT_EQ(read(s).composite_transport, "shared");
+  EXPECT_EQ(read(s).composite_transport_basis, "inferred");
+  s["composite_transport_used"] = "messages";
+  EXPECT_EQ(read(s).composite_transport, "messages");
+  EXPECT_EQ(read(s).job.compositor.transport, CompositeTransport::messages);
+  EXPECT_EQ(read(s).composite_transport_basis, "recorded");
+  EXPECT_EQ(read(s).recorded_composite_transport_used, "messages");
+  s["per_rank"][1]["bytes_sent"] = 4096;
+  s["composite_transport_used"] = "shared";
+  EXPECT_EQ(read(s).composite_transport, "shared");
+  s["composite_transport_used"] = "mixed";
+  s["composite_transport_calls"] = {{"composites_in_place", 3},
+                                    {"composites_as_messages", 1},
+                                    {"gathers_in_place", 0},
+                                    {"gathers_as_messages", 2}};
+  EXPECT_EQ(read(s).composite_transport, "shared");
+  EXPECT_EQ(read(s).composite_calls, (CompositeCalls{.composites_in_place = 3,
+                                                     .composites_as_messages = 1,
+                                                     .gathers_in_place = 0,
+                                                     .gathers_as_messages = 2}));
+  s["composite_transport_calls"]["composites_as_messages"] = 3;  // a tie: messages
+  EXPECT_EQ(read(s).composite_transport, "messages");
+  s["composite_transport_calls"] = {{"composites_in_place", 0},
+                                    {"composites_as_messages", 0},
+                                    {"gathers_in_place", 2},
+                                    {"gathers_as_messages", 1}};
+  EXPECT_EQ(read(s).composite_transport, "shared");
+  s["composite_transport_used"] = "shared";
+  EXPECT_NE(error_of(s).find("composite_transport_used: 'shared', but composite_transport_calls "
+                             "say 'mixed'"),
+            std::string::npos)
+      << error_of(s);
+  s["composite_transport_used"] = "sometimes";
+  EXPECT_NE(error_of(s).find("composite_transport_used: 'sometimes' (allowed: shared, messages, "
+                             "mixed, none)"),
+            std::string::npos)
+      << error_of(s);
+  s["composite_transport_used"] = "mixed";
+  s["composite_transport_calls"]["gathers_in_place"] = -1;
+  EXPECT_NE(error_of(s).find("composite_transport_calls.gathers_in_place"), std::string::npos)
+      << error_of(s);
+  s["composite_transport_calls"].erase("gathers_in_place");
+  EXPECT_NE(error_of(s).find("composite_transport_calls: missing 'gathers_in_place'"),
+            std::string::npos)
+      << error_of(s);
+  // messages or shared asked for never fall back: as asked, without a record.
+  json asked = summary();
+  asked["composite_transport"] = "shared";
+  EXPECT_EQ(read(asked).composite_transport_basis, "asked");
+  EXPECT_EQ(read(summary()).composite_transport_basis, "assumed");
+}
+
+TEST(MeasuredRun, CompositeCallsSayWhatRan) {
+  EXPECT_EQ(CompositeCalls{}.used(), "none");
+  EXPECT_EQ(CompositeCalls{}.modelled(), CompositeTransport::messages);
+  EXPECT_EQ((CompositeCalls{.composites_in_place = 2, .gathers_in_place = 1}).used(), "shared");
+  EXPECT_EQ((CompositeCalls{.composites_as_messages = 2}).used(), "messages");
+  EXPECT_EQ((CompositeCalls{.composites_in_place = 2, .gathers_as_messages = 1}).used(), "mixed");
+  EXPECT_EQ((CompositeCalls{.composites_in_place = 2, .gathers_as_messages = 1}).modelled(),
+            CompositeTransport::shared);
+}
+
 TEST(MeasuredRun, WrittenSpansAreReadWhereRecorded) {
   EXPECT_TRUE(
       parse_measured_run(summary().dump(), "run.json", std::nullopt).written_pixels.empty());

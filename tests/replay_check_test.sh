@@ -43,25 +43,44 @@ grep -q "^composites in place (recorded: shared, asked: auto): " "$dir/text.txt"
 "$exe" replay "$run_json" --policy no-gather --network cab >"$dir/cab.txt" 2>/dev/null
 grep -q "^composites as messages (recorded: shared, asked: auto): as messages over cab" \
   "$dir/cab.txt" || fail "no messages transport line over cab: $(cat "$dir/cab.txt")"
-"$py" - "$run_json" "$dir/messages.json" <<'PY'
+# A run.json from before composite_transport_used that asked for messages;
+# one that records its auto composites fell back to messages although no
+# byte was sent (what the inference alone would take for in place); and one
+# from before the record under auto, which replay infers.
+"$py" - "$run_json" "$dir/messages.json" "$dir/fell_back.json" "$dir/inferred.json" <<'PY'
 import json, sys
 r = json.load(open(sys.argv[1]))
-r["composite_transport"] = "messages"
-json.dump(r, open(sys.argv[2], "w"))
+assert r["composite_transport_used"] == "shared", r["composite_transport_used"]
+calls = r["composite_transport_calls"]
+old = dict(r)
+del old["composite_transport_used"], old["composite_transport_calls"]
+json.dump(dict(old, composite_transport="messages"), open(sys.argv[2], "w"))
+calls = {k: 0 for k in calls}
+calls["composites_as_messages"] = 4
+json.dump(dict(r, composite_transport_used="messages", composite_transport_calls=calls), open(sys.argv[3], "w"))
+json.dump(old, open(sys.argv[4], "w"))
 PY
-"$exe" replay "$dir/messages.json" --policy no-gather --json >"$dir/messages_out.json" 2>/dev/null
-"$py" - "$dir/out.json" "$dir/cab.json" "$dir/messages_out.json" <<'PY'
+for f in messages fell_back inferred; do
+  "$exe" replay "$dir/$f.json" --policy no-gather --json >"$dir/${f}_out.json" 2>/dev/null
+done
+"$py" - "$dir/out.json" "$dir/cab.json" "$dir/messages_out.json" "$dir/fell_back_out.json" "$dir/inferred_out.json" <<'PY'
 import json, sys
-here, cab, messages = (json.load(open(f))[0]["assumptions"] for f in sys.argv[1:])
+here, cab, messages, fell_back, inferred = (json.load(open(f))[0]["assumptions"] for f in sys.argv[1:])
 t = here["composite_transport"]
-assert (t["modelled"], t["recorded"], t["requested"]) == ("shared", "shared", "auto"), t
+assert (t["modelled"], t["recorded"], t["requested"], t["used"], t["basis"]) == ("shared", "shared", "auto", "shared", "recorded"), t
+assert "composite_transport_used" in t["note"], t
+t = fell_back["composite_transport"]
+assert (t["modelled"], t["recorded"], t["used"], t["basis"]) == ("messages", "messages", "messages", "recorded"), t
+t = inferred["composite_transport"]
+assert (t["modelled"], t["used"], t["basis"]) == ("shared", None, "inferred"), t
+assert "inferred" in t["note"], t
 assert "in-place" in here["network"]["note"], here["network"]
 t = cab["composite_transport"]
 assert (t["modelled"], t["recorded"]) == ("messages", "shared"), t
 assert "none of its composite times" in t["note"], t
 assert cab["network"]["note"] == "cab" and cab["network"]["scan_pixels_per_second"] == 2.95e9 / 2, cab
 t = messages["composite_transport"]
-assert (t["modelled"], t["recorded"], t["requested"]) == ("messages", "messages", "messages"), t
+assert (t["modelled"], t["recorded"], t["requested"], t["basis"]) == ("messages", "messages", "messages", "asked"), t
 assert "in-place" not in messages["network"]["note"], messages["network"]
 PY
 echo "replay check: stated, and a warning beyond 10 %; the composite transport stated"

@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The JSON the program writes conforms to the versioned schemas of docs/schema/:
 # replay --json on a trace, a run.json and a synth-trace file (every policy, a budget,
-# radix-k, adaptive's policy_details), the run.json replay recorded, and a study's
-# results.json. Usage:
+# radix-k, adaptive's policy_details), the run.json replay recorded (with what its
+# composites took), and a study's results.json. Usage:
 #   schema_test.sh CINESCHED SCHEMA_DIR WORKDIR TRACE RUN_JSON SYNTH_TRACE RESULTS_JSON
 set -euo pipefail
 exe=$1 schemas=$2 dir=$3 trace=$4 run_json=$5 synth=$6 results=$7
@@ -27,6 +27,23 @@ json.dump(p, open(sys.argv[2], "w"))
 PY
 if "$py" "$here/validate_json.py" "$schemas/replay.schema.json" "$dir/broken.json"; then
   echo "FAIL: a prediction without its scan rate passed the schema" >&2
+  exit 1
+fi
+# run.json records what its composites took, and replay says it used that
+# record; a run.json recording an unknown transport is refused.
+"$py" - "$run_json" "$dir/runjson_adaptive.json" "$dir/run_broken.json" <<'PY'
+import json, sys
+run = json.load(open(sys.argv[1]))
+calls = run["composite_transport_calls"]
+assert run["composite_transport_used"] in ("shared", "messages", "mixed"), run["composite_transport_used"]
+assert sum(calls.values()) > 0, calls
+t = json.load(open(sys.argv[2]))[0]["assumptions"]["composite_transport"]
+assert t["basis"] == "recorded" and t["used"] == run["composite_transport_used"], t
+run["composite_transport_used"] = "sometimes"
+json.dump(run, open(sys.argv[3], "w"))
+PY
+if "$py" "$here/validate_json.py" "$schemas/run.schema.json" "$dir/run_broken.json" 2>/dev/null; then
+  echo "FAIL: a run.json with composite_transport_used 'sometimes' passed the schema" >&2
   exit 1
 fi
 echo "schemas: every output conforms"

@@ -9,6 +9,7 @@
 
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <csignal>
@@ -413,6 +414,72 @@ TEST(Session, ATimeBudgetRendersThePrefixOfViewsThatFits) {
 
   step.time_budget_seconds = 1e-9;
   EXPECT_EQ(session.render(step).images, 1);
+}
+
+// The report says what the step's composites took, the same on every
+// rank: on one node, in place under auto (C(i) per view; MC then a gather
+// for multi-composite beyond one rank), as messages when asked, and as
+// messages under auto when any one rank has a memory budget (no arena for
+// any rank). A step whose images outgrow the arena makes a bigger one, so
+// that it still composites in place, and its images are those of the
+// unlimited message path.
+TEST(Session, TheReportSaysWhatItsCompositesTook) {
+  Comm comm(MPI_COMM_WORLD);
+  const TriangleMesh whole = whole_scene(), mine = my_part(whole, comm);
+  const int P = comm.size();
+  auto same_everywhere = [&](const StepReport& r) {
+    int mine_[3] = {r.composites_in_place, r.composites_as_messages, r.gathers_in_place};
+    int lo[3], hi[3];
+    MPI_Allreduce(mine_, lo, 3, MPI_INT, MPI_MIN, comm.handle());
+    MPI_Allreduce(mine_, hi, 3, MPI_INT, MPI_MAX, comm.handle());
+    return std::equal(lo, lo + 3, hi);
+  };
+  {
+    Session session(MPI_COMM_WORLD, {.policy = find_policy("traditional"), .threads = 1});
+    StepInput step = step_of(mine, 0.0, ImageType::static_color);
+    const StepReport r = session.render(step);
+    EXPECT_EQ(r.composite_transport_used, "shared");
+    EXPECT_EQ(r.composites_in_place, kViews);
+    EXPECT_EQ(r.composites_as_messages, 0);
+    EXPECT_TRUE(same_everywhere(r));
+    // Four times the pixels: more than the arena made for the first step.
+    const int w = 2 * kWidth, h = 2 * kHeight;
+    step.views = make_views(CameraSetKind::cinema, kViews, kBounds, w, h);
+    step.width = w;
+    step.height = h;
+    step.geometry_changed = false;
+    Collected got;
+    session.add_sink(collect(got));
+    const StepReport bigger = session.render(step);
+    EXPECT_EQ(bigger.composite_transport_used, "shared") << "a grown step fell back to messages";
+    EXPECT_EQ(bigger.composites_in_place, kViews);
+    const std::vector<Image> ref = reference_images(whole, step);
+    EXPECT_EQ(sum_over(comm, int(got.images.size())), kViews);
+    for (const auto& [key, image] : got.images)
+      EXPECT_TRUE(image == ref.at(key.second)) << "view " << key.second;
+  }
+  {
+    Session session(MPI_COMM_WORLD, {.policy = find_policy("multi-composite"), .threads = 1});
+    const StepReport r = session.render(step_of(mine, 0.0, ImageType::static_color));
+    EXPECT_EQ(r.composite_transport_used, "shared");
+    EXPECT_EQ(r.composites_in_place, 1);
+    EXPECT_EQ(r.gathers_in_place, P > 1 ? 1 : 0);  // one rank owns every image already
+    EXPECT_EQ(r.composites_as_messages + r.gathers_as_messages, 0);
+  }
+  for (const bool budget_on_one_rank : {false, true}) {
+    SessionOptions options{.policy = find_policy("no-gather"), .threads = 1};
+    if (budget_on_one_rank) {
+      if (comm.rank() == P - 1) options.budget_bytes = std::uint64_t(1) << 30;
+    } else {
+      options.compositor.transport = CompositeTransport::messages;
+    }
+    Session session(MPI_COMM_WORLD, options);
+    const StepReport r = session.render(step_of(mine, 0.0, ImageType::static_color));
+    EXPECT_EQ(r.composite_transport_used, "messages") << budget_on_one_rank;
+    EXPECT_EQ(r.composites_as_messages, 1);
+    EXPECT_EQ(r.composites_in_place, 0);
+    EXPECT_TRUE(same_everywhere(r));
+  }
 }
 
 // adaptive in a Session plans each step from what the last one measured.
