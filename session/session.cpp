@@ -154,7 +154,14 @@ struct Session::Impl {
   std::shared_ptr<const MeasuredRun> last_run;  // last_costs->run, shared with learning plans
   bool costs_changed = false;                   // since the plan was made
   int ranks_on_node = 1;
+  // Agreed once (agree_on_arena): the step's images go in a node-shared
+  // arena, as no rank has a memory budget and none asks for messages.
+  bool arena_wanted = false;
   bool arena_possible = true;  // until an arena could not be made (several nodes, no room)
+  // The last step's peak_live_bytes, max over ranks (the report's reduction):
+  // with the plan's own peaks, what sizes the arena, the same on every rank.
+  std::uint64_t peak_live_all = 0;
+  std::uint64_t planned_peak = 0;  // `planned`'s sequential peak, max over ranks
   double cores_per_rank = 0;
   std::uint64_t memory_per_rank = 0;  // this node's over its ranks of the Session
 
@@ -194,33 +201,40 @@ struct Session::Impl {
   // The pool's arena images go back before the arena goes.
   ~Impl() { images.use_arena(nullptr); }
 
-  // On one node the step's images lie in a node-shared arena, so that its
-  // composites run in place (composite/shared_composite.hpp): sized, like
-  // the pool, for what a step holds at once (the last step's peak, at least
-  // the plan's own order's), with a quarter more, and made again when a step
-  // needs more. Only where no rank has a memory budget: the pages an arena keeps
+  // The static half of the arena, once when the Session starts
+  // (collective): `shared` under a memory budget is refused, and whether
+  // any step takes an arena is agreed, as ranks may differ in budget: none
+  // if any rank has one or asks for messages. The pages an arena keeps
   // mapped would be memory outside every reservation, as kept pool images
-  // would. Collective.
-  void ensure_shared_arena(const Plan& plan) {
-    if (!arena_possible) return;  // the same on every rank: share_node_memory agreed it
+  // would.
+  void agree_on_arena() {
     const CompositeTransport transport = options.compositor.transport;
-    all_or_none(comm, "making the node-shared image arena", [&] {
-      if (transport == CompositeTransport::shared && options.budget_bytes != kUnlimitedBytes) {
+    const bool budgeted = options.budget_bytes != kUnlimitedBytes;
+    all_or_none(comm, "starting the Session", [&] {
+      if (transport == CompositeTransport::shared && budgeted) {
         throw std::invalid_argument(
             "compositor transport 'shared' needs an unlimited memory budget: the node-shared "
             "arena's pages would lie outside the budget's reservations (use 'auto' or "
             "'messages')");
       }
     });
-    // Agreed, as ranks may differ in budget: no arena if any rank has one
-    // or asks for messages.
-    std::uint64_t wanted[2] = {
-        transport == CompositeTransport::messages || options.budget_bytes != kUnlimitedBytes,
-        std::max<std::uint64_t>(last_peak_live, plan.sequential_peak(comm.rank()))};
-    check_mpi(MPI_Allreduce(MPI_IN_PLACE, wanted, 2, MPI_UINT64_T, MPI_MAX, comm.handle()),
+    int refused = transport == CompositeTransport::messages || budgeted;
+    check_mpi(MPI_Allreduce(MPI_IN_PLACE, &refused, 1, MPI_INT, MPI_MAX, comm.handle()),
               "MPI_Allreduce");
-    if (wanted[0] != 0) return;
-    const std::uint64_t want = wanted[1] + wanted[1] / 4;
+    arena_wanted = refused == 0;
+  }
+
+  // On one node the step's images lie in a node-shared arena, so that its
+  // composites run in place (composite/shared_composite.hpp): sized, like
+  // the pool, for what a step holds at once (the last step's peak, at least
+  // the plan's own order's, both max over ranks), with a quarter more, and
+  // made again when a step needs more. `plan_peak` and peak_live_all are the
+  // same on every rank, so every rank decides alike without a message;
+  // making the arena is collective.
+  void ensure_shared_arena(std::uint64_t plan_peak) {
+    if (!arena_wanted || !arena_possible) return;  // agreed
+    const std::uint64_t need = std::max(peak_live_all, plan_peak);
+    const std::uint64_t want = need + need / 4;
     const SharedArena* arena = compositing.shared_arena();
     if (arena != nullptr && arena->bytes() >= want) return;
     images.use_arena(nullptr);
@@ -228,7 +242,7 @@ struct Session::Impl {
     arena_possible = compositing.share_node_memory(std::size_t(want), &why);
     images.use_arena(compositing.shared_arena());
     all_or_none(comm, "making the node-shared image arena", [&] {
-      if (!arena_possible && transport == CompositeTransport::shared) {
+      if (!arena_possible && options.compositor.transport == CompositeTransport::shared) {
         throw std::invalid_argument("compositor transport 'shared' is not possible: " + why);
       }
     });
@@ -303,6 +317,8 @@ struct Session::Impl {
         if (options.policy.make_plan == nullptr)
           throw std::invalid_argument("SessionOptions::policy is empty: pass find_policy(name)");
         planned = make_plan_within(options.policy, request_for(step), memory_per_rank);
+        const std::vector<std::uint64_t> peaks = planned->plan.sequential_peaks();
+        planned_peak = peaks.empty() ? 0 : *std::max_element(peaks.begin(), peaks.end());
       });
       // Once per plan, not per step: a reused plan holds what it held.
       check_memory(step, planned->plan);
@@ -513,7 +529,12 @@ struct Session::Impl {
     };
     ImageTaskCounters counters;
     const PlanRequest request = request_for(step);
-    ensure_shared_arena(*prepared.plan);
+    if (given) {
+      const std::vector<std::uint64_t> peaks = given->sequential_peaks();
+      ensure_shared_arena(peaks.empty() ? 0 : *std::max_element(peaks.begin(), peaks.end()));
+    } else {
+      ensure_shared_arena(planned_peak);
+    }
     TaskBodies bodies = image_task_bodies(request, *renderer, step.views, colouring, compositing,
                                           output, counters, &images);
     // Keep what this step will hold at once (what the last one held, at
@@ -564,12 +585,14 @@ struct Session::Impl {
       });
     }
 
-    // One reduction for the report: every rank returns the slowest's figures.
-    std::array<double, 9> mine{
+    // One reduction for the report: every rank returns the slowest's
+    // figures (and keeps the largest peak of live bytes, for the arena).
+    std::array<double, 10> mine{
         now_seconds() - start,           local.run_seconds,     local.render_seconds,
         local.composite_seconds,         local.write_seconds,   local.bvh_seconds,
-        double(run.peak_reserved_bytes), double(ranks_on_node), local.composite_wait_seconds};
-    std::array<double, 9> worst{};
+        double(run.peak_reserved_bytes), double(ranks_on_node), local.composite_wait_seconds,
+        double(run.peak_live_bytes)};
+    std::array<double, 10> worst{};
     check_mpi(MPI_Allreduce(mine.data(), worst.data(), int(worst.size()), MPI_DOUBLE, MPI_MAX,
                             comm.handle()),
               "MPI_Allreduce");
@@ -597,6 +620,7 @@ struct Session::Impl {
     report.peak_reserved_bytes = std::uint64_t(worst[6]);
     report.ranks_on_node = int(worst[7]);
     report.composite_wait_seconds = worst[8];
+    peak_live_all = std::uint64_t(worst[9]);
     const CompositeCalls calls = calls_of(counters);
     report.composite_transport_used = calls.used();
     report.composites_in_place = int(calls.composites_in_place);
@@ -614,6 +638,7 @@ Session::Session(MPI_Comm comm, SessionOptions options) {
   at_boundary(host, [&] {
     all_or_none(host, "starting the Session",
                 [&] { impl_ = std::make_unique<Impl>(comm, std::move(options)); });
+    impl_->agree_on_arena();
   });
 }
 

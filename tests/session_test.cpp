@@ -482,6 +482,25 @@ TEST(Session, TheReportSaysWhatItsCompositesTook) {
   }
 }
 
+// 'shared' under a memory budget on any one rank is refused when the
+// Session starts, on every rank alike, naming the transport.
+TEST(Session, SharedUnderABudgetIsRefusedWhenTheSessionStarts) {
+  Comm comm(MPI_COMM_WORLD);
+  SessionOptions options{.policy = find_policy("no-gather"), .threads = 1};
+  options.compositor.transport = CompositeTransport::shared;
+  if (comm.rank() == comm.size() - 1) options.budget_bytes = std::uint64_t(1) << 30;
+  try {
+    Session session(MPI_COMM_WORLD, options);
+    ADD_FAILURE() << "transport shared under a budget was accepted";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.rank(), comm.size() - 1);
+    EXPECT_EQ(e.kind(), ErrorKind::bad_input);
+    EXPECT_NE(std::string(e.what()).find("'shared' needs an unlimited memory budget"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 // adaptive in a Session plans each step from what the last one measured.
 TEST(Session, AdaptiveLearnsFromThePreviousStep) {
   Comm comm(MPI_COMM_WORLD);
