@@ -251,6 +251,24 @@ struct Session::Impl {
     }
   }
 
+  // The transport the Session's model gives its composites: the one most
+  // of the last measured step's took (as replay reads a run), or before any
+  // step measured, in place where an arena is wanted and the ranks share a
+  // node. The same on every rank.
+  CompositeTransport modelled_transport() const {
+    if (last_run) return last_run->job.compositor.transport;
+    return arena_wanted && arena_possible && ranks_on_node == comm.size()
+               ? CompositeTransport::shared
+               : CompositeTransport::messages;
+  }
+
+  // request_for(step) as the model costs it: on modelled_transport().
+  PlanRequest modelled_request(const StepInput& step) const {
+    PlanRequest request = request_for(step);
+    request.compositor.transport = modelled_transport();
+    return request;
+  }
+
   bool measures(const StepInput& step) const {
     return step.time_budget_seconds > 0 || options.policy.learns;
   }
@@ -316,7 +334,7 @@ struct Session::Impl {
       all_or_none(comm, "planning the step", [&] {
         if (options.policy.make_plan == nullptr)
           throw std::invalid_argument("SessionOptions::policy is empty: pass find_policy(name)");
-        planned = make_plan_within(options.policy, request_for(step), memory_per_rank);
+        planned = make_plan_within(options.policy, modelled_request(step), memory_per_rank);
         const std::vector<std::uint64_t> peaks = planned->plan.sequential_peaks();
         planned_peak = peaks.empty() ? 0 : *std::max_element(peaks.begin(), peaks.end());
       });
@@ -354,7 +372,7 @@ struct Session::Impl {
     all_or_none(comm, "choosing the views that fit the time budget", [&] {
       if (options.policy.make_plan == nullptr)
         throw std::invalid_argument("SessionOptions::policy is empty: pass find_policy(name)");
-      const PlanRequest request = request_for(step);
+      const PlanRequest request = modelled_request(step);
       const StepCosts costs = last_costs ? *last_costs : StepCosts{estimated_run(request), 1.0};
       const ViewChoice choice =
           choose_views(options.policy, request, costs, machine(), step.time_budget_seconds);
@@ -384,6 +402,15 @@ struct Session::Impl {
     MeasuredRun& run = costs.run;
     run.source = "session";
     run.job = job_of_request(request_for(step));
+    // The transport the step's composites took, modelled as replay models
+    // a recorded run (CompositeCalls::modelled): in place at the scan rate
+    // fitted below where most of them ran in place.
+    run.composite_calls = calls_of(counters);
+    run.recorded_composite_transport_used = run.composite_calls->used();
+    run.requested_composite_transport = std::string(to_string(options.compositor.transport));
+    run.job.compositor.transport = run.composite_calls->modelled();
+    run.composite_transport = std::string(to_string(run.job.compositor.transport));
+    run.composite_transport_basis = "recorded";
     run.policy = std::string(options.policy.name);
     run.threads = std::max(1, executor.threads());
     run.cores_per_rank = cores_per_rank;
@@ -414,13 +441,25 @@ struct Session::Impl {
         (costs.network.composite_bytes_per_second != preset.composite_bytes_per_second ||
          costs.network.scan_pixels_per_second != preset.scan_pixels_per_second ||
          costs.network.latency_seconds != preset.latency_seconds);
-    costs.network_note = fitted
-                             ? fmt::format(
-                                   "shared-memory preset with compositing {:.3g} GB/s and scanning "
-                                   "{:.3g} Gpixel/s fitted to this Session's last measured step",
-                                   costs.network.composite_bytes_per_second * 1e-9,
-                                   costs.network.scan_pixels_per_second * 1e-9)
-                             : std::string(StepCosts::kPresetNetworkNote);
+    const bool in_place = run.job.compositor.transport == CompositeTransport::shared;
+    const std::string fit =
+        fitted ? fmt::format(
+                     "shared-memory preset with compositing {:.3g} GB/s and scanning "
+                     "{:.3g} Gpixel/s fitted to this Session's last measured step",
+                     costs.network.composite_bytes_per_second * 1e-9,
+                     costs.network.scan_pixels_per_second * 1e-9)
+               : std::string(StepCosts::kPresetNetworkNote);
+    costs.network_note = fmt::format(
+        "composites modelled {}: {} of the last measured step's {} composite calls ran so ({} "
+        "in place, {} as messages; gathers {} in place, {} as messages); {}",
+        in_place ? "in place (every rank scans its share of the batch's drawn pixels; an "
+                   "allgather and a barrier per composite)"
+                 : "as messages",
+        in_place ? run.composite_calls->composites_in_place
+                 : run.composite_calls->composites_as_messages,
+        run.composite_calls->composites_in_place + run.composite_calls->composites_as_messages,
+        run.composite_calls->composites_in_place, run.composite_calls->composites_as_messages,
+        run.composite_calls->gathers_in_place, run.composite_calls->gathers_as_messages, fit);
     const ImageCostModel model(run, costs.network);
     const double simulated = simulate(plan, model, machine()).seconds;
     costs.scale = simulated > 0 ? slowest / simulated : 1.0;
@@ -604,7 +643,12 @@ struct Session::Impl {
     report.plan_costs = prepared.plan_costs;
     if (measures(step)) {
       report.cost_network =
-          (last_costs ? last_costs->network_note : StepCosts::kPresetNetworkNote) +
+          (last_costs ? last_costs->network_note
+                      : fmt::format("composites modelled {} (no step measured yet); {}",
+                                    modelled_transport() == CompositeTransport::shared
+                                        ? "in place, as the Session has a node-shared arena"
+                                        : "as messages",
+                                    StepCosts::kPresetNetworkNote)) +
           fmt::format(
               "; a collective beside local tasks takes {} of a core (assumed, fitted on the "
               "development machine; the model's time scale is fitted to each measured step)",

@@ -91,11 +91,13 @@ struct StepReport {
   int batch_size = 0;
   std::string policy;      // whose plan ran: the Session's, or the one adaptive chose
   std::string plan_costs;  // learning policies: "estimated" or "measured"; else ""
-  /// Time budget or a learning policy: the collectives' rates the model
-  /// uses next, the shared-memory preset (fitted on the development
-  /// machine) until a step measured this one's, and the share of a core
-  /// the model gives a collective beside local tasks (an assumption the
-  /// Session does not measure); else "".
+  /// Time budget or a learning policy: the transport the model gives the
+  /// composites (in place where the last measured step's mostly ran in
+  /// place, or before any, where the Session has a node-shared arena), the
+  /// collectives' rates it uses next, the shared-memory preset (fitted on
+  /// the development machine) until a step measured this one's, and the
+  /// share of a core the model gives a collective beside local tasks (an
+  /// assumption the Session does not measure); else "".
   std::string cost_network;
   int threads = 0;  // per rank that ran tasks: the workers, or 1 (the calling thread)
   bool tasks_on_calling_thread = false;  // no worker: every task ran on the caller's thread

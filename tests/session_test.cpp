@@ -501,6 +501,42 @@ TEST(Session, SharedUnderABudgetIsRefusedWhenTheSessionStarts) {
   }
 }
 
+// The Session's model (time budgets, learning policies) costs the
+// composites on the transport they took, as replay does: in place at the
+// scan rate fitted to its own in-place step, or as messages; and says so.
+TEST(Session, TheCostModelComposesOnTheTransportTheStepTook) {
+  Comm comm(MPI_COMM_WORLD);
+  const TriangleMesh mine = my_part(whole_scene(), comm);
+  for (const CompositeTransport transport :
+       {CompositeTransport::automatic, CompositeTransport::messages}) {
+    SessionOptions options{.policy = find_policy("no-gather"), .threads = 1};
+    options.compositor.transport = transport;
+    Session session(MPI_COMM_WORLD, options);
+    StepInput step = step_of(mine, 0.0, ImageType::static_color);
+    step.time_budget_seconds = 1e6;
+    const StepReport r = session.render(step);
+    const bool in_place = transport == CompositeTransport::automatic;
+    EXPECT_EQ(r.composite_transport_used, in_place ? "shared" : "messages");
+    const std::string said =
+        in_place ? "composites modelled in place (every rank scans its share of the batch's "
+                   "drawn pixels"
+                 : "composites modelled as messages: 1 of the last measured step's 1 "
+                   "composite calls ran so";
+    EXPECT_NE(r.cost_network.find(said), std::string::npos) << r.cost_network;
+    if (comm.size() > 1) {
+      EXPECT_NE(r.cost_network.find("fitted to this Session's last measured step"),
+                std::string::npos)
+          << r.cost_network;
+    }
+    // The next step is predicted on that model: within the budget it is
+    // given, every view fits.
+    step.geometry_changed = false;
+    const StepReport next = session.render(step);
+    EXPECT_EQ(next.images, kViews);
+    EXPECT_GT(next.predicted_seconds, 0.0);
+  }
+}
+
 // adaptive in a Session plans each step from what the last one measured.
 TEST(Session, AdaptiveLearnsFromThePreviousStep) {
   Comm comm(MPI_COMM_WORLD);
