@@ -418,7 +418,7 @@ TEST(Session, ATimeBudgetRendersThePrefixOfViewsThatFits) {
 
 // The report says what the step's composites took, the same on every
 // rank: on one node, in place under auto (C(i) per view; MC then a gather
-// for multi-composite beyond one rank), as messages when asked, and as
+// for multi-composite on 2 to 6 ranks), as messages when asked, and as
 // messages under auto when any one rank has a memory budget (no arena for
 // any rank). A step whose images outgrow the arena makes a bigger one, so
 // that it still composites in place, and its images are those of the
@@ -463,7 +463,8 @@ TEST(Session, TheReportSaysWhatItsCompositesTook) {
     const StepReport r = session.render(step_of(mine, 0.0, ImageType::static_color));
     EXPECT_EQ(r.composite_transport_used, "shared");
     EXPECT_EQ(r.composites_in_place, 1);
-    EXPECT_EQ(r.gathers_in_place, P > 1 ? 1 : 0);  // one rank owns every image already
+    // With fewer images than ranks MC sends every part to rank 0 itself.
+    EXPECT_EQ(r.gathers_in_place, P > 1 && P <= kViews ? 1 : 0);
     EXPECT_EQ(r.composites_as_messages + r.gathers_as_messages, 0);
   }
   for (const bool budget_on_one_rank : {false, true}) {
