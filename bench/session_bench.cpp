@@ -160,7 +160,7 @@ int main(int argc, char** argv) {
       faults.push_back(f);
     }
     if (rank == 0) {
-      std::printf("%-22s %9.4f %9.4f %9.4f %10.4f %7.1f%% %9.4f %12.0f %5d%s\n",
+      std::printf("%-22s %9.4f %9.4f %9.4f %10.6f %7.1f%% %9.4f %12.0f %5d%s\n",
                   changing ? "session, new geometry" : "session, same geometry", first,
                   median(total), median(run), median(over), 100 * median(over) / median(total),
                   median(bvh), median(faults), r.threads,
