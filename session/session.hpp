@@ -91,11 +91,13 @@ struct StepReport {
   int batch_size = 0;
   std::string policy;      // whose plan ran: the Session's, or the one adaptive chose
   std::string plan_costs;  // learning policies: "estimated" or "measured"; else ""
-  /// Time budget or a learning policy: the collectives' rates the model
-  /// uses next, the shared-memory preset (fitted on the development
-  /// machine) until a step measured this one's, and the share of a core
-  /// the model gives a collective beside local tasks (an assumption the
-  /// Session does not measure); else "".
+  /// Time budget or a learning policy: the transport the model gives the
+  /// composites (in place where the last measured step's mostly ran in
+  /// place, or before any, where the Session has a node-shared arena), the
+  /// collectives' rates it uses next, the shared-memory preset (fitted on
+  /// the development machine) until a step measured this one's, and the
+  /// share of a core the model gives a collective beside local tasks (an
+  /// assumption the Session does not measure); else "".
   std::string cost_network;
   int threads = 0;  // per rank that ran tasks: the workers, or 1 (the calling thread)
   bool tasks_on_calling_thread = false;  // no worker: every task ran on the caller's thread
@@ -111,6 +113,14 @@ struct StepReport {
   double composite_wait_seconds = 0;
   double write_seconds = 0;  // inside the sinks' consume()
   double bvh_seconds = 0;    // 0 when the geometry was unchanged
+  /// How the step's composites moved pixels (the same on every rank):
+  /// C(i) and MC calls, and gathers, in place through the node-shared arena
+  /// or as messages (transport auto falls back to messages per call where
+  /// it cannot run in place); composite_transport_used is "shared" (every
+  /// call in place), "messages" (none), "mixed", or "none" (no call).
+  std::string composite_transport_used;
+  int composites_in_place = 0, composites_as_messages = 0;
+  int gathers_in_place = 0, gathers_as_messages = 0;
   bool plan_reused = false;
   std::uint64_t peak_reserved_bytes = 0;
   RankStepFigures local;  // this rank's own figures
