@@ -127,6 +127,11 @@ py::dict report_dict(const StepReport& r) {
   d["render_seconds"] = r.render_seconds;
   d["composite_seconds"] = r.composite_seconds;
   d["composite_wait_seconds"] = r.composite_wait_seconds;
+  d["composite_transport_used"] = r.composite_transport_used;
+  d["composites_in_place"] = r.composites_in_place;
+  d["composites_as_messages"] = r.composites_as_messages;
+  d["gathers_in_place"] = r.gathers_in_place;
+  d["gathers_as_messages"] = r.gathers_as_messages;
   d["write_seconds"] = r.write_seconds;
   d["bvh_seconds"] = r.bvh_seconds;
   d["plan_reused"] = r.plan_reused;

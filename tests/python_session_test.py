@@ -323,8 +323,15 @@ def test_budget_compositor_time_budget_and_close():
     ref, report = run()
     check(report["batch_size"] == views, f"unlimited: batch of {report['batch_size']}")
     check(comm.allreduce(len(ref), op=MPI.SUM) == views, "not every view delivered")
+    # One node, no budget: in place through the node-shared arena.
+    check(report["composite_transport_used"] == "shared" and report["composites_in_place"] > 0
+          and report["composites_as_messages"] == 0,
+          f"unlimited: composites {report['composite_transport_used']} "
+          f"({report['composites_in_place']} in place, {report['composites_as_messages']} as messages)")
     budget = 8 * image  # one image in flight needs five: itself and the compositor's scratch
     got, report = run(budget_bytes=budget)
+    check(report["composite_transport_used"] == "messages" and report["composites_in_place"] == 0,
+          f"budget: composites {report['composite_transport_used']}, not as messages")
     check(report["batch_size"] < views, f"budget of 8 images: batch of {report['batch_size']}")
     check(0 < report["peak_reserved_bytes"] <= budget,
           f"budget {budget}: peak reserved {report['peak_reserved_bytes']}")
