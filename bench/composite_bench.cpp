@@ -4,7 +4,15 @@
 //
 //   mpiexec -n 2 bench/composite_bench [--size 1024] [--quick] [--cache-mib 2048]
 //                                       [--warm-heap] [--chunk-words W] [--only TYPE/ALGORITHM]
-//                                       [--transport messages|shared]
+//                                       [--transport messages|shared] [--inputs K]
+//
+// --inputs K: each rank's sub-images of consecutive images cycle through K
+// distinct ones (default 1: one sub-image stands for every image, and stays
+// in the cache between composites, which flatters C(i) most). With K = 8 a
+// composite reads sub-images no earlier one left in the 32 MiB L3, as in a
+// run whose images are rendered before they are composited; the "limit"
+// rows are then the memory-bandwidth bound of the same bytes (see
+// stream_limit()).
 //
 // --transport shared composites in place through a node-shared arena
 // (composite/shared_arena.hpp) holding the sub-image and every output of
@@ -29,6 +37,7 @@
 // a core with renders and writes. The "silhouettes" rows composite a disc per
 // rank, the compositor reading the rows its square spans or only the bands
 // of its rows' columns (Image::drawn()).
+#include <emmintrin.h>
 #include <malloc.h>
 #include <mpi.h>
 
@@ -159,6 +168,52 @@ double sendrecv_gbs(const Comm& comm, std::size_t bytes, int reps) {
   return double(bytes) / best(t) / 1e9;
 }
 
+// What a composite must at least move per image: every rank reads its share
+// of the rows of P sub-images (every plane) and writes that share of one
+// output, here as XOR (a loop bound by memory only; no comparison). P
+// distinct sub-images of this rank's ring stand for the P ranks' (the same
+// bytes from the same memory). With `streaming`, the output is written with
+// non-temporal stores, which skip reading its lines before writing them.
+void stream_image(std::span<const Image> ring, std::size_t first_input, Image& out, int ranks,
+                  int rank, bool streaming) {
+  const std::size_t w = std::size_t(out.width()), h = std::size_t(out.height());
+  const std::size_t y0 = h * std::size_t(rank) / std::size_t(ranks);
+  const std::size_t y1 = h * std::size_t(rank + 1) / std::size_t(ranks);
+  const std::size_t begin = y0 * w, count = (y1 - y0) * w;
+  auto* block = static_cast<std::uint32_t*>(const_cast<void*>(out.block()));
+  const std::size_t planes = std::size_t(1 + out.planes());
+  // Folded a chunk at a time in L1, so that any P reads each input once.
+  constexpr std::size_t kChunk = 1024;
+  alignas(64) std::uint32_t fold[kChunk];
+  for (std::size_t k = 0; k < planes; ++k) {
+    const std::size_t at = k * out.pixels() + begin;
+    for (std::size_t c = 0; c < count; c += kChunk) {
+      const std::size_t m = std::min(kChunk, count - c);
+      const auto* __restrict a =
+          static_cast<const std::uint32_t*>(ring[first_input % ring.size()].block()) + at + c;
+#pragma omp simd
+      for (std::size_t i = 0; i < m; ++i) fold[i] = a[i];
+      for (int q = 1; q < ranks; ++q) {
+        const auto* __restrict b = static_cast<const std::uint32_t*>(
+                                       ring[(first_input + std::size_t(q)) % ring.size()].block()) +
+                                   at + c;
+#pragma omp simd
+        for (std::size_t i = 0; i < m; ++i) fold[i] ^= b[i];
+      }
+      std::uint32_t* __restrict dst = block + at + c;
+      if (streaming && m % 4 == 0 && reinterpret_cast<std::uintptr_t>(dst) % 16 == 0) {
+        for (std::size_t i = 0; i < m; i += 4) {
+          _mm_stream_si128(reinterpret_cast<__m128i*>(dst + i),
+                           _mm_load_si128(reinterpret_cast<const __m128i*>(fold + i)));
+        }
+      } else {
+        std::memcpy(dst, fold, m * sizeof(std::uint32_t));
+      }
+    }
+  }
+  if (streaming) _mm_sfence();
+}
+
 struct Row {
   double seconds = 0;      // per batch, max over ranks, best repetition
   std::uint64_t wire = 0;  // busiest rank's bytes per batch
@@ -246,6 +301,7 @@ int main(int argc, char** argv) {
     std::size_t cache_mib = 2048;
     std::size_t chunk_words = cinesched::CompositeContext::kDefaultChunkWords;
     std::string only;  // "static/radix-k": the dense rows of one type and algorithm
+    int inputs = 1;    // distinct sub-images per rank, cycled through
     cinesched::CompositeTransport transport = cinesched::CompositeTransport::messages;
     for (int i = 1; i < argc; ++i) {
       const std::string arg = argv[i];
@@ -259,6 +315,8 @@ int main(int argc, char** argv) {
         cache_mib = std::stoul(argv[++i]);
       } else if (arg == "--chunk-words" && i + 1 < argc) {
         chunk_words = std::stoul(argv[++i]);
+      } else if (arg == "--inputs" && i + 1 < argc && std::stoi(argv[i + 1]) >= 1) {
+        inputs = std::stoi(argv[++i]);
       } else if (arg == "--only" && i + 1 < argc) {
         only = argv[++i];
       } else if (arg == "--transport" && i + 1 < argc &&
@@ -269,7 +327,7 @@ int main(int argc, char** argv) {
           std::fprintf(stderr,
                        "usage: composite_bench [--size N] [--quick] [--cache-mib M] "
                        "[--warm-heap] [--chunk-words W] [--only TYPE/ALGORITHM] "
-                       "[--transport messages|shared]\n");
+                       "[--transport messages|shared] [--inputs K]\n");
         }
         MPI_Finalize();
         return 2;
@@ -282,11 +340,11 @@ int main(int argc, char** argv) {
     cinesched::CompositeContext context(comm, cache_mib << 20, chunk_words);
     const bool shared = transport == cinesched::CompositeTransport::shared;
     const std::vector<int> batch_sizes = {10, 40};
-    // The sub-image and the largest batch's outputs, all on one rank.
+    // The sub-images and the largest batch's outputs, all on one rank.
     const std::size_t explorable_bytes =
         cinesched::image_bytes(ImageType::explorable, size, size) + 64;
-    if (shared &&
-        !context.share_node_memory(std::size_t(batch_sizes.back() + 2) * explorable_bytes)) {
+    if (shared && !context.share_node_memory(std::size_t(batch_sizes.back() + inputs + 2) *
+                                             explorable_bytes)) {
       if (comm.rank() == 0) std::fprintf(stderr, "--transport shared: the ranks span nodes\n");
       MPI_Finalize();
       return 2;
@@ -301,9 +359,9 @@ int main(int argc, char** argv) {
     if (root) {
       std::printf(
           "composite_bench: %d ranks (%d on this node), %dx%d images, dense sub-images, "
-          "buffer cache %zu MiB, %s heap, transport %s\n",
+          "buffer cache %zu MiB, %s heap, transport %s, %d distinct sub-image(s) per rank\n",
           ranks, on_node, size, size, cache_mib, warm_heap ? "warm" : "default",
-          std::string(to_string(transport)).c_str());
+          std::string(to_string(transport)).c_str(), inputs);
       // Both conventions: the 49 and 21 GB/s count read + write
       // bytes and both directions.
       std::printf(
@@ -311,8 +369,8 @@ int main(int argc, char** argv) {
           "%.1f GB/s one way (%.1f both ways)\n",
           copy_gbs, 2 * copy_gbs, mpi_gbs, 2 * mpi_gbs);
       std::fflush(stdout);
-      std::printf("%-10s %-12s %-22s %4s %9s %9s %9s %6s %9s\n", "type", "algorithm", "mode", "n",
-                  "ms/image", "image GB/s", "wire GB/s", "% MPI", "model ms");
+      std::printf("%-10s %-12s %-22s %4s %9s %9s %9s %6s %9s %8s\n", "type", "algorithm", "mode",
+                  "n", "ms/image", "image GB/s", "wire GB/s", "% MPI", "model ms", "x limit");
     }
     // Every row is also a sample of the composite model run alone: what the
     // shared-memory preset predicts for it, and at the end the rates that
@@ -330,9 +388,55 @@ int main(int argc, char** argv) {
     };
     const double all = double(size) * size;
     for (ImageType type : {ImageType::static_color, ImageType::explorable}) {
-      const Image local =
-          shared ? *context.shared_arena()->try_copy(dense_subimage(type, size, comm.rank()))
-                 : dense_subimage(type, size, comm.rank());
+      // The ring of sub-images consecutive images cycle through; ring
+      // image j of rank r is seeded by r + ranks * j.
+      std::vector<Image> ring;
+      for (int j = 0; j < inputs; ++j) {
+        Image dense = dense_subimage(type, size, comm.rank() + ranks * j);
+        ring.push_back(shared ? *context.shared_arena()->try_copy(dense) : std::move(dense));
+      }
+      const Image& local = ring.front();
+      std::size_t next_input = 0;  // the ring image the next composite reads
+      auto input = [&]() -> const Image& { return ring[next_input++ % ring.size()]; };
+      auto new_output = [&]() {
+        return shared ? *context.shared_arena()->try_take(type, size, size)
+                      : Image::for_overwrite(type, size, size);
+      };
+      // The memory-bandwidth limit of these composites: per image, the
+      // bytes every composite below must at least read and write (no
+      // compositor is asked; stream_image()), into the largest batch's
+      // number of distinct outputs as a batch writes them, each output
+      // written once before (mapped, as the composites' are).
+      double limit_ms = 0;
+      const bool want_limit =
+          only.empty() || only.rfind(std::string(to_string(type)) + "/", 0) == 0;
+      if (want_limit) {
+        std::vector<Image> outs;
+        for (int i = 0; i < batch_sizes.back(); ++i) outs.push_back(new_output());
+        double per_image[2] = {0, 0};
+        for (const bool streaming : {false, true}) {
+          const Row row = measure(comm, quick ? 1 : 3, [&](CompositeStats&) {
+            for (Image& out : outs) {
+              stream_image(ring, next_input, out, ranks, comm.rank(), streaming);
+              next_input += std::size_t(ranks);
+            }
+          });
+          per_image[streaming] = 1e3 * row.seconds / double(outs.size());
+        }
+        limit_ms = std::min(per_image[0], per_image[1]);
+        if (root) {
+          const double bytes = double(ranks + 1) * double(local.bytes());
+          for (const bool streaming : {false, true}) {
+            std::printf("%-10s %-12s %-22s %4d %9.3f %9.2f %9s %6s %9s %8.2f   (%.1f GB/s moved)\n",
+                        std::string(to_string(type)).c_str(), "-",
+                        streaming ? "limit: streaming stores" : "limit: cached stores",
+                        batch_sizes.back(), per_image[streaming],
+                        double(local.bytes()) / per_image[streaming] / 1e6, "", "", "",
+                        per_image[streaming] / limit_ms, bytes / per_image[streaming] / 1e6);
+          }
+          std::fflush(stdout);
+        }
+      }
       for (const auto& entry : cinesched::compositors()) {
         if (!only.empty() && only != std::string(to_string(type)) + "/" + std::string(entry.name)) {
           continue;
@@ -352,38 +456,43 @@ int main(int argc, char** argv) {
           if (!root) return;
           const double image_gbs = double(n) * double(local.bytes()) / row.seconds / 1e9;
           const double wire_gbs = double(row.wire) / row.seconds / 1e9;
-          std::printf("%-10s %-12s %-22s %4d %9.3f %9.2f %9.2f %6.0f %9.3f\n",
+          const double ms = 1e3 * row.seconds / n;
+          std::printf("%-10s %-12s %-22s %4d %9.3f %9.2f %9.2f %6.0f %9.3f %8.2f\n",
                       std::string(to_string(type)).c_str(), std::string(entry.name).c_str(), mode,
-                      n, 1e3 * row.seconds / n, image_gbs, wire_gbs,
-                      mpi_gbs > 0 ? 100.0 * wire_gbs / mpi_gbs : 0.0, model_ms);
+                      n, ms, image_gbs, wire_gbs, mpi_gbs > 0 ? 100.0 * wire_gbs / mpi_gbs : 0.0,
+                      model_ms, limit_ms > 0 ? ms / limit_ms : 0.0);
           std::fflush(stdout);
         };
         const int on_root[] = {0};
+        // One output, taken back and handed out again by every call (as a
+        // pool recycles it); its lines stay in the cache between calls.
         report("C(i): to root", on_root, measure(comm, quick ? 3 : 10, [&](CompositeStats& stats) {
-                 cinesched::composite_image(context, local, 0, options, stats);
+                 cinesched::composite_image(context, input(), 0, options, stats);
                }));
         for (int n : batch_sizes) {
-          // One sub-image stands for all n: the cost does not depend on the
-          // pixels, and n copies of 16 MiB would not fit next to the outputs.
-          const std::vector<const Image*> locals(std::size_t(n), &local);
+          // The batch's sub-images, the ring's in turn.
+          std::vector<const Image*> locals{std::size_t(n), nullptr};
+          auto next_batch = [&]() -> std::span<const Image* const> {
+            for (const Image*& image : locals) image = &input();
+            return locals;
+          };
           const int reps = quick ? 1 : (n > 10 ? 3 : 5);
-          // n C(i) in a row with every output kept, as a batch keeps its n:
-          // the row above reuses one output, which stays in the cache.
+          // n C(i) in a row with every output kept, as a batch keeps its n.
           const std::vector<int> one_each(std::size_t(n), 0);
-          report("C(i) x n, outputs kept", one_each,
-                 measure(comm, reps, [&](CompositeStats& stats) {
-                   std::vector<std::optional<Image>> kept;
-                   for (int i = 0; i < n; ++i) {
-                     kept.push_back(cinesched::composite_image(context, local, 0, options, stats));
-                   }
-                 }));
+          report(
+              "C(i) x n, outputs kept", one_each, measure(comm, reps, [&](CompositeStats& stats) {
+                std::vector<std::optional<Image>> kept;
+                for (int i = 0; i < n; ++i) {
+                  kept.push_back(cinesched::composite_image(context, input(), 0, options, stats));
+                }
+              }));
           const std::vector<int> owners = cinesched::default_owners(n, ranks);
           report("MC no gather (A4)", owners, measure(comm, reps, [&](CompositeStats& stats) {
-                   cinesched::multi_composite(context, locals, owners, options, stats);
+                   cinesched::multi_composite(context, next_batch(), owners, options, stats);
                  }));
           const std::vector<int> to_root(std::size_t(n), 0);
           report("MC to rank 0 (A3)", to_root, measure(comm, reps, [&](CompositeStats& stats) {
-                   cinesched::multi_composite(context, locals, to_root, options, stats);
+                   cinesched::multi_composite(context, next_batch(), to_root, options, stats);
                  }));
         }
       }
