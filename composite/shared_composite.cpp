@@ -16,16 +16,29 @@ namespace {
 
 constexpr std::uint64_t kNowhere = ~std::uint64_t(0);
 
-// Where one rank's sub-image of a batch image lies and the bands it was
-// drawn in; on the owner also where its output lies and the bands outside
-// which that output's pixels are background already (Image::drawn()).
-struct Placed {
+// Where one rank's sub-image of a batch image lies and how many bands it was
+// drawn in; on the owner also where its output lies and how many bands
+// outside which that output's pixels are background already
+// (Image::drawn()). The bands themselves follow a rank's entries in its
+// record, only as many as are used: `first` is the first's index there.
+struct Entry {
   std::uint64_t input = kNowhere;
   std::uint64_t output = kNowhere;
   std::uint32_t bands = 0;
   std::uint32_t output_bands = 0;
-  PixelRect drawn[kMaxDrawnBands];
-  PixelRect output_drawn[kMaxDrawnBands];
+  std::uint32_t first = 0;
+  std::uint32_t unused = 0;
+};
+// A record is PixelRect-sized units: its entries, then the bands.
+constexpr std::size_t kEntryUnits = sizeof(Entry) / sizeof(PixelRect);
+static_assert(sizeof(Entry) == kEntryUnits * sizeof(PixelRect));
+
+// One rank's entry of one image with its bands, as received.
+struct Placed {
+  std::uint64_t input = kNowhere;
+  std::uint64_t output = kNowhere;
+  std::span<const PixelRect> drawn;
+  std::span<const PixelRect> output_drawn;
 };
 
 // Why a rank cannot take the shared path, as a bit each.
@@ -158,7 +171,8 @@ std::optional<std::vector<Image>> shared_composite(CompositeContext& context,
   const int ranks = comm.size();
   const std::size_t n = locals.size();
   std::vector<std::optional<Image>> outputs(n);
-  std::vector<Placed> mine(n);
+  std::vector<Entry> mine(n);
+  std::vector<PixelRect> bands;  // every entry's, in image order
   std::uint32_t refused = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const Image& local = *locals[i];
@@ -168,8 +182,9 @@ std::optional<std::vector<Image>> shared_composite(CompositeContext& context,
       refused |= kOutsideArena;
     }
     const std::span<const PixelRect> drawn = local.drawn();
+    mine[i].first = std::uint32_t(bands.size());
     mine[i].bands = std::uint32_t(drawn.size());
-    std::copy(drawn.begin(), drawn.end(), mine[i].drawn);
+    bands.insert(bands.end(), drawn.begin(), drawn.end());
     if (owners[i] != me || refused != 0) continue;
     outputs[i] = context.new_shared_image
                      ? context.new_shared_image(local.type(), local.width(), local.height())
@@ -181,27 +196,33 @@ std::optional<std::vector<Image>> shared_composite(CompositeContext& context,
       mine[i].output = *at;
       const std::span<const PixelRect> prior = outputs[i]->drawn();
       mine[i].output_bands = std::uint32_t(prior.size());
-      std::copy(prior.begin(), prior.end(), mine[i].output_drawn);
+      bands.insert(bands.end(), prior.begin(), prior.end());
     }
   }
-  // Header word: this rank's refusals; then its placements.
-  const std::size_t record = sizeof(std::uint64_t) + n * sizeof(Placed);
-  std::vector<std::byte> send(record), all(record * std::size_t(ranks));
-  const std::uint64_t header = refused;
-  std::memcpy(send.data(), &header, sizeof header);
-  if (n > 0) std::memcpy(send.data() + sizeof header, mine.data(), n * sizeof(Placed));
+  // This rank's record: its entries, then only the bands they use.
+  std::vector<PixelRect> send(kEntryUnits * n + bands.size());
+  if (n > 0) std::memcpy(static_cast<void*>(send.data()), mine.data(), n * sizeof(Entry));
+  std::copy(bands.begin(), bands.end(), send.begin() + std::ptrdiff_t(kEntryUnits * n));
+  // First every rank's refusals and record length, then the records.
+  const std::uint64_t header[2] = {refused, send.size()};
+  std::vector<std::uint64_t> headers(2 * static_cast<std::size_t>(ranks));
   // The sub-images' pixels were written before this call: seen by every
-  // rank after the allgather (which orders it) and the syncs around it.
+  // rank after the allgathers (which order it) and the syncs around them.
   check_mpi(MPI_Win_sync(arena->window()), "MPI_Win_sync");
-  check_mpi(MPI_Allgather(send.data(), int(record), MPI_BYTE, all.data(), int(record), MPI_BYTE,
-                          comm.handle()),
+  check_mpi(MPI_Allgather(header, 2, MPI_UINT64_T, headers.data(), 2, MPI_UINT64_T, comm.handle()),
             "MPI_Allgather");
-  check_mpi(MPI_Win_sync(arena->window()), "MPI_Win_sync");
   std::uint64_t any = 0;
+  const auto peer_count = static_cast<std::size_t>(ranks);
+  std::vector<int> counts(peer_count), displacements(peer_count);
+  std::vector<std::size_t> start(peer_count);  // rank r's record in `all`, in units
+  std::size_t units = 0;
   for (int r = 0; r < ranks; ++r) {
-    std::uint64_t h = 0;
-    std::memcpy(&h, all.data() + std::size_t(r) * record, sizeof h);
-    any |= h;
+    any |= headers[2 * std::size_t(r)];
+    const std::size_t length = std::size_t(headers[2 * std::size_t(r) + 1]);
+    start[std::size_t(r)] = units;
+    counts[std::size_t(r)] = int(length * sizeof(PixelRect));
+    displacements[std::size_t(r)] = int(units * sizeof(PixelRect));
+    units += length;
   }
   if (any != 0) {
     if (!forced) return std::nullopt;  // outputs taken here go back to the arena
@@ -210,11 +231,17 @@ std::optional<std::vector<Image>> shared_composite(CompositeContext& context,
                                ? "an input image does not lie in the context's arena"
                                : "an owner's arena segment has no room for its outputs"));
   }
+  std::vector<PixelRect> all(units);
+  check_mpi(MPI_Allgatherv(send.data(), int(send.size() * sizeof(PixelRect)), MPI_BYTE, all.data(),
+                           counts.data(), displacements.data(), MPI_BYTE, comm.handle()),
+            "MPI_Allgatherv");
+  check_mpi(MPI_Win_sync(arena->window()), "MPI_Win_sync");
   auto placed = [&](int rank, std::size_t i) {
-    Placed p;
-    std::memcpy(&p, all.data() + std::size_t(rank) * record + sizeof header + i * sizeof(Placed),
-                sizeof p);
-    return p;
+    const PixelRect* record = all.data() + start[std::size_t(rank)];
+    Entry e;
+    std::memcpy(static_cast<void*>(&e), record + kEntryUnits * i, sizeof e);
+    const PixelRect* drawn = record + kEntryUnits * n + e.first;
+    return Placed{e.input, e.output, {drawn, e.bands}, {drawn + e.bands, e.output_bands}};
   };
 
   // This rank's share of the batch's rows, as one long run of rows.
@@ -234,12 +261,12 @@ std::optional<std::vector<Image>> shared_composite(CompositeContext& context,
         peers[std::size_t(r)] = placed(r, i);
         const Placed& p = peers[std::size_t(r)];
         sources[std::size_t(r)] = {pixels_at(arena->segment(r) + p.input, shape),
-                                   BandCursor({p.drawn, p.bands})};
+                                   BandCursor(p.drawn)};
       }
       const Placed& owner = peers[std::size_t(owners[i])];
       const PixelsCRef out = pixels_at(arena->segment(owners[i]) + owner.output, shape);
-      composite_rows(sources, BandCursor({owner.output_drawn, owner.output_bands}), int(a - row0),
-                     int(b - row0), std::size_t(shape.width()),
+      composite_rows(sources, BandCursor(owner.output_drawn), int(a - row0), int(b - row0),
+                     std::size_t(shape.width()),
                      {const_cast<float*>(out.depth), const_cast<std::uint32_t*>(out.payload),
                       out.plane_stride},
                      shape.planes());
@@ -253,8 +280,7 @@ std::optional<std::vector<Image>> shared_composite(CompositeContext& context,
     if (!outputs[i]) continue;
     std::vector<BandCursor> drawn;
     for (int r = 0; r < ranks; ++r) {
-      const Placed& p = peers[std::size_t(r)] = placed(r, i);
-      drawn.emplace_back(std::span<const PixelRect>(p.drawn, p.bands));
+      drawn.emplace_back(placed(r, i).drawn);
     }
     narrow_output(*outputs[i], drawn);
     owned.push_back(std::move(*outputs[i]));
