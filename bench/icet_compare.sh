@@ -8,6 +8,8 @@
 #
 #   flock -x /work/cpu.lock bench/icet_compare.sh     (BUILD=build IMAGES=20 RES=1024x768)
 #
+# JOBS (default "imbalanced-2 imbalanced-4 mesh-2 with-png") picks which of the jobs below run.
+#
 # Needs a build configured with -DIceT_DIR=<IceT install>/lib (docs/PERFORMANCE.md,
 # "Compositing against IceT"); without it says so and exits 2. Per job it prints, in ms per
 # image: icet_compare's passes 1 (cold) and 3 (steady) of IceT, C(i) and the batch on the
@@ -132,9 +134,17 @@ table("shared", "_shared", False)
 PY
 }
 
-job imbalanced-2 2 imbalanced
-job imbalanced-4 4 imbalanced
-job mesh-2 2 "mesh:$mesh"
+jobs=" ${JOBS:-imbalanced-2 imbalanced-4 mesh-2 with-png} "
+for j in $jobs; do
+  case $j in
+    imbalanced-2 | imbalanced-4 | mesh-2 | with-png) ;;
+    *) echo "JOBS: unknown job '$j' (allowed: imbalanced-2 imbalanced-4 mesh-2 with-png)" >&2; exit 2 ;;
+  esac
+done
+[[ $jobs == *" imbalanced-2 "* ]] && job imbalanced-2 2 imbalanced
+[[ $jobs == *" imbalanced-4 "* ]] && job imbalanced-4 4 imbalanced
+[[ $jobs == *" mesh-2 "* ]] && job mesh-2 2 "mesh:$mesh"
+[[ $jobs == *" with-png "* ]] || exit 0
 
 # What composite_seconds measures when PNG writes share the cores (A1: every C(i) after the
 # first beside the write of image i-1 on rank 0): the time compositing ran, and apart the
