@@ -5,6 +5,7 @@
 //   mpiexec -n 2 bench/composite_bench [--size 1024] [--quick] [--cache-mib 2048]
 //                                       [--warm-heap] [--chunk-words W] [--only TYPE/ALGORITHM]
 //                                       [--transport messages|shared] [--inputs K]
+//                                       [--stream-above-mib M]
 //
 // --inputs K: each rank's sub-images of consecutive images cycle through K
 // distinct ones (default 1: one sub-image stands for every image, and stays
@@ -12,7 +13,8 @@
 // composite reads sub-images no earlier one left in the 32 MiB L3, as in a
 // run whose images are rendered before they are composited; the "limit"
 // rows are then the memory-bandwidth bound of the same bytes (see
-// stream_limit()).
+// stream_image()). --stream-above-mib sets the context's stream_outputs_above
+// (in-place composites whose outputs exceed it write them past the cache).
 //
 // --transport shared composites in place through a node-shared arena
 // (composite/shared_arena.hpp) holding the sub-image and every output of
@@ -179,35 +181,50 @@ void stream_image(std::span<const Image> ring, std::size_t first_input, Image& o
   const std::size_t w = std::size_t(out.width()), h = std::size_t(out.height());
   const std::size_t y0 = h * std::size_t(rank) / std::size_t(ranks);
   const std::size_t y1 = h * std::size_t(rank + 1) / std::size_t(ranks);
-  const std::size_t begin = y0 * w, count = (y1 - y0) * w;
   auto* block = static_cast<std::uint32_t*>(const_cast<void*>(out.block()));
   const std::size_t planes = std::size_t(1 + out.planes());
-  // Folded a chunk at a time in L1, so that any P reads each input once.
-  constexpr std::size_t kChunk = 1024;
-  alignas(64) std::uint32_t fold[kChunk];
-  for (std::size_t k = 0; k < planes; ++k) {
-    const std::size_t at = k * out.pixels() + begin;
-    for (std::size_t c = 0; c < count; c += kChunk) {
-      const std::size_t m = std::min(kChunk, count - c);
-      const auto* __restrict a =
-          static_cast<const std::uint32_t*>(ring[first_input % ring.size()].block()) + at + c;
-#pragma omp simd
-      for (std::size_t i = 0; i < m; ++i) fold[i] = a[i];
-      for (int q = 1; q < ranks; ++q) {
-        const auto* __restrict b = static_cast<const std::uint32_t*>(
-                                       ring[(first_input + std::size_t(q)) % ring.size()].block()) +
-                                   at + c;
-#pragma omp simd
-        for (std::size_t i = 0; i < m; ++i) fold[i] ^= b[i];
-      }
-      std::uint32_t* __restrict dst = block + at + c;
-      if (streaming && m % 4 == 0 && reinterpret_cast<std::uintptr_t>(dst) % 16 == 0) {
-        for (std::size_t i = 0; i < m; i += 4) {
+  auto input = [&](int q, std::size_t at) {
+    return static_cast<const std::uint32_t*>(
+               ring[(first_input + std::size_t(q)) % ring.size()].block()) +
+           at;
+  };
+  // Row by row, every plane of a row in turn, as composite_rows walks them;
+  // two inputs in one pass, more folded into the row in L1 (each input is
+  // read once from memory).
+  std::vector<std::uint32_t> fold(ranks > 2 ? w : 0);
+  for (std::size_t y = y0; y < y1; ++y) {
+    for (std::size_t k = 0; k < planes; ++k) {
+      const std::size_t at = k * out.pixels() + y * w;
+      const std::uint32_t* __restrict a = input(0, at);
+      const std::uint32_t* __restrict b = ranks > 1 ? input(1, at) : a;
+      std::uint32_t* __restrict dst = block + at;
+      const bool aligned = w % 4 == 0 && reinterpret_cast<std::uintptr_t>(dst) % 16 == 0 &&
+                           reinterpret_cast<std::uintptr_t>(a) % 16 == 0 &&
+                           reinterpret_cast<std::uintptr_t>(b) % 16 == 0;
+      if (ranks <= 2 && streaming && aligned) {
+        for (std::size_t i = 0; i < w; i += 4) {
           _mm_stream_si128(reinterpret_cast<__m128i*>(dst + i),
-                           _mm_load_si128(reinterpret_cast<const __m128i*>(fold + i)));
+                           _mm_xor_si128(_mm_load_si128(reinterpret_cast<const __m128i*>(a + i)),
+                                         _mm_load_si128(reinterpret_cast<const __m128i*>(b + i))));
+        }
+        continue;
+      }
+      std::uint32_t* __restrict into = ranks <= 2 ? dst : fold.data();
+#pragma omp simd
+      for (std::size_t i = 0; i < w; ++i) into[i] = a[i] ^ b[i];
+      if (ranks <= 2) continue;
+      for (int q = 2; q < ranks; ++q) {
+        const std::uint32_t* __restrict e = input(q, at);
+#pragma omp simd
+        for (std::size_t i = 0; i < w; ++i) into[i] ^= e[i];
+      }
+      if (streaming && aligned) {
+        for (std::size_t i = 0; i < w; i += 4) {
+          _mm_stream_si128(reinterpret_cast<__m128i*>(dst + i),
+                           _mm_loadu_si128(reinterpret_cast<const __m128i*>(into + i)));
         }
       } else {
-        std::memcpy(dst, fold, m * sizeof(std::uint32_t));
+        std::copy_n(into, w, dst);
       }
     }
   }
@@ -300,8 +317,9 @@ int main(int argc, char** argv) {
     bool warm_heap = false;
     std::size_t cache_mib = 2048;
     std::size_t chunk_words = cinesched::CompositeContext::kDefaultChunkWords;
-    std::string only;  // "static/radix-k": the dense rows of one type and algorithm
-    int inputs = 1;    // distinct sub-images per rank, cycled through
+    std::string only;      // "static/radix-k": the dense rows of one type and algorithm
+    int inputs = 1;        // distinct sub-images per rank, cycled through
+    long stream_mib = -1;  // CompositeContext::stream_outputs_above in MiB; -1: its default
     cinesched::CompositeTransport transport = cinesched::CompositeTransport::messages;
     for (int i = 1; i < argc; ++i) {
       const std::string arg = argv[i];
@@ -317,6 +335,8 @@ int main(int argc, char** argv) {
         chunk_words = std::stoul(argv[++i]);
       } else if (arg == "--inputs" && i + 1 < argc && std::stoi(argv[i + 1]) >= 1) {
         inputs = std::stoi(argv[++i]);
+      } else if (arg == "--stream-above-mib" && i + 1 < argc) {
+        stream_mib = std::stol(argv[++i]);
       } else if (arg == "--only" && i + 1 < argc) {
         only = argv[++i];
       } else if (arg == "--transport" && i + 1 < argc &&
@@ -327,7 +347,7 @@ int main(int argc, char** argv) {
           std::fprintf(stderr,
                        "usage: composite_bench [--size N] [--quick] [--cache-mib M] "
                        "[--warm-heap] [--chunk-words W] [--only TYPE/ALGORITHM] "
-                       "[--transport messages|shared] [--inputs K]\n");
+                       "[--transport messages|shared] [--inputs K] [--stream-above-mib M]\n");
         }
         MPI_Finalize();
         return 2;
@@ -338,6 +358,7 @@ int main(int argc, char** argv) {
       mallopt(M_TRIM_THRESHOLD, INT_MAX);
     }
     cinesched::CompositeContext context(comm, cache_mib << 20, chunk_words);
+    if (stream_mib >= 0) context.stream_outputs_above = std::size_t(stream_mib) << 20;
     const bool shared = transport == cinesched::CompositeTransport::shared;
     const std::vector<int> batch_sizes = {10, 40};
     // The sub-images and the largest batch's outputs, all on one rank.
@@ -359,9 +380,10 @@ int main(int argc, char** argv) {
     if (root) {
       std::printf(
           "composite_bench: %d ranks (%d on this node), %dx%d images, dense sub-images, "
-          "buffer cache %zu MiB, %s heap, transport %s, %d distinct sub-image(s) per rank\n",
+          "buffer cache %zu MiB, %s heap, transport %s, %d distinct sub-image(s) per rank, "
+          "in-place outputs past the cache above %zu MiB\n",
           ranks, on_node, size, size, cache_mib, warm_heap ? "warm" : "default",
-          std::string(to_string(transport)).c_str(), inputs);
+          std::string(to_string(transport)).c_str(), inputs, context.stream_outputs_above >> 20);
       // Both conventions: the 49 and 21 GB/s count read + write
       // bytes and both directions.
       std::printf(
