@@ -927,6 +927,43 @@ TEST(SharedComposite, OutputsWrittenPastTheCacheMatchTheMessagePath) {
   EXPECT_EQ(ctx.shared_arena()->used_bytes(), 0u) << "every block went back";
 }
 
+// A batch whose pixels all lie in one image (the others empty on every
+// rank): the ranks' shares are cut by work, so most of that one image's rows
+// go to different ranks and every empty image to one. Every row is still
+// composited once: the same pixels as the message path.
+TEST(SharedComposite, AnImbalancedBatchIsSplitByWorkAndStillWhole) {
+  const Comm comm = world();
+  CompositeContext ctx(comm);
+  SHARE_NODE_MEMORY_OR_SKIP(ctx, std::size_t(8) << 20);
+  SharedArena& arena = *ctx.shared_arena();
+  for (ImageType type : kTypes) {
+    for (int full : {0, 3, 5}) {
+      std::vector<Image> locals;
+      for (int i = 0; i < 6; ++i) {
+        const Size size = size_of(i);
+        locals.push_back(
+            in_arena(arena, i == full ? make_subimage(type, size, comm.rank(), i, kDenseSeeds + 7)
+                                      : Image(type, size.width, size.height)));
+      }
+      std::vector<const Image*> ptrs;
+      for (const Image& im : locals) ptrs.push_back(&im);
+      const std::vector<int> owners = default_owners(6, comm.size());
+      CompositeOptions options;
+      options.transport = CompositeTransport::shared;
+      CompositeStats stats;
+      const std::vector<Image> shared = multi_composite(ctx, ptrs, owners, options, stats);
+      options.transport = CompositeTransport::messages;
+      const std::vector<Image> messages = multi_composite(ctx, ptrs, owners, options, stats);
+      ASSERT_EQ(shared.size(), messages.size());
+      for (std::size_t j = 0; j < shared.size(); ++j) {
+        EXPECT_EQ(mismatches(shared[j], messages[j]), 0u)
+            << to_string(type) << " full image " << full << " owned image " << j;
+      }
+    }
+  }
+  EXPECT_EQ(arena.used_bytes(), 0u);
+}
+
 // Outputs recycled without clearing (as a Session's pool hands them back):
 // only their drawn bands hold stale pixels, and the next composite clears
 // those it does not overwrite.
