@@ -877,28 +877,35 @@ void check_shared_batch(CompositeContext& ctx, CompositeOptions options, ImageTy
     }                                                     \
   } while (0)
 
+// C(i) at both ends, and batches with default, scattered, all-on-one-rank
+// owners and dense sub-images.
+void check_owner_patterns(CompositeContext& ctx, const CompositeOptions& options, ImageType type,
+                          const std::string& what) {
+  const int ranks = ctx.comm().size();
+  std::vector<int> scattered(7);
+  for (int i = 0; i < 7; ++i) scattered[i] = (3 * i + 1) % ranks;
+  for (int root : {0, ranks - 1}) {
+    check_shared_batch(ctx, options, type, 1, {root}, 1,
+                       what + " C(i) root " + std::to_string(root));
+  }
+  check_shared_batch(ctx, options, type, 7, default_owners(7, ranks), 3, what + " MC");
+  check_shared_batch(ctx, options, type, 7, scattered, 5, what + " scattered owners");
+  check_shared_batch(ctx, options, type, 5, std::vector<int>(5, ranks - 1), 9,
+                     what + " all on the last rank");
+  check_shared_batch(ctx, options, type, 3, default_owners(3, ranks), kDenseSeeds + 1,
+                     what + " dense");
+}
+
 TEST(SharedComposite, EveryAlgorithmTypeAndOwnerPatternMatchesTheMessagePath) {
   const Comm comm = world();
   CompositeContext ctx(comm);
   SHARE_NODE_MEMORY_OR_SKIP(ctx, std::size_t(8) << 20);
-  const int ranks = comm.size();
-  std::vector<int> scattered(7);
-  for (int i = 0; i < 7; ++i) scattered[i] = (3 * i + 1) % ranks;
   for (const CompositorEntry& e : compositors()) {
     for (ImageType type : kTypes) {
       CompositeOptions options;
       options.algorithm = e.kind;
-      const std::string what = std::string(e.name) + " " + std::string(to_string(type));
-      for (int root : {0, ranks - 1}) {
-        check_shared_batch(ctx, options, type, 1, {root}, 1,
-                           what + " C(i) root " + std::to_string(root));
-      }
-      check_shared_batch(ctx, options, type, 7, default_owners(7, ranks), 3, what + " MC");
-      check_shared_batch(ctx, options, type, 7, scattered, 5, what + " scattered owners");
-      check_shared_batch(ctx, options, type, 5, std::vector<int>(5, ranks - 1), 9,
-                         what + " all on the last rank");
-      check_shared_batch(ctx, options, type, 3, default_owners(3, ranks), kDenseSeeds + 1,
-                         what + " dense");
+      check_owner_patterns(ctx, options, type,
+                           std::string(e.name) + " " + std::string(to_string(type)));
     }
   }
   EXPECT_EQ(ctx.shared_arena()->used_bytes(), 0u) << "every block went back";
@@ -912,17 +919,8 @@ TEST(SharedComposite, OutputsWrittenPastTheCacheMatchTheMessagePath) {
   SHARE_NODE_MEMORY_OR_SKIP(ctx, std::size_t(8) << 20);
   EXPECT_GT(ctx.stream_outputs_above, 0u);
   ctx.stream_outputs_above = 0;
-  const int ranks = comm.size();
-  std::vector<int> scattered(7);
-  for (int i = 0; i < 7; ++i) scattered[i] = (3 * i + 1) % ranks;
   for (ImageType type : kTypes) {
-    const std::string what = "streamed " + std::string(to_string(type));
-    CompositeOptions options;
-    check_shared_batch(ctx, options, type, 1, {0}, 1, what + " C(i)");
-    check_shared_batch(ctx, options, type, 7, default_owners(7, ranks), 3, what + " MC");
-    check_shared_batch(ctx, options, type, 7, scattered, 5, what + " scattered owners");
-    check_shared_batch(ctx, options, type, 3, default_owners(3, ranks), kDenseSeeds + 1,
-                       what + " dense");
+    check_owner_patterns(ctx, {}, type, "streamed " + std::string(to_string(type)));
   }
   EXPECT_EQ(ctx.shared_arena()->used_bytes(), 0u) << "every block went back";
 }
