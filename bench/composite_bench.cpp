@@ -5,7 +5,6 @@
 //   mpiexec -n 2 bench/composite_bench [--size 1024] [--quick] [--cache-mib 2048]
 //                                       [--warm-heap] [--chunk-words W] [--only TYPE/ALGORITHM]
 //                                       [--transport messages|shared] [--inputs K]
-//                                       [--stream-above-mib M]
 //
 // --inputs K: each rank's sub-images of consecutive images cycle through K
 // distinct ones (default 1: one sub-image stands for every image, and stays
@@ -13,8 +12,7 @@
 // composite reads sub-images no earlier one left in the 32 MiB L3, as in a
 // run whose images are rendered before they are composited; the "limit"
 // rows are then the memory-bandwidth bound of the same bytes (see
-// stream_image()). --stream-above-mib sets the context's stream_outputs_above
-// (in-place composites whose outputs exceed it write them past the cache).
+// stream_image()).
 //
 // --transport shared composites in place through a node-shared arena
 // (composite/shared_arena.hpp) holding the sub-image and every output of
@@ -317,9 +315,8 @@ int main(int argc, char** argv) {
     bool warm_heap = false;
     std::size_t cache_mib = 2048;
     std::size_t chunk_words = cinesched::CompositeContext::kDefaultChunkWords;
-    std::string only;      // "static/radix-k": the dense rows of one type and algorithm
-    int inputs = 1;        // distinct sub-images per rank, cycled through
-    long stream_mib = -1;  // CompositeContext::stream_outputs_above in MiB; -1: its default
+    std::string only;  // "static/radix-k": the dense rows of one type and algorithm
+    int inputs = 1;    // distinct sub-images per rank, cycled through
     cinesched::CompositeTransport transport = cinesched::CompositeTransport::messages;
     for (int i = 1; i < argc; ++i) {
       const std::string arg = argv[i];
@@ -335,8 +332,6 @@ int main(int argc, char** argv) {
         chunk_words = std::stoul(argv[++i]);
       } else if (arg == "--inputs" && i + 1 < argc && std::stoi(argv[i + 1]) >= 1) {
         inputs = std::stoi(argv[++i]);
-      } else if (arg == "--stream-above-mib" && i + 1 < argc) {
-        stream_mib = std::stol(argv[++i]);
       } else if (arg == "--only" && i + 1 < argc) {
         only = argv[++i];
       } else if (arg == "--transport" && i + 1 < argc &&
@@ -347,7 +342,7 @@ int main(int argc, char** argv) {
           std::fprintf(stderr,
                        "usage: composite_bench [--size N] [--quick] [--cache-mib M] "
                        "[--warm-heap] [--chunk-words W] [--only TYPE/ALGORITHM] "
-                       "[--transport messages|shared] [--inputs K] [--stream-above-mib M]\n");
+                       "[--transport messages|shared] [--inputs K]\n");
         }
         MPI_Finalize();
         return 2;
@@ -358,7 +353,6 @@ int main(int argc, char** argv) {
       mallopt(M_TRIM_THRESHOLD, INT_MAX);
     }
     cinesched::CompositeContext context(comm, cache_mib << 20, chunk_words);
-    if (stream_mib >= 0) context.stream_outputs_above = std::size_t(stream_mib) << 20;
     const bool shared = transport == cinesched::CompositeTransport::shared;
     const std::vector<int> batch_sizes = {10, 40};
     // The sub-images and the largest batch's outputs, all on one rank.
@@ -380,10 +374,9 @@ int main(int argc, char** argv) {
     if (root) {
       std::printf(
           "composite_bench: %d ranks (%d on this node), %dx%d images, dense sub-images, "
-          "buffer cache %zu MiB, %s heap, transport %s, %d distinct sub-image(s) per rank, "
-          "in-place outputs past the cache above %zu MiB\n",
+          "buffer cache %zu MiB, %s heap, transport %s, %d distinct sub-image(s) per rank\n",
           ranks, on_node, size, size, cache_mib, warm_heap ? "warm" : "default",
-          std::string(to_string(transport)).c_str(), inputs, context.stream_outputs_above >> 20);
+          std::string(to_string(transport)).c_str(), inputs);
       // Both conventions: the 49 and 21 GB/s count read + write
       // bytes and both directions.
       std::printf(

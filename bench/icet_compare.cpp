@@ -254,7 +254,7 @@ std::size_t ties(const Comm& comm, const Image& mine) {
   return tied;
 }
 
-int run(const Comm& comm, const fs::path& dir, int passes, long stream_mib) {
+int run(const Comm& comm, const fs::path& dir, int passes) {
   SubImages mine = read_rank(dir, comm.rank());
   std::size_t n = mine.images.size(), most = n;
   MPI_Allreduce(MPI_IN_PLACE, &most, 1, MPI_UNSIGNED_LONG, MPI_MAX, comm.handle());
@@ -312,7 +312,6 @@ int run(const Comm& comm, const fs::path& dir, int passes, long stream_mib) {
   // The in-place path: the same sub-images copied into a node-shared arena
   // with room for the outputs of every image on one rank, recycled as above.
   CompositeContext shared(comm);
-  if (stream_mib >= 0) shared.stream_outputs_above = std::size_t(stream_mib) << 20;
   const std::size_t image_room =
       (cinesched::image_bytes(ImageType::static_color, width, height) + 63) / 64 * 64;
   if (!shared.share_node_memory(2 * n * image_room)) {
@@ -530,15 +529,11 @@ int main(int argc, char** argv) {
     CLI::App app("IceT beside cinesched on the sub-images of `cinesched render --dump-subimages`");
     std::string dump;
     int passes = 3;
-    long stream_mib = -1;
     app.add_option("--dump", dump, "the --dump-subimages directory (rankNNNN.json per rank)")
         ->required();
     app.add_option("--passes", passes, "composite every image this many times, 1..100")
         ->capture_default_str()
         ->check(CLI::Range(1, 100));
-    app.add_option("--stream-above-mib", stream_mib,
-                   "the in-place context's stream_outputs_above in MiB (default: its own)")
-        ->check(CLI::NonNegativeNumber);
     try {
       app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
@@ -547,7 +542,7 @@ int main(int argc, char** argv) {
       return e.get_exit_code() == 0 ? 0 : 2;
     }
     try {
-      code = run(comm, dump, passes, stream_mib);
+      code = run(comm, dump, passes);
     } catch (const std::exception& e) {
       std::fprintf(stderr, "rank %d: %s\n", comm.rank(), e.what());
       MPI_Abort(MPI_COMM_WORLD, 1);

@@ -1,11 +1,9 @@
 #include "composite/compositor.hpp"
 
 #include <mpi.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <climits>
-#include <fstream>
 #include <stdexcept>
 #include <string>
 
@@ -68,30 +66,6 @@ CompositeContext::CompositeContext(const Comm& comm, std::size_t cache_bytes,
       chunk_words_(std::clamp(chunk_words, std::size_t(16), std::size_t(INT_MAX))) {}
 
 CompositeContext::~CompositeContext() = default;
-
-std::size_t CompositeContext::last_level_cache_bytes() {
-  // Linux's sysfs knows the cache a core shares (glibc's sysconf reports the
-  // whole package's on some CPUs and VMs: 384 MiB here, where a core sees 32).
-  int best_level = 0;
-  std::size_t bytes = 0;
-  for (int index = 0; index < 8; ++index) {
-    const std::string dir = "/sys/devices/system/cpu/cpu0/cache/index" + std::to_string(index);
-    std::ifstream level_file(dir + "/level"), size_file(dir + "/size");
-    int level = 0;
-    std::size_t size = 0;
-    std::string unit;
-    if (!(level_file >> level) || !(size_file >> size)) continue;
-    size_file >> unit;
-    size *= unit == "K" ? 1024 : unit == "M" ? std::size_t(1) << 20 : 1;
-    if (level >= best_level && size > 0) {
-      best_level = level;
-      bytes = size;
-    }
-  }
-  if (bytes > 0) return bytes;
-  const long l3 = sysconf(_SC_LEVEL3_CACHE_SIZE);
-  return l3 > 0 ? std::size_t(l3) : std::size_t(32) << 20;
-}
 
 bool CompositeContext::share_node_memory(std::size_t bytes, std::string* why) {
   arena_.reset();

@@ -111,14 +111,6 @@ class CompositeContext {
   /// The same for the in-place path, whose outputs must lie in the arena:
   /// nullopt where there is no room. Empty: new blocks of the arena.
   std::function<std::optional<Image>(ImageType, int, int)> new_shared_image;
-  /// An in-place composite whose outputs come to more bytes than this writes
-  /// them past the cache (non-temporal stores): none of them is read before
-  /// the cache would have evicted it, and a store through the cache first
-  /// reads the line it writes. Smaller ones (a C(i) whose image is written
-  /// out next) stay in the cache. By default the last-level cache's size
-  /// (32 MiB where the system does not say).
-  std::size_t stream_outputs_above = last_level_cache_bytes();
-  static std::size_t last_level_cache_bytes();
 
  private:
   Comm comm_;

@@ -1,13 +1,7 @@
 #include "composite/pixel_kernels.hpp"
 
 #include <algorithm>
-#include <bit>
-#include <cstdint>
 #include <cstring>
-
-#if defined(__SSE2__)
-#include <emmintrin.h>
-#endif
 
 namespace cinesched {
 namespace {
@@ -116,30 +110,6 @@ void composite_over_dispatch(PixelsRef dst, PixelsCRef under, PixelsCRef src, st
   }
 }
 
-// Words [0, n) of dst from src (or all `fill` if src is null): the 16-byte
-// aligned middle with non-temporal stores, the ends with plain ones. Byte
-// pointers and memcpy: the depth plane's words are floats.
-void stream_words(std::byte* dst, const std::byte* src, std::uint32_t fill, std::size_t n) {
-  auto one = [&](std::size_t k) {
-    if (src != nullptr) {
-      std::memcpy(dst + 4 * k, src + 4 * k, 4);
-    } else {
-      std::memcpy(dst + 4 * k, &fill, 4);
-    }
-  };
-  std::size_t i = 0;
-#if defined(__SSE2__)
-  for (; i < n && reinterpret_cast<std::uintptr_t>(dst + 4 * i) % 16 != 0; ++i) one(i);
-  const __m128i filled = _mm_set1_epi32(int(fill));
-  for (; i + 4 <= n; i += 4) {
-    const __m128i v =
-        src != nullptr ? _mm_loadu_si128(reinterpret_cast<const __m128i*>(src + 4 * i)) : filled;
-    _mm_stream_si128(reinterpret_cast<__m128i*>(dst + 4 * i), v);
-  }
-#endif
-  for (; i < n; ++i) one(i);
-}
-
 }  // namespace
 
 void composite_into(PixelsRef dst, PixelsCRef src, std::size_t count, int planes,
@@ -166,33 +136,6 @@ void copy_pixels(PixelsRef dst, PixelsCRef src, std::size_t count, int planes) {
 void fill_background(PixelsRef dst, std::size_t count, int planes) {
   std::fill_n(dst.depth, count, kBackgroundDepth);
   for (int k = 0; k < planes; ++k) std::fill_n(dst.payload + k * dst.plane_stride, count, 0u);
-}
-
-void stream_pixels(PixelsRef dst, PixelsCRef src, std::size_t count, int planes) {
-  if (count == 0) return;
-  auto bytes = [](auto* p) { return reinterpret_cast<std::byte*>(p); };
-  auto cbytes = [](const auto* p) { return reinterpret_cast<const std::byte*>(p); };
-  stream_words(bytes(dst.depth), cbytes(src.depth), 0, count);
-  for (int k = 0; k < planes; ++k) {
-    stream_words(bytes(dst.payload + k * dst.plane_stride),
-                 cbytes(src.payload + k * src.plane_stride), 0, count);
-  }
-}
-
-void stream_background(PixelsRef dst, std::size_t count, int planes) {
-  if (count == 0) return;
-  stream_words(reinterpret_cast<std::byte*>(dst.depth), nullptr,
-               std::bit_cast<std::uint32_t>(kBackgroundDepth), count);
-  for (int k = 0; k < planes; ++k) {
-    stream_words(reinterpret_cast<std::byte*>(dst.payload + k * dst.plane_stride), nullptr, 0,
-                 count);
-  }
-}
-
-void stream_fence() {
-#if defined(__SSE2__)
-  _mm_sfence();
-#endif
 }
 
 }  // namespace cinesched

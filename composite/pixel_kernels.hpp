@@ -57,13 +57,4 @@ void copy_pixels(PixelsRef dst, PixelsCRef src, std::size_t count, int planes);
 /// Makes `count` pixels of dst background (depth +inf, payload 0).
 void fill_background(PixelsRef dst, std::size_t count, int planes);
 
-/// copy_pixels and fill_background with stores that go past the cache
-/// (non-temporal, where the CPU has them): for outputs nobody reads before
-/// the cache would have evicted them, which then cost no read of their lines
-/// before the write. Call stream_fence() before another thread or process
-/// reads what they wrote.
-void stream_pixels(PixelsRef dst, PixelsCRef src, std::size_t count, int planes);
-void stream_background(PixelsRef dst, std::size_t count, int planes);
-void stream_fence();
-
 }  // namespace cinesched

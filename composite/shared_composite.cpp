@@ -74,13 +74,10 @@ struct Source {
 // from the leftmost to the rightmost edge of the sources' bands and of the
 // output's own (`prior`, outside which it is background already), each
 // once: columns no source covers as background, columns one covers as a
-// copy, the rest as the nearest fragment of the sources covering them. With
-// a `scratch` row (depth non-null), every write goes past the cache
-// (pixel_kernels.hpp), composites by way of the scratch row.
+// copy, the rest as the nearest fragment of the sources covering them.
 void composite_rows(std::vector<Source>& sources, BandCursor prior, int y0, int y1,
-                    std::size_t width, PixelsRef out, int planes, PixelsRef scratch) {
+                    std::size_t width, PixelsRef out, int planes) {
   const std::size_t ranks = sources.size();
-  const bool streaming = scratch.depth != nullptr;
   std::vector<int> cuts;
   std::vector<std::pair<int, int>> columns(ranks);  // this row's [x0, x1) by rank
   std::vector<std::size_t> covering;
@@ -111,18 +108,13 @@ void composite_rows(std::vector<Source>& sources, BandCursor prior, int y0, int 
         return PixelsCRef{p.depth + at, p.payload + at, p.plane_stride};
       };
       if (covering.empty()) {
-        streaming ? stream_background(dst, n, planes) : fill_background(dst, n, planes);
+        fill_background(dst, n, planes);
       } else if (covering.size() == 1) {
-        streaming ? stream_pixels(dst, from(covering[0]), n, planes)
-                  : copy_pixels(dst, from(covering[0]), n, planes);
+        copy_pixels(dst, from(covering[0]), n, planes);
       } else {
-        const PixelsRef into = streaming ? scratch : dst;
-        composite_over(into, from(covering[0]), from(covering[1]), n, planes, false);
+        composite_over(dst, from(covering[0]), from(covering[1]), n, planes, false);
         for (std::size_t k = 2; k < covering.size(); ++k) {
-          composite_into(into, from(covering[k]), n, planes, false);
-        }
-        if (streaming) {
-          stream_pixels(dst, {scratch.depth, scratch.payload, scratch.plane_stride}, n, planes);
+          composite_into(dst, from(covering[k]), n, planes, false);
         }
       }
     }
@@ -306,19 +298,6 @@ std::optional<std::vector<Image>> shared_composite(CompositeContext& context,
   };
   const std::size_t first = cut(me);
   const std::size_t last = me + 1 == ranks ? work.size() - 1 : cut(me + 1);
-  // A batch whose outputs outgrow the cache has none of them read before
-  // it evicted them: those are written past it.
-  std::size_t output_bytes = 0;
-  int widest = 0;
-  for (const Image* image : locals) {
-    output_bytes += image->bytes();
-    widest = std::max(widest, image->width());
-  }
-  const bool streaming = output_bytes > context.stream_outputs_above;
-  const int planes = n > 0 ? locals.front()->planes() : 0;
-  std::vector<float> scratch_depth(streaming ? std::size_t(widest) : 0);
-  std::vector<std::uint32_t> scratch_payload(streaming ? std::size_t(widest) * planes : 0);
-  const PixelsRef scratch{scratch_depth.data(), scratch_payload.data(), std::size_t(widest)};
   std::vector<Placed> peers(static_cast<std::size_t>(ranks));
   std::vector<Source> sources(static_cast<std::size_t>(ranks));
   std::size_t row0 = 0;  // the long run's row where image i starts
@@ -339,11 +318,10 @@ std::optional<std::vector<Image>> shared_composite(CompositeContext& context,
                      std::size_t(shape.width()),
                      {const_cast<float*>(out.depth), const_cast<std::uint32_t*>(out.payload),
                       out.plane_stride},
-                     shape.planes(), scratch);
+                     shape.planes());
     }
     row0 += std::size_t(shape.height());
   }
-  if (streaming) stream_fence();
   // Every share is in its owner's image, and nobody reads a sub-image now.
   arena->synchronise();
   std::vector<Image> owned;

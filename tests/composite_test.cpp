@@ -188,44 +188,6 @@ TEST(PixelKernels, KeepTheSmallestDepthThenPayloadForEveryPlaneCount) {
   }
 }
 
-// The streaming kernels write what copy_pixels and fill_background write, at
-// every alignment of the destination and every length around a vector's,
-// and nothing outside the pixels they are given.
-TEST(PixelKernels, StreamingStoresWriteWhatPlainOnesDo) {
-  std::mt19937 rng(11);
-  for (int planes : {1, 3}) {
-    const std::size_t stride = 64;
-    std::vector<float> sd(stride);
-    std::vector<std::uint32_t> sp(stride * planes);
-    for (auto& d : sd) d = float(rng() % 100);
-    for (auto& w : sp) w = rng();
-    for (std::size_t offset = 0; offset < 5; ++offset) {
-      for (std::size_t n : {0u, 1u, 3u, 4u, 5u, 8u, 17u, 40u}) {
-        for (bool fill : {false, true}) {
-          std::vector<float> dd(stride, -1.0f), expect_d(stride, -1.0f);
-          std::vector<std::uint32_t> dp(stride * planes, 0xdeadu), expect_p = dp;
-          const PixelsRef dst{dd.data() + offset, dp.data() + offset, stride};
-          const PixelsRef expect{expect_d.data() + offset, expect_p.data() + offset, stride};
-          const PixelsCRef src{sd.data() + 3, sp.data() + 3, stride};
-          if (fill) {
-            stream_background(dst, n, planes);
-            fill_background(expect, n, planes);
-          } else {
-            stream_pixels(dst, src, n, planes);
-            copy_pixels(expect, src, n, planes);
-          }
-          stream_fence();
-          const std::string what = "planes " + std::to_string(planes) + " offset " +
-                                   std::to_string(offset) + " n " + std::to_string(n) +
-                                   (fill ? " fill" : " copy");
-          EXPECT_EQ(dd, expect_d) << what;
-          EXPECT_EQ(dp, expect_p) << what;
-        }
-      }
-    }
-  }
-}
-
 // ---------------------------------------------------------------- encoding
 
 TEST(ActivePixels, RoundTripAcrossDifferentSegmentations) {
@@ -911,20 +873,6 @@ TEST(SharedComposite, EveryAlgorithmTypeAndOwnerPatternMatchesTheMessagePath) {
   EXPECT_EQ(ctx.shared_arena()->used_bytes(), 0u) << "every block went back";
 }
 
-// Outputs written past the cache (as a batch larger than the cache writes
-// them; here forced on small ones) hold the same pixels.
-TEST(SharedComposite, OutputsWrittenPastTheCacheMatchTheMessagePath) {
-  const Comm comm = world();
-  CompositeContext ctx(comm);
-  SHARE_NODE_MEMORY_OR_SKIP(ctx, std::size_t(8) << 20);
-  EXPECT_GT(ctx.stream_outputs_above, 0u);
-  ctx.stream_outputs_above = 0;
-  for (ImageType type : kTypes) {
-    check_owner_patterns(ctx, {}, type, "streamed " + std::string(to_string(type)));
-  }
-  EXPECT_EQ(ctx.shared_arena()->used_bytes(), 0u) << "every block went back";
-}
-
 // A batch whose pixels all lie in one image (the others empty on every
 // rank): the ranks' shares are cut by work, so most of that one image's rows
 // go to different ranks and every empty image to one. Every row is still
@@ -981,33 +929,29 @@ TEST(SharedComposite, RecycledOutputsHoldNoStalePixels) {
     return arena.try_take(t, w, h);
   };
   const std::vector<int> owners = default_owners(4, comm.size());
-  for (const std::size_t stream_above : {ctx.stream_outputs_above, std::size_t(0)}) {
-    ctx.stream_outputs_above = stream_above;
-    for (ImageType type : kTypes) {
-      for (std::uint64_t seed : {51u, 52u, 53u, std::uint32_t(kDenseSeeds) + 5u, 54u}) {
-        std::vector<Image> locals;
-        std::vector<const Image*> ptrs;
-        for (int i = 0; i < 4; ++i) {
-          locals.push_back(in_arena(arena, make_subimage(type, size_of(i), comm.rank(), i, seed)));
-        }
-        for (const Image& im : locals) ptrs.push_back(&im);
-        CompositeStats stats;
-        std::vector<Image> owned = multi_composite(ctx, ptrs, owners, {}, stats);
-        std::size_t j = 0;
-        for (int i = 0; i < 4 && j < owned.size(); ++i) {
-          if (owners[i] != comm.rank()) continue;
-          const Image expect = reference(type, size_of(i), comm.size(), i, seed);
-          EXPECT_EQ(mismatches(owned[j], expect), 0u)
-              << "seed " << seed << " image " << i << " streamed above " << stream_above;
-          // Background outside what it says it drew.
-          Image narrowed = expect;
-          for (const PixelRect& band : owned[j].drawn()) narrowed.clear(band);
-          EXPECT_TRUE(narrowed == Image(type, expect.width(), expect.height()))
-              << "seed " << seed << " image " << i;
-          ++j;
-        }
-        for (Image& image : owned) spare.push_back(std::move(image));
+  for (ImageType type : kTypes) {
+    for (std::uint64_t seed : {51u, 52u, 53u, std::uint32_t(kDenseSeeds) + 5u, 54u}) {
+      std::vector<Image> locals;
+      std::vector<const Image*> ptrs;
+      for (int i = 0; i < 4; ++i) {
+        locals.push_back(in_arena(arena, make_subimage(type, size_of(i), comm.rank(), i, seed)));
       }
+      for (const Image& im : locals) ptrs.push_back(&im);
+      CompositeStats stats;
+      std::vector<Image> owned = multi_composite(ctx, ptrs, owners, {}, stats);
+      std::size_t j = 0;
+      for (int i = 0; i < 4 && j < owned.size(); ++i) {
+        if (owners[i] != comm.rank()) continue;
+        const Image expect = reference(type, size_of(i), comm.size(), i, seed);
+        EXPECT_EQ(mismatches(owned[j], expect), 0u) << "seed " << seed << " image " << i;
+        // Background outside what it says it drew.
+        Image narrowed = expect;
+        for (const PixelRect& band : owned[j].drawn()) narrowed.clear(band);
+        EXPECT_TRUE(narrowed == Image(type, expect.width(), expect.height()))
+            << "seed " << seed << " image " << i;
+        ++j;
+      }
+      for (Image& image : owned) spare.push_back(std::move(image));
     }
   }
   spare.clear();
