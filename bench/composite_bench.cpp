@@ -10,9 +10,11 @@
 // distinct ones (default 1: one sub-image stands for every image, and stays
 // in the cache between composites, which flatters C(i) most). With K = 8 a
 // composite reads sub-images no earlier one left in the 32 MiB L3, as in a
-// run whose images are rendered before they are composited; the "limit"
-// rows are then the memory-bandwidth bound of the same bytes (see
-// stream_image()).
+// run whose images are rendered before they are composited. The "same
+// bytes: loop" rows move the bytes a composite must touch with a plain loop
+// (stream_image()); measured here they are no bound (composites beat them),
+// so "x loop" compares with that loop, and the bound is the memcpy rate
+// printed first.
 //
 // --transport shared composites in place through a node-shared arena
 // (composite/shared_arena.hpp) holding the sub-image and every output of
@@ -385,7 +387,7 @@ int main(int argc, char** argv) {
           copy_gbs, 2 * copy_gbs, mpi_gbs, 2 * mpi_gbs);
       std::fflush(stdout);
       std::printf("%-10s %-12s %-22s %4s %9s %9s %9s %6s %9s %8s\n", "type", "algorithm", "mode",
-                  "n", "ms/image", "image GB/s", "wire GB/s", "% MPI", "model ms", "x limit");
+                  "n", "ms/image", "image GB/s", "wire GB/s", "% MPI", "model ms", "x loop");
     }
     // Every row is also a sample of the composite model run alone: what the
     // shared-memory preset predicts for it, and at the end the rates that
@@ -417,11 +419,11 @@ int main(int argc, char** argv) {
         return shared ? *context.shared_arena()->try_take(type, size, size)
                       : Image::for_overwrite(type, size, size);
       };
-      // The memory-bandwidth limit of these composites: per image, the
-      // bytes every composite below must at least read and write (no
-      // compositor is asked; stream_image()), into the largest batch's
-      // number of distinct outputs as a batch writes them, each output
-      // written once before (mapped, as the composites' are).
+      // The bytes every composite below must at least read and write, per
+      // image, moved by a plain loop (no compositor is asked;
+      // stream_image()) into the largest batch's number of distinct
+      // outputs as a batch writes them, each output written once before
+      // (mapped, as the composites' are).
       double limit_ms = 0;
       const bool want_limit =
           only.empty() || only.rfind(std::string(to_string(type)) + "/", 0) == 0;
@@ -444,7 +446,7 @@ int main(int argc, char** argv) {
           for (const bool streaming : {false, true}) {
             std::printf("%-10s %-12s %-22s %4d %9.3f %9.2f %9s %6s %9s %8.2f   (%.1f GB/s moved)\n",
                         std::string(to_string(type)).c_str(), "-",
-                        streaming ? "limit: streaming stores" : "limit: cached stores",
+                        streaming ? "same bytes: loop, stream" : "same bytes: loop, cached",
                         batch_sizes.back(), per_image[streaming],
                         double(local.bytes()) / per_image[streaming] / 1e6, "", "", "",
                         per_image[streaming] / limit_ms, bytes / per_image[streaming] / 1e6);
