@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <cstdint>
 #include <cstring>
-#include <limits>
 #include <string>
 
 #include "composite/pixel_kernels.hpp"
@@ -144,48 +143,6 @@ void narrow_output(Image& out, std::vector<BandCursor> sources) {
   out.background_outside(box, bands_of_rows(x0, x1));
 }
 
-// The work of the batch's rows as one long run, cumulative: element k is
-// that of the rows before row k (so the last is the whole). A row costs the
-// columns composite_rows writes (from the leftmost to the rightmost band
-// edge of the sources' and the output's) and reads (each source's band),
-// plus a fixed cost, so that the cuts fall between rows of an imbalanced
-// batch where its pixels are shared evenly, not its rows.
-template <class Placement>
-std::vector<std::uint64_t> row_work(std::span<const Image* const> locals,
-                                    std::span<const int> owners, int ranks,
-                                    const Placement& placed) {
-  constexpr std::uint64_t kRowCost = 16;  // columns' worth: cursors, cuts, calls
-  std::size_t total = 0;
-  for (const Image* image : locals) total += std::size_t(image->height());
-  std::vector<std::uint64_t> work;
-  work.reserve(total + 1);
-  work.push_back(0);
-  std::vector<BandCursor> sources;
-  for (std::size_t i = 0; i < locals.size(); ++i) {
-    sources.clear();
-    for (int r = 0; r < ranks; ++r) sources.emplace_back(placed(r, i).drawn);
-    BandCursor prior(placed(owners[i], i).output_drawn);
-    for (int y = 0; y < locals[i]->height(); ++y) {
-      int lo = std::numeric_limits<int>::max(), hi = 0;
-      std::uint64_t read = 0;
-      for (BandCursor& source : sources) {
-        const auto [a, b] = source.columns(y);
-        if (a >= b) continue;
-        read += std::uint64_t(b - a);
-        lo = std::min(lo, a);
-        hi = std::max(hi, b);
-      }
-      if (const auto [a, b] = prior.columns(y); a < b) {
-        lo = std::min(lo, a);
-        hi = std::max(hi, b);
-      }
-      const std::uint64_t written = hi > lo ? std::uint64_t(hi - lo) : 0;
-      work.push_back(work.back() + kRowCost + written + read);
-    }
-  }
-  return work;
-}
-
 PixelsCRef pixels_at(const std::byte* block, const Image& shape) {
   const auto* depth = reinterpret_cast<const float*>(block);
   const auto* payload = reinterpret_cast<const std::uint32_t*>(block + shape.pixels() * 4);
@@ -287,17 +244,12 @@ std::optional<std::vector<Image>> shared_composite(CompositeContext& context,
     return Placed{e.input, e.output, {drawn, e.bands}, {drawn + e.bands, e.output_bands}};
   };
 
-  // This rank's share of the batch's rows: one long run of rows (every
-  // image's in batch order) cut where the work before is a rank's share of
-  // the whole. Every rank computes the same cuts from the same records.
-  const std::vector<std::uint64_t> work = row_work(locals, owners, ranks, placed);
-  const std::uint64_t whole = work.back();
-  auto cut = [&](int r) {
-    const std::uint64_t before = whole * std::uint64_t(r) / std::uint64_t(ranks);
-    return std::size_t(std::lower_bound(work.begin(), work.end(), before) - work.begin());
-  };
-  const std::size_t first = cut(me);
-  const std::size_t last = me + 1 == ranks ? work.size() - 1 : cut(me + 1);
+  // This rank's share of the batch's rows, as one long run of rows (every
+  // image's in batch order) cut into equal counts.
+  std::size_t total = 0;
+  for (const Image* image : locals) total += std::size_t(image->height());
+  const std::size_t first = total * std::size_t(me) / std::size_t(ranks);
+  const std::size_t last = total * std::size_t(me + 1) / std::size_t(ranks);
   std::vector<Placed> peers(static_cast<std::size_t>(ranks));
   std::vector<Source> sources(static_cast<std::size_t>(ranks));
   std::size_t row0 = 0;  // the long run's row where image i starts

@@ -874,10 +874,10 @@ TEST(SharedComposite, EveryAlgorithmTypeAndOwnerPatternMatchesTheMessagePath) {
 }
 
 // A batch whose pixels all lie in one image (the others empty on every
-// rank): the ranks' shares are cut by work, so most of that one image's rows
-// go to different ranks and every empty image to one. Every row is still
-// composited once: the same pixels as the message path.
-TEST(SharedComposite, AnImbalancedBatchIsSplitByWorkAndStillWhole) {
+// rank), that image at the start, the middle or the end of the batch's long
+// run of rows, so the ranks' cuts fall inside it or beside it. Every row is
+// still composited once: the same pixels as the message path.
+TEST(SharedComposite, AnImbalancedBatchStaysWhole) {
   const Comm comm = world();
   CompositeContext ctx(comm);
   SHARE_NODE_MEMORY_OR_SKIP(ctx, std::size_t(8) << 20);
