@@ -285,10 +285,9 @@ std::string replay_assumptions_text(const nlohmann::ordered_json& a) {
   return fmt::format(
              "assumes: {} ranks, {} thread{} per rank {}, budget {}, compositor {}{}, a running "
              "collective takes {:.3g} of a core ({}), one waiting for its last rank {:.3g} ({})\n"
-             "network {}: latency {:.3g} us per round, {:.3g} us per message, bandwidth {:.3g} "
-             "GB/s "
-             "per rank ({:.3g} GB/s alone on its node), compositing {:.3g} GB/s, scanning {:.3g} "
-             "Gpixel/s\n",
+             "network {}: latency {:.3g} us per round, {:.3g} us per message, bandwidth "
+             "{:.3g} GB/s per rank ({:.3g} GB/s alone on its node), compositing {:.3g} GB/s, "
+             "scanning {:.3g} Gpixel/s\n",
              a["ranks"].get<int>(), threads, threads == 1 ? "" : "s",
              cores > 0 ? fmt::format("sharing {:g} core{}", cores, cores == 1 ? "" : "s")
                        : std::string("on a core each"),
