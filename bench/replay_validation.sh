@@ -84,9 +84,9 @@ for c in "${configs[@]}"; do
       continue
     fi
     "$exe" replay "$d/a1-trace.json" --policy all --json >"$d/predicted.json"
-    /usr/bin/python3 - "$d" "$name" "$r" >>"$out/rows.jsonl" <<'EOF'
-import json, sys, os
-d, name, r = sys.argv[1:]
+    /usr/bin/python3 - "$d" "$name" "$r" "$exe" >>"$out/rows.jsonl" <<'EOF'
+import json, subprocess, sys, os
+d, name, r, exe = sys.argv[1:]
 predicted = json.load(open(f"{d}/predicted.json"))
 pred = {p["policy"]: p["total_seconds"] for p in predicted}
 # What adaptive picks from the A1 trace (the replay's pick: the model under test)
@@ -118,16 +118,54 @@ def disturbed(trace):
     return max(0.0, max(lost.values())) / end if end > 0 else None
 
 
+def render_cpu(trace):
+    """The renders' thread CPU time on the rank with the most of it (None without CPU
+    times). Every policy renders the same images on the same ranks, so between two runs of
+    one job this is the same work: their ratio is how much faster or slower the machine ran
+    the same renders, which a model of the code cannot predict."""
+    try:
+        t = json.load(open(trace))
+    except OSError:
+        return None
+    per_rank = {}
+    for e in t["traceEvents"]:
+        if e.get("ph") == "X" and e.get("cat") == "render":
+            if "tdur" not in e:
+                return None
+            per_rank[e["pid"]] = per_rank.get(e["pid"], 0.0) + e["tdur"]
+    return max(per_rank.values()) if per_rank else None
+
+
+def self_error(trace, policy):
+    """Replay of the measured run's own trace as its own policy against its recorded time:
+    the model's error when it is given the costs of the very run it predicts (its schedule,
+    overlap and composite model alone, without the machine's drift between two runs)."""
+    if not os.path.exists(trace):
+        return None
+    out = subprocess.run([exe, "replay", trace, "--policy", policy, "--json"],
+                         capture_output=True, text=True)
+    if out.returncode != 0:
+        return None
+    check = json.loads(out.stdout)[0].get("recorded_check")
+    return check["error"] if check else None
+
+
 traced_disturbed = disturbed(f"{d}/a1-trace.json")
+traced_render = render_cpu(f"{d}/a1-trace.json")
 for p in pred:
     if not os.path.exists(f"{d}/all/{p}.cdb/run.json"):
         continue  # a policy newer than the saved runs (PREDICT_ONLY)
     run = json.load(open(f"{d}/all/{p}.cdb/run.json"))
     picked = replay_pick
+    measured_trace = f"{d}/all-trace.json.{p}.json"
+    measured_render = render_cpu(measured_trace)
+    drift = (measured_render / traced_render
+             if measured_render and traced_render else None)
     print(json.dumps({"config": name, "round": int(r), "policy": p, "traced_a1": traced,
                       "predicted": pred[p], "measured": run["total_seconds"], "picked": picked,
                       "traced_disturbed": traced_disturbed,
-                      "measured_disturbed": disturbed(f"{d}/all-trace.json.{p}.json")}))
+                      "measured_disturbed": disturbed(measured_trace),
+                      "render_drift": drift, "self_error": self_error(measured_trace, p)}))
 EOF
   done
 done
@@ -151,8 +189,14 @@ def lost(rs):
     return max(values) if values else None
 
 
+def median_of(rs, key):
+    values = [x[key] for x in rs if x.get(key) is not None]
+    return statistics.median(values) if values else None
+
+
 with open(f"{out}/results.csv", "w") as csv:
-    csv.write("config,policy,predicted_seconds,measured_seconds,error,a1_run_to_run,lost\n")
+    csv.write("config,policy,predicted_seconds,measured_seconds,error,a1_run_to_run,lost,"
+              "self_error,render_drift\n")
     print("| configuration | policy | predicted s | measured s | error | A1 run to run | lost |")
     print("|---|---|---|---|---|---|---|")
     for (config, policy), rs in cells.items():
@@ -168,8 +212,12 @@ with open(f"{out}/results.csv", "w") as csv:
         if worst is not None and worst <= 0.05:
             quiet.append(abs(e))
         shown = "" if worst is None else f"{100*worst:.0f} %"
+        own = median_of(rs, "self_error")
+        drift = median_of(rs, "render_drift")
         csv.write(f"{config},{policy},{p:.4f},{m:.4f},{e:.4f},{noise[config]:.4f},"
-                  f"{'' if worst is None else f'{worst:.4f}'}\n")
+                  f"{'' if worst is None else f'{worst:.4f}'},"
+                  f"{'' if own is None else f'{own:.4f}'},"
+                  f"{'' if drift is None else f'{drift:.4f}'}\n")
         print(f"| {config} | {policy} | {p:.3f} | {m:.3f} | {100*e:+.1f} % | "
               f"{100*noise[config]:+.1f} % | {shown} |")
 print(f"\nmedian |error| {100*statistics.median(errors):.1f} %, "
@@ -178,6 +226,42 @@ if quiet:
     print(f"over the {len(quiet)} cells no round of which lost more than 5 % to other "
           f"processes: median |error| {100*statistics.median(quiet):.1f} %, within 10 %: "
           f"{sum(e <= 0.10 for e in quiet)} of {len(quiet)}")
+# Where an error comes from. A prediction from the A1 trace is wrong by two things: the
+# model (what it makes of the costs it is given) and the machine (the same renders ran
+# faster or slower in the measured run than in the A1 run the costs came from). The first is
+# each measured run replayed from its own trace as its own policy (self_error); the second is
+# the ratio of the renders' CPU time, the same images on the same ranks (render_drift). Per
+# round, not per median: drift changes from round to round.
+own = [(x["policy"], abs(x["self_error"])) for x in rows if x.get("self_error") is not None]
+if own:
+    print(f"\nthe model on each run's own costs (its own trace replayed as its own policy): "
+          f"median |error| {100*statistics.median(e for _, e in own):.1f} %, within 10 %: "
+          f"{sum(e <= 0.10 for _, e in own)} of {len(own)} runs")
+    steady = [abs(x["predicted"] - x["measured"]) / x["measured"] for x in rows
+              if x.get("render_drift") is not None and abs(x["render_drift"] - 1) <= 0.05]
+    if steady:
+        print(f"the A1 predictions of the runs whose renders ran within 5 % of the A1 run's "
+              f"speed: median |error| {100*statistics.median(steady):.1f} %, within 10 %: "
+              f"{sum(e <= 0.10 for e in steady)} of {len(steady)} runs")
+    print("\n| policy | model on its own costs: median \\|error\\| | A1 prediction, renders within 5 % "
+          "of the A1 run's speed: median \\|error\\| (runs) | A1 prediction, renders drifted more: "
+          "median \\|error\\| (runs) | render drift, median (range) |")
+    print("|---|---|---|---|---|")
+    for policy in dict.fromkeys(x["policy"] for x in rows):
+        mine = [x for x in rows if x["policy"] == policy]
+        selfs = [abs(x["self_error"]) for x in mine if x.get("self_error") is not None]
+        drifts = [x["render_drift"] for x in mine if x.get("render_drift") is not None]
+        steady = [abs(x["predicted"] - x["measured"]) / x["measured"] for x in mine
+                  if x.get("render_drift") is not None and abs(x["render_drift"] - 1) <= 0.05]
+        moved = [abs(x["predicted"] - x["measured"]) / x["measured"] for x in mine
+                 if x.get("render_drift") is not None and abs(x["render_drift"] - 1) > 0.05]
+        if not selfs or not drifts:
+            print(f"| {policy} | - | - | - | - |")
+            continue
+        cell = lambda v: f"{100*statistics.median(v):.1f} % ({len(v)})" if v else "- (0)"
+        print(f"| {policy} | {100*statistics.median(selfs):.1f} % | {cell(steady)} | "
+              f"{cell(moved)} | {statistics.median(drifts):.2f} ({min(drifts):.2f}-"
+              f"{max(drifts):.2f}) |")
 # The policy adaptive picks on the A1 trace, by that policy's measured median, against the
 # best measured one.
 print("\n| configuration | adaptive picked | its measured s | best measured | gap |")
