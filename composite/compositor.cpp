@@ -129,7 +129,8 @@ std::vector<Image> multi_composite(CompositeContext& context, std::span<const Im
     }
   }
   agree(own, error, signature, "multi_composite");
-  if (std::optional<std::vector<Image>> done = shared_composite(context, locals, owners, options)) {
+  if (std::optional<std::vector<Image>> done =
+          shared_composite(context, locals, owners, options, stats)) {
     ++stats.in_place_calls;
     return std::move(*done);
   }

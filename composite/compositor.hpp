@@ -40,6 +40,10 @@ struct CompositeStats {
   /// Calls that ran in place (through the context's arena) and as messages:
   /// what CompositeTransport::automatic became, the same on every rank.
   std::uint32_t in_place_calls = 0, message_calls = 0;
+  /// Rows of in-place composites this rank composited. The ranks share each
+  /// one's rows out as they come free, so this differs between ranks and
+  /// runs; summed over the ranks it is every row of every such composite once.
+  std::uint64_t in_place_rows = 0;
 };
 
 /// How pixels go between ranks: as messages, or read and written in place

@@ -18,6 +18,12 @@ namespace cinesched {
 namespace {
 
 constexpr std::size_t kBlockAlignment = 64;
+// Rank 0's segment ends in room for the claim counter on a cache line of its own.
+constexpr std::size_t kCacheLine = 64;
+constexpr std::size_t kClaimsBytes = 2 * kCacheLine;
+static_assert(std::atomic_ref<std::uint64_t>::is_always_lock_free,
+              "the claim counter is shared by processes: it must be lock-free (address-free)");
+static_assert(std::atomic_ref<std::uint64_t>::required_alignment <= kCacheLine);
 // Left free beside the arena: Open MPI's own shared-memory transport keeps
 // its segments in the same directory.
 constexpr std::uint64_t kBackingMargin = std::uint64_t(16) << 20;
@@ -91,7 +97,8 @@ std::unique_ptr<SharedArena> SharedArena::create(const Comm& comm, std::size_t b
   check_mpi(MPI_Bcast(&room, 1, MPI_UINT64_T, 0, node), "MPI_Bcast");
   const std::uint64_t page_bytes = std::uint64_t(sysconf(_SC_PAGESIZE));
   const std::uint64_t need =
-      std::uint64_t(comm.size()) * ((arena->bytes_ + page_bytes - 1) / page_bytes * page_bytes);
+      std::uint64_t(comm.size()) * ((arena->bytes_ + page_bytes - 1) / page_bytes * page_bytes) +
+      kClaimsBytes;
   if (need + need / 8 + kBackingMargin > room) {
     if (why != nullptr && comm.rank() == 0) {
       *why = fmt::format("{} has no room for the arena: {} free, {} needed for {} ranks", directory,
@@ -106,8 +113,9 @@ std::unique_ptr<SharedArena> SharedArena::create(const Comm& comm, std::size_t b
   // Each segment on its own pages, first touched by the rank that owns it.
   MPI_Info_set(info, "alloc_shared_noncontig", "true");
   void* base = nullptr;
-  const int rc =
-      MPI_Win_allocate_shared(MPI_Aint(arena->bytes_), 1, info, node, &base, &arena->window_);
+  auto segment_bytes = [&](int rank) { return arena->bytes_ + (rank == 0 ? kClaimsBytes : 0); };
+  const int rc = MPI_Win_allocate_shared(MPI_Aint(segment_bytes(comm.rank())), 1, info, node, &base,
+                                         &arena->window_);
   MPI_Info_free(&info);
   check_mpi(rc, "MPI_Win_allocate_shared");
   arena->own_ = static_cast<std::byte*>(base);
@@ -119,6 +127,12 @@ std::unique_ptr<SharedArena> SharedArena::create(const Comm& comm, std::size_t b
     check_mpi(MPI_Win_shared_query(arena->window_, r, &size, &unit, &at), "MPI_Win_shared_query");
     arena->segments_[std::size_t(r)] = static_cast<std::byte*>(at);
   }
+  // Past rank 0's blocks, on the next cache line boundary: no block shares it.
+  const std::uintptr_t past = reinterpret_cast<std::uintptr_t>(arena->segments_[0] + arena->bytes_);
+  arena->claims_ =
+      reinterpret_cast<std::uint64_t*>((past + kCacheLine - 1) / kCacheLine * kCacheLine);
+  // Published to the other ranks by the collectives below.
+  if (comm.rank() == 0) arena->claims().store(0, std::memory_order_relaxed);
   // A first touch of a shared page faults in every process that touches it
   // (a few us each here, more than compositing the page): every rank maps
   // every segment's pages now, its own first. Where the kernel cannot
@@ -127,10 +141,10 @@ std::unique_ptr<SharedArena> SharedArena::create(const Comm& comm, std::size_t b
   auto populate = [&](int r) {
     const std::uintptr_t at = reinterpret_cast<std::uintptr_t>(arena->segments_[std::size_t(r)]);
     const std::uintptr_t first = at / page * page;
-    const std::uintptr_t last = (at + arena->bytes_ + page - 1) / page * page;
+    const std::uintptr_t last = (at + segment_bytes(r) + page - 1) / page * page;
     // EFAULT: a page could not be had (the tmpfs filled up since the check);
     // EINVAL: a kernel before 5.14, whose pages fault in on first use.
-    if (arena->bytes_ > 0 &&
+    if (segment_bytes(r) > 0 &&
         madvise(reinterpret_cast<void*>(first), last - first, MADV_POPULATE_WRITE) != 0 &&
         errno != EINVAL) {
       return false;

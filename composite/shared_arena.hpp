@@ -15,7 +15,10 @@
 /// take() is thread-safe; creation and destruction are collective.
 #include <mpi.h>
 
+#include <atomic>
 #include <cstddef>
+#include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -55,6 +58,16 @@ class SharedArena final : public ImageBlockLender {
   /// Rank r's segment, as this process maps it.
   std::byte* segment(int rank) const { return segments_[std::size_t(rank)]; }
 
+  /// The node's claim counter, one 64-bit word of its own cache line past
+  /// rank 0's blocks, which every rank maps: an in-place composite shares its
+  /// rows out by fetch_add on it (composite/shared_composite.cpp). It only
+  /// ever grows (a composite starts from the value it finds); lock-free, so
+  /// address-free across the processes that map it.
+  std::atomic_ref<std::uint64_t> claims() const { return std::atomic_ref<std::uint64_t>(*claims_); }
+  /// Called on this rank, if set, between an in-place composite's agreement
+  /// and its first claim: tests delay a rank there.
+  std::function<void()> before_claiming;
+
   /// Makes this rank's writes to any segment visible to every rank and theirs
   /// to it, ordering everything before against everything after (collective:
   /// MPI_Win_sync, a barrier, MPI_Win_sync, as the separate memory model needs).
@@ -73,6 +86,7 @@ class SharedArena final : public ImageBlockLender {
   std::size_t bytes_ = 0;
   std::vector<std::byte*> segments_;  // by rank
   std::byte* own_ = nullptr;
+  std::uint64_t* claims_ = nullptr;  // in rank 0's segment
   mutable std::mutex mutex_;
   std::map<std::size_t, std::size_t> free_;  // offset -> bytes, apart
   std::map<std::size_t, std::size_t> used_;  // offset -> bytes

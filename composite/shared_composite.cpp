@@ -3,9 +3,12 @@
 #include <mpi.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cstdint>
 #include <cstring>
+#include <stdexcept>
 #include <string>
+#include <utility>
 
 #include "composite/pixel_kernels.hpp"
 #include "composite/shared_arena.hpp"
@@ -15,6 +18,13 @@ namespace cinesched {
 namespace {
 
 constexpr std::uint64_t kNowhere = ~std::uint64_t(0);
+
+// An in-place composite's rows are shared out in claims of about this many
+// pixels (a fetch_add on the node's counter each: well under 1 % of
+// compositing them), and of at least kClaimsPerRank claims per rank, so that
+// a batch of small images balances too.
+constexpr std::size_t kClaimPixels = std::size_t(16) << 10;
+constexpr std::size_t kClaimsPerRank = 4;
 
 // Where one rank's sub-image of a batch image lies and how many bands it was
 // drawn in; on the owner also where its output lies and how many bands
@@ -68,57 +78,74 @@ struct Source {
   BandCursor bands;
 };
 
-// Composites rows [y0, y1) of one image from every rank's sub-image into
-// `out` (that image's pixels on its owner). Per row it writes the columns
-// from the leftmost to the rightmost edge of the sources' bands and of the
-// output's own (`prior`, outside which it is background already), each
-// once: columns no source covers as background, columns one covers as a
-// copy, the rest as the nearest fragment of the sources covering them.
-void composite_rows(std::vector<Source>& sources, BandCursor prior, int y0, int y1,
-                    std::size_t width, PixelsRef out, int planes) {
-  const std::size_t ranks = sources.size();
-  std::vector<int> cuts;
-  std::vector<std::pair<int, int>> columns(ranks);  // this row's [x0, x1) by rank
-  std::vector<std::size_t> covering;
-  cuts.reserve(2 * ranks + 2);
-  covering.reserve(ranks);
-  for (int y = y0; y < y1; ++y) {
-    cuts.clear();
-    if (const auto [a, b] = prior.columns(y); a < b) cuts.insert(cuts.end(), {a, b});
+// Composites rows of one image from every rank's sub-image into `out` (that
+// image's pixels on its owner), asked in increasing order (the cursors only
+// go forward). Per row it writes the columns from the leftmost to the
+// rightmost edge of the sources' bands and of the output's own (`prior`,
+// outside which it is background already), each once: columns no source
+// covers as background, columns one covers as a copy, the rest as the
+// nearest fragment of the sources covering them.
+class RowCompositor {
+ public:
+  RowCompositor(std::vector<Source> sources, BandCursor prior, std::size_t width, PixelsRef out,
+                int planes)
+      : sources_(std::move(sources)), prior_(prior), width_(width), out_(out), planes_(planes) {
+    columns_.resize(sources_.size());
+    cuts_.reserve(2 * sources_.size() + 2);
+    covering_.reserve(sources_.size());
+  }
+  void rows(int y0, int y1) {
+    for (int y = y0; y < y1; ++y) row(y);
+  }
+
+ private:
+  void row(int y) {
+    const std::size_t ranks = sources_.size();
+    cuts_.clear();
+    if (const auto [a, b] = prior_.columns(y); a < b) cuts_.insert(cuts_.end(), {a, b});
     for (std::size_t q = 0; q < ranks; ++q) {
-      columns[q] = sources[q].bands.columns(y);
-      if (columns[q].first < columns[q].second) {
-        cuts.insert(cuts.end(), {columns[q].first, columns[q].second});
+      columns_[q] = sources_[q].bands.columns(y);
+      if (columns_[q].first < columns_[q].second) {
+        cuts_.insert(cuts_.end(), {columns_[q].first, columns_[q].second});
       }
     }
-    std::sort(cuts.begin(), cuts.end());
-    cuts.erase(std::unique(cuts.begin(), cuts.end()), cuts.end());
-    const std::size_t row = std::size_t(y) * width;
-    for (std::size_t c = 0; c + 1 < cuts.size(); ++c) {
-      const int a = cuts[c], b = cuts[c + 1];
-      const std::size_t at = row + std::size_t(a), n = std::size_t(b - a);
-      covering.clear();
+    std::sort(cuts_.begin(), cuts_.end());
+    cuts_.erase(std::unique(cuts_.begin(), cuts_.end()), cuts_.end());
+    const std::size_t at_row = std::size_t(y) * width_;
+    for (std::size_t c = 0; c + 1 < cuts_.size(); ++c) {
+      const int a = cuts_[c], b = cuts_[c + 1];
+      const std::size_t at = at_row + std::size_t(a), n = std::size_t(b - a);
+      covering_.clear();
       for (std::size_t q = 0; q < ranks; ++q) {
-        if (columns[q].first <= a && b <= columns[q].second) covering.push_back(q);
+        if (columns_[q].first <= a && b <= columns_[q].second) covering_.push_back(q);
       }
-      const PixelsRef dst{out.depth + at, out.payload + at, out.plane_stride};
+      const PixelsRef dst{out_.depth + at, out_.payload + at, out_.plane_stride};
       auto from = [&](std::size_t q) {
-        const PixelsCRef& p = sources[q].pixels;
+        const PixelsCRef& p = sources_[q].pixels;
         return PixelsCRef{p.depth + at, p.payload + at, p.plane_stride};
       };
-      if (covering.empty()) {
-        fill_background(dst, n, planes);
-      } else if (covering.size() == 1) {
-        copy_pixels(dst, from(covering[0]), n, planes);
+      if (covering_.empty()) {
+        fill_background(dst, n, planes_);
+      } else if (covering_.size() == 1) {
+        copy_pixels(dst, from(covering_[0]), n, planes_);
       } else {
-        composite_over(dst, from(covering[0]), from(covering[1]), n, planes, false);
-        for (std::size_t k = 2; k < covering.size(); ++k) {
-          composite_into(dst, from(covering[k]), n, planes, false);
+        composite_over(dst, from(covering_[0]), from(covering_[1]), n, planes_, false);
+        for (std::size_t k = 2; k < covering_.size(); ++k) {
+          composite_into(dst, from(covering_[k]), n, planes_, false);
         }
       }
     }
   }
-}
+
+  std::vector<Source> sources_;
+  BandCursor prior_;
+  std::size_t width_;
+  PixelsRef out_;
+  int planes_;
+  std::vector<int> cuts_;
+  std::vector<std::pair<int, int>> columns_;  // this row's [x0, x1) by rank
+  std::vector<std::size_t> covering_;
+};
 
 // What an output holds after its composite: background outside the bands
 // of the union of every source's columns, row by row.
@@ -154,7 +181,8 @@ PixelsCRef pixels_at(const std::byte* block, const Image& shape) {
 std::optional<std::vector<Image>> shared_composite(CompositeContext& context,
                                                    std::span<const Image* const> locals,
                                                    std::span<const int> owners,
-                                                   const CompositeOptions& options) {
+                                                   const CompositeOptions& options,
+                                                   CompositeStats& stats) {
   const bool forced = options.transport == CompositeTransport::shared;
   SharedArena* arena = context.shared_arena();
   if (options.transport == CompositeTransport::messages) return std::nullopt;
@@ -203,26 +231,50 @@ std::optional<std::vector<Image>> shared_composite(CompositeContext& context,
   std::vector<PixelRect> send(kEntryUnits * n + bands.size());
   if (n > 0) std::memcpy(static_cast<void*>(send.data()), mine.data(), n * sizeof(Entry));
   std::copy(bands.begin(), bands.end(), send.begin() + std::ptrdiff_t(kEntryUnits * n));
-  // First every rank's refusals and record length, then the records.
-  const std::uint64_t header[2] = {refused, send.size()};
-  std::vector<std::uint64_t> headers(2 * static_cast<std::size_t>(ranks));
+  // How the rows will be shared out (see the claims below): the counter's
+  // value now, which no rank moves until every rank has read it (no rank
+  // claims before the allgathers, which every rank enters after reading it,
+  // and every claim of the last composite came before its barrier), and rows
+  // per claim, both the same on every rank, checked with the records.
+  const std::uint64_t base = arena->claims().load(std::memory_order_acquire);
+  std::size_t total = 0, widest = 1;
+  for (const Image* image : locals) {
+    total += std::size_t(image->height());
+    widest = std::max(widest, std::size_t(image->width()));
+  }
+  const std::size_t per_claim = std::max<std::size_t>(
+      1, std::min(kClaimPixels / widest, total / (kClaimsPerRank * std::size_t(ranks))));
+  const std::uint64_t claims = (total + per_claim - 1) / per_claim;
+  // First every rank's refusals, record length and claim plan, then the records.
+  constexpr std::size_t kHeader = 4;
+  const std::uint64_t header[kHeader] = {refused, send.size(), base, per_claim};
+  std::vector<std::uint64_t> headers(kHeader * static_cast<std::size_t>(ranks));
   // The sub-images' pixels were written before this call: seen by every
   // rank after the allgathers (which order it) and the syncs around them.
   check_mpi(MPI_Win_sync(arena->window()), "MPI_Win_sync");
-  check_mpi(MPI_Allgather(header, 2, MPI_UINT64_T, headers.data(), 2, MPI_UINT64_T, comm.handle()),
+  check_mpi(MPI_Allgather(header, int(kHeader), MPI_UINT64_T, headers.data(), int(kHeader),
+                          MPI_UINT64_T, comm.handle()),
             "MPI_Allgather");
   std::uint64_t any = 0;
   const auto peer_count = static_cast<std::size_t>(ranks);
   std::vector<int> counts(peer_count), displacements(peer_count);
   std::vector<std::size_t> start(peer_count);  // rank r's record in `all`, in units
   std::size_t units = 0;
+  bool planned_alike = true;
   for (int r = 0; r < ranks; ++r) {
-    any |= headers[2 * std::size_t(r)];
-    const std::size_t length = std::size_t(headers[2 * std::size_t(r) + 1]);
+    const std::uint64_t* h = headers.data() + kHeader * std::size_t(r);
+    any |= h[0];
+    planned_alike = planned_alike && h[2] == base && h[3] == per_claim;
+    const std::size_t length = std::size_t(h[1]);
     start[std::size_t(r)] = units;
     counts[std::size_t(r)] = int(length * sizeof(PixelRect));
     displacements[std::size_t(r)] = int(units * sizeof(PixelRect));
     units += length;
+  }
+  // Every rank sees every header, so all throw together: a rank that found
+  // the counter elsewhere would composite rows twice or leave some undone.
+  if (!planned_alike) {
+    throw std::logic_error("multi_composite: the ranks read the in-place claim counter apart");
   }
   if (any != 0) {
     if (!forced) return std::nullopt;  // outputs taken here go back to the arena
@@ -244,35 +296,55 @@ std::optional<std::vector<Image>> shared_composite(CompositeContext& context,
     return Placed{e.input, e.output, {drawn, e.bands}, {drawn + e.bands, e.output_bands}};
   };
 
-  // This rank's share of the batch's rows, as one long run of rows (every
-  // image's in batch order) cut into equal counts.
-  std::size_t total = 0;
-  for (const Image* image : locals) total += std::size_t(image->height());
-  const std::size_t first = total * std::size_t(me) / std::size_t(ranks);
-  const std::size_t last = total * std::size_t(me + 1) / std::size_t(ranks);
-  std::vector<Placed> peers(static_cast<std::size_t>(ranks));
+  // The batch is one long run of rows (every image's, in batch order) cut
+  // into `claims` runs of `per_claim` rows (the last one shorter). Each rank
+  // claims the next run with one fetch_add on the node's counter, composites
+  // it and claims again until the runs are gone (each rank's last claim
+  // overshoots by one): a rank that is slower, or off its core, simply
+  // claims fewer. Claim c is the counter's value base + c, so each run is
+  // claimed by exactly one rank. Memory order: a claim publishes nothing and
+  // reads nothing another rank wrote in this composite, only the counter,
+  // whose read-modify-writes are atomic whatever their order, so relaxed
+  // suffices for them; the pixels are ordered by the MPI_Win_sync and the
+  // collectives around the composite (the sub-images seen before any claim,
+  // every share in its owner's image after synchronise()). A rank's claims
+  // come in increasing order, so the images (and their bands) are walked
+  // forward once.
+  if (arena->before_claiming) arena->before_claiming();
+  const std::atomic_ref<std::uint64_t> counter = arena->claims();
   std::vector<Source> sources(static_cast<std::size_t>(ranks));
-  std::size_t row0 = 0;  // the long run's row where image i starts
-  for (std::size_t i = 0; i < n; ++i) {
-    const Image& shape = *locals[i];
-    const std::size_t a = std::max(first, row0);
-    const std::size_t b = std::min(last, row0 + std::size_t(shape.height()));
-    if (a < b) {
-      for (int r = 0; r < ranks; ++r) {
-        peers[std::size_t(r)] = placed(r, i);
-        const Placed& p = peers[std::size_t(r)];
-        sources[std::size_t(r)] = {pixels_at(arena->segment(r) + p.input, shape),
-                                   BandCursor(p.drawn)};
+  std::optional<RowCompositor> image_rows;
+  std::size_t at = 0, row0 = 0;  // image `at` starts at row0 of the long run
+  std::size_t prepared = n;      // the image image_rows composites
+  for (;;) {
+    const std::uint64_t claim = counter.fetch_add(1, std::memory_order_relaxed) - base;
+    if (claim >= claims) break;
+    std::size_t a = std::size_t(claim) * per_claim;
+    const std::size_t b = std::min(total, a + per_claim);
+    stats.in_place_rows += b - a;
+    while (a < b) {
+      while (row0 + std::size_t(locals[at]->height()) <= a) {
+        row0 += std::size_t(locals[at++]->height());
       }
-      const Placed& owner = peers[std::size_t(owners[i])];
-      const PixelsCRef out = pixels_at(arena->segment(owners[i]) + owner.output, shape);
-      composite_rows(sources, BandCursor(owner.output_drawn), int(a - row0), int(b - row0),
-                     std::size_t(shape.width()),
-                     {const_cast<float*>(out.depth), const_cast<std::uint32_t*>(out.payload),
-                      out.plane_stride},
-                     shape.planes());
+      const Image& shape = *locals[at];
+      if (prepared != at) {
+        for (int r = 0; r < ranks; ++r) {
+          const Placed p = placed(r, at);
+          sources[std::size_t(r)] = {pixels_at(arena->segment(r) + p.input, shape),
+                                     BandCursor(p.drawn)};
+        }
+        const Placed owner = placed(owners[at], at);
+        const PixelsCRef out = pixels_at(arena->segment(owners[at]) + owner.output, shape);
+        image_rows.emplace(sources, BandCursor(owner.output_drawn), std::size_t(shape.width()),
+                           PixelsRef{const_cast<float*>(out.depth),
+                                     const_cast<std::uint32_t*>(out.payload), out.plane_stride},
+                           shape.planes());
+        prepared = at;
+      }
+      const std::size_t e = std::min(b, row0 + std::size_t(shape.height()));
+      image_rows->rows(int(a - row0), int(e - row0));
+      a = e;
     }
-    row0 += std::size_t(shape.height());
   }
   // Every share is in its owner's image, and nobody reads a sub-image now.
   arena->synchronise();

@@ -5,7 +5,10 @@
 /// share of the rows straight into the owners' output images, which lie in
 /// the owners' segments: no encoding, no message copy, no decode, no gather.
 /// The batch is one long run of rows (every image's rows in batch order),
-/// cut into one contiguous share per rank. Within a row only the columns of
+/// cut into short runs that the ranks claim one at a time from a counter in
+/// the arena as they come free (SharedArena::claims()), so that a rank that
+/// is slower or off its core composites fewer; each row is composited by
+/// exactly one rank. Within a row only the columns of
 /// the bands each sub-image was drawn in (Image::drawn()) are read, and only
 /// those and the output's own drawn bands are written (a recycled output is
 /// background outside them already): pixels no sub-image's band covers as
@@ -15,7 +18,8 @@
 /// the message path's whichever rank composites a pixel.
 ///
 /// Synchronisation: one allgather of where every input and output lies
-/// (which also agrees that the path can be taken), bracketed by MPI_Win_sync
+/// (which also agrees that the path can be taken and how the rows are
+/// claimed), bracketed by MPI_Win_sync
 /// so that the ranks' writes to their sub-images are seen, then the
 /// composite, then SharedArena::synchronise(): after it every share is
 /// visible to its owner and no rank reads a sub-image any more, so the
@@ -38,7 +42,8 @@ namespace cinesched {
 std::optional<std::vector<Image>> shared_composite(CompositeContext& context,
                                                    std::span<const Image* const> locals,
                                                    std::span<const int> owners,
-                                                   const CompositeOptions& options);
+                                                   const CompositeOptions& options,
+                                                   CompositeStats& stats);
 
 /// gather_images' arguments, already agreed: root copies each owner's
 /// images straight from its segment, if every owned image of every rank lies
