@@ -5,6 +5,7 @@
 #include <mpi.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <limits>
@@ -13,6 +14,7 @@
 #include <random>
 #include <stdexcept>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -907,6 +909,79 @@ TEST(SharedComposite, AnImbalancedBatchStaysWhole) {
       }
     }
   }
+  EXPECT_EQ(arena.used_bytes(), 0u);
+}
+
+// Every row of an in-place composite is composited by exactly one rank,
+// claimed from the arena's counter: the ranks' in_place_rows add up to the
+// batch's rows (a run composited twice counts twice), and outputs handed out
+// full of stale pixels and drawn all over (so that every row must be
+// written) come back equal to the message path's (a run left out keeps its
+// stale pixels). Batches of 1 to 9 images whose row counts are no multiple of
+// a claim, narrow and wide (a claim's rows follow the widest), one after
+// another with no rank late and with rank 0 or the last late to its first
+// claim (the others claim every run, then the late one must claim none and
+// the next composite start from where they left the counter).
+TEST(SharedComposite, EveryRowIsClaimedByExactlyOneRank) {
+  const Comm comm = world();
+  CompositeContext ctx(comm);
+  SHARE_NODE_MEMORY_OR_SKIP(ctx, std::size_t(8) << 20);
+  SharedArena& arena = *ctx.shared_arena();
+  ctx.new_shared_image = [&](ImageType t, int w, int h) -> std::optional<Image> {
+    std::optional<Image> out = arena.try_take(t, w, h);
+    if (!out) return out;
+    std::fill(out->depth().begin(), out->depth().end(), 0.125f);
+    for (int k = 0; k < out->planes(); ++k) {
+      std::fill(out->plane(k).begin(), out->plane(k).end(), 0xdeadbeefu);
+    }
+    return out;
+  };
+  int late = -1;
+  arena.before_claiming = [&] {
+    if (comm.rank() == late) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  };
+  for (ImageType type : kTypes) {
+    for (int n = 1; n <= 9; ++n) {
+      for (int who : {-1, 0, comm.size() - 1}) {
+        late = who;
+        std::vector<Size> sizes;
+        std::uint64_t rows = 0;
+        for (int i = 0; i < n; ++i) {
+          sizes.push_back({i % 3 == 0 ? 700 : 29 + i, 5 + (7 * i + 3 * n) % 41});
+          rows += std::uint64_t(sizes.back().height);
+        }
+        const std::uint64_t seed = 71 + std::uint64_t(n);
+        std::vector<Image> locals;
+        std::vector<const Image*> ptrs;
+        for (int i = 0; i < n; ++i) {
+          locals.push_back(in_arena(arena, make_subimage(type, sizes[i], comm.rank(), i, seed)));
+        }
+        for (const Image& im : locals) ptrs.push_back(&im);
+        const std::vector<int> owners = default_owners(n, comm.size());
+        const std::string what = std::string(to_string(type)) + " n=" + std::to_string(n) +
+                                 " late rank " + std::to_string(who);
+        CompositeOptions options;
+        options.transport = CompositeTransport::shared;
+        CompositeStats stats;
+        const std::vector<Image> shared = multi_composite(ctx, ptrs, owners, options, stats);
+        std::uint64_t claimed = stats.in_place_rows;
+        MPI_Allreduce(MPI_IN_PLACE, &claimed, 1, MPI_UINT64_T, MPI_SUM, comm.handle());
+        EXPECT_EQ(claimed, rows) << what << ": rows composited over all ranks";
+        options.transport = CompositeTransport::messages;
+        CompositeStats message_stats;
+        const std::vector<Image> messages =
+            multi_composite(ctx, ptrs, owners, options, message_stats);
+        ASSERT_EQ(shared.size(), messages.size()) << what;
+        std::size_t j = 0;
+        for (int i = 0; i < n; ++i) {
+          if (owners[i] != comm.rank()) continue;
+          EXPECT_EQ(mismatches(shared[j], messages[j]), 0u) << what << " image " << i;
+          ++j;
+        }
+      }
+    }
+  }
+  arena.before_claiming = nullptr;
   EXPECT_EQ(arena.used_bytes(), 0u);
 }
 
