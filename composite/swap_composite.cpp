@@ -350,6 +350,20 @@ void copy_into(std::span<const PixelSegment> src, std::span<const PixelSegmentRe
   }
 }
 
+// Composites `under` (its segments without pixels are background, which
+// loses to every pixel) into `dst`, which holds as many pixels: the nearer
+// fragment wins whichever side it is on (composite_into).
+void composite_under(std::span<const PixelSegment> under, const PixelSegmentRef& dst, int planes) {
+  std::size_t at = 0;
+  for (const PixelSegment& u : under) {
+    if (u.pixels.depth != nullptr) {
+      const PixelsRef to{dst.pixels.depth + at, dst.pixels.payload + at, dst.pixels.plane_stride};
+      composite_into(to, u.pixels, u.count, planes, false);
+    }
+    at += u.count;
+  }
+}
+
 // Before round 0 a folding rank hands its whole range to the rank below,
 // whose fragments therefore win ties.
 void fold(Exchange& ex, const SwapSchedule& schedule, const Layout& layout, Holding& holding) {
@@ -462,9 +476,19 @@ void swap_round(Exchange& ex, const SwapSchedule& schedule, int member, int roun
     Incoming& in = inbox[j];
     in.requests[c] = MPI_REQUEST_NULL;
     ChunkArrival& chunk = in.chunks[c];
-    ex.arrived(chunk.buffer, status);
     const Range piece{chunk.first, chunk.last};
-    if (filled[c]) {
+    // A dense chunk that is the first to reach a piece of this rank's own
+    // output is received straight into it, and this rank's pixels composite
+    // into it there: no pass reads the chunk back from a buffer.
+    std::vector<PixelSegmentRef> out;
+    if (in_place && !filled[c]) out = dst(piece);
+    const bool into_output = out.size() == 1
+                                 ? ex.arrived_into(chunk.buffer, status, out.front(), planes)
+                                 : (ex.arrived(chunk.buffer, status), false);
+    if (into_output) {
+      composite_under(holding.segments(piece), out.front(), planes);
+      filled[c] = true;
+    } else if (filled[c]) {
       composite_active_pixels(chunk.buffer.words(), dst(piece), planes, j < d);
     } else {
       const std::vector<PixelSegment> under = holding.segments(piece);
