@@ -19,7 +19,10 @@
 /// that what it hands on is an ordinary message. On one node Open MPI copies
 /// a large contiguous message once, from the sender's memory into the
 /// receiver's, so a dense chunk is copied once instead of twice; this was a
-/// fifth of a dense batch's time.
+/// fifth of a dense batch's time. Where a dense chunk is the first to reach
+/// a part of the receiver's own output (a final part, a gathered image, or the
+/// last round of a part in its own images), its pixels are received straight
+/// into that output (arrived_into).
 #include <mpi.h>
 
 #include <algorithm>

@@ -576,9 +576,10 @@ TEST(MultiComposite, TinyChunksSplitEveryMessageAndStrip) {
 }
 
 // Chunks whose pixels are all active go straight from the sub-images and
-// strips (composite/exchange.hpp), in chunks that straddle images and
-// parts, beside encoded ones (the empty sub-image, chunks below the
-// direct minimum).
+// strips (composite/exchange.hpp), and into an owner's output where they are
+// the first to reach a part of it in the last round, in chunks that straddle
+// images and parts, beside encoded ones (the empty sub-image, chunks below
+// the direct minimum).
 TEST(MultiComposite, DenseChunksGoStraightFromTheirPixels) {
   const Comm comm = world();
   for (const std::size_t words :
