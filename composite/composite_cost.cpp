@@ -275,13 +275,16 @@ NetworkModel network_from_json(const nlohmann::json& j) {
 namespace {
 
 // The in-place path (composite/shared_composite.hpp): the batch's images in
-// batch order as one long run, cut into one contiguous share per rank. In
-// its share a rank reads every rank's drawn bands and writes the output
-// where any was drawn: pixels at the scan rate, no bytes, no messages; one
-// allgather of placements and one barrier, two rounds. A sub-image's drawn
-// pixels lie evenly over its written span (the whole image if the span's
-// place is unknown); the output's written pixels are at most the hull of
-// the spans and at most what was read.
+// batch order as one long run of rows, which the ranks claim in short runs
+// as they come free. Wherever a row lies its rank reads every rank's drawn
+// bands there and writes the output where any was drawn: pixels at the scan
+// rate, no bytes, no messages; one allgather of placements and one barrier,
+// two rounds. The work is summed over the run cut into equal parts, and
+// every rank does an equal share of the sum, as the claims make it (a rank
+// slowed by something else claims less, which no model of its costs sees).
+// A sub-image's drawn pixels lie evenly over its written span (the whole
+// image if the span's place is unknown); the output's written pixels are at
+// most the hull of the spans and at most what was read.
 std::vector<CompositeWork> shared_composite_work(const CompositeBatch& b) {
   const int P = b.ranks;
   std::vector<CompositeWork> work(static_cast<std::size_t>(P));
@@ -315,6 +318,9 @@ std::vector<CompositeWork> shared_composite_work(const CompositeBatch& b) {
       w.pixels += sum + std::min(hull, sum);
     }
   }
+  double all = 0;
+  for (const CompositeWork& w : work) all += w.pixels;
+  for (CompositeWork& w : work) w.pixels = all / P;
   return work;
 }
 

@@ -108,10 +108,10 @@ struct CompositeWork {
 
 /// Per rank: the rounds of `options`' schedule, then the final parts to
 /// owners. With options.transport shared, the in-place path instead
-/// (composite/shared_composite.hpp): each rank's contiguous share of the
-/// batch's pixels, every rank's drawn bands there read and the output
-/// written, as pixels at the scan rate; no bytes; two rounds (an allgather
-/// and a barrier). `automatic` is the message path: a model cannot know
+/// (composite/shared_composite.hpp): every rank's drawn bands read and the
+/// outputs written, as pixels at the scan rate, an equal share per rank (the
+/// ranks claim the rows as they come free); no bytes; two rounds (an
+/// allgather and a barrier). `automatic` is the message path: a model cannot know
 /// where "auto" would have found one node.
 std::vector<CompositeWork> composite_work(const CompositeBatch& batch,
                                           const CompositeOptions& options);

@@ -170,10 +170,11 @@ TEST(CompositeCost, InPlaceCompositesReadTheDrawnBandsOfTheirShareAndSendNothing
   auto one = batch(2, 1, one_active, one_owner);
   one.written = one_written, one.written_first = one_first, one.drawn = one_drawn;
   auto work = composite_work(one, in_place);
-  // Rank 0's share [0, 500) reads 400 + 200 drawn pixels and writes the 500
-  // their spans cover; rank 1's share [500, 1000) holds no drawn pixel.
-  EXPECT_DOUBLE_EQ(work[0].pixels, 600 + 500);
-  EXPECT_DOUBLE_EQ(work[1].pixels, 0);
+  // The image reads 400 + 200 drawn pixels and writes the 500 their spans
+  // cover, all in rows [0, 500); the ranks claim those rows as they come
+  // free, so each does half of it, not the half of the image that holds them.
+  EXPECT_DOUBLE_EQ(work[0].pixels, (600 + 500) / 2.0);
+  EXPECT_DOUBLE_EQ(work[1].pixels, (600 + 500) / 2.0);
   for (const CompositeWork& w : work) {
     EXPECT_DOUBLE_EQ(w.rounds, 2);  // the allgather and the barrier
     EXPECT_DOUBLE_EQ(w.messages, 0);
