@@ -4,7 +4,11 @@
 # the second of --repeat 2 (REPEAT), as an in situ code's later time steps are. ROUNDS rounds
 # per configuration (default 3); the medians are compared. Prints a markdown table
 # (predicted, measured, error), whether the policy adaptive picked measured within 5 % of the
-# best, and writes out/replay_validation/results.csv.
+# best, and writes out/replay_validation/results.csv. Each round's prediction is also set
+# against the run measured in the same round (paired_error), and each error is split into
+# the model's (self_error: a measured run replayed from its own trace as its own policy) and
+# the machine's (render_drift: the same renders' CPU time in the measured run over the A1
+# trace's).
 #   bench/replay_validation.sh            (needs /usr/bin/python3; about 10 minutes)
 # SET chooses the configurations:
 #   main     (default) the six the model was developed on;
@@ -180,7 +184,7 @@ for r in rows:
 # lost: the most any round's measured run, or the A1 run its prediction came from, lost to
 # other processes on the machine (see disturbed() above; blank without CPU times): a cell
 # above 5 % compares the model with a disturbed measurement, not with the code.
-errors, noise, quiet = [], {}, []
+errors, noise, quiet, pairs = [], {}, [], []
 
 
 def lost(rs):
@@ -196,7 +200,7 @@ def median_of(rs, key):
 
 with open(f"{out}/results.csv", "w") as csv:
     csv.write("config,policy,predicted_seconds,measured_seconds,error,a1_run_to_run,lost,"
-              "self_error,render_drift\n")
+              "self_error,render_drift,paired_error\n")
     print("| configuration | policy | predicted s | measured s | error | A1 run to run | lost |")
     print("|---|---|---|---|---|---|---|")
     for (config, policy), rs in cells.items():
@@ -212,16 +216,26 @@ with open(f"{out}/results.csv", "w") as csv:
         if worst is not None and worst <= 0.05:
             quiet.append(abs(e))
         shown = "" if worst is None else f"{100*worst:.0f} %"
+        paired = statistics.median((x["predicted"] - x["measured"]) / x["measured"] for x in rs)
+        pairs.append(abs(paired))
         own = median_of(rs, "self_error")
         drift = median_of(rs, "render_drift")
         csv.write(f"{config},{policy},{p:.4f},{m:.4f},{e:.4f},{noise[config]:.4f},"
                   f"{'' if worst is None else f'{worst:.4f}'},"
                   f"{'' if own is None else f'{own:.4f}'},"
-                  f"{'' if drift is None else f'{drift:.4f}'}\n")
+                  f"{'' if drift is None else f'{drift:.4f}'},{paired:.4f}\n")
         print(f"| {config} | {policy} | {p:.3f} | {m:.3f} | {100*e:+.1f} % | "
               f"{100*noise[config]:+.1f} % | {shown} |")
 print(f"\nmedian |error| {100*statistics.median(errors):.1f} %, "
       f"within 10 %: {sum(e <= 0.10 for e in errors)} of {len(errors)}")
+# Medians of predicted and of measured totals pair different rounds: where this machine
+# runs in two speed modes (the same run 0.39 or 0.53 s), they can land in different modes
+# and differ by 20 % when every round's own prediction is within a few percent. Each round's
+# prediction against the run measured in the same round, then the median over rounds, does
+# not mix them.
+print(f"each round's prediction against the same round's measured run, median over rounds: "
+      f"median |error| {100*statistics.median(pairs):.1f} %, within 10 %: "
+      f"{sum(e <= 0.10 for e in pairs)} of {len(pairs)}")
 if quiet:
     print(f"over the {len(quiet)} cells no round of which lost more than 5 % to other "
           f"processes: median |error| {100*statistics.median(quiet):.1f} %, within 10 %: "
@@ -279,4 +293,17 @@ for config in configs:
     print(f"| {config} | {picked} | {med.get(picked, float('nan')):.3f} | {best} "
           f"{med[best]:.3f} | {100*gap:+.1f} % |")
 print(f"\nadaptive's pick within 5 % of the best measured: {within} of {len(configs)}")
+# The same, round by round: the pick from each round's A1 trace against the policies
+# measured in that round.
+rounds_within = rounds_all = 0
+for config in configs:
+    for r in sorted({x["round"] for x in rows if x["config"] == config}):
+        m = {x["policy"]: x for x in rows if x["config"] == config and x["round"] == r}
+        best = min(x["measured"] for p, x in m.items() if p != "adaptive")
+        pick = m.get("adaptive", {}).get("picked", "")
+        if pick in m:
+            rounds_all += 1
+            rounds_within += m[pick]["measured"] <= 1.05 * best
+print(f"round by round: within 5 % of the round's best measured in {rounds_within} of "
+      f"{rounds_all} rounds")
 EOF
