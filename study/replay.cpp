@@ -228,6 +228,37 @@ ReplaySetup replay_setup(const std::filesystem::path& input, const ReplayOptions
   return s;
 }
 
+namespace {
+
+// What a prediction's writes cost, and what that cost leaves out: the
+// simulator's cores are per rank, so a write costs the same whatever the
+// other ranks of its node write meanwhile, and an A1 trace (rank 0 writes
+// alone) never measures two at once.
+nlohmann::ordered_json writes_json(const MeasuredRun& run) {
+  nlohmann::ordered_json w;
+  w["seconds_per_image"] = run.write_seconds_per_image;
+  const bool exr = run.job.type == ImageType::explorable;
+  w["format"] = exr ? "exr" : "png";
+  if (run.write_seconds_per_image <= 0) {
+    w["note"] =
+        "the input measured no write (a synth-trace file, or a run that wrote no "
+        "image): predictions write nothing";
+  } else {
+    w["note"] = std::string(
+                    "each image costs the recorded run's write time per image (its writes' wall "
+                    "time less what ran beside them on their rank), whatever the other ranks of "
+                    "its node write at the same time; a policy that writes on every rank at once "
+                    "(no-gather, pipelined) is predicted as if each wrote alone, ") +
+                (exr ? "which for OpenEXR measured 1.2-1.75x too little on the project's 2-core "
+                       "VM (docs/PERFORMANCE.md)"
+                     : "which for PNG measured 1.05-1.10x too little on the project's 2-core VM "
+                       "(docs/PERFORMANCE.md)");
+  }
+  return w;
+}
+
+}  // namespace
+
 nlohmann::ordered_json replay_assumptions(const ReplaySetup& s) {
   const MeasuredRun& run = s.run;
   nlohmann::ordered_json a;
@@ -258,10 +289,18 @@ nlohmann::ordered_json replay_assumptions(const ReplaySetup& s) {
         run.measured_collective_wait_share, run.measured_collective_wait_share_samples);
   a["network"] = network_json(s.network, s.network_note);
   a["composite_transport"] = transport_json(s);
+  a["writes"] = writes_json(run);
   return a;
 }
 
 namespace {
+
+std::string writes_text(const nlohmann::ordered_json& a) {
+  if (!a.contains("writes")) return {};
+  const auto& w = a["writes"];
+  return fmt::format("writes {} at {:.3g} ms per image: {}\n", w["format"].get<std::string>(),
+                     w["seconds_per_image"].get<double>() * 1e3, w["note"].get<std::string>());
+}
 
 std::string transport_text(const nlohmann::ordered_json& a) {
   if (!a.contains("composite_transport")) return {};
@@ -302,7 +341,7 @@ std::string replay_assumptions_text(const nlohmann::ordered_json& a) {
              n["node_bandwidth_bytes_per_second"].get<double>() * 1e-9,
              n["composite_bytes_per_second"].get<double>() * 1e-9,
              n["scan_pixels_per_second"].get<double>() * 1e-9) +
-         transport_text(a);
+         transport_text(a) + writes_text(a);
 }
 
 ReplayResult replay(const ReplaySetup& setup, const ReplayObserversFn& observers) {

@@ -83,4 +83,13 @@ t = messages["composite_transport"]
 assert (t["modelled"], t["recorded"], t["requested"], t["basis"]) == ("messages", "messages", "messages", "asked"), t
 assert "in-place" not in messages["network"]["note"], messages["network"]
 PY
-echo "replay check: stated, and a warning beyond 10 %; the composite transport stated"
+# What the writes cost, and that it leaves out the node's other ranks writing at once.
+grep -Eq "^writes png at [0-9.e+-]+ ms per image: each image costs the recorded run's write time" \
+  "$dir/text.txt" || fail "no writes line: $(cat "$dir/text.txt")"
+"$py" - "$dir/out.json" <<'PY'
+import json, sys
+w = json.load(open(sys.argv[1]))[0]["assumptions"]["writes"]
+assert w["format"] == "png" and w["seconds_per_image"] > 0, w
+assert "whatever the other ranks of its node write" in w["note"], w
+PY
+echo "replay check: stated, and a warning beyond 10 %; the composite transport and the writes stated"
