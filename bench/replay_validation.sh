@@ -89,8 +89,19 @@ for c in "${configs[@]}"; do
     fi
     "$exe" replay "$d/a1-trace.json" --policy all --json >"$d/predicted.json"
     /usr/bin/python3 - "$d" "$name" "$r" "$exe" >>"$out/rows.jsonl" <<'EOF'
-import json, subprocess, sys, os
+import functools, json, subprocess, sys, os
 d, name, r, exe = sys.argv[1:]
+
+
+@functools.lru_cache(maxsize=None)
+def read_trace(trace):
+    """A trace's JSON, read once for every figure taken from it (None: no such file)."""
+    try:
+        return json.load(open(trace))
+    except OSError:
+        return None
+
+
 predicted = json.load(open(f"{d}/predicted.json"))
 pred = {p["policy"]: p["total_seconds"] for p in predicted}
 # What adaptive picks from the A1 trace (the replay's pick: the model under test)
@@ -105,9 +116,8 @@ def disturbed(trace):
     communication thread took (the one other thread of a rank with one worker, which the
     script runs). Renders only: they run on a core all their time, where a write also waits
     for the disk (fsync). A lower bound; None for a trace without CPU times."""
-    try:
-        t = json.load(open(trace))
-    except OSError:
+    t = read_trace(trace)
+    if t is None:
         return None
     events = [e for e in t["traceEvents"] if e.get("ph") == "X"]
     if not events or any("tdur" not in e for e in events):
@@ -127,9 +137,8 @@ def render_cpu(trace):
     times). Every policy renders the same images on the same ranks, so between two runs of
     one job this is the same work: their ratio is how much faster or slower the machine ran
     the same renders, which a model of the code cannot predict."""
-    try:
-        t = json.load(open(trace))
-    except OSError:
+    t = read_trace(trace)
+    if t is None:
         return None
     per_rank = {}
     for e in t["traceEvents"]:

@@ -116,6 +116,12 @@ decltype(auto) at_boundary(const Comm& comm, Fn&& fn) {
   }
 }
 
+// The largest of the plan's ranks' sequential peaks: the same on every rank.
+std::uint64_t largest_sequential_peak(const Plan& plan) {
+  const std::vector<std::uint64_t> peaks = plan.sequential_peaks();
+  return peaks.empty() ? 0 : *std::max_element(peaks.begin(), peaks.end());
+}
+
 // How the step's composite calls ran (the same on every rank: each call's
 // path is agreed).
 CompositeCalls calls_of(const ImageTaskCounters& counters) {
@@ -335,8 +341,7 @@ struct Session::Impl {
         if (options.policy.make_plan == nullptr)
           throw std::invalid_argument("SessionOptions::policy is empty: pass find_policy(name)");
         planned = make_plan_within(options.policy, modelled_request(step), memory_per_rank);
-        const std::vector<std::uint64_t> peaks = planned->plan.sequential_peaks();
-        planned_peak = peaks.empty() ? 0 : *std::max_element(peaks.begin(), peaks.end());
+        planned_peak = largest_sequential_peak(planned->plan);
       });
       // Once per plan, not per step: a reused plan holds what it held.
       check_memory(step, planned->plan);
@@ -568,12 +573,7 @@ struct Session::Impl {
     };
     ImageTaskCounters counters;
     const PlanRequest request = request_for(step);
-    if (given) {
-      const std::vector<std::uint64_t> peaks = given->sequential_peaks();
-      ensure_shared_arena(peaks.empty() ? 0 : *std::max_element(peaks.begin(), peaks.end()));
-    } else {
-      ensure_shared_arena(planned_peak);
-    }
+    ensure_shared_arena(given ? largest_sequential_peak(*given) : planned_peak);
     TaskBodies bodies = image_task_bodies(request, *renderer, step.views, colouring, compositing,
                                           output, counters, &images);
     // Keep what this step will hold at once (what the last one held, at

@@ -244,15 +244,13 @@ nlohmann::ordered_json writes_json(const MeasuredRun& run) {
         "the input measured no write (a synth-trace file, or a run that wrote no "
         "image): predictions write nothing";
   } else {
-    w["note"] = std::string(
-                    "each image costs the recorded run's write time per image (its writes' wall "
-                    "time less what ran beside them on their rank), whatever the other ranks of "
-                    "its node write at the same time; a policy that writes on every rank at once "
-                    "(no-gather, pipelined) is predicted as if each wrote alone, ") +
-                (exr ? "which for OpenEXR measured 1.2-1.75x too little on the project's 2-core "
-                       "VM (docs/PERFORMANCE.md)"
-                     : "which for PNG measured 1.05-1.10x too little on the project's 2-core VM "
-                       "(docs/PERFORMANCE.md)");
+    w["note"] = fmt::format(
+        "each image costs the recorded run's write time per image (its writes' wall time less "
+        "what ran beside them on their rank), whatever the other ranks of its node write at the "
+        "same time; a policy that writes on every rank at once (no-gather, pipelined) is "
+        "predicted as if each wrote alone, which for {} measured {} too little on the project's "
+        "2-core VM (docs/PERFORMANCE.md)",
+        exr ? "OpenEXR" : "PNG", exr ? "1.2-1.75x" : "1.05-1.10x");
   }
   return w;
 }

@@ -10,18 +10,14 @@
 namespace cinesched {
 namespace {
 
-void count(ImageTaskCounters& counters, const CompositeStats& stats) {
+// A composite's or a gather's bytes, and its calls into the counters of its
+// kind: in place, as messages.
+void count(ImageTaskCounters& counters, const CompositeStats& stats,
+           std::atomic<std::uint64_t>& in_place, std::atomic<std::uint64_t>& as_messages) {
   counters.bytes_sent += stats.bytes_sent;
   counters.bytes_received += stats.bytes_received;
-  counters.composites_in_place += stats.in_place_calls;
-  counters.composites_as_messages += stats.message_calls;
-}
-
-void count_gather(ImageTaskCounters& counters, const CompositeStats& stats) {
-  counters.bytes_sent += stats.bytes_sent;
-  counters.bytes_received += stats.bytes_received;
-  counters.gathers_in_place += stats.in_place_calls;
-  counters.gathers_as_messages += stats.message_calls;
+  in_place += stats.in_place_calls;
+  as_messages += stats.message_calls;
 }
 
 // Only the written span can hold them: counting over the whole image read
@@ -76,7 +72,7 @@ TaskBodies image_task_bodies(const PlanRequest& request, const Renderer& rendere
     int root = int(ctx.task().args.at(1));
     CompositeStats stats;
     auto result = composite_image(compositing, local, root, request.compositor, stats);
-    count(counters, stats);
+    count(counters, stats, counters.composites_in_place, counters.composites_as_messages);
     if (result) put_image(ctx, ctx.local_outputs().at(0), std::move(*result), pool);
   };
 
@@ -89,7 +85,7 @@ TaskBodies image_task_bodies(const PlanRequest& request, const Renderer& rendere
     CompositeStats stats;
     std::vector<Image> owned =
         multi_composite(compositing, locals, owners, request.compositor, stats);
-    count(counters, stats);
+    count(counters, stats, counters.composites_in_place, counters.composites_as_messages);
     auto outs = ctx.local_outputs();
     if (owned.size() != outs.size()) {
       throw std::logic_error(fmt::format("multi-composite returned {} images, this rank owns {}",
@@ -111,7 +107,7 @@ TaskBodies image_task_bodies(const PlanRequest& request, const Renderer& rendere
     for (DataId in : ctx.local_inputs()) mine.push_back(&ctx.get<Image>(in));
     CompositeStats stats;
     std::vector<Image> all = gather_images(compositing, mine, owners, root, stats);
-    count_gather(counters, stats);
+    count(counters, stats, counters.gathers_in_place, counters.gathers_as_messages);
     if (ctx.rank() == root) {
       for (std::size_t k = 0; k < all.size(); ++k)
         put_image(ctx, task.outputs[k], std::move(all[k]), pool);
